@@ -1,0 +1,83 @@
+cmake_minimum_required(VERSION 3.22)
+project(tribo VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+# --- topic types: generated from the IDL at build time, never committed ---------------------------------------
+set(TRIBO_GEN_DIR ${CMAKE_BINARY_DIR}/gen)
+set(TRIBO_IDL ${CMAKE_SOURCE_DIR}/idl/tribo.idl)
+set(TRIBO_GEN_SOURCES ${TRIBO_GEN_DIR}/tribo.cxx ${TRIBO_GEN_DIR}/triboPubSubTypes.cxx)
+add_custom_command(
+  OUTPUT ${TRIBO_GEN_SOURCES} ${TRIBO_GEN_DIR}/tribo.h ${TRIBO_GEN_DIR}/triboPubSubTypes.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${TRIBO_GEN_DIR}
+  COMMAND ${FASTDDSGEN} -replace -d ${TRIBO_GEN_DIR} ${TRIBO_IDL}
+  DEPENDS ${TRIBO_IDL}
+  COMMENT "fastddsgen: generating topic types from idl/tribo.idl"
+  VERBATIM)
+add_library(tribo_msgs STATIC ${TRIBO_GEN_SOURCES})
+target_include_directories(tribo_msgs SYSTEM PUBLIC ${TRIBO_GEN_DIR})
+target_link_libraries(tribo_msgs PUBLIC fastrtps fastcdr)
+target_compile_options(tribo_msgs PRIVATE -w)
+set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# --- pure libraries: no middleware ---------------------------------------------------------------------------
+add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/rt.cpp
+                                common/src/signals.cpp)
+target_include_directories(tribo_common PUBLIC common/include)
+target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
+
+add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp
+                                 controller/src/config.cpp)
+target_include_directories(tribo_control PUBLIC controller/include)
+target_link_libraries(tribo_control PUBLIC tribo_common Eigen3::Eigen)
+
+add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp)
+target_include_directories(tribo_plant PUBLIC plant_sim/include)
+target_link_libraries(tribo_plant PUBLIC tribo_common)
+
+add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp)
+target_include_directories(tribo_report PUBLIC monitor/include)
+target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
+
+# --- DDS glue -------------------------------------------------------------------------------------------------
+add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp)
+target_include_directories(tribo_dds PUBLIC dds/include)
+target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11)
+target_compile_definitions(tribo_dds PUBLIC TRIBO_DEFAULT_QOS_FILE="${CMAKE_SOURCE_DIR}/config/qos.xml")
+
+# --- executables ----------------------------------------------------------------------------------------------
+add_executable(tribo-controller controller/src/controller_main.cpp)
+target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
+
+add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp)
+target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_dds)
+
+add_executable(tribo-monitor monitor/src/monitor_main.cpp)
+target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds)
+
+add_executable(tribo-sim tools/sim_main.cpp)
+target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report spdlog::spdlog CLI11::CLI11)
+
+add_executable(tribo tools/tribo_main.cpp)
+target_link_libraries(tribo PRIVATE tribo_common tribo_report spdlog::spdlog CLI11::CLI11)
+
+# --- tests ----------------------------------------------------------------------------------------------------
+enable_testing()
+add_subdirectory(tests)

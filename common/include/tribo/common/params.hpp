@@ -1,0 +1,85 @@
+#pragma once
+// Every parameter of tribo, with its default, unit and valid range, in one table (params.cpp). A run's
+// parameters come from the defaults, then a YAML file (`--config`), then `--set key=value` flags, and are
+// validated once at start-up; an unknown key or a value out of range is refused with a message naming it.
+// `tribo params` prints the table.
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "tribo/common/profile.hpp"
+
+namespace tribo {
+
+struct PlantParams {
+  double mass_kg = 1.0;            // table mass m
+  double c = 1.0;                  // true friction scale c of eq. (5)
+  double static_ratio = 1.0;       // breakaway friction / sliding friction at the same position
+  std::string profile = "paper";   // "paper" or a profile CSV path
+  std::uint64_t seed = 1;          // seed of the paper profile
+  int paper_segments = 100;        // segments of the paper profile
+  double paper_period_m = 1.0;     // period of the paper profile, m
+  double paper_min_n = 30.0;       // lowest segment value, N
+  double paper_max_n = 80.0;       // highest segment value, N
+  double force_limit_n = 1000.0;   // commands beyond this are refused by the plant, N
+  double initial_position_m = 0.0; // table position at start, m
+};
+
+struct ControllerParams {
+  std::string scheme = "position"; // none | constant | position | asymmetric
+  double kp_n_per_m = 200.0;       // eq. (18)
+  double kd_n_s_per_m = 20.0;      // eq. (18)
+  double k = 1.0;                  // eq. (7)
+  double mu = 2.0;                 // eq. (7)
+  double mass_kg = 1.0;            // mass the observer assumes, kg
+  double c_hat_initial = 0.0;      // c^ at start
+  double force_limit_n = 400.0;    // |u| saturates here, N
+  std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
+};
+
+struct ReferenceParams {
+  double low_m = 0.0;              // square wave low level, m
+  double high_m = 1.1;             // square wave high level, m (paper: 1.1 m, just above the 1 m period)
+  double period_s = 4.0;           // square wave period, s
+};
+
+struct RtParams {
+  double period_s = 0.001;         // plant clock period, s
+  int plant_priority = 80;         // SCHED_FIFO priority of tribo-plant-sim, 0 = SCHED_OTHER
+  int controller_priority = 80;    // SCHED_FIFO priority of tribo-controller, 0 = SCHED_OTHER
+  int plant_cpu = 1;               // CPU of the plant, -1 = any
+  int controller_cpu = 1;          // CPU of the controller, -1 = any
+  int monitor_cpu = 0;             // CPU of the monitor, -1 = any
+};
+
+struct RunParams {
+  double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
+  int domain_id = 0;               // DDS domain
+  std::string out_dir = "runs/latest"; // where records and reports go
+};
+
+struct Params {
+  PlantParams plant;
+  ControllerParams controller;
+  ReferenceParams reference;
+  RtParams rt;
+  RunParams run;
+};
+
+// Overlays a YAML file (nested maps, keys as in the table) onto `params`. Throws std::invalid_argument.
+void load_params_yaml(const std::string& path, Params& params);
+// Applies one "section.key=value" override. Throws std::invalid_argument.
+void set_param(const std::string& assignment, Params& params);
+// Checks every range and cross-field rule. Throws std::invalid_argument listing each problem.
+void validate(const Params& params);
+// The table: key, default, unit, range, meaning (for `tribo params` and the README).
+void print_param_table(std::ostream& out);
+// The parameters as YAML that load_params_yaml reads back (recorded with every run).
+std::string params_to_yaml(const Params& params);
+
+// Resolves the plant's true profile and the controller's model profile from the parameters.
+ProfileSet plant_profile(const PlantParams& plant);
+ProfileSet controller_profile(const Params& params);
+
+}  // namespace tribo

@@ -1,0 +1,253 @@
+#include "tribo/common/params.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <functional>
+#include <iomanip>
+#include <limits>
+#include <ostream>
+#include <sstream>
+#include <stdexcept>
+#include <variant>
+
+namespace tribo {
+namespace {
+
+
+struct ParamSpec {
+  const char* key;
+  const char* unit;
+  double min;
+  double max;
+  const char* choices;  // for strings: allowed values, "" = free text
+  const char* meaning;
+  std::function<void*(Params&)> field;
+  enum Kind { kDouble, kInt, kUint, kString } kind;
+};
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+template <typename T>
+void* addr(T& member) {
+  return static_cast<void*>(&member);
+}
+
+#define TRIBO_D(key, sect, name, unit, lo, hi, meaning) \
+  ParamSpec{key, unit, lo, hi, "", meaning, [](Params& p) { return addr(p.sect.name); }, ParamSpec::kDouble}
+#define TRIBO_I(key, sect, name, unit, lo, hi, meaning) \
+  ParamSpec{key, unit, lo, hi, "", meaning, [](Params& p) { return addr(p.sect.name); }, ParamSpec::kInt}
+#define TRIBO_U(key, sect, name, unit, lo, hi, meaning) \
+  ParamSpec{key, unit, lo, hi, "", meaning, [](Params& p) { return addr(p.sect.name); }, ParamSpec::kUint}
+#define TRIBO_S(key, sect, name, choices, meaning) \
+  ParamSpec{key, "", 0, 0, choices, meaning, [](Params& p) { return addr(p.sect.name); }, ParamSpec::kString}
+
+const std::vector<ParamSpec>& specs() {
+  static const std::vector<ParamSpec> table = {
+      TRIBO_D("plant.mass_kg", plant, mass_kg, "kg", 1e-3, 1e4, "table mass m"),
+      TRIBO_D("plant.c", plant, c, "1", 0.0, 100.0, "true friction scale c, eq. (5)"),
+      TRIBO_D("plant.static_ratio", plant, static_ratio, "1", 1.0, 10.0,
+              "breakaway friction / sliding friction at a position (>= 1)"),
+      TRIBO_S("plant.profile", plant, profile, "", "'paper' or a profile CSV path: the plant's true f_s(x)"),
+      TRIBO_U("plant.seed", plant, seed, "1", 0, 1.8e19, "seed of the paper profile"),
+      TRIBO_I("plant.paper_segments", plant, paper_segments, "1", 1, 1024, "segments of the paper profile"),
+      TRIBO_D("plant.paper_period_m", plant, paper_period_m, "m", 1e-4, 100.0, "period of the paper profile"),
+      TRIBO_D("plant.paper_min_n", plant, paper_min_n, "N", 1e-6, 1e6, "lowest paper segment value"),
+      TRIBO_D("plant.paper_max_n", plant, paper_max_n, "N", 1e-6, 1e6, "highest paper segment value"),
+      TRIBO_D("plant.force_limit_n", plant, force_limit_n, "N", 1e-3, 1e6,
+              "the plant refuses commands beyond this force"),
+      TRIBO_D("plant.initial_position_m", plant, initial_position_m, "m", -1e3, 1e3, "table position at start"),
+      TRIBO_S("controller.scheme", controller, scheme, "none|constant|position|asymmetric",
+              "compensation scheme"),
+      TRIBO_D("controller.kp_n_per_m", controller, kp_n_per_m, "N/m", 0.0, 1e7, "PD position gain, eq. (18)"),
+      TRIBO_D("controller.kd_n_s_per_m", controller, kd_n_s_per_m, "N s/m", 0.0, 1e6,
+              "PD velocity gain, eq. (18)"),
+      TRIBO_D("controller.k", controller, k, "1", 1e-9, 1e6, "observer gain k, eq. (7)"),
+      TRIBO_D("controller.mu", controller, mu, "1", 1.0, 10.0,
+              "observer exponent mu, eq. (7); >= 1 keeps |v|^(mu-1) finite at rest"),
+      TRIBO_D("controller.mass_kg", controller, mass_kg, "kg", 1e-3, 1e4, "table mass the observer assumes"),
+      TRIBO_D("controller.c_hat_initial", controller, c_hat_initial, "1", -1e6, 1e6, "c^ at start"),
+      TRIBO_D("controller.force_limit_n", controller, force_limit_n, "N", 1e-3, 1e6, "|u| saturates here"),
+      TRIBO_S("controller.profile", controller, profile, "",
+              "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"),
+      TRIBO_D("reference.low_m", reference, low_m, "m", -1e3, 1e3, "square wave low level"),
+      TRIBO_D("reference.high_m", reference, high_m, "m", -1e3, 1e3, "square wave high level"),
+      TRIBO_D("reference.period_s", reference, period_s, "s", 1e-3, 1e5, "square wave period"),
+      TRIBO_D("rt.period_s", rt, period_s, "s", 1e-4, 0.1, "plant clock period (1 kHz = 0.001)"),
+      TRIBO_I("rt.plant_priority", rt, plant_priority, "1", 0, 99, "SCHED_FIFO priority of the plant, 0 = none"),
+      TRIBO_I("rt.controller_priority", rt, controller_priority, "1", 0, 99,
+              "SCHED_FIFO priority of the controller, 0 = none"),
+      TRIBO_I("rt.plant_cpu", rt, plant_cpu, "1", -1, 1023, "CPU of the plant, -1 = any"),
+      TRIBO_I("rt.controller_cpu", rt, controller_cpu, "1", -1, 1023, "CPU of the controller, -1 = any"),
+      TRIBO_I("rt.monitor_cpu", rt, monitor_cpu, "1", -1, 1023, "CPU of the monitor, -1 = any"),
+      TRIBO_D("run.duration_s", run, duration_s, "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
+      TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232, "DDS domain id"),
+      TRIBO_S("run.out_dir", run, out_dir, "", "directory for records and reports"),
+  };
+  return table;
+}
+
+const ParamSpec& find_spec(const std::string& key) {
+  for (const auto& s : specs()) {
+    if (key == s.key) return s;
+  }
+  std::string known;
+  for (const auto& s : specs()) known += std::string(known.empty() ? "" : ", ") + s.key;
+  throw std::invalid_argument("unknown parameter '" + key + "' (known: " + known + ")");
+}
+
+void assign(const ParamSpec& spec, const std::string& text, Params& params, const std::string& where) {
+  void* field = spec.field(params);
+  const std::string prefix = where + spec.key + ": ";
+  if (spec.kind == ParamSpec::kString) {
+    const std::string choices = spec.choices;
+    if (!choices.empty()) {
+      bool ok = false;
+      std::stringstream ss(choices);
+      std::string c;
+      while (std::getline(ss, c, '|')) ok = ok || c == text;
+      if (!ok) throw std::invalid_argument(prefix + "'" + text + "' is not one of " + choices);
+    }
+    *static_cast<std::string*>(field) = text;
+    return;
+  }
+  std::size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(value)) {
+    throw std::invalid_argument(prefix + "'" + text + "' is not a finite number");
+  }
+  if (value < spec.min || value > spec.max) {
+    std::ostringstream os;
+    os << prefix << value << " " << spec.unit << " is outside [" << spec.min << ", " << spec.max << "]";
+    throw std::invalid_argument(os.str());
+  }
+  if (spec.kind != ParamSpec::kDouble && value != std::floor(value)) {
+    throw std::invalid_argument(prefix + "'" + text + "' must be a whole number");
+  }
+  switch (spec.kind) {
+    case ParamSpec::kDouble: *static_cast<double*>(field) = value; break;
+    case ParamSpec::kInt: *static_cast<int*>(field) = static_cast<int>(value); break;
+    case ParamSpec::kUint: *static_cast<std::uint64_t*>(field) = static_cast<std::uint64_t>(std::stoull(text)); break;
+    case ParamSpec::kString: break;
+  }
+}
+
+void overlay(const YAML::Node& node, const std::string& prefix, Params& params, const std::string& path) {
+  if (!node.IsMap()) throw std::invalid_argument(path + ": '" + prefix + "' must be a map of parameters");
+  for (const auto& kv : node) {
+    const std::string key = prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>();
+    if (kv.second.IsMap()) {
+      overlay(kv.second, key, params, path);
+    } else if (kv.second.IsScalar()) {
+      const std::string where = path + ":" + std::to_string(kv.second.Mark().line + 1) + ": ";
+      try {
+        assign(find_spec(key), kv.second.as<std::string>(), params, where);
+      } catch (const std::invalid_argument& e) {
+        const std::string msg = e.what();
+        throw std::invalid_argument(msg.rfind(where, 0) == 0 ? msg : where + msg);
+      }
+    } else {
+      throw std::invalid_argument(path + ": '" + key + "' must be a single value");
+    }
+  }
+}
+
+std::string current_value(const ParamSpec& spec, Params& params) {
+  void* f = spec.field(params);
+  std::ostringstream os;
+  os << std::setprecision(12);
+  switch (spec.kind) {
+    case ParamSpec::kDouble: os << *static_cast<double*>(f); break;
+    case ParamSpec::kInt: os << *static_cast<int*>(f); break;
+    case ParamSpec::kUint: os << *static_cast<std::uint64_t*>(f); break;
+    case ParamSpec::kString: os << '"' << *static_cast<std::string*>(f) << '"'; break;
+  }
+  return os.str();
+}
+
+}  // namespace
+
+void load_params_yaml(const std::string& path, Params& params) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument("configuration file '" + path + "': " + e.what());
+  }
+  if (root.IsNull()) return;
+  overlay(root, "", params, path);
+}
+
+void set_param(const std::string& assignment, Params& params) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw std::invalid_argument("--set expects key=value, got '" + assignment + "'");
+  }
+  assign(find_spec(assignment.substr(0, eq)), assignment.substr(eq + 1), params, "--set ");
+}
+
+void validate(const Params& p) {
+  std::vector<std::string> problems;
+  if (p.plant.paper_max_n < p.plant.paper_min_n) problems.push_back("plant.paper_max_n must be >= plant.paper_min_n");
+  if (p.reference.high_m == p.reference.low_m) problems.push_back("reference.high_m must differ from reference.low_m");
+  if (p.controller.force_limit_n > p.plant.force_limit_n) {
+    problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
+  }
+  if (p.reference.period_s < 4.0 * p.rt.period_s) problems.push_back("reference.period_s must span >= 4 periods");
+  if (!problems.empty()) {
+    std::string msg = "invalid parameters:";
+    for (const auto& s : problems) msg += "\n  " + s;
+    throw std::invalid_argument(msg);
+  }
+}
+
+void print_param_table(std::ostream& out) {
+  Params defaults;
+  out << "| key | default | unit | range | meaning |\n|---|---|---|---|---|\n";
+  for (const auto& s : specs()) {
+    std::ostringstream range;
+    if (s.kind == ParamSpec::kString) {
+      range << (std::string(s.choices).empty() ? "text" : s.choices);
+    } else {
+      range << s.min << " .. " << s.max;
+    }
+    out << "| " << s.key << " | " << current_value(s, defaults) << " | " << s.unit << " | " << range.str() << " | "
+        << s.meaning << " |\n";
+  }
+}
+
+std::string params_to_yaml(const Params& params) {
+  Params copy = params;
+  std::ostringstream out;
+  std::string section;
+  for (const auto& s : specs()) {
+    const std::string key = s.key;
+    const auto dot = key.find('.');
+    if (key.substr(0, dot) != section) {
+      section = key.substr(0, dot);
+      out << section << ":\n";
+    }
+    out << "  " << key.substr(dot + 1) << ": " << current_value(s, copy) << "\n";
+  }
+  return out.str();
+}
+
+ProfileSet plant_profile(const PlantParams& plant) {
+  if (plant.profile == "paper") {
+    return paper_profile(plant.seed, plant.paper_segments, plant.paper_period_m, plant.paper_min_n,
+                         plant.paper_max_n);
+  }
+  return load_profile_csv(plant.profile);
+}
+
+ProfileSet controller_profile(const Params& params) {
+  if (params.controller.profile == "plant") return plant_profile(params.plant);
+  return load_profile_csv(params.controller.profile);
+}
+
+}  // namespace tribo

@@ -1,0 +1,11 @@
+#pragma once
+// Parameters (common/params.hpp) -> the control core's configuration. Setup only; throws on a bad scheme.
+#include "tribo/common/params.hpp"
+#include "tribo/control/axis_controller.hpp"
+
+namespace tribo::control {
+
+AxisConfig axis_config_from(const Params& params);
+SquareWave reference_from(const Params& params);
+
+}  // namespace tribo::control

@@ -1,0 +1,110 @@
+#pragma once
+// Friction observers of the paper, generalised to a table of mass m.
+//
+// Plant (eq. (6), (17) with mass m):  m v' = w - F_r,   F_r = c sgn(v) f_s(x)           (5)
+// Observer (eq. (7), (8)):             c^ = z - k |v|^mu
+//                                      z' = (k mu |v|^(mu-1) / m) sgn(v) [w - c^ sgn(v) f_s(x)]
+// (The paper prints F_r(x, v, c) inside (8); its own proof, step (12), uses the estimate c^, which is what an
+// observer can compute. We implement the latter.)
+//
+// Convergence. Let e = c - c^ with c constant. Then
+//   e' = -c^' = -z' + k mu |v|^(mu-1) sgn(v) v'
+//      = (k mu |v|^(mu-1) sgn(v) / m) [m v' - w + c^ sgn(v) f_s(x)]
+//      = (k mu |v|^(mu-1) sgn(v) / m) [-c sgn(v) f_s(x) + c^ sgn(v) f_s(x)]       using m v' = w - F_r
+//      = -(k mu |v|^(mu-1) f_s(x) / m) e                                            since sgn(v)^2 = 1, v != 0
+// f_s(x) > 0 everywhere (it is a measured breakaway force) and k, mu, m > 0, so the rate is positive
+// whenever the table moves: V = e^2 / 2 has V' = -(k mu |v|^(mu-1) f_s / m) e^2 <= 0 and e decays as
+// exp(-∫ k mu |v|^(mu-1) f_s(x) / m dt). At rest nothing is learnt (and nothing is forgotten). With
+// separate forward and backward profiles f_s is chosen by sgn(v) in both places and the same steps hold
+// (end of section 3). The constant Coulomb observer of eq. (4) is the case f_s = 1, c^ = b^ in newtons.
+//
+// Discrete update over one sample interval (t_{k-1}, t_k], mu = 2 as in the paper: with v_bar the mean of the
+// interval's end velocities, k (v_k^2 - v_{k-1}^2) = 2 k v_bar (v_k - v_{k-1}) holds exactly, so
+//   z_k = z_{k-1} + dt (k mu |v_bar|^(mu-1) / m) sgn(v_bar) [w - c^_{k-1} sgn(v_bar) f_s(x_bar)]
+//   c^_k = z_k - k |v_k|^mu
+// gives e_k = (1 - dt k mu |v_bar| f_s / m) e_{k-1} when the friction is constant over the interval: the
+// Euler step of the error dynamics, with w the force actually applied over that same interval (DESIGN.md,
+// timing hazard: pairing w with the wrong interval makes the position-dependent observer worse than the
+// constant one). It is stable while dt k mu |v| f_s / m < 2.
+#include <cmath>
+#include <optional>
+#include <string_view>
+
+#include "tribo/common/profile.hpp"
+
+namespace tribo::control {
+
+enum class Scheme { none, constant, position, asymmetric };
+
+std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
+const char* scheme_name(Scheme scheme) noexcept;
+
+struct ObserverParams {
+  double k = 1.0;
+  double mu = 2.0;
+  double mass_kg = 1.0;
+  double c_hat_initial = 0.0;
+};
+
+// The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction.
+class FrictionShape {
+ public:
+  static FrictionShape unit() { return FrictionShape(Kind::unit, {}); }
+  static FrictionShape symmetric(const FrictionProfile& profile) {
+    return FrictionShape(Kind::by_position, ProfileSet::symmetric(profile));
+  }
+  static FrictionShape by_direction(const ProfileSet& profiles) { return FrictionShape(Kind::by_position, profiles); }
+
+  // RT-safe. direction: > 0 forward, < 0 backward.
+  double at(double x_m, double direction) const noexcept {
+    return kind_ == Kind::unit ? 1.0 : profiles_.at(x_m, direction);
+  }
+
+ private:
+  enum class Kind { unit, by_position };
+  FrictionShape(Kind kind, ProfileSet profiles) : kind_(kind), profiles_(std::move(profiles)) {}
+  Kind kind_;
+  ProfileSet profiles_;
+};
+
+// RT-safe: sgn with sgn(0) = 0, as in the paper.
+constexpr double sgn(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+
+class FrictionObserver {
+ public:
+  // Setup: validates the parameters (k > 0, mu >= 1, m > 0, finite c^0) and throws std::invalid_argument.
+  FrictionObserver(const ObserverParams& params, FrictionShape shape);
+
+  // RT-safe. Takes the sample at the end of an interval of dt_s seconds over which force w_n was applied.
+  // The first sample after construction or reset() only primes the observer. Returns c^.
+  double update(double x_m, double v_mps, double w_n, double dt_s) noexcept;
+
+  // RT-safe. Forget the previous sample (after a gap in the data); c^ is kept.
+  void break_interval() noexcept { primed_ = false; }
+  // RT-safe. Restart from a given c^.
+  void reset(double c_hat) noexcept {
+    c_hat_ = c_hat;
+    primed_ = false;
+  }
+
+  double c_hat() const noexcept { return c_hat_; }
+  // RT-safe. F^ = c^ sgn(v) f_s(x): the friction the compensation cancels.
+  double friction_estimate_n(double x_m, double v_mps) const noexcept {
+    const double s = sgn(v_mps);
+    return c_hat_ * s * shape_.at(x_m, s);
+  }
+  const ObserverParams& params() const noexcept { return params_; }
+
+ private:
+  double speed_term(double v_mps) const noexcept { return params_.k * std::pow(std::fabs(v_mps), params_.mu); }
+
+  ObserverParams params_;
+  FrictionShape shape_;
+  double c_hat_ = 0.0;
+  double z_ = 0.0;
+  double x_prev_m_ = 0.0;
+  double v_prev_mps_ = 0.0;
+  bool primed_ = false;
+};
+
+}  // namespace tribo::control

@@ -1,0 +1,26 @@
+#include "tribo/control/config.hpp"
+
+#include <stdexcept>
+
+namespace tribo::control {
+
+AxisConfig axis_config_from(const Params& p) {
+  AxisConfig c;
+  const auto scheme = scheme_from_name(p.controller.scheme);
+  if (!scheme) {
+    throw std::invalid_argument("controller.scheme: '" + p.controller.scheme +
+                                "' is not one of none|constant|position|asymmetric");
+  }
+  c.scheme = *scheme;
+  c.gains = PdGains{p.controller.kp_n_per_m, p.controller.kd_n_s_per_m};
+  c.observer = ObserverParams{p.controller.k, p.controller.mu, p.controller.mass_kg, p.controller.c_hat_initial};
+  c.force_limit_n = p.controller.force_limit_n;
+  c.period_s = p.rt.period_s;
+  return c;
+}
+
+SquareWave reference_from(const Params& p) {
+  return SquareWave{p.reference.low_m, p.reference.high_m, p.reference.period_s};
+}
+
+}  // namespace tribo::control

@@ -1,0 +1,252 @@
+// tribo-controller: the control core on DDS. On every PlantState it runs PD + observer + compensation and
+// answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the participant is
+// created so that thread inherits it). Status goes through a lock-free queue to a helper thread that writes it
+// reliably, so the cycle never waits for the monitor.
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "tribo/common/signals.hpp"
+#include "tribo/common/spsc_queue.hpp"
+#include "tribo/control/config.hpp"
+#include "tribo/dds/node.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
+
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+using namespace tribo;
+
+// One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
+struct StatusSample {
+  std::uint64_t seq, state_seq;
+  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, plant_command_latency_ns;
+  double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
+      true_friction_n;
+  bool saturated, input_valid;
+  std::uint64_t states_skipped, plant_commands_missed;
+  std::uint32_t plant_fault_flags;
+};
+
+msg::Scheme to_msg(control::Scheme s) {
+  switch (s) {
+    case control::Scheme::none: return msg::SCHEME_NONE;
+    case control::Scheme::constant: return msg::SCHEME_CONSTANT;
+    case control::Scheme::position: return msg::SCHEME_POSITION;
+    case control::Scheme::asymmetric: return msg::SCHEME_ASYMMETRIC;
+  }
+  return msg::SCHEME_NONE;
+}
+
+class ControllerNode : public fdds::DataReaderListener {
+ public:
+  ControllerNode(const Params& params, const ProfileSet& model, unsigned axis)
+      : core_(control::axis_config_from(params), model), reference_(control::reference_from(params)), axis_(axis) {
+    command_.axis(axis);
+  }
+
+  void attach(fdds::DataWriter* command_writer) { command_writer_ = command_writer; }
+
+  // RT: runs in the Fast DDS receive thread for every PlantState.
+  // RT-safe: no allocation (fixed-size types, preallocated history), no locks of ours, no logging; the only
+  // syscalls are clock reads and the DDS write.
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data || state_.axis() != axis_) continue;
+      cycle(tribo::now_ns());
+    }
+  }
+
+  void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus&) override {
+    deadline_misses_.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  // Non-RT helper thread: drains the status queue into the reliable status writer.
+  void status_loop(fdds::DataWriter* writer) {
+    make_thread_normal();
+    msg::ControllerStatus out;
+    out.axis(axis_);
+    out.scheme(to_msg(core_.config().scheme));
+    StatusSample s{};
+    while (!stop_requested() || status_.peek(s)) {
+      if (!status_.pop(s)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      out.seq(s.seq);
+      out.state_seq(s.state_seq);
+      out.state_sample_time_ns(s.state_sample_time_ns);
+      out.cycle_start_ns(s.cycle_start_ns);
+      out.setpoint_m(s.setpoint_m);
+      out.position_m(s.position_m);
+      out.velocity_mps(s.velocity_mps);
+      out.error_m(s.position_m - s.setpoint_m);
+      out.pd_force_n(s.pd_force_n);
+      out.friction_estimate_n(s.friction_estimate_n);
+      out.command_n(s.command_n);
+      out.c_hat(s.c_hat);
+      out.applied_force_n(s.applied_force_n);
+      out.true_friction_n(s.true_friction_n);
+      out.saturated(s.saturated);
+      out.input_valid(s.input_valid);
+      out.sample_age_ns(s.sample_age_ns);
+      out.compute_ns(s.compute_ns);
+      out.plant_command_latency_ns(s.plant_command_latency_ns);
+      out.states_skipped(s.states_skipped);
+      out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
+      out.plant_commands_missed(s.plant_commands_missed);
+      out.plant_fault_flags(s.plant_fault_flags);
+      writer->write(&out);
+    }
+  }
+
+  std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
+  std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
+  std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
+  const control::AxisController& core() const { return core_; }
+
+ private:
+  // RT-safe.
+  void cycle(std::int64_t start_ns) {
+    if (!have_origin_) {
+      origin_ns_ = state_.sample_time_ns();
+      have_origin_ = true;
+    } else if (state_.seq() > last_state_seq_ + 1) {
+      states_skipped_ += state_.seq() - last_state_seq_ - 1;
+    }
+    last_state_seq_ = state_.seq();
+
+    control::CycleInput in;
+    in.seq = state_.seq();
+    in.sample_time_ns = state_.sample_time_ns();
+    in.position_m = state_.position_m();
+    in.velocity_mps = state_.velocity_mps();
+    in.applied_force_n = state_.applied_force_n();
+    in.setpoint_m = reference_.at(static_cast<double>(state_.sample_time_ns() - origin_ns_) * 1e-9);
+    const control::CycleOutput out = core_.step(in);
+
+    command_.seq(++command_seq_);
+    command_.answers_seq(state_.seq());
+    command_.state_sample_time_ns(state_.sample_time_ns());
+    command_.force_n(out.command_n);
+    command_.enable(out.input_valid);
+    command_writer_->write(&command_);
+    const std::int64_t end_ns = tribo::now_ns();
+
+    StatusSample s{};
+    s.seq = command_seq_;
+    s.state_seq = state_.seq();
+    s.state_sample_time_ns = state_.sample_time_ns();
+    s.cycle_start_ns = start_ns;
+    s.sample_age_ns = start_ns - state_.sample_time_ns();
+    s.compute_ns = end_ns - start_ns;
+    s.plant_command_latency_ns = state_.command_latency_ns();
+    s.setpoint_m = in.setpoint_m;
+    s.position_m = in.position_m;
+    s.velocity_mps = in.velocity_mps;
+    s.pd_force_n = out.pd_force_n;
+    s.friction_estimate_n = out.friction_estimate_n;
+    s.command_n = out.command_n;
+    s.c_hat = out.c_hat;
+    s.applied_force_n = in.applied_force_n;
+    s.true_friction_n = state_.true_friction_n();
+    s.saturated = out.saturated;
+    s.input_valid = out.input_valid;
+    s.states_skipped = states_skipped_;
+    s.plant_commands_missed = state_.commands_missed();
+    s.plant_fault_flags = state_.fault_flags();
+    if (!status_.push(s)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
+    cycles_.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  control::AxisController core_;
+  control::SquareWave reference_;
+  unsigned axis_;
+  fdds::DataWriter* command_writer_ = nullptr;
+  msg::PlantState state_;
+  fdds::SampleInfo info_;
+  msg::ActuatorCommand command_;
+  std::uint64_t command_seq_ = 0;
+  std::uint64_t last_state_seq_ = 0;
+  std::uint64_t states_skipped_ = 0;
+  std::int64_t origin_ns_ = 0;
+  bool have_origin_ = false;
+  SpscQueue<StatusSample, 8192> status_;
+  std::atomic<std::uint64_t> cycles_{0};
+  std::atomic<std::uint64_t> deadline_misses_{0};
+  std::atomic<std::uint64_t> status_dropped_{0};
+};
+
+msg::ControllerConfig config_msg(const Params& p, const control::AxisConfig& c, unsigned axis) {
+  msg::ControllerConfig m;
+  m.axis(axis);
+  m.scheme(to_msg(c.scheme));
+  m.kp_n_per_m(c.gains.kp_n_per_m);
+  m.kd_n_s_per_m(c.gains.kd_n_s_per_m);
+  m.observer_k(c.observer.k);
+  m.observer_mu(c.observer.mu);
+  m.mass_kg(c.observer.mass_kg);
+  m.c_hat_initial(c.observer.c_hat_initial);
+  m.force_limit_n(c.force_limit_n);
+  m.reference_low_m(p.reference.low_m);
+  m.reference_high_m(p.reference.high_m);
+  m.reference_period_s(p.reference.period_s);
+  return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS"};
+  tribo::dds::CommonOptions common;
+  tribo::dds::add_common_options(app, common);
+  double duration_s = 0.0;
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
+  CLI11_PARSE(app, argc, argv);
+  tribo::dds::setup_logging("controller");
+
+  try {
+    const Params params = tribo::dds::load_params(common);
+    const ProfileSet model = controller_profile(params);
+    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true};
+    const RtOutcome outcome = apply_realtime(rt);
+    tribo::dds::log_realtime_outcome(outcome, rt);
+    install_stop_handlers();
+
+    ControllerNode node(params, model, 0);
+    tribo::dds::Participant participant(params.run.domain_id,
+                                        common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
+                                        "tribo-controller");
+    auto* config_writer = participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile);
+    auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
+    auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
+    node.attach(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicWriterProfile));
+
+    msg::ControllerConfig cfg = config_msg(params, node.core().config(), 0);
+    config_writer->write(&cfg);
+    msg::FrictionProfile prof = tribo::dds::to_msg(model, 0, msg::PROFILE_MODEL, std::nan(""));
+    profile_writer->write(&prof);
+
+    std::thread status_thread([&] { node.status_loop(status_writer); });
+    participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
+    spdlog::info("scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; waiting for plant states",
+                 params.controller.scheme, params.controller.kp_n_per_m, params.controller.kd_n_s_per_m,
+                 params.controller.k, params.controller.mu, params.controller.force_limit_n);
+
+    const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
+    while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    request_stop();
+    status_thread.join();
+    spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped",
+                 node.cycles(), node.deadline_misses(), node.status_dropped());
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,54 @@
+#include "tribo/control/observer.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace tribo::control {
+
+std::optional<Scheme> scheme_from_name(std::string_view name) noexcept {
+  if (name == "none") return Scheme::none;
+  if (name == "constant") return Scheme::constant;
+  if (name == "position") return Scheme::position;
+  if (name == "asymmetric") return Scheme::asymmetric;
+  return std::nullopt;
+}
+
+const char* scheme_name(Scheme scheme) noexcept {
+  switch (scheme) {
+    case Scheme::none: return "none";
+    case Scheme::constant: return "constant";
+    case Scheme::position: return "position";
+    case Scheme::asymmetric: return "asymmetric";
+  }
+  return "unknown";
+}
+
+FrictionObserver::FrictionObserver(const ObserverParams& params, FrictionShape shape)
+    : params_(params), shape_(std::move(shape)), c_hat_(params.c_hat_initial) {
+  if (!(params.k > 0.0 && std::isfinite(params.k))) throw std::invalid_argument("observer: k must be > 0");
+  if (!(params.mu >= 1.0 && std::isfinite(params.mu))) {
+    throw std::invalid_argument("observer: mu must be >= 1 (|v|^(mu-1) is unbounded at rest otherwise)");
+  }
+  if (!(params.mass_kg > 0.0 && std::isfinite(params.mass_kg))) throw std::invalid_argument("observer: mass must be > 0");
+  if (!std::isfinite(params.c_hat_initial)) throw std::invalid_argument("observer: initial c^ must be finite");
+}
+
+// RT-safe.
+double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_s) noexcept {
+  if (primed_) {
+    const double v_bar = 0.5 * (v_prev_mps_ + v_mps);
+    const double x_bar = 0.5 * (x_prev_m_ + x_m);
+    const double s = sgn(v_bar);
+    const double gain = params_.k * params_.mu * std::pow(std::fabs(v_bar), params_.mu - 1.0) / params_.mass_kg;
+    z_ += dt_s * gain * s * (w_n - c_hat_ * s * shape_.at(x_bar, s));  // eq. (8)
+    c_hat_ = z_ - speed_term(v_mps);                                    // eq. (7)
+  } else {
+    z_ = c_hat_ + speed_term(v_mps);  // so that eq. (7) gives the current c^
+    primed_ = true;
+  }
+  x_prev_m_ = x_m;
+  v_prev_mps_ = v_mps;
+  return c_hat_;
+}
+
+}  // namespace tribo::control

@@ -1,0 +1,35 @@
+#pragma once
+// What every tribo process shares at start-up: the common command-line options, parameter loading, logging,
+// the real-time set-up report, and the IDL <-> core conversions that are not specific to one node.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <string>
+#include <vector>
+
+#include "tribo.h"
+#include "tribo/common/params.hpp"
+#include "tribo/common/profile.hpp"
+#include "tribo/common/rt.hpp"
+
+namespace tribo::dds {
+
+struct CommonOptions {
+  std::string config_file;            // --config
+  std::vector<std::string> overrides; // --set key=value
+  std::string qos_file;               // --qos
+};
+
+void add_common_options(CLI::App& app, CommonOptions& options);
+// Defaults, then the file, then the overrides; validated. Throws std::invalid_argument.
+Params load_params(const CommonOptions& options);
+// spdlog to stderr with the process name in every line. Non-RT threads only.
+void setup_logging(const std::string& process_name);
+void log_realtime_outcome(const RtOutcome& outcome, const RtRequest& request);
+
+// Setup only (the profile message is 16 KiB of arrays).
+msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c);
+// Throws std::invalid_argument if the message does not hold a valid profile.
+ProfileSet from_msg(const msg::FrictionProfile& m);
+
+}  // namespace tribo::dds

@@ -1,0 +1,20 @@
+#pragma once
+// Topic names and QoS profile names, defined once. The QoS itself lives in config/qos.xml.
+
+namespace tribo::dds {
+
+inline constexpr const char* kPlantStateTopic = "tribo/plant_state";
+inline constexpr const char* kActuatorCommandTopic = "tribo/actuator_command";
+inline constexpr const char* kControllerStatusTopic = "tribo/controller_status";
+inline constexpr const char* kFrictionProfileTopic = "tribo/friction_profile";
+inline constexpr const char* kControllerConfigTopic = "tribo/controller_config";
+
+inline constexpr const char* kParticipantProfile = "tribo_participant";
+inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // PlantState, ActuatorCommand
+inline constexpr const char* kCyclicReaderProfile = "tribo_cyclic_reader";
+inline constexpr const char* kRecordWriterProfile = "tribo_record_writer";    // ControllerStatus
+inline constexpr const char* kRecordReaderProfile = "tribo_record_reader";
+inline constexpr const char* kLatchedWriterProfile = "tribo_latched_writer";  // FrictionProfile, ControllerConfig
+inline constexpr const char* kLatchedReaderProfile = "tribo_latched_reader";
+
+}  // namespace tribo::dds

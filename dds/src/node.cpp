@@ -1,0 +1,69 @@
+#include "tribo/dds/node.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace tribo::dds {
+
+void add_common_options(CLI::App& app, CommonOptions& o) {
+  app.add_option("--config", o.config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
+  app.add_option("--set", o.overrides, "override one parameter: section.key=value (repeatable)");
+  app.add_option("--qos", o.qos_file, "Fast DDS QoS profile file (default: config/qos.xml)");
+}
+
+Params load_params(const CommonOptions& o) {
+  Params p;
+  if (!o.config_file.empty()) load_params_yaml(o.config_file, p);
+  for (const auto& s : o.overrides) set_param(s, p);
+  validate(p);
+  return p;
+}
+
+void setup_logging(const std::string& process_name) {
+  auto logger = spdlog::stderr_color_mt(process_name);
+  logger->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");
+  spdlog::set_default_logger(logger);
+}
+
+void log_realtime_outcome(const RtOutcome& out, const RtRequest& req) {
+  for (const auto& w : out.warnings) spdlog::warn("{}", w);
+  spdlog::info("real-time: SCHED_FIFO {} (priority {}), CPU {}, memory {}", out.fifo ? "on" : "off",
+               req.fifo_priority, out.pinned ? std::to_string(req.cpu) : std::string("any"),
+               out.locked ? "locked" : "not locked");
+}
+
+msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c) {
+  const auto& f = profiles.forward.values_n();
+  if (f.size() > TRIBO_MAX_PROFILE_SEGMENTS) {
+    throw std::invalid_argument("profile has " + std::to_string(f.size()) + " segments; the topic carries at most " +
+                                std::to_string(TRIBO_MAX_PROFILE_SEGMENTS));
+  }
+  msg::FrictionProfile m;
+  m.axis(axis);
+  m.role(role);
+  m.count(static_cast<uint32_t>(f.size()));
+  m.period_m(profiles.forward.period_m());
+  m.origin_m(profiles.forward.origin_m());
+  m.scale_c(scale_c);
+  m.asymmetric(profiles.asymmetric);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    m.forward_n()[i] = f[i];
+    m.backward_n()[i] = profiles.backward.values_n()[i];
+  }
+  return m;
+}
+
+ProfileSet from_msg(const msg::FrictionProfile& m) {
+  if (m.count() == 0 || m.count() > TRIBO_MAX_PROFILE_SEGMENTS) {
+    throw std::invalid_argument("profile message: segment count " + std::to_string(m.count()) + " out of range");
+  }
+  std::vector<double> f(m.forward_n().begin(), m.forward_n().begin() + m.count());
+  std::vector<double> b(m.backward_n().begin(), m.backward_n().begin() + m.count());
+  FrictionProfile fwd(m.period_m(), m.origin_m(), std::move(f));
+  if (!m.asymmetric()) return ProfileSet::symmetric(fwd);
+  return ProfileSet{fwd, FrictionProfile(m.period_m(), m.origin_m(), std::move(b)), true};
+}
+
+}  // namespace tribo::dds

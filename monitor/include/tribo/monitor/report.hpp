@@ -1,0 +1,39 @@
+#pragma once
+// The report of a run, the same for the live monitor and the offline twin: summary.json and PNG plots in the
+// style of the paper's Figures 5 (profile), 6 and 7 (position, and true vs estimated friction, per scheme).
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "tribo/common/profile.hpp"
+#include "tribo/monitor/record.hpp"
+
+namespace tribo::monitor {
+
+struct RunInfo {
+  std::string kind = "offline";  // "offline" (tribo-sim) or "live" (tribo-monitor)
+  double c_true = std::nan("");  // the plant's c when known
+  bool has_true_profile = false;
+  ProfileSet true_profile;
+  bool has_model_profile = false;
+  ProfileSet model_profile;
+};
+
+// Writes run.json and the profile CSVs into dir, for `tribo report DIR` to read back.
+void write_run_info(const std::string& dir, const RunInfo& info);
+RunInfo read_run_info(const std::string& dir);
+
+// Summary of the rows of one scheme (one contiguous stretch of the record).
+nlohmann::json summarize(const std::vector<RecordRow>& rows, std::size_t begin, std::size_t end, const RunInfo& info);
+// Summary of a whole record: {"runs": [per scheme stretch], "record": {rows, lost, ...}}.
+nlohmann::json summarize_record(const std::vector<RecordRow>& rows, const RunInfo& info);
+
+// Reads dir/record.csv and dir/run.json, writes dir/summary.json and the plots. Returns the summary.
+// Plots need gnuplot; without it the summary is still written and a warning is returned in "warnings".
+nlohmann::json write_report(const std::string& dir);
+
+// One line per run: scheme, c^, convergence, friction error, tracking (for terminals and the README).
+std::string summary_table(const nlohmann::json& summary);
+
+}  // namespace tribo::monitor

@@ -1,0 +1,271 @@
+// tribo-monitor: records every ControllerStatus loss-free (reliable, keep all) into record.csv, shows a live
+// status line, and writes the report (summary.json, plots) when the run ends. Nothing in the loop waits for it.
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "tribo/common/signals.hpp"
+#include "tribo/control/observer.hpp"
+#include "tribo/dds/node.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
+#include "tribo/monitor/report.hpp"
+
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+using namespace tribo;
+
+const char* scheme_name(msg::Scheme s) {
+  switch (s) {
+    case msg::SCHEME_NONE: return "none";
+    case msg::SCHEME_CONSTANT: return "constant";
+    case msg::SCHEME_POSITION: return "position";
+    case msg::SCHEME_ASYMMETRIC: return "asymmetric";
+  }
+  return "unknown";
+}
+
+monitor::RecordRow to_row(const msg::ControllerStatus& s) {
+  monitor::RecordRow r;
+  r.state_sample_time_ns = s.state_sample_time_ns();
+  r.status_seq = s.seq();
+  r.state_seq = s.state_seq();
+  r.scheme = scheme_name(s.scheme());
+  r.setpoint_m = s.setpoint_m();
+  r.position_m = s.position_m();
+  r.velocity_mps = s.velocity_mps();
+  r.error_m = s.error_m();
+  r.pd_force_n = s.pd_force_n();
+  r.friction_estimate_n = s.friction_estimate_n();
+  r.command_n = s.command_n();
+  r.c_hat = s.c_hat();
+  r.applied_force_n = s.applied_force_n();
+  r.true_friction_n = s.true_friction_n();
+  r.saturated = s.saturated() ? 1 : 0;
+  r.input_valid = s.input_valid() ? 1 : 0;
+  r.sample_age_us = static_cast<double>(s.sample_age_ns()) * 1e-3;
+  r.compute_us = static_cast<double>(s.compute_ns()) * 1e-3;
+  r.plant_command_latency_us =
+      s.plant_command_latency_ns() >= 0 ? static_cast<double>(s.plant_command_latency_ns()) * 1e-3 : -1.0;
+  r.states_skipped = s.states_skipped();
+  r.status_dropped = s.status_dropped();
+  r.plant_commands_missed = s.plant_commands_missed();
+  r.plant_fault_flags = s.plant_fault_flags();
+  return r;
+}
+
+// Status samples arrive in a Fast DDS thread; a writer thread turns them into CSV rows and flushes every 10 ms.
+class Recorder : public fdds::DataReaderListener {
+ public:
+  explicit Recorder(const std::string& path) : writer_(path) {}
+
+  void on_data_available(fdds::DataReader* reader) override {
+    msg::ControllerStatus s;
+    fdds::SampleInfo info;
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) pending_.push_back(to_row(s));
+    }
+    cv_.notify_one();
+  }
+
+  void write_loop() {
+    std::deque<monitor::RecordRow> batch;
+    while (true) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait_for(lock, std::chrono::milliseconds(10), [&] { return !pending_.empty() || done_; });
+        batch.swap(pending_);
+        if (batch.empty() && done_) break;
+      }
+      for (auto& r : batch) {
+        if (!have_t0_) {
+          t0_ns_ = r.state_sample_time_ns;
+          have_t0_ = true;
+        }
+        r.time_s = static_cast<double>(r.state_sample_time_ns - t0_ns_) * 1e-9;
+        if (have_last_ && r.status_seq > last_.status_seq + 1) lost_ += r.status_seq - last_.status_seq - 1;
+        last_ = r;
+        have_last_ = true;
+        writer_.write(r);
+      }
+      rows_.store(writer_.rows(), std::memory_order_relaxed);
+      batch.clear();
+      writer_.flush();
+    }
+    writer_.flush();
+  }
+
+  void finish() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_ = true;
+    cv_.notify_one();
+  }
+
+  // For the live line (read from the main thread under the lock).
+  bool last(monitor::RecordRow& out, std::uint64_t& lost) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!have_last_) return false;
+    out = last_;
+    lost = lost_;
+    return true;
+  }
+  std::uint64_t rows() const { return rows_.load(std::memory_order_relaxed); }
+
+ private:
+  monitor::RecordWriter writer_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<monitor::RecordRow> pending_;
+  bool done_ = false;
+  bool have_t0_ = false;
+  std::int64_t t0_ns_ = 0;
+  bool have_last_ = false;
+  monitor::RecordRow last_;
+  std::uint64_t lost_ = 0;
+  std::atomic<std::uint64_t> rows_{0};
+};
+
+// Latched topics: the profiles and the controller's configuration, kept as they arrive.
+class LatchedState : public fdds::DataReaderListener {
+ public:
+  void on_data_available(fdds::DataReader* reader) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (reader->get_topicdescription()->get_name() == tribo::dds::kFrictionProfileTopic) {
+      msg::FrictionProfile p;
+      fdds::SampleInfo info;
+      while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        try {
+          const ProfileSet set = tribo::dds::from_msg(p);
+          if (p.role() == msg::PROFILE_TRUE) {
+            info_.true_profile = set;
+            info_.has_true_profile = true;
+            info_.c_true = p.scale_c();
+          } else {
+            info_.model_profile = set;
+            info_.has_model_profile = true;
+          }
+        } catch (const std::exception& e) {
+          spdlog::warn("ignored a friction profile message: {}", e.what());
+        }
+      }
+    } else {
+      msg::ControllerConfig c;
+      fdds::SampleInfo info;
+      while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        spdlog::info("controller configuration: scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, limit {} N",
+                     scheme_name(c.scheme()), c.kp_n_per_m(), c.kd_n_s_per_m(), c.observer_k(), c.observer_mu(),
+                     c.force_limit_n());
+      }
+    }
+  }
+  monitor::RunInfo info() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return info_;
+  }
+
+ private:
+  std::mutex mutex_;
+  monitor::RunInfo info_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo-monitor: records every controller cycle, shows live status, writes the report"};
+  tribo::dds::CommonOptions common;
+  tribo::dds::add_common_options(app, common);
+  double duration_s = 0.0;
+  std::string out_dir;
+  bool no_report = false;
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
+  app.add_option("--out", out_dir, "run directory (default: run.out_dir)");
+  app.add_flag("--no-report", no_report, "record only; `tribo report DIR` writes the report later");
+  CLI11_PARSE(app, argc, argv);
+  tribo::dds::setup_logging("monitor");
+
+  try {
+    const Params params = tribo::dds::load_params(common);
+    if (out_dir.empty()) out_dir = params.run.out_dir;
+    std::filesystem::create_directories(out_dir);
+    const RtRequest rt{0, params.rt.monitor_cpu, false};
+    tribo::dds::log_realtime_outcome(apply_realtime(rt), rt);
+    install_stop_handlers();
+    std::ofstream(std::filesystem::path(out_dir) / "params.yaml") << params_to_yaml(params);
+
+    Recorder recorder((std::filesystem::path(out_dir) / "record.csv").string());
+    LatchedState latched;
+    std::thread writer_thread([&] { recorder.write_loop(); });
+    // Whatever happens below, the rows received so far reach the file.
+    struct FinishRecording {
+      Recorder& recorder;
+      std::thread& thread;
+      ~FinishRecording() {
+        recorder.finish();
+        if (thread.joinable()) thread.join();
+      }
+    } finish_recording{recorder, writer_thread};
+    {
+      tribo::dds::Participant participant(params.run.domain_id,
+                                          common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
+                                          "tribo-monitor");
+      participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
+      participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
+      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
+      spdlog::info("recording into {}", out_dir);
+
+      const bool tty = isatty(STDERR_FILENO) != 0;
+      const std::int64_t start_ns = tribo::now_ns();
+      std::int64_t next_line_ns = start_ns;
+      while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() - start_ns < duration_s * 1e9)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (tribo::now_ns() < next_line_ns) continue;
+        next_line_ns += tty ? 250'000'000 : 2'000'000'000;
+        monitor::RecordRow r;
+        std::uint64_t lost = 0;
+        if (!recorder.last(r, lost)) continue;
+        std::fprintf(stderr, "%st=%7.2f s  scheme=%-10s c^=%9.4f  error=%+9.5f m  F^=%+8.2f N  misses=%llu  "
+                     "recorded=%llu lost=%llu%s",
+                     tty ? "\r" : "", r.time_s, r.scheme.c_str(), r.c_hat, r.error_m, r.friction_estimate_n,
+                     static_cast<unsigned long long>(r.plant_commands_missed),
+                     static_cast<unsigned long long>(recorder.rows()), static_cast<unsigned long long>(lost),
+                     tty ? "" : "\n");
+      }
+      if (tty) std::fprintf(stderr, "\n");
+      // Participant goes out of scope here: no more samples after this point.
+    }
+    recorder.finish();
+    writer_thread.join();
+    monitor::RunInfo info = latched.info();
+    info.kind = "live";
+    monitor::write_run_info(out_dir, info);
+    spdlog::info("recorded {} cycles into {}/record.csv", recorder.rows(), out_dir);
+    if (recorder.rows() == 0) {
+      spdlog::warn("nothing was recorded: is a controller running on domain {}?", params.run.domain_id);
+      return 2;
+    }
+    if (!no_report) {
+      const auto summary = monitor::write_report(out_dir);
+      std::printf("%s", monitor::summary_table(summary).c_str());
+      std::printf("record: %llu samples, %llu lost; report: %s/summary.json\n",
+                  static_cast<unsigned long long>(summary["record"]["samples_recorded"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(summary["record"]["samples_lost"].get<std::uint64_t>()),
+                  out_dir.c_str());
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,93 @@
+#include "tribo/plant/emulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace tribo::plant {
+
+PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns)
+    : config_(config),
+      table_(config.table, truth, x0_m),
+      period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * 1e9))),
+      watchdog_ns_(config.watchdog_periods * period_ns_),
+      t_ns_(t0_ns),
+      last_sample_ns_(t0_ns),
+      fresh_until_ns_(t0_ns) {
+  if (period_ns_ <= 0) throw std::invalid_argument("plant: period must be > 0");
+  if (config.watchdog_periods < 1) throw std::invalid_argument("plant: watchdog needs at least one period");
+  if (!(config.force_limit_n > 0.0)) throw std::invalid_argument("plant: force limit must be > 0");
+}
+
+// RT-safe.
+void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
+  while (t_ns_ < t_ns) {
+    std::int64_t end = t_ns;
+    if (force_n_ != 0.0 && fresh_until_ns_ > t_ns_ && fresh_until_ns_ < end) end = fresh_until_ns_;
+    if (force_n_ != 0.0 && fresh_until_ns_ <= t_ns_) {
+      force_n_ = 0.0;  // watchdog: the last valid command is too old
+      flags_ |= kFaultCommandStale;
+      continue;
+    }
+    const double dt_s = static_cast<double>(end - t_ns_) * 1e-9;
+    table_.advance(dt_s, force_n_);
+    impulse_n_s_ += force_n_ * dt_s;
+    t_ns_ = end;
+  }
+  if (fresh_until_ns_ <= t_ns_) {
+    force_n_ = 0.0;
+    flags_ |= kFaultCommandStale;
+  }
+}
+
+// RT-safe.
+void PlantEmulator::command(const CommandEvent& ev) noexcept {
+  advance_to(std::max(ev.arrival_ns, t_ns_));
+  const bool in_sequence = !ever_commanded_ || ev.seq > last_command_seq_;
+  const bool answers_known_state = ev.answers_seq < next_seq_;
+  if (!std::isfinite(ev.force_n) || std::fabs(ev.force_n) > config_.force_limit_n || !in_sequence ||
+      !answers_known_state) {
+    force_n_ = 0.0;  // safe action; the watchdog is not refreshed by a bad command
+    flags_ |= kFaultCommandRejected;
+    ++rejected_;
+    return;
+  }
+  ever_commanded_ = true;
+  last_command_seq_ = ev.seq;
+  fresh_until_ns_ = t_ns_ + watchdog_ns_;
+  flags_ &= ~(kFaultCommandStale | kFaultCommandRejected | kFaultDisabled);
+  if (ev.enable) {
+    force_n_ = ev.force_n;
+  } else {
+    force_n_ = 0.0;
+    flags_ |= kFaultDisabled;
+  }
+  answered_seq_ = ev.answers_seq;
+  const Published& p = published_ns_[ev.answers_seq % published_ns_.size()];
+  latency_ns_ = p.seq == ev.answers_seq ? ev.arrival_ns - p.t_ns : -1;
+}
+
+// RT-safe.
+PlantSample PlantEmulator::sample(std::int64_t t_ns) noexcept {
+  advance_to(t_ns);
+  PlantSample s;
+  s.seq = next_seq_++;
+  s.sample_time_ns = t_ns;
+  s.position_m = table_.position_m();
+  s.velocity_mps = table_.velocity_mps();
+  const double span_s = static_cast<double>(t_ns - last_sample_ns_) * 1e-9;
+  s.applied_force_n = span_s > 0.0 ? impulse_n_s_ / span_s : force_n_;
+  s.true_friction_n = table_.friction_force_n(force_n_);
+  // The command answering the previous sample should have arrived by now.
+  if (ever_commanded_ && s.seq >= 1 && answered_seq_ + 1 < s.seq) ++missed_;
+  s.fault_flags = flags_;
+  s.answered_seq = answered_seq_;
+  s.command_latency_ns = latency_ns_;
+  s.commands_missed = missed_;
+  s.commands_rejected = rejected_;
+  impulse_n_s_ = 0.0;
+  last_sample_ns_ = t_ns;
+  return s;
+}
+
+}  // namespace tribo::plant

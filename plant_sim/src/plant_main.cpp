@@ -1,0 +1,132 @@
+// tribo-plant-sim: the table model on its own clock, over DDS. The clock thread (SCHED_FIFO) samples and
+// publishes the state every period; commands are stamped on arrival in the Fast DDS receive thread and handed
+// over through a lock-free queue, then take effect at their arrival instant in model time.
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <atomic>
+#include <cmath>
+
+#include "tribo/common/signals.hpp"
+#include "tribo/common/spsc_queue.hpp"
+#include "tribo/dds/node.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
+#include "tribo/plant/config.hpp"
+
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+using namespace tribo;
+
+class CommandInbox : public fdds::DataReaderListener {
+ public:
+  explicit CommandInbox(unsigned axis) : axis_(axis) {}
+
+  // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data || command_.axis() != axis_) continue;
+      plant::CommandEvent ev;
+      ev.arrival_ns = tribo::now_ns();
+      ev.seq = command_.seq();
+      ev.answers_seq = command_.answers_seq();
+      ev.force_n = command_.force_n();
+      ev.enable = command_.enable();
+      if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
+  SpscQueue<plant::CommandEvent, 64>& queue() { return queue_; }
+  std::uint64_t overflow() const { return overflow_.load(std::memory_order_relaxed); }
+
+ private:
+  unsigned axis_;
+  msg::ActuatorCommand command_;
+  fdds::SampleInfo info_;
+  SpscQueue<plant::CommandEvent, 64> queue_;
+  std::atomic<std::uint64_t> overflow_{0};
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS"};
+  tribo::dds::CommonOptions common;
+  tribo::dds::add_common_options(app, common);
+  double duration_s = 0.0;
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
+  CLI11_PARSE(app, argc, argv);
+  tribo::dds::setup_logging("plant-sim");
+
+  try {
+    const Params params = tribo::dds::load_params(common);
+    const ProfileSet truth = plant_profile(params.plant);
+    const plant::EmulatorConfig emu_config = plant::emulator_config_from(params);
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
+    const RtOutcome outcome = apply_realtime(rt);
+    tribo::dds::log_realtime_outcome(outcome, rt);
+    install_stop_handlers();
+
+    CommandInbox inbox(0);
+    tribo::dds::Participant participant(params.run.domain_id,
+                                        common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
+                                        "tribo-plant-sim");
+    auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
+    auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
+    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &inbox);
+    msg::FrictionProfile prof = tribo::dds::to_msg(truth, 0, msg::PROFILE_TRUE, params.plant.c);
+    profile_writer->write(&prof);
+
+    const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
+    const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
+    plant::PlantEmulator emu(emu_config, truth, params.plant.initial_position_m, t0_ns);
+    spdlog::info("table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms", params.plant.mass_kg,
+                 params.plant.c, params.plant.profile, truth.forward.values_n().size(), truth.forward.period_m(),
+                 params.rt.period_s * 1e3);
+
+    msg::PlantState state;
+    state.axis(0);
+    state.source(msg::SOURCE_SIM);
+    std::uint64_t late_ticks = 0, skipped_ticks = 0;
+    const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
+    std::int64_t tick_ns = t0_ns;
+    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
+    while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
+      tick_ns += period_ns;
+      sleep_until_ns(tick_ns);
+      const std::int64_t woke_ns = tribo::now_ns();
+      if (woke_ns - tick_ns > period_ns) {
+        // Overran by more than a period: sample now at the latest tick, counting the ticks skipped.
+        const std::int64_t behind = (woke_ns - tick_ns) / period_ns;
+        skipped_ticks += static_cast<std::uint64_t>(behind);
+        tick_ns += behind * period_ns;
+        ++late_ticks;
+      }
+      plant::CommandEvent ev;
+      while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
+        emu.command(ev);
+        inbox.queue().drop_front();
+      }
+      const plant::PlantSample s = emu.sample(tick_ns);
+      state.seq(s.seq);
+      state.sample_time_ns(s.sample_time_ns);
+      state.position_m(s.position_m);
+      state.velocity_mps(s.velocity_mps);
+      state.applied_force_n(s.applied_force_n);
+      state.true_friction_n(s.true_friction_n);
+      state.fault_flags(s.fault_flags);
+      state.answered_seq(s.answered_seq);
+      state.command_latency_ns(s.command_latency_ns);
+      state.commands_missed(s.commands_missed);
+      state.commands_rejected(s.commands_rejected);
+      emu.note_published(s.seq, tribo::now_ns());
+      state_writer->write(&state);
+    }
+    spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows",
+                 emu.table().position_m(), late_ticks, skipped_ticks, inbox.overflow());
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

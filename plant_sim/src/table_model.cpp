@@ -1,0 +1,106 @@
+#include "tribo/plant/table_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace tribo::plant {
+namespace {
+constexpr double kNever = std::numeric_limits<double>::infinity();
+double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+}  // namespace
+
+TableModel::TableModel(const TableParams& params, const ProfileSet& truth, double x0_m)
+    : params_(params), truth_(truth), x_m_(x0_m) {
+  if (!(params.mass_kg > 0.0 && std::isfinite(params.mass_kg))) throw std::invalid_argument("table: mass must be > 0");
+  if (!(params.c >= 0.0 && std::isfinite(params.c))) throw std::invalid_argument("table: c must be >= 0");
+  if (!(params.static_ratio >= 1.0 && std::isfinite(params.static_ratio))) {
+    throw std::invalid_argument("table: static_ratio must be >= 1 (breakaway below sliding friction would chatter)");
+  }
+  if (truth.forward.empty() || truth.backward.empty()) throw std::invalid_argument("table: needs a friction profile");
+  if (truth.forward.period_m() != truth.backward.period_m() || truth.forward.origin_m() != truth.backward.origin_m() ||
+      truth.forward.values_n().size() != truth.backward.values_n().size()) {
+    throw std::invalid_argument("table: forward and backward profiles must share period, origin and segments");
+  }
+  if (!std::isfinite(x0_m)) throw std::invalid_argument("table: initial position must be finite");
+}
+
+std::int64_t TableModel::segment_ahead(double x_m, double direction) const noexcept {
+  const FrictionProfile& p = truth_.forward;  // both directions share the segment grid
+  std::int64_t i = p.segment_index(x_m);
+  if (direction >= 0.0) {
+    // want start(i) <= x < start(i + 1)
+    while (p.segment_start_m(i + 1) <= x_m) ++i;
+    while (p.segment_start_m(i) > x_m) --i;
+  } else {
+    // want start(i) < x <= start(i + 1)
+    while (p.segment_start_m(i) >= x_m) --i;
+    while (p.segment_start_m(i + 1) < x_m) ++i;
+  }
+  return i;
+}
+
+double TableModel::breakaway_n(double x_m, double direction) const noexcept {
+  const std::int64_t i = segment_ahead(x_m, direction);
+  const FrictionProfile& p = direction < 0.0 ? truth_.backward : truth_.forward;
+  return params_.static_ratio * params_.c * p.value_of_segment(i);
+}
+
+double TableModel::friction_force_n(double u_n) const noexcept {
+  if (v_mps_ != 0.0) {
+    const double s = sgn(v_mps_);
+    const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
+    return params_.c * s * p.value_of_segment(segment_ahead(x_m_, s));
+  }
+  const double limit = breakaway_n(x_m_, sgn(u_n));
+  return std::clamp(u_n, -limit, limit);
+}
+
+// RT-safe: bounded loop, no allocation.
+void TableModel::advance(double dt_s, double u_n) noexcept {
+  double remaining = dt_s;
+  // A period crosses at most a few segments at the speeds a table reaches; the bound only guards against a
+  // pathological input (it would need > 10^5 segments per period).
+  for (int guard = 0; remaining > 0.0 && guard < 100000; ++guard) {
+    double s = sgn(v_mps_);
+    if (s == 0.0) {
+      const double push = sgn(u_n);
+      if (push == 0.0 || std::fabs(u_n) <= breakaway_n(x_m_, push)) return;  // stuck for the rest of dt
+      s = push;  // breakaway
+      ++events_;
+    }
+    const std::int64_t seg = segment_ahead(x_m_, s);
+    const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
+    const double a = (u_n - params_.c * s * p.value_of_segment(seg)) / params_.mass_kg;
+
+    // Along the direction of motion: speed p_s >= 0, acceleration q, distance to the next boundary d > 0.
+    const double speed = s * v_mps_;
+    const double q = s * a;
+    const double boundary = s > 0.0 ? p.segment_start_m(seg + 1) : p.segment_start_m(seg);
+    const double d = s * (boundary - x_m_);
+    const double t_stop = (q < 0.0 && speed > 0.0) ? speed / -q : (q < 0.0 ? 0.0 : kNever);
+    // 0.5 q t^2 + speed t - d = 0; the smaller non-negative root in the cancellation-free form.
+    const double disc = speed * speed + 2.0 * q * d;
+    const double t_cross = (disc >= 0.0 && speed + std::sqrt(disc) > 0.0) ? 2.0 * d / (speed + std::sqrt(disc)) : kNever;
+
+    const double t = std::min({remaining, t_stop, t_cross});
+    if (t == t_cross && t <= t_stop && t <= remaining) {
+      v_mps_ = s * (speed + q * t);
+      x_m_ = boundary;
+      if (s * v_mps_ <= 0.0) v_mps_ = 0.0;
+      ++events_;
+    } else if (t == t_stop && t <= remaining) {
+      x_m_ += s * (speed * t + 0.5 * q * t * t);
+      v_mps_ = 0.0;
+      ++events_;
+    } else {
+      x_m_ += s * (speed * t + 0.5 * q * t * t);
+      v_mps_ = s * (speed + q * t);
+      if (s * v_mps_ < 0.0) v_mps_ = 0.0;
+    }
+    remaining -= t;
+  }
+}
+
+}  // namespace tribo::plant

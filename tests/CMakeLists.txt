@@ -1,0 +1,27 @@
+include(GoogleTest)
+
+add_executable(tribo_unit_tests
+  unit/profile_test.cpp
+  unit/params_test.cpp
+  unit/observer_test.cpp
+  unit/table_model_test.cpp
+  unit/emulator_test.cpp
+  unit/record_test.cpp)
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_report GTest::gtest_main)
+gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
+
+# Counts heap allocations during control cycles: its own binary, because it replaces global operator new.
+add_executable(tribo_alloc_tests unit/cycle_allocation_test.cpp)
+target_link_libraries(tribo_alloc_tests PRIVATE tribo_control tribo_plant GTest::gtest_main)
+gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
+
+# The middleware stays out of the control math (STYLE.md, point 1).
+add_test(NAME ControlMathIncludesNoMiddleware
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/no_middleware_in_core.sh ${CMAKE_SOURCE_DIR})
+
+# Real processes over DDS on this host.
+add_executable(tribo_integration_tests integration/live_loop_test.cpp)
+target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
+target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>")
+add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor)
+gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -1,0 +1,84 @@
+// The real three processes over DDS on this host (`tribo up`), checked against the offline twin on the same
+// scenario and seed. Asserts invariants of the recorded run, not a stored copy of it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "tribo/monitor/record.hpp"
+#include "tribo/monitor/report.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+std::string bin(const char* name) { return (fs::path(TRIBO_BIN_DIR) / name).string(); }
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  json j;
+  in >> j;
+  return j;
+}
+
+const json& run_of(const json& summary, const std::string& scheme) {
+  for (const auto& r : summary["runs"]) {
+    if (r["scheme"] == scheme) return r;
+  }
+  throw std::runtime_error("no run of scheme " + scheme);
+}
+
+constexpr double kDurationS = 12.0;
+}  // namespace
+
+TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOfflineTwin) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_live_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string live = (dir / "live").string(), offline = (dir / "offline").string();
+  const std::string domain = "--set run.domain_id=" + std::to_string(40 + ::getpid() % 100);
+  ASSERT_EQ(std::system((bin("tribo") + " up --duration " + std::to_string(kDurationS) + " --out " + live + " " +
+                         domain + " > " + (dir.string() + ".log") + " 2>&1")
+                            .c_str()),
+            0)
+      << "tribo up failed; see " << dir.string() << ".log";
+  ASSERT_EQ(std::system((bin("tribo-sim") + " --out " + offline + " --set run.duration_s=" +
+                         std::to_string(kDurationS) + " > /dev/null 2>&1")
+                            .c_str()),
+            0);
+
+  const json s_live = read_json(fs::path(live) / "summary.json");
+  const json s_off = read_json(fs::path(offline) / "summary.json");
+  const auto rows = tribo::monitor::read_record((fs::path(live) / "record.csv").string());
+
+  // Loss-free: every status sample from the first to the last is in the record.
+  ASSERT_GT(rows.size(), static_cast<std::size_t>(0.8 * (kDurationS - 2.0) * 1000.0));
+  EXPECT_EQ(s_live["record"]["samples_lost"], 0);
+  EXPECT_EQ(s_live["record"]["out_of_order_or_duplicate"], 0);
+  for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].status_seq, rows[i - 1].status_seq + 1) << i;
+
+  // Nothing unsafe reached the motor: every command finite and within the controller's limit.
+  for (const auto& r : rows) {
+    ASSERT_TRUE(std::isfinite(r.command_n));
+    ASSERT_LE(std::fabs(r.command_n), 400.0 + 1e-9);
+  }
+
+  // The loop ran at the plant's rate: almost every plant state was answered.
+  EXPECT_LT(s_live["record"]["plant_states_not_answered"].get<double>(), 0.01 * rows.size());
+  EXPECT_TRUE(s_live["timing_us"]["sample_age"].is_object());
+
+  // It converged like the offline twin: c^ near the plant's c, mean friction error within 20 % of offline.
+  const json& lr = run_of(s_live, "position");
+  const json& orr = run_of(s_off, "position");
+  EXPECT_NEAR(lr["c_hat_final"].get<double>(), 1.0, 0.05);
+  const double e_live = lr["friction_error_moving_n"]["mean"].get<double>();
+  const double e_off = orr["friction_error_moving_n"]["mean"].get<double>();
+  EXPECT_NEAR(e_live, e_off, 0.2 * e_off) << "live " << e_live << " N vs offline " << e_off << " N";
+
+  // The report exists: plots like the paper's Figures 5 and 7.
+  EXPECT_TRUE(fs::exists(fs::path(live) / "fig5_profile.png"));
+  EXPECT_TRUE(fs::exists(fs::path(live) / "response_0_position.png"));
+  if (!HasFailure()) fs::remove_all(dir);
+}

@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tribo/plant/emulator.hpp"
+
+using namespace tribo;
+using namespace tribo::plant;
+
+namespace {
+constexpr std::int64_t kMs = 1'000'000;
+PlantEmulator make(double force_limit = 1000.0) {
+  EmulatorConfig cfg;
+  cfg.force_limit_n = force_limit;
+  // High friction so that the table stays put and only the force bookkeeping is tested.
+  return PlantEmulator(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {900.0})), 0.0, 0);
+}
+}  // namespace
+
+TEST(PlantEmulator, ReportsTheMeanForceAppliedOverThePeriodAndTheArrivalInstant) {
+  PlantEmulator emu = make();
+  PlantSample s0 = emu.sample(1 * kMs);
+  EXPECT_EQ(s0.seq, 0u);
+  emu.command({1 * kMs + kMs / 4, 1, s0.seq, 100.0, true});  // arrives a quarter period late
+  const PlantSample s1 = emu.sample(2 * kMs);
+  EXPECT_NEAR(s1.applied_force_n, 75.0, 1e-9);
+  EXPECT_EQ(s1.answered_seq, 0u);
+  EXPECT_EQ(s1.fault_flags, 0u);
+}
+
+TEST(PlantEmulator, WatchdogZeroesTheForceThreePeriodsAfterTheLastFreshCommand) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 100.0, true});
+  for (int k = 2; k <= 4; ++k) {
+    s = emu.sample(k * kMs);
+    EXPECT_NEAR(s.applied_force_n, 100.0, 1e-9) << k;
+  }
+  s = emu.sample(5 * kMs);  // the force stopped at 4 ms
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  EXPECT_TRUE(s.fault_flags & kFaultCommandStale);
+  EXPECT_GE(s.commands_missed, 3u);
+}
+
+TEST(PlantEmulator, RefusesNonFiniteOutOfRangeAndRegressingCommands) {
+  PlantEmulator emu = make(200.0);
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 5, s.seq, 50.0, true});
+  s = emu.sample(2 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 50.0, 1e-9);
+  const CommandEvent bad[] = {{2 * kMs, 6, s.seq, NAN, true},
+                              {2 * kMs, 7, s.seq, INFINITY, true},
+                              {2 * kMs, 8, s.seq, 250.0, true},
+                              {2 * kMs, 4, s.seq, 10.0, true},     // sequence regressed
+                              {2 * kMs, 9, s.seq + 5, 10.0, true}}; // answers a state not yet sampled
+  std::uint64_t rejected = 0;
+  for (const auto& ev : bad) {
+    emu.command(ev);
+    EXPECT_DOUBLE_EQ(emu.force_n(), 0.0);
+    s = emu.sample(s.sample_time_ns + kMs);
+    EXPECT_EQ(s.commands_rejected, ++rejected);
+    EXPECT_TRUE(s.fault_flags & kFaultCommandRejected);
+    EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  }
+  emu.command({s.sample_time_ns, 10, s.seq, 20.0, true});
+  s = emu.sample(s.sample_time_ns + kMs);
+  EXPECT_NEAR(s.applied_force_n, 20.0, 1e-9);
+  EXPECT_FALSE(s.fault_flags & kFaultCommandRejected);
+}
+
+TEST(PlantEmulator, DisabledCommandsApplyZeroForce) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 80.0, false});
+  s = emu.sample(2 * kMs);
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  EXPECT_TRUE(s.fault_flags & kFaultDisabled);
+}
+
+TEST(PlantEmulator, MeasuresCommandLatencyFromThePublishTime) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.note_published(s.seq, 1 * kMs + 10'000);
+  emu.command({1 * kMs + 55'000, 1, s.seq, 1.0, true});
+  s = emu.sample(2 * kMs);
+  EXPECT_EQ(s.command_latency_ns, 45'000);
+}

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The control math and the table model must not see the middleware (STYLE.md, point 1).
+set -euo pipefail
+root=${1:?source dir}
+cd "$root"
+core=(common controller/include controller/src/observer.cpp controller/src/axis_controller.cpp
+      controller/src/config.cpp plant_sim/include plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp
+      plant_sim/src/config.cpp)
+if grep -rnE '#include *[<"](fastdds|fastrtps|fastcdr)/|#include *[<"]tribo(PubSubTypes)?\.h' "${core[@]}"; then
+  echo "middleware headers found in the control core (above)" >&2
+  exit 1
+fi
+echo "control core includes no middleware header"

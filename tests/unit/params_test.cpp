@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "tribo/common/params.hpp"
+
+namespace {
+std::string write_temp(const std::string& text) {
+  char name[] = "/tmp/tribo_params_XXXXXX";
+  const int fd = mkstemp(name);
+  close(fd);
+  std::ofstream(name) << text;
+  return name;
+}
+}  // namespace
+
+TEST(Params, DefaultsAreThePapersAndValidate) {
+  tribo::Params p;
+  EXPECT_DOUBLE_EQ(p.controller.kp_n_per_m, 200.0);
+  EXPECT_DOUBLE_EQ(p.controller.kd_n_s_per_m, 20.0);
+  EXPECT_DOUBLE_EQ(p.controller.k, 1.0);
+  EXPECT_DOUBLE_EQ(p.controller.mu, 2.0);
+  EXPECT_DOUBLE_EQ(p.reference.high_m, 1.1);
+  EXPECT_NO_THROW(tribo::validate(p));
+}
+
+TEST(Params, YamlFileOverlaysNestedKeys) {
+  const std::string path = write_temp("plant:\n  mass_kg: 2.5\n  seed: 42\ncontroller:\n  scheme: constant\n");
+  tribo::Params p;
+  tribo::load_params_yaml(path, p);
+  EXPECT_DOUBLE_EQ(p.plant.mass_kg, 2.5);
+  EXPECT_EQ(p.plant.seed, 42u);
+  EXPECT_EQ(p.controller.scheme, "constant");
+  std::remove(path.c_str());
+}
+
+TEST(Params, UnknownKeysAndOutOfRangeValuesAreRefusedByName) {
+  tribo::Params p;
+  const std::string path = write_temp("plant:\n  mas_kg: 2.5\n");
+  try {
+    tribo::load_params_yaml(path, p);
+    FAIL() << "accepted an unknown key";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown parameter 'plant.mas_kg'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(":2:"), std::string::npos) << "names the line: " << e.what();
+  }
+  std::remove(path.c_str());
+  EXPECT_THROW(tribo::set_param("controller.mu=0.5", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("controller.scheme=magic", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("controller.kp_n_per_m=abc", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("controller.kp_n_per_m=inf", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("rt.plant_priority=1.5", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("noequals", p), std::invalid_argument);
+  tribo::set_param("controller.kp_n_per_m=300", p);
+  EXPECT_DOUBLE_EQ(p.controller.kp_n_per_m, 300.0);
+}
+
+TEST(Params, CrossFieldRulesAreChecked) {
+  tribo::Params p;
+  p.controller.force_limit_n = 2000.0;  // above the plant's 1000 N
+  EXPECT_THROW(tribo::validate(p), std::invalid_argument);
+}
+
+TEST(Params, YamlDumpReadsBackToTheSameValues) {
+  tribo::Params p;
+  tribo::set_param("plant.c=1.7", p);
+  tribo::set_param("controller.scheme=asymmetric", p);
+  const std::string path = write_temp(tribo::params_to_yaml(p));
+  tribo::Params q;
+  tribo::load_params_yaml(path, q);
+  EXPECT_DOUBLE_EQ(q.plant.c, 1.7);
+  EXPECT_EQ(q.controller.scheme, "asymmetric");
+  std::remove(path.c_str());
+}

@@ -1,0 +1,155 @@
+// tribo-sim: the offline twin. The same control core and plant emulator as the live processes, in one process
+// on a virtual clock: deterministic and much faster than real time. Writes the same record and report as the
+// monitor, so a live run can be compared with it row for row.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "tribo/common/params.hpp"
+#include "tribo/control/config.hpp"
+#include "tribo/monitor/report.hpp"
+#include "tribo/plant/config.hpp"
+
+namespace {
+using namespace tribo;
+namespace fs = std::filesystem;
+
+// One run of one scheme; returns the number of cycles.
+std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s,
+                          monitor::RecordWriter& record) {
+  const control::AxisConfig axis = control::axis_config_from(params);
+  control::AxisController controller(axis, model);
+  const control::SquareWave reference = control::reference_from(params);
+  plant::PlantEmulator emu(plant::emulator_config_from(params), truth, params.plant.initial_position_m, 0);
+
+  const auto period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
+  const auto delay_ns = static_cast<std::int64_t>(std::llround(delay_s * 1e9));
+  const auto cycles = static_cast<std::uint64_t>(std::llround(params.run.duration_s / params.rt.period_s));
+  monitor::RecordRow row;
+  row.scheme = control::scheme_name(axis.scheme);
+  for (std::uint64_t k = 1; k <= cycles; ++k) {
+    const std::int64_t t_ns = static_cast<std::int64_t>(k) * period_ns;
+    const plant::PlantSample s = emu.sample(t_ns);
+    control::CycleInput in;
+    in.seq = s.seq;
+    in.sample_time_ns = s.sample_time_ns;
+    in.position_m = s.position_m;
+    in.velocity_mps = s.velocity_mps;
+    in.applied_force_n = s.applied_force_n;
+    in.setpoint_m = reference.at(static_cast<double>(t_ns - period_ns) * 1e-9);
+    const control::CycleOutput out = controller.step(in);
+    emu.command(plant::CommandEvent{t_ns + delay_ns, k, s.seq, out.command_n, out.input_valid});
+
+    row.time_s = static_cast<double>(t_ns - period_ns) * 1e-9;
+    row.state_sample_time_ns = t_ns;
+    row.status_seq = k;
+    row.state_seq = s.seq;
+    row.setpoint_m = in.setpoint_m;
+    row.position_m = s.position_m;
+    row.velocity_mps = s.velocity_mps;
+    row.error_m = s.position_m - in.setpoint_m;
+    row.pd_force_n = out.pd_force_n;
+    row.friction_estimate_n = out.friction_estimate_n;
+    row.command_n = out.command_n;
+    row.c_hat = out.c_hat;
+    row.applied_force_n = s.applied_force_n;
+    row.true_friction_n = s.true_friction_n;
+    row.saturated = out.saturated;
+    row.input_valid = out.input_valid;
+    row.plant_commands_missed = s.commands_missed;
+    row.plant_fault_flags = s.fault_flags;
+    record.write(row);
+  }
+  return cycles;
+}
+
+std::vector<std::string> split(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo-sim: the offline twin (control core + table model, deterministic, faster than real time)"};
+  std::string config_file, out_dir, schemes;
+  std::vector<std::string> overrides;
+  double delay_us = 0.0;
+  bool no_report = false;
+  app.add_option("--config", config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
+  app.add_option("--set", overrides, "override one parameter: section.key=value (repeatable)");
+  app.add_option("--schemes", schemes, "comma-separated schemes to run one after another (default: controller.scheme)");
+  app.add_option("--out", out_dir, "output directory (default: run.out_dir); one sub-directory per scheme if several");
+  app.add_option("--delay-us", delay_us, "measurement-to-actuation delay, us (live runs measure theirs)")
+      ->check(CLI::Range(0.0, 999.0));
+  app.add_flag("--no-report", no_report, "write the records only");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    Params params;
+    if (!config_file.empty()) load_params_yaml(config_file, params);
+    for (const auto& s : overrides) set_param(s, params);
+    if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
+    validate(params);
+    if (out_dir.empty()) out_dir = params.run.out_dir;
+    const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{params.controller.scheme}
+                                                          : split(schemes);
+    const ProfileSet truth = plant_profile(params.plant);
+
+    nlohmann::json comparison = nlohmann::json::array();
+    for (const auto& scheme : list) {
+      Params run = params;
+      set_param("controller.scheme=" + scheme, run);
+      const ProfileSet model = controller_profile(run);
+      const std::string dir = list.size() == 1 ? out_dir : (fs::path(out_dir) / scheme).string();
+      fs::create_directories(dir);
+      std::ofstream(fs::path(dir) / "params.yaml") << params_to_yaml(run);
+      const auto t0 = std::chrono::steady_clock::now();
+      std::uint64_t cycles = 0;
+      {
+        monitor::RecordWriter record((fs::path(dir) / "record.csv").string());
+        cycles = run_offline(run, truth, model, delay_us * 1e-6, record);
+      }
+      const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      monitor::RunInfo info;
+      info.kind = "offline";
+      info.c_true = run.plant.c;
+      info.true_profile = truth;
+      info.has_true_profile = true;
+      info.model_profile = model;
+      info.has_model_profile = true;
+      monitor::write_run_info(dir, info);
+      spdlog::info("{}: {} cycles ({} s of table time) in {:.3f} s wall, {:.0f}x real time", scheme, cycles,
+                   run.run.duration_s, wall_s, run.run.duration_s / wall_s);
+      if (!no_report) {
+        nlohmann::json summary = monitor::write_report(dir);
+        for (const auto& w : summary["warnings"]) spdlog::warn("{}", w.get<std::string>());
+        summary["dir"] = dir;
+        comparison.push_back(summary);
+      }
+    }
+    if (!no_report) {
+      nlohmann::json table{{"runs", nlohmann::json::array()}};
+      for (const auto& s : comparison) {
+        for (const auto& r : s["runs"]) table["runs"].push_back(r);
+      }
+      std::printf("%s", monitor::summary_table(table).c_str());
+      if (list.size() > 1) std::ofstream(fs::path(out_dir) / "comparison.json") << table.dump(2) << "\n";
+      std::printf("report: %s\n", out_dir.c_str());
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,174 @@
+// tribo: the front door. `tribo up` starts the monitor, the controller and the plant emulator on this host with
+// their real-time settings and stops them cleanly; `tribo report` rebuilds a run's report; `tribo params`
+// prints every parameter with its default, unit and range.
+#include <CLI/CLI.hpp>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tribo/common/params.hpp"
+#include "tribo/common/signals.hpp"
+#include "tribo/monitor/report.hpp"
+
+extern char** environ;
+
+namespace {
+namespace fs = std::filesystem;
+
+fs::path bin_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+struct Child {
+  std::string name;
+  pid_t pid = -1;
+  bool running = false;
+  int status = 0;
+};
+
+Child spawn(const std::string& name, const std::vector<std::string>& args) {
+  const std::string exe = (bin_dir() / name).string();
+  if (!fs::exists(exe)) throw std::runtime_error(exe + " not found: build the project first (scripts/build)");
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(exe.c_str()));
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  Child c{name};
+  if (posix_spawn(&c.pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    throw std::runtime_error("cannot start " + exe);
+  }
+  c.running = true;
+  return c;
+}
+
+bool reap(Child& c, bool block) {
+  if (!c.running) return true;
+  const pid_t r = waitpid(c.pid, &c.status, block ? 0 : WNOHANG);
+  if (r == c.pid) c.running = false;
+  return !c.running;
+}
+
+void stop(Child& c, double timeout_s) {
+  if (!c.running) return;
+  kill(c.pid, SIGTERM);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!reap(c, false) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (c.running) {
+    std::fprintf(stderr, "[tribo] %s did not stop within %.0f s: killing it\n", c.name.c_str(), timeout_s);
+    kill(c.pid, SIGKILL);
+    reap(c, true);
+  }
+}
+
+bool ok(const Child& c) { return WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
+
+int up(const std::string& config, const std::vector<std::string>& sets, double duration_s, const std::string& out,
+       bool monitor) {
+  tribo::Params params;
+  if (!config.empty()) tribo::load_params_yaml(config, params);
+  for (const auto& s : sets) tribo::set_param(s, params);
+  tribo::validate(params);  // fail here, before anything starts, with the same message the processes would give
+  std::vector<std::string> common;
+  if (!config.empty()) common.insert(common.end(), {"--config", config});
+  for (const auto& s : sets) common.insert(common.end(), {"--set", s});
+  const std::string out_dir = out.empty() ? params.run.out_dir : out;
+  if (duration_s < 0) duration_s = params.run.duration_s;
+
+  tribo::install_stop_handlers();
+  std::vector<Child> children;
+  std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
+               "run directory %s\n",
+               params.rt.monitor_cpu, params.rt.controller_priority, params.rt.controller_cpu,
+               params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
+  if (monitor) {
+    auto args = common;
+    args.insert(args.end(), {"--out", out_dir});
+    children.push_back(spawn("tribo-monitor", args));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  children.push_back(spawn("tribo-controller", common));
+  // Let discovery match controller and monitor before the first state arrives, so the record starts at cycle 1.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  children.push_back(spawn("tribo-plant-sim", common));
+
+  const auto start = std::chrono::steady_clock::now();
+  bool failed = false;
+  while (!tribo::stop_requested()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    for (auto& c : children) {
+      if (reap(c, false)) {
+        std::fprintf(stderr, "[tribo] %s exited unexpectedly (status %d): stopping the others\n", c.name.c_str(),
+                     c.status);
+        failed = true;
+      }
+    }
+    if (failed) break;
+    if (duration_s > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) {
+      break;
+    }
+  }
+  std::fprintf(stderr, "[tribo] stopping\n");
+  // Plant first (the table stops being driven by a clock), then the controller, then the monitor, which
+  // records to the end and writes the report.
+  for (auto it = children.rbegin(); it != children.rend(); ++it) stop(*it, it->name == "tribo-monitor" ? 120.0 : 5.0);
+  for (const auto& c : children) {
+    if (!ok(c)) {
+      std::fprintf(stderr, "[tribo] %s ended with status %d\n", c.name.c_str(), c.status);
+      failed = true;
+    }
+  }
+  return failed ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo: position-dependent friction compensation for ballscrew tables, over DDS"};
+  app.require_subcommand(1);
+
+  std::string config, out;
+  std::vector<std::string> sets;
+  double duration = -1.0;
+  bool no_monitor = false;
+  auto* up_cmd = app.add_subcommand("up", "start monitor, controller and plant-sim on this host; Ctrl-C stops all");
+  up_cmd->add_option("--config", config, "YAML parameter file")->check(CLI::ExistingFile);
+  up_cmd->add_option("--set", sets, "override one parameter: section.key=value (repeatable)");
+  up_cmd->add_option("--duration", duration, "run this many seconds, then stop (default: run.duration_s; 0: forever)");
+  up_cmd->add_option("--out", out, "run directory (default: run.out_dir)");
+  up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
+
+  std::string report_dir;
+  auto* report_cmd = app.add_subcommand("report", "rebuild summary.json and plots of a run directory");
+  report_cmd->add_option("dir", report_dir, "run directory holding record.csv")->required()->check(CLI::ExistingDirectory);
+
+  auto* params_cmd = app.add_subcommand("params", "print every parameter: key, default, unit, range, meaning");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*up_cmd) return up(config, sets, duration, out, !no_monitor);
+    if (*report_cmd) {
+      const auto summary = tribo::monitor::write_report(report_dir);
+      std::printf("%s", tribo::monitor::summary_table(summary).c_str());
+      std::printf("report: %s/summary.json\n", report_dir.c_str());
+      return 0;
+    }
+    if (*params_cmd) {
+      tribo::print_param_table(std::cout);
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tribo: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
