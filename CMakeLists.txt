@@ -63,10 +63,14 @@ target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CL
 target_compile_definitions(tribo_dds PUBLIC TRIBO_DEFAULT_QOS_FILE="${CMAKE_SOURCE_DIR}/config/qos.xml")
 
 # --- executables ----------------------------------------------------------------------------------------------
-add_executable(tribo-controller controller/src/controller_main.cpp)
+# Counts allocations inside the cycle of the running processes (replaces global operator new).
+add_library(tribo_alloc_counter OBJECT common/src/alloc_counter.cpp)
+target_include_directories(tribo_alloc_counter PUBLIC common/include)
+
+add_executable(tribo-controller controller/src/controller_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
 target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
 
-add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp)
+add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
 target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_dds)
 
 add_executable(tribo-monitor monitor/src/monitor_main.cpp)

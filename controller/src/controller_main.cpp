@@ -9,6 +9,7 @@
 #include <cmath>
 #include <thread>
 
+#include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/control/config.hpp"
@@ -48,12 +49,23 @@ class ControllerNode : public fdds::DataReaderListener {
     command_.axis(axis);
   }
 
-  void attach(fdds::DataWriter* command_writer) { command_writer_ = command_writer; }
+  // Setup: registers the axis's instance and announces the controller as disabled (zero force, seq 0). The
+  // first write of an instance allocates its history slot; doing it here keeps that out of the cycle.
+  void attach(fdds::DataWriter* command_writer) {
+    command_writer_ = command_writer;
+    command_writer_->register_instance(&command_);
+    command_.seq(0);
+    command_.answers_seq(0);
+    command_.force_n(0.0);
+    command_.enable(false);
+    command_writer_->write(&command_);
+  }
 
   // RT: runs in the Fast DDS receive thread for every PlantState.
   // RT-safe: no allocation (fixed-size types, preallocated history), no locks of ours, no logging; the only
   // syscalls are clock reads and the DDS write.
   void on_data_available(fdds::DataReader* reader) override {
+    const CycleAllocationScope count_allocations;
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || state_.axis() != axis_) continue;
       cycle(tribo::now_ns());
@@ -97,6 +109,7 @@ class ControllerNode : public fdds::DataReaderListener {
       out.plant_command_latency_ns(s.plant_command_latency_ns);
       out.states_skipped(s.states_skipped);
       out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
+      out.cycle_allocations(tribo::cycle_allocations());
       out.plant_commands_missed(s.plant_commands_missed);
       out.plant_fault_flags(s.plant_fault_flags);
       writer->write(&out);
@@ -242,8 +255,9 @@ int main(int argc, char** argv) {
     }
     request_stop();
     status_thread.join();
-    spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped",
-                 node.cycles(), node.deadline_misses(), node.status_dropped());
+    spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped; {} heap "
+                 "allocations inside cycles", node.cycles(), node.deadline_misses(), node.status_dropped(),
+                 tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -58,6 +58,7 @@ monitor::RecordRow to_row(const msg::ControllerStatus& s) {
       s.plant_command_latency_ns() >= 0 ? static_cast<double>(s.plant_command_latency_ns()) * 1e-3 : -1.0;
   r.states_skipped = s.states_skipped();
   r.status_dropped = s.status_dropped();
+  r.cycle_allocations = s.cycle_allocations();
   r.plant_commands_missed = s.plant_commands_missed();
   r.plant_fault_flags = s.plant_fault_flags();
   return r;

@@ -10,7 +10,7 @@ namespace tribo::monitor {
 const char* const kRecordHeader =
     "time_s,state_sample_time_ns,status_seq,state_seq,scheme,setpoint_m,position_m,velocity_mps,error_m,"
     "pd_force_n,friction_estimate_n,command_n,c_hat,applied_force_n,true_friction_n,saturated,input_valid,"
-    "sample_age_us,compute_us,plant_command_latency_us,states_skipped,status_dropped,plant_commands_missed,"
+    "sample_age_us,compute_us,plant_command_latency_us,states_skipped,status_dropped,cycle_allocations,plant_commands_missed,"
     "plant_fault_flags";
 
 RecordWriter::RecordWriter(const std::string& path) : file_(std::fopen(path.c_str(), "w")) {
@@ -25,16 +25,20 @@ RecordWriter::~RecordWriter() {
 void RecordWriter::write(const RecordRow& r) {
   std::fprintf(file_,
                "%.6f,%" PRId64 ",%" PRIu64 ",%" PRIu64 ",%s,%.9g,%.12g,%.12g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%d,"
-               "%.3f,%.3f,%.3f,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%u\n",
+               "%.3f,%.3f,%.3f,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%u\n",
                r.time_s, r.state_sample_time_ns, r.status_seq, r.state_seq, r.scheme.c_str(), r.setpoint_m,
                r.position_m, r.velocity_mps, r.error_m, r.pd_force_n, r.friction_estimate_n, r.command_n, r.c_hat,
                r.applied_force_n, r.true_friction_n, r.saturated, r.input_valid, r.sample_age_us, r.compute_us,
-               r.plant_command_latency_us, r.states_skipped, r.status_dropped, r.plant_commands_missed,
+               r.plant_command_latency_us, r.states_skipped, r.status_dropped, r.cycle_allocations, r.plant_commands_missed,
                r.plant_fault_flags);
   ++rows_;
 }
 
 void RecordWriter::flush() { std::fflush(file_); }
+
+namespace {
+constexpr std::size_t kColumns = 25;
+}
 
 std::vector<RecordRow> read_record(const std::string& path) {
   std::ifstream in(path);
@@ -52,10 +56,10 @@ std::vector<RecordRow> read_record(const std::string& path) {
     std::stringstream ss(line);
     std::string cell;
     while (std::getline(ss, cell, ',')) c.push_back(cell);
-    if (c.size() != 24) {
+    if (c.size() != kColumns) {
       // A record cut by a kill -9 ends in a partial line: keep everything before it.
       if (in.eof()) break;
-      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": expected 24 columns, got " +
+      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": expected " + std::to_string(kColumns) + " columns, got " +
                                std::to_string(c.size()));
     }
     try {
@@ -83,6 +87,7 @@ std::vector<RecordRow> read_record(const std::string& path) {
       r.plant_command_latency_us = std::stod(c[i++]);
       r.states_skipped = std::stoull(c[i++]);
       r.status_dropped = std::stoull(c[i++]);
+      r.cycle_allocations = std::stoull(c[i++]);
       r.plant_commands_missed = std::stoull(c[i++]);
       r.plant_fault_flags = static_cast<std::uint32_t>(std::stoul(c[i++]));
       rows.push_back(std::move(r));

@@ -220,6 +220,7 @@ json summarize_record(const std::vector<RecordRow>& rows, const RunInfo& info) {
                             {"sensor_to_actuator", percentiles(s2a)}};
     out["timing_us"]["plant_commands_missed"] = rows.back().plant_commands_missed - rows.front().plant_commands_missed;
     out["timing_us"]["status_dropped_by_controller"] = rows.back().status_dropped;
+    out["controller_cycle_allocations"] = rows.back().cycle_allocations;
   }
   return out;
 }

@@ -43,7 +43,8 @@ void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
 // RT-safe.
 void PlantEmulator::command(const CommandEvent& ev) noexcept {
   advance_to(std::max(ev.arrival_ns, t_ns_));
-  const bool in_sequence = !ever_commanded_ || ev.seq > last_command_seq_;
+  // A new writer (a restarted or replacement controller) starts its own sequence.
+  const bool in_sequence = !ever_commanded_ || ev.source != last_source_ || ev.seq > last_command_seq_;
   const bool answers_known_state = ev.answers_seq < next_seq_;
   if (!std::isfinite(ev.force_n) || std::fabs(ev.force_n) > config_.force_limit_n || !in_sequence ||
       !answers_known_state) {
@@ -54,6 +55,7 @@ void PlantEmulator::command(const CommandEvent& ev) noexcept {
   }
   ever_commanded_ = true;
   last_command_seq_ = ev.seq;
+  last_source_ = ev.source;
   fresh_until_ns_ = t_ns_ + watchdog_ns_;
   flags_ &= ~(kFaultCommandStale | kFaultCommandRejected | kFaultDisabled);
   if (ev.enable) {

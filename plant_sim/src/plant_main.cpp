@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 
+#include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
@@ -18,12 +19,20 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
+// RT-safe: folds the writer's 16-byte handle into 64 bits (FNV-1a).
+std::uint64_t writer_id(const fdds::InstanceHandle_t& handle) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (int i = 0; i < 16; ++i) h = (h ^ handle.value[i]) * 1099511628211ULL;
+  return h;
+}
+
 class CommandInbox : public fdds::DataReaderListener {
  public:
   explicit CommandInbox(unsigned axis) : axis_(axis) {}
 
   // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
   void on_data_available(fdds::DataReader* reader) override {
+    const CycleAllocationScope count_allocations;
     while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || command_.axis() != axis_) continue;
       plant::CommandEvent ev;
@@ -32,6 +41,7 @@ class CommandInbox : public fdds::DataReaderListener {
       ev.answers_seq = command_.answers_seq();
       ev.force_n = command_.force_n();
       ev.enable = command_.enable();
+      ev.source = writer_id(info_.publication_handle);
       if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
     }
   }
@@ -87,27 +97,12 @@ int main(int argc, char** argv) {
     msg::PlantState state;
     state.axis(0);
     state.source(msg::SOURCE_SIM);
+    state_writer->register_instance(&state);
     std::uint64_t late_ticks = 0, skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
-    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
-    while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
-      tick_ns += period_ns;
-      sleep_until_ns(tick_ns);
-      const std::int64_t woke_ns = tribo::now_ns();
-      if (woke_ns - tick_ns > period_ns) {
-        // Overran by more than a period: sample now at the latest tick, counting the ticks skipped.
-        const std::int64_t behind = (woke_ns - tick_ns) / period_ns;
-        skipped_ticks += static_cast<std::uint64_t>(behind);
-        tick_ns += behind * period_ns;
-        ++late_ticks;
-      }
-      plant::CommandEvent ev;
-      while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
-        emu.command(ev);
-        inbox.queue().drop_front();
-      }
-      const plant::PlantSample s = emu.sample(tick_ns);
+    // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot.
+    auto publish = [&](const plant::PlantSample& s) {
       state.seq(s.seq);
       state.sample_time_ns(s.sample_time_ns);
       state.position_m(s.position_m);
@@ -121,9 +116,32 @@ int main(int argc, char** argv) {
       state.commands_rejected(s.commands_rejected);
       emu.note_published(s.seq, tribo::now_ns());
       state_writer->write(&state);
+    };
+    sleep_until_ns(tick_ns);
+    publish(emu.sample(tick_ns));
+    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
+    while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
+      tick_ns += period_ns;
+      sleep_until_ns(tick_ns);
+      const CycleAllocationScope count_allocations;
+      const std::int64_t woke_ns = tribo::now_ns();
+      if (woke_ns - tick_ns > period_ns) {
+        // Overran by more than a period: sample now at the latest tick, counting the ticks skipped.
+        const std::int64_t behind = (woke_ns - tick_ns) / period_ns;
+        skipped_ticks += static_cast<std::uint64_t>(behind);
+        tick_ns += behind * period_ns;
+        ++late_ticks;
+      }
+      plant::CommandEvent ev;
+      while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
+        emu.command(ev);
+        inbox.queue().drop_front();
+      }
+      publish(emu.sample(tick_ns));
     }
-    spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows",
-                 emu.table().position_m(), late_ticks, skipped_ticks, inbox.overflow());
+    spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
+                 "allocations inside cycles", emu.table().position_m(), late_ticks, skipped_ticks, inbox.overflow(),
+                 tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

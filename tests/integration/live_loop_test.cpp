@@ -65,6 +65,9 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
     ASSERT_LE(std::fabs(r.command_n), 400.0 + 1e-9);
   }
 
+  // The real cycle (DDS take, control core, DDS write) allocated nothing, counted inside the running controller.
+  EXPECT_EQ(rows.back().cycle_allocations, 0u);
+
   // The loop ran at the plant's rate: almost every plant state was answered.
   EXPECT_LT(s_live["record"]["plant_states_not_answered"].get<double>(), 0.01 * rows.size());
   EXPECT_TRUE(s_live["timing_us"]["sample_age"].is_object());

@@ -68,6 +68,20 @@ TEST(PlantEmulator, RefusesNonFiniteOutOfRangeAndRegressingCommands) {
   EXPECT_FALSE(s.fault_flags & kFaultCommandRejected);
 }
 
+TEST(PlantEmulator, ANewWriterStartsItsOwnSequence) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 500, s.seq, 10.0, true, /*source=*/1});
+  s = emu.sample(2 * kMs);
+  emu.command({2 * kMs, 1, s.seq, 20.0, true, /*source=*/2});  // a restarted controller counts from 1
+  s = emu.sample(3 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 20.0, 1e-9);
+  EXPECT_EQ(s.commands_rejected, 0u);
+  emu.command({3 * kMs, 1, s.seq, 30.0, true, /*source=*/2});  // but may not repeat itself
+  s = emu.sample(4 * kMs);
+  EXPECT_EQ(s.commands_rejected, 1u);
+}
+
 TEST(PlantEmulator, DisabledCommandsApplyZeroForce) {
   PlantEmulator emu = make();
   PlantSample s = emu.sample(1 * kMs);

@@ -31,6 +31,7 @@ struct RecordRow {
   double plant_command_latency_us = -1.0;
   std::uint64_t states_skipped = 0;
   std::uint64_t status_dropped = 0;
+  std::uint64_t cycle_allocations = 0;  // heap allocations inside the controller's cycles so far
   std::uint64_t plant_commands_missed = 0;
   std::uint32_t plant_fault_flags = 0;
 };

@@ -30,6 +30,7 @@ struct CommandEvent {
   std::uint64_t answers_seq = 0;
   double force_n = 0.0;
   bool enable = false;
+  std::uint64_t source = 0;  // identifies the writer: sequence numbers are checked per writer
 };
 
 struct PlantSample {
@@ -82,6 +83,7 @@ class PlantEmulator {
   std::int64_t fresh_until_ns_;     // the watchdog zeroes the force at this time
   bool ever_commanded_ = false;
   std::uint64_t last_command_seq_ = 0;
+  std::uint64_t last_source_ = 0;
   std::uint64_t next_seq_ = 0;
   std::uint32_t flags_ = kFaultCommandStale;
   std::uint64_t answered_seq_ = 0;
