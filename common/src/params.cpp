@@ -216,8 +216,13 @@ void print_param_table(std::ostream& out) {
     } else {
       range << s.min << " .. " << s.max;
     }
-    out << "| " << s.key << " | " << current_value(s, defaults) << " | " << s.unit << " | " << range.str() << " | "
-        << s.meaning << " |\n";
+    // Markdown: a '|' inside a cell must be escaped.
+    auto cell = [](std::string text) {
+      for (std::size_t i = text.find('|'); i != std::string::npos; i = text.find('|', i + 2)) text.replace(i, 1, "\\|");
+      return text;
+    };
+    out << "| " << s.key << " | " << cell(current_value(s, defaults)) << " | " << s.unit << " | " << cell(range.str())
+        << " | " << cell(s.meaning) << " |\n";
   }
 }
 
