@@ -136,6 +136,76 @@ class Recorder : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> rows_{0};
 };
 
+// A raw log of one best-effort topic (PlantState, ActuatorCommand) as CSV. These topics are best effort by
+// design, so the log counts the samples it missed from the sequence numbers instead of promising none; the
+// loss-free record of the loop is record.csv (every controller cycle, over the reliable status topic).
+template <typename T>
+class TopicLog : public fdds::DataReaderListener {
+ public:
+  using Format = int (*)(const T&, char*, std::size_t);
+  TopicLog(const std::string& path, const char* header, Format format)
+      : file_(std::fopen(path.c_str(), "w")), format_(format) {
+    if (file_ == nullptr) throw std::runtime_error("cannot create '" + path + "'");
+    std::fprintf(file_, "%s\n", header);
+  }
+  ~TopicLog() override { std::fclose(file_); }
+
+  void on_data_available(fdds::DataReader* reader) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    char line[512];
+    while (reader->take_next_sample(&sample_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data) continue;
+      const std::uint64_t seq = sample_.seq();
+      // A new writer (restarted process) starts its own sequence: only a forward jump is a loss.
+      if (have_last_ && info_.publication_handle == last_writer_ && seq > last_seq_ + 1) lost_ += seq - last_seq_ - 1;
+      have_last_ = true;
+      last_seq_ = seq;
+      last_writer_ = info_.publication_handle;
+      const int n = format_(sample_, line, sizeof line);
+      if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
+      ++recorded_;
+    }
+  }
+  void flush() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::fflush(file_);
+  }
+  nlohmann::json counts() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return {{"recorded", recorded_}, {"lost", lost_}};
+  }
+
+ private:
+  std::FILE* file_;
+  Format format_;
+  std::mutex mutex_;
+  T sample_;
+  fdds::SampleInfo info_;
+  bool have_last_ = false;
+  std::uint64_t last_seq_ = 0;
+  fdds::InstanceHandle_t last_writer_;
+  std::uint64_t recorded_ = 0, lost_ = 0;
+};
+
+constexpr const char* kPlantStateHeader =
+    "seq,sample_time_ns,position_m,velocity_mps,applied_force_n,true_friction_n,fault_flags,answered_seq,"
+    "command_latency_ns,commands_missed,commands_rejected";
+int format_state(const msg::PlantState& s, char* out, std::size_t size) {
+  return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu\n",
+                       static_cast<unsigned long long>(s.seq()), static_cast<long long>(s.sample_time_ns()),
+                       s.position_m(), s.velocity_mps(), s.applied_force_n(), s.true_friction_n(), s.fault_flags(),
+                       static_cast<unsigned long long>(s.answered_seq()), static_cast<long long>(s.command_latency_ns()),
+                       static_cast<unsigned long long>(s.commands_missed()),
+                       static_cast<unsigned long long>(s.commands_rejected()));
+}
+
+constexpr const char* kCommandHeader = "seq,answers_seq,state_sample_time_ns,force_n,enable";
+int format_command(const msg::ActuatorCommand& c, char* out, std::size_t size) {
+  return std::snprintf(out, size, "%llu,%llu,%lld,%.9g,%d\n", static_cast<unsigned long long>(c.seq()),
+                       static_cast<unsigned long long>(c.answers_seq()),
+                       static_cast<long long>(c.state_sample_time_ns()), c.force_n(), c.enable() ? 1 : 0);
+}
+
 // Latched topics: the profiles and the controller's configuration, kept as they arrive.
 class LatchedState : public fdds::DataReaderListener {
  public:
@@ -207,6 +277,9 @@ int main(int argc, char** argv) {
 
     Recorder recorder((std::filesystem::path(out_dir) / "record.csv").string());
     LatchedState latched;
+    const std::filesystem::path out_path(out_dir);
+    TopicLog<msg::PlantState> state_log((out_path / "plant_state.csv").string(), kPlantStateHeader, format_state);
+    TopicLog<msg::ActuatorCommand> command_log((out_path / "command.csv").string(), kCommandHeader, format_command);
     std::thread writer_thread([&] { recorder.write_loop(); });
     // Whatever happens below, the rows received so far reach the file.
     struct FinishRecording {
@@ -224,13 +297,17 @@ int main(int argc, char** argv) {
       participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
+      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &state_log);
+      participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &command_log);
       spdlog::info("recording into {}", out_dir);
 
       const bool tty = isatty(STDERR_FILENO) != 0;
       const std::int64_t start_ns = tribo::now_ns();
       std::int64_t next_line_ns = start_ns;
       while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() - start_ns < duration_s * 1e9)) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        state_log.flush();
+        command_log.flush();
         if (tribo::now_ns() < next_line_ns) continue;
         next_line_ns += tty ? 250'000'000 : 2'000'000'000;
         monitor::RecordRow r;
@@ -250,6 +327,9 @@ int main(int argc, char** argv) {
     writer_thread.join();
     monitor::RunInfo info = latched.info();
     info.kind = "live";
+    state_log.flush();
+    command_log.flush();
+    info.streams = {{"plant_state", state_log.counts()}, {"actuator_command", command_log.counts()}};
     monitor::write_run_info(out_dir, info);
     spdlog::info("recorded {} cycles into {}/record.csv", recorder.rows(), out_dir);
     if (recorder.rows() == 0) {

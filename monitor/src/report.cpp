@@ -59,6 +59,7 @@ void write_profile_file(const fs::path& p, const ProfileSet& set) {
 void write_run_info(const std::string& dir, const RunInfo& info) {
   fs::create_directories(dir);
   json j{{"kind", info.kind}, {"c_true", number_or_null(info.c_true)}};
+  if (!info.streams.is_null()) j["streams"] = info.streams;
   if (info.has_true_profile) {
     write_profile_file(fs::path(dir) / "profile_true.csv", info.true_profile);
     j["true_profile"] = "profile_true.csv";
@@ -82,6 +83,7 @@ RunInfo read_run_info(const std::string& dir) {
   }
   info.kind = j.value("kind", "offline");
   if (j.contains("c_true") && j["c_true"].is_number()) info.c_true = j["c_true"].get<double>();
+  if (j.contains("streams")) info.streams = j["streams"];
   if (j.contains("true_profile")) {
     info.true_profile = load_profile_csv((fs::path(dir) / j["true_profile"].get<std::string>()).string());
     info.has_true_profile = true;
@@ -204,6 +206,7 @@ json summarize_record(const std::vector<RecordRow>& rows, const RunInfo& info) {
     rec["last_status_seq"] = rows.back().status_seq;
   }
   out["record"] = rec;
+  if (!info.streams.is_null()) out["streams"] = info.streams;
 
   if (info.kind == "live" && !rows.empty()) {
     std::vector<double> age, compute, s2a;

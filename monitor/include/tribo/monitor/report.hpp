@@ -18,6 +18,7 @@ struct RunInfo {
   ProfileSet true_profile;
   bool has_model_profile = false;
   ProfileSet model_profile;
+  nlohmann::json streams;  // live runs: samples recorded and lost on each raw topic log (plant_state.csv, ...)
 };
 
 // Writes run.json and the profile CSVs into dir, for `tribo report DIR` to read back.
