@@ -39,7 +39,7 @@ set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
 add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/rt.cpp
-                                common/src/signals.cpp)
+                                common/src/signals.cpp common/src/resources.cpp)
 target_include_directories(tribo_common PUBLIC common/include)
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/control/config.hpp"
@@ -24,7 +25,9 @@ using namespace tribo;
 // One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
 struct StatusSample {
   std::uint64_t seq, state_seq;
-  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, plant_command_latency_ns;
+  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, plant_command_latency_ns,
+      wake_latency_ns, plant_wake_latency_ns;
+  double plant_cpu_time_ms, plant_rss_kib, plant_minor_faults;
   double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
       true_friction_n;
   bool saturated, input_valid;
@@ -76,43 +79,25 @@ class ControllerNode : public fdds::DataReaderListener {
     deadline_misses_.fetch_add(1, std::memory_order_relaxed);
   }
 
-  // Non-RT helper thread: drains the status queue into the reliable status writer.
+  // Non-RT helper thread: drains the status queue into batches for the reliable status writer.
   void status_loop(fdds::DataWriter* writer) {
     make_thread_normal();
-    msg::ControllerStatus out;
-    out.axis(axis_);
-    out.scheme(to_msg(core_.config().scheme));
+    msg::ControllerStatusBatch batch;
+    batch.axis(axis_);
+    const msg::Scheme scheme = to_msg(core_.config().scheme);
     StatusSample s{};
-    while (!stop_requested() || status_.peek(s)) {
-      if (!status_.pop(s)) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        continue;
+    bool more = true;
+    while (more) {
+      const bool stopping = stop_requested();
+      std::uint32_t n = 0;
+      while (n < TRIBO_STATUS_BATCH && status_.pop(s)) fill(batch.cycles()[n++], s, scheme);
+      if (n > 0) {
+        batch.count(n);
+        writer->write(&batch);
       }
-      out.seq(s.seq);
-      out.state_seq(s.state_seq);
-      out.state_sample_time_ns(s.state_sample_time_ns);
-      out.cycle_start_ns(s.cycle_start_ns);
-      out.setpoint_m(s.setpoint_m);
-      out.position_m(s.position_m);
-      out.velocity_mps(s.velocity_mps);
-      out.error_m(s.position_m - s.setpoint_m);
-      out.pd_force_n(s.pd_force_n);
-      out.friction_estimate_n(s.friction_estimate_n);
-      out.command_n(s.command_n);
-      out.c_hat(s.c_hat);
-      out.applied_force_n(s.applied_force_n);
-      out.true_friction_n(s.true_friction_n);
-      out.saturated(s.saturated);
-      out.input_valid(s.input_valid);
-      out.sample_age_ns(s.sample_age_ns);
-      out.compute_ns(s.compute_ns);
-      out.plant_command_latency_ns(s.plant_command_latency_ns);
-      out.states_skipped(s.states_skipped);
-      out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
-      out.cycle_allocations(tribo::cycle_allocations());
-      out.plant_commands_missed(s.plant_commands_missed);
-      out.plant_fault_flags(s.plant_fault_flags);
-      writer->write(&out);
+      if (n == TRIBO_STATUS_BATCH) continue;  // a backlog: send the next batch at once
+      more = !stopping || n > 0;
+      if (more) std::this_thread::sleep_for(std::chrono::milliseconds(8));
     }
   }
 
@@ -122,6 +107,44 @@ class ControllerNode : public fdds::DataReaderListener {
   const control::AxisController& core() const { return core_; }
 
  private:
+  void fill(msg::ControllerStatus& out, const StatusSample& s, msg::Scheme scheme) const {
+    out.axis(axis_);
+    out.scheme(scheme);
+    out.seq(s.seq);
+    out.state_seq(s.state_seq);
+    out.state_sample_time_ns(s.state_sample_time_ns);
+    out.cycle_start_ns(s.cycle_start_ns);
+    out.setpoint_m(s.setpoint_m);
+    out.position_m(s.position_m);
+    out.velocity_mps(s.velocity_mps);
+    out.error_m(s.position_m - s.setpoint_m);
+    out.pd_force_n(s.pd_force_n);
+    out.friction_estimate_n(s.friction_estimate_n);
+    out.command_n(s.command_n);
+    out.c_hat(s.c_hat);
+    out.applied_force_n(s.applied_force_n);
+    out.true_friction_n(s.true_friction_n);
+    out.saturated(s.saturated);
+    out.input_valid(s.input_valid);
+    out.sample_age_ns(s.sample_age_ns);
+    out.compute_ns(s.compute_ns);
+    out.plant_command_latency_ns(s.plant_command_latency_ns);
+    out.states_skipped(s.states_skipped);
+    out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
+    out.cycle_allocations(tribo::cycle_allocations());
+    out.plant_commands_missed(s.plant_commands_missed);
+    out.plant_fault_flags(s.plant_fault_flags);
+    out.wake_latency_ns(s.wake_latency_ns);
+    out.plant_wake_latency_ns(s.plant_wake_latency_ns);
+    out.deadline_misses(deadline_misses_.load(std::memory_order_relaxed));
+    out.cpu_time_ms(resources_.cpu_time_ms());
+    out.rss_kib(resources_.rss_kib());
+    out.minor_faults(resources_.minor_faults());
+    out.plant_cpu_time_ms(s.plant_cpu_time_ms);
+    out.plant_rss_kib(s.plant_rss_kib);
+    out.plant_minor_faults(s.plant_minor_faults);
+  }
+
   // RT-safe.
   void cycle(std::int64_t start_ns) {
     if (!have_origin_) {
@@ -157,6 +180,11 @@ class ControllerNode : public fdds::DataReaderListener {
     s.sample_age_ns = start_ns - state_.sample_time_ns();
     s.compute_ns = end_ns - start_ns;
     s.plant_command_latency_ns = state_.command_latency_ns();
+    s.wake_latency_ns = start_ns - state_.publish_time_ns();
+    s.plant_wake_latency_ns = state_.wake_latency_ns();
+    s.plant_cpu_time_ms = state_.cpu_time_ms();
+    s.plant_rss_kib = state_.rss_kib();
+    s.plant_minor_faults = state_.minor_faults();
     s.setpoint_m = in.setpoint_m;
     s.position_m = in.position_m;
     s.velocity_mps = in.velocity_mps;
@@ -188,6 +216,7 @@ class ControllerNode : public fdds::DataReaderListener {
   std::int64_t origin_ns_ = 0;
   bool have_origin_ = false;
   SpscQueue<StatusSample, 8192> status_;
+  ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<std::uint64_t> deadline_misses_{0};
   std::atomic<std::uint64_t> status_dropped_{0};

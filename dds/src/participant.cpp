@@ -27,7 +27,7 @@ const TopicType kTopicTypes[] = {
     {kPlantStateTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::PlantStatePubSubType()); }},
     {kActuatorCommandTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::ActuatorCommandPubSubType()); }},
     {kControllerStatusTopic,
-     [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerStatusPubSubType()); }},
+     [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerStatusBatchPubSubType()); }},
     {kFrictionProfileTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::FrictionProfilePubSubType()); }},
     {kControllerConfigTopic,
      [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},

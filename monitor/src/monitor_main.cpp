@@ -61,6 +61,16 @@ monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   r.cycle_allocations = s.cycle_allocations();
   r.plant_commands_missed = s.plant_commands_missed();
   r.plant_fault_flags = s.plant_fault_flags();
+  r.axis = s.axis();
+  r.wake_latency_us = static_cast<double>(s.wake_latency_ns()) * 1e-3;
+  r.plant_wake_latency_us = static_cast<double>(s.plant_wake_latency_ns()) * 1e-3;
+  r.deadline_misses = s.deadline_misses();
+  r.cpu_time_ms = s.cpu_time_ms();
+  r.rss_kib = s.rss_kib();
+  r.minor_faults = s.minor_faults();
+  r.plant_cpu_time_ms = s.plant_cpu_time_ms();
+  r.plant_rss_kib = s.plant_rss_kib();
+  r.plant_minor_faults = s.plant_minor_faults();
   return r;
 }
 
@@ -70,11 +80,12 @@ class Recorder : public fdds::DataReaderListener {
   explicit Recorder(const std::string& path) : writer_(path) {}
 
   void on_data_available(fdds::DataReader* reader) override {
-    msg::ControllerStatus s;
     fdds::SampleInfo info;
     std::lock_guard<std::mutex> lock(mutex_);
-    while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) pending_.push_back(to_row(s));
+    while (reader->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const std::uint32_t n = std::min<std::uint32_t>(batch_.count(), TRIBO_STATUS_BATCH);
+      for (std::uint32_t i = 0; i < n; ++i) pending_.push_back(to_row(batch_.cycles()[i]));
     }
     cv_.notify_one();
   }
@@ -124,6 +135,7 @@ class Recorder : public fdds::DataReaderListener {
 
  private:
   monitor::RecordWriter writer_;
+  msg::ControllerStatusBatch batch_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<monitor::RecordRow> pending_;

@@ -16,6 +16,23 @@ namespace {
 
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
+struct TimingMeasure {
+  const char* name;
+  double RecordRow::*field;
+  const char* title;
+};
+// The per-cycle timings a live record carries, us.
+const std::vector<TimingMeasure>& timing_measures() {
+  static const std::vector<TimingMeasure> m = {
+      {"controller_wake_latency", &RecordRow::wake_latency_us, "controller wake-up (state published -> cycle start)"},
+      {"sample_age", &RecordRow::sample_age_us, "sample age (state sampled -> cycle start)"},
+      {"compute", &RecordRow::compute_us, "controller compute (cycle start -> command written)"},
+      {"sensor_to_actuator", &RecordRow::plant_command_latency_us, "sensor to actuator (state published -> command in)"},
+      {"plant_wake_latency", &RecordRow::plant_wake_latency_us, "plant clock wake-up (due tick -> awake)"},
+  };
+  return m;
+}
+
 // p in [0, 100]; nearest-rank percentile of the values >= 0 (negative values mean "not measured").
 json percentiles(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !(x >= 0.0); }), v.end());
@@ -174,56 +191,103 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
   return s;
 }
 
-json summarize_record(const std::vector<RecordRow>& rows, const RunInfo& info) {
+namespace {
+
+// Rate of change of a cumulative counter after the warm-up, and its values then and at the end.
+json resource(const std::vector<RecordRow>& rows, double RecordRow::*cpu_ms, double RecordRow::*rss_kib,
+              double RecordRow::*faults, double warmup_s) {
+  const RecordRow* first = nullptr;
+  for (const auto& r : rows) {
+    if (r.time_s >= warmup_s && r.*cpu_ms >= 0.0) {
+      first = &r;
+      break;
+    }
+  }
+  const RecordRow& last = rows.back();
+  if (first == nullptr || last.time_s <= first->time_s) return nullptr;
+  double rss_max = 0.0;
+  for (const auto& r : rows) {
+    if (r.time_s >= warmup_s) rss_max = std::max(rss_max, r.*rss_kib);
+  }
+  const double span_s = last.time_s - first->time_s;
+  return json{{"cpu_percent_of_one_core", 100.0 * (last.*cpu_ms - first->*cpu_ms) * 1e-3 / span_s},
+              {"rss_kib_after_warmup", first->*rss_kib},
+              {"rss_kib_at_end", last.*rss_kib},
+              {"rss_kib_max_after_warmup", rss_max},
+              {"minor_faults_after_warmup", last.*faults - first->*faults},
+              {"warmup_s", warmup_s},
+              {"measured_over_s", span_s}};
+}
+
+}  // namespace
+
+json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   json out;
   out["kind"] = info.kind;
   json runs = json::array();
-  std::size_t b = 0;
-  for (std::size_t i = 1; i <= rows.size(); ++i) {
-    if (i == rows.size() || rows[i].scheme != rows[b].scheme) {
-      runs.push_back(summarize(rows, b, i, info));
-      b = i;
+  std::uint64_t lost = 0, duplicates = 0, state_gaps = 0;
+  std::vector<std::uint32_t> axes;
+  for (const auto& r : all) {
+    if (std::find(axes.begin(), axes.end(), r.axis) == axes.end()) axes.push_back(r.axis);
+  }
+  std::sort(axes.begin(), axes.end());
+  for (std::uint32_t axis : axes) {
+    std::vector<RecordRow> rows;
+    for (const auto& r : all) {
+      if (r.axis == axis) rows.push_back(r);
+    }
+    std::size_t b = 0;
+    for (std::size_t i = 1; i <= rows.size(); ++i) {
+      if (i == rows.size() || rows[i].scheme != rows[b].scheme) {
+        json run = summarize(rows, b, i, info);
+        run["axis"] = axis;
+        runs.push_back(run);
+        b = i;
+      }
+    }
+    // Loss: status sequence numbers of an axis must be contiguous; each gap is a lost record row.
+    for (std::size_t i = 1; i < rows.size(); ++i) {
+      if (rows[i].status_seq > rows[i - 1].status_seq) {
+        lost += rows[i].status_seq - rows[i - 1].status_seq - 1;
+      } else {
+        ++duplicates;
+      }
+      if (rows[i].state_seq > rows[i - 1].state_seq) state_gaps += rows[i].state_seq - rows[i - 1].state_seq - 1;
     }
   }
   out["runs"] = runs;
-
-  // Loss: status sequence numbers must be contiguous; each gap is a lost record row.
-  std::uint64_t lost = 0, duplicates = 0, state_gaps = 0;
-  for (std::size_t i = 1; i < rows.size(); ++i) {
-    if (rows[i].status_seq > rows[i - 1].status_seq) {
-      lost += rows[i].status_seq - rows[i - 1].status_seq - 1;
-    } else {
-      ++duplicates;
-    }
-    if (rows[i].state_seq > rows[i - 1].state_seq) state_gaps += rows[i].state_seq - rows[i - 1].state_seq - 1;
-  }
-  json rec{{"samples_recorded", rows.size()},
+  json rec{{"samples_recorded", all.size()},
+           {"axes", axes.size()},
            {"samples_lost", lost},
            {"out_of_order_or_duplicate", duplicates},
            {"plant_states_not_answered", state_gaps}};
-  if (!rows.empty()) {
-    rec["first_status_seq"] = rows.front().status_seq;
-    rec["last_status_seq"] = rows.back().status_seq;
+  if (!all.empty()) {
+    rec["first_status_seq"] = all.front().status_seq;
+    rec["last_status_seq"] = all.back().status_seq;
   }
   out["record"] = rec;
   if (!info.streams.is_null()) out["streams"] = info.streams;
 
-  if (info.kind == "live" && !rows.empty()) {
-    std::vector<double> age, compute, s2a;
-    age.reserve(rows.size());
-    compute.reserve(rows.size());
-    s2a.reserve(rows.size());
-    for (const auto& r : rows) {
-      age.push_back(r.sample_age_us);
-      compute.push_back(r.compute_us);
-      s2a.push_back(r.plant_command_latency_us);
+  if (info.kind == "live" && !all.empty()) {
+    json timing;
+    for (const auto& m : timing_measures()) {
+      std::vector<double> v;
+      v.reserve(all.size());
+      for (const auto& r : all) v.push_back(r.*(m.field));
+      timing[m.name] = percentiles(v);
     }
-    out["timing_us"] = json{{"sample_age", percentiles(age)},
-                            {"compute", percentiles(compute)},
-                            {"sensor_to_actuator", percentiles(s2a)}};
-    out["timing_us"]["plant_commands_missed"] = rows.back().plant_commands_missed - rows.front().plant_commands_missed;
-    out["timing_us"]["status_dropped_by_controller"] = rows.back().status_dropped;
-    out["controller_cycle_allocations"] = rows.back().cycle_allocations;
+    const RecordRow& first = all.front();
+    const RecordRow& last = all.back();
+    timing["plant_commands_missed"] = last.plant_commands_missed - first.plant_commands_missed;
+    timing["controller_deadline_misses"] = last.deadline_misses - first.deadline_misses;
+    timing["status_dropped_by_controller"] = last.status_dropped;
+    out["timing_us"] = timing;
+    out["controller_cycle_allocations"] = last.cycle_allocations;
+    const double warmup_s = std::min(2.0, 0.2 * last.time_s);
+    out["resources"] = json{
+        {"controller", resource(all, &RecordRow::cpu_time_ms, &RecordRow::rss_kib, &RecordRow::minor_faults, warmup_s)},
+        {"plant", resource(all, &RecordRow::plant_cpu_time_ms, &RecordRow::plant_rss_kib,
+                           &RecordRow::plant_minor_faults, warmup_s)}};
   }
   return out;
 }
@@ -265,21 +329,65 @@ std::string profile_plot(bool has_true, bool has_model, bool asymmetric) {
   return gp.str();
 }
 
-// Figures 6 and 7 of the paper: position vs reference above, true vs estimated friction below.
+// Figures 6 and 7 of the paper: position vs reference above, true vs estimated friction below (axis 0).
 std::string response_plot(const std::string& scheme, std::size_t first_row, std::size_t last_row,
                           std::size_t index) {
   std::ostringstream gp;
   const std::string range = "every ::" + std::to_string(first_row) + "::" + std::to_string(last_row);
+  auto col = [](const char* name) { return "$" + std::to_string(record_column(name)); };
+  auto series = [&](const char* y) {
+    return " using " + std::to_string(record_column("time_s")) + ":(" + col("axis") + " == 0 ? " + col(y) + " : NaN)";
+  };
   gp << "set terminal pngcairo size 1000,700 font ',10'\nset output 'response_" << index << "_" << scheme
      << ".png'\nset datafile separator ','\nunset title\nset multiplot layout 2,1 title 'scheme: " << scheme
-     << "'\nset grid\nset key outside right\nset xlabel 'time (s)'\n"
+     << " (axis 0)'\nset grid\nset key outside right\nset xlabel 'time (s)'\n"
      << "set ylabel 'position (m)'\n"
-     << "plot 'record.csv' skip 1 " << range << " using 1:6 with lines dt 4 lc rgb '#444444' title 'reference', \\\n"
-     << "     '' skip 1 " << range << " using 1:7 with lines lw 1.5 lc rgb '#1f77b4' title 'position'\n"
+     << "plot 'record.csv' skip 1 " << range << series("setpoint_m")
+     << " with lines dt 4 lc rgb '#444444' title 'reference', \\\n"
+     << "     '' skip 1 " << range << series("position_m") << " with lines lw 1.5 lc rgb '#1f77b4' title 'position'\n"
      << "set ylabel 'friction (N)'\n"
-     << "plot 'record.csv' skip 1 " << range << " using 1:15 with lines lc rgb '#444444' title 'true', \\\n"
-     << "     '' skip 1 " << range << " using 1:11 with lines lc rgb '#d62728' title 'estimated'\n"
+     << "plot 'record.csv' skip 1 " << range << series("true_friction_n")
+     << " with lines lc rgb '#444444' title 'true', \\\n"
+     << "     '' skip 1 " << range << series("friction_estimate_n")
+     << " with lines lc rgb '#d62728' title 'estimated'\n"
      << "unset multiplot\n";
+  return gp.str();
+}
+
+// Latency histograms with log-scale counts (as LinuxCNC's latency-histogram draws them): 2 us bins up to 2 ms,
+// one overflow bin beyond. Writes timing_histogram.csv and returns the script that plots it.
+std::string timing_histogram(const fs::path& dir, const std::vector<RecordRow>& rows) {
+  constexpr double kBinUs = 2.0;
+  constexpr std::size_t kBins = 1001;
+  const auto& measures = timing_measures();
+  std::vector<std::vector<std::uint64_t>> counts(measures.size(), std::vector<std::uint64_t>(kBins, 0));
+  for (const auto& r : rows) {
+    for (std::size_t m = 0; m < measures.size(); ++m) {
+      const double v = r.*(measures[m].field);
+      if (!(v >= 0.0)) continue;
+      ++counts[m][std::min(kBins - 1, static_cast<std::size_t>(v / kBinUs))];
+    }
+  }
+  std::ofstream out(dir / "timing_histogram.csv");
+  out << "bin_start_us";
+  for (const auto& m : measures) out << ',' << m.name;
+  out << "\n";
+  for (std::size_t b = 0; b < kBins; ++b) {
+    out << static_cast<double>(b) * kBinUs;
+    for (std::size_t m = 0; m < measures.size(); ++m) out << ',' << counts[m][b];
+    out << "\n";
+  }
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 1000," << 200 * measures.size() << " font ',9'\nset output 'timing_histograms.png'\n"
+        "set datafile separator ','\nset multiplot layout " << measures.size()
+     << ",1 title 'Loop timing: counts per 2 us bin, log scale (last bin: 2 ms and more)'\n"
+        "set logscale y\nset yrange [0.8:*]\nset xrange [0:*]\nset ylabel 'count'\nset grid\nset key top right\n";
+  for (std::size_t m = 0; m < measures.size(); ++m) {
+    if (m + 1 == measures.size()) gp << "set xlabel 'us'\n";
+    gp << "plot 'timing_histogram.csv' skip 1 using 1:($" << m + 2 << " > 0 ? $" << m + 2
+       << " : NaN) with impulses lw 2 title '" << measures[m].title << "'\n";
+  }
+  gp << "unset multiplot\n";
   return gp.str();
 }
 
@@ -298,13 +406,19 @@ json write_report(const std::string& dir_str) {
       run_gnuplot(dir, profile_plot(info.has_true_profile, info.has_model_profile, info.true_profile.asymmetric),
                   warnings);
     }
-    std::size_t b = 0, index = 0;
-    for (std::size_t i = 1; i <= rows.size(); ++i) {
-      if (i == rows.size() || rows[i].scheme != rows[b].scheme) {
-        run_gnuplot(dir, response_plot(rows[b].scheme, b, i - 1, index++), warnings);
-        b = i;
+    // One response figure per stretch of one scheme on axis 0 (rows of other axes interleave and are skipped).
+    std::size_t index = 0, b = rows.size();
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (rows[i].axis != 0) continue;
+      if (b == rows.size()) b = i;
+      std::size_t next = i + 1;
+      while (next < rows.size() && rows[next].axis != 0) ++next;
+      if (next == rows.size() || rows[next].scheme != rows[b].scheme) {
+        run_gnuplot(dir, response_plot(rows[b].scheme, b, i, index++), warnings);
+        b = rows.size();
       }
     }
+    if (info.kind == "live") run_gnuplot(dir, timing_histogram(dir, rows), warnings);
   } else {
     warnings.push_back("gnuplot not found: no plots (apt-get install gnuplot-nox)");
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
@@ -98,10 +99,13 @@ int main(int argc, char** argv) {
     state.axis(0);
     state.source(msg::SOURCE_SIM);
     state_writer->register_instance(&state);
-    std::uint64_t late_ticks = 0, skipped_ticks = 0;
+    std::uint64_t skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
     // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot.
+    ResourceSampler resources;
+    std::int64_t wake_latency_ns = 0;
+    std::uint64_t ticks_late = 0;
     auto publish = [&](const plant::PlantSample& s) {
       state.seq(s.seq);
       state.sample_time_ns(s.sample_time_ns);
@@ -114,7 +118,14 @@ int main(int argc, char** argv) {
       state.command_latency_ns(s.command_latency_ns);
       state.commands_missed(s.commands_missed);
       state.commands_rejected(s.commands_rejected);
-      emu.note_published(s.seq, tribo::now_ns());
+      state.wake_latency_ns(wake_latency_ns);
+      state.ticks_late(ticks_late);
+      state.cpu_time_ms(resources.cpu_time_ms());
+      state.rss_kib(resources.rss_kib());
+      state.minor_faults(resources.minor_faults());
+      const std::int64_t publish_ns = tribo::now_ns();
+      state.publish_time_ns(publish_ns);
+      emu.note_published(s.seq, publish_ns);
       state_writer->write(&state);
     };
     sleep_until_ns(tick_ns);
@@ -125,12 +136,13 @@ int main(int argc, char** argv) {
       sleep_until_ns(tick_ns);
       const CycleAllocationScope count_allocations;
       const std::int64_t woke_ns = tribo::now_ns();
-      if (woke_ns - tick_ns > period_ns) {
+      wake_latency_ns = woke_ns - tick_ns;
+      if (wake_latency_ns > period_ns) {
         // Overran by more than a period: sample now at the latest tick, counting the ticks skipped.
-        const std::int64_t behind = (woke_ns - tick_ns) / period_ns;
+        const std::int64_t behind = wake_latency_ns / period_ns;
         skipped_ticks += static_cast<std::uint64_t>(behind);
         tick_ns += behind * period_ns;
-        ++late_ticks;
+        ++ticks_late;
       }
       plant::CommandEvent ev;
       while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
@@ -140,7 +152,7 @@ int main(int argc, char** argv) {
       publish(emu.sample(tick_ns));
     }
     spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
-                 "allocations inside cycles", emu.table().position_m(), late_ticks, skipped_ticks, inbox.overflow(),
+                 "allocations inside cycles", emu.table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),
                  tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

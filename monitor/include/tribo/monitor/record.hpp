@@ -1,6 +1,7 @@
 #pragma once
-// The record of a run: one CSV row per controller cycle, the same for the live monitor and the offline twin,
-// readable by pandas (read_csv), MATLAB (readtable) and gnuplot (separator ','). Columns: kRecordHeader.
+// The record of a run: one CSV row per controller cycle and axis, the same for the live monitor and the offline
+// twin, readable by pandas (read_csv), MATLAB (readtable) and gnuplot (separator ','). The columns are the
+// fields below, in order, under the same names (record.cpp holds the one list of them).
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -11,7 +12,8 @@ namespace tribo::monitor {
 struct RecordRow {
   double time_s = 0.0;                 // state sample time since the first recorded sample, s
   std::int64_t state_sample_time_ns = 0;
-  std::uint64_t status_seq = 0;
+  std::uint32_t axis = 0;
+  std::uint64_t status_seq = 0;        // contiguous per axis: a gap is a lost row
   std::uint64_t state_seq = 0;
   std::string scheme;
   double setpoint_m = 0.0;
@@ -26,17 +28,31 @@ struct RecordRow {
   double true_friction_n = 0.0;
   int saturated = 0;
   int input_valid = 1;
-  double sample_age_us = -1.0;         // -1: not measured (offline)
-  double compute_us = -1.0;
-  double plant_command_latency_us = -1.0;
+  // Timing, us; -1: not measured (offline).
+  double wake_latency_us = -1.0;       // plant publish of the state -> controller cycle start
+  double sample_age_us = -1.0;         // plant sample time -> controller cycle start
+  double compute_us = -1.0;            // controller cycle start -> command written
+  double plant_command_latency_us = -1.0;  // plant publish of a state -> arrival of its command
+  double plant_wake_latency_us = -1.0; // plant clock: actual wake-up - due tick
   std::uint64_t states_skipped = 0;
   std::uint64_t status_dropped = 0;
-  std::uint64_t cycle_allocations = 0;  // heap allocations inside the controller's cycles so far
+  std::uint64_t deadline_misses = 0;   // controller's PlantState reader, so far
+  std::uint64_t cycle_allocations = 0; // heap allocations inside the controller's cycles so far
   std::uint64_t plant_commands_missed = 0;
   std::uint32_t plant_fault_flags = 0;
+  // Resources of the processes (sampled every 100 ms by a helper thread); -1 offline.
+  double cpu_time_ms = -1.0;           // controller process CPU time so far
+  double rss_kib = -1.0;               // controller resident memory
+  double minor_faults = -1.0;          // controller minor page faults so far
+  double plant_cpu_time_ms = -1.0;
+  double plant_rss_kib = -1.0;
+  double plant_minor_faults = -1.0;
 };
 
-extern const char* const kRecordHeader;
+// The header line of record.csv.
+std::string record_header();
+// 1-based index of a column (for gnuplot); throws std::out_of_range for an unknown name.
+std::size_t record_column(const std::string& name);
 
 // Appends rows to a CSV file; flush() pushes them to the kernel so a kill -9 of the writer loses at most what
 // was written since the last flush.
@@ -56,7 +72,8 @@ class RecordWriter {
   std::uint64_t rows_ = 0;
 };
 
-// Reads a record back. Throws std::runtime_error naming the file and line of a malformed row.
+// Reads a record back. Throws std::runtime_error naming the file and line of a malformed row; a last line cut
+// short (a writer killed mid-line) is dropped.
 std::vector<RecordRow> read_record(const std::string& path);
 
 }  // namespace tribo::monitor
