@@ -17,6 +17,7 @@
 
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
+#include "tools/bench.hpp"
 #include "tribo/monitor/report.hpp"
 
 extern char** environ;
@@ -72,7 +73,7 @@ void stop(Child& c, double timeout_s) {
 bool ok(const Child& c) { return WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
 
 int up(const std::string& config, const std::vector<std::string>& sets, double duration_s, const std::string& out,
-       bool monitor) {
+       bool monitor, bool raw_topics, const std::string& qos) {
   tribo::Params params;
   if (!config.empty()) tribo::load_params_yaml(config, params);
   for (const auto& s : sets) tribo::set_param(s, params);
@@ -80,6 +81,7 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   std::vector<std::string> common;
   if (!config.empty()) common.insert(common.end(), {"--config", config});
   for (const auto& s : sets) common.insert(common.end(), {"--set", s});
+  if (!qos.empty()) common.insert(common.end(), {"--qos", qos});
   const std::string out_dir = out.empty() ? params.run.out_dir : out;
   if (duration_s < 0) duration_s = params.run.duration_s;
 
@@ -92,6 +94,7 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   if (monitor) {
     auto args = common;
     args.insert(args.end(), {"--out", out_dir});
+    if (raw_topics) args.push_back("--raw-topics");
     children.push_back(spawn("tribo-monitor", args));
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
@@ -136,16 +139,18 @@ int main(int argc, char** argv) {
   CLI::App app{"tribo: position-dependent friction compensation for ballscrew tables, over DDS"};
   app.require_subcommand(1);
 
-  std::string config, out;
+  std::string config, out, qos;
   std::vector<std::string> sets;
   double duration = -1.0;
-  bool no_monitor = false;
+  bool no_monitor = false, raw_topics = false;
   auto* up_cmd = app.add_subcommand("up", "start monitor, controller and plant-sim on this host; Ctrl-C stops all");
   up_cmd->add_option("--config", config, "YAML parameter file")->check(CLI::ExistingFile);
   up_cmd->add_option("--set", sets, "override one parameter: section.key=value (repeatable)");
   up_cmd->add_option("--duration", duration, "run this many seconds, then stop (default: run.duration_s; 0: forever)");
   up_cmd->add_option("--out", out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
+  up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
+  up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "rebuild summary.json and plots of a run directory");
@@ -153,15 +158,29 @@ int main(int argc, char** argv) {
 
   auto* params_cmd = app.add_subcommand("params", "print every parameter: key, default, unit, range, meaning");
 
+  tribo::bench::LatencyBenchOptions bench;
+  auto* bench_cmd = app.add_subcommand("bench", "measure tribo beside the machine's floors");
+  bench_cmd->require_subcommand(1);
+  auto* latency_cmd = bench_cmd->add_subcommand(
+      "latency", "tribo's loop timing beside cyclictest, a bare Fast DDS ping-pong and ddsperf, in one run");
+  latency_cmd->add_option("--duration", bench.duration_s, "seconds of the tribo run (default 30)");
+  latency_cmd->add_option("--floor-duration", bench.floor_duration_s, "seconds of each floor (default: --duration)");
+  latency_cmd->add_flag("--load", bench.load, "run stress-ng on the other core throughout");
+  latency_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
+  latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default config/qos.xml)");
+  latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+  latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
+
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*up_cmd) return up(config, sets, duration, out, !no_monitor);
+    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos);
     if (*report_cmd) {
       const auto summary = tribo::monitor::write_report(report_dir);
       std::printf("%s", tribo::monitor::summary_table(summary).c_str());
       std::printf("report: %s/summary.json\n", report_dir.c_str());
       return 0;
     }
+    if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*params_cmd) {
       tribo::print_param_table(std::cout);
       return 0;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "tribo/common/signals.hpp"
@@ -272,9 +273,13 @@ int main(int argc, char** argv) {
   double duration_s = 0.0;
   std::string out_dir;
   bool no_report = false;
+  bool raw_topics = false;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
   app.add_option("--out", out_dir, "run directory (default: run.out_dir)");
   app.add_flag("--no-report", no_report, "record only; `tribo report DIR` writes the report later");
+  app.add_flag("--raw-topics", raw_topics,
+               "also log the 1 kHz PlantState and ActuatorCommand streams (plant_state.csv, command.csv); each "
+               "extra reader makes the plant and the controller send every sample twice");
   CLI11_PARSE(app, argc, argv);
   tribo::dds::setup_logging("monitor");
 
@@ -290,8 +295,12 @@ int main(int argc, char** argv) {
     Recorder recorder((std::filesystem::path(out_dir) / "record.csv").string());
     LatchedState latched;
     const std::filesystem::path out_path(out_dir);
-    TopicLog<msg::PlantState> state_log((out_path / "plant_state.csv").string(), kPlantStateHeader, format_state);
-    TopicLog<msg::ActuatorCommand> command_log((out_path / "command.csv").string(), kCommandHeader, format_command);
+    std::optional<TopicLog<msg::PlantState>> state_log;
+    std::optional<TopicLog<msg::ActuatorCommand>> command_log;
+    if (raw_topics) {
+      state_log.emplace((out_path / "plant_state.csv").string(), kPlantStateHeader, format_state);
+      command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command);
+    }
     std::thread writer_thread([&] { recorder.write_loop(); });
     // Whatever happens below, the rows received so far reach the file.
     struct FinishRecording {
@@ -309,8 +318,10 @@ int main(int argc, char** argv) {
       participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
-      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &state_log);
-      participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &command_log);
+      if (raw_topics) {
+        participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
+        participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &*command_log);
+      }
       spdlog::info("recording into {}", out_dir);
 
       const bool tty = isatty(STDERR_FILENO) != 0;
@@ -318,8 +329,10 @@ int main(int argc, char** argv) {
       std::int64_t next_line_ns = start_ns;
       while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() - start_ns < duration_s * 1e9)) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        state_log.flush();
-        command_log.flush();
+        if (raw_topics) {
+          state_log->flush();
+          command_log->flush();
+        }
         if (tribo::now_ns() < next_line_ns) continue;
         next_line_ns += tty ? 250'000'000 : 2'000'000'000;
         monitor::RecordRow r;
@@ -339,9 +352,11 @@ int main(int argc, char** argv) {
     writer_thread.join();
     monitor::RunInfo info = latched.info();
     info.kind = "live";
-    state_log.flush();
-    command_log.flush();
-    info.streams = {{"plant_state", state_log.counts()}, {"actuator_command", command_log.counts()}};
+    if (raw_topics) {
+      state_log->flush();
+      command_log->flush();
+      info.streams = {{"plant_state", state_log->counts()}, {"actuator_command", command_log->counts()}};
+    }
     monitor::write_run_info(out_dir, info);
     spdlog::info("recorded {} cycles into {}/record.csv", recorder.rows(), out_dir);
     if (recorder.rows() == 0) {

@@ -59,10 +59,6 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   EXPECT_EQ(s_live["record"]["out_of_order_or_duplicate"], 0);
   for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].status_seq, rows[i - 1].status_seq + 1) << i;
 
-  // The raw best-effort topic logs saw (nearly) every sample too.
-  EXPECT_GT(s_live["streams"]["plant_state"]["recorded"].get<double>(), 0.95 * rows.size());
-  EXPECT_GT(s_live["streams"]["actuator_command"]["recorded"].get<double>(), 0.95 * rows.size());
-
   // Nothing unsafe reached the motor: every command finite and within the controller's limit.
   for (const auto& r : rows) {
     ASSERT_TRUE(std::isfinite(r.command_n));

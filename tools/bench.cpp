@@ -1,0 +1,304 @@
+#include "tools/bench.hpp"
+
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "tribo.h"
+#include "tribo/common/params.hpp"
+
+extern char** environ;
+
+namespace tribo::bench {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+fs::path bin_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+// Runs a shell command, returns its stdout; throws if it fails.
+std::string capture(const std::string& command) {
+  std::FILE* p = popen(command.c_str(), "r");
+  if (p == nullptr) throw std::runtime_error("cannot run: " + command);
+  std::string out;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int rc = pclose(p);
+  if (rc != 0) throw std::runtime_error("failed (status " + std::to_string(rc) + "): " + command);
+  return out;
+}
+
+// Starts `command` under /bin/sh; callers prefix it with `exec` so that the pid is the program's own.
+pid_t start(const std::string& command) {
+  const char* argv[] = {"/bin/sh", "-c", command.c_str(), nullptr};
+  pid_t pid = -1;
+  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char**>(argv), environ) != 0) {
+    throw std::runtime_error("cannot start: " + command);
+  }
+  return pid;
+}
+
+void stop(pid_t pid) {
+  if (pid <= 0) return;
+  kill(pid, SIGTERM);
+  int status = 0;
+  for (int i = 0; i < 100 && waitpid(pid, &status, WNOHANG) == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (waitpid(pid, &status, WNOHANG) == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+  }
+}
+
+json from_histogram(const std::vector<std::pair<double, double>>& bins) {
+  double total = 0.0;
+  for (const auto& b : bins) total += b.second;
+  if (total <= 0.0) return nullptr;
+  auto at = [&](double p) {
+    const double rank = std::ceil(p / 100.0 * total);
+    double seen = 0.0;
+    for (const auto& b : bins) {
+      seen += b.second;
+      if (seen >= rank) return b.first;
+    }
+    return bins.back().first;
+  };
+  double max = 0.0;
+  for (const auto& b : bins) {
+    if (b.second > 0) max = b.first;
+  }
+  return json{{"p50", at(50)}, {"p99", at(99)}, {"p99_9", at(99.9)}, {"max", max}, {"count", total}};
+}
+
+// cyclictest -h: one line per 1 us bin ("000012 000345"), then "# Max Latencies: 00123".
+json run_cyclictest(double seconds, int priority, int cpu, int period_us) {
+  std::ostringstream cmd;
+  cmd << "cyclictest -m -q -p " << priority << " -a " << cpu << " -t 1 -i " << period_us << " -D "
+      << static_cast<int>(std::ceil(seconds)) << " -h 10000 2>/dev/null";
+  const std::string out = capture(cmd.str());
+  std::vector<std::pair<double, double>> bins;
+  double max_us = -1.0, overflows = 0.0;
+  std::istringstream in(out);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("# Max Latencies:", 0) == 0) max_us = std::stod(line.substr(16));
+    if (line.rfind("# Histogram Overflows:", 0) == 0) overflows = std::stod(line.substr(22));
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    double bin = 0, count = 0;
+    if (ls >> bin >> count && count > 0) bins.emplace_back(bin, count);
+  }
+  if (overflows > 0 && max_us > 0) bins.emplace_back(max_us, overflows);
+  json j = from_histogram(bins);
+  if (j.is_object() && max_us >= 0) j["max"] = max_us;
+  return j;
+}
+
+json run_pingpong(double seconds, int priority, int cpu, int domain, const std::string& qos) {
+  const std::string exe = (bin_dir() / "tribo-pingpong").string();
+  std::ostringstream common;
+  common << " --priority " << priority << " --cpu " << cpu << " --domain " << domain;
+  if (!qos.empty()) common << " --qos " << quote(qos);
+  const pid_t pong = start("exec " + quote(exe) + " pong" + common.str() + " 2>/dev/null");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::string out;
+  try {
+    out = capture(quote(exe) + " ping --duration " + std::to_string(seconds) + common.str() + " 2>/dev/null");
+  } catch (...) {
+    stop(pong);
+    throw;
+  }
+  stop(pong);
+  return json::parse(out.substr(out.find('{')));
+}
+
+// ddsperf -X prints per-second lines "... 50% 15.4us 90% 16.2us 99% 18.5us max 109.6us cnt 1000". It gives no
+// p99.9; the bench reports the median over seconds of p50 and p99 and the largest max.
+json run_ddsperf(double seconds, int priority, int cpu, int domain, std::size_t payload) {
+  std::ostringstream pre;
+  pre << "taskset -c " << cpu << " chrt -f " << priority << " ddsperf -u -i " << domain;
+  const int secs = static_cast<int>(std::ceil(seconds));
+  const pid_t pong = start("exec " + pre.str() + " -D " + std::to_string(secs + 3) + " pong >/dev/null 2>&1");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::string out;
+  try {
+    out = capture(pre.str() + " -D " + std::to_string(secs) + " -X ping 1000Hz size " + std::to_string(payload) +
+                  " 2>&1");
+  } catch (...) {
+    stop(pong);
+    throw;
+  }
+  stop(pong);
+  std::vector<double> p50, p99;
+  double max = 0.0, count = 0.0;
+  std::istringstream in(out);
+  std::string line;
+  auto value_after = [](const std::string& l, const std::string& key) {
+    const auto k = l.find(key);
+    if (k == std::string::npos) return std::nan("");
+    return std::stod(l.substr(k + key.size()));
+  };
+  while (std::getline(in, line)) {
+    if (line.find(" 50% ") == std::string::npos) continue;
+    p50.push_back(value_after(line, " 50% "));
+    p99.push_back(value_after(line, " 99% "));
+    max = std::max(max, value_after(line, " max "));
+    count += value_after(line, " cnt ");
+  }
+  if (p50.empty()) return nullptr;
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  return json{{"p50", median(p50)}, {"p99", median(p99)}, {"p99_9", nullptr}, {"max", max}, {"count", count}};
+}
+
+json run_tribo(const LatencyBenchOptions& o, const fs::path& dir) {
+  std::ostringstream cmd;
+  cmd << quote((bin_dir() / "tribo").string()) << " up --duration " << o.duration_s << " --out "
+      << quote(dir.string());
+  for (const auto& s : o.sets) cmd << " --set " << quote(s);
+  if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
+  cmd << " > " << quote((dir.string() + ".log")) << " 2>&1";
+  capture(cmd.str());
+  std::ifstream in(dir / "summary.json");
+  json s;
+  in >> s;
+  return s;
+}
+
+std::string cell(const json& v) {
+  char b[32];
+  if (!v.is_number()) return "–";
+  std::snprintf(b, sizeof b, "%.1f", v.get<double>());
+  return b;
+}
+
+std::string ratio(const json& a, const json& b) {
+  char buf[32];
+  if (!a.is_number() || !b.is_number() || b.get<double>() <= 0.0) return "–";
+  std::snprintf(buf, sizeof buf, "%.2f", a.get<double>() / b.get<double>());
+  return buf;
+}
+
+}  // namespace
+
+int run_latency_bench(const LatencyBenchOptions& o) {
+  const double floor_s = o.floor_duration_s < 0 ? o.duration_s : o.floor_duration_s;
+  capture(quote(std::string(TRIBO_SOURCE_DIR) + "/scripts/install-deps") + " --bench >&2");
+  Params params;
+  for (const auto& s : o.sets) set_param(s, params);
+  validate(params);
+  const int prio = params.rt.controller_priority, cpu = params.rt.controller_cpu;
+  const int period_us = static_cast<int>(std::lround(params.rt.period_s * 1e6));
+  const int domain = params.run.domain_id + 1;  // the floors stay off tribo's domain
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+
+  pid_t load = -1;
+  if (o.load) {
+    const int other = cpu == 0 ? 1 : 0;
+    const double total = o.duration_s + 3 * floor_s + 60;
+    load = start("exec stress-ng --cpu 1 --taskset " + std::to_string(other) + " --timeout " +
+                 std::to_string(static_cast<int>(total)) + " >/dev/null 2>&1");
+    std::fprintf(stderr, "[bench] stress-ng loading CPU %d\n", other);
+  }
+  json result;
+  try {
+    std::fprintf(stderr, "[bench] cyclictest %.0f s (FIFO %d, CPU %d, %d us)\n", floor_s, prio, cpu, period_us);
+    result["cyclictest"] = run_cyclictest(floor_s, prio, cpu, period_us);
+    std::fprintf(stderr, "[bench] bare Fast DDS ping-pong %.0f s\n", floor_s);
+    result["fastdds_pingpong"] = run_pingpong(floor_s, prio, cpu, domain, o.qos_file);
+    const std::size_t payload = msg::PlantState::getMaxCdrSerializedSize();
+    std::fprintf(stderr, "[bench] ddsperf ping/pong %.0f s, %zu bytes\n", floor_s, payload);
+    result["ddsperf"] = run_ddsperf(floor_s, prio, cpu, domain + 1, payload);
+    std::fprintf(stderr, "[bench] tribo up %.0f s\n", o.duration_s);
+    const json s = run_tribo(o, out / "tribo");
+    result["tribo"] = s;
+  } catch (...) {
+    stop(load);
+    throw;
+  }
+  stop(load);
+
+  const json& t = result["tribo"]["timing_us"];
+  const json& cyc = result["cyclictest"];
+  const json& pp = result["fastdds_pingpong"];
+  const json& dp = result["ddsperf"];
+  std::ostringstream table;
+  table << "| " << (o.label.empty() ? "measure" : o.label) << (o.load ? " (with load)" : "")
+        << " | p50 us | p99 us | p99.9 us | max us |\n|---|---:|---:|---:|---:|\n";
+  auto row = [&](const char* name, const json& j) {
+    table << "| " << name << " | " << cell(j.is_object() ? j["p50"] : json()) << " | "
+          << cell(j.is_object() ? j["p99"] : json()) << " | " << cell(j.is_object() ? j["p99_9"] : json()) << " | "
+          << cell(j.is_object() ? j["max"] : json()) << " |\n";
+  };
+  row("tribo controller wake-up (state published -> cycle start)", t["controller_wake_latency"]);
+  row("tribo plant clock wake-up", t["plant_wake_latency"]);
+  row("tribo sensor to actuator (whole loop)", t["sensor_to_actuator"]);
+  row("tribo controller compute", t["compute"]);
+  row("cyclictest (timer floor)", cyc);
+  row("bare Fast DDS ping-pong round trip", pp);
+  row("ddsperf ping-pong round trip (Cyclone DDS)", dp);
+  auto ratios = [&](const char* name, const json& a, const json& b) {
+    table << "| " << name << " | " << ratio(a["p50"], b["p50"]) << " | " << ratio(a["p99"], b["p99"]) << " | "
+          << ratio(a["p99_9"], b["p99_9"]) << " | " << ratio(a["max"], b["max"]) << " |\n";
+  };
+  if (t.is_object()) {
+    ratios("ratio: controller wake-up / cyclictest", t["controller_wake_latency"], cyc);
+    ratios("ratio: plant clock wake-up / cyclictest", t["plant_wake_latency"], cyc);
+    ratios("ratio: sensor to actuator / Fast DDS ping-pong", t["sensor_to_actuator"], pp);
+    if (dp.is_object()) ratios("ratio: sensor to actuator / ddsperf", t["sensor_to_actuator"], dp);
+  }
+  const json& res = result["tribo"]["resources"];
+  const json& rec = result["tribo"]["record"];
+  std::ostringstream extra;
+  auto num = [](const json& v) { return v.is_number() ? v.dump() : std::string("–"); };
+  if (res.is_object()) {
+    for (const char* who : {"controller", "plant"}) {
+      const json& r = res[who];
+      if (!r.is_object()) continue;
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "%s: %.2f %% of one core; RSS %.0f KiB after warm-up, %.0f KiB max, %.0f KiB at end; "
+                    "%.0f minor faults after warm-up\n",
+                    who, r["cpu_percent_of_one_core"].get<double>(), r["rss_kib_after_warmup"].get<double>(),
+                    r["rss_kib_max_after_warmup"].get<double>(), r["rss_kib_at_end"].get<double>(),
+                    r["minor_faults_after_warmup"].get<double>());
+      extra << line;
+    }
+  }
+  extra << "monitor: " << num(rec["samples_recorded"]) << " cycles recorded, " << num(rec["samples_lost"])
+        << " lost; plant: " << num(t["plant_commands_missed"]) << " periods without their command; controller: "
+        << num(t["controller_deadline_misses"]) << " deadline misses, "
+        << num(result["tribo"]["controller_cycle_allocations"]) << " allocations in cycles\n";
+  result["table"] = table.str();
+  result["resources_text"] = extra.str();
+  result["options"] = {{"duration_s", o.duration_s}, {"floor_duration_s", floor_s}, {"load", o.load},
+                       {"qos", o.qos_file}, {"sets", o.sets}, {"priority", prio}, {"cpu", cpu},
+                       {"period_us", period_us}};
+  std::ofstream(out / "bench.json") << result.dump(2) << "\n";
+  std::printf("%s\n%s", table.str().c_str(), extra.str().c_str());
+  std::printf("bench: %s/bench.json, tribo run: %s/tribo\n", o.out_dir.c_str(), o.out_dir.c_str());
+  return 0;
+}
+
+}  // namespace tribo::bench

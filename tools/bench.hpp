@@ -1,0 +1,23 @@
+#pragma once
+// `tribo bench latency`: the live system's timing beside the machine's own floors, measured in one run with the
+// same priority, period and core: cyclictest (timer floor), tribo-pingpong (bare Fast DDS round trip with
+// tribo's types and QoS) and ddsperf ping/pong (Cyclone DDS, a peer DDS). Prints one table with ratios.
+#include <string>
+#include <vector>
+
+namespace tribo::bench {
+
+struct LatencyBenchOptions {
+  double duration_s = 30.0;        // the tribo run
+  double floor_duration_s = -1.0;  // each floor; < 0: same as duration_s
+  bool load = false;               // stress-ng on the other core during every measurement
+  std::string out_dir = "runs/bench";
+  std::string qos_file;            // passed to tribo and to the ping-pong
+  std::vector<std::string> sets;   // --set for tribo up
+  std::string label;               // a name for this configuration in the table
+};
+
+// Returns the process exit code; writes out_dir/bench.json and prints the table.
+int run_latency_bench(const LatencyBenchOptions& options);
+
+}  // namespace tribo::bench
