@@ -87,6 +87,10 @@ target_compile_definitions(tribo PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(tribo-pingpong bench/pingpong_main.cpp)
 target_link_libraries(tribo-pingpong PRIVATE tribo_dds)
 
+find_package(benchmark REQUIRED)
+add_executable(tribo-core-benchmark bench/core_benchmark.cpp)
+target_link_libraries(tribo-core-benchmark PRIVATE tribo_control benchmark::benchmark)
+
 # --- tests ----------------------------------------------------------------------------------------------------
 enable_testing()
 add_subdirectory(tests)

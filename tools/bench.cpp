@@ -301,4 +301,47 @@ int run_latency_bench(const LatencyBenchOptions& o) {
   return 0;
 }
 
+int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
+  Params params;
+  for (const auto& s : o.sets) set_param(s, params);
+  validate(params);
+  const double half_period_us = 0.5 * params.rt.period_s * 1e6;
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+  json result = json::array();
+  std::ostringstream table;
+  table << "| axes | compute per axis p50 / p99.9 us | tick round p50 us | p99 us | p99.9 us | max us | controller CPU % "
+           "| plant CPU % | plant periods without command | status rows lost |\n"
+           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  int largest_ok = 0;
+  bool passing = true;
+  for (int n : axes) {
+    LatencyBenchOptions run = o;
+    run.sets.push_back("run.axes=" + std::to_string(n));
+    std::fprintf(stderr, "[bench] tribo up, %d axes, %.0f s\n", n, o.duration_s);
+    const json s = run_tribo(run, out / ("axes_" + std::to_string(n)));
+    const json& t = s["timing_us"];
+    // With one axis the round is the axis's own sensor-to-actuator latency.
+    const json& round = n > 1 ? t["sensor_to_actuator_all_axes"] : t["sensor_to_actuator"];
+    const json& res = s["resources"];
+    auto pct = [&](const char* which) { return res[which].is_object() ? res[which]["cpu_percent_of_one_core"] : json(); };
+    table << "| " << n << " | " << cell(t["compute"]["p50"]) << " / " << cell(t["compute"]["p99_9"]) << " | "
+          << cell(round["p50"]) << " | " << cell(round["p99"]) << " | " << cell(round["p99_9"]) << " | "
+          << cell(round["max"]) << " | " << cell(pct("controller")) << " | " << cell(pct("plant")) << " | "
+          << t["plant_commands_missed"].dump() << " | " << s["record"]["samples_lost"].dump() << " |\n";
+    const bool ok = round.is_object() && round["p99_9"].get<double>() < half_period_us &&
+                    s["record"]["samples_lost"].get<std::uint64_t>() == 0;
+    if (ok && passing) largest_ok = n;  // counts are run in the order given, smallest first
+    passing = passing && ok;
+    result.push_back({{"axes", n}, {"timing_us", t}, {"resources", res}, {"record", s["record"]}});
+  }
+  std::ostringstream verdict;
+  verdict << "largest N measured with the tick round's p99.9 under half a period (" << half_period_us
+          << " us) and no status row lost: " << (largest_ok ? std::to_string(largest_ok) : std::string("none")) << "\n";
+  std::ofstream(out / "axes.json") << json{{"runs", result}, {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)
+                                   << "\n";
+  std::printf("%s\n%s", table.str().c_str(), verdict.str().c_str());
+  return 0;
+}
+
 }  // namespace tribo::bench

@@ -20,4 +20,9 @@ struct LatencyBenchOptions {
 // Returns the process exit code; writes out_dir/bench.json and prints the table.
 int run_latency_bench(const LatencyBenchOptions& options);
 
+// `tribo bench axes`: the live system with N axes in one controller, for each N: per-axis compute, the whole
+// round of a tick (plant publishes the first axis -> last axis's command arrives), CPU, misses and losses.
+// Prints the table and the largest N whose round p99.9 stays under half a period.
+int run_axes_bench(const LatencyBenchOptions& options, const std::vector<int>& axes);
+
 }  // namespace tribo::bench

@@ -170,6 +170,13 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default config/qos.xml)");
   latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
+  std::vector<int> bench_axes{1, 2, 8, 32, 64};
+  auto* axes_cmd = bench_cmd->add_subcommand("axes", "the live system with N axes in one controller, for each N");
+  axes_cmd->add_option("--axes", bench_axes, "axis counts to run (default 1 2 8 32 64)")->delimiter(',');
+  axes_cmd->add_option("--duration", bench.duration_s, "seconds per run (default 30)");
+  axes_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
+  axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default config/qos.xml)");
+  axes_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
 
   CLI11_PARSE(app, argc, argv);
   try {
@@ -181,6 +188,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
+    if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
     if (*params_cmd) {
       tribo::print_param_table(std::cout);
       return 0;

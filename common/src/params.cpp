@@ -82,6 +82,7 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_I("rt.monitor_cpu", rt, monitor_cpu, "1", -1, 1023, "CPU of the monitor, -1 = any"),
       TRIBO_D("run.duration_s", run, duration_s, "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
       TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232, "DDS domain id"),
+      TRIBO_I("run.axes", run, axes, "1", 1, 64, "axes served by the plant and the controller"),
       TRIBO_S("run.out_dir", run, out_dir, "", "directory for records and reports"),
   };
   return table;
@@ -242,16 +243,16 @@ std::string params_to_yaml(const Params& params) {
   return out.str();
 }
 
-ProfileSet plant_profile(const PlantParams& plant) {
+ProfileSet plant_profile(const PlantParams& plant, unsigned axis) {
   if (plant.profile == "paper") {
-    return paper_profile(plant.seed, plant.paper_segments, plant.paper_period_m, plant.paper_min_n,
+    return paper_profile(plant.seed + axis, plant.paper_segments, plant.paper_period_m, plant.paper_min_n,
                          plant.paper_max_n);
   }
   return load_profile_csv(plant.profile);
 }
 
-ProfileSet controller_profile(const Params& params) {
-  if (params.controller.profile == "plant") return plant_profile(params.plant);
+ProfileSet controller_profile(const Params& params, unsigned axis) {
+  if (params.controller.profile == "plant") return plant_profile(params.plant, axis);
   return load_profile_csv(params.controller.profile);
 }
 

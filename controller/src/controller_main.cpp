@@ -1,13 +1,16 @@
-// tribo-controller: the control core on DDS. On every PlantState it runs PD + observer + compensation and
-// answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the participant is
-// created so that thread inherits it). Status goes through a lock-free queue to a helper thread that writes it
-// reliably, so the cycle never waits for the monitor.
+// tribo-controller: the control core on DDS. On every PlantState it runs PD + observer + compensation for that
+// sample's axis and answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the
+// participant is created so that thread inherits it). One process serves run.axes axes (keyed by axis id).
+// Status goes through a lock-free queue to a helper thread that writes it reliably in batches, so the cycle
+// never waits for the monitor.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <atomic>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/resources.hpp"
@@ -24,6 +27,7 @@ using namespace tribo;
 
 // One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
 struct StatusSample {
+  std::uint32_t axis;
   std::uint64_t seq, state_seq;
   std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, plant_command_latency_ns,
       wake_latency_ns, plant_wake_latency_ns;
@@ -45,23 +49,42 @@ msg::Scheme to_msg(control::Scheme s) {
   return msg::SCHEME_NONE;
 }
 
+// Everything one axis keeps between cycles.
+struct Axis {
+  Axis(const control::AxisConfig& config, const ProfileSet& model) : core(config, model) {}
+  control::AxisController core;
+  msg::ActuatorCommand command;
+  std::uint64_t command_seq = 0;
+  std::uint64_t last_state_seq = 0;
+  std::uint64_t states_skipped = 0;
+  std::int64_t origin_ns = 0;
+  bool have_origin = false;
+};
+
 class ControllerNode : public fdds::DataReaderListener {
  public:
-  ControllerNode(const Params& params, const ProfileSet& model, unsigned axis)
-      : core_(control::axis_config_from(params), model), reference_(control::reference_from(params)), axis_(axis) {
-    command_.axis(axis);
+  // Setup: one control core per axis, each with its axis's model profile.
+  explicit ControllerNode(const Params& params) : reference_(control::reference_from(params)) {
+    const control::AxisConfig config = control::axis_config_from(params);
+    axes_.reserve(static_cast<std::size_t>(params.run.axes));
+    for (int a = 0; a < params.run.axes; ++a) {
+      axes_.emplace_back(config, controller_profile(params, static_cast<unsigned>(a)));
+      axes_.back().command.axis(static_cast<std::uint32_t>(a));
+    }
   }
 
-  // Setup: registers the axis's instance and announces the controller as disabled (zero force, seq 0). The
-  // first write of an instance allocates its history slot; doing it here keeps that out of the cycle.
+  // Setup: registers each axis's instance and announces it disabled (zero force, seq 0). The first write of an
+  // instance allocates its history slot inside Fast DDS; doing it here keeps that out of the cycle.
   void attach(fdds::DataWriter* command_writer) {
     command_writer_ = command_writer;
-    command_writer_->register_instance(&command_);
-    command_.seq(0);
-    command_.answers_seq(0);
-    command_.force_n(0.0);
-    command_.enable(false);
-    command_writer_->write(&command_);
+    for (auto& a : axes_) {
+      command_writer_->register_instance(&a.command);
+      a.command.seq(0);
+      a.command.answers_seq(0);
+      a.command.force_n(0.0);
+      a.command.enable(false);
+      command_writer_->write(&a.command);
+    }
   }
 
   // RT: runs in the Fast DDS receive thread for every PlantState.
@@ -70,8 +93,8 @@ class ControllerNode : public fdds::DataReaderListener {
   void on_data_available(fdds::DataReader* reader) override {
     const CycleAllocationScope count_allocations;
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || state_.axis() != axis_) continue;
-      cycle(tribo::now_ns());
+      if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
+      cycle(axes_[state_.axis()], tribo::now_ns());
     }
   }
 
@@ -79,24 +102,34 @@ class ControllerNode : public fdds::DataReaderListener {
     deadline_misses_.fetch_add(1, std::memory_order_relaxed);
   }
 
-  // Non-RT helper thread: drains the status queue into batches for the reliable status writer.
+  // Non-RT helper thread: drains the status queue into per-axis batches for the reliable status writer.
   void status_loop(fdds::DataWriter* writer) {
     make_thread_normal();
-    msg::ControllerStatusBatch batch;
-    batch.axis(axis_);
-    const msg::Scheme scheme = to_msg(core_.config().scheme);
+    std::vector<msg::ControllerStatusBatch> batches(axes_.size());
+    for (std::size_t a = 0; a < batches.size(); ++a) {
+      batches[a].axis(static_cast<std::uint32_t>(a));
+      batches[a].count(0);
+    }
+    const msg::Scheme scheme = to_msg(axes_.front().core.config().scheme);
+    auto send = [&](msg::ControllerStatusBatch& b) {
+      if (b.count() == 0) return;
+      writer->write(&b);
+      b.count(0);
+    };
     StatusSample s{};
     bool more = true;
     while (more) {
       const bool stopping = stop_requested();
-      std::uint32_t n = 0;
-      while (n < TRIBO_STATUS_BATCH && status_.pop(s)) fill(batch.cycles()[n++], s, scheme);
-      if (n > 0) {
-        batch.count(n);
-        writer->write(&batch);
+      std::size_t drained = 0;
+      while (status_.pop(s)) {
+        auto& b = batches[s.axis];
+        fill(b.cycles()[b.count()], s, scheme);
+        b.count(b.count() + 1);
+        if (b.count() == TRIBO_STATUS_BATCH) send(b);
+        ++drained;
       }
-      if (n == TRIBO_STATUS_BATCH) continue;  // a backlog: send the next batch at once
-      more = !stopping || n > 0;
+      for (auto& b : batches) send(b);
+      more = !stopping || drained > 0;
       if (more) std::this_thread::sleep_for(std::chrono::milliseconds(8));
     }
   }
@@ -104,11 +137,11 @@ class ControllerNode : public fdds::DataReaderListener {
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
   std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
   std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
-  const control::AxisController& core() const { return core_; }
+  const control::AxisConfig& config() const { return axes_.front().core.config(); }
 
  private:
   void fill(msg::ControllerStatus& out, const StatusSample& s, msg::Scheme scheme) const {
-    out.axis(axis_);
+    out.axis(s.axis);
     out.scheme(scheme);
     out.seq(s.seq);
     out.state_seq(s.state_seq);
@@ -146,14 +179,14 @@ class ControllerNode : public fdds::DataReaderListener {
   }
 
   // RT-safe.
-  void cycle(std::int64_t start_ns) {
-    if (!have_origin_) {
-      origin_ns_ = state_.sample_time_ns();
-      have_origin_ = true;
-    } else if (state_.seq() > last_state_seq_ + 1) {
-      states_skipped_ += state_.seq() - last_state_seq_ - 1;
+  void cycle(Axis& axis, std::int64_t start_ns) {
+    if (!axis.have_origin) {
+      axis.origin_ns = state_.sample_time_ns();
+      axis.have_origin = true;
+    } else if (state_.seq() > axis.last_state_seq + 1) {
+      axis.states_skipped += state_.seq() - axis.last_state_seq - 1;
     }
-    last_state_seq_ = state_.seq();
+    axis.last_state_seq = state_.seq();
 
     control::CycleInput in;
     in.seq = state_.seq();
@@ -161,19 +194,20 @@ class ControllerNode : public fdds::DataReaderListener {
     in.position_m = state_.position_m();
     in.velocity_mps = state_.velocity_mps();
     in.applied_force_n = state_.applied_force_n();
-    in.setpoint_m = reference_.at(static_cast<double>(state_.sample_time_ns() - origin_ns_) * 1e-9);
-    const control::CycleOutput out = core_.step(in);
+    in.setpoint_m = reference_.at(static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9);
+    const control::CycleOutput out = axis.core.step(in);
 
-    command_.seq(++command_seq_);
-    command_.answers_seq(state_.seq());
-    command_.state_sample_time_ns(state_.sample_time_ns());
-    command_.force_n(out.command_n);
-    command_.enable(out.input_valid);
-    command_writer_->write(&command_);
+    axis.command.seq(++axis.command_seq);
+    axis.command.answers_seq(state_.seq());
+    axis.command.state_sample_time_ns(state_.sample_time_ns());
+    axis.command.force_n(out.command_n);
+    axis.command.enable(out.input_valid);
+    command_writer_->write(&axis.command);
     const std::int64_t end_ns = tribo::now_ns();
 
     StatusSample s{};
-    s.seq = command_seq_;
+    s.axis = state_.axis();
+    s.seq = axis.command_seq;
     s.state_seq = state_.seq();
     s.state_sample_time_ns = state_.sample_time_ns();
     s.cycle_start_ns = start_ns;
@@ -196,26 +230,19 @@ class ControllerNode : public fdds::DataReaderListener {
     s.true_friction_n = state_.true_friction_n();
     s.saturated = out.saturated;
     s.input_valid = out.input_valid;
-    s.states_skipped = states_skipped_;
+    s.states_skipped = axis.states_skipped;
     s.plant_commands_missed = state_.commands_missed();
     s.plant_fault_flags = state_.fault_flags();
     if (!status_.push(s)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
     cycles_.fetch_add(1, std::memory_order_relaxed);
   }
 
-  control::AxisController core_;
+  std::vector<Axis> axes_;  // sized once at setup
   control::SquareWave reference_;
-  unsigned axis_;
   fdds::DataWriter* command_writer_ = nullptr;
   msg::PlantState state_;
   fdds::SampleInfo info_;
-  msg::ActuatorCommand command_;
-  std::uint64_t command_seq_ = 0;
-  std::uint64_t last_state_seq_ = 0;
-  std::uint64_t states_skipped_ = 0;
-  std::int64_t origin_ns_ = 0;
-  bool have_origin_ = false;
-  SpscQueue<StatusSample, 8192> status_;
+  SpscQueue<StatusSample, 16384> status_;
   ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<std::uint64_t> deadline_misses_{0};
@@ -246,19 +273,23 @@ int main(int argc, char** argv) {
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
   double duration_s = 0.0;
+  std::string wait = "listener";
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
+  app.add_option("--wait", wait,
+                 "how the cycle is woken: 'listener' (in the Fast DDS receive thread) or 'waitset' (a thread of ours "
+                 "blocked on a WaitSet)")
+      ->check(CLI::IsMember({"listener", "waitset"}));
   CLI11_PARSE(app, argc, argv);
   tribo::dds::setup_logging("controller");
 
   try {
     const Params params = tribo::dds::load_params(common);
-    const ProfileSet model = controller_profile(params);
     const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     install_stop_handlers();
 
-    ControllerNode node(params, model, 0);
+    ControllerNode node(params);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller");
@@ -266,17 +297,39 @@ int main(int argc, char** argv) {
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
     node.attach(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicWriterProfile));
-
-    msg::ControllerConfig cfg = config_msg(params, node.core().config(), 0);
-    config_writer->write(&cfg);
-    msg::FrictionProfile prof = tribo::dds::to_msg(model, 0, msg::PROFILE_MODEL, std::nan(""));
-    profile_writer->write(&prof);
+    for (int a = 0; a < params.run.axes; ++a) {
+      msg::ControllerConfig cfg = config_msg(params, node.config(), static_cast<unsigned>(a));
+      config_writer->write(&cfg);
+      msg::FrictionProfile prof = tribo::dds::to_msg(controller_profile(params, static_cast<unsigned>(a)),
+                                                     static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
+      profile_writer->write(&prof);
+    }
 
     std::thread status_thread([&] { node.status_loop(status_writer); });
-    participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
-    spdlog::info("scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; waiting for plant states",
-                 params.controller.scheme, params.controller.kp_n_per_m, params.controller.kd_n_s_per_m,
-                 params.controller.k, params.controller.mu, params.controller.force_limit_n);
+    std::thread waitset_thread;
+    if (wait == "listener") {
+      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
+    } else {
+      // The listener only counts deadline misses; a thread of ours (SCHED_FIFO, inherited) runs the cycle when the
+      // WaitSet reports data.
+      fdds::DataReader* reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile,
+                                                    &node, fdds::StatusMask::requested_deadline_missed());
+      reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
+      waitset_thread = std::thread([&node, reader] {
+        fdds::WaitSet waitset;
+        waitset.attach_condition(reader->get_statuscondition());
+        fdds::ConditionSeq triggered;
+        triggered.reserve(4);
+        const eprosima::fastrtps::Duration_t timeout(0, 100000000);
+        while (!stop_requested()) {
+          if (waitset.wait(triggered, timeout) == ReturnCode_t::RETCODE_OK) node.on_data_available(reader);
+        }
+      });
+    }
+    spdlog::info("{} axes, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; waiting for plant states",
+                 params.run.axes, params.controller.scheme, params.controller.kp_n_per_m,
+                 params.controller.kd_n_s_per_m, params.controller.k, params.controller.mu,
+                 params.controller.force_limit_n);
 
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
@@ -284,6 +337,7 @@ int main(int argc, char** argv) {
     }
     request_stop();
     status_thread.join();
+    if (waitset_thread.joinable()) waitset_thread.join();
     spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped; {} heap "
                  "allocations inside cycles", node.cycles(), node.deadline_misses(), node.status_dropped(),
                  tribo::cycle_allocations());

@@ -87,9 +87,9 @@ fdds::DataWriter* Participant::writer(const char* topic_name, const char* profil
   return w;
 }
 
-fdds::DataReader* Participant::reader(const char* topic_name, const char* profile,
-                                      fdds::DataReaderListener* listener) {
-  fdds::DataReader* r = subscriber_->create_datareader_with_profile(topic(topic_name), profile, listener);
+fdds::DataReader* Participant::reader(const char* topic_name, const char* profile, fdds::DataReaderListener* listener,
+                                      const fdds::StatusMask& mask) {
+  fdds::DataReader* r = subscriber_->create_datareader_with_profile(topic(topic_name), profile, listener, mask);
   if (r == nullptr) {
     throw std::runtime_error(std::string("cannot create a reader on ") + topic_name + " with QoS profile '" + profile +
                              "' (is it in the QoS file?)");

@@ -228,7 +228,7 @@ class LatchedState : public fdds::DataReaderListener {
       msg::FrictionProfile p;
       fdds::SampleInfo info;
       while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || p.axis() != 0) continue;  // the report draws axis 0
         try {
           const ProfileSet set = tribo::dds::from_msg(p);
           if (p.role() == msg::PROFILE_TRUE) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -278,6 +279,19 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
     }
     const RecordRow& first = all.front();
     const RecordRow& last = all.back();
+    if (axes.size() > 1) {
+      // The whole round of one tick: the latest command of all axes answering the same plant tick.
+      std::map<std::uint64_t, double> round;
+      for (const auto& r : all) {
+        if (r.plant_command_latency_us < 0) continue;
+        double& worst = round[r.state_seq];
+        worst = std::max(worst, r.plant_command_latency_us);
+      }
+      std::vector<double> v;
+      v.reserve(round.size());
+      for (const auto& kv : round) v.push_back(kv.second);
+      timing["sensor_to_actuator_all_axes"] = percentiles(v);
+    }
     timing["plant_commands_missed"] = last.plant_commands_missed - first.plant_commands_missed;
     timing["controller_deadline_misses"] = last.deadline_misses - first.deadline_misses;
     timing["status_dropped_by_controller"] = last.status_dropped;
@@ -430,9 +444,9 @@ json write_report(const std::string& dir_str) {
 std::string summary_table(const json& summary) {
   std::ostringstream os;
   char line[512];
-  std::snprintf(line, sizeof line, "| %-10s | %9s | %8s | %8s | %14s | %13s | %14s | %14s |\n", "scheme", "c^ end",
+  std::snprintf(line, sizeof line, "| %4s | %-10s | %9s | %8s | %8s | %14s | %13s | %14s | %14s |\n", "axis", "scheme", "c^ end",
                 "t5% (s)", "t1% (s)", "|F^-F| mean N", "|F^-F| max N", "RMS last cyc m", "end error m");
-  os << line << "|------------|-----------|----------|----------|----------------|---------------|----------------|----------------|\n";
+  os << line << "|------|------------|-----------|----------|----------|----------------|---------------|----------------|----------------|\n";
   auto fmt = [](const json& v, const char* f) {
     char b[64];
     if (v.is_number()) {
@@ -446,8 +460,8 @@ std::string summary_table(const json& summary) {
     const json fe = r["friction_error_moving_n"];
     const json rms = r["tracking_rms_per_cycle_m"];
     const json ends = r["stroke_end_error_m"];
-    std::snprintf(line, sizeof line, "| %-10s | %9s | %8s | %8s | %14s | %13s | %14s | %14s |\n",
-                  r["scheme"].get<std::string>().c_str(), fmt(r["c_hat_final"], "%.4f").c_str(),
+    std::snprintf(line, sizeof line, "| %4d | %-10s | %9s | %8s | %8s | %14s | %13s | %14s | %14s |\n",
+                  r.value("axis", 0), r["scheme"].get<std::string>().c_str(), fmt(r["c_hat_final"], "%.4f").c_str(),
                   fmt(r["time_to_5pct_s"], "%.3f").c_str(), fmt(r["time_to_1pct_s"], "%.3f").c_str(),
                   fmt(fe.is_object() ? fe["mean"] : json(), "%.3f").c_str(),
                   fmt(fe.is_object() ? fe["max"] : json(), "%.2f").c_str(),

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/resources.hpp"
@@ -29,14 +30,15 @@ std::uint64_t writer_id(const fdds::InstanceHandle_t& handle) {
 
 class CommandInbox : public fdds::DataReaderListener {
  public:
-  explicit CommandInbox(unsigned axis) : axis_(axis) {}
+  explicit CommandInbox(unsigned axes) : axes_(axes) {}
 
   // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
   void on_data_available(fdds::DataReader* reader) override {
     const CycleAllocationScope count_allocations;
     while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || command_.axis() != axis_) continue;
+      if (!info_.valid_data || command_.axis() >= axes_) continue;
       plant::CommandEvent ev;
+      ev.axis = command_.axis();
       ev.arrival_ns = tribo::now_ns();
       ev.seq = command_.seq();
       ev.answers_seq = command_.answers_seq();
@@ -47,14 +49,14 @@ class CommandInbox : public fdds::DataReaderListener {
     }
   }
 
-  SpscQueue<plant::CommandEvent, 64>& queue() { return queue_; }
+  SpscQueue<plant::CommandEvent, 1024>& queue() { return queue_; }
   std::uint64_t overflow() const { return overflow_.load(std::memory_order_relaxed); }
 
  private:
-  unsigned axis_;
+  unsigned axes_;
   msg::ActuatorCommand command_;
   fdds::SampleInfo info_;
-  SpscQueue<plant::CommandEvent, 64> queue_;
+  SpscQueue<plant::CommandEvent, 1024> queue_;
   std::atomic<std::uint64_t> overflow_{0};
 };
 
@@ -71,34 +73,38 @@ int main(int argc, char** argv) {
 
   try {
     const Params params = tribo::dds::load_params(common);
-    const ProfileSet truth = plant_profile(params.plant);
     const plant::EmulatorConfig emu_config = plant::emulator_config_from(params);
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     install_stop_handlers();
 
-    CommandInbox inbox(0);
+    const auto axes = static_cast<unsigned>(params.run.axes);
+    CommandInbox inbox(axes);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim");
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &inbox);
-    msg::FrictionProfile prof = tribo::dds::to_msg(truth, 0, msg::PROFILE_TRUE, params.plant.c);
-    profile_writer->write(&prof);
-
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
-    plant::PlantEmulator emu(emu_config, truth, params.plant.initial_position_m, t0_ns);
-    spdlog::info("table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms", params.plant.mass_kg,
-                 params.plant.c, params.plant.profile, truth.forward.values_n().size(), truth.forward.period_m(),
-                 params.rt.period_s * 1e3);
-
+    std::vector<plant::PlantEmulator> emus;  // one table per axis, sized once here
+    emus.reserve(axes);
     msg::PlantState state;
-    state.axis(0);
     state.source(msg::SOURCE_SIM);
-    state_writer->register_instance(&state);
+    for (unsigned a = 0; a < axes; ++a) {
+      const ProfileSet truth = plant_profile(params.plant, a);
+      emus.emplace_back(emu_config, truth, params.plant.initial_position_m, t0_ns);
+      msg::FrictionProfile prof = tribo::dds::to_msg(truth, a, msg::PROFILE_TRUE, params.plant.c);
+      profile_writer->write(&prof);
+      state.axis(a);
+      state_writer->register_instance(&state);
+    }
+    const FrictionProfile& p0 = emus.front().table().profile().forward;
+    spdlog::info("{} axes; table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms", axes,
+                 params.plant.mass_kg, params.plant.c, params.plant.profile, p0.values_n().size(), p0.period_m(),
+                 params.rt.period_s * 1e3);
     std::uint64_t skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
@@ -106,7 +112,8 @@ int main(int argc, char** argv) {
     ResourceSampler resources;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
-    auto publish = [&](const plant::PlantSample& s) {
+    auto publish = [&](unsigned axis, const plant::PlantSample& s) {
+      state.axis(axis);
       state.seq(s.seq);
       state.sample_time_ns(s.sample_time_ns);
       state.position_m(s.position_m);
@@ -125,11 +132,11 @@ int main(int argc, char** argv) {
       state.minor_faults(resources.minor_faults());
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
-      emu.note_published(s.seq, publish_ns);
+      emus[axis].note_published(s.seq, publish_ns);
       state_writer->write(&state);
     };
     sleep_until_ns(tick_ns);
-    publish(emu.sample(tick_ns));
+    for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       tick_ns += period_ns;
@@ -146,13 +153,13 @@ int main(int argc, char** argv) {
       }
       plant::CommandEvent ev;
       while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
-        emu.command(ev);
+        emus[ev.axis].command(ev);
         inbox.queue().drop_front();
       }
-      publish(emu.sample(tick_ns));
+      for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
     }
     spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
-                 "allocations inside cycles", emu.table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),
+                 "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),
                  tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

@@ -56,6 +56,7 @@ struct RtParams {
 struct RunParams {
   double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
   int domain_id = 0;               // DDS domain
+  int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   std::string out_dir = "runs/latest"; // where records and reports go
 };
 
@@ -78,8 +79,9 @@ void print_param_table(std::ostream& out);
 // The parameters as YAML that load_params_yaml reads back (recorded with every run).
 std::string params_to_yaml(const Params& params);
 
-// Resolves the plant's true profile and the controller's model profile from the parameters.
-ProfileSet plant_profile(const PlantParams& plant);
-ProfileSet controller_profile(const Params& params);
+// Resolves the plant's true profile and the controller's model profile of an axis from the parameters. The
+// paper profile of axis a is drawn from seed + a, so the axes of an XY table differ.
+ProfileSet plant_profile(const PlantParams& plant, unsigned axis = 0);
+ProfileSet controller_profile(const Params& params, unsigned axis = 0);
 
 }  // namespace tribo

@@ -27,8 +27,9 @@ class Participant {
 
   eprosima::fastdds::dds::DataWriter* writer(const char* topic, const char* profile,
                                              eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
-  eprosima::fastdds::dds::DataReader* reader(const char* topic, const char* profile,
-                                             eprosima::fastdds::dds::DataReaderListener* listener = nullptr);
+  eprosima::fastdds::dds::DataReader* reader(
+      const char* topic, const char* profile, eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
+      const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
 
  private:

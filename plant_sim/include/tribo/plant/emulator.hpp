@@ -31,6 +31,7 @@ struct CommandEvent {
   double force_n = 0.0;
   bool enable = false;
   std::uint64_t source = 0;  // identifies the writer: sequence numbers are checked per writer
+  std::uint32_t axis = 0;    // which axis's emulator it is for (the node routes it)
 };
 
 struct PlantSample {

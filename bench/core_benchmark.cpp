@@ -1,0 +1,53 @@
+// Google Benchmark of the control core: one cycle (PD + observer + compensation) per axis, for N axes served
+// by one controller, as the live controller runs them (one AxisController per axis). Inputs follow a moving
+// table so the observer and the profile lookup do real work.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "tribo/control/axis_controller.hpp"
+
+namespace {
+using namespace tribo;
+
+std::vector<control::AxisController> make_axes(int n, control::Scheme scheme) {
+  control::AxisConfig cfg;
+  cfg.scheme = scheme;
+  std::vector<control::AxisController> axes;
+  axes.reserve(static_cast<std::size_t>(n));
+  for (int a = 0; a < n; ++a) axes.emplace_back(cfg, paper_profile(1 + static_cast<std::uint64_t>(a)));
+  return axes;
+}
+
+void run(benchmark::State& state, control::Scheme scheme) {
+  const int n = static_cast<int>(state.range(0));
+  auto axes = make_axes(n, scheme);
+  std::uint64_t k = 0;
+  for (auto _ : state) {
+    ++k;
+    const double t = static_cast<double>(k) * 1e-3;
+    for (int a = 0; a < n; ++a) {
+      const double x = 0.55 + 0.5 * std::sin(t + a);
+      const double v = 0.5 * std::cos(t + a);
+      const control::CycleOutput out =
+          axes[static_cast<std::size_t>(a)].step({k, static_cast<std::int64_t>(k) * 1'000'000, x, v, 40.0, 1.1});
+      benchmark::DoNotOptimize(out);
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * n);
+  state.counters["ns_per_axis"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * n, benchmark::Counter::kIsRate |
+                                                                         benchmark::Counter::kInvert);
+}
+
+void BM_CycleAllAxes_Position(benchmark::State& state) { run(state, control::Scheme::position); }
+void BM_CycleAllAxes_Constant(benchmark::State& state) { run(state, control::Scheme::constant); }
+void BM_CycleAllAxes_None(benchmark::State& state) { run(state, control::Scheme::none); }
+
+}  // namespace
+
+BENCHMARK(BM_CycleAllAxes_Position)->Arg(1)->Arg(2)->Arg(8)->Arg(32)->Arg(64);
+BENCHMARK(BM_CycleAllAxes_Constant)->Arg(1)->Arg(64);
+BENCHMARK(BM_CycleAllAxes_None)->Arg(1)->Arg(64);
+BENCHMARK_MAIN();
