@@ -185,6 +185,16 @@ json run_tribo(const LatencyBenchOptions& o, const fs::path& dir) {
   return s;
 }
 
+// j[path...] or null where any step is missing (a const json's operator[] must not be given a missing key).
+json get(const json& j, std::initializer_list<const char*> path) {
+  const json* at = &j;
+  for (const char* key : path) {
+    if (!at->is_object() || !at->contains(key)) return nullptr;
+    at = &(*at)[key];
+  }
+  return *at;
+}
+
 std::string cell(const json& v) {
   char b[32];
   if (!v.is_number()) return "–";
@@ -239,42 +249,43 @@ int run_latency_bench(const LatencyBenchOptions& o) {
   }
   stop(load);
 
-  const json& t = result["tribo"]["timing_us"];
-  const json& cyc = result["cyclictest"];
-  const json& pp = result["fastdds_pingpong"];
-  const json& dp = result["ddsperf"];
+  // A measurement that produced nothing shows as "–" rather than stopping the report.
+  auto object_or_empty = [](const json& j) { return j.is_object() ? j : json::object(); };
+  const json t = object_or_empty(result["tribo"].value("timing_us", json()));
+  const json cyc = object_or_empty(result["cyclictest"]);
+  const json pp = object_or_empty(result["fastdds_pingpong"]);
+  const json dp = object_or_empty(result["ddsperf"]);
   std::ostringstream table;
   table << "| " << (o.label.empty() ? "measure" : o.label) << (o.load ? " (with load)" : "")
         << " | p50 us | p99 us | p99.9 us | max us |\n|---|---:|---:|---:|---:|\n";
+  auto field = [](const json& j, const char* key) { return j.is_object() ? j.value(key, json()) : json(); };
   auto row = [&](const char* name, const json& j) {
-    table << "| " << name << " | " << cell(j.is_object() ? j["p50"] : json()) << " | "
-          << cell(j.is_object() ? j["p99"] : json()) << " | " << cell(j.is_object() ? j["p99_9"] : json()) << " | "
-          << cell(j.is_object() ? j["max"] : json()) << " |\n";
+    table << "| " << name << " | " << cell(field(j, "p50")) << " | " << cell(field(j, "p99")) << " | "
+          << cell(field(j, "p99_9")) << " | " << cell(field(j, "max")) << " |\n";
   };
-  row("tribo controller wake-up (state published -> cycle start)", t["controller_wake_latency"]);
-  row("tribo plant clock wake-up", t["plant_wake_latency"]);
-  row("tribo sensor to actuator (whole loop)", t["sensor_to_actuator"]);
-  row("tribo controller compute", t["compute"]);
+  row("tribo controller wake-up (state published -> cycle start)", field(t, "controller_wake_latency"));
+  row("tribo plant clock wake-up", field(t, "plant_wake_latency"));
+  row("tribo sensor to actuator (whole loop)", field(t, "sensor_to_actuator"));
+  row("tribo controller compute", field(t, "compute"));
   row("cyclictest (timer floor)", cyc);
   row("bare Fast DDS ping-pong round trip", pp);
   row("ddsperf ping-pong round trip (Cyclone DDS)", dp);
   auto ratios = [&](const char* name, const json& a, const json& b) {
-    table << "| " << name << " | " << ratio(a["p50"], b["p50"]) << " | " << ratio(a["p99"], b["p99"]) << " | "
-          << ratio(a["p99_9"], b["p99_9"]) << " | " << ratio(a["max"], b["max"]) << " |\n";
+    table << "| " << name << " | " << ratio(field(a, "p50"), field(b, "p50")) << " | "
+          << ratio(field(a, "p99"), field(b, "p99")) << " | " << ratio(field(a, "p99_9"), field(b, "p99_9")) << " | "
+          << ratio(field(a, "max"), field(b, "max")) << " |\n";
   };
-  if (t.is_object()) {
-    ratios("ratio: controller wake-up / cyclictest", t["controller_wake_latency"], cyc);
-    ratios("ratio: plant clock wake-up / cyclictest", t["plant_wake_latency"], cyc);
-    ratios("ratio: sensor to actuator / Fast DDS ping-pong", t["sensor_to_actuator"], pp);
-    if (dp.is_object()) ratios("ratio: sensor to actuator / ddsperf", t["sensor_to_actuator"], dp);
-  }
-  const json& res = result["tribo"]["resources"];
-  const json& rec = result["tribo"]["record"];
+  ratios("ratio: controller wake-up / cyclictest", field(t, "controller_wake_latency"), cyc);
+  ratios("ratio: plant clock wake-up / cyclictest", field(t, "plant_wake_latency"), cyc);
+  ratios("ratio: sensor to actuator / Fast DDS ping-pong", field(t, "sensor_to_actuator"), pp);
+  ratios("ratio: sensor to actuator / ddsperf", field(t, "sensor_to_actuator"), dp);
+  const json res = object_or_empty(result["tribo"].value("resources", json()));
+  const json rec = object_or_empty(result["tribo"].value("record", json()));
   std::ostringstream extra;
   auto num = [](const json& v) { return v.is_number() ? v.dump() : std::string("–"); };
   if (res.is_object()) {
     for (const char* who : {"controller", "plant"}) {
-      const json& r = res[who];
+      const json r = field(res, who);
       if (!r.is_object()) continue;
       char line[256];
       std::snprintf(line, sizeof line,
@@ -286,10 +297,10 @@ int run_latency_bench(const LatencyBenchOptions& o) {
       extra << line;
     }
   }
-  extra << "monitor: " << num(rec["samples_recorded"]) << " cycles recorded, " << num(rec["samples_lost"])
-        << " lost; plant: " << num(t["plant_commands_missed"]) << " periods without their command; controller: "
-        << num(t["controller_deadline_misses"]) << " deadline misses, "
-        << num(result["tribo"]["controller_cycle_allocations"]) << " allocations in cycles\n";
+  extra << "monitor: " << num(field(rec, "samples_recorded")) << " cycles recorded, " << num(field(rec, "samples_lost"))
+        << " lost; plant: " << num(field(t, "plant_commands_missed")) << " periods without their command; controller: "
+        << num(field(t, "controller_deadline_misses")) << " deadline misses, "
+        << num(field(result["tribo"], "controller_cycle_allocations")) << " allocations in cycles\n";
   result["table"] = table.str();
   result["resources_text"] = extra.str();
   result["options"] = {{"duration_s", o.duration_s}, {"floor_duration_s", floor_s}, {"load", o.load},
@@ -320,20 +331,21 @@ int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
     run.sets.push_back("run.axes=" + std::to_string(n));
     std::fprintf(stderr, "[bench] tribo up, %d axes, %.0f s\n", n, o.duration_s);
     const json s = run_tribo(run, out / ("axes_" + std::to_string(n)));
-    const json& t = s["timing_us"];
     // With one axis the round is the axis's own sensor-to-actuator latency.
-    const json& round = n > 1 ? t["sensor_to_actuator_all_axes"] : t["sensor_to_actuator"];
-    const json& res = s["resources"];
-    auto pct = [&](const char* which) { return res[which].is_object() ? res[which]["cpu_percent_of_one_core"] : json(); };
-    table << "| " << n << " | " << cell(t["compute"]["p50"]) << " / " << cell(t["compute"]["p99_9"]) << " | "
-          << cell(round["p50"]) << " | " << cell(round["p99"]) << " | " << cell(round["p99_9"]) << " | "
-          << cell(round["max"]) << " | " << cell(pct("controller")) << " | " << cell(pct("plant")) << " | "
-          << t["plant_commands_missed"].dump() << " | " << s["record"]["samples_lost"].dump() << " |\n";
-    const bool ok = round.is_object() && round["p99_9"].get<double>() < half_period_us &&
-                    s["record"]["samples_lost"].get<std::uint64_t>() == 0;
+    const json round = get(s, {"timing_us", n > 1 ? "sensor_to_actuator_all_axes" : "sensor_to_actuator"});
+    const json lost = get(s, {"record", "samples_lost"});
+    table << "| " << n << " | " << cell(get(s, {"timing_us", "compute", "p50"})) << " / "
+          << cell(get(s, {"timing_us", "compute", "p99_9"})) << " | " << cell(get(round, {"p50"})) << " | "
+          << cell(get(round, {"p99"})) << " | " << cell(get(round, {"p99_9"})) << " | " << cell(get(round, {"max"}))
+          << " | " << cell(get(s, {"resources", "controller", "cpu_percent_of_one_core"})) << " | "
+          << cell(get(s, {"resources", "plant", "cpu_percent_of_one_core"})) << " | "
+          << get(s, {"timing_us", "plant_commands_missed"}).dump() << " | " << lost.dump() << " |\n";
+    const json p999 = get(round, {"p99_9"});
+    const bool ok = p999.is_number() && p999.get<double>() < half_period_us && lost.is_number() && lost == 0;
     if (ok && passing) largest_ok = n;  // counts are run in the order given, smallest first
     passing = passing && ok;
-    result.push_back({{"axes", n}, {"timing_us", t}, {"resources", res}, {"record", s["record"]}});
+    result.push_back({{"axes", n}, {"timing_us", get(s, {"timing_us"})}, {"resources", get(s, {"resources"})},
+                      {"record", get(s, {"record"})}});
   }
   std::ostringstream verdict;
   verdict << "largest N measured with the tick round's p99.9 under half a period (" << half_period_us

@@ -80,6 +80,8 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_I("rt.plant_cpu", rt, plant_cpu, "1", -1, 1023, "CPU of the plant, -1 = any"),
       TRIBO_I("rt.controller_cpu", rt, controller_cpu, "1", -1, 1023, "CPU of the controller, -1 = any"),
       TRIBO_I("rt.monitor_cpu", rt, monitor_cpu, "1", -1, 1023, "CPU of the monitor, -1 = any"),
+      TRIBO_S("rt.controller_wait", rt, controller_wait, "listener|waitset",
+              "controller cycle runs in the Fast DDS receive thread (listener) or a thread of ours on a WaitSet"),
       TRIBO_D("run.duration_s", run, duration_s, "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
       TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232, "DDS domain id"),
       TRIBO_I("run.axes", run, axes, "1", 1, 64, "axes served by the plant and the controller"),

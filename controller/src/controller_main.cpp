@@ -273,12 +273,7 @@ int main(int argc, char** argv) {
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
   double duration_s = 0.0;
-  std::string wait = "listener";
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  app.add_option("--wait", wait,
-                 "how the cycle is woken: 'listener' (in the Fast DDS receive thread) or 'waitset' (a thread of ours "
-                 "blocked on a WaitSet)")
-      ->check(CLI::IsMember({"listener", "waitset"}));
   CLI11_PARSE(app, argc, argv);
   tribo::dds::setup_logging("controller");
 
@@ -307,7 +302,7 @@ int main(int argc, char** argv) {
 
     std::thread status_thread([&] { node.status_loop(status_writer); });
     std::thread waitset_thread;
-    if (wait == "listener") {
+    if (params.rt.controller_wait == "listener") {
       participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
     } else {
       // The listener only counts deadline misses; a thread of ours (SCHED_FIFO, inherited) runs the cycle when the

@@ -108,7 +108,6 @@ int main(int argc, char** argv) {
     std::uint64_t skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
-    // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot.
     ResourceSampler resources;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
@@ -135,6 +134,8 @@ int main(int argc, char** argv) {
       emus[axis].note_published(s.seq, publish_ns);
       state_writer->write(&state);
     };
+    // Publish the first sample of each axis before the cycle starts: the first write of an instance allocates its
+    // history slot inside Fast DDS.
     sleep_until_ns(tick_ns);
     for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
