@@ -59,7 +59,7 @@ target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_j
 # --- DDS glue -------------------------------------------------------------------------------------------------
 add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
-target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11)
+target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common tribo_control spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(tribo_dds PUBLIC TRIBO_DEFAULT_QOS_FILE="${CMAKE_SOURCE_DIR}/config/qos.xml")
 
 # --- executables ----------------------------------------------------------------------------------------------

@@ -39,16 +39,6 @@ struct StatusSample {
   std::uint32_t plant_fault_flags;
 };
 
-msg::Scheme to_msg(control::Scheme s) {
-  switch (s) {
-    case control::Scheme::none: return msg::SCHEME_NONE;
-    case control::Scheme::constant: return msg::SCHEME_CONSTANT;
-    case control::Scheme::position: return msg::SCHEME_POSITION;
-    case control::Scheme::asymmetric: return msg::SCHEME_ASYMMETRIC;
-  }
-  return msg::SCHEME_NONE;
-}
-
 // Everything one axis keeps between cycles.
 struct Axis {
   Axis(const control::AxisConfig& config, const ProfileSet& model) : core(config, model) {}
@@ -110,7 +100,7 @@ class ControllerNode : public fdds::DataReaderListener {
       batches[a].axis(static_cast<std::uint32_t>(a));
       batches[a].count(0);
     }
-    const msg::Scheme scheme = to_msg(axes_.front().core.config().scheme);
+    const msg::Scheme scheme = tribo::dds::to_msg(axes_.front().core.config().scheme);
     auto send = [&](msg::ControllerStatusBatch& b) {
       if (b.count() == 0) return;
       writer->write(&b);
@@ -252,7 +242,7 @@ class ControllerNode : public fdds::DataReaderListener {
 msg::ControllerConfig config_msg(const Params& p, const control::AxisConfig& c, unsigned axis) {
   msg::ControllerConfig m;
   m.axis(axis);
-  m.scheme(to_msg(c.scheme));
+  m.scheme(tribo::dds::to_msg(c.scheme));
   m.kp_n_per_m(c.gains.kp_n_per_m);
   m.kd_n_s_per_m(c.gains.kd_n_s_per_m);
   m.observer_k(c.observer.k);

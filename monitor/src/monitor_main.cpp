@@ -25,15 +25,7 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
-const char* scheme_name(msg::Scheme s) {
-  switch (s) {
-    case msg::SCHEME_NONE: return "none";
-    case msg::SCHEME_CONSTANT: return "constant";
-    case msg::SCHEME_POSITION: return "position";
-    case msg::SCHEME_ASYMMETRIC: return "asymmetric";
-  }
-  return "unknown";
-}
+const char* scheme_name(msg::Scheme s) { return control::scheme_name(tribo::dds::from_msg(s)); }
 
 monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   monitor::RecordRow r;

@@ -11,6 +11,7 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/common/rt.hpp"
+#include "tribo/control/observer.hpp"
 
 namespace tribo::dds {
 
@@ -26,6 +27,10 @@ Params load_params(const CommonOptions& options);
 // spdlog to stderr with the process name in every line. Non-RT threads only.
 void setup_logging(const std::string& process_name);
 void log_realtime_outcome(const RtOutcome& outcome, const RtRequest& request);
+
+// The scheme enum of the core <-> of the IDL. RT-safe.
+msg::Scheme to_msg(control::Scheme scheme) noexcept;
+control::Scheme from_msg(msg::Scheme scheme) noexcept;
 
 // Setup only (the profile message is 16 KiB of arrays).
 msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c);
