@@ -25,6 +25,9 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
+// The status helper thread wakes this often: about one full batch (TRIBO_STATUS_BATCH cycles) per wake at 1 kHz.
+constexpr int kStatusPeriodMs = 15;
+
 // One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
 struct StatusSample {
   std::uint32_t axis;
@@ -120,7 +123,7 @@ class ControllerNode : public fdds::DataReaderListener {
       }
       for (auto& b : batches) send(b);
       more = !stopping || drained > 0;
-      if (more) std::this_thread::sleep_for(std::chrono::milliseconds(8));
+      if (more) std::this_thread::sleep_for(std::chrono::milliseconds(kStatusPeriodMs));
     }
   }
 
