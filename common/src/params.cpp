@@ -57,6 +57,9 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("plant.force_limit_n", plant, force_limit_n, "N", 1e-3, 1e6,
               "the plant refuses commands beyond this force"),
       TRIBO_D("plant.initial_position_m", plant, initial_position_m, "m", -1e3, 1e3, "table position at start"),
+      TRIBO_S("plant.latch_faults", plant, latch_faults, "on|off",
+              "on: a stale, non-finite, out-of-range or out-of-sequence command latches zero force (off until an "
+              "operator enable exists to clear it)"),
       TRIBO_S("controller.scheme", controller, scheme, "none|constant|position|asymmetric",
               "compensation scheme"),
       TRIBO_D("controller.kp_n_per_m", controller, kp_n_per_m, "N/m", 0.0, 1e7, "PD position gain, eq. (18)"),

@@ -7,6 +7,7 @@ EmulatorConfig emulator_config_from(const Params& p) {
   c.table = TableParams{p.plant.mass_kg, p.plant.c, p.plant.static_ratio};
   c.period_s = p.rt.period_s;
   c.force_limit_n = p.plant.force_limit_n;
+  c.latch_faults = p.plant.latch_faults == "on";
   return c;
 }
 

@@ -27,6 +27,7 @@ void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
     if (force_n_ != 0.0 && fresh_until_ns_ <= t_ns_) {
       force_n_ = 0.0;  // watchdog: the last valid command is too old
       flags_ |= kFaultCommandStale;
+      if (ever_commanded_ && config_.latch_faults) flags_ |= kFaultLatched;
       continue;
     }
     const double dt_s = static_cast<double>(end - t_ns_) * 1e-9;
@@ -37,7 +38,17 @@ void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
   if (fresh_until_ns_ <= t_ns_) {
     force_n_ = 0.0;
     flags_ |= kFaultCommandStale;
+    if (ever_commanded_ && config_.latch_faults) flags_ |= kFaultLatched;
   }
+}
+
+// RT-safe.
+void PlantEmulator::clear_fault(std::int64_t t_ns) noexcept {
+  advance_to(std::max(t_ns, t_ns_));
+  flags_ &= ~(kFaultLatched | kFaultNonFinite | kFaultOutOfRange | kFaultSequence | kFaultCommandRejected);
+  // Fresh again: a stream that does not resume within the watchdog latches anew.
+  fresh_until_ns_ = t_ns_ + watchdog_ns_;
+  flags_ &= ~kFaultCommandStale;
 }
 
 // RT-safe.
@@ -46,10 +57,14 @@ void PlantEmulator::command(const CommandEvent& ev) noexcept {
   // A new writer (a restarted or replacement controller) starts its own sequence.
   const bool in_sequence = !ever_commanded_ || ev.source != last_source_ || ev.seq > last_command_seq_;
   const bool answers_known_state = ev.answers_seq < next_seq_;
-  if (!std::isfinite(ev.force_n) || std::fabs(ev.force_n) > config_.force_limit_n || !in_sequence ||
-      !answers_known_state) {
+  std::uint32_t reason = 0;
+  if (!std::isfinite(ev.force_n)) reason |= kFaultNonFinite;
+  if (std::isfinite(ev.force_n) && std::fabs(ev.force_n) > config_.force_limit_n) reason |= kFaultOutOfRange;
+  if (!in_sequence || !answers_known_state) reason |= kFaultSequence;
+  if (reason != 0) {
     force_n_ = 0.0;  // safe action; the watchdog is not refreshed by a bad command
-    flags_ |= kFaultCommandRejected;
+    flags_ |= kFaultCommandRejected | reason;
+    if (config_.latch_faults) flags_ |= kFaultLatched;
     ++rejected_;
     return;
   }
@@ -57,6 +72,13 @@ void PlantEmulator::command(const CommandEvent& ev) noexcept {
   last_command_seq_ = ev.seq;
   last_source_ = ev.source;
   fresh_until_ns_ = t_ns_ + watchdog_ns_;
+  answered_seq_ = ev.answers_seq;
+  const Published& p = published_ns_[ev.answers_seq % published_ns_.size()];
+  latency_ns_ = p.seq == ev.answers_seq ? ev.arrival_ns - p.t_ns : -1;
+  if (flags_ & kFaultLatched) {
+    force_n_ = 0.0;  // tracked but not applied: the latch holds zero force until clear_fault()
+    return;
+  }
   flags_ &= ~(kFaultCommandStale | kFaultCommandRejected | kFaultDisabled);
   if (ev.enable) {
     force_n_ = ev.force_n;
@@ -64,9 +86,6 @@ void PlantEmulator::command(const CommandEvent& ev) noexcept {
     force_n_ = 0.0;
     flags_ |= kFaultDisabled;
   }
-  answered_seq_ = ev.answers_seq;
-  const Published& p = published_ns_[ev.answers_seq % published_ns_.size()];
-  latency_ns_ = p.seq == ev.answers_seq ? ev.arrival_ns - p.t_ns : -1;
 }
 
 // RT-safe.

@@ -6,6 +6,8 @@
 
 #include <atomic>
 #include <cmath>
+#include <string>
+#include <thread>
 #include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
@@ -60,6 +62,53 @@ class CommandInbox : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> overflow_{0};
 };
 
+// Names the fault bits for the log.
+std::string describe_faults(std::uint32_t f) {
+  std::string out;
+  auto add = [&](std::uint32_t bit, const char* what) {
+    if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
+  };
+  add(plant::kFaultLatched, "LATCHED: zero force until cleared");
+  add(plant::kFaultCommandStale, "no fresh command for 3 periods");
+  add(plant::kFaultNonFinite, "a command was not finite");
+  add(plant::kFaultOutOfRange, "a command exceeded plant.force_limit_n");
+  add(plant::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");
+  add(plant::kFaultDisabled, "commands say disabled");
+  return out.empty() ? "none" : out;
+}
+
+// Non-RT: logs every change of the plant's fault flags (the cycle only stores them in an atomic).
+class FaultReporter {
+ public:
+  FaultReporter()
+      : thread_([this] {
+          make_thread_normal();
+          std::uint32_t shown = kNever;
+          while (!done_.load(std::memory_order_relaxed)) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            const std::uint32_t now = flags.load(std::memory_order_relaxed);
+            if (now != shown && now != kNever) {
+              if (now & plant::kFaultLatched) {
+                spdlog::warn("plant faults: {}", describe_faults(now));
+              } else {
+                spdlog::info("plant faults: {}", describe_faults(now));
+              }
+              shown = now;
+            }
+          }
+        }) {}
+  ~FaultReporter() {
+    done_.store(true, std::memory_order_relaxed);
+    thread_.join();
+  }
+  static constexpr std::uint32_t kNever = ~0U;
+  std::atomic<std::uint32_t> flags{kNever};  // OR of all axes' flags, written by the cycle
+
+ private:
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,6 +158,7 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
     ResourceSampler resources;
+    FaultReporter faults;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
     auto publish = [&](unsigned axis, const plant::PlantSample& s) {
@@ -151,13 +201,19 @@ int main(int argc, char** argv) {
         skipped_ticks += static_cast<std::uint64_t>(behind);
         tick_ns += behind * period_ns;
         ++ticks_late;
+        for (auto& e : emus) e.excuse_overrun(behind * period_ns);
       }
       plant::CommandEvent ev;
       while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
         emus[ev.axis].command(ev);
         inbox.queue().drop_front();
       }
-      for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
+      std::uint32_t all_flags = 0;
+      for (unsigned a = 0; a < axes; ++a) {
+        publish(a, emus[a].sample(tick_ns));
+        all_flags |= emus[a].fault_flags();
+      }
+      faults.flags.store(all_flags, std::memory_order_relaxed);
     }
     spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
                  "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),

@@ -9,9 +9,10 @@ using namespace tribo::plant;
 
 namespace {
 constexpr std::int64_t kMs = 1'000'000;
-PlantEmulator make(double force_limit = 1000.0) {
+PlantEmulator make(double force_limit = 1000.0, bool latch = true) {  // latching on: the safe mode
   EmulatorConfig cfg;
   cfg.force_limit_n = force_limit;
+  cfg.latch_faults = latch;
   // High friction so that the table stays put and only the force bookkeeping is tested.
   return PlantEmulator(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {900.0})), 0.0, 0);
 }
@@ -42,8 +43,8 @@ TEST(PlantEmulator, WatchdogZeroesTheForceThreePeriodsAfterTheLastFreshCommand) 
   EXPECT_GE(s.commands_missed, 3u);
 }
 
-TEST(PlantEmulator, RefusesNonFiniteOutOfRangeAndRegressingCommands) {
-  PlantEmulator emu = make(200.0);
+TEST(PlantEmulator, WithoutLatchingRefusesNonFiniteOutOfRangeAndRegressingCommandsOneByOne) {
+  PlantEmulator emu = make(200.0, /*latch=*/false);
   PlantSample s = emu.sample(1 * kMs);
   emu.command({1 * kMs, 5, s.seq, 50.0, true});
   s = emu.sample(2 * kMs);
@@ -66,6 +67,59 @@ TEST(PlantEmulator, RefusesNonFiniteOutOfRangeAndRegressingCommands) {
   s = emu.sample(s.sample_time_ns + kMs);
   EXPECT_NEAR(s.applied_force_n, 20.0, 1e-9);
   EXPECT_FALSE(s.fault_flags & kFaultCommandRejected);
+}
+
+TEST(PlantEmulator, ABadCommandLatchesZeroForceWithItsReasonUntilCleared) {
+  struct Case {
+    CommandEvent bad;
+    std::uint32_t reason;
+  };
+  for (const Case& c : {Case{{2 * kMs, 6, 1, NAN, true}, kFaultNonFinite},
+                        Case{{2 * kMs, 6, 1, 250.0, true}, kFaultOutOfRange},
+                        Case{{2 * kMs, 4, 1, 10.0, true}, kFaultSequence},
+                        Case{{2 * kMs, 6, 9, 10.0, true}, kFaultSequence}}) {
+    PlantEmulator emu = make(200.0);
+    PlantSample s = emu.sample(1 * kMs);
+    emu.command({1 * kMs, 5, s.seq, 50.0, true});
+    s = emu.sample(2 * kMs);
+    emu.command(c.bad);
+    emu.command({2 * kMs + 1000, 7, s.seq, 30.0, true});  // a good command does not undo the latch
+    s = emu.sample(3 * kMs);
+    EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+    EXPECT_TRUE(s.fault_flags & kFaultLatched);
+    EXPECT_TRUE(s.fault_flags & c.reason) << s.fault_flags;
+    emu.clear_fault(3 * kMs);
+    emu.command({3 * kMs, 8, s.seq, 30.0, true});
+    s = emu.sample(4 * kMs);
+    EXPECT_NEAR(s.applied_force_n, 30.0, 1e-9);
+    EXPECT_FALSE(s.fault_flags & (kFaultLatched | c.reason));
+  }
+}
+
+TEST(PlantEmulator, AStreamThatStopsLatchesAndResumingDoesNotUnlatch) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 100.0, true});
+  for (int k = 2; k <= 6; ++k) s = emu.sample(k * kMs);  // no command for 5 periods (controller frozen)
+  EXPECT_TRUE(s.fault_flags & kFaultLatched);
+  EXPECT_TRUE(s.fault_flags & kFaultCommandStale);
+  emu.command({6 * kMs, 2, s.seq, 100.0, true});  // the controller thaws
+  s = emu.sample(7 * kMs);
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  EXPECT_EQ(s.answered_seq, 5u) << "the command is tracked though not applied";
+  emu.clear_fault(7 * kMs);
+  s = emu.sample(11 * kMs);  // cleared, but no command within the watchdog: latched again
+  EXPECT_TRUE(s.fault_flags & kFaultLatched);
+}
+
+TEST(PlantEmulator, ThePlantsOwnOverrunDoesNotCountAgainstTheCommandStream) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 100.0, true});
+  emu.excuse_overrun(5 * kMs);  // the plant's clock woke 5 periods late and published nothing meanwhile
+  s = emu.sample(7 * kMs);
+  EXPECT_FALSE(s.fault_flags & kFaultLatched);
+  EXPECT_NEAR(s.applied_force_n, 100.0, 1e-9);
 }
 
 TEST(PlantEmulator, ANewWriterStartsItsOwnSequence) {

@@ -24,6 +24,7 @@ struct PlantParams {
   double paper_max_n = 80.0;       // highest segment value, N
   double force_limit_n = 1000.0;   // commands beyond this are refused by the plant, N
   double initial_position_m = 0.0; // table position at start, m
+  std::string latch_faults = "off"; // on | off: a stale or bad command stream latches zero force
 };
 
 struct ControllerParams {

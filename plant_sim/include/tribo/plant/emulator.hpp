@@ -16,12 +16,17 @@ namespace tribo::plant {
 inline constexpr std::uint32_t kFaultCommandStale = 1;
 inline constexpr std::uint32_t kFaultCommandRejected = 2;
 inline constexpr std::uint32_t kFaultDisabled = 4;
+inline constexpr std::uint32_t kFaultLatched = 8;        // zero force until clear_fault(), whatever arrives
+inline constexpr std::uint32_t kFaultNonFinite = 16;     // reason: a command was NaN or infinite
+inline constexpr std::uint32_t kFaultOutOfRange = 32;    // reason: a command exceeded the force limit
+inline constexpr std::uint32_t kFaultSequence = 64;      // reason: a command's sequence regressed or answered the future
 
 struct EmulatorConfig {
   TableParams table;
   double period_s = 0.001;
   double force_limit_n = 1000.0;  // commands beyond this are refused
   int watchdog_periods = 3;
+  bool latch_faults = false;  // a stale or bad command stream latches zero force until clear_fault()
 };
 
 struct CommandEvent {
@@ -57,6 +62,17 @@ class PlantEmulator {
   void command(const CommandEvent& ev) noexcept;
   // RT-safe. Integrates to t_ns and returns the sample taken then (seq increments by one per call).
   PlantSample sample(std::int64_t t_ns) noexcept;
+  // RT-safe. Clears a latched fault at t_ns: the force stays zero until the next valid command, and the watchdog
+  // starts afresh.
+  void clear_fault(std::int64_t t_ns) noexcept;
+  // RT-safe. The plant's own clock overran by `ns` (it published nothing meanwhile, so no command could answer):
+  // that time does not count against the command stream's freshness.
+  void excuse_overrun(std::int64_t ns) noexcept {
+    if (fresh_until_ns_ > t_ns_) fresh_until_ns_ += ns;
+  }
+  bool latched() const noexcept { return (flags_ & kFaultLatched) != 0; }
+  std::uint32_t fault_flags() const noexcept { return flags_; }
+
   // RT-safe. When a sample was actually published, for the command latency.
   void note_published(std::uint64_t seq, std::int64_t publish_ns) noexcept {
     published_ns_[seq % published_ns_.size()] = {seq, publish_ns};

@@ -1,0 +1,124 @@
+// The plant protects itself (issue 4, item 4), with real processes: with plant.latch_faults=on, killing the
+// controller with SIGKILL zeroes the force within 3 periods, latches, and a new controller's commands do not
+// move the table while the latch holds. Checked on the plant's own published states (plant_state.csv).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+namespace fs = std::filesystem;
+
+namespace {
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0) << args[0];
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
+}
+
+int wait_for(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+struct StateRow {
+  std::uint64_t seq;
+  double applied_force_n;
+  std::uint32_t flags;
+  std::uint64_t answered_seq;
+};
+
+std::vector<StateRow> read_states(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);  // header: seq,sample_time_ns,position_m,velocity_mps,applied_force_n,...,fault_flags,answered_seq
+  std::vector<StateRow> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    if (c.size() < 8) continue;
+    rows.push_back({std::stoull(c[0]), std::stod(c[4]), static_cast<std::uint32_t>(std::stoul(c[6])),
+                    std::stoull(c[7])});
+  }
+  return rows;
+}
+
+constexpr std::uint32_t kLatched = 8, kStale = 1;
+}  // namespace
+
+TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLatchesAgainstANewController) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_protect_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(190 + ::getpid() % 40),
+                                        "--set", "plant.latch_faults=on"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), common.begin(), common.end());
+    return args;
+  };
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "9",
+                                    "--out", dir.string()}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const pid_t controller = spawn(with({bin + "/tribo-controller"}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "7"}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  kill(controller, SIGKILL);
+  wait_for(controller);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const pid_t second = spawn(with({bin + "/tribo-controller", "--duration", "3"}), log);
+  EXPECT_EQ(wait_for(plant), 0);
+  EXPECT_EQ(wait_for(second), 0);
+  EXPECT_EQ(wait_for(monitor), 0);
+
+  const auto rows = read_states(dir / "plant_state.csv");
+  ASSERT_GT(rows.size(), 5000u) << "see " << log;
+  // The first sample whose flags say latched; before it the loop was driving the table.
+  std::size_t latch = rows.size();
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i].flags & kLatched) {
+      latch = i;
+      break;
+    }
+  }
+  ASSERT_LT(latch, rows.size()) << "the plant never latched";
+  ASSERT_GT(latch, 1000u) << "latched before the controller was killed";
+  EXPECT_TRUE(rows[latch].flags & kStale) << "the reason reported is a stale stream";
+  // The last command applied answered state j = answered_seq before the latch, so it arrived in the period of
+  // sample j + 1; the watchdog zeroes the force 3 periods after that arrival, inside the period of sample j + 4.
+  // Every period from sample j + 5 on lies wholly after it and must carry zero force.
+  const std::uint64_t j = rows[latch - 1].answered_seq;
+  bool new_commands_tracked = false;
+  for (std::size_t i = latch; i < rows.size(); ++i) {
+    if (rows[i].seq >= j + 5) {
+      ASSERT_EQ(rows[i].applied_force_n, 0.0) << "state " << rows[i].seq << ", last command answered " << j;
+    }
+    ASSERT_TRUE(rows[i].flags & kLatched) << "the latch let go at state " << rows[i].seq;
+    new_commands_tracked = new_commands_tracked || rows[i].answered_seq > j + 100;
+  }
+  EXPECT_TRUE(new_commands_tracked) << "the second controller's commands should have arrived (and been held off)";
+  if (!HasFailure()) fs::remove_all(dir);
+}
