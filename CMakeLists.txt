@@ -81,7 +81,7 @@ target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report s
 
 add_executable(tribo tools/tribo_main.cpp tools/bench.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_msgs spdlog::spdlog CLI11::CLI11)
+target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(tribo PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(tribo-pingpong bench/pingpong_main.cpp)

@@ -18,6 +18,8 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tools/bench.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
 #include "tribo/monitor/report.hpp"
 
 extern char** environ;
@@ -133,6 +135,42 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   return failed ? 1 : 0;
 }
 
+// tribo enable|disable plant: one OperatorRequest, delivered reliably; fails if no plant is listening.
+int request(const std::string& target, bool enable, int axis, const std::vector<std::string>& sets,
+            const std::string& qos) {
+  namespace fdds = eprosima::fastdds::dds;
+  tribo::Params params;
+  for (const auto& s : sets) tribo::set_param(s, params);
+  tribo::validate(params);
+  tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
+                                      "tribo-request");
+  fdds::DataWriter* writer =
+      participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  fdds::PublicationMatchedStatus matched;
+  while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && matched.current_count == 0 &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (matched.current_count == 0) {
+    std::fprintf(stderr, "tribo: no %s is listening on DDS domain %d\n", target.c_str(), params.run.domain_id);
+    return 1;
+  }
+  tribo::msg::OperatorRequest r;
+  r.seq(static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()));
+  r.target(target == "plant" ? tribo::msg::TARGET_PLANT : tribo::msg::TARGET_CONTROLLER);
+  r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
+  r.axis(axis);
+  writer->write(&r);
+  if (writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) != ReturnCode_t::RETCODE_OK) {
+    std::fprintf(stderr, "tribo: the %s did not acknowledge the request within 2 s\n", target.c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "tribo: %s %s%s\n", enable ? "enabled" : "disabled", target.c_str(),
+               axis < 0 ? "" : (" axis " + std::to_string(axis)).c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -157,6 +195,18 @@ int main(int argc, char** argv) {
   report_cmd->add_option("dir", report_dir, "run directory holding record.csv")->required()->check(CLI::ExistingDirectory);
 
   auto* params_cmd = app.add_subcommand("params", "print every parameter: key, default, unit, range, meaning");
+
+  std::string target = "plant";
+  int axis = -1;
+  std::vector<std::string> request_sets;
+  auto* enable_cmd = app.add_subcommand("enable", "clear a latched fault: the plant accepts commands again");
+  auto* disable_cmd = app.add_subcommand("disable", "zero force now, latched until `tribo enable`");
+  for (auto* c : {enable_cmd, disable_cmd}) {
+    c->add_option("target", target, "what to enable or disable")->check(CLI::IsMember({"plant"}));
+    c->add_option("--axis", axis, "one axis (default: all)");
+    c->add_option("--set", request_sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
+    c->add_option("--qos", qos, "Fast DDS QoS file (default config/qos.xml)");
+  }
 
   tribo::bench::LatencyBenchOptions bench;
   auto* bench_cmd = app.add_subcommand("bench", "measure tribo beside the machine's floors");
@@ -187,6 +237,7 @@ int main(int argc, char** argv) {
       std::printf("report: %s/summary.json\n", report_dir.c_str());
       return 0;
     }
+    if (*enable_cmd || *disable_cmd) return request(target, enable_cmd->parsed(), axis, request_sets, qos);
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
     if (*params_cmd) {

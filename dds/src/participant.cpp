@@ -31,6 +31,7 @@ const TopicType kTopicTypes[] = {
     {kFrictionProfileTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::FrictionProfilePubSubType()); }},
     {kControllerConfigTopic,
      [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},
+    {kOperatorRequestTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::OperatorRequestPubSubType()); }},
 };
 }  // namespace
 

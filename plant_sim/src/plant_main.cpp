@@ -62,6 +62,27 @@ class CommandInbox : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> overflow_{0};
 };
 
+// Operator requests (tribo enable|disable plant) arrive in a Fast DDS thread and reach the clock thread as two
+// bit masks of axes, taken with an atomic exchange at each tick.
+class RequestInbox : public fdds::DataReaderListener {
+ public:
+  explicit RequestInbox(unsigned axes) : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)) {}
+  void on_data_available(fdds::DataReader* reader) override {
+    msg::OperatorRequest r;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data || r.target() != msg::TARGET_PLANT) continue;
+      const std::uint64_t mask = r.axis() < 0 ? all_ : (r.axis() < 64 ? (1ULL << r.axis()) & all_ : 0);
+      (r.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
+    }
+  }
+  std::atomic<std::uint64_t> enable{0};
+  std::atomic<std::uint64_t> disable{0};
+
+ private:
+  std::uint64_t all_;
+};
+
 // Names the fault bits for the log.
 std::string describe_faults(std::uint32_t f) {
   std::string out;
@@ -136,6 +157,8 @@ int main(int argc, char** argv) {
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &inbox);
+    RequestInbox requests(axes);
+    participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
     std::vector<plant::PlantEmulator> emus;  // one table per axis, sized once here
@@ -202,6 +225,12 @@ int main(int argc, char** argv) {
         tick_ns += behind * period_ns;
         ++ticks_late;
         for (auto& e : emus) e.excuse_overrun(behind * period_ns);
+      }
+      const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
+      const std::uint64_t enable = requests.enable.exchange(0, std::memory_order_relaxed);
+      for (unsigned a = 0; a < axes && (disable | enable) != 0; ++a) {
+        if (disable & (1ULL << a)) emus[a].hold(tick_ns - period_ns);
+        if (enable & (1ULL << a)) emus[a].clear_fault(tick_ns - period_ns);
       }
       plant::CommandEvent ev;
       while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {

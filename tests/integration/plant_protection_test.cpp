@@ -1,6 +1,7 @@
 // The plant protects itself (issue 4, item 4), with real processes: with plant.latch_faults=on, killing the
-// controller with SIGKILL zeroes the force within 3 periods, latches, and a new controller's commands do not
-// move the table while the latch holds. Checked on the plant's own published states (plant_state.csv).
+// controller with SIGKILL zeroes the force within 3 periods, latches, a new controller's commands do not move
+// the table while the latch holds, and `tribo enable plant` lets them through. Checked on the plant's own
+// published states (plant_state.csv).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <fcntl.h>
@@ -67,7 +68,7 @@ std::vector<StateRow> read_states(const fs::path& file) {
 constexpr std::uint32_t kLatched = 8, kStale = 1;
 }  // namespace
 
-TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLatchesAgainstANewController) {
+TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLatchesUntilAnOperatorEnables) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_protect_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -79,17 +80,20 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
     args.insert(args.end(), common.begin(), common.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "9",
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "11",
                                     "--out", dir.string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const pid_t controller = spawn(with({bin + "/tribo-controller"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "7"}), log);
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "8"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(3000));
   kill(controller, SIGKILL);
   wait_for(controller);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const pid_t second = spawn(with({bin + "/tribo-controller", "--duration", "3"}), log);
+  const pid_t second = spawn(with({bin + "/tribo-controller", "--duration", "4.5"}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const pid_t enable = spawn(with({bin + "/tribo", "enable", "plant"}), log);
+  EXPECT_EQ(wait_for(enable), 0) << "tribo enable plant failed; see " << log;
   EXPECT_EQ(wait_for(plant), 0);
   EXPECT_EQ(wait_for(second), 0);
   EXPECT_EQ(wait_for(monitor), 0);
@@ -111,14 +115,29 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   // sample j + 1; the watchdog zeroes the force 3 periods after that arrival, inside the period of sample j + 4.
   // Every period from sample j + 5 on lies wholly after it and must carry zero force.
   const std::uint64_t j = rows[latch - 1].answered_seq;
+  std::size_t released = rows.size();
   bool new_commands_tracked = false;
   for (std::size_t i = latch; i < rows.size(); ++i) {
+    if (!(rows[i].flags & kLatched)) {
+      released = i;
+      break;
+    }
     if (rows[i].seq >= j + 5) {
       ASSERT_EQ(rows[i].applied_force_n, 0.0) << "state " << rows[i].seq << ", last command answered " << j;
     }
-    ASSERT_TRUE(rows[i].flags & kLatched) << "the latch let go at state " << rows[i].seq;
     new_commands_tracked = new_commands_tracked || rows[i].answered_seq > j + 100;
   }
-  EXPECT_TRUE(new_commands_tracked) << "the second controller's commands should have arrived (and been held off)";
+  EXPECT_TRUE(new_commands_tracked) << "the second controller's commands arrived and were held off";
+  ASSERT_LT(released, rows.size()) << "tribo enable plant did not clear the latch";
+  EXPECT_GT(rows[released].seq, rows[latch].seq + 1000) << "held for the second and a half before the enable";
+  // After the enable the second controller drives the table again, and nothing latches it anew.
+  bool driven = false;
+  for (std::size_t i = released; i < rows.size(); ++i) {
+    driven = driven || rows[i].applied_force_n != 0.0;
+    if (rows[i].seq + 20 < rows.back().seq) {  // margin: the last states are the plant's own shutdown
+      ASSERT_FALSE(rows[i].flags & kLatched) << "latched again at state " << rows[i].seq;
+    }
+  }
+  EXPECT_TRUE(driven) << "no force after the enable";
   if (!HasFailure()) fs::remove_all(dir);
 }

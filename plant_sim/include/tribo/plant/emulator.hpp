@@ -70,6 +70,12 @@ class PlantEmulator {
   void excuse_overrun(std::int64_t ns) noexcept {
     if (fresh_until_ns_ > t_ns_) fresh_until_ns_ += ns;
   }
+  // RT-safe. An operator's disable: zero force from t_ns, latched until clear_fault().
+  void hold(std::int64_t t_ns) noexcept {
+    advance_to(std::max(t_ns, t_ns_));
+    force_n_ = 0.0;
+    flags_ |= kFaultLatched | kFaultDisabled;
+  }
   bool latched() const noexcept { return (flags_ & kFaultLatched) != 0; }
   std::uint32_t fault_flags() const noexcept { return flags_; }
 
