@@ -10,10 +10,8 @@ PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& tru
     : config_(config),
       table_(config.table, truth, x0_m),
       period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * 1e9))),
-      watchdog_ns_(config.watchdog_periods * period_ns_),
       t_ns_(t0_ns),
-      last_sample_ns_(t0_ns),
-      fresh_until_ns_(t0_ns) {
+      last_sample_ns_(t0_ns) {
   if (period_ns_ <= 0) throw std::invalid_argument("plant: period must be > 0");
   if (config.watchdog_periods < 1) throw std::invalid_argument("plant: watchdog needs at least one period");
   if (!(config.force_limit_n > 0.0)) throw std::invalid_argument("plant: force limit must be > 0");
@@ -21,34 +19,20 @@ PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& tru
 
 // RT-safe.
 void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
-  while (t_ns_ < t_ns) {
-    std::int64_t end = t_ns;
-    if (force_n_ != 0.0 && fresh_until_ns_ > t_ns_ && fresh_until_ns_ < end) end = fresh_until_ns_;
-    if (force_n_ != 0.0 && fresh_until_ns_ <= t_ns_) {
-      force_n_ = 0.0;  // watchdog: the last valid command is too old
-      flags_ |= kFaultCommandStale;
-      if (ever_commanded_ && config_.latch_faults) flags_ |= kFaultLatched;
-      continue;
-    }
-    const double dt_s = static_cast<double>(end - t_ns_) * 1e-9;
-    table_.advance(dt_s, force_n_);
-    impulse_n_s_ += force_n_ * dt_s;
-    t_ns_ = end;
-  }
-  if (fresh_until_ns_ <= t_ns_) {
-    force_n_ = 0.0;
-    flags_ |= kFaultCommandStale;
-    if (ever_commanded_ && config_.latch_faults) flags_ |= kFaultLatched;
-  }
+  if (t_ns <= t_ns_) return;
+  const double dt_s = static_cast<double>(t_ns - t_ns_) * 1e-9;
+  table_.advance(dt_s, force_n_);
+  impulse_n_s_ += force_n_ * dt_s;
+  t_ns_ = t_ns;
 }
 
 // RT-safe.
 void PlantEmulator::clear_fault(std::int64_t t_ns) noexcept {
   advance_to(std::max(t_ns, t_ns_));
-  flags_ &= ~(kFaultLatched | kFaultNonFinite | kFaultOutOfRange | kFaultSequence | kFaultCommandRejected);
-  // Fresh again: a stream that does not resume within the watchdog latches anew.
-  fresh_until_ns_ = t_ns_ + watchdog_ns_;
-  flags_ &= ~kFaultCommandStale;
+  flags_ &= ~(kFaultLatched | kFaultNonFinite | kFaultOutOfRange | kFaultSequence | kFaultCommandRejected |
+              kFaultCommandStale);
+  // Fresh again from the next sample: a stream that does not resume within the watchdog latches anew.
+  fresh_from_seq_ = next_seq_;
 }
 
 // RT-safe.
@@ -71,8 +55,7 @@ void PlantEmulator::command(const CommandEvent& ev) noexcept {
   ever_commanded_ = true;
   last_command_seq_ = ev.seq;
   last_source_ = ev.source;
-  fresh_until_ns_ = t_ns_ + watchdog_ns_;
-  answered_seq_ = ev.answers_seq;
+  answered_seq_ = std::max(answered_seq_, ev.answers_seq);
   const Published& p = published_ns_[ev.answers_seq % published_ns_.size()];
   latency_ns_ = p.seq == ev.answers_seq ? ev.arrival_ns - p.t_ns : -1;
   if (flags_ & kFaultLatched) {
@@ -93,6 +76,16 @@ PlantSample PlantEmulator::sample(std::int64_t t_ns) noexcept {
   advance_to(t_ns);
   PlantSample s;
   s.seq = next_seq_++;
+  // Watchdog, counted in the plant's own samples (so that an overrun of the plant's clock, during which it
+  // published nothing to answer, is not blamed on the command stream): stale once the newest valid command
+  // answers a state watchdog_periods samples old. The force is zero from this sample's instant: within
+  // watchdog_periods periods of the last command's arrival, which came after the state it answers.
+  const std::uint64_t fresh_from = std::max(ever_commanded_ ? answered_seq_ : 0, fresh_from_seq_);
+  if (ever_commanded_ && fresh_from + static_cast<std::uint64_t>(config_.watchdog_periods) <= s.seq) {
+    force_n_ = 0.0;
+    flags_ |= kFaultCommandStale;
+    if (config_.latch_faults) flags_ |= kFaultLatched;
+  }
   s.sample_time_ns = t_ns;
   s.position_m = table_.position_m();
   s.velocity_mps = table_.velocity_mps();

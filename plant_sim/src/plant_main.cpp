@@ -224,7 +224,6 @@ int main(int argc, char** argv) {
         skipped_ticks += static_cast<std::uint64_t>(behind);
         tick_ns += behind * period_ns;
         ++ticks_late;
-        for (auto& e : emus) e.excuse_overrun(behind * period_ns);
       }
       const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
       const std::uint64_t enable = requests.enable.exchange(0, std::memory_order_relaxed);

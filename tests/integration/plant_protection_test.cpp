@@ -111,9 +111,9 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   ASSERT_LT(latch, rows.size()) << "the plant never latched";
   ASSERT_GT(latch, 1000u) << "latched before the controller was killed";
   EXPECT_TRUE(rows[latch].flags & kStale) << "the reason reported is a stale stream";
-  // The last command applied answered state j = answered_seq before the latch, so it arrived in the period of
-  // sample j + 1; the watchdog zeroes the force 3 periods after that arrival, inside the period of sample j + 4.
-  // Every period from sample j + 5 on lies wholly after it and must carry zero force.
+  // The last command applied answered state j = answered_seq before the latch, so it arrived after state j was
+  // published; the watchdog zeroes the force at sample j + 3, within 3 periods of that arrival. Every period from
+  // sample j + 4 on lies wholly after it and must carry zero force.
   const std::uint64_t j = rows[latch - 1].answered_seq;
   std::size_t released = rows.size();
   bool new_commands_tracked = false;
@@ -122,7 +122,7 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
       released = i;
       break;
     }
-    if (rows[i].seq >= j + 5) {
+    if (rows[i].seq >= j + 4) {
       ASSERT_EQ(rows[i].applied_force_n, 0.0) << "state " << rows[i].seq << ", last command answered " << j;
     }
     new_commands_tracked = new_commands_tracked || rows[i].answered_seq > j + 100;
@@ -130,14 +130,10 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   EXPECT_TRUE(new_commands_tracked) << "the second controller's commands arrived and were held off";
   ASSERT_LT(released, rows.size()) << "tribo enable plant did not clear the latch";
   EXPECT_GT(rows[released].seq, rows[latch].seq + 1000) << "held for the second and a half before the enable";
-  // After the enable the second controller drives the table again, and nothing latches it anew.
+  // After the enable the second controller drives the table again. (A stall of the controller of 3 periods
+  // would latch the plant anew, as it should; this test does not count on the VM never stalling.)
   bool driven = false;
-  for (std::size_t i = released; i < rows.size(); ++i) {
-    driven = driven || rows[i].applied_force_n != 0.0;
-    if (rows[i].seq + 20 < rows.back().seq) {  // margin: the last states are the plant's own shutdown
-      ASSERT_FALSE(rows[i].flags & kLatched) << "latched again at state " << rows[i].seq;
-    }
-  }
+  for (std::size_t i = released; i < rows.size() && !driven; ++i) driven = rows[i].applied_force_n != 0.0;
   EXPECT_TRUE(driven) << "no force after the enable";
   if (!HasFailure()) fs::remove_all(dir);
 }

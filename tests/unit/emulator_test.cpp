@@ -108,7 +108,9 @@ TEST(PlantEmulator, AStreamThatStopsLatchesAndResumingDoesNotUnlatch) {
   EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
   EXPECT_EQ(s.answered_seq, 5u) << "the command is tracked though not applied";
   emu.clear_fault(7 * kMs);
-  s = emu.sample(11 * kMs);  // cleared, but no command within the watchdog: latched again
+  s = emu.sample(8 * kMs);
+  EXPECT_FALSE(s.fault_flags & kFaultLatched) << "the watchdog starts afresh at the clear";
+  for (int k = 9; k <= 11; ++k) s = emu.sample(k * kMs);  // but no command follows within 3 samples
   EXPECT_TRUE(s.fault_flags & kFaultLatched);
 }
 
@@ -116,8 +118,7 @@ TEST(PlantEmulator, ThePlantsOwnOverrunDoesNotCountAgainstTheCommandStream) {
   PlantEmulator emu = make();
   PlantSample s = emu.sample(1 * kMs);
   emu.command({1 * kMs, 1, s.seq, 100.0, true});
-  emu.excuse_overrun(5 * kMs);  // the plant's clock woke 5 periods late and published nothing meanwhile
-  s = emu.sample(7 * kMs);
+  s = emu.sample(7 * kMs);  // the plant's clock woke 5 periods late and published nothing meanwhile
   EXPECT_FALSE(s.fault_flags & kFaultLatched);
   EXPECT_NEAR(s.applied_force_n, 100.0, 1e-9);
 }

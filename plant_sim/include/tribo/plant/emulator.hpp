@@ -4,7 +4,9 @@
 // over each period is reported with the sample that ends it, and a watchdog zeroes the force when no fresh,
 // valid command has arrived for `watchdog_periods` periods.
 //
-// Time is in ns on one clock; command() and sample() must be called in nondecreasing time order.
+// Time is in ns on one clock; command() and sample() must be called in nondecreasing time order. The watchdog
+// counts the plant's own samples: no valid command answering one of the last watchdog_periods states means
+// zero force from the next sample on.
 #include <array>
 #include <cstdint>
 
@@ -65,11 +67,6 @@ class PlantEmulator {
   // RT-safe. Clears a latched fault at t_ns: the force stays zero until the next valid command, and the watchdog
   // starts afresh.
   void clear_fault(std::int64_t t_ns) noexcept;
-  // RT-safe. The plant's own clock overran by `ns` (it published nothing meanwhile, so no command could answer):
-  // that time does not count against the command stream's freshness.
-  void excuse_overrun(std::int64_t ns) noexcept {
-    if (fresh_until_ns_ > t_ns_) fresh_until_ns_ += ns;
-  }
   // RT-safe. An operator's disable: zero force from t_ns, latched until clear_fault().
   void hold(std::int64_t t_ns) noexcept {
     advance_to(std::max(t_ns, t_ns_));
@@ -98,12 +95,11 @@ class PlantEmulator {
   EmulatorConfig config_;
   TableModel table_;
   std::int64_t period_ns_;
-  std::int64_t watchdog_ns_;
   std::int64_t t_ns_;               // model time
   std::int64_t last_sample_ns_;
   double impulse_n_s_ = 0.0;        // integral of the force since the last sample
   double force_n_ = 0.0;            // force in effect now
-  std::int64_t fresh_until_ns_;     // the watchdog zeroes the force at this time
+  std::uint64_t fresh_from_seq_ = 0;  // after clear_fault(): the watchdog counts from this sample
   bool ever_commanded_ = false;
   std::uint64_t last_command_seq_ = 0;
   std::uint64_t last_source_ = 0;
