@@ -324,7 +324,16 @@ void run_gnuplot(const fs::path& dir, const std::string& script, json& warnings)
   if (pclose(gp) != 0) warnings.push_back("gnuplot failed; see " + script_path.string());
 }
 
-std::string profile_plot(bool has_true, bool has_model, bool asymmetric) {
+// Each segment is drawn as a step and again as a horizontal bar of its length, so the last one shows too.
+std::string profile_plot(const RunInfo& info) {
+  const bool has_true = info.has_true_profile, has_model = info.has_model_profile;
+  const bool asymmetric = has_true && info.true_profile.asymmetric;
+  auto bars = [](const char* file, int column, const ProfileSet& p, const char* style) {
+    std::ostringstream s;
+    s << "'" << file << "' using 1:" << column << ":(" << p.forward.segment_m() << "):(0) with vectors nohead "
+      << style << " notitle";
+    return s.str();
+  };
   std::ostringstream gp;
   gp << "set terminal pngcairo size 1000,420 font ',10'\nset output 'fig5_profile.png'\n"
         "set datafile separator ','\nset title 'Friction profile f_s(x) (paper, Figure 5)'\n"
@@ -333,10 +342,15 @@ std::string profile_plot(bool has_true, bool has_model, bool asymmetric) {
   std::vector<std::string> parts;
   if (has_true) {
     parts.push_back("'profile_true.csv' using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'true, forward'");
-    if (asymmetric) parts.push_back("'profile_true.csv' using 1:3 with steps lw 1 lc rgb '#17becf' title 'true, backward'");
+    parts.push_back(bars("profile_true.csv", 2, info.true_profile, "lw 2 lc rgb '#1f77b4'"));
+    if (asymmetric) {
+      parts.push_back("'profile_true.csv' using 1:3 with steps lw 1 lc rgb '#17becf' title 'true, backward'");
+      parts.push_back(bars("profile_true.csv", 3, info.true_profile, "lw 1 lc rgb '#17becf'"));
+    }
   }
   if (has_model) {
     parts.push_back("'profile_model.csv' using 1:2 with steps dt 2 lw 1.5 lc rgb '#d62728' title 'model, forward'");
+    parts.push_back(bars("profile_model.csv", 2, info.model_profile, "dt 2 lw 1.5 lc rgb '#d62728'"));
   }
   for (std::size_t i = 0; i < parts.size(); ++i) gp << (i ? ", \\\n     " : "") << parts[i];
   gp << "\n";
@@ -417,8 +431,7 @@ json write_report(const std::string& dir_str) {
   if (have_gnuplot()) {
     fs::remove(dir / "plots.gp");
     if (info.has_true_profile || info.has_model_profile) {
-      run_gnuplot(dir, profile_plot(info.has_true_profile, info.has_model_profile, info.true_profile.asymmetric),
-                  warnings);
+      run_gnuplot(dir, profile_plot(info), warnings);
     }
     // One response figure per stretch of one scheme on axis 0 (rows of other axes interleave and are skipped).
     std::size_t index = 0, b = rows.size();
