@@ -9,10 +9,9 @@ namespace tribo::plant {
 PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns)
     : config_(config),
       table_(config.table, truth, x0_m),
-      period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * 1e9))),
       t_ns_(t0_ns),
       last_sample_ns_(t0_ns) {
-  if (period_ns_ <= 0) throw std::invalid_argument("plant: period must be > 0");
+  if (!(config.period_s > 0.0)) throw std::invalid_argument("plant: period must be > 0");
   if (config.watchdog_periods < 1) throw std::invalid_argument("plant: watchdog needs at least one period");
   if (!(config.force_limit_n > 0.0)) throw std::invalid_argument("plant: force limit must be > 0");
 }

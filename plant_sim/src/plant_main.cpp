@@ -23,6 +23,13 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
+// The emulator's fault bits are published as they are: they must be the IDL's.
+static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && plant::kFaultCommandRejected ==
+              msg::PLANT_FAULT_COMMAND_REJECTED && plant::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
+              plant::kFaultLatched == msg::PLANT_FAULT_LATCHED && plant::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
+              plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE,
+              "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
+
 // RT-safe: folds the writer's 16-byte handle into 64 bits (FNV-1a).
 std::uint64_t writer_id(const fdds::InstanceHandle_t& handle) {
   std::uint64_t h = 1469598103934665603ULL;

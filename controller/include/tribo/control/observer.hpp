@@ -93,7 +93,6 @@ class FrictionObserver {
     const double s = sgn(v_mps);
     return c_hat_ * s * shape_.at(x_m, s);
   }
-  const ObserverParams& params() const noexcept { return params_; }
 
  private:
   double speed_term(double v_mps) const noexcept { return params_.k * std::pow(std::fabs(v_mps), params_.mu); }

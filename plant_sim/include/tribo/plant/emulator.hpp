@@ -94,7 +94,6 @@ class PlantEmulator {
 
   EmulatorConfig config_;
   TableModel table_;
-  std::int64_t period_ns_;
   std::int64_t t_ns_;               // model time
   std::int64_t last_sample_ns_;
   double impulse_n_s_ = 0.0;        // integral of the force since the last sample
