@@ -138,6 +138,11 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <!-- a request written before the reader has matched back is repaired at the next heartbeat: keep it short
+           (the default, 3 s, made `tribo enable` time out) -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="tribo_request_reader">
       <topic>

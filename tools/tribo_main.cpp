@@ -162,8 +162,8 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
   r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
   r.axis(axis);
   writer->write(&r);
-  if (writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) != ReturnCode_t::RETCODE_OK) {
-    std::fprintf(stderr, "tribo: the %s did not acknowledge the request within 2 s\n", target.c_str());
+  if (writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0)) != ReturnCode_t::RETCODE_OK) {
+    std::fprintf(stderr, "tribo: the %s did not acknowledge the request within 3 s\n", target.c_str());
     return 1;
   }
   std::fprintf(stderr, "tribo: %s %s%s\n", enable ? "enabled" : "disabled", target.c_str(),
