@@ -44,7 +44,7 @@ target_include_directories(tribo_common PUBLIC common/include)
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
 add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp
-                                 controller/src/config.cpp)
+                                 controller/src/config.cpp controller/src/plant_supervisor.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common Eigen3::Eigen)
 

@@ -90,14 +90,14 @@ int main(int argc, char** argv) {
     tribo::dds::Participant participant(domain, qos_file.empty() ? tribo::dds::default_qos_file() : qos_file,
                                         "tribo-pingpong-" + role);
     if (role == "pong") {
-      Pong pong(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicWriterProfile));
+      Pong pong(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile));
       participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &pong);
       while (!stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
       return 0;
     }
     PingInbox inbox;
     auto* writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
-    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &inbox);
+    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     msg::PlantState state;
     writer->register_instance(&state);
     // Wait for the pong to match (answers to a probe), up to 10 s.

@@ -6,7 +6,8 @@ add_executable(tribo_unit_tests
   unit/observer_test.cpp
   unit/table_model_test.cpp
   unit/emulator_test.cpp
-  unit/record_test.cpp)
+  unit/record_test.cpp
+  unit/supervisor_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_report GTest::gtest_main)
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
 
@@ -21,7 +22,7 @@ add_test(NAME ControlMathIncludesNoMiddleware
 
 # Real processes over DDS on this host.
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
-  integration/plant_protection_test.cpp)
+  integration/plant_protection_test.cpp integration/swap_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong)

@@ -175,6 +175,9 @@ json run_tribo(const LatencyBenchOptions& o, const fs::path& dir) {
   std::ostringstream cmd;
   cmd << quote((bin_dir() / "tribo").string()) << " up --duration " << o.duration_s << " --out "
       << quote(dir.string());
+  // A timing run must run to the end: on a shared VM a stall longer than the 3 ms deadline would latch the
+  // controller (controller.plant_loss=latch) and end the measurement; --set can override this.
+  cmd << " --set controller.plant_loss=resume";
   for (const auto& s : o.sets) cmd << " --set " << quote(s);
   if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
   cmd << " > " << quote((dir.string() + ".log")) << " 2>&1";

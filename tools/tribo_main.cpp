@@ -10,6 +10,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <thread>
@@ -18,6 +20,7 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tools/bench.hpp"
+#include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/monitor/report.hpp"
@@ -135,24 +138,51 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   return failed ? 1 : 0;
 }
 
-// tribo enable|disable plant: one OperatorRequest, delivered reliably; fails if no plant is listening.
-int request(const std::string& target, bool enable, int axis, const std::vector<std::string>& sets,
-            const std::string& qos) {
-  namespace fdds = eprosima::fastdds::dds;
+namespace fdds = eprosima::fastdds::dds;
+
+tribo::Params request_params(const std::vector<std::string>& sets) {
   tribo::Params params;
   for (const auto& s : sets) tribo::set_param(s, params);
   tribo::validate(params);
-  tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
-                                      "tribo-request");
-  fdds::DataWriter* writer =
-      participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  return params;
+}
+
+// Waits until `writer` has matched a reader; false after timeout_s.
+bool wait_matched(fdds::DataWriter* writer, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   fdds::PublicationMatchedStatus matched;
   while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && matched.current_count == 0 &&
          std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  if (matched.current_count == 0) {
+  return matched.current_count > 0;
+}
+
+const char* state_name(tribo::msg::ControllerState s) {
+  switch (s) {
+    case tribo::msg::CONTROLLER_ACTIVE: return "driving the plant";
+    case tribo::msg::CONTROLLER_LATCHED: return "latched";
+    case tribo::msg::CONTROLLER_STANDBY: return "standby";
+    case tribo::msg::CONTROLLER_WAITING: break;
+  }
+  return "waiting for consistent plant samples";
+}
+
+// tribo enable|disable plant|controller: one OperatorRequest, delivered reliably. For the controller the answer
+// is read back from its status: the command succeeds once every addressed axis is driving (enable) or latched
+// (disable), and says why not otherwise.
+int request(const std::string& target, bool enable, int axis, const std::vector<std::string>& sets,
+            const std::string& qos, double timeout_s) {
+  const tribo::Params params = request_params(sets);
+  tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
+                                      "tribo-request");
+  fdds::DataReader* status = nullptr;
+  if (target == "controller") {
+    status = participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
+  }
+  fdds::DataWriter* writer =
+      participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
+  if (!wait_matched(writer, 3.0)) {
     std::fprintf(stderr, "tribo: no %s is listening on DDS domain %d\n", target.c_str(), params.run.domain_id);
     return 1;
   }
@@ -166,9 +196,145 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
     std::fprintf(stderr, "tribo: the %s did not acknowledge the request within 3 s\n", target.c_str());
     return 1;
   }
-  std::fprintf(stderr, "tribo: %s %s%s\n", enable ? "enabled" : "disabled", target.c_str(),
-               axis < 0 ? "" : (" axis " + std::to_string(axis)).c_str());
-  return 0;
+  const std::string which = axis < 0 ? "" : " axis " + std::to_string(axis);
+  if (!status) {
+    std::fprintf(stderr, "tribo: %s %s%s\n", enable ? "enabled" : "disabled", target.c_str(), which.c_str());
+    return 0;
+  }
+  // The controller's answer: the state of each addressed axis in cycles that started after the request.
+  const std::int64_t sent_ns = tribo::now_ns();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  std::map<std::uint32_t, tribo::msg::ControllerStatus> last;
+  tribo::msg::ControllerStatusBatch batch;
+  fdds::SampleInfo info;
+  auto done = [&] {
+    if (last.empty()) return false;
+    for (const auto& [a, st] : last) {
+      const bool driving = st.state() == tribo::msg::CONTROLLER_ACTIVE ||
+                           (st.state() == tribo::msg::CONTROLLER_STANDBY);
+      if (enable ? !driving : st.state() != tribo::msg::CONTROLLER_LATCHED) return false;
+    }
+    return true;
+  };
+  // The request is idempotent and is sent again every 200 ms: the writer may have matched the plant's request
+  // reader before the controller's, and a volatile request reaches only the readers matched when it is sent.
+  auto next_send = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    while (status->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      for (std::uint32_t i = 0; i < batch.count(); ++i) {
+        const auto& c = batch.cycles()[i];
+        if (c.cycle_start_ns() > sent_ns && (axis < 0 || c.axis() == static_cast<std::uint32_t>(axis))) {
+          last[c.axis()] = c;
+        }
+      }
+    }
+    if (std::chrono::steady_clock::now() >= next_send && !done()) {
+      r.seq(r.seq() + 1);
+      writer->write(&r);
+      next_send += std::chrono::milliseconds(200);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (last.empty()) {
+    std::fprintf(stderr, "tribo: the controller ran no cycle%s within %.0f s: is a plant running?\n", which.c_str(),
+                 timeout_s);
+    return 1;
+  }
+  bool all = true;
+  for (const auto& [a, st] : last) {
+    const bool driving = st.state() == tribo::msg::CONTROLLER_ACTIVE || st.state() == tribo::msg::CONTROLLER_STANDBY;
+    const bool ok_axis = enable ? driving : st.state() == tribo::msg::CONTROLLER_LATCHED;
+    all = all && ok_axis;
+    std::fprintf(stderr, "tribo: controller axis %u: %s%s\n", a, state_name(st.state()),
+                 ok_axis ? ""
+                 : enable ? (" (" + std::to_string(st.consistent_samples()) + " consistent samples in a row, " +
+                             std::to_string(params.controller.consistent_samples) +
+                             " needed: see the controller's log)").c_str()
+                          : "");
+  }
+  return all ? 0 : 1;
+}
+
+// tribo configure: changes scheme and gains of a running controller. Starts from the configuration the controller
+// publishes (latched), applies the options given, sends the request and waits for the new revision.
+struct ConfigureOptions {
+  int axis = -1;
+  std::string scheme;
+  std::optional<double> kp, kd, k, mu;
+  std::vector<std::string> sets;
+  std::string qos;
+  double timeout_s = 3.0;
+};
+
+int configure(const ConfigureOptions& o) {
+  const tribo::Params params = request_params(o.sets);
+  if (!o.scheme.empty() && !tribo::control::scheme_from_name(o.scheme)) {
+    std::fprintf(stderr, "tribo: scheme '%s' is not one of none|constant|position|asymmetric\n", o.scheme.c_str());
+    return 1;
+  }
+  tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
+                                      "tribo-configure");
+  fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
+  fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);
+  std::map<std::uint32_t, tribo::msg::ControllerConfig> current;
+  auto read_configs = [&] {
+    tribo::msg::ControllerConfig c;
+    fdds::SampleInfo info;
+    while (active->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data && (o.axis < 0 || c.axis() == static_cast<std::uint32_t>(o.axis))) current[c.axis()] = c;
+    }
+  };
+  auto until = [&](double s, auto pred) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+    while (!pred() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      read_configs();
+    }
+    return pred();
+  };
+  // Latched samples arrive shortly after matching; give every axis a moment to show up.
+  until(o.timeout_s, [&] { return !current.empty(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  read_configs();
+  if (current.empty()) {
+    std::fprintf(stderr, "tribo: no controller configuration%s on DDS domain %d: is tribo-controller running?\n",
+                 o.axis < 0 ? "" : (" for axis " + std::to_string(o.axis)).c_str(), params.run.domain_id);
+    return 1;
+  }
+  if (!wait_matched(writer, 3.0)) {
+    std::fprintf(stderr, "tribo: the controller does not listen for configuration requests\n");
+    return 1;
+  }
+  std::map<std::uint32_t, std::uint64_t> before;
+  for (auto [a, c] : current) {
+    before[a] = c.revision();
+    if (!o.scheme.empty()) c.scheme(tribo::dds::to_msg(*tribo::control::scheme_from_name(o.scheme)));
+    if (o.kp) c.kp_n_per_m(*o.kp);
+    if (o.kd) c.kd_n_s_per_m(*o.kd);
+    if (o.k) c.observer_k(*o.k);
+    if (o.mu) c.observer_mu(*o.mu);
+    writer->write(&c);
+  }
+  writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
+  const bool applied = until(o.timeout_s, [&] {
+    for (const auto& [a, rev] : before) {
+      if (current[a].revision() <= rev) return false;
+    }
+    return true;
+  });
+  for (const auto& [a, c] : current) {
+    if (c.revision() > before[a]) {
+      std::fprintf(stderr, "tribo: axis %u: revision %llu in effect: scheme %s, Kp %g N/m, Kd %g N s/m, k %g, mu %g\n",
+                   a, static_cast<unsigned long long>(c.revision()),
+                   tribo::control::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                   c.observer_k(), c.observer_mu());
+    } else {
+      std::fprintf(stderr, "tribo: axis %u: not applied within %.0f s: the controller refused it (its log says why) "
+                   "or runs no cycles (no plant)\n", a, o.timeout_s);
+    }
+  }
+  return applied ? 0 : 1;
 }
 
 }  // namespace
@@ -199,14 +365,30 @@ int main(int argc, char** argv) {
   std::string target = "plant";
   int axis = -1;
   std::vector<std::string> request_sets;
-  auto* enable_cmd = app.add_subcommand("enable", "clear a latched fault: the plant accepts commands again");
+  double request_timeout_s = 3.0;
+  auto* enable_cmd = app.add_subcommand(
+      "enable", "clear a latched fault: the plant accepts commands again / the controller takes the plant writing now");
   auto* disable_cmd = app.add_subcommand("disable", "zero force now, latched until `tribo enable`");
   for (auto* c : {enable_cmd, disable_cmd}) {
-    c->add_option("target", target, "what to enable or disable")->check(CLI::IsMember({"plant"}));
+    c->add_option("target", target, "plant or controller")->check(CLI::IsMember({"plant", "controller"}));
     c->add_option("--axis", axis, "one axis (default: all)");
+    c->add_option("--timeout", request_timeout_s, "seconds to wait for the controller's answer (default 3)");
     c->add_option("--set", request_sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
     c->add_option("--qos", qos, "Fast DDS QoS file (default config/qos.xml)");
   }
+
+  ConfigureOptions configure_opts;
+  auto* configure_cmd = app.add_subcommand(
+      "configure", "switch a running controller's scheme and gains (at a cycle boundary, bumpless)");
+  configure_cmd->add_option("--axis", configure_opts.axis, "one axis (default: all)");
+  configure_cmd->add_option("--scheme", configure_opts.scheme, "none | constant | position | asymmetric");
+  configure_cmd->add_option("--kp", configure_opts.kp, "PD position gain, N/m");
+  configure_cmd->add_option("--kd", configure_opts.kd, "PD velocity gain, N s/m");
+  configure_cmd->add_option("--k", configure_opts.k, "observer gain k of eq. (7)");
+  configure_cmd->add_option("--mu", configure_opts.mu, "observer exponent mu of eq. (7)");
+  configure_cmd->add_option("--set", configure_opts.sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
+  configure_cmd->add_option("--qos", configure_opts.qos, "Fast DDS QoS file (default config/qos.xml)");
+  configure_cmd->add_option("--timeout", configure_opts.timeout_s, "seconds to wait for the new revision (default 3)");
 
   tribo::bench::LatencyBenchOptions bench;
   auto* bench_cmd = app.add_subcommand("bench", "measure tribo beside the machine's floors");
@@ -237,7 +419,10 @@ int main(int argc, char** argv) {
       std::printf("report: %s/summary.json\n", report_dir.c_str());
       return 0;
     }
-    if (*enable_cmd || *disable_cmd) return request(target, enable_cmd->parsed(), axis, request_sets, qos);
+    if (*enable_cmd || *disable_cmd) {
+      return request(target, enable_cmd->parsed(), axis, request_sets, qos, request_timeout_s);
+    }
+    if (*configure_cmd) return configure(configure_opts);
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
     if (*params_cmd) {

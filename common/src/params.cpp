@@ -73,6 +73,21 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.force_limit_n", controller, force_limit_n, "N", 1e-3, 1e6, "|u| saturates here"),
       TRIBO_S("controller.profile", controller, profile, "",
               "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"),
+      TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
+              "after an enable or a scheme/gain change the command slews at most this much per cycle"),
+      TRIBO_S("controller.start", controller, start, "auto|enable",
+              "auto: drive the first plant once its samples are consistent; enable: only after `tribo enable "
+              "controller`"),
+      TRIBO_S("controller.plant_loss", controller, plant_loss, "latch|resume",
+              "after no plant state for 3 periods: latch zero force until `tribo enable controller`, or drive the "
+              "same plant again once consistent (a different plant always needs an enable)"),
+      TRIBO_S("controller.observer_on_enable", controller, observer_on_enable, "resume|reset",
+              "after an enable the observer keeps its last c^ or restarts from controller.c_hat_initial"),
+      TRIBO_I("controller.consistent_samples", controller, consistent_samples, "1", 1, 100000,
+              "consecutive consistent plant samples (same writer, next seq, fresh) before the plant may be driven"),
+      TRIBO_S("controller.role", controller, role, "active|standby",
+              "active, or hot standby: both compute every cycle, the plant applies the active one's commands "
+              "(DDS exclusive ownership) and the standby's when the active one stops"),
       TRIBO_D("reference.low_m", reference, low_m, "m", -1e3, 1e3, "square wave low level"),
       TRIBO_D("reference.high_m", reference, high_m, "m", -1e3, 1e3, "square wave high level"),
       TRIBO_D("reference.period_s", reference, period_s, "s", 1e-3, 1e5, "square wave period"),

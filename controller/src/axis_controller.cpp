@@ -34,19 +34,82 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
     throw std::invalid_argument(std::string("controller: scheme '") + scheme_name(config.scheme) +
                                 "' needs a friction profile");
   }
-  if (config.scheme != Scheme::none) observer_.emplace(config.observer, shape_for(config.scheme, model_profile));
+  if (!(config.bumpless_step_n > 0.0)) throw std::invalid_argument("controller: bumpless step must be > 0 N");
+  for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
+    if (s != Scheme::constant && model_profile.forward.empty()) continue;
+    observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
+  }
+  if (!model_profile.forward.empty()) mean_shape_n_ = model_profile.forward.mean_n();
+}
+
+const char* AxisController::check(const Tuning& t, bool have_profile) noexcept {
+  if (!(std::isfinite(t.gains.kp_n_per_m) && t.gains.kp_n_per_m >= 0.0 && std::isfinite(t.gains.kd_n_s_per_m) &&
+        t.gains.kd_n_s_per_m >= 0.0)) {
+    return "PD gains must be finite and >= 0";
+  }
+  if (!(t.k > 0.0 && std::isfinite(t.k))) return "observer k must be finite and > 0";
+  if (!(t.mu >= 1.0 && std::isfinite(t.mu))) return "observer mu must be finite and >= 1";
+  if ((t.scheme == Scheme::position || t.scheme == Scheme::asymmetric) && !have_profile) {
+    return "the position-dependent schemes need a friction profile";
+  }
+  return "";
+}
+
+Tuning AxisController::tuning() const noexcept {
+  Tuning t;
+  t.scheme = config_.scheme;
+  t.gains = config_.gains;
+  t.k = config_.observer.k;
+  t.mu = config_.observer.mu;
+  return t;
+}
+
+// RT-safe.
+void AxisController::start(bool reset_observer) noexcept {
+  have_last_ = false;
+  for (auto& o : observers_) {
+    if (!o) continue;
+    if (reset_observer) {
+      o->reset(config_.observer.c_hat_initial);
+    } else {
+      o->break_interval();
+    }
+  }
+  last_command_n_ = 0.0;
+  blending_ = true;
+}
+
+// RT-safe.
+void AxisController::retune(const Tuning& t) noexcept {
+  const FrictionObserver* old = observer();
+  // The friction level in newtons the old observer had learnt, as c^ of the new one.
+  double level_n = std::numeric_limits<double>::quiet_NaN();
+  if (old) level_n = config_.scheme == Scheme::constant ? old->c_hat() : old->c_hat() * mean_shape_n_;
+  config_.scheme = t.scheme;
+  config_.gains = t.gains;
+  config_.observer.k = t.k;
+  config_.observer.mu = t.mu;
+  for (auto& o : observers_) {
+    if (o) o->set_gains(t.k, t.mu);
+  }
+  if (FrictionObserver* now = observer(); now && old != now && std::isfinite(level_n)) {
+    now->reset(t.scheme == Scheme::constant ? level_n : level_n / mean_shape_n_);
+  }
+  blending_ = true;
 }
 
 // RT-safe: no allocation, no locks, no syscalls, no exceptions.
 CycleOutput AxisController::step(const CycleInput& in) noexcept {
   CycleOutput out;
-  out.c_hat = observer_ ? observer_->c_hat() : std::numeric_limits<double>::quiet_NaN();
+  FrictionObserver* const obs = observer();
+  out.c_hat = obs ? obs->c_hat() : std::numeric_limits<double>::quiet_NaN();
   const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps) &&
                       std::isfinite(in.applied_force_n) && std::isfinite(in.setpoint_m);
   if (!finite) {
     // Safe action: zero force; the next good sample starts a fresh interval.
-    if (observer_) observer_->break_interval();
+    if (obs) obs->break_interval();
     have_last_ = false;
+    last_command_n_ = 0.0;
     return out;
   }
   out.input_valid = true;
@@ -57,14 +120,14 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   last_time_ns_ = in.sample_time_ns;
   have_last_ = true;
 
-  if (observer_) {
-    if (out.gap) observer_->break_interval();
-    out.c_hat = observer_->update(in.position_m, in.velocity_mps, in.applied_force_n, dt_s);
+  if (obs) {
+    if (out.gap) obs->break_interval();
+    out.c_hat = obs->update(in.position_m, in.velocity_mps, in.applied_force_n, dt_s);
     if (!std::isfinite(out.c_hat)) {
-      observer_->reset(config_.observer.c_hat_initial);
-      out.c_hat = observer_->c_hat();
+      obs->reset(config_.observer.c_hat_initial);
+      out.c_hat = obs->c_hat();
     }
-    out.friction_estimate_n = observer_->friction_estimate_n(in.position_m, in.velocity_mps);
+    out.friction_estimate_n = obs->friction_estimate_n(in.position_m, in.velocity_mps);
   }
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
   const double u = out.pd_force_n + out.friction_estimate_n;
@@ -73,7 +136,21 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   if (!std::isfinite(out.command_n)) {
     out.command_n = 0.0;
     out.input_valid = false;
+    last_command_n_ = 0.0;
+    return out;
   }
+  if (blending_) {
+    // Bumpless transfer: slew from the last command until the law's value is within one step.
+    const double step = config_.bumpless_step_n;
+    const double delta = out.command_n - last_command_n_;
+    if (std::fabs(delta) > step) {
+      out.command_n = last_command_n_ + std::copysign(step, delta);
+      out.blending = true;
+    } else {
+      blending_ = false;
+    }
+  }
+  last_command_n_ = out.command_n;
   return out;
 }
 

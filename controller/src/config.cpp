@@ -16,6 +16,16 @@ AxisConfig axis_config_from(const Params& p) {
   c.observer = ObserverParams{p.controller.k, p.controller.mu, p.controller.mass_kg, p.controller.c_hat_initial};
   c.force_limit_n = p.controller.force_limit_n;
   c.period_s = p.rt.period_s;
+  c.bumpless_step_n = p.controller.bumpless_step_n;
+  return c;
+}
+
+SupervisorConfig supervisor_config_from(const Params& p) {
+  SupervisorConfig c;
+  c.period_s = p.rt.period_s;
+  c.consistent_samples = p.controller.consistent_samples;
+  c.auto_start = p.controller.start == "auto";
+  c.resume_same_plant = p.controller.plant_loss == "resume";
   return c;
 }
 

@@ -2,13 +2,20 @@
 // sample's axis and answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the
 // participant is created so that thread inherits it). One process serves run.axes axes (keyed by axis id).
 // Status goes through a lock-free queue to a helper thread that writes it reliably in batches, so the cycle
-// never waits for the monitor.
+// never waits for the monitor. A PlantSupervisor per axis decides whether a sample may be driven: the DDS
+// deadline reports a lost plant (the callback sends zero force at once), another plant or a jump latches, and
+// `tribo enable controller` releases once the samples are consistent. `tribo configure` switches scheme and
+// gains at a cycle boundary, bumpless. With controller.role = standby the commands go out at a lower ownership
+// strength: the plant applies them only when the active controller stops.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+
 #include <atomic>
 #include <cmath>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -27,6 +34,21 @@ using namespace tribo;
 
 // The status helper thread wakes this often: about one full batch (TRIBO_STATUS_BATCH cycles) per wake at 1 kHz.
 constexpr int kStatusPeriodMs = 15;
+// Ownership strength of the commands by controller.role: the plant applies the strongest live writer's.
+constexpr int kActiveStrength = 100;
+constexpr int kStandbyStrength = 50;
+
+static_assert(control::kFaultPlantLost == msg::CONTROLLER_FAULT_PLANT_LOST &&
+              control::kFaultPlantChanged == msg::CONTROLLER_FAULT_PLANT_CHANGED &&
+              control::kFaultPlantGap == msg::CONTROLLER_FAULT_PLANT_GAP &&
+              control::kFaultOperator == msg::CONTROLLER_FAULT_OPERATOR,
+              "control/plant_supervisor.hpp and idl/tribo.idl disagree on a fault bit");
+
+// A scheme/gain change on its way from the request listener (a Fast DDS thread) to the cycle.
+struct TuningChange {
+  std::uint32_t axis = 0;
+  control::Tuning tuning;
+};
 
 // One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
 struct StatusSample {
@@ -37,46 +59,133 @@ struct StatusSample {
   double plant_cpu_time_ms, plant_rss_kib, plant_minor_faults;
   double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
       true_friction_n;
-  bool saturated, input_valid;
-  std::uint64_t states_skipped, plant_commands_missed;
-  std::uint32_t plant_fault_flags;
+  bool saturated, input_valid, in_control, blending;
+  std::uint64_t states_skipped, plant_commands_missed, config_revision;
+  std::uint32_t plant_fault_flags, faults, consistent_samples;
+  msg::Scheme scheme;
+  msg::ControllerState state;
 };
 
-// Everything one axis keeps between cycles.
+msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
+  switch (s) {
+    case control::LinkState::active: return standby ? msg::CONTROLLER_STANDBY : msg::CONTROLLER_ACTIVE;
+    case control::LinkState::latched: return msg::CONTROLLER_LATCHED;
+    case control::LinkState::waiting: break;
+  }
+  return msg::CONTROLLER_WAITING;
+}
+
+// Everything one axis keeps between cycles. The atomics are shared with the deadline callback and the helper
+// thread; the rest belongs to the cycle.
 struct Axis {
-  Axis(const control::AxisConfig& config, const ProfileSet& model) : core(config, model) {}
+  Axis(const control::AxisConfig& config, const ProfileSet& model, const control::SupervisorConfig& supervision)
+      : core(config, model), supervisor(supervision), have_profile(!model.forward.empty()) {}
   control::AxisController core;
-  msg::ActuatorCommand command;
-  std::uint64_t command_seq = 0;
-  std::uint64_t last_state_seq = 0;
+  control::PlantSupervisor supervisor;
+  bool have_profile;
+  msg::ActuatorCommand command;       // written by the cycle
+  msg::ActuatorCommand safe_command;  // written by the deadline callback
   std::uint64_t states_skipped = 0;
-  std::int64_t origin_ns = 0;
-  bool have_origin = false;
+  std::int64_t origin_ns = 0;         // plant time at which the reference's time is zero
+  double t_ref_s = 0.0;               // reference time of the last driven sample: it resumes from here
+  std::uint64_t config_revision = 0;
+  std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
+  std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the deadline callback
+  std::atomic<std::uint64_t> last_state_seq{0};
+  std::atomic<std::int64_t> last_arrival_ns{0};
+  std::atomic<bool> driving{false};
+  std::atomic<bool> loss_pending{false};
+  std::atomic<std::int64_t> loss_silence_ns{-1};   // for the log: how long the plant was silent when detected
+  std::atomic<std::uint64_t> applied_revision{0};  // for the helper thread: publish the configuration again
+  std::atomic<std::int64_t> origin_out_ns{0};      // origin_ns, for the published configuration
+  std::atomic<std::int64_t> origin_in_ns{0};       // the active controller's origin, for a standby
+  std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
+  std::atomic<std::uint32_t> faults{0};
+  std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
+};
+
+// Operator requests (tribo enable|disable controller) and configuration requests (tribo configure) arrive in a
+// Fast DDS thread, which may be the receive thread that runs the cycle: the listeners only copy into atomics and
+// a lock-free queue.
+class RequestInbox : public fdds::DataReaderListener {
+ public:
+  explicit RequestInbox(unsigned axes) : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)) {}
+  // RT-safe.
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data || request_.target() != msg::TARGET_CONTROLLER) continue;
+      const std::uint64_t mask =
+          request_.axis() < 0 ? all_ : (request_.axis() < 64 ? (1ULL << request_.axis()) & all_ : 0);
+      (request_.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
+    }
+  }
+  std::atomic<std::uint64_t> enable{0};
+  std::atomic<std::uint64_t> disable{0};
+
+ private:
+  std::uint64_t all_;
+  msg::OperatorRequest request_;
+  fdds::SampleInfo info_;
+};
+
+class ConfigInbox : public fdds::DataReaderListener {
+ public:
+  // RT-safe: copies into the queue; the helper thread validates and logs.
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data) continue;
+      TuningChange c;
+      c.axis = request_.axis();
+      c.tuning.scheme = tribo::dds::from_msg(request_.scheme());
+      c.tuning.gains = control::PdGains{request_.kp_n_per_m(), request_.kd_n_s_per_m()};
+      c.tuning.k = request_.observer_k();
+      c.tuning.mu = request_.observer_mu();
+      if (!raw.push(c)) dropped.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  SpscQueue<TuningChange, 64> raw;
+  std::atomic<std::uint64_t> dropped{0};
+
+ private:
+  msg::ControllerConfig request_;
+  fdds::SampleInfo info_;
 };
 
 class ControllerNode : public fdds::DataReaderListener {
  public:
-  // Setup: one control core per axis, each with its axis's model profile.
-  explicit ControllerNode(const Params& params) : reference_(control::reference_from(params)) {
+  // Setup: one control core and supervisor per axis, each with its axis's model profile.
+  ControllerNode(const Params& params, RequestInbox& requests)
+      : params_(params), reference_(control::reference_from(params)), requests_(requests),
+        standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
+        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)) {
     const control::AxisConfig config = control::axis_config_from(params);
-    axes_.reserve(static_cast<std::size_t>(params.run.axes));
+    const control::SupervisorConfig supervision = control::supervisor_config_from(params);
     for (int a = 0; a < params.run.axes; ++a) {
-      axes_.emplace_back(config, controller_profile(params, static_cast<unsigned>(a)));
-      axes_.back().command.axis(static_cast<std::uint32_t>(a));
+      axes_.push_back(std::make_unique<Axis>(config, controller_profile(params, static_cast<unsigned>(a)), supervision));
+      axes_.back()->command.axis(static_cast<std::uint32_t>(a));
+      axes_.back()->safe_command.axis(static_cast<std::uint32_t>(a));
     }
   }
 
-  // Setup: registers each axis's instance and announces it disabled (zero force, seq 0). The first write of an
-  // instance allocates its history slot inside Fast DDS; doing it here keeps that out of the cycle.
+  // Setup: sets the command writer's ownership strength, registers each axis's instance and announces it disabled
+  // (zero force, seq 0). The first write of an instance allocates its history slot inside Fast DDS; doing it here
+  // keeps that out of the cycle.
   void attach(fdds::DataWriter* command_writer) {
     command_writer_ = command_writer;
+    fdds::DataWriterQos qos;
+    command_writer_->get_qos(qos);
+    qos.ownership_strength().value = standby_ ? kStandbyStrength : kActiveStrength;
+    if (command_writer_->set_qos(qos) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot set the command writer's ownership strength: check config/qos.xml");
+    }
+    own_id_ = tribo::dds::writer_id(command_writer_->get_instance_handle());
     for (auto& a : axes_) {
-      command_writer_->register_instance(&a.command);
-      a.command.seq(0);
-      a.command.answers_seq(0);
-      a.command.force_n(0.0);
-      a.command.enable(false);
-      command_writer_->write(&a.command);
+      command_writer_->register_instance(&a->command);
+      a->command.seq(0);
+      a->command.answers_seq(0);
+      a->command.force_n(0.0);
+      a->command.enable(false);
+      command_writer_->write(&a->command);
     }
   }
 
@@ -85,25 +194,50 @@ class ControllerNode : public fdds::DataReaderListener {
   // syscalls are clock reads and the DDS write.
   void on_data_available(fdds::DataReader* reader) override {
     const CycleAllocationScope count_allocations;
+    TuningChange change;
+    while (tunings_.pop(change)) {
+      Axis& a = *axes_[change.axis];
+      a.core.retune(change.tuning);
+      a.applied_revision.store(++a.config_revision, std::memory_order_relaxed);
+    }
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
-      cycle(axes_[state_.axis()], tribo::now_ns());
+      cycle(*axes_[state_.axis()], tribo::now_ns(), tribo::dds::writer_id(info_.publication_handle));
     }
   }
 
+  // RT: a Fast DDS event thread. RT-safe. No PlantState for the deadline (3 ms): every axis that was driven and
+  // has been silent for more than a period is lost; its output goes to zero now, and the cycle latches when
+  // (if) samples come again.
   void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus&) override {
     deadline_misses_.fetch_add(1, std::memory_order_relaxed);
+    const std::int64_t now = tribo::now_ns();
+    for (auto& a : axes_) {
+      const std::int64_t silent_ns = now - a->last_arrival_ns.load(std::memory_order_relaxed);
+      if (!a->driving.load(std::memory_order_relaxed) || silent_ns <= loss_ns_) continue;
+      a->driving.store(false, std::memory_order_relaxed);
+      a->loss_pending.store(true, std::memory_order_relaxed);
+      a->loss_silence_ns.store(silent_ns, std::memory_order_relaxed);
+      a->safe_command.seq(a->command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
+      a->safe_command.answers_seq(a->last_state_seq.load(std::memory_order_relaxed));
+      a->safe_command.force_n(0.0);
+      a->safe_command.enable(false);
+      command_writer_->write(&a->safe_command);
+    }
   }
 
-  // Non-RT helper thread: drains the status queue into per-axis batches for the reliable status writer.
-  void status_loop(fdds::DataWriter* writer) {
+  // Non-RT helper thread: drains the status queue into per-axis batches for the reliable status writer, validates
+  // configuration requests, republishes the configuration when it changed, and logs what the cycle decided.
+  void status_loop(fdds::DataWriter* writer, fdds::DataWriter* config_writer, ConfigInbox& configs) {
     make_thread_normal();
     std::vector<msg::ControllerStatusBatch> batches(axes_.size());
     for (std::size_t a = 0; a < batches.size(); ++a) {
       batches[a].axis(static_cast<std::uint32_t>(a));
       batches[a].count(0);
     }
-    const msg::Scheme scheme = tribo::dds::to_msg(axes_.front().core.config().scheme);
+    std::vector<std::uint64_t> published_revision(axes_.size(), 0);
+    std::vector<std::int64_t> published_origin(axes_.size(), 0);
+    std::vector<std::uint32_t> shown_link(axes_.size(), msg::CONTROLLER_WAITING);
     auto send = [&](msg::ControllerStatusBatch& b) {
       if (b.count() == 0) return;
       writer->write(&b);
@@ -116,26 +250,124 @@ class ControllerNode : public fdds::DataReaderListener {
       std::size_t drained = 0;
       while (status_.pop(s)) {
         auto& b = batches[s.axis];
-        fill(b.cycles()[b.count()], s, scheme);
+        fill(b.cycles()[b.count()], s);
         b.count(b.count() + 1);
         if (b.count() == TRIBO_STATUS_BATCH) send(b);
         ++drained;
       }
       for (auto& b : batches) send(b);
+      for (std::size_t i = 0; i < axes_.size(); ++i) {
+        Axis& a = *axes_[i];
+        report_link(i, a, shown_link[i]);
+        const std::uint64_t rev = a.applied_revision.load(std::memory_order_relaxed);
+        const std::int64_t origin = a.origin_out_ns.load(std::memory_order_relaxed);
+        if ((rev != published_revision[i] || origin != published_origin[i]) && config_writer) {
+          // Reads the core's tuning, which the cycle changes only when a change is queued: changes are queued
+          // below, after this, and the cycle applies them within a period, long before the next pass.
+          publish_config(config_writer, static_cast<unsigned>(i), rev);
+          if (rev != published_revision[i]) {
+            spdlog::info("axis {}: configuration revision {} in effect: scheme {}", i, rev,
+                         control::scheme_name(a.core.tuning().scheme));
+          }
+          published_revision[i] = rev;
+          published_origin[i] = origin;
+        }
+      }
+      validate_requests(configs);
       more = !stopping || drained > 0;
       if (more) std::this_thread::sleep_for(std::chrono::milliseconds(kStatusPeriodMs));
     }
   }
 
+  // Setup, or the helper thread: the configuration of an axis as published (latched, so a late monitor learns it).
+  void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision) {
+    const control::Tuning t = axes_[axis]->core.tuning();
+    const control::AxisConfig& c = axes_[axis]->core.config();
+    msg::ControllerConfig m;
+    m.axis(axis);
+    m.revision(revision);
+    m.scheme(tribo::dds::to_msg(t.scheme));
+    m.kp_n_per_m(t.gains.kp_n_per_m);
+    m.kd_n_s_per_m(t.gains.kd_n_s_per_m);
+    m.observer_k(t.k);
+    m.observer_mu(t.mu);
+    m.mass_kg(c.observer.mass_kg);
+    m.c_hat_initial(c.observer.c_hat_initial);
+    m.force_limit_n(c.force_limit_n);
+    m.reference_low_m(params_.reference.low_m);
+    m.reference_high_m(params_.reference.high_m);
+    m.reference_period_s(params_.reference.period_s);
+    m.bumpless_step_n(c.bumpless_step_n);
+    m.reference_origin_ns(axes_[axis]->origin_out_ns.load(std::memory_order_relaxed));
+    writer->write(&m);
+  }
+
+  // Non-RT (the configuration reader's listener): a standby follows the active controller's reference.
+  void follow_origin(unsigned axis, std::int64_t origin_ns) {
+    if (standby_ && axis < axes_.size() && origin_ns != 0) {
+      axes_[axis]->origin_in_ns.store(origin_ns, std::memory_order_relaxed);
+    }
+  }
+  bool standby() const { return standby_; }
+
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
   std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
   std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
-  const control::AxisConfig& config() const { return axes_.front().core.config(); }
+  std::size_t axes() const { return axes_.size(); }
 
  private:
-  void fill(msg::ControllerStatus& out, const StatusSample& s, msg::Scheme scheme) const {
+  // Non-RT. Checks each configuration request; a good one goes to the cycle, a bad one is logged and dropped.
+  void validate_requests(ConfigInbox& configs) {
+    TuningChange c;
+    while (configs.raw.pop(c)) {
+      if (c.axis >= axes_.size()) {
+        spdlog::error("configuration request for axis {} refused: this controller serves axes 0..{}", c.axis,
+                      axes_.size() - 1);
+        continue;
+      }
+      const char* problem = control::AxisController::check(c.tuning, axes_[c.axis]->have_profile);
+      if (*problem != '\0') {
+        spdlog::error("configuration request for axis {} refused: {}", c.axis, problem);
+        continue;
+      }
+      if (!tunings_.push(c)) spdlog::error("configuration request for axis {} dropped: queue full", c.axis);
+    }
+  }
+
+  // Non-RT. Logs each change of an axis's link state, with the reason.
+  void report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
+    const std::int64_t silent = a.loss_silence_ns.exchange(-1, std::memory_order_relaxed);
+    if (silent >= 0) {
+      spdlog::warn("axis {}: plant lost: no state for {:.2f} ms (deadline); output zero", i, silent * 1e-6);
+    }
+    const std::int32_t enabled = a.enable_result.exchange(-1, std::memory_order_relaxed);
+    if (enabled == static_cast<std::int32_t>(control::EnableResult::not_ready)) {
+      spdlog::warn("axis {}: enable refused: the plant's samples are not consistent yet (need {} in a row)", i,
+                   params_.controller.consistent_samples);
+    } else if (enabled == static_cast<std::int32_t>(control::EnableResult::enabled)) {
+      spdlog::info("axis {}: enabled by the operator", i);
+    }
+    const std::uint32_t link = a.link.load(std::memory_order_relaxed);
+    if (link == shown) return;
+    const std::uint32_t f = a.faults.load(std::memory_order_relaxed);
+    switch (link) {
+      case msg::CONTROLLER_ACTIVE: spdlog::info("axis {}: driving the plant", i); break;
+      case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
+      case msg::CONTROLLER_LATCHED:
+        spdlog::warn("axis {}: LATCHED, zero force:{}{}{}{}; `tribo enable controller` takes the plant that is "
+                     "writing now", i, (f & control::kFaultPlantLost) ? " plant lost" : "",
+                     (f & control::kFaultPlantChanged) ? " another plant" : "",
+                     (f & control::kFaultPlantGap) ? " samples jumped" : "",
+                     (f & control::kFaultOperator) ? " operator disable" : "");
+        break;
+      default: spdlog::info("axis {}: waiting for consistent plant samples", i); break;
+    }
+    shown = link;
+  }
+
+  void fill(msg::ControllerStatus& out, const StatusSample& s) const {
     out.axis(s.axis);
-    out.scheme(scheme);
+    out.scheme(s.scheme);
     out.seq(s.seq);
     out.state_seq(s.state_seq);
     out.state_sample_time_ns(s.state_sample_time_ns);
@@ -169,38 +401,81 @@ class ControllerNode : public fdds::DataReaderListener {
     out.plant_cpu_time_ms(s.plant_cpu_time_ms);
     out.plant_rss_kib(s.plant_rss_kib);
     out.plant_minor_faults(s.plant_minor_faults);
+    out.state(s.state);
+    out.faults(s.faults);
+    out.consistent_samples(s.consistent_samples);
+    out.in_control(s.in_control);
+    out.config_revision(s.config_revision);
+    out.blending(s.blending);
+    out.controller_id(own_id_);
   }
 
-  // RT-safe.
-  void cycle(Axis& axis, std::int64_t start_ns) {
-    if (!axis.have_origin) {
-      axis.origin_ns = state_.sample_time_ns();
-      axis.have_origin = true;
-    } else if (state_.seq() > axis.last_state_seq + 1) {
-      axis.states_skipped += state_.seq() - axis.last_state_seq - 1;
+  // RT-safe. source: the id of the DDS writer of this sample.
+  void cycle(Axis& axis, std::int64_t start_ns, std::uint64_t source) {
+    const std::uint32_t axis_id = state_.axis();
+    const std::uint64_t bit = axis_id < 64 ? 1ULL << axis_id : 0;
+    axis.last_arrival_ns.store(start_ns, std::memory_order_relaxed);
+    if (axis.loss_pending.load(std::memory_order_relaxed) && axis.loss_pending.exchange(false)) {
+      axis.supervisor.on_loss();
     }
-    axis.last_state_seq = state_.seq();
+    if (requests_.disable.load(std::memory_order_relaxed) & bit) {
+      requests_.disable.fetch_and(~bit, std::memory_order_relaxed);
+      axis.supervisor.disable();
+    }
+    if (requests_.enable.load(std::memory_order_relaxed) & bit) {
+      requests_.enable.fetch_and(~bit, std::memory_order_relaxed);
+      axis.enable_result.store(static_cast<std::int32_t>(axis.supervisor.enable()), std::memory_order_relaxed);
+    }
+    const std::uint64_t last_seq = axis.last_state_seq.load(std::memory_order_relaxed);
+    if (last_seq != 0 && state_.seq() > last_seq + 1) axis.states_skipped += state_.seq() - last_seq - 1;
+    axis.last_state_seq.store(state_.seq(), std::memory_order_relaxed);
 
+    const control::PlantSupervisor::Decision d =
+        axis.supervisor.on_sample(source, state_.seq(), state_.sample_time_ns(), start_ns);
+    if (d.started) {
+      axis.core.start(reset_on_enable_);
+      // The reference resumes where it stopped, on this plant's clock.
+      axis.origin_ns = state_.sample_time_ns() - static_cast<std::int64_t>(axis.t_ref_s * 1e9);
+      axis.origin_out_ns.store(axis.origin_ns, std::memory_order_relaxed);
+    }
+    const bool in_control = state_.command_source() == own_id_;
+    if (standby_ && !in_control) {
+      // A standby follows the active controller's reference, so that a takeover is bumpless.
+      const std::int64_t followed = axis.origin_in_ns.load(std::memory_order_relaxed);
+      if (followed != 0) axis.origin_ns = followed;
+    }
     control::CycleInput in;
     in.seq = state_.seq();
     in.sample_time_ns = state_.sample_time_ns();
     in.position_m = state_.position_m();
     in.velocity_mps = state_.velocity_mps();
     in.applied_force_n = state_.applied_force_n();
-    in.setpoint_m = reference_.at(static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9);
-    const control::CycleOutput out = axis.core.step(in);
+    control::CycleOutput out;
+    if (d.drive) {
+      axis.t_ref_s = static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9;
+      in.setpoint_m = reference_.at(axis.t_ref_s);
+      out = axis.core.step(in);
+    } else {
+      in.setpoint_m = reference_.at(axis.t_ref_s);
+      out.c_hat = axis.core.c_hat();  // safe action: zero force, enable = false
+    }
+    axis.driving.store(d.drive, std::memory_order_relaxed);
 
-    axis.command.seq(++axis.command_seq);
+    axis.command.seq(axis.command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
     axis.command.answers_seq(state_.seq());
     axis.command.state_sample_time_ns(state_.sample_time_ns());
     axis.command.force_n(out.command_n);
-    axis.command.enable(out.input_valid);
+    axis.command.enable(d.drive && out.input_valid);
     command_writer_->write(&axis.command);
     const std::int64_t end_ns = tribo::now_ns();
 
+    const msg::ControllerState link = to_msg(axis.supervisor.state(), standby_ && !in_control);
+    axis.link.store(link, std::memory_order_relaxed);
+    axis.faults.store(axis.supervisor.faults(), std::memory_order_relaxed);
+
     StatusSample s{};
-    s.axis = state_.axis();
-    s.seq = axis.command_seq;
+    s.axis = axis_id;
+    s.seq = (!standby_ || in_control) ? ++axis.status_seq : axis.status_seq;
     s.state_seq = state_.seq();
     s.state_sample_time_ns = state_.sample_time_ns();
     s.cycle_start_ns = start_ns;
@@ -223,41 +498,56 @@ class ControllerNode : public fdds::DataReaderListener {
     s.true_friction_n = state_.true_friction_n();
     s.saturated = out.saturated;
     s.input_valid = out.input_valid;
+    s.in_control = in_control;
+    s.blending = out.blending;
     s.states_skipped = axis.states_skipped;
     s.plant_commands_missed = state_.commands_missed();
+    s.config_revision = axis.config_revision;
     s.plant_fault_flags = state_.fault_flags();
-    if (!status_.push(s)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
+    s.faults = axis.supervisor.faults();
+    s.consistent_samples = axis.supervisor.consistent_run();
+    s.scheme = tribo::dds::to_msg(axis.core.config().scheme);
+    s.state = link;
+    // A standby's cycles are its own business until the plant applies its commands: the record then continues
+    // with them (under its controller_id).
+    if ((!standby_ || in_control) && !status_.push(s)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
     cycles_.fetch_add(1, std::memory_order_relaxed);
   }
 
-  std::vector<Axis> axes_;  // sized once at setup
+  const Params params_;
+  std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   control::SquareWave reference_;
+  RequestInbox& requests_;
+  const bool standby_;
+  const bool reset_on_enable_;
+  const std::int64_t loss_ns_;  // a driven axis silent this long when the deadline fires is lost
+  std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;
   msg::PlantState state_;
   fdds::SampleInfo info_;
   SpscQueue<StatusSample, 16384> status_;
+  SpscQueue<TuningChange, 64> tunings_;
   ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<std::uint64_t> deadline_misses_{0};
   std::atomic<std::uint64_t> status_dropped_{0};
 };
 
-msg::ControllerConfig config_msg(const Params& p, const control::AxisConfig& c, unsigned axis) {
-  msg::ControllerConfig m;
-  m.axis(axis);
-  m.scheme(tribo::dds::to_msg(c.scheme));
-  m.kp_n_per_m(c.gains.kp_n_per_m);
-  m.kd_n_s_per_m(c.gains.kd_n_s_per_m);
-  m.observer_k(c.observer.k);
-  m.observer_mu(c.observer.mu);
-  m.mass_kg(c.observer.mass_kg);
-  m.c_hat_initial(c.observer.c_hat_initial);
-  m.force_limit_n(c.force_limit_n);
-  m.reference_low_m(p.reference.low_m);
-  m.reference_high_m(p.reference.high_m);
-  m.reference_period_s(p.reference.period_s);
-  return m;
-}
+// A standby's view of the active controller's configuration (latched): its reference origin.
+class ActiveConfigReader : public fdds::DataReaderListener {
+ public:
+  explicit ActiveConfigReader(ControllerNode& node) : node_(node) {}
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&config_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (info_.valid_data) node_.follow_origin(config_.axis(), config_.reference_origin_ns());
+    }
+  }
+
+ private:
+  ControllerNode& node_;
+  msg::ControllerConfig config_;
+  fdds::SampleInfo info_;
+};
 
 }  // namespace
 
@@ -277,29 +567,41 @@ int main(int argc, char** argv) {
     tribo::dds::log_realtime_outcome(outcome, rt);
     install_stop_handlers();
 
-    ControllerNode node(params);
+    RequestInbox requests(static_cast<unsigned>(params.run.axes));
+    ConfigInbox configs;
+    ControllerNode node(params, requests);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller");
-    auto* config_writer = participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile);
-    auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
+    const bool active = params.controller.role == "active";
+    // The standby publishes neither configuration nor model profile: the active controller owns those topics.
+    auto* config_writer =
+        active ? participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile) : nullptr;
     auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
-    node.attach(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicWriterProfile));
-    for (int a = 0; a < params.run.axes; ++a) {
-      msg::ControllerConfig cfg = config_msg(params, node.config(), static_cast<unsigned>(a));
-      config_writer->write(&cfg);
-      msg::FrictionProfile prof = tribo::dds::to_msg(controller_profile(params, static_cast<unsigned>(a)),
-                                                     static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
-      profile_writer->write(&prof);
+    node.attach(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile));
+    if (active) {
+      auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
+      for (int a = 0; a < params.run.axes; ++a) {
+        node.publish_config(config_writer, static_cast<unsigned>(a), 0);
+        msg::FrictionProfile prof = tribo::dds::to_msg(controller_profile(params, static_cast<unsigned>(a)),
+                                                       static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
+        profile_writer->write(&prof);
+      }
     }
+    ActiveConfigReader active_config(node);
+    if (!active) {
+      participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
+    }
+    participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
+    participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);
 
-    std::thread status_thread([&] { node.status_loop(status_writer); });
+    std::thread status_thread([&] { node.status_loop(status_writer, config_writer, configs); });
     std::thread waitset_thread;
     if (params.rt.controller_wait == "listener") {
       participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
     } else {
-      // The listener only counts deadline misses; a thread of ours (SCHED_FIFO, inherited) runs the cycle when the
-      // WaitSet reports data.
+      // The listener only handles deadline misses; a thread of ours (SCHED_FIFO, inherited) runs the cycle when
+      // the WaitSet reports data.
       fdds::DataReader* reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile,
                                                     &node, fdds::StatusMask::requested_deadline_missed());
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
@@ -314,10 +616,11 @@ int main(int argc, char** argv) {
         }
       });
     }
-    spdlog::info("{} axes, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; waiting for plant states",
-                 params.run.axes, params.controller.scheme, params.controller.kp_n_per_m,
-                 params.controller.kd_n_s_per_m, params.controller.k, params.controller.mu,
-                 params.controller.force_limit_n);
+    spdlog::info("{} axes, {} controller, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; start {}, "
+                 "on plant loss {}; waiting for plant states", params.run.axes, params.controller.role,
+                 params.controller.scheme, params.controller.kp_n_per_m, params.controller.kd_n_s_per_m,
+                 params.controller.k, params.controller.mu, params.controller.force_limit_n, params.controller.start,
+                 params.controller.plant_loss);
 
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {

@@ -32,6 +32,7 @@ const TopicType kTopicTypes[] = {
     {kControllerConfigTopic,
      [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},
     {kOperatorRequestTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::OperatorRequestPubSubType()); }},
+    {kConfigRequestTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},
 };
 }  // namespace
 

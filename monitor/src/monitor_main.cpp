@@ -64,6 +64,17 @@ monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   r.plant_cpu_time_ms = s.plant_cpu_time_ms();
   r.plant_rss_kib = s.plant_rss_kib();
   r.plant_minor_faults = s.plant_minor_faults();
+  switch (s.state()) {
+    case msg::CONTROLLER_WAITING: r.controller_state = "waiting"; break;
+    case msg::CONTROLLER_ACTIVE: r.controller_state = "active"; break;
+    case msg::CONTROLLER_LATCHED: r.controller_state = "latched"; break;
+    case msg::CONTROLLER_STANDBY: r.controller_state = "standby"; break;
+  }
+  r.controller_faults = s.faults();
+  r.in_control = s.in_control() ? 1 : 0;
+  r.config_revision = s.config_revision();
+  r.blending = s.blending() ? 1 : 0;
+  r.controller_id = s.controller_id();
   return r;
 }
 
@@ -98,7 +109,9 @@ class Recorder : public fdds::DataReaderListener {
           have_t0_ = true;
         }
         r.time_s = static_cast<double>(r.state_sample_time_ns - t0_ns_) * 1e-9;
-        if (have_last_ && r.status_seq > last_.status_seq + 1) lost_ += r.status_seq - last_.status_seq - 1;
+        if (have_last_ && r.controller_id == last_.controller_id && r.status_seq > last_.status_seq + 1) {
+          lost_ += r.status_seq - last_.status_seq - 1;
+        }
         last_ = r;
         have_last_ = true;
         writer_.write(r);
@@ -194,14 +207,15 @@ class TopicLog : public fdds::DataReaderListener {
 
 constexpr const char* kPlantStateHeader =
     "seq,sample_time_ns,position_m,velocity_mps,applied_force_n,true_friction_n,fault_flags,answered_seq,"
-    "command_latency_ns,commands_missed,commands_rejected";
+    "command_latency_ns,commands_missed,commands_rejected,command_source,axis";
 int format_state(const msg::PlantState& s, char* out, std::size_t size) {
-  return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu\n",
+  return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu,%llu,%u\n",
                        static_cast<unsigned long long>(s.seq()), static_cast<long long>(s.sample_time_ns()),
                        s.position_m(), s.velocity_mps(), s.applied_force_n(), s.true_friction_n(), s.fault_flags(),
                        static_cast<unsigned long long>(s.answered_seq()), static_cast<long long>(s.command_latency_ns()),
                        static_cast<unsigned long long>(s.commands_missed()),
-                       static_cast<unsigned long long>(s.commands_rejected()));
+                       static_cast<unsigned long long>(s.commands_rejected()),
+                       static_cast<unsigned long long>(s.command_source()), s.axis());
 }
 
 constexpr const char* kCommandHeader = "seq,answers_seq,state_sample_time_ns,force_n,enable";
@@ -312,7 +326,7 @@ int main(int argc, char** argv) {
       participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
       if (raw_topics) {
         participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
-        participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &*command_log);
+        participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
       }
       spdlog::info("recording into {}", out_dir);
 

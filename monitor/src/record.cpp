@@ -30,7 +30,9 @@ const Column kColumns[] = {
     TRIBO_COLUMN(status_dropped),  TRIBO_COLUMN(deadline_misses),      TRIBO_COLUMN(cycle_allocations),
     TRIBO_COLUMN(plant_commands_missed), TRIBO_COLUMN(plant_fault_flags), TRIBO_COLUMN(cpu_time_ms),
     TRIBO_COLUMN(rss_kib),         TRIBO_COLUMN(minor_faults),         TRIBO_COLUMN(plant_cpu_time_ms),
-    TRIBO_COLUMN(plant_rss_kib),   TRIBO_COLUMN(plant_minor_faults),
+    TRIBO_COLUMN(plant_rss_kib),   TRIBO_COLUMN(plant_minor_faults),   TRIBO_COLUMN(controller_state),
+    TRIBO_COLUMN(controller_faults), TRIBO_COLUMN(in_control),         TRIBO_COLUMN(config_revision),
+    TRIBO_COLUMN(blending),        TRIBO_COLUMN(controller_id),
 };
 #undef TRIBO_COLUMN
 constexpr std::size_t kColumnCount = sizeof(kColumns) / sizeof(kColumns[0]);

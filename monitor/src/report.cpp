@@ -226,7 +226,7 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   json out;
   out["kind"] = info.kind;
   json runs = json::array();
-  std::uint64_t lost = 0, duplicates = 0, state_gaps = 0;
+  std::uint64_t lost = 0, duplicates = 0, state_gaps = 0, controller_changes = 0;
   std::vector<std::uint32_t> axes;
   for (const auto& r : all) {
     if (std::find(axes.begin(), axes.end(), r.axis) == axes.end()) axes.push_back(r.axis);
@@ -246,9 +246,12 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
         b = i;
       }
     }
-    // Loss: status sequence numbers of an axis must be contiguous; each gap is a lost record row.
+    // Loss: status sequence numbers of an axis must be contiguous for each controller; each gap is a lost record
+    // row. A change of controller (a hot standby taking over) starts a new count.
     for (std::size_t i = 1; i < rows.size(); ++i) {
-      if (rows[i].status_seq > rows[i - 1].status_seq) {
+      if (rows[i].controller_id != rows[i - 1].controller_id) {
+        ++controller_changes;
+      } else if (rows[i].status_seq > rows[i - 1].status_seq) {
         lost += rows[i].status_seq - rows[i - 1].status_seq - 1;
       } else {
         ++duplicates;
@@ -261,7 +264,8 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
            {"axes", axes.size()},
            {"samples_lost", lost},
            {"out_of_order_or_duplicate", duplicates},
-           {"plant_states_not_answered", state_gaps}};
+           {"plant_states_not_answered", state_gaps},
+           {"controller_changes", controller_changes}};
   if (!all.empty()) {
     rec["first_status_seq"] = all.front().status_seq;
     rec["last_status_seq"] = all.back().status_seq;

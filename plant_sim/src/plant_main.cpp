@@ -30,13 +30,6 @@ static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && pla
               plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE,
               "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
 
-// RT-safe: folds the writer's 16-byte handle into 64 bits (FNV-1a).
-std::uint64_t writer_id(const fdds::InstanceHandle_t& handle) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (int i = 0; i < 16; ++i) h = (h ^ handle.value[i]) * 1099511628211ULL;
-  return h;
-}
-
 class CommandInbox : public fdds::DataReaderListener {
  public:
   explicit CommandInbox(unsigned axes) : axes_(axes) {}
@@ -53,7 +46,7 @@ class CommandInbox : public fdds::DataReaderListener {
       ev.answers_seq = command_.answers_seq();
       ev.force_n = command_.force_n();
       ev.enable = command_.enable();
-      ev.source = writer_id(info_.publication_handle);
+      ev.source = tribo::dds::writer_id(info_.publication_handle);
       if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
     }
   }
@@ -163,7 +156,7 @@ int main(int argc, char** argv) {
                                         "tribo-plant-sim");
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
-    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCyclicReaderProfile, &inbox);
+    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     RequestInbox requests(axes);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
@@ -209,6 +202,7 @@ int main(int argc, char** argv) {
       state.cpu_time_ms(resources.cpu_time_ms());
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
+      state.command_source(emus[axis].command_source());
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
       emus[axis].note_published(s.seq, publish_ns);

@@ -38,7 +38,9 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   const fs::path dir = fs::temp_directory_path() / ("tribo_live_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string live = (dir / "live").string(), offline = (dir / "offline").string();
-  const std::string domain = "--set run.domain_id=" + std::to_string(40 + ::getpid() % 100);
+  // resume: a VM stall longer than the 3 ms deadline must not end the run (the latch has its own tests).
+  const std::string domain =
+      "--set run.domain_id=" + std::to_string(40 + ::getpid() % 100) + " --set controller.plant_loss=resume";
   ASSERT_EQ(std::system((bin("tribo") + " up --duration " + std::to_string(kDurationS) + " --out " + live + " " +
                          domain + " > " + (dir.string() + ".log") + " 2>&1")
                             .c_str()),

@@ -1,7 +1,9 @@
 #pragma once
 // One axis of the controller: PD (eq. (18)) + friction observer + compensation u = u_pd + F^, saturated.
 // The whole cycle is step(): pure, allocation-free, no middleware. The node around it only converts.
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 
 #include "tribo/common/profile.hpp"
@@ -16,6 +18,15 @@ struct AxisConfig {
   ObserverParams observer;
   double force_limit_n = 400.0;
   double period_s = 0.001;  // nominal sample period; intervals outside (0, 10 periods] break the observer's pairing
+  double bumpless_step_n = 5.0;  // after start() or a change of tuning the command slews at most this per cycle, N
+};
+
+// What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.
+struct Tuning {
+  Scheme scheme = Scheme::position;
+  PdGains gains;
+  double k = 1.0;   // eq. (7)
+  double mu = 2.0;  // eq. (7)
 };
 
 struct CycleInput {
@@ -35,6 +46,7 @@ struct CycleOutput {
   bool saturated = false;
   bool input_valid = false;        // false: non-finite input, the safe action (zero force) was taken
   bool gap = false;                // the sample did not follow the previous one; the observer re-primed
+  bool blending = false;           // command_n is slewing towards the law's value (bumpless transfer)
 };
 
 class AxisController {
@@ -45,16 +57,40 @@ class AxisController {
   // RT-safe: no allocation, no locks, no syscalls, no exceptions.
   CycleOutput step(const CycleInput& in) noexcept;
 
+  // RT-safe. The output was zero (not driving) and driving starts again with the next step(): the observer
+  // re-primes and keeps its c^ (reset_observer = false) or restarts from c^0, and the command slews up from zero.
+  void start(bool reset_observer) noexcept;
+  // Setup or non-RT: checks a tuning; returns an empty string or what is wrong with it.
+  static const char* check(const Tuning& tuning, bool have_profile) noexcept;
+  // RT-safe. Switches scheme and gains at this cycle boundary, bumpless: the new observer starts from the old
+  // one's friction level and the command slews from its last value. The tuning must have passed check().
+  void retune(const Tuning& tuning) noexcept;
+
   const AxisConfig& config() const noexcept { return config_; }
+  Tuning tuning() const noexcept;
+  // The active observer's c^, NaN for Scheme::none.
+  double c_hat() const noexcept {
+    const auto& o = observers_[static_cast<std::size_t>(config_.scheme)];
+    return o ? o->c_hat() : std::numeric_limits<double>::quiet_NaN();
+  }
 
  private:
   static FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles);
+  FrictionObserver* observer() noexcept {
+    return observers_[static_cast<std::size_t>(config_.scheme)] ? &*observers_[static_cast<std::size_t>(config_.scheme)]
+                                                                 : nullptr;
+  }
 
   AxisConfig config_;
-  std::optional<FrictionObserver> observer_;  // empty for Scheme::none
+  // One observer per scheme, built at setup (a scheme switch allocates nothing); empty for none, and for the
+  // profile schemes when there is no profile.
+  std::array<std::optional<FrictionObserver>, 4> observers_;
+  double mean_shape_n_ = 1.0;  // mean of f_s over the profile: converts c^ between the constant and profile schemes
   std::uint64_t last_seq_ = 0;
   std::int64_t last_time_ns_ = 0;
   bool have_last_ = false;
+  double last_command_n_ = 0.0;
+  bool blending_ = false;
 };
 
 }  // namespace tribo::control

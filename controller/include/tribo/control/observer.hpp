@@ -87,6 +87,14 @@ class FrictionObserver {
     primed_ = false;
   }
 
+  // RT-safe. New gains k, mu (validated by the caller); c^ is kept and the next sample re-primes z.
+  void set_gains(double k, double mu) noexcept {
+    params_.k = k;
+    params_.mu = mu;
+    primed_ = false;
+  }
+  const ObserverParams& params() const noexcept { return params_; }
+
   double c_hat() const noexcept { return c_hat_; }
   // RT-safe. F^ = c^ sgn(v) f_s(x): the friction the compensation cancels.
   double friction_estimate_n(double x_m, double v_mps) const noexcept {

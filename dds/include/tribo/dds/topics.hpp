@@ -9,15 +9,18 @@ inline constexpr const char* kControllerStatusTopic = "tribo/controller_status";
 inline constexpr const char* kFrictionProfileTopic = "tribo/friction_profile";
 inline constexpr const char* kControllerConfigTopic = "tribo/controller_config";
 inline constexpr const char* kOperatorRequestTopic = "tribo/operator_request";
+inline constexpr const char* kConfigRequestTopic = "tribo/controller_config_request";  // ControllerConfig
 
 inline constexpr const char* kParticipantProfile = "tribo_participant";
-inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // PlantState, ActuatorCommand
+inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // PlantState
 inline constexpr const char* kCyclicReaderProfile = "tribo_cyclic_reader";
+inline constexpr const char* kCommandWriterProfile = "tribo_command_writer";  // ActuatorCommand: cyclic, exclusive
+inline constexpr const char* kCommandReaderProfile = "tribo_command_reader";  // ownership (hot standby)
 inline constexpr const char* kRecordWriterProfile = "tribo_record_writer";    // ControllerStatus
 inline constexpr const char* kRecordReaderProfile = "tribo_record_reader";
 inline constexpr const char* kLatchedWriterProfile = "tribo_latched_writer";  // FrictionProfile, ControllerConfig
 inline constexpr const char* kLatchedReaderProfile = "tribo_latched_reader";
-inline constexpr const char* kRequestWriterProfile = "tribo_request_writer";  // OperatorRequest
+inline constexpr const char* kRequestWriterProfile = "tribo_request_writer";  // OperatorRequest, config requests
 inline constexpr const char* kRequestReaderProfile = "tribo_request_reader";
 
 }  // namespace tribo::dds

@@ -47,6 +47,13 @@ struct RecordRow {
   double plant_cpu_time_ms = -1.0;
   double plant_rss_kib = -1.0;
   double plant_minor_faults = -1.0;
+  // What the controller did with the sample (live runs; offline: always active).
+  std::string controller_state = "active";  // waiting | active | latched | standby
+  std::uint32_t controller_faults = 0;      // CONTROLLER_FAULT_* bits (idl/tribo.idl)
+  int in_control = 1;                       // the plant applied this controller's commands
+  std::uint64_t config_revision = 0;        // configuration revision in effect (tribo configure)
+  int blending = 0;                         // the command was slewing (bumpless transfer)
+  std::uint64_t controller_id = 0;          // which controller wrote the row; status_seq counts per controller
 };
 
 // The header line of record.csv.

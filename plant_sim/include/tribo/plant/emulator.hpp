@@ -82,6 +82,8 @@ class PlantEmulator {
   }
 
   double force_n() const noexcept { return force_n_; }
+  // The writer of the last command applied, 0 before the first.
+  std::uint64_t command_source() const noexcept { return ever_commanded_ ? last_source_ : 0; }
   const TableModel& table() const noexcept { return table_; }
 
  private:

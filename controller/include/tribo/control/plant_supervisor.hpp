@@ -1,0 +1,82 @@
+#pragma once
+// Whether the controller may drive an axis's plant: the controller's half of "nothing moves the table that should
+// not". It watches the plant's samples (who wrote them, their sequence and sample times, how fresh they are) and
+// the loss reports of the DDS deadline, and decides, sample by sample, between driving the plant and the safe
+// action (zero force, enable = false).
+//
+//   waiting --(consistent samples; start = auto, or an enable)--> active
+//   active  --(loss, another plant, a jump, an operator disable)--> latched          (plant_loss = latch)
+//   active  --(loss or jump)--> waiting for the same plant to be consistent again    (plant_loss = resume)
+//   latched --(an operator enable, once the samples are consistent)--> active
+//
+// A sample is consistent with the previous one when it comes from the same writer, its sequence is the next one,
+// its sample time advanced by less than loss_periods periods and it arrived within loss_periods periods of the
+// previous one. A different plant (another writer) always needs an operator enable. Pure and single-threaded:
+// the node feeds it from the cycle.
+#include <cstdint>
+
+namespace tribo::control {
+
+// ControllerStatus.faults, mirrored in the IDL (CONTROLLER_FAULT_*).
+inline constexpr std::uint32_t kFaultPlantLost = 1;
+inline constexpr std::uint32_t kFaultPlantChanged = 2;
+inline constexpr std::uint32_t kFaultPlantGap = 4;
+inline constexpr std::uint32_t kFaultOperator = 8;
+
+enum class LinkState { waiting, active, latched };
+
+struct SupervisorConfig {
+  double period_s = 0.001;
+  int loss_periods = 3;          // no sample for this many periods: the plant is lost (the DDS deadline)
+  int consistent_samples = 20;   // consecutive consistent samples before a plant may be driven
+  bool auto_start = true;        // drive the first plant without an operator enable
+  bool resume_same_plant = false;  // after a loss, drive the same writer again once consistent, without an enable
+};
+
+enum class EnableResult { enabled, already_active, not_ready };
+
+class PlantSupervisor {
+ public:
+  explicit PlantSupervisor(const SupervisorConfig& config) noexcept
+      : config_(config), operator_hold_(!config.auto_start) {}
+
+  struct Decision {
+    bool drive = false;        // the controller may send this sample's command with enable = true
+    bool started = false;      // the first sample driven after not driving: re-prime, blend from zero
+    bool new_plant = false;    // this sample came from a writer other than the last one driven
+  };
+
+  // RT-safe. One PlantState of this axis: who wrote it (a stable id of the DDS writer), its seq and sample time
+  // (plant clock), and when it arrived (controller clock).
+  Decision on_sample(std::uint64_t source, std::uint64_t seq, std::int64_t sample_time_ns,
+                     std::int64_t arrival_ns) noexcept;
+  // RT-safe. The deadline reported that no sample came for loss_periods periods.
+  void on_loss() noexcept { fault(kFaultPlantLost); }
+  // RT-safe. An operator's enable / disable.
+  EnableResult enable() noexcept;
+  void disable() noexcept { fault(kFaultOperator); }
+
+  LinkState state() const noexcept { return state_; }
+  std::uint32_t faults() const noexcept { return faults_; }
+  std::uint32_t consistent_run() const noexcept { return run_; }
+  bool ready() const noexcept { return run_ >= static_cast<std::uint32_t>(config_.consistent_samples); }
+  std::uint64_t source() const noexcept { return last_source_; }
+
+ private:
+  void fault(std::uint32_t why) noexcept;
+
+  SupervisorConfig config_;
+  LinkState state_ = LinkState::waiting;
+  std::uint32_t faults_ = 0;
+  std::uint32_t run_ = 0;              // consecutive consistent samples
+  bool have_last_ = false;
+  bool operator_hold_ = false;         // waiting only for an enable (latched, or start = enable)
+  std::uint64_t last_source_ = 0;
+  std::uint64_t driven_source_ = 0;    // writer last driven
+  bool driven_ever_ = false;
+  std::uint64_t last_seq_ = 0;
+  std::int64_t last_sample_ns_ = 0;
+  std::int64_t last_arrival_ns_ = 0;
+};
+
+}  // namespace tribo::control

@@ -1,0 +1,83 @@
+#pragma once
+// Real processes for the integration tests: start them with their output in one log, wait for them, read the
+// plant's published states back from the monitor's plant_state.csv (--raw-topics) by column name.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace tribo::test {
+
+inline pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0) << args[0];
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
+}
+
+inline int wait_for(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+// CLOCK_MONOTONIC, as the processes stamp their samples.
+inline std::int64_t now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// A CSV with a header, as columns of numbers by name (a last line cut short is dropped).
+class Table {
+ public:
+  explicit Table(const std::filesystem::path& file) {
+    std::ifstream in(file);
+    std::string line;
+    std::getline(in, line);
+    std::stringstream hs(line);
+    std::string name;
+    std::vector<std::string> names;
+    while (std::getline(hs, name, ',')) names.push_back(name);
+    for (const auto& n : names) columns_[n];
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) cells.push_back(cell);
+      if (cells.size() != names.size()) continue;
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        columns_[names[i]].push_back(cells[i] == "nan" ? std::nan("") : std::stod(cells[i]));
+      }
+      ++rows_;
+    }
+  }
+  std::size_t rows() const { return rows_; }
+  // Throws std::out_of_range for a column that is not there.
+  const std::vector<double>& operator[](const std::string& name) const { return columns_.at(name); }
+
+ private:
+  std::map<std::string, std::vector<double>> columns_;
+  std::size_t rows_ = 0;
+};
+
+}  // namespace tribo::test
