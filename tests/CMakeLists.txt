@@ -22,7 +22,8 @@ add_test(NAME ControlMathIncludesNoMiddleware
 
 # Real processes over DDS on this host.
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
-  integration/plant_protection_test.cpp integration/swap_test.cpp)
+  integration/plant_protection_test.cpp integration/swap_test.cpp
+  integration/standby_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong)

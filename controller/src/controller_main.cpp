@@ -15,6 +15,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -88,6 +89,8 @@ struct Axis {
   std::uint64_t states_skipped = 0;
   std::int64_t origin_ns = 0;         // plant time at which the reference's time is zero
   double t_ref_s = 0.0;               // reference time of the last driven sample: it resumes from here
+  bool driven_before = false;
+  std::uint64_t driven_source = 0;    // the writer of the plant driven last
   std::uint64_t config_revision = 0;
   std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
   std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the deadline callback
@@ -99,6 +102,7 @@ struct Axis {
   std::atomic<std::uint64_t> applied_revision{0};  // for the helper thread: publish the configuration again
   std::atomic<std::int64_t> origin_out_ns{0};      // origin_ns, for the published configuration
   std::atomic<std::int64_t> origin_in_ns{0};       // the active controller's origin, for a standby
+  std::atomic<double> c_hat_in{std::numeric_limits<double>::quiet_NaN()};  // the active controller's c^, for a standby
   std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
   std::atomic<std::uint32_t> faults{0};
   std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
@@ -308,6 +312,13 @@ class ControllerNode : public fdds::DataReaderListener {
       axes_[axis]->origin_in_ns.store(origin_ns, std::memory_order_relaxed);
     }
   }
+  // Non-RT or RT-safe (the status reader's listener): a standby keeps its observer where the active one's is.
+  void follow_status(const msg::ControllerStatusBatch& b) {
+    if (!standby_ || b.axis() >= axes_.size() || b.count() == 0) return;
+    const msg::ControllerStatus& last = b.cycles()[b.count() - 1];
+    if (last.controller_id() == own_id_) return;
+    axes_[b.axis()]->c_hat_in.store(last.c_hat(), std::memory_order_relaxed);
+  }
   bool standby() const { return standby_; }
 
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
@@ -434,15 +445,22 @@ class ControllerNode : public fdds::DataReaderListener {
         axis.supervisor.on_sample(source, state_.seq(), state_.sample_time_ns(), start_ns);
     if (d.started) {
       axis.core.start(reset_on_enable_);
-      // The reference resumes where it stopped, on this plant's clock.
-      axis.origin_ns = state_.sample_time_ns() - static_cast<std::int64_t>(axis.t_ref_s * 1e9);
-      axis.origin_out_ns.store(axis.origin_ns, std::memory_order_relaxed);
+      if (!axis.driven_before || source != axis.driven_source) {
+        // A new plant (maybe on another host's clock): the reference resumes where it stopped. The same plant
+        // after a transient keeps its timeline.
+        axis.origin_ns = state_.sample_time_ns() - static_cast<std::int64_t>(axis.t_ref_s * 1e9);
+        axis.origin_out_ns.store(axis.origin_ns, std::memory_order_relaxed);
+      }
+      axis.driven_before = true;
+      axis.driven_source = source;
     }
     const bool in_control = state_.command_source() == own_id_;
     if (standby_ && !in_control) {
       // A standby follows the active controller's reference, so that a takeover is bumpless.
       const std::int64_t followed = axis.origin_in_ns.load(std::memory_order_relaxed);
       if (followed != 0) axis.origin_ns = followed;
+      // ... and keeps its observer where the active one's is (its status is at most ~15 ms old).
+      axis.core.adopt_c_hat(axis.c_hat_in.load(std::memory_order_relaxed));
     }
     control::CycleInput in;
     in.seq = state_.seq();
@@ -533,6 +551,22 @@ class ControllerNode : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> status_dropped_{0};
 };
 
+// A standby's view of the active controller's status: its c^.
+class ActiveStatusReader : public fdds::DataReaderListener {
+ public:
+  explicit ActiveStatusReader(ControllerNode& node) : node_(node) {}
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&batch_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (info_.valid_data) node_.follow_status(batch_);
+    }
+  }
+
+ private:
+  ControllerNode& node_;
+  msg::ControllerStatusBatch batch_;
+  fdds::SampleInfo info_;
+};
+
 // A standby's view of the active controller's configuration (latched): its reference origin.
 class ActiveConfigReader : public fdds::DataReaderListener {
  public:
@@ -589,8 +623,10 @@ int main(int argc, char** argv) {
       }
     }
     ActiveConfigReader active_config(node);
+    ActiveStatusReader active_status(node);
     if (!active) {
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
+      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &active_status);
     }
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);

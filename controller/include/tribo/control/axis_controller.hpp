@@ -2,6 +2,7 @@
 // One axis of the controller: PD (eq. (18)) + friction observer + compensation u = u_pd + F^, saturated.
 // The whole cycle is step(): pure, allocation-free, no middleware. The node around it only converts.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -65,6 +66,12 @@ class AxisController {
   // RT-safe. Switches scheme and gains at this cycle boundary, bumpless: the new observer starts from the old
   // one's friction level and the command slews from its last value. The tuning must have passed check().
   void retune(const Tuning& tuning) noexcept;
+
+  // RT-safe. A hot standby takes the active controller's c^ (from its status) instead of learning its own; the
+  // next step() after the last adopt() re-primes and learns from there.
+  void adopt_c_hat(double c_hat) noexcept {
+    if (FrictionObserver* o = observer(); o && std::isfinite(c_hat)) o->reset(c_hat);
+  }
 
   const AxisConfig& config() const noexcept { return config_; }
   Tuning tuning() const noexcept;
