@@ -20,11 +20,17 @@ gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
 add_test(NAME ControlMathIncludesNoMiddleware
          COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/no_middleware_in_core.sh ${CMAKE_SOURCE_DIR})
 
+# A misbehaving controller for the plant-protection tests (test code, never installed).
+add_executable(tribo-test-commander integration/bad_commander.cpp)
+target_link_libraries(tribo-test-commander PRIVATE tribo_dds)
+
 # Real processes over DDS on this host.
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
   integration/plant_protection_test.cpp integration/swap_test.cpp
-  integration/standby_test.cpp)
+  integration/standby_test.cpp integration/bad_commands_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
-target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>")
-add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong)
+target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
+  TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>")
+add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong
+  tribo-test-commander)
 gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -1,0 +1,103 @@
+// tribo-test-commander: a misbehaving controller for the plant-protection tests. It answers every PlantState
+// with a good command (1 N, enabled) for --good seconds, then with the bad kind chosen by --mode:
+//   nan      force = NaN
+//   inf      force = +Inf
+//   huge     force = 1e9 N (beyond any plant.force_limit_n)
+//   regress  the sequence number goes back by 10
+// and logs every PlantState it receives to --out (CSV: seq, sample_time_ns, applied_force_n, fault_flags,
+// answered_seq, arrival_ns), so the test can see what the plant did. Test code only: never installed.
+#include <CLI/CLI.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <thread>
+
+#include "tribo/common/rt.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
+
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+
+class Commander : public fdds::DataReaderListener {
+ public:
+  Commander(fdds::DataWriter* writer, std::string mode, double good_s, std::FILE* out)
+      : writer_(writer), mode_(std::move(mode)), good_ns_(static_cast<std::int64_t>(good_s * 1e9)), out_(out) {}
+
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data) continue;
+      const std::int64_t now = tribo::now_ns();
+      std::fprintf(out_, "%llu,%lld,%.9g,%u,%llu,%lld\n", static_cast<unsigned long long>(state_.seq()),
+                   static_cast<long long>(state_.sample_time_ns()), state_.applied_force_n(), state_.fault_flags(),
+                   static_cast<unsigned long long>(state_.answered_seq()), static_cast<long long>(now));
+      if (start_ns_ == 0) start_ns_ = now;
+      const bool bad = now - start_ns_ > good_ns_;
+      if (bad && bad_since_ == 0) {
+        bad_since_ = state_.sample_time_ns();
+        std::fprintf(stderr, "[commander] bad commands (%s) from the answer to state %llu, sampled at %lld ns\n",
+                     mode_.c_str(), static_cast<unsigned long long>(state_.seq()),
+                     static_cast<long long>(bad_since_));
+      }
+      seq_ = (bad && mode_ == "regress") ? seq_ - 10 : seq_ + 1;
+      command_.axis(state_.axis());
+      command_.seq(seq_);
+      command_.answers_seq(state_.seq());
+      command_.state_sample_time_ns(state_.sample_time_ns());
+      double force = 1.0;
+      if (bad && mode_ == "nan") force = std::numeric_limits<double>::quiet_NaN();
+      if (bad && mode_ == "inf") force = std::numeric_limits<double>::infinity();
+      if (bad && mode_ == "huge") force = 1e9;
+      command_.force_n(force);
+      command_.enable(true);
+      writer_->write(&command_);
+    }
+  }
+
+ private:
+  fdds::DataWriter* writer_;
+  std::string mode_;
+  std::int64_t good_ns_;
+  std::FILE* out_;
+  std::int64_t start_ns_ = 0;
+  std::int64_t bad_since_ = 0;
+  std::uint64_t seq_ = 1000;
+  tribo::msg::PlantState state_;
+  tribo::msg::ActuatorCommand command_;
+  fdds::SampleInfo info_;
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tribo-test-commander: a misbehaving controller, for the plant-protection tests"};
+  std::string mode, out, qos;
+  int domain = 0;
+  double good_s = 1.0, duration_s = 4.0;
+  app.add_option("--mode", mode, "nan | inf | huge | regress")->required()->check(
+      CLI::IsMember({"nan", "inf", "huge", "regress"}));
+  app.add_option("--good", good_s, "seconds of good commands first");
+  app.add_option("--duration", duration_s, "seconds to run");
+  app.add_option("--domain", domain, "DDS domain");
+  app.add_option("--out", out, "CSV of the plant states received")->required();
+  app.add_option("--qos", qos, "QoS file");
+  CLI11_PARSE(app, argc, argv);
+  std::FILE* file = std::fopen(out.c_str(), "w");
+  if (!file) {
+    std::fprintf(stderr, "cannot write %s\n", out.c_str());
+    return 1;
+  }
+  std::fprintf(file, "seq,sample_time_ns,applied_force_n,fault_flags,answered_seq,arrival_ns\n");
+  {
+    tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander");
+    Commander commander(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile), mode,
+                        good_s, file);
+    participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &commander);
+    std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
+  }
+  std::fclose(file);
+  return 0;
+}
