@@ -19,6 +19,19 @@
     <participant profile_name="tribo_participant" is_default_profile="true">
       <rtps>
         <useBuiltinTransports>true</useBuiltinTransports>
+        <!-- Discovery: a new peer (a swapped-in plant, `tribo enable`, a late monitor) announces itself 10 times
+             50 ms apart instead of 5 times 100 ms apart; a missed announcement is repeated after 1 s instead of
+             3 s. `tribo enable controller` against a running loop took 0.33, 0.76 and 2.56 s before, 0.27-0.31 s
+             in six runs after. -->
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
 

@@ -168,92 +168,96 @@ const char* state_name(tribo::msg::ControllerState s) {
   return "waiting for consistent plant samples";
 }
 
-// tribo enable|disable plant|controller: one OperatorRequest, delivered reliably. For the controller the answer
-// is read back from its status: the command succeeds once every addressed axis is driving (enable) or latched
-// (disable), and says why not otherwise.
+// tribo enable|disable plant|controller: an OperatorRequest, delivered reliably, and the answer read back from
+// what the target publishes: the plant's fault bits in its state (latched or not), the controller's state in its
+// status (driving or latched). The command succeeds once every addressed axis shows the asked-for state, and says
+// why not otherwise. The request is idempotent and sent again every 200 ms meanwhile: the writer may match one
+// process's request reader before another's, and a volatile request reaches only the readers matched when it is
+// sent.
 int request(const std::string& target, bool enable, int axis, const std::vector<std::string>& sets,
             const std::string& qos, double timeout_s) {
   const tribo::Params params = request_params(sets);
+  const bool to_plant = target == "plant";
   tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
                                       "tribo-request");
-  fdds::DataReader* status = nullptr;
-  if (target == "controller") {
-    status = participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
-  }
-  fdds::DataWriter* writer =
-      participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
+  fdds::DataReader* answers =
+      to_plant ? participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile)
+               : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
+  fdds::DataWriter* writer = participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
   if (!wait_matched(writer, 3.0)) {
-    std::fprintf(stderr, "tribo: no %s is listening on DDS domain %d\n", target.c_str(), params.run.domain_id);
+    std::fprintf(stderr, "tribo: nothing listens for requests on DDS domain %d: is the %s running?\n",
+                 params.run.domain_id, target.c_str());
     return 1;
   }
   tribo::msg::OperatorRequest r;
   r.seq(static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()));
-  r.target(target == "plant" ? tribo::msg::TARGET_PLANT : tribo::msg::TARGET_CONTROLLER);
+  r.target(to_plant ? tribo::msg::TARGET_PLANT : tribo::msg::TARGET_CONTROLLER);
   r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
   r.axis(axis);
-  writer->write(&r);
-  if (writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0)) != ReturnCode_t::RETCODE_OK) {
-    std::fprintf(stderr, "tribo: the %s did not acknowledge the request within 3 s\n", target.c_str());
-    return 1;
-  }
-  const std::string which = axis < 0 ? "" : " axis " + std::to_string(axis);
-  if (!status) {
-    std::fprintf(stderr, "tribo: %s %s%s\n", enable ? "enabled" : "disabled", target.c_str(), which.c_str());
-    return 0;
-  }
-  // The controller's answer: the state of each addressed axis in cycles that started after the request.
   const std::int64_t sent_ns = tribo::now_ns();
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  std::map<std::uint32_t, tribo::msg::ControllerStatus> last;
-  tribo::msg::ControllerStatusBatch batch;
-  fdds::SampleInfo info;
-  auto done = [&] {
-    if (last.empty()) return false;
-    for (const auto& [a, st] : last) {
-      const bool driving = st.state() == tribo::msg::CONTROLLER_ACTIVE ||
-                           (st.state() == tribo::msg::CONTROLLER_STANDBY);
-      if (enable ? !driving : st.state() != tribo::msg::CONTROLLER_LATCHED) return false;
-    }
-    return true;
+  writer->write(&r);
+
+  // Per addressed axis: whether it is in the asked-for state, and what to say about it.
+  struct Seen {
+    bool ok = false;
+    std::string text;
   };
-  // The request is idempotent and is sent again every 200 ms: the writer may have matched the plant's request
-  // reader before the controller's, and a volatile request reaches only the readers matched when it is sent.
-  auto next_send = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
-  while (!done() && std::chrono::steady_clock::now() < deadline) {
-    while (status->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
+  std::map<std::uint32_t, Seen> seen;
+  auto addressed = [&](std::uint32_t a) { return axis < 0 || a == static_cast<std::uint32_t>(axis); };
+  auto read_answers = [&] {
+    fdds::SampleInfo info;
+    if (to_plant) {
+      tribo::msg::PlantState st;
+      while (answers->take_next_sample(&st, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data || !addressed(st.axis()) || st.sample_time_ns() <= sent_ns) continue;
+        const bool latched = (st.fault_flags() & tribo::msg::PLANT_FAULT_LATCHED) != 0;
+        seen[st.axis()] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
+      }
+      return;
+    }
+    tribo::msg::ControllerStatusBatch batch;
+    while (answers->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       for (std::uint32_t i = 0; i < batch.count(); ++i) {
         const auto& c = batch.cycles()[i];
-        if (c.cycle_start_ns() > sent_ns && (axis < 0 || c.axis() == static_cast<std::uint32_t>(axis))) {
-          last[c.axis()] = c;
+        if (c.cycle_start_ns() <= sent_ns || !addressed(c.axis())) continue;
+        const bool driving = c.state() == tribo::msg::CONTROLLER_ACTIVE || c.state() == tribo::msg::CONTROLLER_STANDBY;
+        const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
+        std::string text = state_name(c.state());
+        if (enable && !ok_axis) {
+          text += " (" + std::to_string(c.consistent_samples()) + " consistent samples in a row, " +
+                  std::to_string(params.controller.consistent_samples) + " needed: see the controller's log)";
         }
+        seen[c.axis()] = {ok_axis, text};
       }
     }
+  };
+  auto done = [&] {
+    if (seen.empty()) return false;
+    for (const auto& [a, v] : seen) {
+      if (!v.ok) return false;
+    }
+    return true;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  auto next_send = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    read_answers();
     if (std::chrono::steady_clock::now() >= next_send && !done()) {
       r.seq(r.seq() + 1);
       writer->write(&r);
       next_send += std::chrono::milliseconds(200);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  if (last.empty()) {
-    std::fprintf(stderr, "tribo: the controller ran no cycle%s within %.0f s: is a plant running?\n", which.c_str(),
-                 timeout_s);
+  if (seen.empty()) {
+    std::fprintf(stderr, "tribo: no %s%s within %.0f s: is %s running?\n",
+                 to_plant ? "plant state" : "controller cycle", axis < 0 ? "" : (" of axis " + std::to_string(axis)).c_str(),
+                 timeout_s, to_plant ? "the plant" : "a plant (the controller cycles on its samples)");
     return 1;
   }
-  bool all = true;
-  for (const auto& [a, st] : last) {
-    const bool driving = st.state() == tribo::msg::CONTROLLER_ACTIVE || st.state() == tribo::msg::CONTROLLER_STANDBY;
-    const bool ok_axis = enable ? driving : st.state() == tribo::msg::CONTROLLER_LATCHED;
-    all = all && ok_axis;
-    std::fprintf(stderr, "tribo: controller axis %u: %s%s\n", a, state_name(st.state()),
-                 ok_axis ? ""
-                 : enable ? (" (" + std::to_string(st.consistent_samples()) + " consistent samples in a row, " +
-                             std::to_string(params.controller.consistent_samples) +
-                             " needed: see the controller's log)").c_str()
-                          : "");
-  }
-  return all ? 0 : 1;
+  for (const auto& [a, v] : seen) std::fprintf(stderr, "tribo: %s axis %u: %s\n", target.c_str(), a, v.text.c_str());
+  return done() ? 0 : 1;
 }
 
 // tribo configure: changes scheme and gains of a running controller. Starts from the configuration the controller

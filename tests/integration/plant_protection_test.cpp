@@ -13,6 +13,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -88,7 +89,12 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   const pid_t controller = spawn(with({bin + "/tribo-controller"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "8"}), log);
-  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  // A stall of this VM at start-up may have latched the plant already (the same protection at work); clear it,
+  // so that the latch after the kill is the kill's.
+  const pid_t early = spawn(with({bin + "/tribo", "enable", "plant"}), log);
+  EXPECT_EQ(wait_for(early), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);  // the plant stamps its samples on this clock too
   const std::int64_t kill_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
@@ -105,8 +111,7 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
 
   const auto rows = read_states(dir / "plant_state.csv");
   ASSERT_GT(rows.size(), 5000u) << "see " << log;
-  // The start of the latched stretch that holds after the kill (a stall of this VM may have latched the plant a
-  // little earlier, which is the same protection at work); before it the loop was driving the table.
+  // The start of the latched stretch that holds after the kill; before it the loop was driving the table.
   std::size_t after_kill = 0;
   while (after_kill < rows.size() && rows[after_kill].sample_time_ns < kill_ns + 10'000'000) ++after_kill;
   ASSERT_LT(after_kill, rows.size()) << "no plant state after the kill; see " << log;
@@ -114,6 +119,7 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   std::size_t latch = after_kill;
   while (latch > 0 && (rows[latch - 1].flags & kLatched)) --latch;
   ASSERT_GT(latch, 1000u) << "the loop never ran unlatched before the kill";
+  ASSERT_GT(rows[latch].sample_time_ns, kill_ns - 50'000'000) << "latched before the kill, not by it";
   EXPECT_TRUE(rows[latch].flags & kStale) << "the reason reported is a stale stream";
   // The last command applied answered state j = answered_seq before the latch, so it arrived after state j was
   // published; the watchdog zeroes the force at sample j + 3, within 3 periods of that arrival. Every period from
@@ -132,6 +138,15 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
     new_commands_tracked = new_commands_tracked || rows[i].answered_seq > j + 100;
   }
   EXPECT_TRUE(new_commands_tracked) << "the second controller's commands arrived and were held off";
+  // The figure: from the kill to the first plant sample whose period carried no force.
+  for (std::size_t i = latch; i < rows.size(); ++i) {
+    if (rows[i].sample_time_ns > kill_ns && rows[i].applied_force_n == 0.0) {
+      std::cout << "[figure] controller killed: the plant's force was zero from the period ending "
+                << static_cast<double>(rows[i].sample_time_ns - kill_ns) * 1e-6 << " ms after the kill (state "
+                << rows[i].seq << "; last command answered state " << j << ")\n";
+      break;
+    }
+  }
   ASSERT_LT(released, rows.size()) << "tribo enable plant did not clear the latch";
   EXPECT_GT(rows[released].seq, rows[latch].seq + 1000) << "held for the second and a half before the enable";
   // After the enable the second controller drives the table again. (A stall of the controller of 3 periods

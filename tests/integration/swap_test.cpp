@@ -88,15 +88,16 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
 
   const auto rows = tribo::monitor::read_record((dir / "record.csv").string());
   ASSERT_GT(rows.size(), 5000u) << "see " << log;
-  // Plant A's rows end at the kill; plant B's start after it. The last driven row on A:
+  // Plant A's rows end at the kill; plant B's start after it. The last driven row on A before the kill:
   std::size_t last_a = 0;
   for (std::size_t i = 0; i < rows.size() && rows[i].state_sample_time_ns < kill_ns; ++i) {
     if (rows[i].controller_state == "active") last_a = i;
   }
   ASSERT_GT(last_a, 1000u) << "the controller never drove plant A";
   const double c_hat_before = rows[last_a].c_hat;
+  // Plant B's first row: its sequence starts again (plant A may have sampled once or twice after kill_ns).
   std::size_t first_b = last_a + 1;
-  while (first_b < rows.size() && rows[first_b].state_sample_time_ns < kill_ns) ++first_b;
+  while (first_b < rows.size() && rows[first_b].state_seq > rows[first_b - 1].state_seq) ++first_b;
   ASSERT_LT(first_b, rows.size()) << "no cycle on plant B";
   std::size_t driven_b = first_b;
   for (; driven_b < rows.size() && rows[driven_b].controller_state != "active"; ++driven_b) {
@@ -125,9 +126,14 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   const Table states(dir / "plant_state.csv");
   const auto& t = states["sample_time_ns"];
   const auto& f = states["applied_force_n"];
+  const auto& seq = states["seq"];
+  std::size_t b_start = 1;  // plant B's first sample: the sequence starts again after the kill
+  while (b_start < states.rows() && !(t[b_start] > static_cast<double>(kill_ns) && seq[b_start] < seq[b_start - 1])) {
+    ++b_start;
+  }
   std::size_t checked = 0;
-  for (std::size_t k = 0; k < states.rows(); ++k) {
-    if (t[k] > static_cast<double>(kill_ns) && t[k] < static_cast<double>(first.state_sample_time_ns)) {
+  for (std::size_t k = b_start; k < states.rows(); ++k) {
+    if (t[k] < static_cast<double>(first.state_sample_time_ns)) {
       ASSERT_EQ(f[k], 0.0) << "plant B moved before the enable, at sample " << k;
       ++checked;
     }
