@@ -1,6 +1,7 @@
 // tribo: the front door. `tribo up` starts the monitor, the controller and the plant emulator on this host with
 // their real-time settings and stops them cleanly; `tribo report` rebuilds a run's report; `tribo params`
-// prints every parameter with its default, unit and range.
+// prints every parameter with its default, unit and range; `tribo enable|disable plant|controller` and
+// `tribo configure` act on running processes; `tribo bench` measures.
 #include <CLI/CLI.hpp>
 #include <signal.h>
 #include <spawn.h>
@@ -78,7 +79,7 @@ void stop(Child& c, double timeout_s) {
 bool ok(const Child& c) { return WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
 
 int up(const std::string& config, const std::vector<std::string>& sets, double duration_s, const std::string& out,
-       bool monitor, bool raw_topics, const std::string& qos) {
+       bool monitor, bool raw_topics, const std::string& qos, bool standby) {
   tribo::Params params;
   if (!config.empty()) tribo::load_params_yaml(config, params);
   for (const auto& s : sets) tribo::set_param(s, params);
@@ -104,6 +105,11 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
   children.push_back(spawn("tribo-controller", common));
+  if (standby) {
+    auto args = common;
+    args.insert(args.end(), {"--set", "controller.role=standby"});
+    children.push_back(spawn("tribo-controller", args));
+  }
   // Let discovery match controller and monitor before the first state arrives, so the record starts at cycle 1.
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   children.push_back(spawn("tribo-plant-sim", common));
@@ -350,13 +356,14 @@ int main(int argc, char** argv) {
   std::string config, out, qos;
   std::vector<std::string> sets;
   double duration = -1.0;
-  bool no_monitor = false, raw_topics = false;
+  bool no_monitor = false, raw_topics = false, standby = false;
   auto* up_cmd = app.add_subcommand("up", "start monitor, controller and plant-sim on this host; Ctrl-C stops all");
   up_cmd->add_option("--config", config, "YAML parameter file")->check(CLI::ExistingFile);
   up_cmd->add_option("--set", sets, "override one parameter: section.key=value (repeatable)");
   up_cmd->add_option("--duration", duration, "run this many seconds, then stop (default: run.duration_s; 0: forever)");
   up_cmd->add_option("--out", out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
+  up_cmd->add_flag("--standby", standby, "also start a hot standby controller (controller.role=standby)");
   up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
   up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
@@ -416,7 +423,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos);
+    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby);
     if (*report_cmd) {
       const auto summary = tribo::monitor::write_report(report_dir);
       std::printf("%s", tribo::monitor::summary_table(summary).c_str());

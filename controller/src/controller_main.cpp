@@ -17,6 +17,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -66,6 +67,19 @@ struct StatusSample {
   msg::Scheme scheme;
   msg::ControllerState state;
 };
+
+// Names the controller's fault bits for the log.
+std::string describe_faults(std::uint32_t f) {
+  std::string out;
+  auto add = [&](std::uint32_t bit, const char* what) {
+    if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
+  };
+  add(control::kFaultPlantLost, "plant lost");
+  add(control::kFaultPlantChanged, "another plant");
+  add(control::kFaultPlantGap, "samples jumped");
+  add(control::kFaultOperator, "operator disable");
+  return out.empty() ? "no fault" : out;
+}
 
 msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
   switch (s) {
@@ -365,11 +379,8 @@ class ControllerNode : public fdds::DataReaderListener {
       case msg::CONTROLLER_ACTIVE: spdlog::info("axis {}: driving the plant", i); break;
       case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
       case msg::CONTROLLER_LATCHED:
-        spdlog::warn("axis {}: LATCHED, zero force:{}{}{}{}; `tribo enable controller` takes the plant that is "
-                     "writing now", i, (f & control::kFaultPlantLost) ? " plant lost" : "",
-                     (f & control::kFaultPlantChanged) ? " another plant" : "",
-                     (f & control::kFaultPlantGap) ? " samples jumped" : "",
-                     (f & control::kFaultOperator) ? " operator disable" : "");
+        spdlog::warn("axis {}: LATCHED, zero force ({}); `tribo enable controller` takes the plant that is writing "
+                     "now", i, describe_faults(f));
         break;
       default: spdlog::info("axis {}: waiting for consistent plant samples", i); break;
     }
