@@ -80,7 +80,7 @@ const std::vector<ParamSpec>& specs() {
               "controller`"),
       TRIBO_S("controller.plant_loss", controller, plant_loss, "latch|resume",
               "after no plant state for 3 periods: latch zero force until `tribo enable controller`, or drive the "
-              "same plant again once consistent (a different plant always needs an enable)"),
+              "same plant again from its next sample in sequence (a different plant always needs an enable)"),
       TRIBO_S("controller.observer_on_enable", controller, observer_on_enable, "resume|reset",
               "after an enable the observer keeps its last c^ or restarts from controller.c_hat_initial"),
       TRIBO_I("controller.consistent_samples", controller, consistent_samples, "1", 1, 100000,

@@ -65,7 +65,7 @@ Tuning AxisController::tuning() const noexcept {
 }
 
 // RT-safe.
-void AxisController::start(bool reset_observer) noexcept {
+void AxisController::start(bool reset_observer, double applied_force_n) noexcept {
   have_last_ = false;
   for (auto& o : observers_) {
     if (!o) continue;
@@ -75,7 +75,7 @@ void AxisController::start(bool reset_observer) noexcept {
       o->break_interval();
     }
   }
-  last_command_n_ = 0.0;
+  last_command_n_ = std::isfinite(applied_force_n) ? applied_force_n : 0.0;
   blending_ = true;
 }
 

@@ -104,6 +104,7 @@ struct Axis {
   std::int64_t origin_ns = 0;         // plant time at which the reference's time is zero
   double t_ref_s = 0.0;               // reference time of the last driven sample: it resumes from here
   bool driven_before = false;
+  double last_driven_force_n = 0.0;   // the last command sent with enable = true
   std::uint64_t driven_source = 0;    // the writer of the plant driven last
   std::uint64_t config_revision = 0;
   std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
@@ -175,6 +176,7 @@ class ControllerNode : public fdds::DataReaderListener {
   ControllerNode(const Params& params, RequestInbox& requests)
       : params_(params), reference_(control::reference_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
+        auto_start_(params.controller.start == "auto"),
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)) {
     const control::AxisConfig config = control::axis_config_from(params);
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
@@ -455,7 +457,14 @@ class ControllerNode : public fdds::DataReaderListener {
     const control::PlantSupervisor::Decision d =
         axis.supervisor.on_sample(source, state_.seq(), state_.sample_time_ns(), start_ns);
     if (d.started) {
-      axis.core.start(reset_on_enable_);
+      // Bumpless from what the plant applies now; after a transient of the same plant, from the last command
+      // (the plant applied it until the loss, and our zero for at most a period since).
+      // The very first plant taken on its own (controller.start = auto) gets the law at once, as in the paper's
+      // experiment; every later start, and one an operator enabled, slews.
+      const bool same_plant = axis.driven_before && source == axis.driven_source;
+      if (axis.driven_before || !auto_start_) {
+        axis.core.start(reset_on_enable_, same_plant ? axis.last_driven_force_n : state_.applied_force_n());
+      }
       if (!axis.driven_before || source != axis.driven_source) {
         // A new plant (maybe on another host's clock): the reference resumes where it stopped. The same plant
         // after a transient keeps its timeline.
@@ -494,6 +503,7 @@ class ControllerNode : public fdds::DataReaderListener {
     axis.command.answers_seq(state_.seq());
     axis.command.state_sample_time_ns(state_.sample_time_ns());
     axis.command.force_n(out.command_n);
+    if (d.drive) axis.last_driven_force_n = out.command_n;
     axis.command.enable(d.drive && out.input_valid);
     command_writer_->write(&axis.command);
     const std::int64_t end_ns = tribo::now_ns();
@@ -549,6 +559,7 @@ class ControllerNode : public fdds::DataReaderListener {
   RequestInbox& requests_;
   const bool standby_;
   const bool reset_on_enable_;
+  const bool auto_start_;
   const std::int64_t loss_ns_;  // a driven axis silent this long when the deadline fires is lost
   std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;

@@ -6,6 +6,8 @@ namespace tribo::control {
 PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::uint64_t seq,
                                                      std::int64_t sample_time_ns, std::int64_t arrival_ns) noexcept {
   const auto limit_ns = static_cast<std::int64_t>(config_.loss_periods * config_.period_s * 1e9);
+  // After a transient loss of the plant driven before (plant_loss = resume), its next sample in sequence resumes.
+  const bool advanced = have_last_ && source == last_source_ && seq > last_seq_;
   const bool consistent = have_last_ && source == last_source_ && seq == last_seq_ + 1 &&
                           sample_time_ns > last_sample_ns_ && sample_time_ns - last_sample_ns_ < limit_ns &&
                           arrival_ns - last_arrival_ns_ < limit_ns;
@@ -31,7 +33,7 @@ PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::
     case LinkState::waiting:
       if (d.new_plant) {
         fault(kFaultPlantChanged);  // another plant is never taken without an operator
-      } else if (!operator_hold_ && ready()) {
+      } else if (!operator_hold_ && (ready() || (driven_ever_ && advanced))) {
         state_ = LinkState::active;
         d.drive = d.started = true;
       }

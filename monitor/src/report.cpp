@@ -113,6 +113,10 @@ RunInfo read_run_info(const std::string& dir) {
   return info;
 }
 
+// A cycle in which the controller computed its law (not waiting for, or latched out of, a plant): only those
+// say anything about the estimate.
+bool driven(const RecordRow& r) { return r.controller_state == "active" || r.controller_state == "standby"; }
+
 json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e, const RunInfo& info) {
   json s;
   s["scheme"] = rows[b].scheme;
@@ -136,7 +140,7 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
   double sum = 0.0, max = 0.0;
   std::size_t moving = 0;
   for (std::size_t i = b; i < e; ++i) {
-    if (rows[i].velocity_mps == 0.0 || !std::isfinite(rows[i].true_friction_n)) continue;
+    if (rows[i].velocity_mps == 0.0 || !std::isfinite(rows[i].true_friction_n) || !driven(rows[i])) continue;
     const double err = std::fabs(rows[i].friction_estimate_n - rows[i].true_friction_n);
     sum += err;
     max = std::max(max, err);
@@ -144,6 +148,9 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
   }
   s["friction_error_moving_n"] =
       moving ? json{{"mean", sum / static_cast<double>(moving)}, {"max", max}, {"samples", moving}} : json(nullptr);
+  s["cycles_not_driven"] = std::count_if(rows.begin() + static_cast<std::ptrdiff_t>(b),
+                                         rows.begin() + static_cast<std::ptrdiff_t>(e),
+                                         [](const RecordRow& r) { return !driven(r); });
 
   // Reference cycles start at each rising edge of the setpoint; strokes end where the setpoint switches.
   std::vector<std::size_t> switches;
@@ -168,7 +175,7 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
     std::size_t fn = 0;
     for (std::size_t i = cb; i < ce; ++i) {
       sq += rows[i].error_m * rows[i].error_m;
-      if (rows[i].velocity_mps != 0.0 && std::isfinite(rows[i].true_friction_n)) {
+      if (rows[i].velocity_mps != 0.0 && std::isfinite(rows[i].true_friction_n) && driven(rows[i])) {
         fsum += std::fabs(rows[i].friction_estimate_n - rows[i].true_friction_n);
         ++fn;
       }

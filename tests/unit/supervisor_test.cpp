@@ -115,7 +115,7 @@ TEST(PlantSupervisor, ResumeDrivesTheSamePlantAgainButNotAnother) {
   for (int i = 1; i <= 10 && driven_after == 0; ++i) {
     if (a.next(s).drive) driven_after = i;
   }
-  EXPECT_EQ(driven_after, 5) << "the same plant again, once 5 samples in a row are consistent";
+  EXPECT_EQ(driven_after, 1) << "the same plant's next sample in sequence resumes";
   s.on_loss();
   Feed b{2, 0, a.t_ns};
   for (int i = 0; i < 20; ++i) EXPECT_FALSE(b.next(s).drive);

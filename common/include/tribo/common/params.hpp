@@ -39,7 +39,7 @@ struct ControllerParams {
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
-  std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant again
+  std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on
   std::string observer_on_enable = "resume"; // resume | reset: c^ after an enable
   int consistent_samples = 20;     // consecutive consistent samples before a plant may be driven
   std::string role = "active";     // active | standby: ownership strength of the commands (hot standby)

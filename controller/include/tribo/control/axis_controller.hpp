@@ -58,9 +58,9 @@ class AxisController {
   // RT-safe: no allocation, no locks, no syscalls, no exceptions.
   CycleOutput step(const CycleInput& in) noexcept;
 
-  // RT-safe. The output was zero (not driving) and driving starts again with the next step(): the observer
-  // re-primes and keeps its c^ (reset_observer = false) or restarts from c^0, and the command slews up from zero.
-  void start(bool reset_observer) noexcept;
+  // RT-safe. Driving starts (again) with the next step(): the observer re-primes and keeps its c^
+  // (reset_observer = false) or restarts from c^0, and the command slews from the force the plant applies now.
+  void start(bool reset_observer, double applied_force_n = 0.0) noexcept;
   // Setup or non-RT: checks a tuning; returns an empty string or what is wrong with it.
   static const char* check(const Tuning& tuning, bool have_profile) noexcept;
   // RT-safe. Switches scheme and gains at this cycle boundary, bumpless: the new observer starts from the old

@@ -6,7 +6,7 @@
 //
 //   waiting --(consistent samples; start = auto, or an enable)--> active
 //   active  --(loss, another plant, a jump, an operator disable)--> latched          (plant_loss = latch)
-//   active  --(loss or jump)--> waiting for the same plant to be consistent again    (plant_loss = resume)
+//   active  --(loss or jump)--> waiting; the same writer's next sample in sequence resumes (plant_loss = resume)
 //   latched --(an operator enable, once the samples are consistent)--> active
 //
 // A sample is consistent with the previous one when it comes from the same writer, its sequence is the next one,
