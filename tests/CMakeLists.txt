@@ -28,7 +28,8 @@ target_link_libraries(tribo-test-commander PRIVATE tribo_dds)
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
   integration/plant_protection_test.cpp integration/swap_test.cpp
   integration/standby_test.cpp integration/bad_commands_test.cpp
-  integration/monitor_test.cpp integration/two_hosts_test.cpp)
+  integration/monitor_test.cpp integration/two_hosts_test.cpp
+  integration/configure_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
   TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>")

@@ -24,6 +24,9 @@ PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::
     case LinkState::active:
       if (d.new_plant) {
         fault(kFaultPlantChanged);
+      } else if (!consistent && config_.resume_same_plant && advanced) {
+        faults_ |= kFaultPlantGap;  // a jump of the same plant: noted, driven on (the core re-primes on a gap)
+        d.drive = true;
       } else if (!consistent) {
         fault(kFaultPlantGap);
       } else {

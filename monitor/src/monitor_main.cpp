@@ -10,6 +10,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -254,9 +255,13 @@ class LatchedState : public fdds::DataReaderListener {
       fdds::SampleInfo info;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
-        spdlog::info("controller configuration: scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, limit {} N",
-                     scheme_name(c.scheme()), c.kp_n_per_m(), c.kd_n_s_per_m(), c.observer_k(), c.observer_mu(),
-                     c.force_limit_n());
+        // Logged once per revision (the controller republishes it when its reference restarts, too).
+        auto [it, fresh] = shown_revision_.try_emplace(c.axis(), c.revision());
+        if (!fresh && it->second == c.revision()) continue;
+        it->second = c.revision();
+        spdlog::info("controller configuration (axis {}, revision {}): scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, "
+                     "limit {} N", c.axis(), c.revision(), scheme_name(c.scheme()), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                     c.observer_k(), c.observer_mu(), c.force_limit_n());
       }
     }
   }
@@ -266,6 +271,7 @@ class LatchedState : public fdds::DataReaderListener {
   }
 
  private:
+  std::map<std::uint32_t, std::uint64_t> shown_revision_;  // configuration revision logged, per axis
   std::mutex mutex_;
   monitor::RunInfo info_;
 };

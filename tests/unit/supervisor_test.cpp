@@ -116,6 +116,9 @@ TEST(PlantSupervisor, ResumeDrivesTheSamePlantAgainButNotAnother) {
     if (a.next(s).drive) driven_after = i;
   }
   EXPECT_EQ(driven_after, 1) << "the same plant's next sample in sequence resumes";
+  a.t_ns += 5 * kPeriod;
+  EXPECT_TRUE(a.next(s).drive) << "a jump of the same plant is noted and driven on";
+  EXPECT_TRUE(s.faults() & kFaultPlantGap);
   s.on_loss();
   Feed b{2, 0, a.t_ns};
   for (int i = 0; i < 20; ++i) EXPECT_FALSE(b.next(s).drive);

@@ -6,7 +6,8 @@
 //
 //   waiting --(consistent samples; start = auto, or an enable)--> active
 //   active  --(loss, another plant, a jump, an operator disable)--> latched          (plant_loss = latch)
-//   active  --(loss or jump)--> waiting; the same writer's next sample in sequence resumes (plant_loss = resume)
+//   active  --(loss)--> waiting; the same writer's next sample in sequence resumes      (plant_loss = resume)
+//   active  --(a jump of the same writer)--> active, the fault noted                     (plant_loss = resume)
 //   latched --(an operator enable, once the samples are consistent)--> active
 //
 // A sample is consistent with the previous one when it comes from the same writer, its sequence is the next one,
@@ -42,7 +43,7 @@ class PlantSupervisor {
 
   struct Decision {
     bool drive = false;        // the controller may send this sample's command with enable = true
-    bool started = false;      // the first sample driven after not driving: re-prime, blend from zero
+    bool started = false;      // the first sample driven after not driving: re-prime, slew bumplessly
     bool new_plant = false;    // this sample came from a writer other than the last one driven
   };
 
@@ -60,7 +61,6 @@ class PlantSupervisor {
   std::uint32_t faults() const noexcept { return faults_; }
   std::uint32_t consistent_run() const noexcept { return run_; }
   bool ready() const noexcept { return run_ >= static_cast<std::uint32_t>(config_.consistent_samples); }
-  std::uint64_t source() const noexcept { return last_source_; }
 
  private:
   void fault(std::uint32_t why) noexcept;
