@@ -48,7 +48,8 @@ add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common Eigen3::Eigen)
 
-add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp)
+add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/command_guard.cpp
+                               plant_sim/src/config.cpp)
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common)
 
