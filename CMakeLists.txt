@@ -53,6 +53,11 @@ add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emula
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common)
 
+add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/src/transport.cpp
+                               drive/src/virtual_drive.cpp drive/src/drive_master.cpp)
+target_include_directories(tribo_drive PUBLIC drive/include)
+target_link_libraries(tribo_drive PUBLIC tribo_plant)
+
 add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
@@ -73,6 +78,12 @@ target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
 
 add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
 target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_dds)
+
+add_executable(tribo-drive-bridge drive/src/bridge_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
+target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_dds)
+
+add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
+target_link_libraries(tribo-virtual-drive PRIVATE tribo_drive tribo_dds)
 
 add_executable(tribo-monitor monitor/src/monitor_main.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds)

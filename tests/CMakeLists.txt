@@ -7,8 +7,9 @@ add_executable(tribo_unit_tests
   unit/table_model_test.cpp
   unit/emulator_test.cpp
   unit/record_test.cpp
-  unit/supervisor_test.cpp)
-target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_report GTest::gtest_main)
+  unit/supervisor_test.cpp
+  unit/drive_test.cpp)
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report GTest::gtest_main)
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
 
 # Counts heap allocations during control cycles: its own binary, because it replaces global operator new.

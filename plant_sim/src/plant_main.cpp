@@ -16,6 +16,7 @@
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
+#include "tribo/dds/plant_node.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/plant/config.hpp"
 
@@ -27,108 +28,9 @@ using namespace tribo;
 static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && plant::kFaultCommandRejected ==
               msg::PLANT_FAULT_COMMAND_REJECTED && plant::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
               plant::kFaultLatched == msg::PLANT_FAULT_LATCHED && plant::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
-              plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE,
+              plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE &&
+              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE,
               "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
-
-class CommandInbox : public fdds::DataReaderListener {
- public:
-  explicit CommandInbox(unsigned axes) : axes_(axes) {}
-
-  // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
-  void on_data_available(fdds::DataReader* reader) override {
-    const CycleAllocationScope count_allocations;
-    while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || command_.axis() >= axes_) continue;
-      plant::CommandEvent ev;
-      ev.axis = command_.axis();
-      ev.arrival_ns = tribo::now_ns();
-      ev.seq = command_.seq();
-      ev.answers_seq = command_.answers_seq();
-      ev.force_n = command_.force_n();
-      ev.enable = command_.enable();
-      ev.source = tribo::dds::writer_id(info_.publication_handle);
-      if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
-    }
-  }
-
-  SpscQueue<plant::CommandEvent, 1024>& queue() { return queue_; }
-  std::uint64_t overflow() const { return overflow_.load(std::memory_order_relaxed); }
-
- private:
-  unsigned axes_;
-  msg::ActuatorCommand command_;
-  fdds::SampleInfo info_;
-  SpscQueue<plant::CommandEvent, 1024> queue_;
-  std::atomic<std::uint64_t> overflow_{0};
-};
-
-// Operator requests (tribo enable|disable plant) arrive in a Fast DDS thread and reach the clock thread as two
-// bit masks of axes, taken with an atomic exchange at each tick.
-class RequestInbox : public fdds::DataReaderListener {
- public:
-  explicit RequestInbox(unsigned axes) : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)) {}
-  void on_data_available(fdds::DataReader* reader) override {
-    msg::OperatorRequest r;
-    fdds::SampleInfo info;
-    while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || r.target() != msg::TARGET_PLANT) continue;
-      const std::uint64_t mask = r.axis() < 0 ? all_ : (r.axis() < 64 ? (1ULL << r.axis()) & all_ : 0);
-      (r.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
-    }
-  }
-  std::atomic<std::uint64_t> enable{0};
-  std::atomic<std::uint64_t> disable{0};
-
- private:
-  std::uint64_t all_;
-};
-
-// Names the fault bits for the log.
-std::string describe_faults(std::uint32_t f) {
-  std::string out;
-  auto add = [&](std::uint32_t bit, const char* what) {
-    if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
-  };
-  add(plant::kFaultLatched, "LATCHED: zero force until cleared");
-  add(plant::kFaultCommandStale, "no fresh command for 3 periods");
-  add(plant::kFaultNonFinite, "a command was not finite");
-  add(plant::kFaultOutOfRange, "a command exceeded plant.force_limit_n");
-  add(plant::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");
-  add(plant::kFaultDisabled, "commands say disabled");
-  return out.empty() ? "none" : out;
-}
-
-// Non-RT: logs every change of the plant's fault flags (the cycle only stores them in an atomic).
-class FaultReporter {
- public:
-  FaultReporter()
-      : thread_([this] {
-          make_thread_normal();
-          std::uint32_t shown = kNever;
-          while (!done_.load(std::memory_order_relaxed)) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
-            const std::uint32_t now = flags.load(std::memory_order_relaxed);
-            if (now != shown && now != kNever) {
-              if (now & plant::kFaultLatched) {
-                spdlog::warn("plant faults: {}", describe_faults(now));
-              } else {
-                spdlog::info("plant faults: {}", describe_faults(now));
-              }
-              shown = now;
-            }
-          }
-        }) {}
-  ~FaultReporter() {
-    done_.store(true, std::memory_order_relaxed);
-    thread_.join();
-  }
-  static constexpr std::uint32_t kNever = ~0U;
-  std::atomic<std::uint32_t> flags{kNever};  // OR of all axes' flags, written by the cycle
-
- private:
-  std::atomic<bool> done_{false};
-  std::thread thread_;
-};
 
 }  // namespace
 
@@ -150,14 +52,14 @@ int main(int argc, char** argv) {
     install_stop_handlers();
 
     const auto axes = static_cast<unsigned>(params.run.axes);
-    CommandInbox inbox(axes);
+    tribo::dds::CommandInbox inbox(axes);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim");
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
-    RequestInbox requests(axes);
+    tribo::dds::RequestInbox requests(axes);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
@@ -181,7 +83,7 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
     ResourceSampler resources;
-    FaultReporter faults;
+    tribo::dds::FaultReporter faults;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
     auto publish = [&](unsigned axis, const plant::PlantSample& s) {

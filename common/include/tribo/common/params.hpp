@@ -68,7 +68,26 @@ struct RunParams {
   std::string out_dir = "runs/latest"; // where records and reports go
 };
 
+struct DriveParams {
+  int node_id = 1;                 // CANopen node id of the drive
+  std::string transport = "udp";   // udp | socketcan
+  std::string peer = "127.0.0.1:15000";  // udp: the drive or Ethernet-to-CAN gateway, host:port
+  int local_port = 15001;          // udp: the bridge's own port
+  int virtual_port = 15000;        // udp: where tribo-virtual-drive listens
+  std::string can_interface = "can0";  // socketcan: the interface
+  double counts_per_rev = 10000.0; // encoder counts per motor revolution
+  double pitch_m = 0.005;          // ballscrew lead, m per screw revolution
+  double gear_ratio = 1.0;         // motor revolutions per screw revolution
+  double rated_torque_nm = 0.1;    // the drive's rated torque (per mille base of 0x6071, 0x6077), N m
+  int max_torque_permille = 32767; // 0x6072
+  int abort_connection_option = 3; // 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
+  int quick_stop_option = 2;       // 0x605A
+  int watchdog_periods = 3;        // tribo-virtual-drive: SYNC or RPDO missing this long trips 0x6007
+  std::string simulated_friction = "off";  // on: read tribo-virtual-drive's true friction (TPDO3), for scoring
+};
+
 struct Params {
+  DriveParams drive;
   PlantParams plant;
   ControllerParams controller;
   ReferenceParams reference;

@@ -19,6 +19,7 @@ inline constexpr std::uint32_t kFaultLatched = 8;        // zero force until cle
 inline constexpr std::uint32_t kFaultNonFinite = 16;     // reason: a command was NaN or infinite
 inline constexpr std::uint32_t kFaultOutOfRange = 32;    // reason: a command exceeded the force limit
 inline constexpr std::uint32_t kFaultSequence = 64;      // reason: a command's sequence regressed or answered the future
+inline constexpr std::uint32_t kFaultDrive = 128;        // reason: the drive faulted or left operation enabled (bridge)
 
 struct GuardConfig {
   double force_limit_n = 1000.0;  // commands beyond this are refused
