@@ -79,7 +79,7 @@ void stop(Child& c, double timeout_s) {
 bool ok(const Child& c) { return WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
 
 int up(const std::string& config, const std::vector<std::string>& sets, double duration_s, const std::string& out,
-       bool monitor, bool raw_topics, const std::string& qos, bool standby) {
+       bool monitor, bool raw_topics, const std::string& qos, bool standby, const std::string& plant) {
   tribo::Params params;
   if (!config.empty()) tribo::load_params_yaml(config, params);
   for (const auto& s : sets) tribo::set_param(s, params);
@@ -112,7 +112,18 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   }
   // Let discovery match controller and monitor before the first state arrives, so the record starts at cycle 1.
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  children.push_back(spawn("tribo-plant-sim", common));
+  if (plant == "sim") {
+    children.push_back(spawn("tribo-plant-sim", common));
+  } else {
+    if (plant == "virtual-drive") {
+      children.push_back(spawn("tribo-virtual-drive", common));
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    auto args = common;
+    // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
+    if (plant == "virtual-drive") args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
+    children.push_back(spawn("tribo-drive-bridge", args));
+  }
 
   const auto start = std::chrono::steady_clock::now();
   bool failed = false;
@@ -357,6 +368,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   double duration = -1.0;
   bool no_monitor = false, raw_topics = false, standby = false;
+  std::string plant = "sim";
   auto* up_cmd = app.add_subcommand("up", "start monitor, controller and plant-sim on this host; Ctrl-C stops all");
   up_cmd->add_option("--config", config, "YAML parameter file")->check(CLI::ExistingFile);
   up_cmd->add_option("--set", sets, "override one parameter: section.key=value (repeatable)");
@@ -364,6 +376,9 @@ int main(int argc, char** argv) {
   up_cmd->add_option("--out", out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
   up_cmd->add_flag("--standby", standby, "also start a hot standby controller (controller.role=standby)");
+  up_cmd->add_option("--plant", plant, "sim (tribo-plant-sim), bridge (tribo-drive-bridge to the drive in drive.*), "
+                     "virtual-drive (the bridge and tribo-virtual-drive)")
+      ->check(CLI::IsMember({"sim", "bridge", "virtual-drive"}));
   up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
   up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
@@ -423,7 +438,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby);
+    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby, plant);
     if (*report_cmd) {
       const auto summary = tribo::monitor::write_report(report_dir);
       std::printf("%s", tribo::monitor::summary_table(summary).c_str());

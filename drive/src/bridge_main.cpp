@@ -65,6 +65,12 @@ int main(int argc, char** argv) {
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge");
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
+    if (mc.simulated_friction) {
+      // tribo-virtual-drive's table comes from the same plant.* parameters: publish its truth for the report.
+      auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
+      msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, 0), 0, msg::PROFILE_TRUE, params.plant.c);
+      profile_writer->write(&prof);
+    }
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     plant::CommandGuard guard(plant::GuardConfig{params.plant.force_limit_n, 3, params.plant.latch_faults == "on"});

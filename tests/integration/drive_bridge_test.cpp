@@ -1,0 +1,110 @@
+// The drive bridge (issue 5), with real processes: the loop controller <-> tribo-drive-bridge <-> (CANopen over
+// UDP) <-> tribo-virtual-drive converges like the loop with tribo-plant-sim on the same scenario; and a drive that
+// stops on its own watchdog (the bridge frozen with SIGSTOP) latches the bridge at zero force, reported, until
+// `tribo enable plant` resets it and the drive is walked back to operation enabled.
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "harness.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+
+namespace {
+// A 12 s run of the paper's scenario. The virtual drive's own watchdog is set to 50 ms here, so that a stall of
+// this VM does not quick-stop it mid-comparison (its 3-period watchdog has the test below).
+nlohmann::json run_up(const fs::path& out, const std::string& plant, int domain) {
+  const std::string cmd = std::string(TRIBO_BIN_DIR) + "/tribo up --duration 12 --plant " + plant + " --out " +
+                          out.string() + " --set run.domain_id=" + std::to_string(domain) +
+                          " --set controller.plant_loss=resume --set drive.watchdog_periods=50 > " + out.string() +
+                          ".log 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << "see " << out.string() << ".log";
+  std::ifstream in(out / "summary.json");
+  return nlohmann::json::parse(in);
+}
+}  // namespace
+
+TEST(DriveBridge, TheLoopThroughTheBridgeAndAVirtualDriveConvergesLikeThePlantSim) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_bridge_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const int domain = 200 + ::getpid() % 30;
+  const auto sim = run_up(dir / "sim", "sim", domain);
+  const auto drv = run_up(dir / "drive", "virtual-drive", domain);
+  EXPECT_EQ(drv["record"]["samples_lost"], 0);
+  const auto& rs = sim["runs"][0];
+  const auto& rd = drv["runs"][0];
+  const double e_sim = rs["friction_error_moving_n"]["mean"], e_drv = rd["friction_error_moving_n"]["mean"];
+  const double c_sim = rs["c_hat_final"], c_drv = rd["c_hat_final"];
+  std::cout << "[figure] 12 s, position observer: mean |F^-F| moving " << e_sim << " N (plant-sim) vs " << e_drv
+            << " N (bridge + virtual drive); c^ at end " << c_sim << " vs " << c_drv << "; sensor-to-actuator p50 "
+            << sim["timing_us"]["sensor_to_actuator"]["p50"] << " vs " << drv["timing_us"]["sensor_to_actuator"]["p50"]
+            << " us\n";
+  EXPECT_NEAR(e_drv, e_sim, 0.2 * e_sim);
+  EXPECT_NEAR(c_drv, c_sim, 0.2 * c_sim);
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_drivefault_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(170 + ::getpid() % 10), "--set",
+                                        "controller.plant_loss=resume", "--set", "drive.virtual_port=15100", "--set",
+                                        "drive.peer=127.0.0.1:15100", "--set", "drive.local_port=15101"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), common.begin(), common.end());
+    return args;
+  };
+  const pid_t vd = spawn(with({bin + "/tribo-virtual-drive", "--duration", "11"}), log);
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "10",
+                                    "--out", dir.string()}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "9"}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const pid_t bridge = spawn(with({bin + "/tribo-drive-bridge", "--duration", "7"}), log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  const std::int64_t stop_ns = now_ns();
+  kill(bridge, SIGSTOP);  // the drive gets no SYNC and no RPDO: its watchdog quick-stops it (0x6007 = 3)
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  kill(bridge, SIGCONT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const std::int64_t enable_ns = now_ns();
+  EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant"}), log)), 0) << "see " << log;
+  EXPECT_EQ(wait_for(bridge), 0);
+  EXPECT_EQ(wait_for(controller), 0);
+  EXPECT_EQ(wait_for(monitor), 0);
+  EXPECT_EQ(wait_for(vd), 0);
+
+  const Table s(dir / "plant_state.csv");
+  const auto& t = s["sample_time_ns"];
+  const auto& flags = s["fault_flags"];
+  const auto& force = s["applied_force_n"];
+  constexpr std::uint32_t kLatched = 8, kDrive = 128;
+  ASSERT_GT(s.rows(), 4000u) << "see " << log;
+  bool driven_before = false;
+  std::size_t latched = 0, driven_after = 0;
+  for (std::size_t k = 0; k < s.rows(); ++k) {
+    const auto f = static_cast<std::uint32_t>(flags[k]);
+    if (t[k] < static_cast<double>(stop_ns)) {
+      driven_before = driven_before || force[k] != 0.0;
+    } else if (t[k] > static_cast<double>(stop_ns) + 200e6 && t[k] < static_cast<double>(enable_ns)) {
+      ASSERT_TRUE((f & kLatched) && (f & kDrive)) << "latched, the drive named as the reason, at row " << k;
+      ASSERT_EQ(force[k], 0.0) << "zero force while latched, at row " << k;
+      ++latched;
+    } else if (t[k] > static_cast<double>(enable_ns) + 500e6) {
+      driven_after += !(f & kLatched) && force[k] != 0.0;
+    }
+  }
+  EXPECT_TRUE(driven_before);
+  EXPECT_GT(latched, 1000u) << "held from the quick stop to the enable";
+  EXPECT_GT(driven_after, 100u) << "after the enable the drive was walked back to operation enabled and driven";
+  if (!HasFailure()) fs::remove_all(dir);
+}
