@@ -65,6 +65,7 @@ void VirtualDrive::on_idle(std::int64_t t_ns, Outbox& out) noexcept {
   advance_to(t_ns);
   const auto limit_ns = static_cast<std::int64_t>(config_.watchdog_periods) * cycle_period_us_ * 1000;
   if (machine_.torque_enabled() && synced_ && t_ns - last_sync_ns_ > limit_ns) {
+    trip_silence_ns_ = t_ns - last_sync_ns_;
     abort_connection(out);
     synced_ = false;  // one reaction per loss
   }
@@ -118,6 +119,7 @@ void VirtualDrive::on_sync(std::int64_t t_ns, Outbox& out) noexcept {
   const double span_s = static_cast<double>(t_ns - last_sync_ns_) * 1e-9;
   const double applied_n = synced_ && span_s > 0.0 ? impulse_n_s_ / span_s : force_n_;
   if (machine_.torque_enabled() && syncs_ > rpdo_at_sync_ + static_cast<std::uint64_t>(config_.watchdog_periods)) {
+    trip_silence_ns_ = 0;
     abort_connection(out);  // the commands stopped while the SYNC goes on
   }
   settle_machine();

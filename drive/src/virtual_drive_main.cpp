@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
     // Non-RT: logs state changes and watchdog trips; the loop only stores them.
     std::atomic<int> state{static_cast<int>(vd.state())};
     std::atomic<std::uint64_t> trips{0};
+    std::atomic<std::int64_t> silence_ns{0};
     std::atomic<bool> done{false};
     std::thread reporter([&] {
       make_thread_normal();
@@ -56,8 +57,14 @@ int main(int argc, char** argv) {
         const int s = state.load();
         if (s != shown) spdlog::info("state: {}", drive::state_name(static_cast<drive::State>(s)));
         if (trips.load() != shown_trips) {
-          spdlog::warn("communication lost (no SYNC or no RPDO): abort connection option {} applied",
-                       params.drive.abort_connection_option);
+          const std::int64_t silent = silence_ns.load();
+          if (silent > 0) {
+            spdlog::warn("communication lost: no SYNC for {:.2f} ms; abort connection option {} applied", silent * 1e-6,
+                         params.drive.abort_connection_option);
+          } else {
+            spdlog::warn("communication lost: no RPDO for {} SYNCs; abort connection option {} applied",
+                         params.drive.watchdog_periods, params.drive.abort_connection_option);
+          }
         }
         shown = s;
         shown_trips = trips.load();
@@ -76,6 +83,7 @@ int main(int argc, char** argv) {
       }
       for (int i = 0; i < out.count; ++i) transport->send(out.frames[static_cast<std::size_t>(i)]);
       state.store(static_cast<int>(vd.state()), std::memory_order_relaxed);
+      silence_ns.store(vd.last_trip_silence_ns(), std::memory_order_relaxed);
       trips.store(vd.watchdog_trips(), std::memory_order_relaxed);
     }
     done.store(true);

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "harness.hpp"
+#include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
 using namespace tribo::test;
@@ -106,5 +107,89 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
   EXPECT_TRUE(driven_before);
   EXPECT_GT(latched, 1000u) << "held from the quick stop to the enable";
   EXPECT_GT(driven_after, 100u) << "after the enable the drive was walked back to operation enabled and driven";
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// Swapping plant-sim for the bridge and a virtual drive and back under one running controller, with kill -9 of
+// the bridge (the drive quick-stops within its watchdog) and of the virtual drive (the controller goes safe).
+TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridgeAndDrive) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_driveswap_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(80 + ::getpid() % 10), "--set",
+                                        "controller.plant_loss=resume", "--set", "drive.virtual_port=15200", "--set",
+                                        "drive.peer=127.0.0.1:15200", "--set", "drive.local_port=15201"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), common.begin(), common.end());
+    return args;
+  };
+  auto pause = [](int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); };
+  auto enable_controller = [&] { return wait_for(spawn(with({bin + "/tribo", "enable", "controller"}), log)); };
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--no-report", "--duration", "19", "--out", dir.string()}),
+                              log);
+  pause(500);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "18"}), log);
+  pause(1000);
+  const pid_t sim_a = spawn(with({bin + "/tribo-plant-sim"}), log);
+  pause(2500);
+  // Plant-sim -> bridge + virtual drive.
+  kill(sim_a, SIGKILL);
+  wait_for(sim_a);
+  const pid_t vd1 = spawn(with({bin + "/tribo-virtual-drive"}), log);
+  pause(200);
+  const pid_t bridge1 = spawn(with({bin + "/tribo-drive-bridge"}), log);
+  pause(1000);
+  EXPECT_EQ(enable_controller(), 0) << "the controller took the bridge; see " << log;
+  pause(2000);
+  // kill -9 of the bridge: the drive quick-stops on its own.
+  const double kill_bridge_s = time_of_day_s();
+  kill(bridge1, SIGKILL);
+  wait_for(bridge1);
+  pause(300);
+  kill(vd1, SIGTERM);
+  wait_for(vd1);
+  // A fresh pair; then kill -9 of the virtual drive: the bridge publishes nothing, the controller goes safe.
+  const pid_t vd2 = spawn(with({bin + "/tribo-virtual-drive"}), log);
+  pause(200);
+  const pid_t bridge2 = spawn(with({bin + "/tribo-drive-bridge"}), log);
+  pause(1000);
+  EXPECT_EQ(enable_controller(), 0) << "the controller took the second bridge; see " << log;
+  pause(1500);
+  const double kill_drive_s = time_of_day_s();
+  kill(vd2, SIGKILL);
+  wait_for(vd2);
+  pause(300);
+  kill(bridge2, SIGTERM);
+  wait_for(bridge2);
+  // And back to a plant-sim.
+  const pid_t sim_c = spawn(with({bin + "/tribo-plant-sim", "--duration", "4"}), log);
+  pause(1000);
+  EXPECT_EQ(enable_controller(), 0) << "the controller took the plant-sim again; see " << log;
+  EXPECT_EQ(wait_for(sim_c), 0);
+  EXPECT_EQ(wait_for(controller), 0) << "one controller ran through all of it";
+  EXPECT_EQ(wait_for(monitor), 0);
+
+  const double quick_stop_ms =
+      logged_figure(log, kill_bridge_s - 0.002, "virtual-drive", "communication lost: no SYNC for ", " ms");
+  const double safe_ms = loss_detection_ms(log, kill_drive_s - 0.002);
+  std::cout << "[figure] kill -9 of the bridge: the drive quick-stopped after " << quick_stop_ms
+            << " ms without SYNC; kill -9 of the virtual drive: the controller noticed after " << safe_ms
+            << " ms without a state\n";
+  ASSERT_GE(quick_stop_ms, 0.0) << "the drive did not report its watchdog; see " << log;
+  EXPECT_LE(quick_stop_ms, 3.0 + 1.0) << "drive.watchdog_periods = 3, plus the loop's 0.2 ms poll and slack";
+  ASSERT_GE(safe_ms, 0.0) << "the controller did not report the lost plant; see " << log;
+  EXPECT_LE(safe_ms, 3.0 + 1.0);
+
+  // The record: driven on plant-sim, on each bridge, and on plant-sim again (sequence restarts mark the plants).
+  const auto rows = tribo::monitor::read_record((dir / "record.csv").string());
+  std::vector<std::size_t> driven_per_plant{0};
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].state_seq < rows[i - 1].state_seq) driven_per_plant.push_back(0);
+    if (rows[i].controller_state == "active") ++driven_per_plant.back();
+  }
+  ASSERT_EQ(driven_per_plant.size(), 4u) << "plant-sim, bridge, bridge, plant-sim";
+  for (std::size_t p = 0; p < 4; ++p) EXPECT_GT(driven_per_plant[p], 500u) << "plant " << p;
   if (!HasFailure()) fs::remove_all(dir);
 }

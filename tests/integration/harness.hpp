@@ -9,10 +9,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <chrono>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -80,5 +82,36 @@ class Table {
   std::map<std::string, std::vector<double>> columns_;
   std::size_t rows_ = 0;
 };
+
+// Local time of day, s, as spdlog stamps the log lines.
+inline double time_of_day_s() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  const double frac = std::chrono::duration<double>(now.time_since_epoch()).count() - static_cast<double>(t);
+  return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
+}
+
+// The number X of the first log line of `process` containing `before` X `after` (e.g. "plant lost: no state
+// for " X " ms"), logged at or after `from_s` (time of day); -1 if none.
+inline double logged_figure(const std::string& log, double from_s, const std::string& process, const std::string& before,
+                            const std::string& after) {
+  std::ifstream in(log);
+  std::string line;
+  const std::regex re("^\\[(\\d+):(\\d+):([0-9.]+)\\] \\[" + process + "\\].*" + before + "([0-9.]+)" + after);
+  std::smatch m;
+  while (std::getline(in, line)) {
+    if (!std::regex_search(line, m, re)) continue;
+    const double at_s = std::stod(m[1]) * 3600.0 + std::stod(m[2]) * 60.0 + std::stod(m[3]);
+    if (at_s >= from_s) return std::stod(m[4]);
+  }
+  return -1.0;
+}
+
+// The silence, ms, of the first "plant lost: no state for X ms" the controller logged at or after from_s.
+inline double loss_detection_ms(const std::string& log, double from_s) {
+  return logged_figure(log, from_s, "controller", "plant lost: no state for ", " ms");
+}
 
 }  // namespace tribo::test

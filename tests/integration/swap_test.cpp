@@ -10,7 +10,6 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
-#include <regex>
 #include <thread>
 
 #include "harness.hpp"
@@ -19,32 +18,6 @@
 namespace fs = std::filesystem;
 using namespace tribo::test;
 
-namespace {
-// Local time of day, s, as spdlog stamps the log lines.
-double time_of_day_s() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t t = std::chrono::system_clock::to_time_t(now);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  const double frac = std::chrono::duration<double>(now.time_since_epoch()).count() - static_cast<double>(t);
-  return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
-}
-
-// The silence, ms, of the first "plant lost: no state for X ms" the controller logged at or after `from_s`
-// (time of day); -1 if none.
-double loss_detection_ms(const std::string& log, double from_s) {
-  std::ifstream in(log);
-  std::string line;
-  const std::regex re(R"(^\[(\d+):(\d+):([0-9.]+)\] \[controller\].*plant lost: no state for ([0-9.]+) ms)");
-  std::smatch m;
-  while (std::getline(in, line)) {
-    if (!std::regex_search(line, m, re)) continue;
-    const double at_s = std::stod(m[1]) * 3600.0 + std::stod(m[2]) * 60.0 + std::stod(m[3]);
-    if (at_s >= from_s) return std::stod(m[4]);
-  }
-  return -1.0;
-}
-}  // namespace
 
 TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnableBumplessly) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_swap_" + std::to_string(::getpid()));

@@ -48,6 +48,8 @@ class VirtualDrive {
   bool operational() const noexcept { return nmt_ == Nmt::operational; }
   std::uint64_t unexpected_frames() const noexcept { return unexpected_; }
   std::uint64_t watchdog_trips() const noexcept { return trips_; }
+  // How long the SYNC had been silent at the last trip, ns (0: the RPDOs stopped while the SYNC went on).
+  std::int64_t last_trip_silence_ns() const noexcept { return trip_silence_ns_; }
   std::uint64_t syncs() const noexcept { return syncs_; }
   const plant::TableModel& table() const noexcept { return table_; }
   double torque_force_n() const noexcept { return force_n_; }
@@ -82,6 +84,7 @@ class VirtualDrive {
   std::uint8_t rpdo1_count_ = 0, tpdo1_count_ = 0, tpdo2_count_ = 0, tpdo3_count_ = 0;
   std::uint64_t unexpected_ = 0;
   std::uint64_t trips_ = 0;
+  std::int64_t trip_silence_ns_ = 0;
 };
 
 }  // namespace tribo::drive
