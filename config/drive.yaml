@@ -1,0 +1,24 @@
+# A CiA 402 servo drive behind tribo-drive-bridge (cyclic synchronous torque). Use:
+#   build/tribo-drive-bridge --config config/drive.yaml            (the bridge alone, beside a running controller)
+#   build/tribo up --plant bridge --config config/drive.yaml       (monitor, controller, bridge)
+# Every key is in `build/tribo params`; the values below are tribo-virtual-drive's defaults, change them to your
+# drive's. Start with plant.latch_faults: on and controller.start: enable on real hardware.
+drive:
+  node_id: 1                  # the drive's CANopen node id
+  transport: socketcan        # socketcan (a CAN interface on this host) | udp (an Ethernet-to-CAN gateway)
+  can_interface: can0         # socketcan: `ip link set can0 type can bitrate 1000000 && ip link set can0 up`
+  peer: 192.168.1.50:15000    # udp: the gateway's address; frames are 13-byte datagrams (README)
+  local_port: 15001           # udp: this host's port
+  counts_per_rev: 10000       # encoder counts per motor revolution (the drive's position unit)
+  pitch_m: 0.005              # ballscrew lead, m per revolution
+  gear_ratio: 1               # motor revolutions per screw revolution
+  rated_torque_nm: 0.1        # the drive's rated torque (0x6076): the per-mille base of 0x6071 and 0x6077
+  max_torque_permille: 3000   # 0x6072: the drive's own torque limit
+  abort_connection_option: 3  # 0x6007: quick stop when the bridge goes silent (1 fault, 2 disable voltage)
+  quick_stop_option: 2        # 0x605A: quick stop ramp, then switch on disabled
+plant:
+  force_limit_n: 1000         # commands beyond this are refused by the bridge, as by the plant-sim
+  latch_faults: "on"          # a stale or bad command stream latches zero torque until `tribo enable plant`
+controller:
+  start: enable               # do not drive the table until `build/tribo enable controller`
+  force_limit_n: 300
