@@ -142,7 +142,11 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   const pid_t bridge1 = spawn(with({bin + "/tribo-drive-bridge"}), log);
   pause(1000);
   EXPECT_EQ(enable_controller(), 0) << "the controller took the bridge; see " << log;
-  pause(2000);
+  pause(1500);
+  // A stall of this VM longer than 3 ms may have quick-stopped the drive already (its watchdog at work): enable
+  // again, so that the drive is in operation enabled when the bridge dies.
+  EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant"}), log)), 0);
+  pause(500);
   // kill -9 of the bridge: the drive quick-stops on its own.
   const double kill_bridge_s = time_of_day_s();
   kill(bridge1, SIGKILL);

@@ -103,10 +103,14 @@ TEST(HotStandby, WhenTheActiveControllerIsKilledTheStandbyDrivesThePlantWithinFi
   // itself wanders by up to 30 % (README, offline figures), hence the tolerance.
   EXPECT_NEAR(after.c_hat, before.c_hat, 0.3 * std::fabs(before.c_hat)) << "the standby's observer was warm";
   // The same reference: the standby's next step of the square wave comes a whole number of half periods (2 s)
-  // after the active controller's last one.
+  // after the active controller's last one (or after its reference started, at its first driven cycle, if the
+  // kill came before its first step).
   auto last_step_before = [&](std::size_t end) {
     for (std::size_t i = end - 1; i > 0; --i) {
       if (rows[i].setpoint_m != rows[i - 1].setpoint_m) return rows[i].time_s;
+    }
+    for (std::size_t i = 0; i < end; ++i) {
+      if (rows[i].controller_state == "active") return rows[i].time_s;
     }
     return -1.0;
   };
