@@ -8,7 +8,7 @@ namespace tribo::plant {
 PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns)
     : config_(config),
       table_(config.table, truth, x0_m),
-      guard_(GuardConfig{config.force_limit_n, config.watchdog_periods, config.latch_faults}),
+      guard_(config.guard),
       t_ns_(t0_ns),
       last_sample_ns_(t0_ns) {
   if (!(config.period_s > 0.0)) throw std::invalid_argument("plant: period must be > 0");

@@ -2,12 +2,7 @@
 // controller with SIGKILL zeroes the force within 3 periods, latches, a new controller's commands do not move
 // the table while the latch holds, and `tribo enable plant` lets them through. Checked on the plant's own
 // published states (plant_state.csv).
-#include <gtest/gtest.h>
 #include <signal.h>
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <ctime>
@@ -19,29 +14,12 @@
 #include <thread>
 #include <vector>
 
-extern char** environ;
+#include "harness.hpp"
 namespace fs = std::filesystem;
 
 namespace {
-pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = -1;
-  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0) << args[0];
-  posix_spawn_file_actions_destroy(&actions);
-  return pid;
-}
-
-int wait_for(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return status;
-}
+using tribo::test::spawn;
+using tribo::test::wait_for;
 
 struct StateRow {
   std::uint64_t seq;

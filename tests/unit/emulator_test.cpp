@@ -11,8 +11,8 @@ namespace {
 constexpr std::int64_t kMs = 1'000'000;
 PlantEmulator make(double force_limit = 1000.0, bool latch = true) {  // latching on: the safe mode
   EmulatorConfig cfg;
-  cfg.force_limit_n = force_limit;
-  cfg.latch_faults = latch;
+  cfg.guard.force_limit_n = force_limit;
+  cfg.guard.latch_faults = latch;
   // High friction so that the table stays put and only the force bookkeeping is tested.
   return PlantEmulator(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {900.0})), 0.0, 0);
 }

@@ -17,9 +17,7 @@ namespace tribo::plant {
 struct EmulatorConfig {
   TableParams table;
   double period_s = 0.001;
-  double force_limit_n = 1000.0;  // commands beyond this are refused
-  int watchdog_periods = 3;
-  bool latch_faults = false;  // a stale or bad command stream latches zero force until clear_fault()
+  GuardConfig guard;  // force limit, watchdog, latch
 };
 
 struct PlantSample {
