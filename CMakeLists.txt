@@ -54,7 +54,7 @@ target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common)
 
 add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/src/transport.cpp
-                               drive/src/virtual_drive.cpp drive/src/drive_master.cpp)
+                               drive/src/virtual_drive.cpp drive/src/drive_master.cpp drive/src/pdo.cpp)
 target_include_directories(tribo_drive PUBLIC drive/include)
 target_link_libraries(tribo_drive PUBLIC tribo_plant)
 

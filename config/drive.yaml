@@ -16,6 +16,9 @@ drive:
   max_torque_permille: 3000   # 0x6072: the drive's own torque limit
   abort_connection_option: 3  # 0x6007: quick stop when the bridge goes silent (1 fault, 2 disable voltage)
   quick_stop_option: 2        # 0x605A: quick stop ramp, then switch on disabled
+  rpdo1: "6040:0:16,6071:0:16"   # PDO mappings, index:sub:bits; together they must carry 6040, 6071 (RPDO1)
+  tpdo1: "6041:0:16,6064:0:32"   # and 6041, 6064, 606C, 6077 (TPDO1 + TPDO2), in any order and split
+  tpdo2: "606C:0:32,6077:0:16"
 plant:
   force_limit_n: 1000         # commands beyond this are refused by the bridge, as by the plant-sim
   latch_faults: "on"          # a stale or bad command stream latches zero torque until `tribo enable plant`

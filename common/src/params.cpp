@@ -110,6 +110,10 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_S("drive.simulated_friction", drive, simulated_friction, "on|off",
               "on: the bridge also maps tribo-virtual-drive's true friction (0x2001, TPDO3) into the state, so the "
               "report can score the observer; a real drive has no such object"),
+      TRIBO_S("drive.rpdo1", drive, rpdo1, "", "RPDO1 mapping, index:sub:bits, comma-separated; must hold 6040, 6071"),
+      TRIBO_S("drive.tpdo1", drive, tpdo1, "",
+              "TPDO1 mapping; TPDO1 and TPDO2 together must hold 6041, 6064, 606C, 6077"),
+      TRIBO_S("drive.tpdo2", drive, tpdo2, "", "TPDO2 mapping (may be empty)"),
       TRIBO_D("reference.low_m", reference, low_m, "m", -1e3, 1e3, "square wave low level"),
       TRIBO_D("reference.high_m", reference, high_m, "m", -1e3, 1e3, "square wave high level"),
       TRIBO_D("reference.period_s", reference, period_s, "s", 1e-3, 1e5, "square wave period"),

@@ -46,6 +46,15 @@ int main(int argc, char** argv) {
     mc.quick_stop_option = params.drive.quick_stop_option;
     mc.max_torque_permille = params.drive.max_torque_permille;
     mc.simulated_friction = params.drive.simulated_friction == "on";
+    auto mapping = [](const std::string& key, const std::string& text) {
+      std::string why;
+      const auto m = drive::parse_pdo_map(text, why);
+      if (!m) throw std::invalid_argument(key + ": " + why);
+      return *m;
+    };
+    mc.rpdo1 = mapping("drive.rpdo1", params.drive.rpdo1);
+    mc.tpdo1 = mapping("drive.tpdo1", params.drive.tpdo1);
+    mc.tpdo2 = mapping("drive.tpdo2", params.drive.tpdo2);
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
@@ -178,9 +187,10 @@ int main(int argc, char** argv) {
     master.cycle(0.0, false, wait_us);
     done.store(true);
     reporter.join();
-    spdlog::info("stopped after {} states; {} late wake-ups; drive: {} unexpected frames, {} malformed datagrams, {} "
-                 "EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq, ticks_late, master.unexpected_frames(),
-                 transport->malformed(), master.emergencies(), master.last_emergency_code(), tribo::cycle_allocations());
+    spdlog::info("stopped after {} states; {} late wake-ups; drive: {} late frames dropped, {} unexpected frames, {} "
+                 "malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq, ticks_late,
+                 master.late_frames(), master.unexpected_frames(), transport->malformed(), master.emergencies(),
+                 master.last_emergency_code(), tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

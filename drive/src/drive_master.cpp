@@ -44,6 +44,17 @@ std::uint32_t DriveMaster::sdo(bool download, std::uint16_t index, std::uint8_t 
 }
 
 void DriveMaster::configure() {
+  if (!config_.rpdo1.contains(od::kControlword) || !config_.rpdo1.contains(od::kTargetTorque)) {
+    throw std::runtime_error("drive.rpdo1 (" + to_string(config_.rpdo1) + ") must map 6040 (controlword) and 6071 "
+                             "(target torque)");
+  }
+  for (std::uint16_t index : {od::kStatusword, od::kPositionActual, od::kVelocityActual, od::kTorqueActual}) {
+    if (!config_.tpdo1.contains(index) && !config_.tpdo2.contains(index)) {
+      throw std::runtime_error("drive.tpdo1 / drive.tpdo2 (" + to_string(config_.tpdo1) + " / " +
+                               to_string(config_.tpdo2) + ") must map " + hex(index, 4).substr(2) +
+                               " (statusword 6041, position 6064, velocity 606C, torque actual 6077 are all needed)");
+    }
+  }
   transport_.send(nmt(NmtCommand::pre_operational, config_.node));
   sdo(true, od::kControlword, 0, cw::kDisableVoltage, 2, "controlword: disable voltage");
   sdo(true, od::kModesOfOperation, 0, static_cast<std::uint8_t>(kModeCyclicSynchronousTorque), 1,
@@ -59,17 +70,15 @@ void DriveMaster::configure() {
   sdo(true, od::kCommCyclePeriod, 0, static_cast<std::uint32_t>(config_.period_s * 1e6 + 0.5), 4,
       "communication cycle period");
   sdo(true, od::kMaxTorque, 0, static_cast<std::uint16_t>(config_.max_torque_permille), 2, "max torque");
-  auto map = [&](std::uint16_t index, const auto& entries, const char* what) {
+  auto map = [&](std::uint16_t index, const PdoMap& m, const char* what) {
     sdo(true, index, 0, 0, 1, what);
-    for (std::size_t i = 0; i < entries.size(); ++i) {
-      sdo(true, index, static_cast<std::uint8_t>(i + 1), entries[i], 4, what);
-    }
-    sdo(true, index, 0, static_cast<std::uint32_t>(entries.size()), 1, what);
+    for (std::uint8_t i = 0; i < m.count; ++i) sdo(true, index, static_cast<std::uint8_t>(i + 1), m.entries[i].encoded(), 4, what);
+    sdo(true, index, 0, m.count, 1, what);
   };
-  map(od::kRpdo1Mapping, kRpdo1Map, "RPDO1 mapping");
-  map(od::kTpdo1Mapping, kTpdo1Map, "TPDO1 mapping");
-  map(od::kTpdo2Mapping, kTpdo2Map, "TPDO2 mapping");
-  if (config_.simulated_friction) map(od::kTpdo3Mapping, kTpdo3Map, "TPDO3 mapping (simulated friction)");
+  map(od::kRpdo1Mapping, config_.rpdo1, "RPDO1 mapping");
+  map(od::kTpdo1Mapping, config_.tpdo1, "TPDO1 mapping");
+  map(od::kTpdo2Mapping, config_.tpdo2, "TPDO2 mapping");
+  if (config_.simulated_friction) map(od::kTpdo3Mapping, simulated_friction_tpdo3(), "TPDO3 mapping (simulated friction)");
   const auto sw = static_cast<std::uint16_t>(sdo(false, od::kStatusword, 0, 0, 0, "statusword"));
   const auto s = decode_state(sw);
   state_known_ = s.has_value();
@@ -79,13 +88,29 @@ void DriveMaster::configure() {
 
 // RT-safe.
 DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcept {
+  // Whatever is still queued answered an earlier SYNC (it came after that cycle stopped waiting): taking it for
+  // this period's would shift every later sample by a period, so it is dropped and counted.
+  CanFrame stale;
+  while (transport_.receive(stale, 0)) {
+    if (stale.id == cob_emcy(config_.node) && stale.dlc == 8) {
+      ++emergencies_;
+      last_emcy_ = static_cast<std::uint16_t>(stale.data[0] | (stale.data[1] << 8));
+    } else {
+      ++late_;
+    }
+  }
   controlword_ = enable && state_known_ ? controlword_towards_enabled(state_, controlword_) : cw::kDisableVoltage;
   const bool torque = enable && state_known_ && state_ == State::operation_enabled;
-  transport_.send(encode(Rpdo1{controlword_, torque ? scaling_.permille(force_n) : std::int16_t{0}}, config_.node));
+  ProcessData out;
+  out.controlword = controlword_;
+  out.target_torque = torque ? scaling_.permille(force_n) : std::int16_t{0};
+  transport_.send(pack(config_.rpdo1, out, cob_rpdo1(config_.node)));
   transport_.send(sync());
 
   DriveSample s;
-  bool have1 = false, have2 = false, have3 = !config_.simulated_friction;
+  ProcessData in;
+  bool have1 = config_.tpdo1.count == 0, have2 = config_.tpdo2.count == 0, have3 = !config_.simulated_friction;
+  const PdoMap tpdo3 = simulated_friction_tpdo3();
   const auto t0 = std::chrono::steady_clock::now();
   CanFrame f;
   while (!(have1 && have2 && have3)) {
@@ -93,16 +118,11 @@ DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcep
         std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
     const int remaining_us = wait_us - static_cast<int>(waited);
     if (remaining_us < 0 || !transport_.receive(f, remaining_us)) break;
-    if (const auto p1 = decode_tpdo1(f, config_.node)) {
-      s.statusword = p1->statusword;
-      s.position_m = scaling_.meters(p1->position_counts);
+    if (f.id == cob_tpdo1(config_.node) && unpack(config_.tpdo1, f, in)) {
       have1 = true;
-    } else if (const auto p2 = decode_tpdo2(f, config_.node)) {
-      s.velocity_mps = static_cast<double>(p2->velocity_counts_per_s) / scaling_.counts_per_m();
-      s.applied_force_n = scaling_.newtons(p2->torque_actual_permille);
+    } else if (f.id == cob_tpdo2(config_.node) && unpack(config_.tpdo2, f, in)) {
       have2 = true;
-    } else if (const auto p3 = decode_tpdo3(f, config_.node)) {
-      s.true_friction_n = static_cast<double>(p3->true_friction_mn) * 1e-3;
+    } else if (config_.simulated_friction && f.id == cob_tpdo3(config_.node) && unpack(tpdo3, f, in)) {
       have3 = true;
     } else if (f.id == cob_emcy(config_.node) && f.dlc == 8) {
       ++emergencies_;
@@ -111,8 +131,13 @@ DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcep
       ++unexpected_;
     }
   }
+  s.statusword = in.statusword;
+  s.position_m = scaling_.meters(in.position);
+  s.velocity_mps = static_cast<double>(in.velocity) / scaling_.counts_per_m();
+  s.applied_force_n = scaling_.newtons(in.torque_actual);
+  if (config_.simulated_friction) s.true_friction_n = static_cast<double>(in.simulated_friction) * 1e-3;
   s.fresh = have1 && have2 && have3;
-  if (have1) {
+  if (s.fresh) {
     const auto st = decode_state(s.statusword);
     state_known_ = st.has_value();
     if (st) state_ = *st;

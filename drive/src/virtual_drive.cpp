@@ -8,10 +8,6 @@ namespace tribo::drive {
 namespace {
 constexpr std::uint16_t kEmcyCommunication = 0x8130;  // CiA 301: life guard / heartbeat error
 
-template <std::size_t N>
-bool mapped(const std::array<std::uint32_t, N>& map, std::uint8_t count, const std::array<std::uint32_t, N>& want) {
-  return count == N && map == want;
-}
 }  // namespace
 
 VirtualDrive::VirtualDrive(const VirtualDriveConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns)
@@ -98,13 +94,15 @@ void VirtualDrive::on_frame(const CanFrame& f, std::int64_t t_ns, Outbox& out) n
     if (nmt_ != Nmt::stopped) on_sdo(*sdo, out);
     return;
   }
-  if (const auto rpdo = decode_rpdo1(f, config_.node)) {
-    if (nmt_ != Nmt::operational || !mapped(rpdo1_map_, rpdo1_count_, kRpdo1Map)) {
+  if (f.id == cob_rpdo1(config_.node)) {
+    ProcessData d;
+    d.target_torque = target_permille_;
+    if (nmt_ != Nmt::operational || rpdo1_.count == 0 || !unpack(rpdo1_, f, d)) {
       ++unexpected_;
       return;
     }
-    machine_.on_controlword(rpdo->controlword);
-    target_permille_ = rpdo->target_torque_permille;
+    if (rpdo1_.contains(od::kControlword)) machine_.on_controlword(d.controlword);
+    target_permille_ = d.target_torque;
     rpdo_at_sync_ = syncs_;
     settle_machine();
     return;
@@ -130,17 +128,16 @@ void VirtualDrive::on_sync(std::int64_t t_ns, Outbox& out) noexcept {
   impulse_n_s_ = 0.0;
   last_sync_ns_ = t_ns;
   synced_ = true;
-  if (mapped(tpdo1_map_, tpdo1_count_, kTpdo1Map)) {
-    out.push(encode(Tpdo1{machine_.statusword(), config_.scaling.counts(table_.position_m())}, config_.node));
-  }
-  if (mapped(tpdo2_map_, tpdo2_count_, kTpdo2Map)) {
-    const double v_counts = table_.velocity_mps() * config_.scaling.counts_per_m();
-    out.push(encode(Tpdo2{static_cast<std::int32_t>(std::llround(std::clamp(v_counts, -2.1e9, 2.1e9))),
-                          config_.scaling.permille(applied_n)},
-                    config_.node));
-  }
-  if (mapped(tpdo3_map_, tpdo3_count_, kTpdo3Map)) {
-    out.push(encode(Tpdo3{static_cast<std::int32_t>(std::lround(table_.friction_force_n(force_n_) * 1e3))}, config_.node));
+  ProcessData d;
+  d.statusword = machine_.statusword();
+  d.position = config_.scaling.counts(table_.position_m());
+  const double v_counts = table_.velocity_mps() * config_.scaling.counts_per_m();
+  d.velocity = static_cast<std::int32_t>(std::llround(std::clamp(v_counts, -2.1e9, 2.1e9)));
+  d.torque_actual = config_.scaling.permille(applied_n);
+  d.simulated_friction = static_cast<std::int32_t>(std::lround(table_.friction_force_n(force_n_) * 1e3));
+  const std::uint32_t cobs[3] = {cob_tpdo1(config_.node), cob_tpdo2(config_.node), cob_tpdo3(config_.node)};
+  for (std::size_t i = 0; i < tpdo_.size(); ++i) {
+    if (tpdo_[i].count > 0) out.push(pack(tpdo_[i], d, cobs[i]));
   }
 }
 
@@ -150,19 +147,31 @@ void VirtualDrive::on_sdo(const SdoRequest& r, Outbox& out) noexcept {
   auto done = [&] { out.push(sdo_download_done(node, r.index, r.sub)); };
   auto data = [&](std::uint32_t v, std::uint8_t size) { out.push(sdo_upload_data(node, r.index, r.sub, v, size)); };
   auto abort = [&](std::uint32_t code) { out.push(sdo_abort(node, r.index, r.sub, code)); };
-  auto mapping = [&](auto& map, std::uint8_t& count, const auto& want) {
+  // A mapping object: sub 0 = 0 disables the PDO, sub 1..8 = entries, sub 0 = n enables the first n (CiA 301's
+  // order). An entry must be an object this drive has, at its length; the PDO at most 8 bytes.
+  auto mapping = [&](PdoMap& map, bool receive) {
     if (!r.download) {
-      if (r.sub == 0) return data(count, 1);
-      if (r.sub <= map.size()) return data(map[r.sub - 1u], 4);
+      if (r.sub == 0) return data(map.count, 1);
+      if (r.sub <= map.entries.size()) return data(map.entries[r.sub - 1u].encoded(), 4);
       return abort(kAbortNoObject);
     }
     if (r.sub == 0) {
-      if (r.value > map.size()) return abort(kAbortValueRange);
-      count = static_cast<std::uint8_t>(r.value);
+      if (r.value > map.entries.size()) return abort(kAbortValueRange);
+      PdoMap enabled = map;
+      enabled.count = static_cast<std::uint8_t>(r.value);
+      unsigned bits = 0;
+      for (std::uint8_t i = 0; i < enabled.count; ++i) bits += enabled.entries[i].bits;
+      if (bits > 64) return abort(kAbortMapping);
+      map.count = enabled.count;
       return done();
     }
-    if (r.sub > map.size() || r.value != want[r.sub - 1u]) return abort(kAbortMapping);
-    map[r.sub - 1u] = r.value;
+    const MapEntry e = MapEntry::decode(r.value);
+    const bool writable = e.index == od::kControlword || e.index == od::kTargetTorque;
+    if (r.sub > map.entries.size() || map.count != 0 || mappable_bits(e.index, e.sub) != e.bits || e.bits == 0 ||
+        writable != receive) {
+      return abort(kAbortMapping);
+    }
+    map.entries[r.sub - 1u] = e;
     return done();
   };
   switch (r.index) {
@@ -205,10 +214,10 @@ void VirtualDrive::on_sdo(const SdoRequest& r, Outbox& out) noexcept {
     case od::kPositionActual:
       if (r.download) return abort(kAbortCommand);
       return data(static_cast<std::uint32_t>(config_.scaling.counts(table_.position_m())), 4);
-    case od::kRpdo1Mapping: return mapping(rpdo1_map_, rpdo1_count_, kRpdo1Map);
-    case od::kTpdo1Mapping: return mapping(tpdo1_map_, tpdo1_count_, kTpdo1Map);
-    case od::kTpdo2Mapping: return mapping(tpdo2_map_, tpdo2_count_, kTpdo2Map);
-    case od::kTpdo3Mapping: return mapping(tpdo3_map_, tpdo3_count_, kTpdo3Map);
+    case od::kRpdo1Mapping: return mapping(rpdo1_, true);
+    case od::kTpdo1Mapping: return mapping(tpdo_[0], false);
+    case od::kTpdo2Mapping: return mapping(tpdo_[1], false);
+    case od::kTpdo3Mapping: return mapping(tpdo_[2], false);
     case od::kSimulatedFriction:
       if (r.download) return abort(kAbortCommand);
       return data(static_cast<std::uint32_t>(std::lround(table_.friction_force_n(force_n_) * 1e3)), 4);

@@ -8,6 +8,7 @@
 #include "tribo/drive/canopen.hpp"
 #include "tribo/drive/cia402.hpp"
 #include "tribo/drive/drive_master.hpp"
+#include "tribo/drive/pdo.hpp"
 #include "tribo/drive/transport.hpp"
 #include "tribo/drive/virtual_drive.hpp"
 
@@ -168,23 +169,42 @@ TEST(CanOpen, ExpeditedSdoRoundTrips) {
   EXPECT_EQ(parse_sdo_reply(sdo_download_done(5, 0x6040, 0), 5)->kind, SdoReply::Kind::download_done);
 }
 
-TEST(CanOpen, PdosRoundTripAndRefuseTheWrongLength) {
-  const auto r = decode_rpdo1(encode(Rpdo1{0x000F, -1234}, 3), 3);
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->controlword, 0x000F);
-  EXPECT_EQ(r->target_torque_permille, -1234);
-  const auto t1 = decode_tpdo1(encode(Tpdo1{0x0627, -2000000}, 3), 3);
-  ASSERT_TRUE(t1);
-  EXPECT_EQ(t1->position_counts, -2000000);
-  CanFrame bad = encode(Tpdo2{123456, 77}, 3);
-  EXPECT_TRUE(decode_tpdo2(bad, 3));
-  bad.dlc = 5;
-  EXPECT_FALSE(decode_tpdo2(bad, 3));
+TEST(Pdo, MappingsPackAndUnpackTheObjectsInOrderAndRefuseTheWrongLength) {
+  std::string why;
+  const auto m = parse_pdo_map("6041:0:16,6064:0:32,6077:0:16", why);
+  ASSERT_TRUE(m) << why;
+  EXPECT_EQ(m->bytes(), 8);
+  ProcessData d;
+  d.statusword = 0x0627;
+  d.position = -2000000;
+  d.torque_actual = -77;
+  const CanFrame f = pack(*m, d, cob_tpdo1(3));
+  EXPECT_EQ(f.dlc, 8);
+  EXPECT_EQ(f.data[0], 0x27) << "little endian, statusword first";
+  ProcessData back;
+  ASSERT_TRUE(unpack(*m, f, back));
+  EXPECT_EQ(back.statusword, 0x0627);
+  EXPECT_EQ(back.position, -2000000);
+  EXPECT_EQ(back.torque_actual, -77);
+  CanFrame shorter = f;
+  shorter.dlc = 6;
+  EXPECT_FALSE(unpack(*m, shorter, back));
+  EXPECT_EQ(to_string(*m), "6041:0:16,6064:0:32,6077:0:16");
+}
+
+TEST(Pdo, BadMappingsAreRefusedWithTheEntryNamed) {
+  std::string why;
+  EXPECT_FALSE(parse_pdo_map("6041:0:32", why));
+  EXPECT_NE(why.find("16 bits"), std::string::npos) << why;
+  EXPECT_FALSE(parse_pdo_map("6099:0:16", why));
+  EXPECT_NE(why.find("6099"), std::string::npos) << why;
+  EXPECT_FALSE(parse_pdo_map("6064:0:32,606C:0:32,6041:0:16", why)) << "10 bytes";
+  EXPECT_FALSE(parse_pdo_map("6040-0-16", why));
 }
 
 TEST(UdpFraming, RoundTripsAndRefusesMalformedDatagrams) {
   std::uint8_t buf[kUdpFrameBytes];
-  encode_udp(encode(Tpdo1{0x27, 42}, 1), buf);
+  encode_udp(pack(default_tpdo1(), ProcessData{}, cob_tpdo1(1)), buf);
   const auto f = decode_udp(buf, sizeof buf);
   ASSERT_TRUE(f);
   EXPECT_EQ(f->id, 0x181u);
@@ -216,14 +236,15 @@ class Loopback : public FrameTransport {
     for (int i = 0; i < out.count; ++i) queue_[(head_ + size_++) % queue_.size()] = out.frames[static_cast<std::size_t>(i)];
     return true;
   }
-  bool receive(CanFrame& f, int) noexcept override {
-    if (size_ == 0) return false;
+  bool receive(CanFrame& f, int timeout_us) noexcept override {
+    if (size_ == 0 || (hold && timeout_us > 0)) return false;  // hold: the answers come after this wait
     f = queue_[head_];
     head_ = (head_ + 1) % queue_.size();
     --size_;
     return true;
   }
   std::int64_t t_ns = 0;
+  bool hold = false;
 
  private:
   VirtualDrive& drive_;
@@ -263,6 +284,66 @@ TEST(VirtualDrive, TheMasterConfiguresItEnablesItAndTheTorqueMovesTheTable) {
   EXPECT_GT(s.position_m, 0.3);
 }
 
+TEST(VirtualDrive, AnotherMappingFromTheConfigurationWorksTheSame) {
+  VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
+  Loopback link(vd);
+  MasterConfig mc;
+  mc.node = 2;
+  std::string why;
+  mc.tpdo1 = *parse_pdo_map("6041:0:16,6064:0:32,6077:0:16", why);  // all but the velocity in TPDO1
+  mc.tpdo2 = *parse_pdo_map("606C:0:32", why);
+  DriveMaster master(link, mc, drive_config().scaling);
+  ASSERT_NO_THROW(master.configure());
+  DriveSample s;
+  for (int k = 1; k <= 200; ++k) {
+    link.t_ns = k * 1'000'000;
+    s = master.cycle(30.0, true, 0);
+  }
+  ASSERT_TRUE(s.fresh);
+  EXPECT_GT(s.velocity_mps, 3.0);
+  EXPECT_NEAR(s.applied_force_n, 30.0, drive_config().scaling.newton_per_permille());
+}
+
+TEST(VirtualDrive, ATpdoThatArrivesAfterItsPeriodIsDroppedNotTakenForTheNext) {
+  VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
+  Loopback link(vd);
+  MasterConfig mc;
+  mc.node = 2;
+  DriveMaster master(link, mc, drive_config().scaling);
+  master.configure();
+  for (int k = 1; k <= 100; ++k) {
+    link.t_ns = k * 1'000'000;
+    master.cycle(30.0, true, 0);
+  }
+  // A period whose answer comes too late: the SYNC goes out, nothing is read.
+  link.t_ns = 101'000'000;
+  link.hold = true;
+  const DriveSample missed = master.cycle(30.0, true, 100);
+  EXPECT_FALSE(missed.fresh);
+  link.hold = false;
+  link.t_ns = 102'000'000;
+  const DriveSample next = master.cycle(30.0, true, 100);
+  ASSERT_TRUE(next.fresh);
+  EXPECT_EQ(master.late_frames(), 2u) << "the two late TPDOs were dropped";
+  EXPECT_NEAR(next.position_m, vd.table().position_m(), 1e-6) << "the sample is this period's, not the last one's";
+}
+
+TEST(VirtualDrive, TheMasterRefusesAMappingThatLeavesAnObjectOut) {
+  VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
+  Loopback link(vd);
+  MasterConfig mc;
+  mc.node = 2;
+  std::string why;
+  mc.tpdo2 = *parse_pdo_map("606C:0:32", why);  // torque actual nowhere
+  DriveMaster master(link, mc, drive_config().scaling);
+  try {
+    master.configure();
+    FAIL() << "configured without torque actual";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("6077"), std::string::npos) << e.what();
+  }
+}
+
 TEST(VirtualDrive, RefusesAnotherModeAndAnotherMappingWithTheStandardAbortCodes) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Outbox out;
@@ -270,7 +351,7 @@ TEST(VirtualDrive, RefusesAnotherModeAndAnotherMappingWithTheStandardAbortCodes)
   ASSERT_EQ(out.count, 1);
   EXPECT_EQ(parse_sdo_reply(out.frames[0], 2)->value, kAbortValueRange);
   Outbox out2;
-  vd.on_frame(sdo_download(2, od::kTpdo1Mapping, 1, 0x60770010, 4), 0, out2);
+  vd.on_frame(sdo_download(2, od::kTpdo1Mapping, 1, 0x60710010, 4), 0, out2);  // a received object in a TPDO
   EXPECT_EQ(parse_sdo_reply(out2.frames[0], 2)->value, kAbortMapping);
   Outbox out3;
   vd.on_frame(sdo_upload(2, 0x1234, 0), 0, out3);
@@ -304,7 +385,10 @@ TEST(VirtualDrive, WithoutSyncItQuickStopsOnItsOwnAndSendsAnEmergency) {
 TEST(VirtualDrive, UnexpectedFramesAreIgnoredAndCounted) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Outbox out;
-  vd.on_frame(encode(Rpdo1{cw::kEnableOperation, 1000}, 2), 0, out);  // PDO before NMT start and mapping
+  ProcessData d;
+  d.controlword = cw::kEnableOperation;
+  d.target_torque = 1000;
+  vd.on_frame(pack(default_rpdo1(), d, cob_rpdo1(2)), 0, out);  // PDO before NMT start and mapping
   CanFrame junk;
   junk.id = 0x7FF;
   junk.dlc = 3;

@@ -84,6 +84,9 @@ struct DriveParams {
   int quick_stop_option = 2;       // 0x605A
   int watchdog_periods = 3;        // tribo-virtual-drive: SYNC or RPDO missing this long trips 0x6007
   std::string simulated_friction = "off";  // on: read tribo-virtual-drive's true friction (TPDO3), for scoring
+  std::string rpdo1 = "6040:0:16,6071:0:16";  // PDO mappings, index:sub:bits (hexadecimal index)
+  std::string tpdo1 = "6041:0:16,6064:0:32";
+  std::string tpdo2 = "606C:0:32,6077:0:16";
 };
 
 struct Params {

@@ -1,13 +1,7 @@
 #pragma once
 // CANopen (CiA 301) frames as tribo's drive bridge and virtual drive use them: NMT, SYNC, expedited SDO, and the
-// PDOs of cyclic synchronous torque mode with tribo's fixed mapping, which the bridge writes into the drive's
-// mapping objects at set-up:
-//   RPDO1 (0x200 + node): controlword 0x6040 (u16), target torque 0x6071 (i16, per mille of rated torque)
-//   TPDO1 (0x180 + node): statusword 0x6041 (u16), position actual 0x6064 (i32, counts)
-//   TPDO2 (0x280 + node): velocity actual 0x606C (i32, counts/s), torque actual 0x6077 (i16, per mille)
-//   TPDO3 (0x380 + node): tribo-virtual-drive only, manufacturer-specific 0x2001 (i32): the simulated table's
-//                         true friction force, mN, so a test can score the observer against it
-// Multi-byte values are little endian, as CANopen has them. Pure and allocation-free.
+// COB-IDs of the PDOs (their contents follow the mappings of pdo.hpp). Multi-byte values are little endian, as
+// CANopen has them. Pure and allocation-free.
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -69,36 +63,5 @@ inline constexpr std::uint32_t kAbortNoObject = 0x06020000;      // object does 
 inline constexpr std::uint32_t kAbortValueRange = 0x06090030;    // value range exceeded
 inline constexpr std::uint32_t kAbortCommand = 0x05040001;       // command specifier not valid
 inline constexpr std::uint32_t kAbortMapping = 0x06040041;       // object cannot be mapped to the PDO
-
-struct Rpdo1 {
-  std::uint16_t controlword = 0;
-  std::int16_t target_torque_permille = 0;
-};
-struct Tpdo1 {
-  std::uint16_t statusword = 0;
-  std::int32_t position_counts = 0;
-};
-struct Tpdo2 {
-  std::int32_t velocity_counts_per_s = 0;
-  std::int16_t torque_actual_permille = 0;
-};
-struct Tpdo3 {
-  std::int32_t true_friction_mn = 0;
-};
-CanFrame encode(const Tpdo3& p, std::uint8_t node) noexcept;
-std::optional<Tpdo3> decode_tpdo3(const CanFrame& f, std::uint8_t node) noexcept;
-CanFrame encode(const Rpdo1& p, std::uint8_t node) noexcept;
-CanFrame encode(const Tpdo1& p, std::uint8_t node) noexcept;
-CanFrame encode(const Tpdo2& p, std::uint8_t node) noexcept;
-// nullopt unless the frame has the PDO's COB-ID and length.
-std::optional<Rpdo1> decode_rpdo1(const CanFrame& f, std::uint8_t node) noexcept;
-std::optional<Tpdo1> decode_tpdo1(const CanFrame& f, std::uint8_t node) noexcept;
-std::optional<Tpdo2> decode_tpdo2(const CanFrame& f, std::uint8_t node) noexcept;
-
-// The mapping entries (index << 16 | sub << 8 | bits) of tribo's PDOs, in order.
-inline constexpr std::array<std::uint32_t, 2> kRpdo1Map{0x60400010, 0x60710010};
-inline constexpr std::array<std::uint32_t, 2> kTpdo1Map{0x60410010, 0x60640020};
-inline constexpr std::array<std::uint32_t, 2> kTpdo2Map{0x606C0020, 0x60770010};
-inline constexpr std::array<std::uint32_t, 1> kTpdo3Map{0x20010020};
 
 }  // namespace tribo::drive

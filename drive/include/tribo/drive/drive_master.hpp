@@ -2,13 +2,14 @@
 // The bridge's side of one CiA 402 drive over a FrameTransport: set-up by SDO (mode of operation 10, confirmed in
 // 0x6061; abort connection and quick stop options, so that the drive stops on its own if the bridge dies; cycle
 // period; maximum torque; tribo's PDO mapping), NMT start, then one exchange per period: RPDO1 (controlword,
-// target torque) and SYNC out, TPDO1 and TPDO2 back. The controlword walks the state machine towards operation
+// target torque, or whatever MasterConfig maps) and SYNC out, TPDO1 and TPDO2 back. The controlword walks the state machine towards operation
 // enabled while `enable` holds, checking the statusword after every step, and sends disable voltage otherwise.
 #include <cstdint>
 #include <limits>
 #include <string>
 
 #include "tribo/drive/cia402.hpp"
+#include "tribo/drive/pdo.hpp"
 #include "tribo/drive/scaling.hpp"
 #include "tribo/drive/transport.hpp"
 
@@ -22,6 +23,9 @@ struct MasterConfig {
   int max_torque_permille = 32767;  // 0x6072
   int sdo_timeout_ms = 200;
   bool simulated_friction = false;  // also map TPDO3 (tribo-virtual-drive's true friction, 0x2001)
+  PdoMap rpdo1 = default_rpdo1();   // must carry 0x6040 and 0x6071
+  PdoMap tpdo1 = default_tpdo1();   // TPDO1 and TPDO2 together must carry 0x6041, 0x6064, 0x606C, 0x6077
+  PdoMap tpdo2 = default_tpdo2();
 };
 
 struct DriveSample {
@@ -47,6 +51,8 @@ class DriveMaster {
   DriveSample cycle(double force_n, bool enable, int wait_us) noexcept;
 
   std::uint64_t unexpected_frames() const noexcept { return unexpected_; }
+  // Frames that arrived after their period's wait and were dropped at the next period.
+  std::uint64_t late_frames() const noexcept { return late_; }
   std::uint64_t emergencies() const noexcept { return emergencies_; }
   std::uint16_t last_emergency_code() const noexcept { return last_emcy_; }
 
@@ -61,6 +67,7 @@ class DriveMaster {
   State state_ = State::not_ready_to_switch_on;
   bool state_known_ = false;
   std::uint64_t unexpected_ = 0;
+  std::uint64_t late_ = 0;
   std::uint64_t emergencies_ = 0;
   std::uint16_t last_emcy_ = 0;
 };

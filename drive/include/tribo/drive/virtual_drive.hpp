@@ -12,6 +12,7 @@
 #include "tribo/common/profile.hpp"
 #include "tribo/drive/canopen.hpp"
 #include "tribo/drive/cia402.hpp"
+#include "tribo/drive/pdo.hpp"
 #include "tribo/drive/scaling.hpp"
 #include "tribo/plant/table_model.hpp"
 
@@ -79,9 +80,8 @@ class VirtualDrive {
   std::int16_t quick_stop_option_ = 2;  // 0x605A
   std::uint16_t max_torque_permille_ = 32767;  // 0x6072
   std::uint32_t cycle_period_us_;    // 0x1006
-  std::array<std::uint32_t, 2> rpdo1_map_{}, tpdo1_map_{}, tpdo2_map_{};
-  std::array<std::uint32_t, 1> tpdo3_map_{};
-  std::uint8_t rpdo1_count_ = 0, tpdo1_count_ = 0, tpdo2_count_ = 0, tpdo3_count_ = 0;
+  PdoMap rpdo1_;                     // 0x1600; as written by the master (empty until then)
+  std::array<PdoMap, 3> tpdo_;       // 0x1A00..0x1A02
   std::uint64_t unexpected_ = 0;
   std::uint64_t trips_ = 0;
   std::int64_t trip_silence_ns_ = 0;
