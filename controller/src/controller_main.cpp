@@ -28,6 +28,7 @@
 #include "tribo/control/config.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
+#include "tribo/dds/requests.hpp"
 #include "tribo/dds/topics.hpp"
 
 namespace {
@@ -123,30 +124,8 @@ struct Axis {
   std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
 };
 
-// Operator requests (tribo enable|disable controller) and configuration requests (tribo configure) arrive in a
-// Fast DDS thread, which may be the receive thread that runs the cycle: the listeners only copy into atomics and
-// a lock-free queue.
-class RequestInbox : public fdds::DataReaderListener {
- public:
-  explicit RequestInbox(unsigned axes) : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)) {}
-  // RT-safe.
-  void on_data_available(fdds::DataReader* reader) override {
-    while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || request_.target() != msg::TARGET_CONTROLLER) continue;
-      const std::uint64_t mask =
-          request_.axis() < 0 ? all_ : (request_.axis() < 64 ? (1ULL << request_.axis()) & all_ : 0);
-      (request_.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
-    }
-  }
-  std::atomic<std::uint64_t> enable{0};
-  std::atomic<std::uint64_t> disable{0};
-
- private:
-  std::uint64_t all_;
-  msg::OperatorRequest request_;
-  fdds::SampleInfo info_;
-};
-
+// Configuration requests (tribo configure) arrive in a Fast DDS thread, which may be the receive thread that runs
+// the cycle: the listener only copies into a lock-free queue (operator requests: tribo/dds/requests.hpp).
 class ConfigInbox : public fdds::DataReaderListener {
  public:
   // RT-safe: copies into the queue; the helper thread validates and logs.
@@ -173,7 +152,7 @@ class ConfigInbox : public fdds::DataReaderListener {
 class ControllerNode : public fdds::DataReaderListener {
  public:
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
-  ControllerNode(const Params& params, RequestInbox& requests)
+  ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
       : params_(params), reference_(control::reference_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
         auto_start_(params.controller.start == "auto"),
@@ -556,7 +535,7 @@ class ControllerNode : public fdds::DataReaderListener {
   const Params params_;
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   control::SquareWave reference_;
-  RequestInbox& requests_;
+  tribo::dds::RequestInbox& requests_;
   const bool standby_;
   const bool reset_on_enable_;
   const bool auto_start_;
@@ -623,7 +602,7 @@ int main(int argc, char** argv) {
     tribo::dds::log_realtime_outcome(outcome, rt);
     install_stop_handlers();
 
-    RequestInbox requests(static_cast<unsigned>(params.run.axes));
+    tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
     ConfigInbox configs;
     ControllerNode node(params, requests);
     tribo::dds::Participant participant(params.run.domain_id,

@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
                  params.drive.abort_connection_option, params.drive.quick_stop_option, scaling.newton_per_permille());
 
     tribo::dds::CommandInbox inbox(1);
-    tribo::dds::RequestInbox requests(1);
+    tribo::dds::RequestInbox requests(1, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge");

@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
-    tribo::dds::RequestInbox requests(axes);
+    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;

@@ -1,8 +1,7 @@
 #pragma once
 // What every plant node shares (tribo-plant-sim, tribo-drive-bridge): the command inbox (commands stamped on
-// arrival in the Fast DDS receive thread and handed to the clock thread through a lock-free queue), the operator
-// requests (tribo enable|disable plant, as atomic bit masks of axes), and the non-RT reporter that logs each
-// change of the fault bits.
+// arrival in the Fast DDS receive thread and handed to the clock thread through a lock-free queue) and the non-RT
+// reporter that logs each change of the fault bits; the operator requests are in requests.hpp.
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -19,6 +18,7 @@
 #include "tribo/common/rt.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
+#include "tribo/dds/requests.hpp"
 #include "tribo/plant/command_guard.hpp"
 
 namespace tribo::dds {
@@ -54,27 +54,6 @@ class CommandInbox : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
   SpscQueue<plant::CommandEvent, 1024> queue_;
   std::atomic<std::uint64_t> overflow_{0};
-};
-
-// Operator requests (tribo enable|disable plant) arrive in a Fast DDS thread and reach the clock thread as two
-// bit masks of axes, taken with an atomic exchange at each tick.
-class RequestInbox : public fdds::DataReaderListener {
- public:
-  explicit RequestInbox(unsigned axes) : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)) {}
-  void on_data_available(fdds::DataReader* reader) override {
-    msg::OperatorRequest r;
-    fdds::SampleInfo info;
-    while (reader->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || r.target() != msg::TARGET_PLANT) continue;
-      const std::uint64_t mask = r.axis() < 0 ? all_ : (r.axis() < 64 ? (1ULL << r.axis()) & all_ : 0);
-      (r.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
-    }
-  }
-  std::atomic<std::uint64_t> enable{0};
-  std::atomic<std::uint64_t> disable{0};
-
- private:
-  std::uint64_t all_;
 };
 
 // Names the fault bits for the log.
