@@ -59,7 +59,9 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(170 + ::getpid() % 10), "--set",
                                         "controller.plant_loss=resume", "--set", "drive.virtual_port=15100", "--set",
-                                        "drive.peer=127.0.0.1:15100", "--set", "drive.local_port=15101"};
+                                        "drive.peer=127.0.0.1:15100", "--set", "drive.local_port=15101",
+                                        // 10 ms: the 50 ms freeze below trips it, this VM's few-ms stalls do not
+                                        "--set", "drive.watchdog_periods=10"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), common.begin(), common.end());
     return args;
@@ -100,13 +102,13 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
       ASSERT_TRUE((f & kLatched) && (f & kDrive)) << "latched, the drive named as the reason, at row " << k;
       ASSERT_EQ(force[k], 0.0) << "zero force while latched, at row " << k;
       ++latched;
-    } else if (t[k] > static_cast<double>(enable_ns) + 500e6) {
+    } else if (t[k] > static_cast<double>(enable_ns)) {
       driven_after += !(f & kLatched) && force[k] != 0.0;
     }
   }
   EXPECT_TRUE(driven_before);
   EXPECT_GT(latched, 1000u) << "held from the quick stop to the enable";
-  EXPECT_GT(driven_after, 100u) << "after the enable the drive was walked back to operation enabled and driven";
+  EXPECT_GT(driven_after, 200u) << "after the enable the drive was walked back to operation enabled and driven";
   if (!HasFailure()) fs::remove_all(dir);
 }
 
