@@ -1,11 +1,17 @@
 #include "tribo/common/rt.hpp"
 
+#include <dirent.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
+#include <mutex>
 
 namespace tribo {
 
@@ -31,7 +37,7 @@ RtOutcome apply_realtime(const RtRequest& request) {
                              "): choose a CPU this machine has (nproc) or -1 for any");
     }
   }
-  if (request.fifo_priority > 0) {
+  if (request.fifo_priority > 0 && !request.defer_fifo) {
     sched_param sp{};
     sp.sched_priority = request.fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {
@@ -47,10 +53,55 @@ RtOutcome apply_realtime(const RtRequest& request) {
   return out;
 }
 
+namespace {
+std::mutex g_normal_mutex;
+std::vector<pid_t> g_normal_threads;  // threads that made themselves normal: promote_threads() leaves them
+
+std::vector<pid_t> process_threads() {
+  std::vector<pid_t> tids;
+  if (DIR* d = opendir("/proc/self/task")) {
+    while (const dirent* e = readdir(d)) {
+      if (e->d_name[0] != '.') tids.push_back(static_cast<pid_t>(std::atoi(e->d_name)));
+    }
+    closedir(d);
+  }
+  return tids;
+}
+}  // namespace
+
+void promote_threads(const RtRequest& request, RtOutcome& out) {
+  if (request.fifo_priority <= 0) return;
+  std::vector<pid_t> normal;
+  {
+    std::lock_guard<std::mutex> lock(g_normal_mutex);
+    normal = g_normal_threads;
+  }
+  sched_param sp{};
+  sp.sched_priority = request.fifo_priority;
+  bool all = true;
+  for (pid_t tid : process_threads()) {
+    if (std::find(normal.begin(), normal.end(), tid) != normal.end()) continue;
+    all = sched_setscheduler(tid, SCHED_FIFO, &sp) == 0 && all;
+  }
+  out.fifo = all;
+  if (!all) {
+    out.warnings.push_back("SCHED_FIFO priority " + std::to_string(request.fifo_priority) + " refused (" +
+                           std::strerror(errno) + "): run as root, or grant CAP_SYS_NICE (setcap cap_sys_nice+ep)");
+  }
+}
+
+void demote_threads() {
+  sched_param sp{};
+  sp.sched_priority = 0;
+  for (pid_t tid : process_threads()) sched_setscheduler(tid, SCHED_OTHER, &sp);
+}
+
 void make_thread_normal() {
   sched_param sp{};
   sp.sched_priority = 0;
   pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+  std::lock_guard<std::mutex> lock(g_normal_mutex);
+  g_normal_threads.push_back(static_cast<pid_t>(syscall(SYS_gettid)));
 }
 
 void sleep_until_ns(std::int64_t t_ns) noexcept {

@@ -597,9 +597,9 @@ int main(int argc, char** argv) {
 
   try {
     const Params params = tribo::dds::load_params(common);
-    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true};
-    const RtOutcome outcome = apply_realtime(rt);
-    tribo::dds::log_realtime_outcome(outcome, rt);
+    // SCHED_FIFO after the DDS set-up (common/rt.hpp): memory lock and CPU now.
+    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true};
+    RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 
     tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
@@ -653,6 +653,8 @@ int main(int argc, char** argv) {
         }
       });
     }
+    promote_threads(rt, outcome);  // every Fast DDS thread and the WaitSet thread; not the status thread
+    tribo::dds::log_realtime_outcome(outcome, rt);
     spdlog::info("{} axes, {} controller, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; start {}, "
                  "on plant loss {}; waiting for plant states", params.run.axes, params.controller.role,
                  params.controller.scheme, params.controller.kp_n_per_m, params.controller.kd_n_s_per_m,
@@ -666,6 +668,7 @@ int main(int argc, char** argv) {
     request_stop();
     status_thread.join();
     if (waitset_thread.joinable()) waitset_thread.join();
+    demote_threads();  // the teardown runs below the loops still running on this CPU
     spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped; {} heap "
                  "allocations inside cycles", node.cycles(), node.deadline_misses(), node.status_dropped(),
                  tribo::cycle_allocations());

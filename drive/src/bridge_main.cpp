@@ -55,9 +55,9 @@ int main(int argc, char** argv) {
     mc.rpdo1 = mapping("drive.rpdo1", params.drive.rpdo1);
     mc.tpdo1 = mapping("drive.tpdo1", params.drive.tpdo1);
     mc.tpdo2 = mapping("drive.tpdo2", params.drive.tpdo2);
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
-    const RtOutcome outcome = apply_realtime(rt);
-    tribo::dds::log_realtime_outcome(outcome, rt);
+    // SCHED_FIFO from the start, as the plant-sim (plant_main.cpp says why); the teardown is demoted.
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false};
+    RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 
     auto transport = params.drive.transport == "socketcan" ? drive::open_socketcan(params.drive.can_interface)
@@ -120,6 +120,8 @@ int main(int argc, char** argv) {
     std::uint64_t ticks_late = 0;
     bool was_enabled = false;     // the drive reached operation enabled since the last enable
     bool drive_latched = false;   // it left operation enabled on its own: zero torque until an operator enable
+    promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the reporters and resource sampler
+    tribo::dds::log_realtime_outcome(outcome, rt);
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
@@ -185,6 +187,7 @@ int main(int argc, char** argv) {
     }
     // Leave the drive safe: disable voltage.
     master.cycle(0.0, false, wait_us);
+    demote_threads();  // the teardown runs below the loops still running on this CPU
     done.store(true);
     reporter.join();
     spdlog::info("stopped after {} states; {} late wake-ups; drive: {} late frames dropped, {} unexpected frames, {} "

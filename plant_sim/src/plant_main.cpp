@@ -46,9 +46,10 @@ int main(int argc, char** argv) {
   try {
     const Params params = tribo::dds::load_params(common);
     const plant::EmulatorConfig emu_config = plant::emulator_config_from(params);
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
-    const RtOutcome outcome = apply_realtime(rt);
-    tribo::dds::log_realtime_outcome(outcome, rt);
+    // SCHED_FIFO from the start: set up at SCHED_OTHER (common/rt.hpp) the plant took 0.6 s instead of 50 ms to be
+    // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false};
+    RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 
     const auto axes = static_cast<unsigned>(params.run.axes);
@@ -114,6 +115,8 @@ int main(int argc, char** argv) {
     // history slot inside Fast DDS.
     sleep_until_ns(tick_ns);
     for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
+    promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the fault reporter and resource sampler
+    tribo::dds::log_realtime_outcome(outcome, rt);
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       tick_ns += period_ns;
@@ -146,6 +149,7 @@ int main(int argc, char** argv) {
       }
       faults.flags.store(all_flags, std::memory_order_relaxed);
     }
+    demote_threads();  // the teardown runs below the loops still running on this CPU
     spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
                  "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),
                  tribo::cycle_allocations());

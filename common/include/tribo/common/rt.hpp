@@ -1,7 +1,12 @@
 #pragma once
-// Real-time set-up of a process: SCHED_FIFO, CPU affinity, locked memory. Set it before the DDS participant
-// is created: Fast DDS 2.9 has no per-thread scheduling settings, and the threads it creates inherit the
-// policy of the thread that creates them (DESIGN.md).
+// Real-time set-up of a process: SCHED_FIFO, CPU affinity, locked memory. Fast DDS 2.9 has no per-thread
+// scheduling settings and its threads inherit the policy of the thread that creates them (DESIGN.md). Set up at
+// SCHED_FIFO, a process that starts beside a running loop on the same CPU stalled that loop for up to 63 ms while
+// Fast DDS allocated and faulted in its pools (a standby controller starting beside plant and controller). So the
+// controller defers (defer_fifo): memory lock and CPU placement first, the DDS set-up at SCHED_OTHER, then
+// promote_threads() gives every thread of the process SCHED_FIFO (but those that made themselves normal); every
+// node calls demote_threads() before its teardown. (The plant-sim deferred, a waiting controller matched it after
+// 0.6 s instead of 50 ms; it still sets SCHED_FIFO first.)
 #include <cstdint>
 #include <ctime>
 #include <string>
@@ -13,6 +18,7 @@ struct RtRequest {
   int fifo_priority = 0;   // 0: stay SCHED_OTHER
   int cpu = -1;            // -1: any CPU
   bool lock_memory = true; // mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool defer_fifo = false; // true: SCHED_FIFO only at promote_threads()
 };
 
 struct RtOutcome {
@@ -24,7 +30,12 @@ struct RtOutcome {
 
 // Setup only: applies what it can and reports the rest; never aborts the run.
 RtOutcome apply_realtime(const RtRequest& request);
-// Returns the calling thread to SCHED_OTHER (for helper threads created by an RT thread).
+// Setup: SCHED_FIFO at request.fifo_priority for every thread of this process that has not made itself normal;
+// updates outcome (fifo, warnings).
+void promote_threads(const RtRequest& request, RtOutcome& outcome);
+// Teardown: every thread of this process back to SCHED_OTHER.
+void demote_threads();
+// Returns the calling thread to SCHED_OTHER, now and at promote_threads() (for helper threads).
 void make_thread_normal();
 
 // RT-safe: a vDSO clock read.
