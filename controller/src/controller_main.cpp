@@ -324,6 +324,9 @@ class ControllerNode : public fdds::DataReaderListener {
  private:
   // Non-RT. Checks each configuration request; a good one goes to the cycle, a bad one is logged and dropped.
   void validate_requests(ConfigInbox& configs) {
+    if (const std::uint64_t lost = configs.dropped.exchange(0, std::memory_order_relaxed)) {
+      spdlog::error("{} configuration requests dropped: more than 64 arrived between two checks", lost);
+    }
     TuningChange c;
     while (configs.raw.pop(c)) {
       if (c.axis >= axes_.size()) {

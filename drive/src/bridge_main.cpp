@@ -118,8 +118,7 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::uint64_t seq = 0;
     std::uint64_t ticks_late = 0;
-    bool was_enabled = false;     // the drive reached operation enabled since the last enable
-    bool drive_latched = false;   // it left operation enabled on its own: zero torque until an operator enable
+    bool was_enabled = false;     // the drive reached operation enabled since the last operator enable
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the reporters and resource sampler
     tribo::dds::log_realtime_outcome(outcome, rt);
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
@@ -138,7 +137,6 @@ int main(int argc, char** argv) {
       if (requests.disable.exchange(0, std::memory_order_relaxed) & 1) guard.hold();
       if (requests.enable.exchange(0, std::memory_order_relaxed) & 1) {
         guard.clear_fault(seq);
-        drive_latched = false;
         was_enabled = false;
       }
       plant::CommandEvent ev;
@@ -146,7 +144,7 @@ int main(int argc, char** argv) {
         guard.command(ev, seq);
         inbox.queue().drop_front();
       }
-      const bool enable = !guard.latched() && !drive_latched;
+      const bool enable = !guard.latched();
       const drive::DriveSample s = master.cycle(guard.force_n(), enable, wait_us);
       drive_state.store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
       if (!s.fresh) {
@@ -156,11 +154,11 @@ int main(int argc, char** argv) {
       silent_periods.store(0, std::memory_order_relaxed);
       const bool operating = s.state_known && s.state == drive::State::operation_enabled;
       if (operating) was_enabled = true;
-      if (was_enabled && !operating && enable) drive_latched = true;  // fault, quick stop, or disabled by itself
+      // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
+      if (was_enabled && !operating && enable) guard.latch(plant::kFaultDrive);
       guard.on_sample(seq);
       std::uint32_t flags = guard.fault_flags();
       if (!operating) flags |= plant::kFaultDrive;
-      if (drive_latched) flags |= plant::kFaultDrive | plant::kFaultLatched;
       state.seq(seq);
       state.sample_time_ns(tick_ns);
       state.position_m(s.position_m);

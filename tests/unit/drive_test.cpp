@@ -258,27 +258,33 @@ VirtualDriveConfig drive_config() {
   return c;
 }
 ProfileSet flat(double f_n) { return ProfileSet::symmetric(FrictionProfile(0.005, 0.0, {f_n, f_n})); }
+MasterConfig master_config() {
+  MasterConfig mc;
+  mc.node = 2;
+  return mc;
+}
+// Periods from..to, one ms apart, with `force_n` asked for; the last period's sample.
+DriveSample drive_cycles(DriveMaster& master, Loopback& link, int from, int to, double force_n) {
+  DriveSample s;
+  for (int k = from; k <= to; ++k) {
+    link.t_ns = k * 1'000'000;
+    s = master.cycle(force_n, true, 0);
+  }
+  return s;
+}
 }  // namespace
 
 TEST(VirtualDrive, TheMasterConfiguresItEnablesItAndTheTorqueMovesTheTable) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);
-  MasterConfig mc;
-  mc.node = 2;
+  MasterConfig mc = master_config();
   DriveMaster master(link, mc, drive_config().scaling);
   ASSERT_NO_THROW(master.configure());
   EXPECT_TRUE(vd.operational());
-  DriveSample s;
-  for (int k = 1; k <= 5; ++k) {
-    link.t_ns = k * 1'000'000;
-    s = master.cycle(0.0, true, 0);
-  }
+  DriveSample s = drive_cycles(master, link, 1, 5, 0.0);
   ASSERT_TRUE(s.fresh);
   EXPECT_EQ(s.state, State::operation_enabled);
-  for (int k = 6; k <= 200; ++k) {  // 30 N against 10 N of friction on 1 kg: 20 m/s^2
-    link.t_ns = k * 1'000'000;
-    s = master.cycle(30.0, true, 0);
-  }
+  s = drive_cycles(master, link, 6, 200, 30.0);  // 30 N against 10 N of friction on 1 kg: 20 m/s^2
   EXPECT_GT(s.velocity_mps, 3.0);
   EXPECT_NEAR(s.applied_force_n, 30.0, drive_config().scaling.newton_per_permille());
   EXPECT_GT(s.position_m, 0.3);
@@ -287,18 +293,13 @@ TEST(VirtualDrive, TheMasterConfiguresItEnablesItAndTheTorqueMovesTheTable) {
 TEST(VirtualDrive, AnotherMappingFromTheConfigurationWorksTheSame) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);
-  MasterConfig mc;
-  mc.node = 2;
+  MasterConfig mc = master_config();
   std::string why;
   mc.tpdo1 = *parse_pdo_map("6041:0:16,6064:0:32,6077:0:16", why);  // all but the velocity in TPDO1
   mc.tpdo2 = *parse_pdo_map("606C:0:32", why);
   DriveMaster master(link, mc, drive_config().scaling);
   ASSERT_NO_THROW(master.configure());
-  DriveSample s;
-  for (int k = 1; k <= 200; ++k) {
-    link.t_ns = k * 1'000'000;
-    s = master.cycle(30.0, true, 0);
-  }
+  const DriveSample s = drive_cycles(master, link, 1, 200, 30.0);
   ASSERT_TRUE(s.fresh);
   EXPECT_GT(s.velocity_mps, 3.0);
   EXPECT_NEAR(s.applied_force_n, 30.0, drive_config().scaling.newton_per_permille());
@@ -307,14 +308,10 @@ TEST(VirtualDrive, AnotherMappingFromTheConfigurationWorksTheSame) {
 TEST(VirtualDrive, ATpdoThatArrivesAfterItsPeriodIsDroppedNotTakenForTheNext) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);
-  MasterConfig mc;
-  mc.node = 2;
+  MasterConfig mc = master_config();
   DriveMaster master(link, mc, drive_config().scaling);
   master.configure();
-  for (int k = 1; k <= 100; ++k) {
-    link.t_ns = k * 1'000'000;
-    master.cycle(30.0, true, 0);
-  }
+  drive_cycles(master, link, 1, 100, 30.0);
   // A period whose answer comes too late: the SYNC goes out, nothing is read.
   link.t_ns = 101'000'000;
   link.hold = true;
@@ -331,8 +328,7 @@ TEST(VirtualDrive, ATpdoThatArrivesAfterItsPeriodIsDroppedNotTakenForTheNext) {
 TEST(VirtualDrive, TheMasterRefusesAMappingThatLeavesAnObjectOut) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);
-  MasterConfig mc;
-  mc.node = 2;
+  MasterConfig mc = master_config();
   std::string why;
   mc.tpdo2 = *parse_pdo_map("606C:0:32", why);  // torque actual nowhere
   DriveMaster master(link, mc, drive_config().scaling);
@@ -361,14 +357,10 @@ TEST(VirtualDrive, RefusesAnotherModeAndAnotherMappingWithTheStandardAbortCodes)
 TEST(VirtualDrive, WithoutSyncItQuickStopsOnItsOwnAndSendsAnEmergency) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);
-  MasterConfig mc;
-  mc.node = 2;
+  MasterConfig mc = master_config();
   DriveMaster master(link, mc, drive_config().scaling);
   master.configure();
-  for (int k = 1; k <= 100; ++k) {
-    link.t_ns = k * 1'000'000;
-    master.cycle(30.0, true, 0);
-  }
+  drive_cycles(master, link, 1, 100, 30.0);
   ASSERT_EQ(vd.state(), State::operation_enabled);
   Outbox out;
   vd.on_idle(100'000'000 + 4'000'000, out);  // the bridge went silent for 4 periods

@@ -50,11 +50,13 @@ class CommandGuard {
   // RT-safe. Clears a latched fault: the force stays zero until the next valid command, and the watchdog counts
   // from state next_seq.
   void clear_fault(std::uint64_t next_seq) noexcept;
-  // RT-safe. An operator's disable: zero force, latched until clear_fault().
-  void hold() noexcept {
+  // RT-safe. Zero force, latched until clear_fault(), for a reason the plant itself found (the bridge: kFaultDrive).
+  void latch(std::uint32_t reason) noexcept {
     force_n_ = 0.0;
-    flags_ |= kFaultLatched | kFaultDisabled;
+    flags_ |= kFaultLatched | reason;
   }
+  // RT-safe. An operator's disable.
+  void hold() noexcept { latch(kFaultDisabled); }
   // RT-safe. When state `seq` was published, for the command latency.
   void note_published(std::uint64_t seq, std::int64_t publish_ns) noexcept {
     published_ns_[seq % published_ns_.size()] = {seq, publish_ns};
