@@ -48,12 +48,31 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("plant.c", plant, c, "1", 0.0, 100.0, "true friction scale c, eq. (5)"),
       TRIBO_D("plant.static_ratio", plant, static_ratio, "1", 1.0, 10.0,
               "breakaway friction / sliding friction at a position (>= 1)"),
-      TRIBO_S("plant.profile", plant, profile, "", "'paper' or a profile CSV path: the plant's true f_s(x)"),
+      TRIBO_S("plant.profile", plant, profile, "",
+              "'paper', 'ballscrew' (the realistic scenario) or a profile CSV path: the plant's true f_s(x)"),
       TRIBO_U("plant.seed", plant, seed, "1", 0, 1.8e19, "seed of the paper profile"),
       TRIBO_I("plant.paper_segments", plant, paper_segments, "1", 1, 1024, "segments of the paper profile"),
       TRIBO_D("plant.paper_period_m", plant, paper_period_m, "m", 1e-4, 100.0, "period of the paper profile"),
       TRIBO_D("plant.paper_min_n", plant, paper_min_n, "N", 1e-6, 1e6, "lowest paper segment value"),
       TRIBO_D("plant.paper_max_n", plant, paper_max_n, "N", 1e-6, 1e6, "highest paper segment value"),
+      TRIBO_D("plant.ballscrew_pitch_m", plant, ballscrew_pitch_m, "m", 1e-4, 1.0, "ballscrew profile: period (lead)"),
+      TRIBO_I("plant.ballscrew_segments", plant, ballscrew_segments, "1", 1, 1024, "ballscrew profile: segments per pitch"),
+      TRIBO_D("plant.ballscrew_forward_n", plant, ballscrew_forward_n, "N", 1e-3, 1e6,
+              "ballscrew profile: mean breakaway friction moving +x"),
+      TRIBO_D("plant.ballscrew_backward_n", plant, ballscrew_backward_n, "N", 1e-3, 1e6,
+              "ballscrew profile: mean breakaway friction moving -x"),
+      TRIBO_D("plant.ballscrew_ripple", plant, ballscrew_ripple, "1", 0.0, 0.49,
+              "ballscrew profile: relative amplitude of the first harmonic (each next one halves, 4 harmonics)"),
+      TRIBO_D("plant.coulomb_ratio", plant, coulomb_ratio, "1", 0.01, 1.0,
+              "Stribeck: Coulomb friction at speed / breakaway friction at rest (1 = no Stribeck effect)"),
+      TRIBO_D("plant.stribeck_velocity_mps", plant, stribeck_velocity_mps, "m/s", 1e-6, 10.0, "Stribeck velocity"),
+      TRIBO_D("plant.viscous_n_s_per_m", plant, viscous_n_s_per_m, "N s/m", 0.0, 1e6, "viscous friction"),
+      TRIBO_D("plant.travel_min_m", plant, travel_min_m, "m", -1e3, 1e3, "end stop at the low end"),
+      TRIBO_D("plant.travel_max_m", plant, travel_max_m, "m", -1e3, 1e3, "end stop at the high end"),
+      TRIBO_D("plant.encoder_resolution_m", plant, encoder_resolution_m, "m", 0.0, 1e-2,
+              "position quantum of the encoder, 0 = exact; with it the velocity is the position difference per period"),
+      TRIBO_D("plant.position_noise_m", plant, position_noise_m, "m", 0.0, 1e-2,
+              "standard deviation of the position measurement noise (before quantisation)"),
       TRIBO_D("plant.force_limit_n", plant, force_limit_n, "N", 1e-3, 1e6,
               "the plant refuses commands beyond this force"),
       TRIBO_D("plant.initial_position_m", plant, initial_position_m, "m", -1e3, 1e3, "table position at start"),
@@ -73,6 +92,9 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.force_limit_n", controller, force_limit_n, "N", 1e-3, 1e6, "|u| saturates here"),
       TRIBO_S("controller.profile", controller, profile, "",
               "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"),
+      TRIBO_D("controller.velocity_deadband_mps", controller, velocity_deadband_mps, "m/s", 0.0, 10.0,
+              "|v| at or below this is rest for the observer and the compensation (a quantised encoder's +-1 count "
+              "at rest); 0 = the paper's sgn"),
       TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
               "after an enable or a scheme/gain change the command slews at most this much per cycle"),
       TRIBO_S("controller.start", controller, start, "auto|enable",
@@ -241,6 +263,10 @@ void set_param(const std::string& assignment, Params& params) {
 void validate(const Params& p) {
   std::vector<std::string> problems;
   if (p.plant.paper_max_n < p.plant.paper_min_n) problems.push_back("plant.paper_max_n must be >= plant.paper_min_n");
+  if (!(p.plant.travel_min_m < p.plant.travel_max_m)) problems.push_back("plant.travel_min_m must be < plant.travel_max_m");
+  if (p.plant.initial_position_m < p.plant.travel_min_m || p.plant.initial_position_m > p.plant.travel_max_m) {
+    problems.push_back("plant.initial_position_m must lie within plant.travel_min_m .. plant.travel_max_m");
+  }
   if (p.reference.high_m == p.reference.low_m) problems.push_back("reference.high_m must differ from reference.low_m");
   if (p.controller.force_limit_n > p.plant.force_limit_n) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
@@ -293,6 +319,16 @@ ProfileSet plant_profile(const PlantParams& plant, unsigned axis) {
   if (plant.profile == "paper") {
     return paper_profile(plant.seed + axis, plant.paper_segments, plant.paper_period_m, plant.paper_min_n,
                          plant.paper_max_n);
+  }
+  if (plant.profile == "ballscrew") {
+    BallscrewProfileSpec spec;
+    spec.seed = plant.seed + axis;
+    spec.pitch_m = plant.ballscrew_pitch_m;
+    spec.segments = plant.ballscrew_segments;
+    spec.forward_n = plant.ballscrew_forward_n;
+    spec.backward_n = plant.ballscrew_backward_n;
+    spec.ripple = plant.ballscrew_ripple;
+    return ballscrew_profile(spec);
   }
   return load_profile_csv(plant.profile);
 }

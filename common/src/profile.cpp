@@ -94,6 +94,44 @@ ProfileSet paper_profile(std::uint64_t seed, int segments, double period_m, doub
   return ProfileSet::symmetric(FrictionProfile(period_m, 0.0, std::move(values)));
 }
 
+ProfileSet ballscrew_profile(const BallscrewProfileSpec& spec) {
+  if (spec.segments < 1) throw std::invalid_argument("ballscrew profile: segments must be >= 1");
+  if (!(spec.pitch_m > 0.0)) throw std::invalid_argument("ballscrew profile: pitch must be > 0");
+  if (!(spec.forward_n > 0.0 && spec.backward_n > 0.0)) throw std::invalid_argument("ballscrew profile: levels must be > 0");
+  // Harmonic h has relative amplitude ripple / 2^(h-1); their sum stays below 2 ripple, so ripple < 0.5 keeps
+  // f_s positive.
+  if (!(spec.ripple >= 0.0 && spec.ripple < 0.5)) throw std::invalid_argument("ballscrew profile: ripple must be in [0, 0.5)");
+  if (spec.harmonics < 1 || spec.harmonics > 16) throw std::invalid_argument("ballscrew profile: harmonics must be 1..16");
+  std::uint64_t state = spec.seed;
+  auto uniform = [&state] { return static_cast<double>(splitmix64(state) >> 11) * 0x1.0p-53; };
+  std::vector<double> phase_fwd(static_cast<std::size_t>(spec.harmonics)), phase_bwd(phase_fwd.size());
+  for (std::size_t h = 0; h < phase_fwd.size(); ++h) {
+    phase_fwd[h] = 2.0 * M_PI * uniform();
+    // The same balls and grooves in both directions: the fundamental keeps its phase (shifted a little), the
+    // higher harmonics differ.
+    phase_bwd[h] = h == 0 ? phase_fwd[h] + 0.3 : 2.0 * M_PI * uniform();
+  }
+  const double seg = spec.pitch_m / spec.segments;
+  // Each segment holds the mean of the smooth profile over it (the integral of each cosine in closed form).
+  auto mean_over = [&](double level, const std::vector<double>& phases, int i) {
+    double sum = 1.0;
+    for (std::size_t h = 0; h < phases.size(); ++h) {
+      const double w = 2.0 * M_PI * static_cast<double>(h + 1) / spec.pitch_m;
+      const double a = spec.ripple / std::ldexp(1.0, static_cast<int>(h));
+      const double x0 = i * seg, x1 = (i + 1) * seg;
+      sum += a * (std::sin(w * x1 + phases[h]) - std::sin(w * x0 + phases[h])) / (w * seg);
+    }
+    return level * sum;
+  };
+  std::vector<double> fwd(static_cast<std::size_t>(spec.segments)), bwd(fwd.size());
+  for (int i = 0; i < spec.segments; ++i) {
+    fwd[static_cast<std::size_t>(i)] = mean_over(spec.forward_n, phase_fwd, i);
+    bwd[static_cast<std::size_t>(i)] = mean_over(spec.backward_n, phase_bwd, i);
+  }
+  return ProfileSet{FrictionProfile(spec.pitch_m, 0.0, std::move(fwd)), FrictionProfile(spec.pitch_m, 0.0, std::move(bwd)),
+                    true};
+}
+
 ProfileSet parse_profile_csv(std::istream& in, const std::string& source_name) {
   double header_period = std::nan("");
   bool have_columns = false;

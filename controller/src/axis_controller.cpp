@@ -35,6 +35,9 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
                                 "' needs a friction profile");
   }
   if (!(config.bumpless_step_n > 0.0)) throw std::invalid_argument("controller: bumpless step must be > 0 N");
+  if (!(config.velocity_deadband_mps >= 0.0 && std::isfinite(config.velocity_deadband_mps))) {
+    throw std::invalid_argument("controller: velocity deadband must be >= 0");
+  }
   for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
     if (s != Scheme::constant && model_profile.forward.empty()) continue;
     observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
@@ -122,12 +125,13 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
 
   if (obs) {
     if (out.gap) obs->break_interval();
-    out.c_hat = obs->update(in.position_m, in.velocity_mps, in.applied_force_n, dt_s);
+    const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
+    out.c_hat = obs->update(in.position_m, v, in.applied_force_n, dt_s);
     if (!std::isfinite(out.c_hat)) {
       obs->reset(config_.observer.c_hat_initial);
       out.c_hat = obs->c_hat();
     }
-    out.friction_estimate_n = obs->friction_estimate_n(in.position_m, in.velocity_mps);
+    out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
   }
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
   const double u = out.pd_force_n + out.friction_estimate_n;

@@ -17,6 +17,7 @@ AxisConfig axis_config_from(const Params& p) {
   c.force_limit_n = p.controller.force_limit_n;
   c.period_s = p.rt.period_s;
   c.bumpless_step_n = p.controller.bumpless_step_n;
+  c.velocity_deadband_mps = p.controller.velocity_deadband_mps;
   return c;
 }
 

@@ -13,6 +13,7 @@
 #include "tribo/dds/node.hpp"
 #include "tribo/drive/transport.hpp"
 #include "tribo/drive/virtual_drive.hpp"
+#include "tribo/plant/config.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model"};
@@ -29,7 +30,7 @@ int main(int argc, char** argv) {
     config.node = static_cast<std::uint8_t>(params.drive.node_id);
     config.scaling = drive::DriveScaling{params.drive.counts_per_rev, params.drive.pitch_m, params.drive.gear_ratio,
                                         params.drive.rated_torque_nm};
-    config.table = plant::TableParams{params.plant.mass_kg, params.plant.c, params.plant.static_ratio};
+    config.table = plant::table_params_from(params);
     config.period_s = params.rt.period_s;
     config.watchdog_periods = params.drive.watchdog_periods;
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};

@@ -45,7 +45,6 @@ int main(int argc, char** argv) {
 
   try {
     const Params params = tribo::dds::load_params(common);
-    const plant::EmulatorConfig emu_config = plant::emulator_config_from(params);
     // SCHED_FIFO from the start: set up at SCHED_OTHER (common/rt.hpp) the plant took 0.6 s instead of 50 ms to be
     // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false};
@@ -70,7 +69,7 @@ int main(int argc, char** argv) {
     state.source(msg::SOURCE_SIM);
     for (unsigned a = 0; a < axes; ++a) {
       const ProfileSet truth = plant_profile(params.plant, a);
-      emus.emplace_back(emu_config, truth, params.plant.initial_position_m, t0_ns);
+      emus.emplace_back(plant::emulator_config_from(params, a), truth, params.plant.initial_position_m, t0_ns);
       msg::FrictionProfile prof = tribo::dds::to_msg(truth, a, msg::PROFILE_TRUE, params.plant.c);
       profile_writer->write(&prof);
       state.axis(a);

@@ -23,7 +23,31 @@ TableModel::TableModel(const TableParams& params, const ProfileSet& truth, doubl
       truth.forward.values_n().size() != truth.backward.values_n().size()) {
     throw std::invalid_argument("table: forward and backward profiles must share period, origin and segments");
   }
+  if (!(params.coulomb_ratio > 0.0 && params.coulomb_ratio <= 1.0)) {
+    throw std::invalid_argument("table: coulomb_ratio must be in (0, 1]");
+  }
+  if (!(params.stribeck_velocity_mps > 0.0 && std::isfinite(params.stribeck_velocity_mps))) {
+    throw std::invalid_argument("table: stribeck_velocity_mps must be > 0");
+  }
+  if (!(params.viscous_n_s_per_m >= 0.0 && std::isfinite(params.viscous_n_s_per_m))) {
+    throw std::invalid_argument("table: viscous_n_s_per_m must be >= 0");
+  }
+  if (!(params.travel_min_m < params.travel_max_m)) throw std::invalid_argument("table: travel_min_m must be < travel_max_m");
   if (!std::isfinite(x0_m)) throw std::invalid_argument("table: initial position must be finite");
+  if (x0_m < params.travel_min_m || x0_m > params.travel_max_m) {
+    throw std::invalid_argument("table: initial position outside the travel (plant.travel_min_m .. plant.travel_max_m)");
+  }
+  speed_dependent_ = params.coulomb_ratio < 1.0 || params.viscous_n_s_per_m > 0.0;
+}
+
+// RT-safe.
+double TableModel::sliding_n(std::int64_t seg, double s, double speed_mps) const noexcept {
+  const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
+  const double level = params_.c * p.value_of_segment(seg);
+  if (!speed_dependent_) return level;
+  const double r = params_.coulomb_ratio;
+  const double q = speed_mps / params_.stribeck_velocity_mps;
+  return level * (r + (1.0 - r) * std::exp(-q * q)) + params_.viscous_n_s_per_m * speed_mps;
 }
 
 std::int64_t TableModel::segment_ahead(double x_m, double direction) const noexcept {
@@ -50,10 +74,12 @@ double TableModel::breakaway_n(double x_m, double direction) const noexcept {
 double TableModel::friction_force_n(double u_n) const noexcept {
   if (v_mps_ != 0.0) {
     const double s = sgn(v_mps_);
-    const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
-    return params_.c * s * p.value_of_segment(segment_ahead(x_m_, s));
+    return s * sliding_n(segment_ahead(x_m_, s), s, std::fabs(v_mps_));
   }
-  const double limit = breakaway_n(x_m_, sgn(u_n));
+  const double push = sgn(u_n);
+  // Pushed into an end stop, the stop takes the force, not friction.
+  if ((push > 0.0 && x_m_ >= params_.travel_max_m) || (push < 0.0 && x_m_ <= params_.travel_min_m)) return 0.0;
+  const double limit = breakaway_n(x_m_, push);
   return std::clamp(u_n, -limit, limit);
 }
 
@@ -61,36 +87,40 @@ double TableModel::friction_force_n(double u_n) const noexcept {
 void TableModel::advance(double dt_s, double u_n) noexcept {
   double remaining = dt_s;
   // A period crosses at most a few segments at the speeds a table reaches; the bound only guards against a
-  // pathological input (it would need > 10^5 segments per period).
+  // pathological input (it would need > 10^5 segments or sub-steps per call).
   for (int guard = 0; remaining > 0.0 && guard < 100000; ++guard) {
     double s = sgn(v_mps_);
     if (s == 0.0) {
       const double push = sgn(u_n);
       if (push == 0.0 || std::fabs(u_n) <= breakaway_n(x_m_, push)) return;  // stuck for the rest of dt
+      if ((push > 0.0 && x_m_ >= params_.travel_max_m) || (push < 0.0 && x_m_ <= params_.travel_min_m)) return;
       s = push;  // breakaway
       ++events_;
     }
     const std::int64_t seg = segment_ahead(x_m_, s);
     const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
-    const double a = (u_n - params_.c * s * p.value_of_segment(seg)) / params_.mass_kg;
-
-    // Along the direction of motion: speed p_s >= 0, acceleration q, distance to the next boundary d > 0.
+    // Along the direction of motion: speed >= 0, acceleration q, distance to the next boundary d > 0.
     const double speed = s * v_mps_;
+    const double a = (u_n - s * sliding_n(seg, s, speed)) / params_.mass_kg;
     const double q = s * a;
-    const double boundary = s > 0.0 ? p.segment_start_m(seg + 1) : p.segment_start_m(seg);
+    const double segment_end = s > 0.0 ? p.segment_start_m(seg + 1) : p.segment_start_m(seg);
+    const double stop_at = s > 0.0 ? params_.travel_max_m : params_.travel_min_m;
+    const bool end_stop_first = s * (stop_at - segment_end) <= 0.0;
+    const double boundary = end_stop_first ? stop_at : segment_end;
     const double d = s * (boundary - x_m_);
+    const double step = speed_dependent_ ? std::min(remaining, kMaxSubstepS) : remaining;
     const double t_stop = (q < 0.0 && speed > 0.0) ? speed / -q : (q < 0.0 ? 0.0 : kNever);
     // 0.5 q t^2 + speed t - d = 0; the smaller non-negative root in the cancellation-free form.
     const double disc = speed * speed + 2.0 * q * d;
     const double t_cross = (disc >= 0.0 && speed + std::sqrt(disc) > 0.0) ? 2.0 * d / (speed + std::sqrt(disc)) : kNever;
 
-    const double t = std::min({remaining, t_stop, t_cross});
-    if (t == t_cross && t <= t_stop && t <= remaining) {
-      v_mps_ = s * (speed + q * t);
+    const double t = std::min({step, t_stop, t_cross});
+    if (t == t_cross && t <= t_stop && t <= step) {
+      v_mps_ = end_stop_first ? 0.0 : s * (speed + q * t);
       x_m_ = boundary;
       if (s * v_mps_ <= 0.0) v_mps_ = 0.0;
       ++events_;
-    } else if (t == t_stop && t <= remaining) {
+    } else if (t == t_stop && t <= step) {
       x_m_ += s * (speed * t + 0.5 * q * t * t);
       v_mps_ = 0.0;
       ++events_;

@@ -154,3 +154,41 @@ TEST(PlantEmulator, MeasuresCommandLatencyFromThePublishTime) {
   s = emu.sample(2 * kMs);
   EXPECT_EQ(s.command_latency_ns, 45'000);
 }
+
+TEST(PlantEmulator, TheEncoderQuantisesAndTheVelocityIsThePositionDifference) {
+  EmulatorConfig cfg;
+  cfg.sensor.encoder_resolution_m = 1e-6;
+  PlantEmulator emu(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {10.0})), 0.0, 0);
+  emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, 0, 30.0, true});  // a = 20 m/s^2
+  double last = 0.0;
+  for (int k = 2; k <= 20; ++k) {
+    const PlantSample s = emu.sample(k * kMs);
+    emu.command({k * kMs, static_cast<std::uint64_t>(k), s.seq, 30.0, true});
+    const double counts = s.position_m / 1e-6;
+    EXPECT_NEAR(counts, std::round(counts), 1e-6) << "whole counts";
+    EXPECT_NEAR(std::fabs(s.position_m - emu.table().position_m()), 0.0, 0.5e-6 + 1e-12);
+    EXPECT_NEAR(s.velocity_mps, (s.position_m - last) / 1e-3, 1e-9);
+    last = s.position_m;
+  }
+}
+
+TEST(PlantEmulator, PositionNoiseHasTheConfiguredSpreadAndIsReproducible) {
+  EmulatorConfig cfg;
+  cfg.sensor.position_noise_m = 1e-6;
+  auto run = [&cfg] {
+    PlantEmulator emu(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {10.0})), 0.5, 0);
+    double sum = 0.0, sum2 = 0.0;
+    const int n = 20000;
+    for (int k = 1; k <= n; ++k) {
+      const double e = emu.sample(k * kMs).position_m - 0.5;
+      sum += e;
+      sum2 += e * e;
+    }
+    return std::make_pair(sum / n, std::sqrt(sum2 / n));
+  };
+  const auto [mean, sd] = run();
+  EXPECT_NEAR(mean, 0.0, 4.0 * 1e-6 / std::sqrt(20000.0));
+  EXPECT_NEAR(sd, 1e-6, 0.03e-6);
+  EXPECT_EQ(run().second, sd) << "seeded: the same noise every run";
+}

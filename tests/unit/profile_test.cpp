@@ -97,3 +97,25 @@ TEST(ProfileCsv, RefusesBadFilesNamingTheLine) {
   EXPECT_NE(error_of("x_m,forward_n\n0,5\n0,6\n").find("p.csv:3: x_m must increase"), std::string::npos);
   EXPECT_EQ(error_of("# period_m: 1.0\nx_m,forward_n\n0,5\n0.5,6\n"), "");
 }
+
+TEST(BallscrewProfile, RepeatsWithThePitchDiffersByDirectionAndStaysNearItsLevel) {
+  tribo::BallscrewProfileSpec spec;
+  const ProfileSet p = tribo::ballscrew_profile(spec);
+  ASSERT_TRUE(p.asymmetric);
+  EXPECT_DOUBLE_EQ(p.forward.period_m(), 0.005);
+  EXPECT_EQ(p.forward.values_n().size(), 500u);
+  EXPECT_NEAR(p.forward.mean_n(), 60.0, 1e-6) << "the harmonics average out over a pitch";
+  EXPECT_NEAR(p.backward.mean_n(), 52.0, 1e-6);
+  double lo = 1e9, hi = 0.0, diff = 0.0;
+  for (std::size_t i = 0; i < 500; ++i) {
+    lo = std::min(lo, p.forward.values_n()[i]);
+    hi = std::max(hi, p.forward.values_n()[i]);
+    diff += std::fabs(p.forward.values_n()[i] / 60.0 - p.backward.values_n()[i] / 52.0);
+  }
+  EXPECT_GT(hi - lo, 0.2 * 60.0) << "a ripple of tens of percent";
+  EXPECT_GT(lo, 0.7 * 60.0);
+  EXPECT_GT(diff / 500.0, 0.01) << "backward is shaped differently, not only scaled";
+  EXPECT_EQ(p.forward.at(0.0012), p.forward.at(0.0012 + 3 * 0.005));
+  spec.seed = 2;
+  EXPECT_NE(tribo::ballscrew_profile(spec).forward.values_n(), p.forward.values_n());
+}

@@ -146,3 +146,37 @@ TEST(TableModelCrossCheck, ExactEventDrivenAgreesWithFineFixedStepOverThePapersE
   EXPECT_GT(travelled, 8.0) << "the experiment must actually move the table (10 strokes of 1.1 m)";
   EXPECT_GT(exact.table().events(), 1000u) << "many segment crossings and stops were integrated";
 }
+
+TEST(TableModel, StribeckAndViscousFrictionSetTheTerminalSpeed) {
+  // Flat 50 N breakaway, Coulomb 80 % at speed, b = 100 N s/m: u = 60 N settles where 40 + 100 v = 60, v = 0.2 m/s
+  // (the Stribeck term is e^-(100^2) there); m = 5 kg, time constant m / b = 50 ms.
+  TableParams p{5.0, 1.0, 1.0};
+  p.coulomb_ratio = 0.8;
+  p.stribeck_velocity_mps = 0.002;
+  p.viscous_n_s_per_m = 100.0;
+  TableModel t(p, flat(50.0), 0.0);
+  t.advance(0.049, 50.0);
+  EXPECT_EQ(t.velocity_mps(), 0.0) << "the breakaway force is the full 50 N";
+  for (int i = 0; i < 1000; ++i) t.advance(0.001, 60.0);
+  EXPECT_NEAR(t.velocity_mps(), 0.2, 1e-6);
+  EXPECT_NEAR(t.friction_force_n(60.0), 60.0, 1e-4);
+  // The Stribeck dip: just after breakaway friction falls towards 40 N, so 51 N accelerates the table at once
+  // faster than the 1 N excess alone would.
+  TableModel s(p, flat(50.0), 0.0);
+  s.advance(0.05, 51.0);
+  EXPECT_GT(s.velocity_mps(), 5.0 * (1.0 / 5.0) * 0.05);
+}
+
+TEST(TableModel, StopsDeadAtTheEndStopAndStaysWhilePushedIntoIt) {
+  TableParams p{1.0, 1.0, 1.0};
+  p.travel_min_m = 0.0;
+  p.travel_max_m = 0.3;
+  TableModel t(p, flat(10.0), 0.1);
+  t.advance(1.0, 30.0);  // a = 20 m/s^2 would carry it 10 m
+  EXPECT_DOUBLE_EQ(t.position_m(), 0.3);
+  EXPECT_EQ(t.velocity_mps(), 0.0);
+  EXPECT_EQ(t.friction_force_n(30.0), 0.0) << "the stop takes the push";
+  t.advance(0.1, -30.0);
+  EXPECT_LT(t.position_m(), 0.3) << "it leaves the stop when pulled back";
+  EXPECT_THROW(TableModel(p, flat(10.0), 0.5), std::invalid_argument);
+}

@@ -16,12 +16,24 @@ struct PlantParams {
   double mass_kg = 1.0;            // table mass m
   double c = 1.0;                  // true friction scale c of eq. (5)
   double static_ratio = 1.0;       // breakaway friction / sliding friction at the same position
-  std::string profile = "paper";   // "paper" or a profile CSV path
+  std::string profile = "paper";   // "paper", "ballscrew" (the realistic scenario) or a profile CSV path
   std::uint64_t seed = 1;          // seed of the paper profile
   int paper_segments = 100;        // segments of the paper profile
   double paper_period_m = 1.0;     // period of the paper profile, m
   double paper_min_n = 30.0;       // lowest segment value, N
   double paper_max_n = 80.0;       // highest segment value, N
+  double ballscrew_pitch_m = 0.005;    // the ballscrew profile's period (screw lead), m
+  int ballscrew_segments = 500;        // segments of the ballscrew profile per pitch
+  double ballscrew_forward_n = 60.0;   // mean breakaway friction moving +x, N
+  double ballscrew_backward_n = 52.0;  // mean breakaway friction moving -x, N
+  double ballscrew_ripple = 0.15;      // relative amplitude of the first harmonic (each next one halves)
+  double coulomb_ratio = 1.0;          // Coulomb level at speed / breakaway level (Stribeck), 1 = none
+  double stribeck_velocity_mps = 0.002;  // Stribeck velocity, m/s
+  double viscous_n_s_per_m = 0.0;      // viscous friction, N s/m
+  double travel_min_m = -1000.0;       // end stops, m
+  double travel_max_m = 1000.0;
+  double encoder_resolution_m = 0.0;   // position quantum, m (0: exact); velocity then from position differences
+  double position_noise_m = 0.0;       // standard deviation of measurement noise added before quantisation, m
   double force_limit_n = 1000.0;   // commands beyond this are refused by the plant, N
   double initial_position_m = 0.0; // table position at start, m
   std::string latch_faults = "off"; // on | off: a stale or bad command stream latches zero force
@@ -37,6 +49,7 @@ struct ControllerParams {
   double c_hat_initial = 0.0;      // c^ at start
   double force_limit_n = 400.0;    // |u| saturates here, N
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
+  double velocity_deadband_mps = 0.0;  // |v| <= this is rest for observer and compensation (encoder noise)
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
   std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on

@@ -59,6 +59,21 @@ struct ProfileSet {
 ProfileSet paper_profile(std::uint64_t seed, int segments = 100, double period_m = 1.0, double min_n = 30.0,
                          double max_n = 80.0);
 
+// The realistic ballscrew (README, "The realistic ballscrew scenario"): a smooth profile repeating with the
+// screw pitch, f(x) = level (1 + sum_h ripple / 2^(h-1) cos(2 pi h x / pitch + phase_h)), h = 1..harmonics, with
+// its own level and higher-harmonic phases backward, phases drawn from `seed`; each of `segments` equal segments
+// holds the profile's mean over it.
+struct BallscrewProfileSpec {
+  std::uint64_t seed = 1;
+  double pitch_m = 0.005;
+  int segments = 500;
+  double forward_n = 60.0;
+  double backward_n = 52.0;
+  double ripple = 0.15;
+  int harmonics = 4;
+};
+ProfileSet ballscrew_profile(const BallscrewProfileSpec& spec);
+
 // Profile files: CSV, one row per segment (README, "Profile files").
 //   # period_m: 1.0           optional header; when present the rows must span exactly one period
 //   x_m,forward_n[,backward_n]

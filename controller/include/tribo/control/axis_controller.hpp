@@ -20,6 +20,10 @@ struct AxisConfig {
   double force_limit_n = 400.0;
   double period_s = 0.001;  // nominal sample period; intervals outside (0, 10 periods] break the observer's pairing
   double bumpless_step_n = 5.0;  // after start() or a change of tuning the command slews at most this per cycle, N
+  // |v| at or below this counts as rest for the observer and the compensation (sgn(v) = 0): with a quantised
+  // encoder a table at rest reads +-1 count per period now and then, and without it each such reading would kick
+  // a full friction force. 0 = the paper's sgn.
+  double velocity_deadband_mps = 0.0;
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.

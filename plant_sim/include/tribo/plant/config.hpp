@@ -5,6 +5,8 @@
 
 namespace tribo::plant {
 
-EmulatorConfig emulator_config_from(const Params& params);
+TableParams table_params_from(const Params& params);
+// The emulator of one axis (its sensor noise is seeded per axis).
+EmulatorConfig emulator_config_from(const Params& params, unsigned axis = 0);
 
 }  // namespace tribo::plant

@@ -14,10 +14,21 @@
 
 namespace tribo::plant {
 
+// The position sensor: Gaussian noise of position_noise_m (standard deviation) added to the true position, then
+// quantised to encoder_resolution_m. With either set, the velocity reported is the difference of the last two
+// measured positions over their interval (what a drive's velocity actual is), else the model's exact velocity.
+struct SensorConfig {
+  double encoder_resolution_m = 0.0;
+  double position_noise_m = 0.0;
+  std::uint64_t noise_seed = 1;
+  bool exact() const noexcept { return encoder_resolution_m <= 0.0 && position_noise_m <= 0.0; }
+};
+
 struct EmulatorConfig {
   TableParams table;
   double period_s = 0.001;
   GuardConfig guard;  // force limit, watchdog, latch
+  SensorConfig sensor;
 };
 
 struct PlantSample {
@@ -61,6 +72,10 @@ class PlantEmulator {
 
  private:
   void advance_to(std::int64_t t_ns) noexcept;
+  // The sensor's reading of the true position. RT-safe.
+  double measure(double x_m) noexcept;
+  // A standard normal draw (splitmix64 and Box-Muller, allocation-free). RT-safe.
+  double gaussian() noexcept;
 
   EmulatorConfig config_;
   TableModel table_;
@@ -69,6 +84,10 @@ class PlantEmulator {
   std::int64_t last_sample_ns_;
   double impulse_n_s_ = 0.0;        // integral of the force since the last sample
   std::uint64_t next_seq_ = 0;
+  std::uint64_t rng_state_;
+  double spare_gaussian_ = 0.0;
+  bool have_spare_ = false;
+  double last_measured_m_;
 };
 
 }  // namespace tribo::plant

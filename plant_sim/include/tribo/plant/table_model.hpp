@@ -6,8 +6,18 @@
 // the direction of u.
 //
 // f_s is piecewise constant and u is constant over a call, so between events the acceleration is constant.
-// advance() integrates exactly from event to event (segment boundary crossed, velocity reaching zero, breakaway)
-// by solving the constant-acceleration kinematics in closed form: there is no step size.
+// advance() integrates exactly from event to event (segment boundary crossed, velocity reaching zero, breakaway,
+// end stop) by solving the constant-acceleration kinematics in closed form: there is no step size.
+//
+// A real ballscrew's sliding friction also depends on speed (the realistic scenario, README): Stribeck and
+// viscous terms,
+//   F_r = sgn(v) c f_s(x) [r + (1 - r) exp(-(v / v_s)^2)] + b v      (r = coulomb_ratio, v_s, b = viscous)
+// so that the breakaway force is static_ratio c f_s(x) and the Coulomb level at speed r c f_s(x). With them
+// the speed-dependent factor is held over sub-steps of at most kMaxSubstepS (first order in those terms; the
+// events stay exact). With r = 1 and b = 0 (the paper's model) no sub-step is taken.
+//
+// End stops at travel_min_m / travel_max_m: the table stops dead there (an inelastic hard stop) and stays while
+// pushed into it.
 #include <cstdint>
 
 #include "tribo/common/profile.hpp"
@@ -18,6 +28,11 @@ struct TableParams {
   double mass_kg = 1.0;
   double c = 1.0;
   double static_ratio = 1.0;  // >= 1: breakaway at least the sliding friction
+  double coulomb_ratio = 1.0;          // (0, 1]: Coulomb level at speed / level at rest (Stribeck); 1 = none
+  double stribeck_velocity_mps = 0.002;  // v_s of the Stribeck curve, m/s
+  double viscous_n_s_per_m = 0.0;      // b >= 0
+  double travel_min_m = -1e3;          // end stops, m
+  double travel_max_m = 1e3;
 };
 
 class TableModel {
@@ -38,16 +53,21 @@ class TableModel {
   const TableParams& params() const noexcept { return params_; }
   const ProfileSet& profile() const noexcept { return truth_; }
   std::uint64_t events() const noexcept { return events_; }
+  // Sub-step over which the speed-dependent friction is held, s.
+  static constexpr double kMaxSubstepS = 50e-6;
 
  private:
   // Index of the segment the table is in when moving in `direction` from x (a boundary point belongs to the
   // segment ahead of it). RT-safe.
   std::int64_t segment_ahead(double x_m, double direction) const noexcept;
+  // Sliding friction magnitude at speed |v| in the segment seg of direction s. RT-safe.
+  double sliding_n(std::int64_t seg, double s, double speed_mps) const noexcept;
 
   TableParams params_;
   ProfileSet truth_;
   double x_m_;
   double v_mps_ = 0.0;
+  bool speed_dependent_ = false;
   std::uint64_t events_ = 0;
 };
 
