@@ -53,6 +53,10 @@ add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emula
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common)
 
+add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)
+target_include_directories(tribo_calibrate PUBLIC calibrate/include)
+target_link_libraries(tribo_calibrate PUBLIC tribo_common tribo_plant)
+
 add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/src/transport.cpp
                                drive/src/virtual_drive.cpp drive/src/drive_master.cpp drive/src/pdo.cpp)
 target_include_directories(tribo_drive PUBLIC drive/include)

@@ -8,8 +8,11 @@ add_executable(tribo_unit_tests
   unit/emulator_test.cpp
   unit/record_test.cpp
   unit/supervisor_test.cpp
-  unit/drive_test.cpp)
-target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report GTest::gtest_main)
+  unit/drive_test.cpp
+  unit/calibrate_test.cpp)
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate
+  GTest::gtest_main)
+target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
 
 # Counts heap allocations during control cycles: its own binary, because it replaces global operator new.

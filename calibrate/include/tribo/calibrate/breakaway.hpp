@@ -1,0 +1,122 @@
+#pragma once
+// The breakaway scan (paper, section 2 and Figure 4; Phillips and Ballou's method): f_s(x) measured as the force
+// at which the table starts to move, at each of N positions over one period of the profile, in each direction,
+// repeated. It only sees what a controller sees (position, velocity, the force the plant applied) and only
+// commands force, so it runs the same against the plant-sim, the drive bridge or the offline emulator.
+//
+// At position i (centre of segment i: start + i h, h = period / N):
+//   settle   zero force until the table has not moved for settle_s
+//   ramp     force from a start value towards the direction of this repeat at ramp_n_per_s, until the position
+//            leaves the hold by motion_threshold_m; the breakaway force is the force applied in the period where
+//            the table began to move (the last sample still within the noise band, plus one)
+//   release  zero force, settle again; the next ramp pushes the other way (forward, backward, forward, ...)
+//   move     after `repeats` ramps each way: a velocity loop at creep_speed_mps (force = the breakaway just
+//            measured plus kv (v_ref - v)) to the next centre, zero force once the stopping distance seen on
+//            the last move remains, settle; again while farther than position_tolerance_m
+// The first ramp starts from zero; later ones from start_fraction of the last breakaway in that direction.
+// Failures stop the scan at zero force and keep every measurement: no motion up to force_limit_n, a soft travel
+// limit crossed, position noise at rest larger than motion_threshold_m / 2, a move that does not arrive in
+// move_timeout_s.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tribo/common/profile.hpp"
+
+namespace tribo::calibrate {
+
+struct BreakawayConfig {
+  double start_m = 0.0;              // centre of the first segment, m
+  double period_m = 0.005;           // the profile's period (the screw lead), m
+  int positions = 50;                // N: segments measured over one period
+  int repeats = 3;                   // ramps per direction and position
+  double ramp_n_per_s = 40.0;        // force ramp rate, N/s
+  double start_fraction = 0.8;       // a ramp starts at this fraction of the last breakaway that way
+  double force_limit_n = 300.0;      // no breakaway up to here: the scan stops
+  double motion_threshold_m = 2e-6;  // displacement from the hold that counts as motion, m
+  double settle_s = 0.03;            // at rest this long before a ramp, s
+  double creep_speed_mps = 0.002;    // speed of the moves between positions, m/s
+  double kv_n_s_per_m = 2000.0;      // velocity gain of the moves, N s/m (about mass x 100 /s)
+  double position_tolerance_m = 0.0; // 0: a quarter of a segment
+  double move_timeout_s = 2.0;
+  double travel_min_m = -1e3;        // soft limits: crossing one stops the scan
+  double travel_max_m = 1e3;
+};
+
+// One breakaway.
+struct Breakaway {
+  int position = 0;       // segment index
+  int direction = 1;      // +1 forward (+x), -1 backward
+  int repeat = 0;
+  double x_m = 0.0;       // where the table was held
+  double force_n = 0.0;   // force applied when it began to move (signed: negative backward)
+  double t_s = 0.0;       // table time of the detection
+};
+
+class BreakawayScan {
+ public:
+  // Setup: validates (throws std::invalid_argument naming the parameter) and reserves every buffer.
+  explicit BreakawayScan(const BreakawayConfig& config);
+
+  // RT-safe: one plant sample in (time on the plant's clock, s), the force to command out. No allocation.
+  double step(double t_s, double position_m, double velocity_mps, double applied_force_n) noexcept;
+  // RT-safe. Stops at zero force with `reason` (a string literal), keeping the measurements (operator stop,
+  // plant lost).
+  void abort(const char* reason) noexcept;
+
+  bool finished() const noexcept { return phase_ == Phase::done || phase_ == Phase::failed; }
+  bool failed() const noexcept { return phase_ == Phase::failed; }
+  const char* failure() const noexcept { return failure_; }
+  // Fraction of the ramps done, and table time spent so far.
+  double progress() const noexcept;
+  double elapsed_s() const noexcept { return have_t0_ ? t_last_ - t0_ : 0.0; }
+  // Table time still needed at the pace so far, s (NaN before the first ramp).
+  double remaining_s() const noexcept;
+  int current_position() const noexcept { return index_; }
+  // Every breakaway so far, in order. Safe to read from another thread only after finished() (or use count()).
+  const std::vector<Breakaway>& measurements() const noexcept { return results_; }
+  std::size_t count() const noexcept { return count_; }
+  const BreakawayConfig& config() const noexcept { return config_; }
+  double segment_m() const noexcept { return config_.period_m / config_.positions; }
+
+  // Setup/non-RT: the profile from the measurements (mean magnitude per segment and direction). Throws
+  // std::logic_error if the scan did not finish.
+  ProfileSet profile() const;
+
+ private:
+  enum class Phase { settle, ramp, move, coast, done, failed };
+  void fail(const char* reason) noexcept;
+  void begin_settle(double t_s, double x_m) noexcept;
+  void begin_ramp(double t_s, double x_m) noexcept;
+  void after_settled(double t_s, double x_m) noexcept;
+
+  BreakawayConfig config_;
+  std::vector<Breakaway> results_;  // reserved for every ramp
+  std::size_t count_ = 0;
+  Phase phase_ = Phase::settle;
+  const char* failure_ = "";
+  bool have_t0_ = false;
+  double t0_ = 0.0, t_last_ = 0.0;
+  int index_ = 0, ramp_ = 0;  // position, ramp number at this position (0 .. 2 repeats - 1)
+  double direction_ = 1.0;
+  // settle
+  double settle_since_ = 0.0, settle_window_start_ = 0.0, band_lo_ = 0.0, band_hi_ = 0.0, noise_p2p_m_ = 0.0;
+  // ramp
+  double hold_x_ = 0.0, ramp_t0_ = 0.0, ramp_f0_ = 0.0, command_ = 0.0;
+  double last_still_force_ = 0.0;  // force of the period after the last sample still in the noise band
+  bool armed_ = false;             // the previous sample was still in the band
+  double last_break_[2] = {0.0, 0.0};  // last breakaway magnitude backward, forward
+  // move
+  double target_ = 0.0, move_t0_ = 0.0, release_distance_ = 0.0, coast_from_ = 0.0;
+  double move_integral_ = 0.0;
+};
+
+// Setup/non-RT: compares a measured profile with the true one over one period, on a fine grid (1000 points):
+// RMS of the difference over the true profile's mean, per direction.
+struct ProfileError {
+  double forward_rms_rel = 0.0;
+  double backward_rms_rel = 0.0;
+};
+ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& truth, double scale = 1.0);
+
+}  // namespace tribo::calibrate

@@ -1,0 +1,278 @@
+#include "tribo/calibrate/breakaway.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace tribo::calibrate {
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+void require(bool ok, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string("breakaway scan: ") + what);
+}
+}  // namespace
+
+BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
+  require(std::isfinite(c.start_m), "the start position must be finite");
+  require(c.period_m > 0.0 && std::isfinite(c.period_m), "the period must be > 0");
+  require(c.positions >= 2 && c.positions <= 1024, "positions must be 2..1024");
+  require(c.repeats >= 1 && c.repeats <= 100, "repeats must be 1..100");
+  require(c.ramp_n_per_s > 0.0 && std::isfinite(c.ramp_n_per_s), "the ramp rate must be > 0");
+  require(c.start_fraction >= 0.0 && c.start_fraction < 1.0, "the start fraction must be in [0, 1)");
+  require(c.force_limit_n > 0.0 && std::isfinite(c.force_limit_n), "the force limit must be > 0");
+  require(c.motion_threshold_m > 0.0, "the motion threshold must be > 0");
+  require(c.settle_s > 0.0, "the settle time must be > 0");
+  require(c.creep_speed_mps > 0.0, "the creep speed must be > 0");
+  require(c.kv_n_s_per_m > 0.0, "the velocity gain must be > 0");
+  require(c.position_tolerance_m >= 0.0, "the position tolerance must be >= 0");
+  require(c.move_timeout_s > 0.0, "the move timeout must be > 0");
+  const double last_m = c.start_m + c.period_m * (c.positions - 1) / c.positions;
+  require(c.start_m > c.travel_min_m && last_m < c.travel_max_m,
+          "the positions to scan (start .. start + period) must lie inside the travel limits");
+  if (config_.position_tolerance_m == 0.0) config_.position_tolerance_m = 0.25 * segment_m();
+  results_.resize(static_cast<std::size_t>(c.positions) * 2u * static_cast<std::size_t>(c.repeats));
+}
+
+double BreakawayScan::progress() const noexcept {
+  return static_cast<double>(count_) / static_cast<double>(results_.size());
+}
+
+double BreakawayScan::remaining_s() const noexcept {
+  if (count_ == 0) return kNaN;
+  return elapsed_s() / static_cast<double>(count_) * static_cast<double>(results_.size() - count_);
+}
+
+// RT-safe.
+void BreakawayScan::fail(const char* reason) noexcept {
+  phase_ = Phase::failed;
+  failure_ = reason;
+  command_ = 0.0;
+}
+
+// RT-safe.
+void BreakawayScan::abort(const char* reason) noexcept {
+  if (!finished()) fail(reason);
+}
+
+// RT-safe.
+void BreakawayScan::begin_settle(double t_s, double x_m) noexcept {
+  phase_ = Phase::settle;
+  settle_since_ = t_s;
+  settle_window_start_ = t_s;
+  band_lo_ = band_hi_ = x_m;
+  command_ = 0.0;
+}
+
+// RT-safe.
+void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
+  phase_ = Phase::ramp;
+  hold_x_ = x_m;
+  ramp_t0_ = t_s;
+  const double last = last_break_[direction_ > 0.0 ? 1 : 0];
+  ramp_f0_ = config_.start_fraction * last;
+  armed_ = true;
+  last_still_force_ = kNaN;
+  command_ = direction_ * ramp_f0_;
+}
+
+// RT-safe. The table has been still for settle_s: ramp, move on, or finish.
+void BreakawayScan::after_settled(double t_s, double x_m) noexcept {
+  noise_p2p_m_ = band_hi_ - band_lo_;
+  if (phase_ == Phase::coast) {
+    // Arrived after a move: close enough, or correct (the stopping distance seen becomes the release distance).
+    if (std::fabs(x_m - target_) > config_.position_tolerance_m) {
+      release_distance_ = std::min(std::fabs(x_m - coast_from_), 0.5 * segment_m());
+      phase_ = Phase::move;
+      move_t0_ = t_s;
+      move_integral_ = 0.0;
+      return;
+    }
+    ramp_ = 0;
+    direction_ = 1.0;
+  }
+  if (ramp_ < 2 * config_.repeats) {
+    begin_ramp(t_s, x_m);
+    return;
+  }
+  if (index_ + 1 >= config_.positions) {
+    phase_ = Phase::done;
+    command_ = 0.0;
+    return;
+  }
+  ++index_;
+  target_ = config_.start_m + index_ * segment_m();
+  phase_ = Phase::move;
+  move_t0_ = t_s;
+  move_integral_ = 0.0;
+}
+
+// RT-safe: no allocation, no locks, no syscalls.
+double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_n) noexcept {
+  if (finished()) return 0.0;
+  const double dt = have_t0_ ? t_s - t_last_ : 0.0;
+  if (!have_t0_) {
+    have_t0_ = true;
+    t0_ = t_s;
+    t_last_ = t_s;
+    // Start at the first position: move there unless already within tolerance.
+    target_ = config_.start_m;
+    move_t0_ = t_s;
+    begin_settle(t_s, x_m);
+    phase_ = Phase::coast;
+    coast_from_ = x_m;
+    return 0.0;
+  }
+  t_last_ = t_s;
+  if (!(std::isfinite(x_m) && std::isfinite(v_mps) && std::isfinite(applied_n))) {
+    fail("the plant reported a non-finite position, velocity or force");
+    return 0.0;
+  }
+  if (x_m <= config_.travel_min_m || x_m >= config_.travel_max_m) {
+    fail("travel limit reached: the table crossed a soft limit (--travel-min/--travel-max)");
+    return 0.0;
+  }
+  const double still_band = 0.5 * config_.motion_threshold_m;
+  switch (phase_) {
+    case Phase::settle:
+    case Phase::coast: {
+      band_lo_ = std::min(band_lo_, x_m);
+      band_hi_ = std::max(band_hi_, x_m);
+      if (band_hi_ - band_lo_ > still_band) {
+        // Still moving (or noisy): start the window again from here.
+        if (t_s - settle_window_start_ > std::max(1.0, 30.0 * config_.settle_s)) {
+          fail("the position does not settle at zero force: its noise at rest exceeds half the motion threshold "
+               "(raise --motion-threshold) or the table drifts");
+          return 0.0;
+        }
+        settle_since_ = t_s;
+        band_lo_ = band_hi_ = x_m;
+      } else if (t_s - settle_since_ >= config_.settle_s) {
+        after_settled(t_s, x_m);
+      }
+      break;
+    }
+    case Phase::ramp: {
+      const double d = direction_ * (x_m - hold_x_);
+      const bool in_band = std::fabs(x_m - hold_x_) <= std::max(noise_p2p_m_, 1e-12);
+      if (in_band) {
+        armed_ = true;
+      } else if (armed_) {
+        armed_ = false;
+        last_still_force_ = applied_n;  // the period in which it left the band
+      }
+      if (d > config_.motion_threshold_m) {
+        const double force = std::isfinite(last_still_force_) ? last_still_force_ : applied_n;
+        const double early = ramp_f0_ + 2.5 * config_.ramp_n_per_s * std::max(dt, 1e-4);
+        if (ramp_f0_ > 0.0 && std::fabs(force) <= early) {
+          // It moved at once: the ramp started above this position's breakaway. Again, from lower.
+          last_break_[direction_ > 0.0 ? 1 : 0] *= 0.6;
+        } else {
+          Breakaway& b = results_[count_++];
+          b.position = index_;
+          b.direction = direction_ > 0.0 ? 1 : -1;
+          b.repeat = ramp_ / 2;
+          b.x_m = hold_x_;
+          b.force_n = force;
+          b.t_s = t_s - t0_;
+          last_break_[direction_ > 0.0 ? 1 : 0] = std::fabs(force);
+          ++ramp_;
+          direction_ = -direction_;
+        }
+        move_t0_ = t_s;
+        begin_settle(t_s, x_m);
+        break;
+      }
+      if (d < -config_.motion_threshold_m) {
+        fail("the table moved against the push during a ramp: check the force sign and the position's direction");
+        return 0.0;
+      }
+      const double f = ramp_f0_ + config_.ramp_n_per_s * (t_s - ramp_t0_);
+      if (f >= config_.force_limit_n) {
+        if (f >= config_.force_limit_n + config_.ramp_n_per_s * config_.settle_s) {
+          fail("no breakaway up to the force limit: the table is blocked, or raise --force-limit");
+          return 0.0;
+        }
+        command_ = direction_ * config_.force_limit_n;
+      } else {
+        command_ = direction_ * f;
+      }
+      break;
+    }
+    case Phase::move: {
+      const double e = target_ - x_m;
+      if (t_s - move_t0_ > config_.move_timeout_s) {
+        fail("a move between positions did not arrive in time (--move-timeout): the table sticks or the plant "
+             "does not follow");
+        return 0.0;
+      }
+      if (std::fabs(e) <= std::max(release_distance_, 0.5 * config_.position_tolerance_m)) {
+        phase_ = Phase::coast;
+        coast_from_ = x_m;
+        settle_since_ = t_s;
+        settle_window_start_ = t_s;
+        band_lo_ = band_hi_ = x_m;
+        command_ = 0.0;
+        break;
+      }
+      const double s = sgn(e);
+      const double ff = last_break_[s > 0.0 ? 1 : 0];
+      const double v_ref = s * std::min(config_.creep_speed_mps, std::fabs(e) / 0.02);  // slow for the last 20 ms
+      move_integral_ += config_.kv_n_s_per_m * 20.0 * (v_ref - v_mps) * dt;
+      const double wind = 0.5 * ff + 0.05 * config_.force_limit_n;
+      move_integral_ = std::clamp(move_integral_, -wind, wind);
+      const double u = s * ff + config_.kv_n_s_per_m * (v_ref - v_mps) + move_integral_;
+      command_ = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
+      break;
+    }
+    case Phase::done:
+    case Phase::failed: command_ = 0.0; break;
+  }
+  return command_;
+}
+
+ProfileSet BreakawayScan::profile() const {
+  if (phase_ != Phase::done) throw std::logic_error("breakaway scan: the profile exists only once the scan is done");
+  const auto n = static_cast<std::size_t>(config_.positions);
+  std::vector<double> sum[2] = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
+  std::vector<int> k[2] = {std::vector<int>(n, 0), std::vector<int>(n, 0)};
+  for (std::size_t i = 0; i < count_; ++i) {
+    const Breakaway& b = results_[i];
+    const int d = b.direction > 0 ? 1 : 0;
+    sum[d][static_cast<std::size_t>(b.position)] += std::fabs(b.force_n);
+    ++k[d][static_cast<std::size_t>(b.position)];
+  }
+  for (int d = 0; d < 2; ++d) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (k[d][i] == 0) throw std::logic_error("breakaway scan: a segment has no measurement");
+      sum[d][i] /= k[d][i];
+    }
+  }
+  const double origin = config_.start_m - 0.5 * segment_m();
+  return ProfileSet{FrictionProfile(config_.period_m, origin, sum[1]), FrictionProfile(config_.period_m, origin, sum[0]),
+                    true};
+}
+
+ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& truth, double scale) {
+  const int n = 1000;
+  const double period = measured.forward.period_m();
+  ProfileError e;
+  for (int d = 0; d < 2; ++d) {
+    const FrictionProfile& m = d ? measured.forward : measured.backward;
+    const FrictionProfile& t = d ? truth.forward : truth.backward;
+    double sq = 0.0, mean = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double x = m.origin_m() + (j + 0.5) * period / n;
+      const double diff = m.at(x) - scale * t.at(x);
+      sq += diff * diff;
+      mean += scale * t.at(x);
+    }
+    const double rel = std::sqrt(sq / n) / (mean / n);
+    (d ? e.forward_rms_rel : e.backward_rms_rel) = rel;
+  }
+  return e;
+}
+
+}  // namespace tribo::calibrate

@@ -1,0 +1,140 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tribo/calibrate/breakaway.hpp"
+#include "tribo/calibrate/offline.hpp"
+#include "tribo/calibrate/pitch.hpp"
+#include "tribo/common/params.hpp"
+#include "tribo/plant/config.hpp"
+
+using namespace tribo;
+using namespace tribo::calibrate;
+
+namespace {
+// The realistic scenario of config/ballscrew.yaml.
+Params ballscrew() {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml", p);
+  return p;
+}
+
+BreakawayConfig scan_config(const Params& p, int positions, int repeats) {
+  BreakawayConfig c;
+  c.start_m = p.plant.initial_position_m;
+  c.period_m = p.plant.ballscrew_pitch_m;
+  c.positions = positions;
+  c.repeats = repeats;
+  c.travel_min_m = p.plant.travel_min_m;
+  c.travel_max_m = p.plant.travel_max_m;
+  return c;
+}
+}  // namespace
+
+TEST(BreakawayScan, MeasuresTheRealisticProfileWithinThreePercentInEachDirection) {
+  const Params p = ballscrew();
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
+  BreakawayScan scan(scan_config(p, 50, 2));
+  const double t = run_offline(scan, emu, 0.001, 100e-6, 2000.0);
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  EXPECT_EQ(scan.count(), 200u);
+  const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
+  std::printf("[figure] breakaway scan, 50 positions x 2 repeats: %.1f s of table time, RMS error forward %.2f %%, "
+              "backward %.2f %%\n", t, 100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+  EXPECT_LT(e.forward_rms_rel, 0.03);
+  EXPECT_LT(e.backward_rms_rel, 0.03);
+}
+
+namespace {
+BreakawayScan blocked_scan(int blocked_segment) {
+  // One segment of 10 holds 900 N: beyond the 300 N limit.
+  std::vector<double> v(10, 50.0);
+  v[static_cast<std::size_t>(blocked_segment)] = 900.0;
+  plant::EmulatorConfig cfg;
+  cfg.table.mass_kg = 20.0;
+  plant::PlantEmulator emu(cfg, ProfileSet::symmetric(FrictionProfile(0.005, 0.0, v)), 0.00025, 0);
+  BreakawayConfig c;
+  c.start_m = 0.00025;
+  c.positions = 10;
+  c.repeats = 1;
+  BreakawayScan scan(c);
+  run_offline(scan, emu, 0.001, 100e-6, 600.0);
+  return scan;
+}
+}  // namespace
+
+TEST(BreakawayScan, StopsAtZeroForceWhenTheTableDoesNotBreakAwayUpToTheLimit) {
+  BreakawayScan scan = blocked_scan(0);
+  ASSERT_TRUE(scan.failed());
+  EXPECT_NE(std::string(scan.failure()).find("no breakaway up to the force limit"), std::string::npos) << scan.failure();
+  EXPECT_EQ(scan.count(), 0u);
+  EXPECT_EQ(scan.step(1000.0, 0.0, 0.0, 0.0), 0.0) << "zero force once stopped";
+}
+
+TEST(BreakawayScan, KeepsItsMeasurementsWhenAMoveCannotArrive) {
+  BreakawayScan scan = blocked_scan(6);  // the table stops dead at the boundary into segment 6
+  ASSERT_TRUE(scan.failed());
+  EXPECT_NE(std::string(scan.failure()).find("did not arrive"), std::string::npos) << scan.failure();
+  EXPECT_EQ(scan.current_position(), 6);
+  EXPECT_EQ(scan.count(), 12u) << "positions 0..5, one ramp each way, kept";
+  EXPECT_NEAR(std::fabs(scan.measurements()[0].force_n), 50.0, 1.0);
+  EXPECT_EQ(scan.step(1000.0, 0.003, 0.0, 0.0), 0.0) << "zero force once stopped";
+  EXPECT_THROW(scan.profile(), std::logic_error) << "no profile from an unfinished scan";
+}
+
+TEST(BreakawayScan, RefusesToRunWhenThePositionNoiseHidesMotion) {
+  Params p = ballscrew();
+  p.plant.position_noise_m = 5e-6;  // the motion threshold is 2 um
+  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 0);
+  BreakawayScan scan(scan_config(p, 10, 1));
+  run_offline(scan, emu, 0.001, 100e-6, 60.0);
+  ASSERT_TRUE(scan.failed());
+  EXPECT_NE(std::string(scan.failure()).find("noise"), std::string::npos) << scan.failure();
+  EXPECT_EQ(scan.count(), 0u);
+}
+
+TEST(BreakawayScan, StopsWhenTheTableIsOutsideTheSoftTravelLimits) {
+  const Params p = ballscrew();
+  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.2, 0);
+  BreakawayConfig c = scan_config(p, 10, 1);
+  c.travel_max_m = 0.15;  // the scan's range fits, the table is beyond
+  BreakawayScan scan(c);
+  run_offline(scan, emu, 0.001, 100e-6, 10.0);
+  ASSERT_TRUE(scan.failed());
+  EXPECT_NE(std::string(scan.failure()).find("travel limit"), std::string::npos) << scan.failure();
+  c.travel_max_m = 0.102;  // the range itself does not fit
+  EXPECT_THROW(BreakawayScan{c}, std::invalid_argument);
+}
+
+TEST(PitchRun, FindsTheScrewPitchWithinOnePercentInEachDirection) {
+  const Params p = ballscrew();
+  for (int dir : {1, -1}) {
+    plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), dir > 0 ? 0.05 : 0.25, 0);
+    PitchRunConfig c;
+    c.direction = dir;
+    c.distance_m = 0.05;
+    c.travel_min_m = p.plant.travel_min_m;
+    c.travel_max_m = p.plant.travel_max_m;
+    PitchRun run(c);
+    run_offline(run, emu, 0.001, 100e-6, 30.0);
+    ASSERT_FALSE(run.failed()) << run.failure();
+    const PitchEstimate e = estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005);
+    std::printf("[figure] pitch run %+d: %.4f mm +- %.4f mm, peak correlation %.2f, %d peaks over %.1f mm\n", dir,
+                e.period_m * 1e3, e.stderr_m * 1e3, e.peak_correlation, e.peaks, e.length_m * 1e3);
+    EXPECT_NEAR(e.period_m, 0.005, 0.01 * 0.005);
+    EXPECT_GT(e.peak_correlation, 0.5);
+  }
+}
+
+TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
+  Params p = ballscrew();
+  p.plant.ballscrew_ripple = 0.0;
+  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 0);
+  PitchRunConfig c;
+  c.distance_m = 0.05;
+  PitchRun run(c);
+  run_offline(run, emu, 0.001, 100e-6, 30.0);
+  ASSERT_FALSE(run.failed()) << run.failure();
+  EXPECT_THROW(estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005), std::invalid_argument);
+}
