@@ -33,9 +33,10 @@ add_executable(tribo_integration_tests integration/live_loop_test.cpp integratio
   integration/plant_protection_test.cpp integration/swap_test.cpp
   integration/standby_test.cpp integration/bad_commands_test.cpp
   integration/monitor_test.cpp integration/two_hosts_test.cpp
-  integration/configure_test.cpp integration/drive_bridge_test.cpp)
-target_link_libraries(tribo_integration_tests PRIVATE tribo_report GTest::gtest_main)
+  integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp)
+target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
+  TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong
   tribo-drive-bridge tribo-virtual-drive

@@ -21,6 +21,7 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tools/bench.hpp"
+#include "tools/calibrate.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/topics.hpp"
@@ -436,8 +437,43 @@ int main(int argc, char** argv) {
   axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default config/qos.xml)");
   axes_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
 
+  tribo::calibrate_tool::Options cal;
+  auto* calibrate_cmd = app.add_subcommand("calibrate", "measure the friction profile and the screw pitch (paper, section 2)");
+  calibrate_cmd->require_subcommand(1);
+  auto* breakaway_cmd = calibrate_cmd->add_subcommand(
+      "breakaway", "breakaway force at N positions over one pitch, each way, repeated: writes profile.csv");
+  auto* pitch_cmd = calibrate_cmd->add_subcommand(
+      "pitch", "constant-voltage runs each way; the period of the velocity ripple against position");
+  for (auto* c : {breakaway_cmd, pitch_cmd}) {
+    c->add_option("--config", cal.config_file, "YAML parameter file (the plant's or the bridge's)")->check(CLI::ExistingFile);
+    c->add_option("--set", cal.sets, "parameter override (repeatable)");
+    c->add_option("--qos", cal.qos, "Fast DDS QoS file (default config/qos.xml)");
+    c->add_option("--out", cal.out_dir, "output directory (default runs/calibrate)");
+    c->add_flag("--offline", cal.offline, "against the plant emulator on a virtual clock (plant.* parameters), no DDS");
+    c->add_option("--axis", cal.axis, "axis (default 0)");
+    c->add_option("--start", cal.start_m, "first position, m (default: where the table is)");
+    c->add_option("--period", cal.period_m, "screw lead, m (default drive.pitch_m)");
+    c->add_option("--force-limit", cal.force_limit_n, "never command more, N (default controller.force_limit_n)");
+    c->add_option("--motion-threshold", cal.motion_threshold_m, "displacement that counts as motion, m (default 2e-6)");
+    c->add_option("--travel-min", cal.travel_min_m, "soft limit, m (default plant.travel_min_m)");
+    c->add_option("--travel-max", cal.travel_max_m, "soft limit, m (default plant.travel_max_m)");
+  }
+  breakaway_cmd->add_option("--positions", cal.positions, "segments measured over one pitch (default 50)")
+      ->check(CLI::Range(2, 1024));
+  breakaway_cmd->add_option("--repeats", cal.repeats, "ramps each way at each position (default 3)")->check(CLI::Range(1, 100));
+  breakaway_cmd->add_option("--ramp", cal.ramp_n_per_s, "force ramp rate, N/s (default 40)");
+  breakaway_cmd->add_option("--creep-speed", cal.creep_speed_mps, "speed of the moves between positions, m/s (default 0.005)");
+  breakaway_cmd->add_flag("!--no-publish", cal.publish, "do not publish the profile on the profile topic");
+  pitch_cmd->add_option("--distance", cal.distance_m, "distance of each run, m (default 0.05)");
+  pitch_cmd->add_option("--drive", cal.drive_n, "constant-voltage force, N (default 1.5 x the breakaway at the start)");
+  pitch_cmd->add_option("--damping", cal.damping_n_s_per_m,
+                        "back-EMF damping of the constant voltage, N s/m (default from --speed; 0: constant force)");
+  pitch_cmd->add_option("--speed", cal.target_speed_mps, "aimed speed for the default damping, m/s (default 0.025)");
+
   CLI11_PARSE(app, argc, argv);
   try {
+    if (*breakaway_cmd) return tribo::calibrate_tool::run_breakaway(cal);
+    if (*pitch_cmd) return tribo::calibrate_tool::run_pitch(cal);
     if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby, plant);
     if (*report_cmd) {
       const auto summary = tribo::monitor::write_report(report_dir);

@@ -46,6 +46,7 @@ double PitchRun::step(double t_s, double x_m, double v_mps, double applied_n) no
     have_t0_ = true;
     t0_ = t_s;
     x0_ = x_m;
+    settle_since_ = t_s;
     return 0.0;
   }
   if (!(std::isfinite(x_m) && std::isfinite(v_mps) && std::isfinite(applied_n))) {
@@ -65,8 +66,19 @@ double PitchRun::step(double t_s, double x_m, double v_mps, double applied_n) no
     abort("the run did not cover its distance in time (--timeout): the table is too slow or stuck");
     return 0.0;
   }
+  if (phase_ == Phase::settle) {
+    // At rest first (the table may still coast from a previous run): x0 is where the ramp starts.
+    if (std::fabs(x_m - x0_) > 0.5 * config_.motion_threshold_m) {
+      x0_ = x_m;
+      settle_since_ = t_s;
+    } else if (t_s - settle_since_ >= 0.05) {
+      phase_ = Phase::ramp;
+      ramp_t0_ = t_s;
+    }
+    return 0.0;
+  }
   if (phase_ == Phase::ramp) {
-    const double f = config_.ramp_n_per_s * (t_s - t0_);
+    const double f = config_.ramp_n_per_s * (t_s - ramp_t0_);
     if (dir * (x_m - x0_) > config_.motion_threshold_m) {
       breakaway_n_ = std::fabs(applied_n);
       drive_n_ = config_.drive_n > 0.0 ? config_.drive_n : std::min(1.5 * breakaway_n_, config_.force_limit_n);

@@ -242,7 +242,7 @@ class LatchedState : public fdds::DataReaderListener {
             info_.true_profile = set;
             info_.has_true_profile = true;
             info_.c_true = p.scale_c();
-          } else {
+          } else if (p.role() == msg::PROFILE_MODEL) {
             info_.model_profile = set;
             info_.has_model_profile = true;
           }

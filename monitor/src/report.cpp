@@ -319,22 +319,6 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
 
 namespace {
 
-bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
-
-void run_gnuplot(const fs::path& dir, const std::string& script, json& warnings) {
-  const fs::path script_path = dir / "plots.gp";
-  {
-    std::ofstream(script_path, std::ios::app) << script << "\n";
-  }
-  FILE* gp = popen(("cd '" + dir.string() + "' && gnuplot 2>&1").c_str(), "w");
-  if (gp == nullptr) {
-    warnings.push_back("cannot start gnuplot");
-    return;
-  }
-  std::fputs(script.c_str(), gp);
-  if (pclose(gp) != 0) warnings.push_back("gnuplot failed; see " + script_path.string());
-}
-
 // Each segment is drawn as a step and again as a horizontal bar of its length, so the last one shows too.
 std::string profile_plot(const RunInfo& info) {
   const bool has_true = info.has_true_profile, has_model = info.has_model_profile;
@@ -432,6 +416,22 @@ std::string timing_histogram(const fs::path& dir, const std::vector<RecordRow>& 
 
 }  // namespace
 
+bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
+void run_gnuplot(const std::string& dir, const std::string& script_name, const std::string& script, json& warnings) {
+  const fs::path script_path = fs::path(dir) / script_name;
+  {
+    std::ofstream(script_path, std::ios::app) << script << "\n";
+  }
+  FILE* gp = popen(("cd '" + dir + "' && gnuplot 2>&1").c_str(), "w");
+  if (gp == nullptr) {
+    warnings.push_back("cannot start gnuplot");
+    return;
+  }
+  std::fputs(script.c_str(), gp);
+  if (pclose(gp) != 0) warnings.push_back("gnuplot failed; see " + script_path.string());
+}
+
 json write_report(const std::string& dir_str) {
   const fs::path dir(dir_str);
   const auto rows = read_record((dir / "record.csv").string());
@@ -442,7 +442,7 @@ json write_report(const std::string& dir_str) {
   if (have_gnuplot()) {
     fs::remove(dir / "plots.gp");
     if (info.has_true_profile || info.has_model_profile) {
-      run_gnuplot(dir, profile_plot(info), warnings);
+      run_gnuplot(dir.string(), "plots.gp", profile_plot(info), warnings);
     }
     // One response figure per stretch of one scheme on axis 0 (rows of other axes interleave and are skipped).
     std::size_t index = 0, b = rows.size();
@@ -452,11 +452,11 @@ json write_report(const std::string& dir_str) {
       std::size_t next = i + 1;
       while (next < rows.size() && rows[next].axis != 0) ++next;
       if (next == rows.size() || rows[next].scheme != rows[b].scheme) {
-        run_gnuplot(dir, response_plot(rows[b].scheme, b, i, index++), warnings);
+        run_gnuplot(dir.string(), "plots.gp", response_plot(rows[b].scheme, b, i, index++), warnings);
         b = rows.size();
       }
     }
-    if (info.kind == "live") run_gnuplot(dir, timing_histogram(dir, rows), warnings);
+    if (info.kind == "live") run_gnuplot(dir.string(), "plots.gp", timing_histogram(dir, rows), warnings);
   } else {
     warnings.push_back("gnuplot not found: no plots (apt-get install gnuplot-nox)");
   }

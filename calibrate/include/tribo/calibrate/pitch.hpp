@@ -3,8 +3,8 @@
 // the velocity resampled from time to position, and the period of its position-dependent part estimated.
 //
 // A DC motor at constant voltage V gives the force k_t (V - k_e v) / R: a constant force less a damping term.
-// The run commands u = direction (drive_n - damping_n_s_per_m |v|) (damping 0: a constant force), first ramping
-// from zero to find the breakaway at the start so that drive_n and damping can default from it, then records
+// The run commands u = direction (drive_n - damping_n_s_per_m |v|) (damping 0: a constant force), first waiting
+// 50 ms at rest, then ramping from zero to find the breakaway at the start so that drive_n and damping can default from it, then records
 // (t, x, v) until it has covered `distance_m` or reached a soft travel limit, and stops at zero force.
 #include <cstdint>
 #include <vector>
@@ -47,12 +47,12 @@ class PitchRun {
   const std::vector<PitchSample>& samples() const noexcept { return samples_; }
 
  private:
-  enum class Phase { ramp, drive, done, failed };
+  enum class Phase { settle, ramp, drive, done, failed };
   PitchRunConfig config_;
-  Phase phase_ = Phase::ramp;
+  Phase phase_ = Phase::settle;
   const char* failure_ = "";
   bool have_t0_ = false;
-  double t0_ = 0.0, x0_ = 0.0, breakaway_n_ = 0.0, drive_n_ = 0.0, damping_ = 0.0;
+  double t0_ = 0.0, x0_ = 0.0, settle_since_ = 0.0, ramp_t0_ = 0.0, breakaway_n_ = 0.0, drive_n_ = 0.0, damping_ = 0.0;
   std::vector<PitchSample> samples_;
 };
 

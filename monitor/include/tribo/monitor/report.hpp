@@ -34,6 +34,12 @@ nlohmann::json summarize_record(const std::vector<RecordRow>& rows, const RunInf
 // Plots need gnuplot; without it the summary is still written and a warning is returned in "warnings".
 nlohmann::json write_report(const std::string& dir);
 
+// Runs a gnuplot script in dir, appending it to dir/script_name so the plots can be redrawn by hand; a failure
+// is added to `warnings`. have_gnuplot(): whether gnuplot is on the PATH.
+bool have_gnuplot();
+void run_gnuplot(const std::string& dir, const std::string& script_name, const std::string& script,
+                 nlohmann::json& warnings);
+
 // One line per run: scheme, c^, convergence, friction error, tracking (for terminals and the README).
 std::string summary_table(const nlohmann::json& summary);
 

@@ -69,6 +69,8 @@ class PlantEmulator {
   // The writer of the last command applied, 0 before the first.
   std::uint64_t command_source() const noexcept { return guard_.command_source(); }
   const TableModel& table() const noexcept { return table_; }
+  // Model time, ns.
+  std::int64_t time_ns() const noexcept { return t_ns_; }
 
  private:
   void advance_to(std::int64_t t_ns) noexcept;

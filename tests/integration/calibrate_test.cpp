@@ -1,0 +1,104 @@
+// Calibration over DDS (issue 6), with real processes: `tribo calibrate breakaway` and `tribo calibrate pitch`
+// against tribo-plant-sim on the realistic ballscrew scenario (config/ballscrew.yaml), as a user runs them; and
+// the scan refuses to run while a controller drives the plant.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "harness.hpp"
+#include "tribo/common/profile.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+
+namespace {
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+bool log_has(const std::string& log, const std::string& text) {
+  std::ifstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+struct Scenario {
+  fs::path dir;
+  std::string bin = TRIBO_BIN_DIR;
+  std::string log;
+  std::vector<std::string> common;
+  explicit Scenario(const std::string& name, int domain) {
+    dir = fs::temp_directory_path() / ("tribo_calibrate_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    log = (dir / "processes.log").string();
+    common = {"--config", std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml", "--set",
+              "run.domain_id=" + std::to_string(domain + ::getpid() % 10)};
+  }
+  std::vector<std::string> with(std::vector<std::string> args) const {
+    args.insert(args.end(), common.begin(), common.end());
+    return args;
+  }
+};
+}  // namespace
+
+TEST(CalibrateLive, BreakawayScanOverDdsMeasuresTheTrueProfileWithinThreePercent) {
+  const Scenario s("breakaway", 150);
+  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "60"}), s.log);
+  const int rc = wait_for(spawn(s.with({s.bin + "/tribo", "calibrate", "breakaway", "--positions", "25", "--repeats",
+                                        "1", "--out", (s.dir / "cal").string()}), s.log));
+  ::kill(plant, SIGINT);
+  wait_for(plant);
+  ASSERT_EQ(rc, 0) << "see " << s.log;
+  const auto j = read_json(s.dir / "cal" / "calibration.json");
+  std::printf("[figure] live breakaway scan, 25 positions x 1 repeat: %.1f s of table time, RMS error vs true "
+              "%.2f %% forward, %.2f %% backward\n", j["table_time_s"].get<double>(),
+              100 * j["rms_error_vs_true"]["forward"].get<double>(),
+              100 * j["rms_error_vs_true"]["backward"].get<double>());
+  EXPECT_LT(j["rms_error_vs_true"]["forward"].get<double>(), 0.03);
+  EXPECT_LT(j["rms_error_vs_true"]["backward"].get<double>(), 0.03);
+  EXPECT_EQ(j["breakaways"].get<int>(), 50);
+  const tribo::ProfileSet p = tribo::load_profile_csv((s.dir / "cal" / "profile.csv").string());
+  EXPECT_EQ(p.forward.values_n().size(), 25u);
+  EXPECT_NEAR(p.forward.period_m(), 0.005, 1e-12);
+  EXPECT_TRUE(p.asymmetric);
+  Table raw((s.dir / "cal" / "breakaway.csv").string());
+  EXPECT_EQ(raw.rows(), 50u) << "every ramp is in the raw record";
+}
+
+TEST(CalibrateLive, PitchRunsOverDdsFindTheScrewLeadWithinOnePercent) {
+  const Scenario s("pitch", 160);
+  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "30"}), s.log);
+  const int rc = wait_for(spawn(s.with({s.bin + "/tribo", "calibrate", "pitch", "--distance", "0.04", "--out",
+                                        (s.dir / "pitch").string()}), s.log));
+  ::kill(plant, SIGINT);
+  wait_for(plant);
+  ASSERT_EQ(rc, 0) << "see " << s.log;
+  const auto j = read_json(s.dir / "pitch" / "pitch.json");
+  std::printf("[figure] live pitch runs: %.4f mm (forward %.4f, backward %.4f), configured 5 mm\n",
+              1e3 * j["pitch_m"].get<double>(), 1e3 * j["runs"][0]["pitch_m"].get<double>(),
+              1e3 * j["runs"][1]["pitch_m"].get<double>());
+  EXPECT_NEAR(j["pitch_m"].get<double>(), 0.005, 0.01 * 0.005);
+  EXPECT_TRUE(fs::exists(s.dir / "pitch" / "fig3_velocity_position.png"));
+}
+
+TEST(CalibrateLive, RefusesWhileAControllerDrivesThePlantAndLeavesItDriving) {
+  const Scenario s("refuse", 170);
+  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "30"}), s.log);
+  const pid_t controller = spawn(s.with({s.bin + "/tribo-controller", "--duration", "30"}), s.log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const int rc = wait_for(spawn(s.with({s.bin + "/tribo", "calibrate", "breakaway", "--positions", "10", "--out",
+                                        (s.dir / "cal").string()}), s.log));
+  ::kill(plant, SIGINT);
+  ::kill(controller, SIGINT);
+  wait_for(plant);
+  wait_for(controller);
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 2) << "exit status 2 for a scan that stopped; see " << s.log;
+  EXPECT_TRUE(log_has(s.log, "another writer owns the plant's commands")) << "see " << s.log;
+  EXPECT_FALSE(fs::exists(s.dir / "cal" / "profile.csv"));
+  EXPECT_TRUE(fs::exists(s.dir / "cal" / "calibration.json")) << "the failure is recorded";
+}

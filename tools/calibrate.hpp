@@ -1,0 +1,41 @@
+#pragma once
+// `tribo calibrate breakaway` and `tribo calibrate pitch`: the paper's measurements (section 2) through the same
+// DDS plant interface as the controller, so they run against the plant-sim or the drive bridge; `--offline`
+// runs them against the plant emulator on a virtual clock instead. They write into --out: the raw
+// measurements as they come (breakaway.csv, pitch_runs.csv), the result (profile.csv, pitch.json), a summary
+// (calibration.json) and plots.
+#include <string>
+#include <vector>
+
+namespace tribo::calibrate_tool {
+
+struct Options {
+  std::string config_file;
+  std::vector<std::string> sets;
+  std::string qos;
+  std::string out_dir = "runs/calibrate";
+  bool offline = false;
+  bool publish = true;
+  int axis = 0;
+  double start_m = -1e300;      // default: where the table is (live) / plant.initial_position_m (offline)
+  double period_m = 0.0;        // default: drive.pitch_m (the configured screw lead)
+  double force_limit_n = 0.0;   // default: controller.force_limit_n
+  double motion_threshold_m = 2e-6;
+  double travel_min_m = -1e300; // default: plant.travel_min_m / plant.travel_max_m
+  double travel_max_m = 1e300;
+  // breakaway
+  int positions = 50;
+  int repeats = 3;
+  double ramp_n_per_s = 40.0;
+  double creep_speed_mps = 0.005;
+  // pitch
+  double distance_m = 0.05;
+  double drive_n = 0.0;
+  double damping_n_s_per_m = -1.0;
+  double target_speed_mps = 0.025;
+};
+
+int run_breakaway(const Options& options);
+int run_pitch(const Options& options);
+
+}  // namespace tribo::calibrate_tool
