@@ -378,6 +378,12 @@ int run_breakaway(const Options& o) {
       }
     }
     summary["spread_worst_sd_n"] = {{"forward", worst_sd[1]}, {"backward", worst_sd[0]}};
+    const double worst_rel = std::max(worst_sd[1] / measured.forward.mean_n(), worst_sd[0] / measured.backward.mean_n());
+    if (worst_rel > 0.05) {
+      spdlog::warn("the repeats at one position spread by up to {:.1f} % (standard deviation): a noisy measurement; "
+                   "more --repeats or a slower --ramp", 100 * worst_rel);
+      summary["warnings"].push_back("repeats spread by up to " + std::to_string(100 * worst_rel) + " %");
+    }
     summary["profile_mean_n"] = {{"forward", measured.forward.mean_n()}, {"backward", measured.backward.mean_n()}};
     if (truth) {
       const calibrate::ProfileError e = calibrate::compare_profiles(measured, truth->first, truth->second);
@@ -399,7 +405,7 @@ int run_breakaway(const Options& o) {
     if (tribo::monitor::have_gnuplot()) {
       json warnings = json::array();
       tribo::monitor::run_gnuplot(o.out_dir, "calibration.gp", profile_plot(truth.has_value()), warnings);
-      if (!warnings.empty()) summary["warnings"] = warnings;
+      for (const auto& w : warnings) summary["warnings"].push_back(w);
     }
   }
   std::ofstream(fs::path(o.out_dir) / "calibration.json") << summary.dump(2) << "\n";
@@ -431,6 +437,7 @@ int run_pitch(const Options& o) {
   std::vector<calibrate::PitchEstimate> estimates;
   int rc = 0;
   int run_index = 0;
+  std::size_t recorded = 0;
   for (int dir : {1, -1}) {
     calibrate::PitchRunConfig c;
     c.direction = dir;
@@ -458,6 +465,7 @@ int run_pitch(const Options& o) {
       csv << run_index << ',' << dir << ',' << s.t_s << ',' << s.x_m << ',' << s.v_mps << ',' << s.force_n << '\n';
     }
     csv.flush();
+    recorded += run.samples().size();
     json r{{"direction", dir}, {"breakaway_n", run.breakaway_n()}, {"drive_n", run.drive_n()},
            {"damping_n_s_per_m", run.damping()}, {"samples", run.samples().size()}};
     if (!failure.empty()) {
@@ -500,7 +508,7 @@ int run_pitch(const Options& o) {
     std::printf("pitch %.4f mm (directions within %.4f mm); configured %.4f mm: %+.2f %%\n", pitch * 1e3,
                 spread * 1e3, pitch_cfg * 1e3, 100.0 * (pitch / pitch_cfg - 1.0));
   }
-  if (tribo::monitor::have_gnuplot()) {
+  if (recorded > 0 && tribo::monitor::have_gnuplot()) {
     std::ostringstream gp;
     gp << "set datafile separator ','\nset grid\nset terminal pngcairo size 1000,500\n"
           "set output 'fig2_velocity_time.png'\nset title 'Velocity at constant voltage against time (paper, Figure 2)'\n"
