@@ -18,14 +18,6 @@ nlohmann::json read_json(const fs::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
 }
-bool log_has(const std::string& log, const std::string& text) {
-  std::ifstream in(log);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.find(text) != std::string::npos) return true;
-  }
-  return false;
-}
 struct Scenario {
   fs::path dir;
   std::string bin = TRIBO_BIN_DIR;

@@ -13,17 +13,6 @@
 namespace fs = std::filesystem;
 using namespace tribo::test;
 
-namespace {
-bool log_has(const std::string& log, const std::string& text) {
-  std::ifstream in(log);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.find(text) != std::string::npos) return true;
-  }
-  return false;
-}
-}  // namespace
-
 TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumplesslyAndALateMonitorLearnsIt) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_configure_" + std::to_string(::getpid()));
   fs::remove_all(dir);

@@ -83,6 +83,16 @@ class Table {
   std::size_t rows_ = 0;
 };
 
+// Whether a line of the log contains `text`.
+inline bool log_has(const std::string& log, const std::string& text) {
+  std::ifstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
 // Local time of day, s, as spdlog stamps the log lines.
 inline double time_of_day_s() {
   const auto now = std::chrono::system_clock::now();
