@@ -17,6 +17,7 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/offline.hpp"
@@ -46,23 +47,47 @@ Params load(const Options& o) {
   return p;
 }
 
-// What the live cycle calls: a breakaway scan or a pitch run.
+// What the live cycle calls: a breakaway scan or a pitch run. The cycle publishes its progress in atomics after
+// every step; the front end's thread reads only those until the stepper is detached (LivePlant::run), then the
+// scan itself.
 class Stepper {
  public:
   virtual ~Stepper() = default;
   virtual double step(double t_s, double x_m, double v_mps, double f_n) noexcept = 0;  // RT-safe
   virtual void abort(const char* reason) noexcept = 0;                                 // RT-safe
-  virtual bool finished() const noexcept = 0;
+  std::atomic<bool> finished{false};
+  std::atomic<double> fraction{0.0}, elapsed_s{0.0}, remaining_s{std::nan("")};
+  std::atomic<int> position{0};
+  std::atomic<std::size_t> count{0};  // breakaways final below this index
 };
 template <typename Scan>
 class StepperOf final : public Stepper {
  public:
   explicit StepperOf(Scan& scan) : scan_(scan) {}
-  double step(double t, double x, double v, double f) noexcept override { return scan_.step(t, x, v, f); }
-  void abort(const char* reason) noexcept override { scan_.abort(reason); }
-  bool finished() const noexcept override { return scan_.finished(); }
+  // RT-safe.
+  double step(double t, double x, double v, double f) noexcept override {
+    const double u = scan_.step(t, x, v, f);
+    publish();
+    return u;
+  }
+  // RT-safe.
+  void abort(const char* reason) noexcept override {
+    scan_.abort(reason);
+    publish();
+  }
 
  private:
+  // RT-safe.
+  void publish() noexcept {
+    fraction.store(scan_.progress(), std::memory_order_relaxed);
+    if constexpr (std::is_same_v<Scan, calibrate::BreakawayScan>) {
+      elapsed_s.store(scan_.elapsed_s(), std::memory_order_relaxed);
+      remaining_s.store(scan_.remaining_s(), std::memory_order_relaxed);
+      position.store(scan_.current_position(), std::memory_order_relaxed);
+      count.store(scan_.count(), std::memory_order_release);
+    }
+    finished.store(scan_.finished(), std::memory_order_release);
+  }
   Scan& scan_;
 };
 
@@ -114,7 +139,7 @@ class LivePlant : public fdds::DataReaderListener {
     started_samples_.store(samples_.load());
     stepper_.store(&stepper);
     std::string reason;
-    while (!stepper.finished()) {
+    while (!stepper.finished.load()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       tick();
       const char* why = nullptr;
@@ -123,7 +148,7 @@ class LivePlant : public fdds::DataReaderListener {
       if (why != nullptr) {
         abort_request_.store(why);
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        if (!stepper.finished()) reason = why;  // the cycle did not run to take it: detach below
+        if (!stepper.finished.load()) reason = why;  // the cycle did not run to take it: detach below
         break;
       }
     }
@@ -149,7 +174,7 @@ class LivePlant : public fdds::DataReaderListener {
       if (samples_.fetch_add(1) == 0) first_x_.store(state_.position_m());
       in_step_.store(true);
       Stepper* s = stepper_.load();
-      if (s != nullptr && !s->finished()) {
+      if (s != nullptr && !s->finished.load(std::memory_order_relaxed)) {
         if (const char* why = abort_request_.load()) s->abort(why);
         const std::uint64_t n = samples_.load() - started_samples_.load();
         if ((state_.fault_flags() & msg::PLANT_FAULT_LATCHED) != 0) {
@@ -163,7 +188,7 @@ class LivePlant : public fdds::DataReaderListener {
         command_.answers_seq(state_.seq());
         command_.state_sample_time_ns(state_.sample_time_ns());
         command_.force_n(u);
-        command_.enable(!s->finished());
+        command_.enable(!s->finished.load(std::memory_order_relaxed));
         writer_->write(&command_);
       }
       in_step_.store(false);
@@ -321,13 +346,13 @@ int run_breakaway(const Options& o) {
                  o.positions, scan->config().period_m * 1e3, scan->config().start_m * 1e3, o.repeats);
     StepperOf<calibrate::BreakawayScan> stepper(*scan);
     front_failure = live->run(stepper, [&] {
-      // The scan's entries below count() are final; count() itself is read racily here only for progress.
-      const std::size_t n = scan->count();
-      write_breakaway_rows(csv, *scan, written, n);
-      progress_bar(scan->progress(), "position " + std::to_string(scan->current_position() + 1) + "/" +
-                                         std::to_string(o.positions) + ", " + fmt_s(scan->elapsed_s()) +
-                                         " of table time, about " + fmt_s(scan->remaining_s()) + " to go");
+      write_breakaway_rows(csv, *scan, written, stepper.count.load(std::memory_order_acquire));
+      progress_bar(stepper.fraction.load(), "position " + std::to_string(stepper.position.load() + 1) + "/" +
+                                                std::to_string(o.positions) + ", " + fmt_s(stepper.elapsed_s.load()) +
+                                                " of table time, about " + fmt_s(stepper.remaining_s.load()) +
+                                                " to go");
     });
+    write_breakaway_rows(csv, *scan, written, scan->count());  // detached: the scan is ours now
     if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
     table_s = scan->elapsed_s();
     std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the plant's true profile, if any
@@ -457,7 +482,7 @@ int run_pitch(const Options& o) {
     } else {
       StepperOf<calibrate::PitchRun> stepper(run);
       failure = live->run(stepper, [&] {
-        progress_bar((run_index + run.progress()) / 2.0, dir > 0 ? "forward run" : "backward run");
+        progress_bar((run_index + stepper.fraction.load()) / 2.0, dir > 0 ? "forward run" : "backward run");
       });
     }
     if (failure.empty() && run.failed()) failure = run.failure();

@@ -169,6 +169,9 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
         if (ramp_f0_ > 0.0 && std::fabs(force) <= early) {
           // It moved at once: the ramp started above this position's breakaway. Again, from lower.
           last_break_[direction_ > 0.0 ? 1 : 0] *= 0.6;
+        } else if (count_ >= results_.size()) {
+          fail("more breakaways than the scan planned (a bug): stopped");
+          return 0.0;
         } else {
           Breakaway& b = results_[count_++];
           b.position = index_;
