@@ -94,6 +94,7 @@ target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds
 
 add_executable(tribo-sim tools/sim_main.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report spdlog::spdlog CLI11::CLI11)
+target_compile_definitions(tribo-sim PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(tribo tools/tribo_main.cpp tools/bench.cpp tools/calibrate.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})

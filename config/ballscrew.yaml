@@ -35,6 +35,8 @@ controller:
   force_limit_n: 800
   profile: plant            # replace by a measured file: controller.profile=runs/cal/profile.csv
   velocity_deadband_mps: 0.0011  # two counts per period: a table at rest reads +-1 count now and then
+  standstill_tolerance_m: 2.0e-6 # with controller.standstill=breakaway: four counts
+  standstill_speed_mps: 0.0      # friction falls 20 % within 2 mm/s (Stribeck): push at rest only
 reference:
   low_m: 0.1
   high_m: 0.11              # 10 mm strokes, two leads

@@ -19,9 +19,10 @@ namespace {
 using namespace tribo;
 namespace fs = std::filesystem;
 
-// One run of one scheme; returns the number of cycles.
+// One run of one scheme; each row goes to `sink`. Returns the number of cycles.
+template <typename Sink>
 std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s,
-                          monitor::RecordWriter& record) {
+                          Sink&& sink) {
   const control::AxisConfig axis = control::axis_config_from(params);
   control::AxisController controller(axis, model);
   const control::SquareWave reference = control::reference_from(params);
@@ -63,9 +64,106 @@ std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const P
     row.input_valid = out.input_valid;
     row.plant_commands_missed = s.commands_missed;
     row.plant_fault_flags = s.fault_flags;
-    record.write(row);
+    sink(row);
   }
   return cycles;
+}
+
+// The comparison of issue 8: variants of the observer x scenarios, each figure from the report's summary.
+struct Scenario {
+  const char* name;
+  std::vector<std::string> sets;
+  double delay_s;
+};
+struct Variant {
+  const char* name;
+  std::vector<std::string> sets;  // "PREDICT" is replaced by the scenario's delay + half a period
+};
+
+int compare(const Params& base_params, const std::string& out_dir) {
+  const std::string ballscrew = std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml";
+  const std::vector<Scenario> scenarios = {
+      {"paper", {}, 0.0},
+      {"ballscrew", {"@" + ballscrew}, 0.0},
+      {"1-period delay", {}, 1e-3},
+      {"profile shift 1 segment", {"plant.profile_shift_m=0.01"}, 0.0},
+      {"high speed", {"reference.high_m=3.3"}, 0.0},
+  };
+  const std::vector<std::string> paper_method = {"controller.scheme=position", "controller.observer_update=euler",
+                                                 "controller.observer_input=command"};
+  auto plus = [&paper_method](std::vector<std::string> extra) {
+    std::vector<std::string> v = paper_method;
+    v.insert(v.end(), extra.begin(), extra.end());
+    return v;
+  };
+  const std::vector<Variant> variants = {
+      {"none", {"controller.scheme=none"}},
+      {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
+      {"paper (position)", paper_method},
+      {"exact update", plus({"controller.observer_update=exact"})},
+      {"delay-aware", plus({"controller.observer_input=applied", "PREDICT"})},
+      {"standstill breakaway", plus({"controller.standstill=breakaway"})},
+      {"all together", plus({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
+                             "controller.standstill=breakaway"})},
+  };
+  nlohmann::json all = nlohmann::json::array();
+  std::string table = "| scenario | scheme | mean \\|F^-F\\| moving, N | tracking RMS, last cycle, mm | "
+                      "\\|end-of-stroke error\\|, mean, mm | \\|c^ - c\\| at end |\n|---|---|---:|---:|---:|---:|\n";
+  for (const Scenario& sc : scenarios) {
+    Params scenario = base_params;
+    for (const auto& s : sc.sets) {
+      if (s[0] == '@') {
+        load_params_yaml(s.substr(1), scenario);
+      } else {
+        set_param(s, scenario);
+      }
+    }
+    const double predict = sc.delay_s + 0.5 * scenario.rt.period_s;
+    for (const Variant& va : variants) {
+      Params run = scenario;
+      for (const auto& s : va.sets) {
+        if (s == "PREDICT") {
+          run.controller.predict_s = predict;
+        } else {
+          set_param(s, run);
+        }
+      }
+      validate(run);
+      const ProfileSet truth = plant_profile(run.plant);
+      const ProfileSet model = controller_profile(run);
+      std::vector<monitor::RecordRow> rows;
+      rows.reserve(static_cast<std::size_t>(run.run.duration_s / run.rt.period_s) + 1);
+      const auto t0 = std::chrono::steady_clock::now();
+      run_offline(run, truth, model, sc.delay_s, [&rows](const monitor::RecordRow& r) { rows.push_back(r); });
+      const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      monitor::RunInfo info;
+      info.c_true = run.plant.c;
+      info.true_profile = truth;
+      info.has_true_profile = true;
+      const nlohmann::json r = monitor::summarize(rows, 0, rows.size(), info);
+      double end_err = 0.0;
+      for (const auto& e : r["stroke_end_error_m"]) end_err += std::fabs(e.get<double>());
+      if (!r["stroke_end_error_m"].empty()) end_err /= static_cast<double>(r["stroke_end_error_m"].size());
+      const double fe = r["friction_error_moving_n"]["mean"].get<double>();
+      const double rms = r["tracking_rms_per_cycle_m"].back().get<double>();
+      const double c_hat = r["c_hat_final"].is_number() ? r["c_hat_final"].get<double>() : std::nan("");
+      char line[512];
+      std::snprintf(line, sizeof line, "| %s | %s | %.3f | %.3f | %.4f | %s |\n", sc.name, va.name, fe, 1e3 * rms,
+                    1e3 * end_err,
+                    std::isfinite(c_hat) && run.controller.scheme != "constant"
+                        ? (std::to_string(std::fabs(c_hat - run.plant.c)).substr(0, 6)).c_str()
+                        : "-");
+      table += line;
+      all.push_back({{"scenario", sc.name}, {"scheme", va.name}, {"settings", va.sets}, {"summary", r},
+                     {"wall_s", wall_s}});
+    }
+  }
+  fs::create_directories(out_dir);
+  std::ofstream(fs::path(out_dir) / "comparison.json") << all.dump(2) << "\n";
+  std::ofstream(fs::path(out_dir) / "comparison.md") << table;
+  std::printf("%s", table.c_str());
+  std::printf("comparison: %s\n", (fs::path(out_dir) / "comparison.json").string().c_str());
+  return 0;
 }
 
 std::vector<std::string> split(const std::string& list) {
@@ -85,14 +183,16 @@ int main(int argc, char** argv) {
   std::string config_file, out_dir, schemes;
   std::vector<std::string> overrides;
   double delay_us = 0.0;
-  bool no_report = false;
+  bool no_report = false, comparison = false;
   app.add_option("--config", config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
   app.add_option("--set", overrides, "override one parameter: section.key=value (repeatable)");
   app.add_option("--schemes", schemes, "comma-separated schemes to run one after another (default: controller.scheme)");
   app.add_option("--out", out_dir, "output directory (default: run.out_dir); one sub-directory per scheme if several");
   app.add_option("--delay-us", delay_us, "measurement-to-actuation delay, us (live runs measure theirs)")
-      ->check(CLI::Range(0.0, 999.0));
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--no-report", no_report, "write the records only");
+  app.add_flag("--compare", comparison,
+               "the observers (paper's and each improvement) on every scenario: one table (comparison.md)");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -102,6 +202,7 @@ int main(int argc, char** argv) {
     if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
     validate(params);
     if (out_dir.empty()) out_dir = params.run.out_dir;
+    if (comparison) return compare(params, out_dir);
     const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{params.controller.scheme}
                                                           : split(schemes);
     const ProfileSet truth = plant_profile(params.plant);
@@ -118,7 +219,7 @@ int main(int argc, char** argv) {
       std::uint64_t cycles = 0;
       {
         monitor::RecordWriter record((fs::path(dir) / "record.csv").string());
-        cycles = run_offline(run, truth, model, delay_us * 1e-6, record);
+        cycles = run_offline(run, truth, model, delay_us * 1e-6, [&record](const monitor::RecordRow& r) { record.write(r); });
       }
       const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       monitor::RunInfo info;

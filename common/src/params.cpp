@@ -73,6 +73,9 @@ const std::vector<ParamSpec>& specs() {
               "position quantum of the encoder, 0 = exact; with it the velocity is the position difference per period"),
       TRIBO_D("plant.position_noise_m", plant, position_noise_m, "m", 0.0, 1e-2,
               "standard deviation of the position measurement noise (before quantisation)"),
+      TRIBO_D("plant.profile_shift_m", plant, profile_shift_m, "m", -100.0, 100.0,
+              "the true profile moved along x after it was measured (re-homing, thermal growth); the controller's "
+              "'plant' profile is the unshifted one"),
       TRIBO_D("plant.force_limit_n", plant, force_limit_n, "N", 1e-3, 1e6,
               "the plant refuses commands beyond this force"),
       TRIBO_D("plant.initial_position_m", plant, initial_position_m, "m", -1e3, 1e3, "table position at start"),
@@ -95,6 +98,23 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.velocity_deadband_mps", controller, velocity_deadband_mps, "m/s", 0.0, 10.0,
               "|v| at or below this is rest for the observer and the compensation (a quantised encoder's +-1 count "
               "at rest); 0 = the paper's sgn"),
+      TRIBO_S("controller.observer_update", controller, observer_update, "euler|exact",
+              "euler: the paper's discrete update; exact: the error dynamics solved over each sample (stable at any "
+              "speed)"),
+      TRIBO_S("controller.observer_input", controller, observer_input, "applied|command",
+              "the observer's force input: what the plant reports applied over the sample's interval, or the "
+              "controller's previous command (the paper's, right only without delay)"),
+      TRIBO_D("controller.predict_s", controller, predict_s, "s", -1.0, 1.0,
+              "the compensation looks up f_s at x + v predict_s, where the force will act (delay + half a period)"),
+      TRIBO_S("controller.standstill", controller, standstill, "off|breakaway",
+              "breakaway: at rest and off the setpoint, push with the breakaway force f_s(x) towards the setpoint"),
+      TRIBO_D("controller.standstill_tolerance_m", controller, standstill_tolerance_m, "m", 0.0, 1.0,
+              "no breakaway push within this distance of the setpoint"),
+      TRIBO_D("controller.standstill_scale", controller, standstill_scale, "1", 0.0, 10.0,
+              "the breakaway push is this times f_s(x) (1 for a measured breakaway profile)"),
+      TRIBO_D("controller.standstill_speed_mps", controller, standstill_speed_mps, "m/s", 0.0, 10.0,
+              "standstill=breakaway: below this speed the compensation stays at the breakaway force (creeping to the "
+              "setpoint); 0 = only at rest"),
       TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
               "after an enable or a scheme/gain change the command slews at most this much per cycle"),
       TRIBO_S("controller.start", controller, start, "auto|enable",
@@ -315,7 +335,15 @@ std::string params_to_yaml(const Params& params) {
   return out.str();
 }
 
-ProfileSet plant_profile(const PlantParams& plant, unsigned axis) {
+namespace {
+ProfileSet shifted_by(const ProfileSet& p, double shift_m) {
+  if (shift_m == 0.0) return p;
+  auto move = [shift_m](const FrictionProfile& f) {
+    return FrictionProfile(f.period_m(), f.origin_m() + shift_m, f.values_n());
+  };
+  return ProfileSet{move(p.forward), move(p.backward), p.asymmetric};
+}
+ProfileSet unshifted_profile(const PlantParams& plant, unsigned axis) {
   if (plant.profile == "paper") {
     return paper_profile(plant.seed + axis, plant.paper_segments, plant.paper_period_m, plant.paper_min_n,
                          plant.paper_max_n);
@@ -332,9 +360,15 @@ ProfileSet plant_profile(const PlantParams& plant, unsigned axis) {
   }
   return load_profile_csv(plant.profile);
 }
+}  // namespace
+
+ProfileSet plant_profile(const PlantParams& plant, unsigned axis, bool shifted) {
+  const ProfileSet p = unshifted_profile(plant, axis);
+  return shifted ? shifted_by(p, plant.profile_shift_m) : p;
+}
 
 ProfileSet controller_profile(const Params& params, unsigned axis) {
-  if (params.controller.profile == "plant") return plant_profile(params.plant, axis);
+  if (params.controller.profile == "plant") return plant_profile(params.plant, axis, false);
   return load_profile_csv(params.controller.profile);
 }
 

@@ -38,6 +38,13 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
   if (!(config.velocity_deadband_mps >= 0.0 && std::isfinite(config.velocity_deadband_mps))) {
     throw std::invalid_argument("controller: velocity deadband must be >= 0");
   }
+  if (!(std::isfinite(config.predict_s) && std::fabs(config.predict_s) <= 1.0)) {
+    throw std::invalid_argument("controller: prediction time must be finite, at most 1 s");
+  }
+  if (!(config.standstill_tolerance_m >= 0.0 && config.standstill_scale >= 0.0 &&
+        std::isfinite(config.standstill_tolerance_m) && std::isfinite(config.standstill_scale))) {
+    throw std::invalid_argument("controller: standstill tolerance and scale must be finite and >= 0");
+  }
   for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
     if (s != Scheme::constant && model_profile.forward.empty()) continue;
     observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
@@ -101,6 +108,12 @@ void AxisController::retune(const Tuning& t) noexcept {
   blending_ = true;
 }
 
+// RT-safe. The breakaway force at x for a push in `direction`: standstill_scale f_s(x) (standstill_scale c^ for
+// the constant observer, whose shape is 1).
+double AxisController::breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept {
+  return config_.standstill_scale * obs.shape_at(x_m, direction) * (config_.scheme == Scheme::constant ? obs.c_hat() : 1.0);
+}
+
 // RT-safe: no allocation, no locks, no syscalls, no exceptions.
 CycleOutput AxisController::step(const CycleInput& in) noexcept {
   CycleOutput out;
@@ -123,18 +136,34 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   last_time_ns_ = in.sample_time_ns;
   have_last_ = true;
 
+  const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
   if (obs) {
     if (out.gap) obs->break_interval();
-    const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
-    out.c_hat = obs->update(in.position_m, v, in.applied_force_n, dt_s);
+    const double w = config_.observer_input_applied ? in.applied_force_n : last_command_n_;
+    out.c_hat = obs->update(in.position_m, v, w, dt_s);
     if (!std::isfinite(out.c_hat)) {
       obs->reset(config_.observer.c_hat_initial);
       out.c_hat = obs->c_hat();
     }
     out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
+    out.compensation_n = config_.predict_s == 0.0 ? out.friction_estimate_n
+                                                  : obs->friction_estimate_n(in.position_m + v * config_.predict_s, v);
   }
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
-  const double u = out.pd_force_n + out.friction_estimate_n;
+  if (obs && config_.standstill_breakaway && std::fabs(in.position_m - in.setpoint_m) > config_.standstill_tolerance_m) {
+    if (v == 0.0) {
+      // Towards the setpoint (the PD force's sign would follow the velocity noise of a table at rest), with f_s
+      // of the segment the push moves into (a table stopped on a boundary breaks away into the one ahead).
+      const double s = sgn(in.setpoint_m - in.position_m);
+      out.compensation_n = s * breakaway_n(*obs, in.position_m + s * 1e-9, s);
+      out.friction_estimate_n = out.compensation_n;  // the friction the command expects to meet
+    } else if (std::fabs(v) < config_.standstill_speed_mps) {
+      // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
+      out.compensation_n = sgn(v) * breakaway_n(*obs, in.position_m, sgn(v));
+      out.friction_estimate_n = out.compensation_n;
+    }
+  }
+  const double u = out.pd_force_n + out.compensation_n;
   out.command_n = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
   out.saturated = out.command_n != u;
   if (!std::isfinite(out.command_n)) {

@@ -18,6 +18,13 @@ AxisConfig axis_config_from(const Params& p) {
   c.period_s = p.rt.period_s;
   c.bumpless_step_n = p.controller.bumpless_step_n;
   c.velocity_deadband_mps = p.controller.velocity_deadband_mps;
+  c.observer.update = p.controller.observer_update == "exact" ? ObserverUpdate::exact : ObserverUpdate::euler;
+  c.observer_input_applied = p.controller.observer_input == "applied";
+  c.predict_s = p.controller.predict_s;
+  c.standstill_breakaway = p.controller.standstill == "breakaway";
+  c.standstill_tolerance_m = p.controller.standstill_tolerance_m;
+  c.standstill_scale = p.controller.standstill_scale;
+  c.standstill_speed_mps = p.controller.standstill_speed_mps;
   return c;
 }
 

@@ -40,8 +40,18 @@ double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_
     const double x_bar = 0.5 * (x_prev_m_ + x_m);
     const double s = sgn(v_bar);
     const double gain = params_.k * params_.mu * std::pow(std::fabs(v_bar), params_.mu - 1.0) / params_.mass_kg;
-    z_ += dt_s * gain * s * (w_n - c_hat_ * s * shape_.at(x_bar, s));  // eq. (8)
-    c_hat_ = z_ - speed_term(v_mps);                                    // eq. (7)
+    const double f = shape_.at(x_bar, s);
+    const double a_dt = dt_s * gain * f;
+    if (params_.update == ObserverUpdate::exact && a_dt > 1e-9) {
+      // The Euler step's increment is a dt (c_obs - c^); take 1 - exp(-a dt) of the way instead.
+      const double euler_step = speed_term(v_prev_mps_) - speed_term(v_mps) + dt_s * gain * s * w_n - a_dt * c_hat_;
+      const double c_obs = c_hat_ + euler_step / a_dt;
+      c_hat_ += -std::expm1(-a_dt) * (c_obs - c_hat_);
+      z_ = c_hat_ + speed_term(v_mps);  // eq. (7) holds by construction
+    } else {
+      z_ += dt_s * gain * s * (w_n - c_hat_ * s * f);  // eq. (8)
+      c_hat_ = z_ - speed_term(v_mps);                 // eq. (7)
+    }
   } else {
     z_ = c_hat_ + speed_term(v_mps);  // so that eq. (7) gives the current c^
     primed_ = true;

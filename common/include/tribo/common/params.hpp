@@ -34,6 +34,7 @@ struct PlantParams {
   double travel_max_m = 1000.0;
   double encoder_resolution_m = 0.0;   // position quantum, m (0: exact); velocity then from position differences
   double position_noise_m = 0.0;       // standard deviation of measurement noise added before quantisation, m
+  double profile_shift_m = 0.0;        // the true profile moved along x after it was measured (re-homing), m
   double force_limit_n = 1000.0;   // commands beyond this are refused by the plant, N
   double initial_position_m = 0.0; // table position at start, m
   std::string latch_faults = "off"; // on | off: a stale or bad command stream latches zero force
@@ -50,6 +51,13 @@ struct ControllerParams {
   double force_limit_n = 400.0;    // |u| saturates here, N
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
   double velocity_deadband_mps = 0.0;  // |v| <= this is rest for observer and compensation (encoder noise)
+  std::string observer_update = "euler";   // euler (the paper's) | exact (issue 8)
+  std::string observer_input = "applied";  // applied: the plant's applied force | command: our last command
+  double predict_s = 0.0;                  // compensation looks up f_s at x + v predict_s
+  std::string standstill = "off";          // off | breakaway: breakaway compensation at rest
+  double standstill_tolerance_m = 1e-6;    // no breakaway push within this of the setpoint
+  double standstill_scale = 1.0;           // the push is this times f_s(x)
+  double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
   std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on
@@ -124,7 +132,9 @@ std::string params_to_yaml(const Params& params);
 
 // Resolves the plant's true profile and the controller's model profile of an axis from the parameters. The
 // paper profile of axis a is drawn from seed + a, so the axes of an XY table differ.
-ProfileSet plant_profile(const PlantParams& plant, unsigned axis = 0);
+// plant_profile() includes plant.profile_shift_m; controller.profile = plant is the profile before the shift (as
+// it was measured).
+ProfileSet plant_profile(const PlantParams& plant, unsigned axis = 0, bool shifted = true);
 ProfileSet controller_profile(const Params& params, unsigned axis = 0);
 
 }  // namespace tribo

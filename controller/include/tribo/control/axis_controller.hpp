@@ -24,6 +24,23 @@ struct AxisConfig {
   // encoder a table at rest reads +-1 count per period now and then, and without it each such reading would kick
   // a full friction force. 0 = the paper's sgn.
   double velocity_deadband_mps = 0.0;
+  // Beyond the paper (issue 8); the defaults are the paper's method.
+  // The observer's input w: the force the plant reports applied over the sample's interval (true), or the
+  // controller's own previous command (false: what the paper's simulation uses, right only without delay).
+  bool observer_input_applied = true;
+  // The compensation looks up f_s at x + v predict_s, where the force will act (delay + half a period), not
+  // where the table was sampled. 0 = the paper's.
+  double predict_s = 0.0;
+  // At rest (|v| within the deadband) and farther than standstill_tolerance_m from the setpoint, add the
+  // breakaway force standstill_scale f_s(x) towards the setpoint, so the table breaks away and the
+  // PD loop can take the error to the tolerance (with sgn(0) = 0 the paper's compensation vanishes at rest and
+  // the table sticks short). f_s is the measured breakaway profile, so the scale is 1 for a measured profile.
+  // Below standstill_speed_mps (but moving) the compensation is that breakaway force too, so the PD loop alone
+  // takes the last of the error (creeping, friction is still near its breakaway level); 0 = only at rest.
+  bool standstill_breakaway = false;
+  double standstill_tolerance_m = 1e-6;
+  double standstill_scale = 1.0;
+  double standstill_speed_mps = 0.0;
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.
@@ -46,7 +63,10 @@ struct CycleInput {
 struct CycleOutput {
   double command_n = 0.0;          // what goes to the motor: finite and |u| <= force_limit_n, always
   double pd_force_n = 0.0;
-  double friction_estimate_n = 0.0;
+  double friction_estimate_n = 0.0;  // the friction the command expects at the sample (what the report scores):
+                                     // F^ = c^ sgn(v) f_s(x), or the breakaway push at rest
+  double compensation_n = 0.0;       // what the command adds to the PD force: F^ at the predicted position, or
+                                     // the breakaway push at rest (the paper's: F^)
   double c_hat = 0.0;              // NaN for Scheme::none
   bool saturated = false;
   bool input_valid = false;        // false: non-finite input, the safe action (zero force) was taken
@@ -87,6 +107,7 @@ class AxisController {
 
  private:
   static FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles);
+  double breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept;
   FrictionObserver* observer() noexcept {
     return observers_[static_cast<std::size_t>(config_.scheme)] ? &*observers_[static_cast<std::size_t>(config_.scheme)]
                                                                  : nullptr;

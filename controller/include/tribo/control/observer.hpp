@@ -26,6 +26,14 @@
 // Euler step of the error dynamics, with w the force actually applied over that same interval (DESIGN.md,
 // timing hazard: pairing w with the wrong interval makes the position-dependent observer worse than the
 // constant one). It is stable while dt k mu |v| f_s / m < 2.
+//
+// The exact update (ObserverUpdate::exact, beyond the paper). Write the Euler step as
+//   c^_k = c^_{k-1} + a dt (c_obs - c^_{k-1}),   a = k mu |v_bar|^(mu-1) f_s(x_bar) / m,
+// where c_obs is the c the interval's data imply (c itself when the friction is constant over it). Solving
+// e' = -a e over the interval instead of stepping it gives
+//   c^_k = c^_{k-1} + (1 - exp(-a dt)) (c_obs - c^_{k-1}):
+// the exact solution of the error dynamics for a constant rate over the sample, with a gain in [0, 1) whatever
+// the speed, so it cannot go unstable; for a dt -> 0 both agree.
 #include <cmath>
 #include <optional>
 #include <string_view>
@@ -39,11 +47,14 @@ enum class Scheme { none, constant, position, asymmetric };
 std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
 const char* scheme_name(Scheme scheme) noexcept;
 
+enum class ObserverUpdate { euler, exact };
+
 struct ObserverParams {
   double k = 1.0;
   double mu = 2.0;
   double mass_kg = 1.0;
   double c_hat_initial = 0.0;
+  ObserverUpdate update = ObserverUpdate::euler;  // euler: the paper's; exact: see above
 };
 
 // The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction.
@@ -96,6 +107,8 @@ class FrictionObserver {
   const ObserverParams& params() const noexcept { return params_; }
 
   double c_hat() const noexcept { return c_hat_; }
+  // RT-safe. The observer's shape (f_s, or 1) at x for motion in `direction`.
+  double shape_at(double x_m, double direction) const noexcept { return shape_.at(x_m, direction); }
   // RT-safe. F^ = c^ sgn(v) f_s(x): the friction the compensation cancels.
   double friction_estimate_n(double x_m, double v_mps) const noexcept {
     const double s = sgn(v_mps);
