@@ -87,6 +87,8 @@ int compare(const Params& base_params, const std::string& out_dir) {
       {"ballscrew", {"@" + ballscrew}, 0.0},
       {"1-period delay", {}, 1e-3},
       {"profile shift 1 segment", {"plant.profile_shift_m=0.01"}, 0.0},
+      {"profile shift 5 segments", {"plant.profile_shift_m=0.05"}, 0.0},
+      {"ballscrew, shift 0.3 mm", {"@" + ballscrew, "plant.profile_shift_m=0.0003"}, 0.0},
       {"high speed", {"reference.high_m=3.3"}, 0.0},
   };
   const std::vector<std::string> paper_method = {"controller.scheme=position", "controller.observer_update=euler",
@@ -103,8 +105,9 @@ int compare(const Params& base_params, const std::string& out_dir) {
       {"exact update", plus({"controller.observer_update=exact"})},
       {"delay-aware", plus({"controller.observer_input=applied", "PREDICT"})},
       {"standstill breakaway", plus({"controller.standstill=breakaway"})},
+      {"phase tracking", plus({"controller.phase_candidates=200"})},
       {"all together", plus({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
-                             "controller.standstill=breakaway"})},
+                             "controller.standstill=breakaway", "controller.phase_candidates=200"})},
   };
   nlohmann::json all = nlohmann::json::array();
   std::string table = "| scenario | scheme | mean \\|F^-F\\| moving, N | tracking RMS, last cycle, mm | "

@@ -115,6 +115,11 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.standstill_speed_mps", controller, standstill_speed_mps, "m/s", 0.0, 10.0,
               "standstill=breakaway: below this speed the compensation stays at the breakaway force (creeping to the "
               "setpoint); 0 = only at rest"),
+      TRIBO_I("controller.phase_candidates", controller, phase_candidates, "1", 0, 4096,
+              "phase tracking: K observers on the profile shifted by (j - K/2) period / K, the best by its friction "
+              "residual is used; 0 = off"),
+      TRIBO_D("controller.phase_memory_s", controller, phase_memory_s, "s", 1e-3, 1e3,
+              "phase tracking: residuals are weighted over this much time in motion"),
       TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
               "after an enable or a scheme/gain change the command slews at most this much per cycle"),
       TRIBO_S("controller.start", controller, start, "auto|enable",

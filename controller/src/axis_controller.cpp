@@ -50,6 +50,41 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
     observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
   }
   if (!model_profile.forward.empty()) mean_shape_n_ = model_profile.forward.mean_n();
+  if (config.phase_candidates < 0 || config.phase_candidates > 4096) {
+    throw std::invalid_argument("controller: phase candidates must be 0..4096");
+  }
+  if (!(config.phase_memory_s > 0.0)) throw std::invalid_argument("controller: phase memory must be > 0 s");
+  if (config.phase_candidates > 0 && !model_profile.forward.empty()) {
+    const int k = config.phase_candidates;
+    const double period = model_profile.forward.period_m();
+    for (Scheme s : {Scheme::position, Scheme::asymmetric}) {
+      const auto i = static_cast<std::size_t>(s);
+      const FrictionShape shape = shape_for(s, model_profile);
+      banks_[i].reserve(static_cast<std::size_t>(k));
+      for (int j = 0; j < k; ++j) banks_[i].emplace_back(config.observer, shape.shifted((j - k / 2) * period / k));
+      costs_[i].assign(static_cast<std::size_t>(k), 0.0);
+      best_[i] = static_cast<std::size_t>(k / 2);  // offset 0: the profile as measured
+    }
+  }
+}
+
+// RT-safe: K observer updates, no allocation.
+void AxisController::track_phase(double x_m, double v_mps, double w_n, double dt_s) noexcept {
+  const auto i = static_cast<std::size_t>(config_.scheme);
+  auto& bank = banks_[i];
+  auto& cost = costs_[i];
+  const double keep = std::exp(-dt_s / config_.phase_memory_s);
+  std::size_t best = best_[i];
+  for (std::size_t j = 0; j < bank.size(); ++j) {
+    bank[j].update(x_m, v_mps, w_n, dt_s);
+    if (v_mps != 0.0) {
+      const double r = bank[j].last_residual_n();
+      cost[j] = keep * cost[j] + (1.0 - keep) * r * r;
+    }
+    if (cost[j] < cost[best]) best = j;
+  }
+  // A little hysteresis, so that two candidates of equal cost do not take turns.
+  if (cost[best] < 0.98 * cost[best_[i]]) best_[i] = best;
 }
 
 const char* AxisController::check(const Tuning& t, bool have_profile) noexcept {
@@ -77,21 +112,20 @@ Tuning AxisController::tuning() const noexcept {
 // RT-safe.
 void AxisController::start(bool reset_observer, double applied_force_n) noexcept {
   have_last_ = false;
-  for (auto& o : observers_) {
-    if (!o) continue;
+  for_each_observer([&](FrictionObserver& o) {
     if (reset_observer) {
-      o->reset(config_.observer.c_hat_initial);
+      o.reset(config_.observer.c_hat_initial);
     } else {
-      o->break_interval();
+      o.break_interval();
     }
-  }
+  });
   last_command_n_ = std::isfinite(applied_force_n) ? applied_force_n : 0.0;
   blending_ = true;
 }
 
 // RT-safe.
 void AxisController::retune(const Tuning& t) noexcept {
-  const FrictionObserver* old = observer();
+  FrictionObserver* const old = observer();
   // The friction level in newtons the old observer had learnt, as c^ of the new one.
   double level_n = std::numeric_limits<double>::quiet_NaN();
   if (old) level_n = config_.scheme == Scheme::constant ? old->c_hat() : old->c_hat() * mean_shape_n_;
@@ -99,11 +133,11 @@ void AxisController::retune(const Tuning& t) noexcept {
   config_.gains = t.gains;
   config_.observer.k = t.k;
   config_.observer.mu = t.mu;
-  for (auto& o : observers_) {
-    if (o) o->set_gains(t.k, t.mu);
-  }
+  for_each_observer([&](FrictionObserver& o) { o.set_gains(t.k, t.mu); });
   if (FrictionObserver* now = observer(); now && old != now && std::isfinite(level_n)) {
-    now->reset(t.scheme == Scheme::constant ? level_n : level_n / mean_shape_n_);
+    const double c = t.scheme == Scheme::constant ? level_n : level_n / mean_shape_n_;
+    now->reset(c);
+    for (auto& o : banks_[static_cast<std::size_t>(t.scheme)]) o.reset(c);
   }
   blending_ = true;
 }
@@ -117,7 +151,7 @@ double AxisController::breakaway_n(const FrictionObserver& obs, double x_m, doub
 // RT-safe: no allocation, no locks, no syscalls, no exceptions.
 CycleOutput AxisController::step(const CycleInput& in) noexcept {
   CycleOutput out;
-  FrictionObserver* const obs = observer();
+  FrictionObserver* obs = observer();
   out.c_hat = obs ? obs->c_hat() : std::numeric_limits<double>::quiet_NaN();
   const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps) &&
                       std::isfinite(in.applied_force_n) && std::isfinite(in.setpoint_m);
@@ -140,7 +174,16 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   if (obs) {
     if (out.gap) obs->break_interval();
     const double w = config_.observer_input_applied ? in.applied_force_n : last_command_n_;
-    out.c_hat = obs->update(in.position_m, v, w, dt_s);
+    if (!banks_[static_cast<std::size_t>(config_.scheme)].empty()) {
+      if (out.gap) {
+        for (auto& o : banks_[static_cast<std::size_t>(config_.scheme)]) o.break_interval();
+      }
+      track_phase(in.position_m, v, w, dt_s);
+      obs = observer();
+      out.c_hat = obs->c_hat();
+    } else {
+      out.c_hat = obs->update(in.position_m, v, w, dt_s);
+    }
     if (!std::isfinite(out.c_hat)) {
       obs->reset(config_.observer.c_hat_initial);
       out.c_hat = obs->c_hat();

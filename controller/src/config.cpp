@@ -25,6 +25,8 @@ AxisConfig axis_config_from(const Params& p) {
   c.standstill_tolerance_m = p.controller.standstill_tolerance_m;
   c.standstill_scale = p.controller.standstill_scale;
   c.standstill_speed_mps = p.controller.standstill_speed_mps;
+  c.phase_candidates = p.controller.phase_candidates;
+  c.phase_memory_s = p.controller.phase_memory_s;
   return c;
 }
 

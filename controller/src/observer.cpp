@@ -35,6 +35,7 @@ FrictionObserver::FrictionObserver(const ObserverParams& params, FrictionShape s
 
 // RT-safe.
 double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_s) noexcept {
+  residual_n_ = 0.0;
   if (primed_) {
     const double v_bar = 0.5 * (v_prev_mps_ + v_mps);
     const double x_bar = 0.5 * (x_prev_m_ + x_m);
@@ -42,10 +43,14 @@ double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_
     const double gain = params_.k * params_.mu * std::pow(std::fabs(v_bar), params_.mu - 1.0) / params_.mass_kg;
     const double f = shape_.at(x_bar, s);
     const double a_dt = dt_s * gain * f;
-    if (params_.update == ObserverUpdate::exact && a_dt > 1e-9) {
-      // The Euler step's increment is a dt (c_obs - c^); take 1 - exp(-a dt) of the way instead.
+    if (a_dt > 1e-9) {
+      // The Euler step's increment is a dt (c_obs - c^).
       const double euler_step = speed_term(v_prev_mps_) - speed_term(v_mps) + dt_s * gain * s * w_n - a_dt * c_hat_;
-      const double c_obs = c_hat_ + euler_step / a_dt;
+      residual_n_ = f * euler_step / a_dt;
+    }
+    if (params_.update == ObserverUpdate::exact && a_dt > 1e-9) {
+      // Take 1 - exp(-a dt) of the way to c_obs instead of a dt.
+      const double c_obs = c_hat_ + residual_n_ / f;
       c_hat_ += -std::expm1(-a_dt) * (c_obs - c_hat_);
       z_ = c_hat_ + speed_term(v_mps);  // eq. (7) holds by construction
     } else {

@@ -58,6 +58,8 @@ struct ControllerParams {
   double standstill_tolerance_m = 1e-6;    // no breakaway push within this of the setpoint
   double standstill_scale = 1.0;           // the push is this times f_s(x)
   double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
+  int phase_candidates = 0;                // phase tracking: observers on shifted profiles, 0 = off
+  double phase_memory_s = 0.5;             // their residuals are weighted over this much motion, s
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
   std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <vector>
 
 #include "tribo/common/profile.hpp"
 #include "tribo/control/observer.hpp"
@@ -41,6 +42,12 @@ struct AxisConfig {
   double standstill_tolerance_m = 1e-6;
   double standstill_scale = 1.0;
   double standstill_speed_mps = 0.0;
+  // Phase tracking (Phillips and Ballou's problem: the profile's phase relative to the table shifts). With
+  // phase_candidates = K > 0 the profile schemes run K observers on the profile moved by (j - K/2) period / K
+  // each, score each by its friction residual (exponentially weighted over phase_memory_s of motion) and use
+  // the best; 0 = off (the paper's).
+  int phase_candidates = 0;
+  double phase_memory_s = 0.5;
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.
@@ -94,29 +101,54 @@ class AxisController {
   // RT-safe. A hot standby takes the active controller's c^ (from its status) instead of learning its own; the
   // next step() after the last adopt() re-primes and learns from there.
   void adopt_c_hat(double c_hat) noexcept {
-    if (FrictionObserver* o = observer(); o && std::isfinite(c_hat)) o->reset(c_hat);
+    if (!std::isfinite(c_hat)) return;
+    if (FrictionObserver* o = observer()) o->reset(c_hat);
+    for (auto& o : banks_[static_cast<std::size_t>(config_.scheme)]) o.reset(c_hat);
   }
 
   const AxisConfig& config() const noexcept { return config_; }
   Tuning tuning() const noexcept;
   // The active observer's c^, NaN for Scheme::none.
   double c_hat() const noexcept {
-    const auto& o = observers_[static_cast<std::size_t>(config_.scheme)];
+    const FrictionObserver* o = const_cast<AxisController*>(this)->observer();
     return o ? o->c_hat() : std::numeric_limits<double>::quiet_NaN();
+  }
+  // The profile's offset the phase tracker uses now, m (0 without tracking).
+  double phase_offset_m() const noexcept {
+    const FrictionObserver* o = const_cast<AxisController*>(this)->observer();
+    return o ? o->shape().offset_m() : 0.0;
   }
 
  private:
   static FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles);
   double breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept;
+  // The observer in use: the scheme's, or the best of its phase candidates. RT-safe.
   FrictionObserver* observer() noexcept {
-    return observers_[static_cast<std::size_t>(config_.scheme)] ? &*observers_[static_cast<std::size_t>(config_.scheme)]
-                                                                 : nullptr;
+    const auto i = static_cast<std::size_t>(config_.scheme);
+    if (!banks_[i].empty()) return &banks_[i][best_[i]];
+    return observers_[i] ? &*observers_[i] : nullptr;
   }
+  // Applies f to every observer, the phase candidates included. RT-safe.
+  template <typename F>
+  void for_each_observer(F f) noexcept {
+    for (auto& o : observers_) {
+      if (o) f(*o);
+    }
+    for (auto& bank : banks_) {
+      for (auto& o : bank) f(o);
+    }
+  }
+  // Updates the phase candidates of the scheme in use and picks the best. RT-safe.
+  void track_phase(double x_m, double v_mps, double w_n, double dt_s) noexcept;
 
   AxisConfig config_;
   // One observer per scheme, built at setup (a scheme switch allocates nothing); empty for none, and for the
   // profile schemes when there is no profile.
   std::array<std::optional<FrictionObserver>, 4> observers_;
+  // Phase candidates per profile scheme (empty without tracking), their costs and the best one.
+  std::array<std::vector<FrictionObserver>, 4> banks_;
+  std::array<std::vector<double>, 4> costs_;
+  std::array<std::size_t, 4> best_{};
   double mean_shape_n_ = 1.0;  // mean of f_s over the profile: converts c^ between the constant and profile schemes
   std::uint64_t last_seq_ = 0;
   std::int64_t last_time_ns_ = 0;

@@ -35,6 +35,7 @@
 // the exact solution of the error dynamics for a constant rate over the sample, with a gain in [0, 1) whatever
 // the speed, so it cannot go unstable; for a dt -> 0 both agree.
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <string_view>
 
@@ -57,25 +58,36 @@ struct ObserverParams {
   ObserverUpdate update = ObserverUpdate::euler;  // euler: the paper's; exact: see above
 };
 
-// The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction.
+// The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction, optionally moved
+// along x by an offset (the phase tracker's candidates). Copies share the profile.
 class FrictionShape {
  public:
-  static FrictionShape unit() { return FrictionShape(Kind::unit, {}); }
+  static FrictionShape unit() { return FrictionShape(Kind::unit, nullptr); }
   static FrictionShape symmetric(const FrictionProfile& profile) {
-    return FrictionShape(Kind::by_position, ProfileSet::symmetric(profile));
+    return FrictionShape(Kind::by_position, std::make_shared<const ProfileSet>(ProfileSet::symmetric(profile)));
   }
-  static FrictionShape by_direction(const ProfileSet& profiles) { return FrictionShape(Kind::by_position, profiles); }
+  static FrictionShape by_direction(const ProfileSet& profiles) {
+    return FrictionShape(Kind::by_position, std::make_shared<const ProfileSet>(profiles));
+  }
+  // Setup: the same shape moved by offset_m along +x: f(x - offset).
+  FrictionShape shifted(double offset_m) const {
+    FrictionShape s = *this;
+    s.offset_m_ = offset_m;
+    return s;
+  }
 
   // RT-safe. direction: > 0 forward, < 0 backward.
   double at(double x_m, double direction) const noexcept {
-    return kind_ == Kind::unit ? 1.0 : profiles_.at(x_m, direction);
+    return kind_ == Kind::unit ? 1.0 : profiles_->at(x_m - offset_m_, direction);
   }
+  double offset_m() const noexcept { return offset_m_; }
 
  private:
   enum class Kind { unit, by_position };
-  FrictionShape(Kind kind, ProfileSet profiles) : kind_(kind), profiles_(std::move(profiles)) {}
+  FrictionShape(Kind kind, std::shared_ptr<const ProfileSet> profiles) : kind_(kind), profiles_(std::move(profiles)) {}
   Kind kind_;
-  ProfileSet profiles_;
+  std::shared_ptr<const ProfileSet> profiles_;
+  double offset_m_ = 0.0;
 };
 
 // RT-safe: sgn with sgn(0) = 0, as in the paper.
@@ -107,6 +119,10 @@ class FrictionObserver {
   const ObserverParams& params() const noexcept { return params_; }
 
   double c_hat() const noexcept { return c_hat_; }
+  // After an update() while moving: the friction the interval's data imply less the estimate before it,
+  // f_s (c_obs - c^_{k-1}), N; 0 when nothing was learnt (at rest, first sample). RT-safe.
+  double last_residual_n() const noexcept { return residual_n_; }
+  const FrictionShape& shape() const noexcept { return shape_; }
   // RT-safe. The observer's shape (f_s, or 1) at x for motion in `direction`.
   double shape_at(double x_m, double direction) const noexcept { return shape_.at(x_m, direction); }
   // RT-safe. F^ = c^ sgn(v) f_s(x): the friction the compensation cancels.
@@ -124,6 +140,7 @@ class FrictionObserver {
   double z_ = 0.0;
   double x_prev_m_ = 0.0;
   double v_prev_mps_ = 0.0;
+  double residual_n_ = 0.0;
   bool primed_ = false;
 };
 
