@@ -44,7 +44,8 @@ target_include_directories(tribo_common PUBLIC common/include)
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
 add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp
-                                 controller/src/config.cpp controller/src/plant_supervisor.cpp)
+                                 controller/src/config.cpp controller/src/plant_supervisor.cpp
+                                 controller/src/profile_learner.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common Eigen3::Eigen)
 
@@ -93,7 +94,7 @@ add_executable(tribo-monitor monitor/src/monitor_main.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds)
 
 add_executable(tribo-sim tools/sim_main.cpp)
-target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report spdlog::spdlog CLI11::CLI11)
+target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report tribo_calibrate spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(tribo-sim PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(tribo tools/tribo_main.cpp tools/bench.cpp tools/calibrate.cpp)

@@ -27,7 +27,7 @@ struct Options {
   int positions = 50;
   int repeats = 3;
   double ramp_n_per_s = 40.0;
-  double creep_speed_mps = 0.005;
+  double creep_speed_mps = 0.0;  // 0: a segment in 0.2 s, at least 5 mm/s
   // pitch
   double distance_m = 0.05;
   double drive_n = 0.0;

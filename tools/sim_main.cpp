@@ -10,6 +10,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "tribo/calibrate/breakaway.hpp"
+#include "tribo/calibrate/offline.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/monitor/report.hpp"
@@ -64,7 +66,7 @@ std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const P
     row.input_valid = out.input_valid;
     row.plant_commands_missed = s.commands_missed;
     row.plant_fault_flags = s.fault_flags;
-    sink(row);
+    sink(row, controller);
   }
   return cycles;
 }
@@ -79,6 +81,61 @@ struct Variant {
   const char* name;
   std::vector<std::string> sets;  // "PREDICT" is replaced by the scenario's delay + half a period
 };
+
+// The learnt profile against the one a breakaway scan measures on the same plant, after 1, 5 and 20 strokes:
+// RMS of the difference once the learnt table is scaled to the scan's mean (shape), and the ratio of the means
+// (the table learns sliding friction at stroke speed, the scan breakaway).
+std::string learning_table(const Params& base_params, const std::string& ballscrew) {
+  std::string out = "| scenario | strokes | shape RMS error forward / backward | learnt mean / scanned mean |\n"
+                    "|---|---:|---:|---:|\n";
+  for (int screw = 0; screw < 2; ++screw) {
+    Params p = base_params;
+    if (screw) load_params_yaml(ballscrew, p);
+    p.controller.scheme = "constant";
+    p.controller.learn_period_m = screw ? p.plant.ballscrew_pitch_m : p.plant.paper_period_m;
+    p.controller.learn_bins = screw ? 50 : p.plant.paper_segments;
+    p.run.duration_s = 20 * 0.5 * p.reference.period_s;
+    validate(p);
+    const ProfileSet truth = plant_profile(p.plant);
+    // The scan, as `tribo calibrate breakaway --offline` runs it.
+    calibrate::BreakawayConfig bc;
+    bc.period_m = p.controller.learn_period_m;
+    bc.positions = p.controller.learn_bins;
+    bc.start_m = p.plant.initial_position_m + 0.5 * bc.period_m / bc.positions;
+    bc.repeats = 2;
+    bc.kv_n_s_per_m = 100.0 * p.controller.mass_kg;
+    bc.travel_min_m = p.plant.travel_min_m;
+    bc.travel_max_m = p.plant.travel_max_m;
+    bc.force_limit_n = p.controller.force_limit_n;
+    calibrate::BreakawayScan scan(bc);
+    plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
+    calibrate::run_offline(scan, emu, p.rt.period_s, 0.0, 1e5);
+    if (scan.failed()) {
+      return out + "(the scan failed at position " + std::to_string(scan.current_position()) + " after " +
+             std::to_string(scan.elapsed_s()) + " s: " + scan.failure() + ")\n";
+    }
+    const ProfileSet scanned = scan.profile();
+    const auto stroke_cycles = static_cast<std::uint64_t>(std::llround(0.5 * p.reference.period_s / p.rt.period_s));
+    std::uint64_t cycle = 0;
+    run_offline(p, truth, ProfileSet{}, 0.0, [&](const monitor::RecordRow&, const control::AxisController& c) {
+      ++cycle;
+      const std::uint64_t stroke = cycle / stroke_cycles;
+      if (cycle % stroke_cycles != 0 || (stroke != 1 && stroke != 5 && stroke != 20)) return;
+      const ProfileSet learnt = c.learner()->profile();
+      const double level = c.learner()->learnt(-1.0) ? 0.5 * (learnt.forward.mean_n() / scanned.forward.mean_n() +
+                                                              learnt.backward.mean_n() / scanned.backward.mean_n())
+                                                     : learnt.forward.mean_n() / scanned.forward.mean_n();
+      const calibrate::ProfileError e = calibrate::compare_profiles(learnt, scanned, level);
+      char line[256];
+      char bwd[32] = "- (not travelled)";
+      if (c.learner()->learnt(-1.0)) std::snprintf(bwd, sizeof bwd, "%.2f %%", 100 * e.backward_rms_rel);
+      std::snprintf(line, sizeof line, "| %s | %llu | %.2f %% / %s | %.3f |\n", screw ? "ballscrew" : "paper",
+                    static_cast<unsigned long long>(stroke), 100 * e.forward_rms_rel, bwd, level);
+      out += line;
+    });
+  }
+  return out;
+}
 
 int compare(const Params& base_params, const std::string& out_dir) {
   const std::string ballscrew = std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml";
@@ -106,6 +163,7 @@ int compare(const Params& base_params, const std::string& out_dir) {
       {"delay-aware", plus({"controller.observer_input=applied", "PREDICT"})},
       {"standstill breakaway", plus({"controller.standstill=breakaway"})},
       {"phase tracking", plus({"controller.phase_candidates=200"})},
+      {"online learning, no profile", {"controller.scheme=constant", "controller.observer_input=applied", "LEARN"}},
       {"all together", plus({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
                              "controller.standstill=breakaway", "controller.phase_candidates=200"})},
   };
@@ -127,6 +185,11 @@ int compare(const Params& base_params, const std::string& out_dir) {
       for (const auto& s : va.sets) {
         if (s == "PREDICT") {
           run.controller.predict_s = predict;
+        } else if (s == "LEARN") {
+          // As many bins per pitch as the scenario's profile has segments (100 over 1 m; 50 over the 5 mm lead).
+          const bool screw = run.plant.profile == "ballscrew";
+          run.controller.learn_period_m = screw ? run.plant.ballscrew_pitch_m : run.plant.paper_period_m;
+          run.controller.learn_bins = screw ? 50 : run.plant.paper_segments;
         } else {
           set_param(s, run);
         }
@@ -137,7 +200,7 @@ int compare(const Params& base_params, const std::string& out_dir) {
       std::vector<monitor::RecordRow> rows;
       rows.reserve(static_cast<std::size_t>(run.run.duration_s / run.rt.period_s) + 1);
       const auto t0 = std::chrono::steady_clock::now();
-      run_offline(run, truth, model, sc.delay_s, [&rows](const monitor::RecordRow& r) { rows.push_back(r); });
+      run_offline(run, truth, model, sc.delay_s, [&rows](const monitor::RecordRow& r, const control::AxisController&) { rows.push_back(r); });
       const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       monitor::RunInfo info;
       info.c_true = run.plant.c;
@@ -161,6 +224,7 @@ int compare(const Params& base_params, const std::string& out_dir) {
                      {"wall_s", wall_s}});
     }
   }
+  table += "\n" + learning_table(base_params, ballscrew);
   fs::create_directories(out_dir);
   std::ofstream(fs::path(out_dir) / "comparison.json") << all.dump(2) << "\n";
   std::ofstream(fs::path(out_dir) / "comparison.md") << table;
@@ -222,7 +286,7 @@ int main(int argc, char** argv) {
       std::uint64_t cycles = 0;
       {
         monitor::RecordWriter record((fs::path(dir) / "record.csv").string());
-        cycles = run_offline(run, truth, model, delay_us * 1e-6, [&record](const monitor::RecordRow& r) { record.write(r); });
+        cycles = run_offline(run, truth, model, delay_us * 1e-6, [&record](const monitor::RecordRow& r, const control::AxisController&) { record.write(r); });
       }
       const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       monitor::RunInfo info;

@@ -25,7 +25,7 @@ BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
   require(c.force_limit_n > 0.0 && std::isfinite(c.force_limit_n), "the force limit must be > 0");
   require(c.motion_threshold_m > 0.0, "the motion threshold must be > 0");
   require(c.settle_s > 0.0, "the settle time must be > 0");
-  require(c.creep_speed_mps > 0.0, "the creep speed must be > 0");
+  require(c.creep_speed_mps >= 0.0, "the creep speed must be >= 0");
   require(c.kv_n_s_per_m > 0.0, "the velocity gain must be > 0");
   require(c.position_tolerance_m >= 0.0, "the position tolerance must be >= 0");
   require(c.move_timeout_s > 0.0, "the move timeout must be > 0");
@@ -33,6 +33,8 @@ BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
   require(c.start_m > c.travel_min_m && last_m < c.travel_max_m,
           "the positions to scan (start .. start + period) must lie inside the travel limits");
   if (config_.position_tolerance_m == 0.0) config_.position_tolerance_m = 0.25 * segment_m();
+  if (config_.creep_speed_mps == 0.0) config_.creep_speed_mps = std::max(0.005, segment_m() / 0.2);
+  config_.move_timeout_s = std::max(config_.move_timeout_s, 10.0 * segment_m() / config_.creep_speed_mps);
   results_.resize(static_cast<std::size_t>(c.positions) * 2u * static_cast<std::size_t>(c.repeats));
 }
 
@@ -224,8 +226,9 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
       const double ff = last_break_[s > 0.0 ? 1 : 0];
       const double v_ref = s * std::min(config_.creep_speed_mps, std::fabs(e) / 0.02);  // slow for the last 20 ms
       move_integral_ += config_.kv_n_s_per_m * 20.0 * (v_ref - v_mps) * dt;
-      const double wind = 0.5 * ff + 0.05 * config_.force_limit_n;
-      move_integral_ = std::clamp(move_integral_, -wind, wind);
+      // The next segment may hold more than the last breakaway (the paper's profile jumps from 30 to 80 N): the
+      // integral may rise to the force limit to find it.
+      move_integral_ = std::clamp(move_integral_, -config_.force_limit_n, config_.force_limit_n);
       const double u = s * ff + config_.kv_n_s_per_m * (v_ref - v_mps) + move_integral_;
       command_ = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
       break;

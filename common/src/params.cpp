@@ -120,6 +120,13 @@ const std::vector<ParamSpec>& specs() {
               "residual is used; 0 = off"),
       TRIBO_D("controller.phase_memory_s", controller, phase_memory_s, "s", 1e-3, 1e3,
               "phase tracking: residuals are weighted over this much time in motion"),
+      TRIBO_I("controller.learn_bins", controller, learn_bins, "1", 0, 100000,
+              "online learning of f_s (no scan needed): bins per period and direction; the compensation uses the "
+              "learnt table where it has data; 0 = off"),
+      TRIBO_D("controller.learn_period_m", controller, learn_period_m, "m", 0.0, 100.0,
+              "online learning: the period (screw pitch); 0 = the model profile's"),
+      TRIBO_I("controller.learn_max_weight", controller, learn_max_weight, "1", 1, 1000000,
+              "online learning: memory per bin, samples (an exact mean of the first ones)"),
       TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
               "after an enable or a scheme/gain change the command slews at most this much per cycle"),
       TRIBO_S("controller.start", controller, start, "auto|enable",

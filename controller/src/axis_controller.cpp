@@ -50,6 +50,17 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
     observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
   }
   if (!model_profile.forward.empty()) mean_shape_n_ = model_profile.forward.mean_n();
+  if (config.learn_bins > 0) {
+    LearnerConfig lc;
+    lc.period_m = config.learn_period_m > 0.0 ? config.learn_period_m
+                                              : (model_profile.forward.empty() ? 0.0 : model_profile.forward.period_m());
+    if (!(lc.period_m > 0.0)) throw std::invalid_argument("controller: learning needs its period (controller.learn_period_m)");
+    lc.bins = config.learn_bins;
+    lc.mass_kg = config.observer.mass_kg;
+    lc.max_weight = config.learn_max_weight;
+    lc.min_speed_mps = config.velocity_deadband_mps;
+    learner_.emplace(lc);
+  }
   if (config.phase_candidates < 0 || config.phase_candidates > 4096) {
     throw std::invalid_argument("controller: phase candidates must be 0..4096");
   }
@@ -173,6 +184,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
   if (obs) {
     if (out.gap) obs->break_interval();
+    if (out.gap && learner_) learner_->break_interval();
     const double w = config_.observer_input_applied ? in.applied_force_n : last_command_n_;
     if (!banks_[static_cast<std::size_t>(config_.scheme)].empty()) {
       if (out.gap) {
@@ -191,6 +203,13 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
     out.compensation_n = config_.predict_s == 0.0 ? out.friction_estimate_n
                                                   : obs->friction_estimate_n(in.position_m + v * config_.predict_s, v);
+    if (learner_) {
+      learner_->update(in.position_m, v, w, dt_s);
+      const double s = sgn(v);
+      double f = 0.0;
+      if (s != 0.0 && learner_->at(in.position_m, s, f)) out.friction_estimate_n = s * f;
+      if (s != 0.0 && learner_->at(in.position_m + v * config_.predict_s, s, f)) out.compensation_n = s * f;
+    }
   }
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
   if (obs && config_.standstill_breakaway && std::fabs(in.position_m - in.setpoint_m) > config_.standstill_tolerance_m) {

@@ -27,6 +27,9 @@ AxisConfig axis_config_from(const Params& p) {
   c.standstill_speed_mps = p.controller.standstill_speed_mps;
   c.phase_candidates = p.controller.phase_candidates;
   c.phase_memory_s = p.controller.phase_memory_s;
+  c.learn_bins = p.controller.learn_bins;
+  c.learn_period_m = p.controller.learn_period_m;
+  c.learn_max_weight = p.controller.learn_max_weight;
   return c;
 }
 

@@ -35,10 +35,10 @@ struct BreakawayConfig {
   double force_limit_n = 300.0;      // no breakaway up to here: the scan stops
   double motion_threshold_m = 2e-6;  // displacement from the hold that counts as motion, m
   double settle_s = 0.03;            // at rest this long before a ramp, s
-  double creep_speed_mps = 0.002;    // speed of the moves between positions, m/s
+  double creep_speed_mps = 0.0;      // speed of the moves between positions, m/s; 0: a segment in 0.2 s, at least 5 mm/s
   double kv_n_s_per_m = 2000.0;      // velocity gain of the moves, N s/m (about mass x 100 /s)
   double position_tolerance_m = 0.0; // 0: a quarter of a segment
-  double move_timeout_s = 2.0;
+  double move_timeout_s = 2.0;       // at least 10 segments at the creep speed
   double travel_min_m = -1e3;        // soft limits: crossing one stops the scan
   double travel_max_m = 1e3;
 };

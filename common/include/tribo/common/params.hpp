@@ -60,6 +60,9 @@ struct ControllerParams {
   double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
   int phase_candidates = 0;                // phase tracking: observers on shifted profiles, 0 = off
   double phase_memory_s = 0.5;             // their residuals are weighted over this much motion, s
+  int learn_bins = 0;                      // online learning of f_s: bins per period and direction, 0 = off
+  double learn_period_m = 0.0;             // its period (the pitch), m; 0 = the model profile's
+  int learn_max_weight = 200;              // its memory per bin, samples
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
   std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on

@@ -11,6 +11,7 @@
 #include "tribo/common/profile.hpp"
 #include "tribo/control/observer.hpp"
 #include "tribo/control/pd.hpp"
+#include "tribo/control/profile_learner.hpp"
 
 namespace tribo::control {
 
@@ -48,6 +49,11 @@ struct AxisConfig {
   // the best; 0 = off (the paper's).
   int phase_candidates = 0;
   double phase_memory_s = 0.5;
+  // Learning f_s online (profile_learner.hpp): with learn_bins > 0 the compensation uses the learnt table
+  // wherever its bin has a sample (the scheme's observer elsewhere and for c^). learn_period_m: the pitch.
+  int learn_bins = 0;
+  double learn_period_m = 0.0;
+  int learn_max_weight = 200;
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.
@@ -113,6 +119,8 @@ class AxisController {
     const FrictionObserver* o = const_cast<AxisController*>(this)->observer();
     return o ? o->c_hat() : std::numeric_limits<double>::quiet_NaN();
   }
+  // The online learner's table (nullptr without learning).
+  const ProfileLearner* learner() const noexcept { return learner_ ? &*learner_ : nullptr; }
   // The profile's offset the phase tracker uses now, m (0 without tracking).
   double phase_offset_m() const noexcept {
     const FrictionObserver* o = const_cast<AxisController*>(this)->observer();
@@ -149,6 +157,7 @@ class AxisController {
   std::array<std::vector<FrictionObserver>, 4> banks_;
   std::array<std::vector<double>, 4> costs_;
   std::array<std::size_t, 4> best_{};
+  std::optional<ProfileLearner> learner_;
   double mean_shape_n_ = 1.0;  // mean of f_s over the profile: converts c^ between the constant and profile schemes
   std::uint64_t last_seq_ = 0;
   std::int64_t last_time_ns_ = 0;
