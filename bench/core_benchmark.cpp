@@ -11,18 +11,26 @@
 namespace {
 using namespace tribo;
 
-std::vector<control::AxisController> make_axes(int n, control::Scheme scheme) {
+// The observers beyond the paper (issue 8), one at a time and together, for their cost per cycle.
+enum class Extra { none, exact, standstill, phase, learn, all };
+
+std::vector<control::AxisController> make_axes(int n, control::Scheme scheme, Extra extra = Extra::none) {
   control::AxisConfig cfg;
   cfg.scheme = scheme;
+  if (extra == Extra::exact || extra == Extra::all) cfg.observer.update = control::ObserverUpdate::exact;
+  if (extra == Extra::standstill || extra == Extra::all) cfg.standstill_breakaway = true;
+  if (extra == Extra::phase || extra == Extra::all) cfg.phase_candidates = 200;
+  if (extra == Extra::learn) cfg.learn_bins = 100;
+  if (extra == Extra::all) cfg.predict_s = 0.0005;
   std::vector<control::AxisController> axes;
   axes.reserve(static_cast<std::size_t>(n));
   for (int a = 0; a < n; ++a) axes.emplace_back(cfg, paper_profile(1 + static_cast<std::uint64_t>(a)));
   return axes;
 }
 
-void run(benchmark::State& state, control::Scheme scheme) {
+void run(benchmark::State& state, control::Scheme scheme, Extra extra = Extra::none) {
   const int n = static_cast<int>(state.range(0));
-  auto axes = make_axes(n, scheme);
+  auto axes = make_axes(n, scheme, extra);
   std::uint64_t k = 0;
   for (auto _ : state) {
     ++k;
@@ -44,10 +52,20 @@ void run(benchmark::State& state, control::Scheme scheme) {
 void BM_CycleAllAxes_Position(benchmark::State& state) { run(state, control::Scheme::position); }
 void BM_CycleAllAxes_Constant(benchmark::State& state) { run(state, control::Scheme::constant); }
 void BM_CycleAllAxes_None(benchmark::State& state) { run(state, control::Scheme::none); }
+void BM_Cycle_ExactUpdate(benchmark::State& state) { run(state, control::Scheme::position, Extra::exact); }
+void BM_Cycle_Standstill(benchmark::State& state) { run(state, control::Scheme::position, Extra::standstill); }
+void BM_Cycle_PhaseTracking200(benchmark::State& state) { run(state, control::Scheme::position, Extra::phase); }
+void BM_Cycle_OnlineLearning(benchmark::State& state) { run(state, control::Scheme::constant, Extra::learn); }
+void BM_Cycle_AllTogether(benchmark::State& state) { run(state, control::Scheme::position, Extra::all); }
 
 }  // namespace
 
 BENCHMARK(BM_CycleAllAxes_Position)->Arg(1)->Arg(2)->Arg(8)->Arg(32)->Arg(64);
 BENCHMARK(BM_CycleAllAxes_Constant)->Arg(1)->Arg(64);
 BENCHMARK(BM_CycleAllAxes_None)->Arg(1)->Arg(64);
+BENCHMARK(BM_Cycle_ExactUpdate)->Arg(1);
+BENCHMARK(BM_Cycle_Standstill)->Arg(1);
+BENCHMARK(BM_Cycle_PhaseTracking200)->Arg(1);
+BENCHMARK(BM_Cycle_OnlineLearning)->Arg(1);
+BENCHMARK(BM_Cycle_AllTogether)->Arg(1);
 BENCHMARK_MAIN();

@@ -9,6 +9,7 @@
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/plant/config.hpp"
+#include "closed_loop.hpp"
 
 using namespace tribo;
 using namespace tribo::calibrate;
@@ -141,38 +142,6 @@ TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
   EXPECT_THROW(estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005), std::invalid_argument);
 }
 
-namespace {
-struct LoopFigures {
-  double friction_error_moving_n;
-  double tracking_rms_m;
-};
-// The paper's loop on the plant emulator (as tribo-sim runs it): mean |F^ - F| while the measured velocity is
-// not zero, and the tracking RMS over the last reference cycle.
-LoopFigures closed_loop(const Params& p, const ProfileSet& truth, const ProfileSet& model) {
-  control::AxisController c(control::axis_config_from(p), model);
-  const control::SquareWave ref = control::reference_from(p);
-  plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
-  const int cycles = static_cast<int>(p.run.duration_s / p.rt.period_s);
-  const int last_cycle = static_cast<int>(p.reference.period_s / p.rt.period_s);
-  double err = 0.0, sq = 0.0;
-  int moving = 0;
-  for (int k = 1; k <= cycles; ++k) {
-    const std::int64_t t_ns = k * 1'000'000LL;
-    const plant::PlantSample s = emu.sample(t_ns);
-    control::CycleInput in{s.seq, s.sample_time_ns, s.position_m, s.velocity_mps, s.applied_force_n,
-                           ref.at((k - 1) * p.rt.period_s)};
-    const control::CycleOutput out = c.step(in);
-    emu.command(plant::CommandEvent{t_ns, static_cast<std::uint64_t>(k), s.seq, out.command_n, out.input_valid});
-    if (s.velocity_mps != 0.0) {
-      err += std::fabs(out.friction_estimate_n - s.true_friction_n);
-      ++moving;
-    }
-    if (k > cycles - last_cycle) sq += std::pow(s.position_m - in.setpoint_m, 2);
-  }
-  return {err / moving, std::sqrt(sq / last_cycle)};
-}
-}  // namespace
-
 TEST(BreakawayScan, TheObserverWithTheMeasuredProfileIsWithinTenPercentOfItWithTheTrueOne) {
   const Params p = ballscrew();
   const ProfileSet truth = plant_profile(p.plant);
@@ -183,8 +152,8 @@ TEST(BreakawayScan, TheObserverWithTheMeasuredProfileIsWithinTenPercentOfItWithT
   for (const char* scheme : {"position", "asymmetric"}) {
     Params q = p;
     set_param(std::string("controller.scheme=") + scheme, q);
-    const LoopFigures with_true = closed_loop(q, truth, truth);
-    const LoopFigures with_measured = closed_loop(q, truth, scan.profile());
+    const auto with_true = tribo::test::closed_loop(q, truth, truth).figures();
+    const auto with_measured = tribo::test::closed_loop(q, truth, scan.profile()).figures();
     std::printf("[figure] %s observer, true vs measured profile: friction error %.3f vs %.3f N, tracking RMS %.3f vs "
                 "%.3f mm\n", scheme, with_true.friction_error_moving_n, with_measured.friction_error_moving_n,
                 1e3 * with_true.tracking_rms_m, 1e3 * with_measured.tracking_rms_m);

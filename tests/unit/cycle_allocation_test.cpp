@@ -58,3 +58,29 @@ TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExper
     EXPECT_EQ(g_allocations.load(), 0) << "scheme " << control::scheme_name(scheme);
   }
 }
+
+TEST(CycleAllocations, TheObserversBeyondThePaperAllocateNothingInTheCycleEither) {
+  const ProfileSet truth = paper_profile(1);
+  control::AxisConfig cfg;
+  cfg.scheme = control::Scheme::position;
+  cfg.observer.update = control::ObserverUpdate::exact;
+  cfg.predict_s = 0.0005;
+  cfg.standstill_breakaway = true;
+  cfg.standstill_speed_mps = 0.01;
+  cfg.phase_candidates = 64;
+  cfg.learn_bins = 100;
+  control::AxisController ctl(cfg, truth);
+  plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
+  const control::SquareWave ref{0.0, 1.1, 4.0};
+  g_allocations = 0;
+  g_counting = true;
+  for (int k = 1; k <= 20000; ++k) {
+    const std::int64_t t = k * 1'000'000LL;
+    const plant::PlantSample s = emu.sample(t);
+    const control::CycleOutput out =
+        ctl.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
+    emu.command({t + 50'000, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+}

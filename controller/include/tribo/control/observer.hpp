@@ -132,7 +132,11 @@ class FrictionObserver {
   }
 
  private:
-  double speed_term(double v_mps) const noexcept { return params_.k * std::pow(std::fabs(v_mps), params_.mu); }
+  // |v|^p, with the paper's mu = 2 (p = 1, 2) without pow(). RT-safe.
+  static double power(double speed, double p) noexcept {
+    return p == 1.0 ? speed : (p == 2.0 ? speed * speed : std::pow(speed, p));
+  }
+  double speed_term(double v_mps) const noexcept { return params_.k * power(std::fabs(v_mps), params_.mu); }
 
   ObserverParams params_;
   FrictionShape shape_;
