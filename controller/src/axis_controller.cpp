@@ -156,7 +156,8 @@ void AxisController::retune(const Tuning& t) noexcept {
 // RT-safe. The breakaway force at x for a push in `direction`: standstill_scale f_s(x) (standstill_scale c^ for
 // the constant observer, whose shape is 1).
 double AxisController::breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept {
-  return config_.standstill_scale * obs.shape_at(x_m, direction) * (config_.scheme == Scheme::constant ? obs.c_hat() : 1.0);
+  if (config_.scheme == Scheme::constant) return config_.standstill_scale * obs.c_hat();
+  return config_.standstill_scale * obs.shape_at(x_m, direction);
 }
 
 // RT-safe: no allocation, no locks, no syscalls, no exceptions.
@@ -212,18 +213,36 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     }
   }
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
-  if (obs && config_.standstill_breakaway && std::fabs(in.position_m - in.setpoint_m) > config_.standstill_tolerance_m) {
+  // Hysteresis: once at rest within the tolerance the axis is settled, and stays so (no push) until the setpoint
+  // moves or the error exceeds twice the tolerance, so that encoder noise at the edge of the tolerance does not
+  // switch the push on and off every cycle.
+  const double off_by = std::fabs(in.position_m - in.setpoint_m);
+  if (in.setpoint_m != last_setpoint_m_ || off_by > 2.0 * config_.standstill_tolerance_m) settled_ = false;
+  if (v == 0.0 && off_by <= config_.standstill_tolerance_m) settled_ = true;
+  last_setpoint_m_ = in.setpoint_m;
+  if (obs && config_.standstill_breakaway && !settled_) {
     if (v == 0.0) {
       // Towards the setpoint (the PD force's sign would follow the velocity noise of a table at rest), with f_s
-      // of the segment the push moves into (a table stopped on a boundary breaks away into the one ahead).
+      // of the segment the push moves into (a table stopped on a boundary breaks away into the one ahead). A
+      // profile is never exact (the phase tracker's candidate fits the sliding friction, which need not lie where
+      // the breakaway profile does): a push that has not moved the table in kStuckCycles grows by
+      // kStuckGrowth per cycle until it does.
       const double s = sgn(in.setpoint_m - in.position_m);
-      out.compensation_n = s * breakaway_n(*obs, in.position_m + s * 1e-9, s);
+      const double growth =
+          std::min(kStuckMaxGrowth, 1.0 + kStuckGrowth * static_cast<double>(std::max(0, stuck_cycles_ - kStuckCycles)));
+      if (growth < kStuckMaxGrowth) ++stuck_cycles_;
+      out.compensation_n = s * growth * breakaway_n(*obs, in.position_m + s * 1e-9, s);
       out.friction_estimate_n = out.compensation_n;  // the friction the command expects to meet
-    } else if (std::fabs(v) < config_.standstill_speed_mps) {
-      // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
-      out.compensation_n = sgn(v) * breakaway_n(*obs, in.position_m, sgn(v));
-      out.friction_estimate_n = out.compensation_n;
+    } else {
+      stuck_cycles_ = 0;
+      if (std::fabs(v) < config_.standstill_speed_mps) {
+        // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
+        out.compensation_n = sgn(v) * breakaway_n(*obs, in.position_m, sgn(v));
+        out.friction_estimate_n = out.compensation_n;
+      }
     }
+  } else {
+    stuck_cycles_ = 0;
   }
   const double u = out.pd_force_n + out.compensation_n;
   out.command_n = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);

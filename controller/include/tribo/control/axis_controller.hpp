@@ -33,7 +33,8 @@ struct AxisConfig {
   // The compensation looks up f_s at x + v predict_s, where the force will act (delay + half a period), not
   // where the table was sampled. 0 = the paper's.
   double predict_s = 0.0;
-  // At rest (|v| within the deadband) and farther than standstill_tolerance_m from the setpoint, add the
+  // At rest (|v| within the deadband) and farther than standstill_tolerance_m from the setpoint (once within it,
+  // not again until the setpoint moves or the error exceeds twice the tolerance), add the
   // breakaway force standstill_scale f_s(x) towards the setpoint, so the table breaks away and the
   // PD loop can take the error to the tolerance (with sgn(0) = 0 the paper's compensation vanishes at rest and
   // the table sticks short). f_s is the measured breakaway profile, so the scale is 1 for a measured profile.
@@ -158,6 +159,13 @@ class AxisController {
   std::array<std::vector<double>, 4> costs_;
   std::array<std::size_t, 4> best_{};
   std::optional<ProfileLearner> learner_;
+  // Standstill: cycles the push has been applied without motion, and how it then grows.
+  static constexpr int kStuckCycles = 20;
+  static constexpr double kStuckGrowth = 0.002;
+  static constexpr double kStuckMaxGrowth = 1.5;
+  int stuck_cycles_ = 0;
+  bool settled_ = false;
+  double last_setpoint_m_ = 0.0;
   double mean_shape_n_ = 1.0;  // mean of f_s over the profile: converts c^ between the constant and profile schemes
   std::uint64_t last_seq_ = 0;
   std::int64_t last_time_ns_ = 0;
