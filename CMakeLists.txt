@@ -8,6 +8,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
+# The fuzz tree (scripts/fuzz): clang, the pure libraries instrumented for libFuzzer and the sanitizers, and only
+# the fuzz targets (fuzz/).
+option(TRIBO_FUZZ "build the libFuzzer targets only (clang)" OFF)
+if(TRIBO_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
@@ -58,6 +65,11 @@ add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pit
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
 target_link_libraries(tribo_calibrate PUBLIC tribo_common tribo_plant)
 
+if(TRIBO_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/src/transport.cpp
                                drive/src/virtual_drive.cpp drive/src/drive_master.cpp drive/src/pdo.cpp)
 target_include_directories(tribo_drive PUBLIC drive/include)
@@ -68,7 +80,7 @@ target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
 
 # --- DDS glue -------------------------------------------------------------------------------------------------
-add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp)
+add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
 target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common tribo_control spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(tribo_dds PUBLIC TRIBO_DEFAULT_QOS_FILE="${CMAKE_SOURCE_DIR}/config/qos.xml")

@@ -34,6 +34,9 @@ namespace fs = std::filesystem;
 
 fs::path bin_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
+// --secure of the subcommand in use (empty: no DDS-Security).
+std::string g_secure_dir;
+
 struct Child {
   std::string name;
   pid_t pid = -1;
@@ -89,6 +92,7 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   if (!config.empty()) common.insert(common.end(), {"--config", config});
   for (const auto& s : sets) common.insert(common.end(), {"--set", s});
   if (!qos.empty()) common.insert(common.end(), {"--qos", qos});
+  if (!g_secure_dir.empty()) common.insert(common.end(), {"--secure", g_secure_dir});
   const std::string out_dir = out.empty() ? params.run.out_dir : out;
   if (duration_s < 0) duration_s = params.run.duration_s;
 
@@ -197,7 +201,7 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
   const tribo::Params params = request_params(sets);
   const bool to_plant = target == "plant";
   tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
-                                      "tribo-request");
+                                      "tribo-request", tribo::dds::Security{g_secure_dir, "operator", ""});
   fdds::DataReader* answers =
       to_plant ? participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile)
                : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
@@ -296,7 +300,7 @@ int configure(const ConfigureOptions& o) {
     return 1;
   }
   tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
-                                      "tribo-configure");
+                                      "tribo-configure", tribo::dds::Security{g_secure_dir, "operator", ""});
   fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);
   std::map<std::uint32_t, tribo::msg::ControllerConfig> current;
@@ -381,6 +385,7 @@ int main(int argc, char** argv) {
                      "virtual-drive (the bridge and tribo-virtual-drive)")
       ->check(CLI::IsMember({"sim", "bridge", "virtual-drive"}));
   up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
+  up_cmd->add_option("--secure", g_secure_dir, "DDS-Security for every process: the key directory of `tribo keys init`");
   up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
   std::string report_dir;
@@ -402,6 +407,7 @@ int main(int argc, char** argv) {
     c->add_option("--timeout", request_timeout_s, "seconds to wait for the controller's answer (default 3)");
     c->add_option("--set", request_sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
     c->add_option("--qos", qos, "Fast DDS QoS file (default config/qos.xml)");
+    c->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
   }
 
   ConfigureOptions configure_opts;
@@ -416,6 +422,7 @@ int main(int argc, char** argv) {
   configure_cmd->add_option("--set", configure_opts.sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
   configure_cmd->add_option("--qos", configure_opts.qos, "Fast DDS QoS file (default config/qos.xml)");
   configure_cmd->add_option("--timeout", configure_opts.timeout_s, "seconds to wait for the new revision (default 3)");
+  configure_cmd->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
 
   tribo::bench::LatencyBenchOptions bench;
   auto* bench_cmd = app.add_subcommand("bench", "measure tribo beside the machine's floors");
@@ -457,6 +464,7 @@ int main(int argc, char** argv) {
     c->add_option("--motion-threshold", cal.motion_threshold_m, "displacement that counts as motion, m (default 2e-6)");
     c->add_option("--travel-min", cal.travel_min_m, "soft limit, m (default plant.travel_min_m)");
     c->add_option("--travel-max", cal.travel_max_m, "soft limit, m (default plant.travel_max_m)");
+    c->add_option("--secure", cal.secure_dir, "DDS-Security: the key directory (runs as role 'calibrate')");
   }
   breakaway_cmd->add_option("--positions", cal.positions, "segments measured over one pitch (default 50)")
       ->check(CLI::Range(2, 1024));
@@ -470,8 +478,32 @@ int main(int argc, char** argv) {
                         "back-EMF damping of the constant voltage, N s/m (default from --speed; 0: constant force)");
   pitch_cmd->add_option("--speed", cal.target_speed_mps, "aimed speed for the default damping, m/s (default 0.025)");
 
+  std::string keys_dir, keys_role;
+  int keys_days = 365;
+  auto* keys_cmd = app.add_subcommand("keys", "DDS-Security artefacts: a CA, an identity per role, signed documents");
+  keys_cmd->require_subcommand(1);
+  auto* keys_init = keys_cmd->add_subcommand("init", "create a key directory (openssl)");
+  keys_init->add_option("dir", keys_dir, "the directory to create")->required();
+  keys_init->add_option("--days", keys_days, "validity of the certificates and permissions (default 365)");
+  auto* keys_check = keys_cmd->add_subcommand("check", "check one role's artefacts as a process does at start-up");
+  keys_check->add_option("dir", keys_dir, "the key directory")->required();
+  keys_check->add_option("role", keys_role, "the role")->required();
+
   CLI11_PARSE(app, argc, argv);
   try {
+    if (*keys_init) {
+      tribo::dds::init_keys(keys_dir, keys_days);
+      std::printf("keys: CA, identities and signed documents for");
+      for (const auto& g : tribo::dds::role_grants()) std::printf(" %s", g.role);
+      std::printf(" in %s (keep ca_key.pem off the machines that run tribo)\n", keys_dir.c_str());
+      return 0;
+    }
+    if (*keys_check) {
+      tribo::dds::check_keys(tribo::dds::Security{keys_dir, keys_role, ""});
+      std::printf("keys: %s in %s: signed by the CA, granted, within its validity\n", keys_role.c_str(),
+                  keys_dir.c_str());
+      return 0;
+    }
     if (*breakaway_cmd) return tribo::calibrate_tool::run_breakaway(cal);
     if (*pitch_cmd) return tribo::calibrate_tool::run_pitch(cal);
     if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby, plant);

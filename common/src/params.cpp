@@ -241,6 +241,11 @@ void assign(const ParamSpec& spec, const std::string& text, Params& params, cons
 void overlay(const YAML::Node& node, const std::string& prefix, Params& params, const std::string& path) {
   if (!node.IsMap()) throw std::invalid_argument(path + ": '" + prefix + "' must be a map of parameters");
   for (const auto& kv : node) {
+    // A key that is not a plain name (YAML allows maps and lists as keys: "? a: b") names no parameter.
+    if (!kv.first.IsScalar()) {
+      throw std::invalid_argument(path + ":" + std::to_string(kv.first.Mark().line + 1) +
+                                  ": a key must be a plain parameter name");
+    }
     const std::string key = prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>();
     if (kv.second.IsMap()) {
       overlay(kv.second, key, params, path);
@@ -282,6 +287,17 @@ void load_params_yaml(const std::string& path, Params& params) {
   }
   if (root.IsNull()) return;
   overlay(root, "", params, path);
+}
+
+void parse_params_yaml(const std::string& text, const std::string& source_name, Params& params) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument("configuration '" + source_name + "': " + e.what());
+  }
+  if (root.IsNull()) return;
+  overlay(root, "", params, source_name);
 }
 
 void set_param(const std::string& assignment, Params& params) {

@@ -610,7 +610,8 @@ int main(int argc, char** argv) {
     ControllerNode node(params, requests);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
-                                        "tribo-controller");
+                                        "tribo-controller",
+                                        tribo::dds::security_for(common, params.controller.role == "standby" ? "standby" : "controller"));
     const bool active = params.controller.role == "active";
     // The standby publishes neither configuration nor model profile: the active controller owns those topics.
     auto* config_writer =

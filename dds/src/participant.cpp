@@ -36,7 +36,7 @@ const TopicType kTopicTypes[] = {
 };
 }  // namespace
 
-Participant::Participant(int domain_id, const std::string& qos_file, const std::string& name) {
+Participant::Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   if (!std::filesystem::exists(qos_file)) {
     throw std::runtime_error("QoS file '" + qos_file + "' not found: pass --qos FILE or set TRIBO_QOS_FILE");
@@ -50,9 +50,16 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
                              std::string(kParticipantProfile) + "'");
   }
   qos.name(name);
+  if (security.enabled()) {
+    check_keys(security);
+    apply_security(security, qos);
+  }
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
   if (participant_ == nullptr) {
-    throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain_id));
+    throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain_id) +
+                             (security.enabled() ? " with security (role " + security.role + ", keys in " +
+                                                       security.dir + "): see Fast DDS's messages above"
+                                                 : std::string()));
   }
   for (const auto& t : kTopicTypes) {
     fdds::TypeSupport type(t.make());

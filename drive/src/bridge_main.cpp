@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     tribo::dds::RequestInbox requests(1, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
-                                        "tribo-drive-bridge");
+                                        "tribo-drive-bridge", tribo::dds::security_for(common, "bridge"));
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     if (mc.simulated_friction) {
       // tribo-virtual-drive's table comes from the same plant.* parameters: publish its truth for the report.

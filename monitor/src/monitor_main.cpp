@@ -326,7 +326,7 @@ int main(int argc, char** argv) {
     {
       tribo::dds::Participant participant(params.run.domain_id,
                                           common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
-                                          "tribo-monitor");
+                                          "tribo-monitor", tribo::dds::security_for(common, "monitor"));
       participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);

@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
     tribo::dds::CommandInbox inbox(axes);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
-                                        "tribo-plant-sim");
+                                        "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);

@@ -4,6 +4,7 @@
 //   inf      force = +Inf
 //   huge     force = 1e9 N (beyond any plant.force_limit_n)
 //   regress  the sequence number goes back by 10
+//   blind    (an intruder) 300 N every millisecond from the start, whether or not it sees any plant state
 // and logs every PlantState it receives to --out (CSV: seq, sample_time_ns, applied_force_n, fault_flags,
 // answered_seq, arrival_ns), so the test can see what the plant did. Test code only: never installed.
 #include <CLI/CLI.hpp>
@@ -76,9 +77,15 @@ int main(int argc, char** argv) {
   CLI::App app{"tribo-test-commander: a misbehaving controller, for the plant-protection tests"};
   std::string mode, out, qos;
   int domain = 0;
+  int strength = -1;
+  tribo::dds::Security security;
   double good_s = 1.0, duration_s = 4.0;
   app.add_option("--mode", mode, "nan | inf | huge | regress")->required()->check(
-      CLI::IsMember({"nan", "inf", "huge", "regress"}));
+      CLI::IsMember({"nan", "inf", "huge", "regress", "blind"}));
+  app.add_option("--secure", security.dir, "DDS-Security key directory");
+  app.add_option("--role", security.role, "DDS-Security role");
+  app.add_option("--permissions-ca", security.permissions_ca, "check the documents against this CA instead");
+  app.add_option("--strength", strength, "ownership strength of its commands (default: the QoS file's)");
   app.add_option("--good", good_s, "seconds of good commands first");
   app.add_option("--duration", duration_s, "seconds to run");
   app.add_option("--domain", domain, "DDS domain");
@@ -91,12 +98,40 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fprintf(file, "seq,sample_time_ns,applied_force_n,fault_flags,answered_seq,arrival_ns\n");
-  {
-    tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander");
-    Commander commander(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile), mode,
-                        good_s, file);
-    participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &commander);
-    std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
+  try {
+    if (security.enabled() && security.role.empty()) security.role = "controller";
+    tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander",
+                                        security);
+    fdds::DataWriter* writer = participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile);
+    if (strength >= 0) {
+      fdds::DataWriterQos wq;
+      writer->get_qos(wq);
+      wq.ownership_strength().value = static_cast<std::uint32_t>(strength);
+      writer->set_qos(wq);
+    }
+    if (mode == "blind") {
+      // An intruder: it writes whether or not it can read the plant.
+      tribo::msg::ActuatorCommand c;
+      c.axis(0);
+      c.force_n(300.0);
+      c.enable(true);
+      const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
+      for (std::uint64_t k = 1; std::chrono::steady_clock::now() < end; ++k) {
+        c.seq(1000000 + k);
+        c.answers_seq(k);
+        writer->write(&c);
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      std::fprintf(stderr, "[commander] blind: wrote for %.1f s\n", duration_s);
+    } else {
+      Commander commander(writer, mode, good_s, file);
+      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &commander);
+      std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[commander] %s\n", e.what());
+    std::fclose(file);
+    return 3;
   }
   std::fclose(file);
   return 0;

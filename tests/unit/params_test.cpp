@@ -76,3 +76,15 @@ TEST(Params, YamlDumpReadsBackToTheSameValues) {
   EXPECT_EQ(q.controller.scheme, "asymmetric");
   std::remove(path.c_str());
 }
+
+TEST(Params, AKeyThatIsNotAPlainNameIsRefusedWithItsLine) {
+  // Found by the configuration fuzzer (scripts/fuzz): a YAML complex key escaped as an uncaught exception.
+  tribo::Params p;
+  try {
+    tribo::parse_params_yaml("plant:\n ? mass_kg: 41.0\n", "cfg.yaml", p);
+    FAIL() << "accepted a complex key";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cfg.yaml:2: a key must be a plain parameter name"), std::string::npos)
+        << e.what();
+  }
+}

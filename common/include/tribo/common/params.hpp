@@ -126,6 +126,8 @@ struct Params {
 
 // Overlays a YAML file (nested maps, keys as in the table) onto `params`. Throws std::invalid_argument.
 void load_params_yaml(const std::string& path, Params& params);
+// The same from text (source_name names it in errors). Throws std::invalid_argument.
+void parse_params_yaml(const std::string& text, const std::string& source_name, Params& params);
 // Applies one "section.key=value" override. Throws std::invalid_argument.
 void set_param(const std::string& assignment, Params& params);
 // Checks every range and cross-field rule. Throws std::invalid_argument listing each problem.

@@ -15,6 +15,7 @@
 #include "tribo/common/profile.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/control/observer.hpp"
+#include "tribo/dds/security.hpp"
 
 namespace tribo::dds {
 
@@ -22,9 +23,13 @@ struct CommonOptions {
   std::string config_file;            // --config
   std::vector<std::string> overrides; // --set key=value
   std::string qos_file;               // --qos
+  std::string secure_dir;             // --secure: DDS-Security key directory, empty = off
+  std::string role;                   // --role: the identity to use (default: the process's own)
 };
 
 void add_common_options(CLI::App& app, CommonOptions& options);
+// The security settings of a process whose own role is default_role (security.hpp).
+Security security_for(const CommonOptions& options, const char* default_role);
 // Defaults, then the file, then the overrides; validated. Throws std::invalid_argument.
 Params load_params(const CommonOptions& options);
 // spdlog to stderr with the process name in every line. Non-RT threads only.

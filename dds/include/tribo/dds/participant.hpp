@@ -12,6 +12,7 @@
 #include <string>
 
 #include "tribo.h"
+#include "tribo/dds/security.hpp"
 
 namespace tribo::dds {
 
@@ -20,7 +21,9 @@ std::string default_qos_file();
 
 class Participant {
  public:
-  Participant(int domain_id, const std::string& qos_file, const std::string& name);
+  // With security enabled the role's artefacts are checked first (check_keys()), so a bad key directory fails
+  // with what is wrong rather than Fast DDS's "initialization error".
+  Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security = {});
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

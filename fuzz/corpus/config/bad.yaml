@@ -1,0 +1,4 @@
+plant:
+  mass_kg: -1
+controller:
+  scheme: bogus

@@ -1,0 +1,2 @@
+plant:
+ ? mass_kg: 41.0
