@@ -171,7 +171,7 @@ json run_ddsperf(double seconds, int priority, int cpu, int domain, std::size_t 
   return json{{"p50", median(p50)}, {"p99", median(p99)}, {"p99_9", nullptr}, {"max", max}, {"count", count}};
 }
 
-json run_tribo(const LatencyBenchOptions& o, const fs::path& dir) {
+json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::string& secure_dir = "") {
   std::ostringstream cmd;
   cmd << quote((bin_dir() / "tribo").string()) << " up --duration " << o.duration_s << " --out "
       << quote(dir.string());
@@ -180,6 +180,7 @@ json run_tribo(const LatencyBenchOptions& o, const fs::path& dir) {
   cmd << " --set controller.plant_loss=resume";
   for (const auto& s : o.sets) cmd << " --set " << quote(s);
   if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
+  if (!secure_dir.empty()) cmd << " --secure " << quote(secure_dir);
   cmd << " > " << quote((dir.string() + ".log")) << " 2>&1";
   capture(cmd.str());
   std::ifstream in(dir / "summary.json");
@@ -246,6 +247,10 @@ int run_latency_bench(const LatencyBenchOptions& o) {
     std::fprintf(stderr, "[bench] tribo up %.0f s\n", o.duration_s);
     const json s = run_tribo(o, out / "tribo");
     result["tribo"] = s;
+    if (!o.secure_dir.empty()) {
+      std::fprintf(stderr, "[bench] tribo up %.0f s with DDS-Security\n", o.duration_s);
+      result["tribo_secure"] = run_tribo(o, out / "tribo-secure", o.secure_dir);
+    }
   } catch (...) {
     stop(load);
     throw;
@@ -282,6 +287,14 @@ int run_latency_bench(const LatencyBenchOptions& o) {
   ratios("ratio: plant clock wake-up / cyclictest", field(t, "plant_wake_latency"), cyc);
   ratios("ratio: sensor to actuator / Fast DDS ping-pong", field(t, "sensor_to_actuator"), pp);
   ratios("ratio: sensor to actuator / ddsperf", field(t, "sensor_to_actuator"), dp);
+  if (!o.secure_dir.empty()) {
+    const json ts = object_or_empty(result["tribo_secure"].value("timing_us", json()));
+    row("tribo sensor to actuator, with DDS-Security", field(ts, "sensor_to_actuator"));
+    row("tribo controller compute, with DDS-Security", field(ts, "compute"));
+    ratios("ratio: sensor to actuator, with / without DDS-Security", field(ts, "sensor_to_actuator"),
+           field(t, "sensor_to_actuator"));
+    ratios("ratio: controller compute, with / without DDS-Security", field(ts, "compute"), field(t, "compute"));
+  }
   const json res = object_or_empty(result["tribo"].value("resources", json()));
   const json rec = object_or_empty(result["tribo"].value("record", json()));
   std::ostringstream extra;
@@ -304,6 +317,21 @@ int run_latency_bench(const LatencyBenchOptions& o) {
         << " lost; plant: " << num(field(t, "plant_commands_missed")) << " periods without their command; controller: "
         << num(field(t, "controller_deadline_misses")) << " deadline misses, "
         << num(field(result["tribo"], "controller_cycle_allocations")) << " allocations in cycles\n";
+  if (!o.secure_dir.empty()) {
+    const json& sec = result["tribo_secure"];
+    const json ts = object_or_empty(sec.value("timing_us", json()));
+    auto pct = [](const json& v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.2f", v.is_number() ? v.get<double>() : std::nan(""));
+      return std::string(b);
+    };
+    extra << "with DDS-Security: controller " << pct(get(sec, {"resources", "controller", "cpu_percent_of_one_core"}))
+          << " % and plant " << pct(get(sec, {"resources", "plant", "cpu_percent_of_one_core"}))
+          << " % of one core; monitor: " << num(get(sec, {"record", "samples_recorded"})) << " cycles recorded, "
+          << num(get(sec, {"record", "samples_lost"})) << " lost; plant: " << num(field(ts, "plant_commands_missed"))
+          << " periods without their command; controller: " << num(field(ts, "controller_deadline_misses"))
+          << " deadline misses, " << num(field(sec, "controller_cycle_allocations")) << " allocations in cycles\n";
+  }
   result["table"] = table.str();
   result["resources_text"] = extra.str();
   result["options"] = {{"duration_s", o.duration_s}, {"floor_duration_s", floor_s}, {"load", o.load},

@@ -436,6 +436,8 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default config/qos.xml)");
   latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
+  latency_cmd->add_option("--secure", bench.secure_dir,
+                          "also run tribo with DDS-Security from this key directory (tribo keys init), side by side");
   std::vector<int> bench_axes{1, 2, 8, 32, 64};
   auto* axes_cmd = bench_cmd->add_subcommand("axes", "the live system with N axes in one controller, for each N");
   axes_cmd->add_option("--axes", bench_axes, "axis counts to run (default 1 2 8 32 64)")->delimiter(',');

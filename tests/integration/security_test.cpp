@@ -133,6 +133,17 @@ TEST(Security, AProcessWithWrongArtefactsRefusesToStartAndSaysWhy) {
   auto [mis_code, mis_log] = start(mis, "mis-signed");
   EXPECT_NE(mis_code, 0);
   EXPECT_TRUE(log_has(mis_log, "plant.pem is not valid under")) << "see " << mis_log;
+  // An expired identity (same subject, same CA).
+  const fs::path expired = keys.dir / "expired";
+  fs::copy(keys.a, expired);
+  const std::string e = expired.string();
+  ASSERT_EQ(std::system(("openssl req -new -key " + e + "/plant_key.pem -out " + e + "/plant.csr -subj '/O=tribo/CN=plant'"
+                         " 2>/dev/null && openssl x509 -req -in " + e + "/plant.csr -CA " + e + "/ca.pem -CAkey " + e +
+                         "/ca_key.pem -CAcreateserial -days -1 -out " + e + "/plant.pem 2>/dev/null").c_str()),
+            0);
+  auto [expired_code, expired_log] = start(expired, "expired");
+  EXPECT_NE(expired_code, 0);
+  EXPECT_TRUE(log_has(expired_log, "certificate has expired")) << "see " << expired_log;
   // Permissions that grant another subject.
   const fs::path other = keys.dir / "other-subject";
   fs::copy(keys.a, other);
