@@ -279,6 +279,7 @@ calibrate::BreakawayConfig breakaway_config(const Params& p, const Options& o, d
   c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : p.controller.force_limit_n;
   c.motion_threshold_m = o.motion_threshold_m;
   c.creep_speed_mps = o.creep_speed_mps;
+  c.move_timeout_s = o.move_timeout_s;
   c.kv_n_s_per_m = 100.0 * p.controller.mass_kg;
   c.travel_min_m = o.travel_min_m > -1e299 ? o.travel_min_m : p.plant.travel_min_m;
   c.travel_max_m = o.travel_max_m < 1e299 ? o.travel_max_m : p.plant.travel_max_m;

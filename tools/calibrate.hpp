@@ -29,6 +29,7 @@ struct Options {
   int repeats = 3;
   double ramp_n_per_s = 40.0;
   double creep_speed_mps = 0.0;  // 0: a segment in 0.2 s, at least 5 mm/s
+  double move_timeout_s = 2.0;   // at least 10 segments at the creep speed
   // pitch
   double distance_m = 0.05;
   double drive_n = 0.0;

@@ -473,6 +473,9 @@ int main(int argc, char** argv) {
   breakaway_cmd->add_option("--repeats", cal.repeats, "ramps each way at each position (default 3)")->check(CLI::Range(1, 100));
   breakaway_cmd->add_option("--ramp", cal.ramp_n_per_s, "force ramp rate, N/s (default 40)");
   breakaway_cmd->add_option("--creep-speed", cal.creep_speed_mps, "speed of the moves between positions, m/s (default: a segment in 0.2 s, at least 0.005)");
+  breakaway_cmd->add_option("--move-timeout", cal.move_timeout_s,
+                            "a move between positions that takes longer stops the scan, s (default 2, at least 10 "
+                            "segments at the creep speed)");
   breakaway_cmd->add_flag("!--no-publish", cal.publish, "do not publish the profile on the profile topic");
   pitch_cmd->add_option("--distance", cal.distance_m, "distance of each run, m (default 0.05)");
   pitch_cmd->add_option("--drive", cal.drive_n, "constant-voltage force, N (default 1.5 x the breakaway at the start)");

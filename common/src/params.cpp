@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <fstream>
 #include <functional>
 #include <iomanip>
 #include <limits>
@@ -279,14 +280,11 @@ std::string current_value(const ParamSpec& spec, Params& params) {
 }  // namespace
 
 void load_params_yaml(const std::string& path, Params& params) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument("configuration file '" + path + "': " + e.what());
-  }
-  if (root.IsNull()) return;
-  overlay(root, "", params, path);
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("configuration file '" + path + "' cannot be read");
+  std::stringstream text;
+  text << in.rdbuf();
+  parse_params_yaml(text.str(), path, params);
 }
 
 void parse_params_yaml(const std::string& text, const std::string& source_name, Params& params) {
@@ -294,7 +292,7 @@ void parse_params_yaml(const std::string& text, const std::string& source_name, 
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw std::invalid_argument("configuration '" + source_name + "': " + e.what());
+    throw std::invalid_argument("configuration file '" + source_name + "': " + e.what());
   }
   if (root.IsNull()) return;
   overlay(root, "", params, source_name);

@@ -29,6 +29,20 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace tribo;
 
+namespace {
+// The paper's experiment, 20 s: the plant emulator and the control core, the command 50 us after each sample.
+void run_paper_experiment(control::AxisController& ctl, plant::PlantEmulator& emu) {
+  const control::SquareWave ref{0.0, 1.1, 4.0};
+  for (int k = 1; k <= 20000; ++k) {
+    const std::int64_t t = k * 1'000'000LL;
+    const plant::PlantSample s = emu.sample(t);
+    const control::CycleOutput out =
+        ctl.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
+    emu.command({t + 50'000, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
+  }
+}
+}  // namespace
+
 TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExperiment) {
   for (const auto scheme : {control::Scheme::none, control::Scheme::constant, control::Scheme::position,
                             control::Scheme::asymmetric}) {
@@ -37,7 +51,6 @@ TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExper
     cfg.scheme = scheme;
     control::AxisController ctl(cfg, truth);
     plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
-    const control::SquareWave ref{0.0, 1.1, 4.0};
 
     // Sanity check that the counter works at all.
     g_counting = true;
@@ -47,13 +60,7 @@ TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExper
     ASSERT_EQ(g_allocations.exchange(0), 1);
 
     g_counting = true;
-    for (int k = 1; k <= 20000; ++k) {
-      const std::int64_t t = k * 1'000'000LL;
-      const plant::PlantSample s = emu.sample(t);
-      const control::CycleOutput out =
-          ctl.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
-      emu.command({t + 50'000, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
-    }
+    run_paper_experiment(ctl, emu);
     g_counting = false;
     EXPECT_EQ(g_allocations.load(), 0) << "scheme " << control::scheme_name(scheme);
   }
@@ -71,16 +78,9 @@ TEST(CycleAllocations, TheObserversBeyondThePaperAllocateNothingInTheCycleEither
   cfg.learn_bins = 100;
   control::AxisController ctl(cfg, truth);
   plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
-  const control::SquareWave ref{0.0, 1.1, 4.0};
   g_allocations = 0;
   g_counting = true;
-  for (int k = 1; k <= 20000; ++k) {
-    const std::int64_t t = k * 1'000'000LL;
-    const plant::PlantSample s = emu.sample(t);
-    const control::CycleOutput out =
-        ctl.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
-    emu.command({t + 50'000, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
-  }
+  run_paper_experiment(ctl, emu);
   g_counting = false;
   EXPECT_EQ(g_allocations.load(), 0);
 }
