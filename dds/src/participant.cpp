@@ -1,9 +1,11 @@
 #include "tribo/dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <cstdlib>
+#include <regex>
 #include <filesystem>
 #include <stdexcept>
 
@@ -53,6 +55,11 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
   if (security.enabled()) {
     check_keys(security);
     apply_security(security, qos);
+    // Fast DDS reports a participant that fails authentication with a warning only: show warnings, but not the
+    // crypto plugin's, which warns "No key material yet" for every sample until the keys are exchanged (19 852
+    // times in a 5 s run).
+    fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
+    fdds::Log::SetCategoryFilter(std::regex("^(?!SECURITY_CRYPTO).*"));
   }
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
   if (participant_ == nullptr) {

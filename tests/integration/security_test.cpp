@@ -109,8 +109,10 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
     const fs::path p = keys.dir / "eavesdropper" / f;
     EXPECT_TRUE(!fs::exists(p) || Table(p.string()).rows() == 0u) << p;
   }
-  // Rejections in the logs: the writer without a grant, and the forged permissions at the plant.
+  // Rejections in the logs: the writer without a grant, the other CA's certificate and the forged permissions at
+  // the plant (Fast DDS drops a participant without security silently).
   EXPECT_TRUE(log_has((keys.dir / "no-grant.log").string(), "cannot create a writer on tribo/actuator_command"));
+  EXPECT_TRUE(log_has(plant_log, "Invalidation error of certificate")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "Failed verification of the permissions file")) << "see " << plant_log;
 }
 
