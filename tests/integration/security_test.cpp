@@ -119,45 +119,36 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
 TEST(Security, AProcessWithWrongArtefactsRefusesToStartAndSaysWhy) {
   const Keys keys("startup");
   const std::string plant = std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim";
-  auto start = [&](const fs::path& dir, const std::string& name) {
+  // A copy of the good key directory with one file replaced, started as the plant: it must exit non-zero
+  // and log `reason`.
+  auto refused = [&](const std::string& name, const fs::path& from, const std::string& replaced, const std::string& reason) {
+    const fs::path dir = keys.dir / name;
+    fs::copy(keys.a, dir);
+    fs::copy_file(from, dir / replaced, fs::copy_options::overwrite_existing);
     const std::string log = (keys.dir / (name + ".log")).string();
-    const int code = exit_code(wait_for(spawn({plant, "--duration", "1", "--secure", dir.string()}, log)));
-    return std::make_pair(code, log);
+    EXPECT_NE(exit_code(wait_for(spawn({plant, "--duration", "1", "--secure", dir.string()}, log))), 0) << name;
+    EXPECT_TRUE(log_has(log, reason)) << name << ": see " << log;
   };
   // Missing.
-  auto [missing, missing_log] = start(keys.dir / "nowhere", "missing");
-  EXPECT_NE(missing, 0);
+  const std::string missing_log = (keys.dir / "missing.log").string();
+  EXPECT_NE(exit_code(wait_for(spawn({plant, "--duration", "1", "--secure", (keys.dir / "nowhere").string()},
+                                     missing_log))), 0);
   EXPECT_TRUE(log_has(missing_log, "ca.pem is missing"));
   // The identity signed by another CA.
-  const fs::path mis = keys.dir / "mis-signed";
-  fs::copy(keys.a, mis);
-  fs::copy_file(keys.b / "plant.pem", mis / "plant.pem", fs::copy_options::overwrite_existing);
-  auto [mis_code, mis_log] = start(mis, "mis-signed");
-  EXPECT_NE(mis_code, 0);
-  EXPECT_TRUE(log_has(mis_log, "plant.pem is not valid under")) << "see " << mis_log;
-  // An expired identity (same subject, same CA).
-  const fs::path expired = keys.dir / "expired";
-  fs::copy(keys.a, expired);
-  const std::string e = expired.string();
-  ASSERT_EQ(std::system(("openssl req -new -key " + e + "/plant_key.pem -out " + e + "/plant.csr -subj '/O=tribo/CN=plant'"
-                         " 2>/dev/null && openssl x509 -req -in " + e + "/plant.csr -CA " + e + "/ca.pem -CAkey " + e +
-                         "/ca_key.pem -CAcreateserial -days -1 -out " + e + "/plant.pem 2>/dev/null").c_str()),
+  refused("mis-signed", keys.b / "plant.pem", "plant.pem", "plant.pem is not valid under");
+  // An expired identity (same subject, same CA), made beside the good directory.
+  const std::string e = (keys.dir / "expired-identity").string();
+  fs::create_directories(e);
+  const std::string a = keys.a.string();
+  ASSERT_EQ(std::system(("openssl req -new -key " + a + "/plant_key.pem -out " + e + "/plant.csr -subj '/O=tribo/CN=plant'"
+                         " 2>/dev/null && openssl x509 -req -in " + e + "/plant.csr -CA " + a + "/ca.pem -CAkey " + a +
+                         "/ca_key.pem -CAserial " + e + "/ca.srl -CAcreateserial -days -1 -out " + e +
+                         "/plant.pem 2>/dev/null").c_str()),
             0);
-  auto [expired_code, expired_log] = start(expired, "expired");
-  EXPECT_NE(expired_code, 0);
-  EXPECT_TRUE(log_has(expired_log, "certificate has expired")) << "see " << expired_log;
+  refused("expired", fs::path(e) / "plant.pem", "plant.pem", "certificate has expired");
   // Permissions that grant another subject.
-  const fs::path other = keys.dir / "other-subject";
-  fs::copy(keys.a, other);
-  fs::copy_file(keys.a / "permissions_monitor.p7s", other / "permissions_plant.p7s", fs::copy_options::overwrite_existing);
-  auto [other_code, other_log] = start(other, "other-subject");
-  EXPECT_NE(other_code, 0);
-  EXPECT_TRUE(log_has(other_log, "grants no permission to CN=plant,O=tribo")) << "see " << other_log;
+  refused("other-subject", keys.a / "permissions_monitor.p7s", "permissions_plant.p7s",
+          "grants no permission to CN=plant,O=tribo");
   // A document signed by another CA.
-  const fs::path doc = keys.dir / "doc-mis-signed";
-  fs::copy(keys.a, doc);
-  fs::copy_file(keys.b / "governance.p7s", doc / "governance.p7s", fs::copy_options::overwrite_existing);
-  auto [doc_code, doc_log] = start(doc, "doc-mis-signed");
-  EXPECT_NE(doc_code, 0);
-  EXPECT_TRUE(log_has(doc_log, "governance.p7s is not signed by")) << "see " << doc_log;
+  refused("doc-mis-signed", keys.b / "governance.p7s", "governance.p7s", "governance.p7s is not signed by");
 }
