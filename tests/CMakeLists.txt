@@ -21,6 +21,11 @@ add_executable(tribo_alloc_tests unit/cycle_allocation_test.cpp)
 target_link_libraries(tribo_alloc_tests PRIVATE tribo_control tribo_plant GTest::gtest_main)
 gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
 
+# The DDS glue that needs no network: the guarded topic types.
+add_executable(tribo_dds_tests unit/guarded_type_test.cpp)
+target_link_libraries(tribo_dds_tests PRIVATE tribo_dds GTest::gtest_main)
+gtest_discover_tests(tribo_dds_tests DISCOVERY_TIMEOUT 30)
+
 # The middleware stays out of the control math (STYLE.md, point 1).
 add_test(NAME ControlMathIncludesNoMiddleware
          COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/no_middleware_in_core.sh ${CMAKE_SOURCE_DIR})
@@ -29,17 +34,34 @@ add_test(NAME ControlMathIncludesNoMiddleware
 add_executable(tribo-test-commander integration/bad_commander.cpp)
 target_link_libraries(tribo-test-commander PRIVATE tribo_dds)
 
+# Another type on tribo's command topic, for the wrong-type test (test code, never installed): its own IDL,
+# generated at build time as tribo's is.
+set(TRIBO_FOREIGN_GEN ${CMAKE_CURRENT_BINARY_DIR}/gen)
+add_custom_command(
+  OUTPUT ${TRIBO_FOREIGN_GEN}/foreign.cxx ${TRIBO_FOREIGN_GEN}/foreignPubSubTypes.cxx
+         ${TRIBO_FOREIGN_GEN}/foreign.h ${TRIBO_FOREIGN_GEN}/foreignPubSubTypes.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${TRIBO_FOREIGN_GEN}
+  COMMAND ${FASTDDSGEN} -replace -d ${TRIBO_FOREIGN_GEN} ${CMAKE_CURRENT_SOURCE_DIR}/integration/foreign.idl
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/foreign.idl
+  COMMENT "fastddsgen: generating the test's foreign types"
+  VERBATIM)
+add_executable(tribo-test-foreign integration/foreign_writer.cpp ${TRIBO_FOREIGN_GEN}/foreign.cxx
+  ${TRIBO_FOREIGN_GEN}/foreignPubSubTypes.cxx)
+target_include_directories(tribo-test-foreign SYSTEM PRIVATE ${TRIBO_FOREIGN_GEN})
+target_link_libraries(tribo-test-foreign PRIVATE tribo_dds)
+
 # Real processes over DDS on this host.
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
   integration/plant_protection_test.cpp integration/swap_test.cpp
   integration/standby_test.cpp integration/bad_commands_test.cpp
   integration/monitor_test.cpp integration/two_hosts_test.cpp
-  integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp)
+  integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
+  integration/foreign_type_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
   TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong
   tribo-drive-bridge tribo-virtual-drive
-  tribo-test-commander)
+  tribo-test-commander tribo-test-foreign)
 gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -483,13 +483,16 @@ int main(int argc, char** argv) {
                         "back-EMF damping of the constant voltage, N s/m (default from --speed; 0: constant force)");
   pitch_cmd->add_option("--speed", cal.target_speed_mps, "aimed speed for the default damping, m/s (default 0.025)");
 
-  std::string keys_dir, keys_role;
+  std::string keys_dir, keys_role, keys_protection = "encrypt";
   int keys_days = 365;
   auto* keys_cmd = app.add_subcommand("keys", "DDS-Security artefacts: a CA, an identity per role, signed documents");
   keys_cmd->require_subcommand(1);
   auto* keys_init = keys_cmd->add_subcommand("init", "create a key directory (openssl)");
   keys_init->add_option("dir", keys_dir, "the directory to create")->required();
   keys_init->add_option("--days", keys_days, "validity of the certificates and permissions (default 365)");
+  keys_init->add_option("--protection", keys_protection,
+                        "encrypt (default): samples and discovery confidential and authentic; sign: authentic only")
+      ->check(CLI::IsMember({"encrypt", "sign"}));
   auto* keys_check = keys_cmd->add_subcommand("check", "check one role's artefacts as a process does at start-up");
   keys_check->add_option("dir", keys_dir, "the key directory")->required();
   keys_check->add_option("role", keys_role, "the role")->required();
@@ -497,7 +500,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (*keys_init) {
-      tribo::dds::init_keys(keys_dir, keys_days);
+      tribo::dds::init_keys(keys_dir, keys_days, keys_protection);
       std::printf("keys: CA, identities and signed documents for");
       for (const auto& g : tribo::dds::role_grants()) std::printf(" %s", g.role);
       std::printf(" in %s (keep ca_key.pem off the machines that run tribo)\n", keys_dir.c_str());

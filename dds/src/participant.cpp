@@ -1,14 +1,22 @@
 #include "tribo/dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <cstdlib>
-#include <regex>
 #include <filesystem>
+#include <mutex>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 
+#include "tribo/common/rt.hpp"
+#include "tribo/dds/guarded_type.hpp"
 #include "tribo/dds/topics.hpp"
 #include "triboPubSubTypes.h"
 
@@ -21,22 +29,130 @@ std::string default_qos_file() {
 }
 
 namespace {
+namespace rtps = eprosima::fastrtps::rtps;
+
 struct TopicType {
   const char* topic;
   fdds::TopicDataType* (*make)();
+  SampleGuard* (*guard)(fdds::TopicDataType*);
 };
+template <class T, class PubSub>
+constexpr TopicType guarded(const char* topic) {
+  return {topic, [] { return static_cast<fdds::TopicDataType*>(new GuardedType<T, PubSub>()); },
+          [](fdds::TopicDataType* t) { return static_cast<SampleGuard*>(static_cast<GuardedType<T, PubSub>*>(t)); }};
+}
 const TopicType kTopicTypes[] = {
-    {kPlantStateTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::PlantStatePubSubType()); }},
-    {kActuatorCommandTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::ActuatorCommandPubSubType()); }},
-    {kControllerStatusTopic,
-     [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerStatusBatchPubSubType()); }},
-    {kFrictionProfileTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::FrictionProfilePubSubType()); }},
-    {kControllerConfigTopic,
-     [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},
-    {kOperatorRequestTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::OperatorRequestPubSubType()); }},
-    {kConfigRequestTopic, [] { return static_cast<fdds::TopicDataType*>(new msg::ControllerConfigPubSubType()); }},
+    guarded<msg::PlantState, msg::PlantStatePubSubType>(kPlantStateTopic),
+    guarded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(kActuatorCommandTopic),
+    guarded<msg::ControllerStatusBatch, msg::ControllerStatusBatchPubSubType>(kControllerStatusTopic),
+    guarded<msg::FrictionProfile, msg::FrictionProfilePubSubType>(kFrictionProfileTopic),
+    guarded<msg::ControllerConfig, msg::ControllerConfigPubSubType>(kControllerConfigTopic),
+    guarded<msg::OperatorRequest, msg::OperatorRequestPubSubType>(kOperatorRequestTopic),
+    guarded<msg::ControllerConfig, msg::ControllerConfigPubSubType>(kConfigRequestTopic),
 };
+
+// Samples Fast DDS dropped because they were longer than the reader's preallocated payload: counted from its log
+// (the message is all it gives).
+std::atomic<std::uint64_t> g_oversized{0};
+
+// Non-RT: Fast DDS's logging thread. Fast DDS's messages into tribo's log, with its category. A message that
+// repeats (Fast DDS logs one error per dropped sample) is shown at its 1st, 10th, 100th, ... occurrence, with
+// the count, so a flood of bad samples cannot flood the log.
+class FastDdsLog : public fdds::LogConsumer {
+ public:
+  void Consume(const fdds::Log::Entry& entry) override {
+    if (entry.message.find("is larger than the history payload size") != std::string::npos) {
+      g_oversized.fetch_add(1, std::memory_order_relaxed);
+    }
+    const std::string category = entry.context.category != nullptr ? entry.context.category : "";
+    if (seen_.size() > 256) seen_.clear();
+    const std::uint64_t n = ++seen_[category + ' ' + entry.message];
+    std::uint64_t shown = 1;
+    while (shown < n) shown *= 10;
+    if (shown != n) return;
+    const auto level = entry.kind == fdds::Log::Kind::Error     ? spdlog::level::err
+                       : entry.kind == fdds::Log::Kind::Warning ? spdlog::level::warn
+                                                                : spdlog::level::info;
+    if (n == 1) {
+      spdlog::log(level, "Fast DDS {}: {}", category, entry.message);
+    } else {
+      spdlog::log(level, "Fast DDS {}: {} ({} times so far)", category, entry.message, n);
+    }
+  }
+
+ private:
+  std::map<std::string, std::uint64_t> seen_;
+};
+
+template <class T>
+std::string text(const T& value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
 }  // namespace
+
+// Non-RT: Fast DDS's discovery threads. Says who was refused and why: DDS itself drops a participant without
+// security, and never matches an endpoint of another type, without a word.
+class Participant::Watcher : public fdds::DomainParticipantListener {
+ public:
+  Watcher(bool secure, std::map<std::string, std::string> topic_types)
+      : secure_(secure), topic_types_(std::move(topic_types)) {}
+
+  void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+    if (!secure_ || info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
+    if (info.info.identity_token_.class_id().empty() && first_refusal(info.info.m_guid)) {
+      spdlog::warn("refused participant '{}' ({}): it does not use DDS-Security and this domain admits only "
+                   "authenticated participants ({} refused)",
+                   info.info.m_participantName.c_str(), text(info.info.m_guid.guidPrefix), participants.load());
+    }
+  }
+
+  // Also called for a participant without security, and again at every handshake a refused one retries.
+  void onParticipantAuthentication(fdds::DomainParticipant*, rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT || !first_refusal(info.guid)) {
+      return;
+    }
+    spdlog::warn("refused participant {}: it failed authentication (Fast DDS's SECURITY warning says why) ({} "
+                 "refused)", text(info.guid.guidPrefix), participants.load());
+  }
+
+  void on_publisher_discovery(fdds::DomainParticipant*, rtps::WriterDiscoveryInfo&& info) override {
+    if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {
+      check("writer", info.info.topicName().c_str(), info.info.typeName().c_str(), info.info.guid());
+    }
+  }
+
+  void on_subscriber_discovery(fdds::DomainParticipant*, rtps::ReaderDiscoveryInfo&& info) override {
+    if (info.status == rtps::ReaderDiscoveryInfo::DISCOVERED_READER) {
+      check("reader", info.info.topicName().c_str(), info.info.typeName().c_str(), info.info.guid());
+    }
+  }
+
+  std::atomic<std::uint64_t> participants{0};  // distinct ones
+  std::atomic<std::uint64_t> endpoints{0};
+
+ private:
+  // Counts a remote participant the first time it is refused.
+  bool first_refusal(const rtps::GUID_t& guid) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (!refused_.insert(guid.guidPrefix).second) return false;
+    participants.fetch_add(1);
+    return true;
+  }
+
+  void check(const char* what, const std::string& topic, const std::string& type, const rtps::GUID_t& guid) {
+    const auto it = topic_types_.find(topic);
+    if (it == topic_types_.end() || it->second == type) return;
+    spdlog::warn("refused a {} on {} ({}): its type is '{}', the topic carries '{}', so DDS does not match it ({} "
+                 "refused)", what, topic, text(guid), type, it->second, ++endpoints);
+  }
+
+  bool secure_;
+  std::map<std::string, std::string> topic_types_;  // tribo's topics and their type names
+  std::mutex mutex_;
+  std::set<rtps::GuidPrefix_t> refused_;
+};
 
 Participant::Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
@@ -52,6 +168,11 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
                              std::string(kParticipantProfile) + "'");
   }
   qos.name(name);
+  static std::once_flag log_installed;
+  std::call_once(log_installed, [] {
+    fdds::Log::ClearConsumers();
+    fdds::Log::RegisterConsumer(std::make_unique<FastDdsLog>());
+  });
   if (security.enabled()) {
     check_keys(security);
     apply_security(security, qos);
@@ -61,7 +182,14 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
     fdds::Log::SetCategoryFilter(std::regex("^(?!SECURITY_CRYPTO).*"));
   }
-  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
+  std::map<std::string, std::string> topic_types;
+  for (const auto& t : kTopicTypes) {
+    const std::unique_ptr<fdds::TopicDataType> type(t.make());
+    topic_types[t.topic] = type->getName();
+  }
+  watcher_ = std::make_unique<Watcher>(security.enabled(), topic_types);
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos, watcher_.get(),
+                                             fdds::StatusMask::none());
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(domain_id) +
                              (security.enabled() ? " with security (role " + security.role + ", keys in " +
@@ -69,7 +197,9 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
                                                  : std::string()));
   }
   for (const auto& t : kTopicTypes) {
-    fdds::TypeSupport type(t.make());
+    fdds::TopicDataType* made = t.make();
+    guarded_.push_back({t.topic, made->getName(), t.guard(made)});
+    fdds::TypeSupport type(made);
     type.register_type(participant_);
     fdds::Topic* topic = participant_->create_topic(t.topic, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + t.topic);
@@ -78,9 +208,50 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) throw std::runtime_error("cannot create publisher/subscriber");
+  reported_.assign(guarded_.size(), 0);
+  reporter_ = std::thread([this] {
+    make_thread_normal();
+    while (!done_.load(std::memory_order_relaxed)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+      report_refused_samples();
+    }
+  });
+}
+
+void Participant::report_refused_samples() {
+  for (std::size_t i = 0; i < guarded_.size(); ++i) {
+    const std::uint64_t n = guarded_[i].guard->refused();
+    if (n == reported_[i]) continue;
+    spdlog::warn("refused {} times on {} ({} in all): a sample that is not a {} (not {} bytes, or not "
+                 "deserializable); dropped",
+                 n - reported_[i], guarded_[i].topic, n, guarded_[i].type_name, guarded_[i].guard->expected_length());
+    reported_[i] = n;
+  }
+}
+
+Refusals Participant::refusals() const {
+  Refusals r;
+  if (watcher_) {
+    r.participants = watcher_->participants.load(std::memory_order_relaxed);
+    r.endpoints = watcher_->endpoints.load(std::memory_order_relaxed);
+  }
+  for (const auto& g : guarded_) r.samples += g.guard->refused();
+  r.oversized = g_oversized.load(std::memory_order_relaxed);
+  return r;
 }
 
 Participant::~Participant() {
+  done_.store(true, std::memory_order_relaxed);
+  if (reporter_.joinable()) {
+    reporter_.join();
+    report_refused_samples();
+  }
+  const Refusals r = refusals();
+  if (r.participants + r.endpoints + r.samples + r.oversized > 0) {
+    spdlog::warn("refused in all: {} participants, {} endpoints of another type, {} samples not of tribo's types "
+                 "({} of them longer than the type, dropped by Fast DDS; a sample offered twice counts twice)",
+                 r.participants, r.endpoints, r.samples + r.oversized, r.oversized);
+  }
   if (participant_ != nullptr) {
     participant_->delete_contained_entities();
     fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);

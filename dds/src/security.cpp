@@ -81,8 +81,9 @@ std::string utc(std::time_t t) {
   return b;
 }
 
-std::string governance_xml() {
-  return R"(<?xml version="1.0" encoding="UTF-8"?>
+// protection: "ENCRYPT" or "SIGN", for discovery, liveliness, RTPS messages, metadata and data alike.
+std::string governance_xml(const std::string& protection) {
+  std::string xml = R"(<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
      xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd">
   <domain_access_rules>
@@ -108,6 +109,11 @@ std::string governance_xml() {
   </domain_access_rules>
 </dds>
 )";
+  for (std::size_t at = xml.find("ENCRYPT"); at != std::string::npos; at = xml.find("ENCRYPT", at)) {
+    xml.replace(at, 7, protection);
+    at += protection.size();
+  }
+  return xml;
 }
 
 std::string permissions_xml(const RoleGrant& g, std::time_t from, std::time_t to) {
@@ -146,9 +152,12 @@ void sign(const fs::path& dir, const std::string& name) {
 }
 }  // namespace
 
-void init_keys(const std::string& dir_str, int days) {
+void init_keys(const std::string& dir_str, int days, const std::string& protection) {
   const fs::path dir(dir_str);
   if (days < 1) throw std::runtime_error("keys: --days must be >= 1");
+  if (protection != "encrypt" && protection != "sign") {
+    throw std::runtime_error("keys: --protection must be encrypt or sign, not '" + protection + "'");
+  }
   if (fs::exists(dir / "ca.pem")) {
     throw std::runtime_error("keys: " + (dir / "ca.pem").string() + " exists: use another directory, or remove it");
   }
@@ -179,7 +188,7 @@ void init_keys(const std::string& dir_str, int days) {
     std::ofstream(dir / ("permissions_" + r + ".xml")) << permissions_xml(g, now - 3600, now + days * 86400L);
     sign(dir, "permissions_" + r);
   }
-  std::ofstream(dir / "governance.xml") << governance_xml();
+  std::ofstream(dir / "governance.xml") << governance_xml(protection == "sign" ? "SIGN" : "ENCRYPT");
   sign(dir, "governance");
   fs::permissions(dir / "ca_key.pem", fs::perms::owner_read | fs::perms::owner_write);
 }

@@ -109,9 +109,12 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
     const fs::path p = keys.dir / "eavesdropper" / f;
     EXPECT_TRUE(!fs::exists(p) || Table(p.string()).rows() == 0u) << p;
   }
-  // Rejections in the logs: the writer without a grant, the other CA's certificate and the forged permissions at
-  // the plant (Fast DDS drops a participant without security silently).
+  // Rejections in the logs: the writer without a grant; at the plant, the participants without security (the
+  // intruder and the eavesdropper: tribo says so, Fast DDS drops them silently), the other CA's certificate and
+  // the forged permissions.
   EXPECT_TRUE(log_has((keys.dir / "no-grant.log").string(), "cannot create a writer on tribo/actuator_command"));
+  EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-commander'")) << "see " << plant_log;
+  EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-monitor'")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "Invalidation error of certificate")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "Failed verification of the permissions file")) << "see " << plant_log;
 }

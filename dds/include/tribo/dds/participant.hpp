@@ -8,8 +8,13 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 
+#include <atomic>
+#include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "tribo.h"
 #include "tribo/dds/security.hpp"
@@ -18,6 +23,19 @@ namespace tribo::dds {
 
 // The QoS file: --qos, else $TRIBO_QOS_FILE, else the build tree's config/qos.xml.
 std::string default_qos_file();
+
+class SampleGuard;
+
+// What a participant refused, so far. Each refusal is also logged, with its reason, when it happens.
+struct Refusals {
+  std::uint64_t participants = 0;  // secure participants: remote participants without DDS-Security or not authenticated
+  std::uint64_t endpoints = 0;     // writers and readers on a tribo topic name with another type: DDS never matches them
+  std::uint64_t samples = 0;       // samples under a tribo type name that are not of its layout (guarded_type.hpp);
+                                   // Fast DDS 2.9 offers such a sample more than once (1.4-2 times measured), and
+                                   // each offer counts
+  std::uint64_t oversized = 0;     // samples longer than the reader's preallocated payload: Fast DDS drops them and
+                                   // logs an error for some (counted from its log, for the whole process)
+};
 
 class Participant {
  public:
@@ -34,9 +52,25 @@ class Participant {
       const char* topic, const char* profile, eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
+  // Thread-safe.
+  Refusals refusals() const;
 
  private:
+  class Watcher;
+  struct Guarded {
+    const char* topic;
+    std::string type_name;
+    const SampleGuard* guard;  // owned by the participant's registered type
+  };
+
   eprosima::fastdds::dds::Topic* topic(const char* name);
+  void report_refused_samples();  // non-RT: logs the samples refused since the last call
+
+  std::unique_ptr<Watcher> watcher_;
+  std::vector<Guarded> guarded_;
+  std::vector<std::uint64_t> reported_;  // refused samples already logged, per guarded_ entry
+  std::atomic<bool> done_{false};
+  std::thread reporter_;  // logs refused samples every 250 ms
 
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
