@@ -81,7 +81,10 @@ std::string utc(std::time_t t) {
   return b;
 }
 
-// protection: "ENCRYPT" or "SIGN", for discovery, liveliness, RTPS messages, metadata and data alike.
+// protection "ENCRYPT": discovery, liveliness, RTPS messages, metadata and data all encrypted (AES-GCM).
+// protection "SIGN": discovery, liveliness and every RTPS message signed (GMAC), nothing encrypted; metadata and
+// data get no protection of their own, the message's signature covers them (with data_protection_kind SIGN,
+// Fast DDS 2.9.1 failed to decode the plant's commands: "Error decoding encoded payload" for every sample).
 std::string governance_xml(const std::string& protection) {
   std::string xml = R"(<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
@@ -109,10 +112,17 @@ std::string governance_xml(const std::string& protection) {
   </domain_access_rules>
 </dds>
 )";
-  for (std::size_t at = xml.find("ENCRYPT"); at != std::string::npos; at = xml.find("ENCRYPT", at)) {
-    xml.replace(at, 7, protection);
-    at += protection.size();
+  if (protection == "ENCRYPT") return xml;
+  auto set = [&xml](const std::string& element, const std::string& kind) {
+    const std::string from = "<" + element + ">ENCRYPT<", to = "<" + element + ">" + kind + "<";
+    for (std::size_t at = xml.find(from); at != std::string::npos; at = xml.find(from, at)) {
+      xml.replace(at, from.size(), to);
+    }
+  };
+  for (const char* e : {"discovery_protection_kind", "liveliness_protection_kind", "rtps_protection_kind"}) {
+    set(e, "SIGN");
   }
+  for (const char* e : {"metadata_protection_kind", "data_protection_kind"}) set(e, "NONE");
   return xml;
 }
 

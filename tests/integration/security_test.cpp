@@ -155,3 +155,36 @@ TEST(Security, AProcessWithWrongArtefactsRefusesToStartAndSaysWhy) {
   // A document signed by another CA.
   refused("doc-mis-signed", keys.b / "governance.p7s", "governance.p7s", "governance.p7s is not signed by");
 }
+
+TEST(Security, ASignOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWithoutKeys) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_security_sign_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string tribo = std::string(TRIBO_BIN_DIR) + "/tribo";
+  ASSERT_EQ(std::system((tribo + " keys init " + (dir / "keys").string() + " --protection sign > /dev/null").c_str()), 0);
+  const std::string domain = std::to_string(200 + ::getpid() % 10);
+  const std::string log = (dir / "up.log").string();
+  const pid_t up = spawn({tribo, "up", "--secure", (dir / "keys").string(), "--duration", "6", "--raw-topics", "--out",
+                          (dir / "run").string(), "--set", "run.domain_id=" + domain, "--set",
+                          "controller.plant_loss=resume"}, log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  const pid_t intruder = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", "blind", "--domain",
+                                domain, "--duration", "2", "--strength", "1000", "--out", (dir / "intruder.csv").string()},
+                               (dir / "intruder.log").string());
+  EXPECT_EQ(exit_code(wait_for(intruder)), 0);
+  ASSERT_EQ(exit_code(wait_for(up)), 0) << "see " << log;
+
+  // The controller's commands reached the plant (the plant's state says a fresh command was applied), and only
+  // the controller's.
+  const Table s((dir / "run" / "plant_state.csv").string());
+  ASSERT_GT(s.rows(), 4000u);
+  std::size_t fresh = 0;
+  std::set<double> sources;
+  for (std::size_t k = 0; k < s.rows(); ++k) {
+    fresh += (static_cast<std::uint32_t>(s["fault_flags"][k]) & 1u) == 0 ? 1 : 0;
+    if (s["command_source"][k] != 0.0) sources.insert(s["command_source"][k]);
+  }
+  EXPECT_GT(fresh, s.rows() * 9 / 10) << "see " << log;
+  EXPECT_EQ(sources.size(), 1u);
+  EXPECT_TRUE(log_has(log, "refused participant 'tribo-commander'")) << "see " << log;
+  if (!HasFailure()) fs::remove_all(dir);
+}

@@ -28,7 +28,7 @@ struct Security {
 
 // Writes a CA, an identity per role, governance.xml/.p7s and permissions_<role>.xml/.p7s into dir (with the
 // openssl command). Refuses a directory that already holds a CA. protection: "encrypt" (AES-GCM: confidential and
-// authentic) or "sign" (GMAC: authentic, readable on the wire) for everything the governance covers.
+// authentic) or "sign" (every RTPS message signed with GMAC: authentic, readable on the wire).
 void init_keys(const std::string& dir, int days, const std::string& protection = "encrypt");
 
 // Checks the role's artefacts before a participant is created (the participant itself only says "initialization
