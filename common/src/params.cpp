@@ -10,6 +10,7 @@
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 #include <variant>
 
 namespace tribo {
@@ -314,6 +315,15 @@ void validate(const Params& p) {
     problems.push_back("plant.initial_position_m must lie within plant.travel_min_m .. plant.travel_max_m");
   }
   if (p.reference.high_m == p.reference.low_m) problems.push_back("reference.high_m must differ from reference.low_m");
+  const std::pair<const char*, double> setpoints[] = {{"reference.low_m", p.reference.low_m},
+                                                      {"reference.high_m", p.reference.high_m}};
+  for (const auto& [key, x] : setpoints) {
+    if (x < p.plant.travel_min_m || x > p.plant.travel_max_m) {
+      problems.push_back(std::string(key) + " = " + std::to_string(x) + " m is a setpoint beyond the end stops: it must " +
+                         "lie within plant.travel_min_m .. plant.travel_max_m (" + std::to_string(p.plant.travel_min_m) +
+                         " .. " + std::to_string(p.plant.travel_max_m) + " m)");
+    }
+  }
   if (p.controller.force_limit_n > p.plant.force_limit_n) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
   }

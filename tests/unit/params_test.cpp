@@ -65,6 +65,24 @@ TEST(Params, CrossFieldRulesAreChecked) {
   EXPECT_THROW(tribo::validate(p), std::invalid_argument);
 }
 
+TEST(Params, ASetpointBeyondTheEndStopsIsRefusedWithTheStops) {
+  tribo::Params p;
+  p.plant.travel_min_m = 0.0;
+  p.plant.travel_max_m = 0.3;
+  p.reference.low_m = 0.1;
+  p.reference.high_m = 0.35;
+  try {
+    tribo::validate(p);
+    ADD_FAILURE() << "a setpoint 50 mm past the end stop was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("reference.high_m = 0.350000 m is a setpoint beyond the end stops"),
+              std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find("reference.low_m"), std::string::npos) << e.what();
+  }
+  p.reference.high_m = 0.3;  // on the stop is allowed
+  EXPECT_NO_THROW(tribo::validate(p));
+}
+
 TEST(Params, YamlDumpReadsBackToTheSameValues) {
   tribo::Params p;
   tribo::set_param("plant.c=1.7", p);
