@@ -314,7 +314,9 @@ int run_latency_bench(const LatencyBenchOptions& o) {
     }
   }
   extra << "monitor: " << num(field(rec, "samples_recorded")) << " cycles recorded, " << num(field(rec, "samples_lost"))
-        << " lost; plant: " << num(field(t, "plant_commands_missed")) << " periods without their command; controller: "
+        << " lost; plant: " << num(field(t, "plant_commands_missed")) << " periods without their command ("
+        << num(field(t, "plant_commands_missed_plant_late")) << " when its own clock woke over half a period late, "
+        << num(field(t, "plant_commands_missed_plant_on_time")) << " on time); controller: "
         << num(field(t, "controller_deadline_misses")) << " deadline misses, "
         << num(field(result["tribo"], "controller_cycle_allocations")) << " allocations in cycles\n";
   if (!o.secure_dir.empty()) {

@@ -229,6 +229,35 @@ json resource(const std::vector<RecordRow>& rows, double RecordRow::*cpu_ms, dou
 
 }  // namespace
 
+MissesByPlantClock misses_by_plant_clock(const std::vector<RecordRow>& all) {
+  // The period: the median sample-time step between consecutive states of an axis.
+  std::vector<double> steps;
+  std::map<std::uint32_t, const RecordRow*> prev;
+  for (const auto& r : all) {
+    const RecordRow*& p = prev[r.axis];
+    if (p != nullptr && r.state_seq == p->state_seq + 1) {
+      steps.push_back(static_cast<double>(r.state_sample_time_ns - p->state_sample_time_ns) * 1e-3);
+    }
+    p = &r;
+  }
+  MissesByPlantClock out;
+  if (steps.empty()) return out;
+  std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
+  const double half_period_us = 0.5 * steps[steps.size() / 2];
+  prev.clear();
+  for (const auto& r : all) {
+    const RecordRow*& p = prev[r.axis];
+    if (p != nullptr && r.plant_commands_missed > p->plant_commands_missed) {
+      // The plant counted, at this state or one between the two rows, a previous state left unanswered.
+      const std::uint64_t n = r.plant_commands_missed - p->plant_commands_missed;
+      const bool late = std::max(p->plant_wake_latency_us, r.plant_wake_latency_us) > half_period_us;
+      (late ? out.plant_late : out.plant_on_time) += n;
+    }
+    p = &r;
+  }
+  return out;
+}
+
 json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   json out;
   out["kind"] = info.kind;
@@ -304,6 +333,9 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
       timing["sensor_to_actuator_all_axes"] = percentiles(v);
     }
     timing["plant_commands_missed"] = last.plant_commands_missed - first.plant_commands_missed;
+    const MissesByPlantClock misses = misses_by_plant_clock(all);
+    timing["plant_commands_missed_plant_late"] = misses.plant_late;
+    timing["plant_commands_missed_plant_on_time"] = misses.plant_on_time;
     timing["controller_deadline_misses"] = last.deadline_misses - first.deadline_misses;
     timing["status_dropped_by_controller"] = last.status_dropped;
     out["timing_us"] = timing;

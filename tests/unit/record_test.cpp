@@ -74,6 +74,29 @@ TEST(Summary, CountsLostSamplesFromSequenceGaps) {
   EXPECT_EQ(s["record"]["samples_lost"], 2);
 }
 
+TEST(Summary, MissesAreSplitByWhetherThePlantsOwnClockWasLate) {
+  std::vector<RecordRow> rows;
+  for (std::uint64_t k = 1; k <= 30; ++k) {
+    RecordRow r = row(k, static_cast<double>(k) * 1e-3, 0.5);
+    r.state_sample_time_ns = static_cast<std::int64_t>(k) * 1000000;
+    r.plant_wake_latency_us = 40.0;
+    r.plant_commands_missed = k >= 10 ? (k >= 20 ? 3 : 1) : 0;
+    rows.push_back(r);
+  }
+  rows[8].plant_wake_latency_us = 800.0;  // state 9 sampled 0.8 ms late: the miss found at state 10
+  const MissesByPlantClock m = misses_by_plant_clock(rows);
+  EXPECT_EQ(m.plant_late, 1u);
+  EXPECT_EQ(m.plant_on_time, 2u) << "the two found at state 20, with the plant on time";
+  const auto s = summarize_record(rows, [] {
+    RunInfo i;
+    i.kind = "live";
+    return i;
+  }());
+  EXPECT_EQ(s["timing_us"]["plant_commands_missed"], 3);
+  EXPECT_EQ(s["timing_us"]["plant_commands_missed_plant_late"], 1);
+  EXPECT_EQ(s["timing_us"]["plant_commands_missed_plant_on_time"], 2);
+}
+
 TEST(Summary, ConvergenceTimesAreFirstReachAndStayingWithinTheBand) {
   RunInfo info;
   info.c_true = 1.0;

@@ -30,6 +30,17 @@ nlohmann::json summarize(const std::vector<RecordRow>& rows, std::size_t begin, 
 // Summary of a whole record: {"runs": [per scheme stretch], "record": {rows, lost, ...}}.
 nlohmann::json summarize_record(const std::vector<RecordRow>& rows, const RunInfo& info);
 
+// The periods that ended without their command at the plant (the rows' plant_commands_missed), split by what the
+// plant's own clock did: plant_late when the plant woke more than half a period late for the state left
+// unanswered or the next one, as the rows around the miss record it (the timer floor stalled: the loop had less
+// than half its period); plant_on_time for the rest (the controller or the middleware was late, or the rows
+// between do not say).
+struct MissesByPlantClock {
+  std::uint64_t plant_late = 0;
+  std::uint64_t plant_on_time = 0;
+};
+MissesByPlantClock misses_by_plant_clock(const std::vector<RecordRow>& rows);
+
 // Reads dir/record.csv and dir/run.json, writes dir/summary.json and the plots. Returns the summary.
 // Plots need gnuplot; without it the summary is still written and a warning is returned in "warnings".
 nlohmann::json write_report(const std::string& dir);
