@@ -1,6 +1,9 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- tribo QoS: the one place where QoS is set. Profile names are constants in dds/include/tribo/dds/topics.hpp.
-     1 kHz topics (PlantState, ActuatorCommand): best effort, keep last 1, preallocated, deadline 3 ms.
+     1 kHz topics (PlantState, ActuatorCommand): best effort, keep last 1, preallocated. ActuatorCommand has a
+     3 ms deadline (the plant's ownership passes to a standby controller on it); PlantState has none: Fast DDS
+     restarts a deadline's timer at every sample by waking its event thread, which cost the loop a quarter of
+     its median latency, and the controller's own watchdog thread detects a silent plant (README "Timing").
      ControllerStatus: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle.
      FrictionProfile, ControllerConfig: reliable, transient local, so a late monitor learns them. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -50,7 +53,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>3000000</nanosec></period></deadline>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -69,7 +71,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>3000000</nanosec></period></deadline>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>

@@ -2,8 +2,8 @@
 // sample's axis and answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the
 // participant is created so that thread inherits it). One process serves run.axes axes (keyed by axis id).
 // Status goes through a lock-free queue to a helper thread that writes it reliably in batches, so the cycle
-// never waits for the monitor. A PlantSupervisor per axis decides whether a sample may be driven: the DDS
-// deadline reports a lost plant (the callback sends zero force at once), another plant or a jump latches, and
+// never waits for the monitor. A PlantSupervisor per axis decides whether a sample may be driven: the plant
+// watchdog thread reports a lost plant (and sends zero force at once), another plant or a jump latches, and
 // `tribo enable controller` releases once the samples are consistent. `tribo configure` switches scheme and
 // gains at a cycle boundary, bumpless. With controller.role = standby the commands go out at a lower ownership
 // strength: the plant applies them only when the active controller stops.
@@ -13,6 +13,7 @@
 
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -91,7 +92,7 @@ msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
   return msg::CONTROLLER_WAITING;
 }
 
-// Everything one axis keeps between cycles. The atomics are shared with the deadline callback and the helper
+// Everything one axis keeps between cycles. The atomics are shared with the plant watchdog and the helper
 // thread; the rest belongs to the cycle.
 struct Axis {
   Axis(const control::AxisConfig& config, const ProfileSet& model, const control::SupervisorConfig& supervision)
@@ -100,7 +101,7 @@ struct Axis {
   control::PlantSupervisor supervisor;
   bool have_profile;
   msg::ActuatorCommand command;       // written by the cycle
-  msg::ActuatorCommand safe_command;  // written by the deadline callback
+  msg::ActuatorCommand safe_command;  // written by the plant watchdog
   std::uint64_t states_skipped = 0;
   std::int64_t origin_ns = 0;         // plant time at which the reference's time is zero
   double t_ref_s = 0.0;               // reference time of the last driven sample: it resumes from here
@@ -109,7 +110,8 @@ struct Axis {
   std::uint64_t driven_source = 0;    // the writer of the plant driven last
   std::uint64_t config_revision = 0;
   std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
-  std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the deadline callback
+  std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the plant watchdog
+  std::int64_t deadline_counted_ns = 0;       // plant watchdog only: the last deadline counted as missed
   std::atomic<std::uint64_t> last_state_seq{0};
   std::atomic<std::int64_t> last_arrival_ns{0};
   std::atomic<bool> driving{false};
@@ -156,7 +158,7 @@ class ControllerNode : public fdds::DataReaderListener {
       : params_(params), reference_(control::reference_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
         auto_start_(params.controller.start == "auto"),
-        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)) {
+        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
     const control::AxisConfig config = control::axis_config_from(params);
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
     for (int a = 0; a < params.run.axes; ++a) {
@@ -205,12 +207,36 @@ class ControllerNode : public fdds::DataReaderListener {
     }
   }
 
-  // RT: a Fast DDS event thread. RT-safe. No PlantState for the deadline (3 ms): every axis that was driven and
-  // has been silent for more than a period is lost; its output goes to zero now, and the cycle latches when
-  // (if) samples come again.
-  void on_requested_deadline_missed(fdds::DataReader*, const fdds::RequestedDeadlineMissedStatus&) override {
-    deadline_misses_.fetch_add(1, std::memory_order_relaxed);
-    const std::int64_t now = tribo::now_ns();
+  // RT: the plant watchdog thread (SCHED_FIFO, promoted with the cycle's threads). RT-safe: no allocation, no
+  // lock; syscalls: clock reads, clock_nanosleep, the DDS write of a safe command. It sleeps until the newest
+  // PlantState of some axis is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2
+  // periods. It replaces the PlantState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
+  // event thread on the cycle's CPU (README "Timing": a quarter of the loop's median latency).
+  void watchdog_loop() {
+    while (!stop_requested()) {
+      std::int64_t due = tribo::now_ns() + deadline_ns_;
+      for (auto& a : axes_) {
+        const std::int64_t last = a->last_arrival_ns.load(std::memory_order_relaxed);
+        if (last != 0) due = std::min(due, std::max(last, a->deadline_counted_ns) + deadline_ns_);
+      }
+      sleep_until_ns(due);
+      const std::int64_t now = tribo::now_ns();
+      bool missed = false;
+      for (auto& a : axes_) {
+        const std::int64_t last = a->last_arrival_ns.load(std::memory_order_relaxed);
+        if (last == 0 || now - std::max(last, a->deadline_counted_ns) < deadline_ns_) continue;
+        a->deadline_counted_ns = now;
+        deadline_misses_.fetch_add(1, std::memory_order_relaxed);
+        missed = true;
+      }
+      if (missed) on_silence(now);
+    }
+  }
+
+  // RT-safe (the plant watchdog). A deadline passed without a PlantState: every axis that was driven and has been
+  // silent for more than a period is lost; its output goes to zero now, and the cycle latches when (if) samples
+  // come again.
+  void on_silence(std::int64_t now) {
     for (auto& a : axes_) {
       const std::int64_t silent_ns = now - a->last_arrival_ns.load(std::memory_order_relaxed);
       if (!a->driving.load(std::memory_order_relaxed) || silent_ns <= loss_ns_) continue;
@@ -347,7 +373,7 @@ class ControllerNode : public fdds::DataReaderListener {
   void report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
     const std::int64_t silent = a.loss_silence_ns.exchange(-1, std::memory_order_relaxed);
     if (silent >= 0) {
-      spdlog::warn("axis {}: plant lost: no state for {:.2f} ms (deadline); output zero", i, silent * 1e-6);
+      spdlog::warn("axis {}: plant lost: no state for {:.2f} ms (watchdog); output zero", i, silent * 1e-6);
     }
     const std::int32_t enabled = a.enable_result.exchange(-1, std::memory_order_relaxed);
     if (enabled == static_cast<std::int32_t>(control::EnableResult::not_ready)) {
@@ -542,7 +568,9 @@ class ControllerNode : public fdds::DataReaderListener {
   const bool standby_;
   const bool reset_on_enable_;
   const bool auto_start_;
-  const std::int64_t loss_ns_;  // a driven axis silent this long when the deadline fires is lost
+  static constexpr std::int64_t kDeadlinePeriods = 3;
+  const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
+  const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a PlantState
   std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;
   msg::PlantState state_;
@@ -637,14 +665,15 @@ int main(int argc, char** argv) {
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);
 
     std::thread status_thread([&] { node.status_loop(status_writer, config_writer, configs); });
+    std::thread watchdog_thread([&node] { node.watchdog_loop(); });  // promoted below
     std::thread waitset_thread;
     if (params.rt.controller_wait == "listener") {
-      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node);
+      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node,
+                         fdds::StatusMask::data_available());
     } else {
-      // The listener only handles deadline misses; a thread of ours (SCHED_FIFO, inherited) runs the cycle when
-      // the WaitSet reports data.
+      // No listener: a thread of ours (SCHED_FIFO, inherited) runs the cycle when the WaitSet reports data.
       fdds::DataReader* reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile,
-                                                    &node, fdds::StatusMask::requested_deadline_missed());
+                                                    nullptr, fdds::StatusMask::none());
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
       waitset_thread = std::thread([&node, reader] {
         fdds::WaitSet waitset;
@@ -657,7 +686,7 @@ int main(int argc, char** argv) {
         }
       });
     }
-    promote_threads(rt, outcome);  // every Fast DDS thread and the WaitSet thread; not the status thread
+    promote_threads(rt, outcome);  // Fast DDS's threads, the watchdog, the WaitSet thread; not the status thread
     tribo::dds::log_realtime_outcome(outcome, rt);
     spdlog::info("{} axes, {} controller, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; start {}, "
                  "on plant loss {}; waiting for plant states", params.run.axes, params.controller.role,
@@ -671,6 +700,7 @@ int main(int argc, char** argv) {
     }
     request_stop();
     status_thread.join();
+    watchdog_thread.join();
     if (waitset_thread.joinable()) waitset_thread.join();
     demote_threads();  // the teardown runs below the loops still running on this CPU
     spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped; {} heap "
