@@ -665,7 +665,6 @@ int main(int argc, char** argv) {
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);
 
     std::thread status_thread([&] { node.status_loop(status_writer, config_writer, configs); });
-    std::thread watchdog_thread([&node] { node.watchdog_loop(); });  // promoted below
     std::thread waitset_thread;
     if (params.rt.controller_wait == "listener") {
       participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node,
@@ -686,6 +685,7 @@ int main(int argc, char** argv) {
         }
       });
     }
+    std::thread watchdog_thread([&node] { node.watchdog_loop(); });
     promote_threads(rt, outcome);  // Fast DDS's threads, the watchdog, the WaitSet thread; not the status thread
     tribo::dds::log_realtime_outcome(outcome, rt);
     spdlog::info("{} axes, {} controller, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; start {}, "

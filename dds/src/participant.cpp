@@ -99,6 +99,7 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   Watcher(bool secure, std::map<std::string, std::string> topic_types)
       : secure_(secure), topic_types_(std::move(topic_types)) {}
 
+#if HAVE_SECURITY  // Fast DDS built with security (Debian's is); the tokens below exist only then
   void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
     if (!secure_ || info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
     if (info.info.identity_token_.class_id().empty() && first_refusal(info.info.m_guid)) {
@@ -116,6 +117,7 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
     spdlog::warn("refused participant {}: it failed authentication (Fast DDS's SECURITY warning says why) ({} "
                  "refused)", text(info.guid.guidPrefix), participants.load());
   }
+#endif
 
   void on_publisher_discovery(fdds::DomainParticipant*, rtps::WriterDiscoveryInfo&& info) override {
     if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {

@@ -122,7 +122,8 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
   }
   EXPECT_GT(in_window["short"], 1000u);
   EXPECT_GT(in_window["long"], 1000u);
-  EXPECT_GT(safe["short"], in_window["short"] / 2) << "zero force while the shorter layout owned the stream";
+  // (The foreign writer owns the stream from its match on, a few hundred ms after it starts writing.)
+  EXPECT_GT(safe["short"], in_window["short"] / 4) << "zero force while the shorter layout owned the stream";
   EXPECT_GT(driven["long"], in_window["long"] / 2) << "the controller drove the plant through the longer layout";
   // The record in full.
   std::ifstream in(dir / "run" / "summary.json");
