@@ -1,6 +1,7 @@
 // A wrong type published under tribo's command topic (issue 7, item 3), with real processes: while the loop runs,
 // tribo-test-foreign writes 300 N every millisecond with an ownership strength above the controller's, first under
-// another type name, then under tribo's type name with a shorter and a longer layout. The plant never applies
+// another type name, then under tribo's type name with a shorter layout, with tribo's layout but a boolean byte
+// of 2 (fastcdr throws on it), and with a longer layout. The plant never applies
 // one of them; each is refused with a counted, logged reason; while the shorter one owns the command stream the
 // plant takes the safe action (zero force, stale); and the monitor records the loop in full.
 #include <chrono>
@@ -61,23 +62,23 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
     args.insert(args.end(), d.begin(), d.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--duration", "11",
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--duration", "13",
                                     "--out", (dir / "run").string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "10.5"}), log);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "12.5"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "10"}), plant_log);
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "12"}), plant_log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
 
   std::map<std::string, Written> w;
-  for (const char* mode : {"other-name", "short", "long"}) {
+  for (const char* mode : {"other-name", "short", "bad-bool", "long"}) {
     const std::string flog = (dir / (std::string(mode) + ".log")).string();
     EXPECT_EQ(wait_for(spawn({test_bin + "/tribo-test-foreign", "--mode", mode, "--domain", domain, "--duration",
                               "1.5"}, flog)), 0) << mode;
     w[mode] = written(flog);
     ASSERT_GT(w[mode].samples, 500) << mode << ": see " << flog;
   }
-  EXPECT_EQ(wait_for(plant), 0) << "see " << plant_log;
+  EXPECT_EQ(wait_for(plant), 0) << "see " << plant_log << " (a bad boolean used to end the plant)";
   EXPECT_EQ(wait_for(controller), 0) << "see " << log;
   EXPECT_EQ(wait_for(monitor), 0) << "see " << log;
 
@@ -94,12 +95,13 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
   // payload and Fast DDS drops it on arrival, logging an error for some of them (about half here), which tribo
   // counts.
   const long oversized = refused[3], guarded = refused[2] - refused[3];
-  EXPECT_GE(guarded, w["short"].samples / 2) << "the shorter layout refused by tribo's type support";
+  EXPECT_GE(guarded, (w["short"].samples + w["bad-bool"].samples) / 2)
+      << "the shorter layout and the bad boolean refused by tribo's type support";
   EXPECT_GT(oversized, 0) << "the longer layout dropped by Fast DDS, counted from its log";
 
   // Only the controller drove the plant; while the foreign writer owned the stream, the force was zero.
   const Table s((dir / "run" / "plant_state.csv").string());
-  ASSERT_GT(s.rows(), 8000u);
+  ASSERT_GT(s.rows(), 10000u);
   std::set<double> sources;
   for (double id : s["command_source"]) {
     if (id != 0.0) sources.insert(id);

@@ -1,6 +1,7 @@
 // tribo-test-foreign: a writer of a type that is not tribo's on tribo/actuator_command, for the wrong-type test.
 //   --mode other-name  tribo_test::ForeignCommand under its own type name
 //   --mode short       tribo_test::ShortCommand registered as tribo::msg::ActuatorCommand (fewer bytes)
+//   --mode bad-bool    tribo_test::BadBoolCommand registered as tribo::msg::ActuatorCommand (its layout, enable = 2)
 //   --mode long        tribo_test::LongCommand registered as tribo::msg::ActuatorCommand (more bytes)
 // It writes 300 N every millisecond for --duration seconds with tribo's command QoS and an ownership strength
 // above the controller's (--strength), so a plant that took its samples would apply them. It uses Fast DDS
@@ -45,8 +46,8 @@ int main(int argc, char** argv) {
   std::string mode, qos_file = tribo::dds::default_qos_file();
   int domain = 0, strength = 1000;
   double duration_s = 2.0;
-  app.add_option("--mode", mode, "other-name | short | long")->required()->check(
-      CLI::IsMember({"other-name", "short", "long"}));
+  app.add_option("--mode", mode, "other-name | short | bad-bool | long")->required()->check(
+      CLI::IsMember({"other-name", "short", "bad-bool", "long"}));
   app.add_option("--domain", domain, "DDS domain");
   app.add_option("--duration", duration_s, "seconds to write");
   app.add_option("--strength", strength, "ownership strength");
@@ -65,6 +66,7 @@ int main(int argc, char** argv) {
   if (participant == nullptr) return 1;
   fdds::TypeSupport type(mode == "other-name" ? static_cast<fdds::TopicDataType*>(new tribo_test::ForeignCommandPubSubType())
                          : mode == "short"    ? static_cast<fdds::TopicDataType*>(new tribo_test::ShortCommandPubSubType())
+                         : mode == "bad-bool" ? static_cast<fdds::TopicDataType*>(new tribo_test::BadBoolCommandPubSubType())
                                               : static_cast<fdds::TopicDataType*>(new tribo_test::LongCommandPubSubType()));
   const std::string type_name = mode == "other-name" ? type.get_type_name() : "tribo::msg::ActuatorCommand";
   type.register_type(participant, type_name);
@@ -84,6 +86,12 @@ int main(int argc, char** argv) {
   long written = 0;
   if (mode == "other-name") written = write_for(writer, duration_s, tribo_test::ForeignCommand());
   if (mode == "short") written = write_for(writer, duration_s, tribo_test::ShortCommand());
+  if (mode == "bad-bool") {
+    tribo_test::BadBoolCommand c;
+    c.seq(1000000);
+    c.enable(2);
+    written = write_for(writer, duration_s, c);
+  }
   if (mode == "long") {
     tribo_test::LongCommand c;
     c.seq(1000000);

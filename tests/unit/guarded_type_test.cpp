@@ -78,3 +78,25 @@ TEST(GuardedType, TheWirePaddingToFourBytesIsAccepted) {
   EXPECT_TRUE(out == c);
   EXPECT_EQ(guarded.refused(), 0u);
 }
+
+// Found by fuzz/payload_fuzz.cpp: fastcdr throws for these, the generated code does not catch it, and in Fast DDS's
+// receive thread that ended the process.
+TEST(GuardedType, AnUnknownEncapsulationOrABadBooleanIsRefusedNotThrown) {
+  dds::GuardedType<msg::ActuatorCommand, msg::ActuatorCommandPubSubType> guarded;
+  msg::ActuatorCommandPubSubType plain;
+  msg::ActuatorCommand c = command(), out;
+  SerializedPayload_t payload(guarded.m_typeSize + 8);
+  ASSERT_TRUE(guarded.serialize(&c, &payload));
+  SerializedPayload_t encapsulation(guarded.m_typeSize + 8);
+  encapsulation.copy(&payload, false);
+  encapsulation.data[1] = 4;  // not plain CDR
+  EXPECT_ANY_THROW(plain.deserialize(&encapsulation, &out));
+  EXPECT_FALSE(guarded.deserialize(&encapsulation, &out));
+  SerializedPayload_t boolean(guarded.m_typeSize + 8);
+  boolean.copy(&payload, false);
+  boolean.data[payload.length - 1] = 2;  // `enable`, the last byte, neither 0 nor 1
+  EXPECT_ANY_THROW(plain.deserialize(&boolean, &out));
+  EXPECT_FALSE(guarded.deserialize(&boolean, &out));
+  EXPECT_EQ(guarded.refused(), 2u);
+  EXPECT_TRUE(guarded.deserialize(&payload, &out)) << "the good one still passes";
+}

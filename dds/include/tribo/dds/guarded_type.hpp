@@ -5,6 +5,7 @@
 // sample of the right type has one length (and its padding); any other length, or a payload that does not
 // deserialize, is refused here and never becomes a command or a record. The reader then behaves as if the sample never came (the
 // plant's watchdog takes the safe action; the monitor's record is unchanged); the Participant reports the count.
+#include <fastcdr/exceptions/Exception.h>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include <atomic>
@@ -27,6 +28,11 @@ class SampleGuard {
   bool length_ok(std::uint32_t length) const noexcept {
     return length >= expected_length_ && length <= ((expected_length_ + 3u) & ~3u);
   }
+  // RT-safe. Plain CDR, big or little endian (the representation identifiers 0x0000 and 0x0001), which is what
+  // the generated code reads; length_ok() has made sure the 4 header bytes are there.
+  static bool encapsulation_ok(const unsigned char* header) noexcept {
+    return header[0] == 0 && (header[1] == 0 || header[1] == 1);
+  }
   void count() noexcept { refused_.fetch_add(1, std::memory_order_relaxed); }
 
  private:
@@ -42,13 +48,21 @@ class GuardedType : public PubSub, public SampleGuard {
   GuardedType() : SampleGuard(static_cast<std::uint32_t>(T::getCdrSerializedSize(T{})) + 4u) {}
 
   // RT-safe (Fast DDS calls it inside take(), in whichever thread reads; the plant's command path is one):
-  // no allocation, no lock; the generated deserializer reports a short payload by returning false.
+  // no allocation, no lock. The generated deserializer returns false for a short payload but lets fastcdr's
+  // BadParamException out for an unknown encapsulation or a boolean byte other than 0 or 1, and an exception
+  // there ends the process (std::terminate in Fast DDS's receive thread: one malformed packet stopped the plant;
+  // found by fuzz/payload_fuzz.cpp). So the encapsulation is checked first, and anything it throws is a refusal.
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
-    if (!length_ok(payload->length) || !PubSub::deserialize(payload, data)) {
-      count();
-      return false;
+    bool ok = length_ok(payload->length) && encapsulation_ok(payload->data);
+    if (ok) {
+      try {
+        ok = PubSub::deserialize(payload, data);
+      } catch (const eprosima::fastcdr::exception::Exception&) {
+        ok = false;
+      }
     }
-    return true;
+    if (!ok) count();
+    return ok;
   }
 };
 
