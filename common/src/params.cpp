@@ -319,9 +319,10 @@ void validate(const Params& p) {
                                                       {"reference.high_m", p.reference.high_m}};
   for (const auto& [key, x] : setpoints) {
     if (x < p.plant.travel_min_m || x > p.plant.travel_max_m) {
-      problems.push_back(std::string(key) + " = " + std::to_string(x) + " m is a setpoint beyond the end stops: it must " +
-                         "lie within plant.travel_min_m .. plant.travel_max_m (" + std::to_string(p.plant.travel_min_m) +
-                         " .. " + std::to_string(p.plant.travel_max_m) + " m)");
+      problems.push_back(std::string(key) + " = " + std::to_string(x) +
+                         " m is a setpoint beyond the end stops: it must lie within plant.travel_min_m .. "
+                         "plant.travel_max_m (" + std::to_string(p.plant.travel_min_m) + " .. " +
+                         std::to_string(p.plant.travel_max_m) + " m)");
     }
   }
   if (p.controller.force_limit_n > p.plant.force_limit_n) {

@@ -64,10 +64,12 @@ int main(int argc, char** argv) {
   pqos.name("tribo-test-foreign");
   fdds::DomainParticipant* participant = factory->create_participant(static_cast<fdds::DomainId_t>(domain), pqos);
   if (participant == nullptr) return 1;
-  fdds::TypeSupport type(mode == "other-name" ? static_cast<fdds::TopicDataType*>(new tribo_test::ForeignCommandPubSubType())
-                         : mode == "short"    ? static_cast<fdds::TopicDataType*>(new tribo_test::ShortCommandPubSubType())
-                         : mode == "bad-bool" ? static_cast<fdds::TopicDataType*>(new tribo_test::BadBoolCommandPubSubType())
-                                              : static_cast<fdds::TopicDataType*>(new tribo_test::LongCommandPubSubType()));
+  fdds::TopicDataType* made = nullptr;
+  if (mode == "other-name") made = new tribo_test::ForeignCommandPubSubType();
+  if (mode == "short") made = new tribo_test::ShortCommandPubSubType();
+  if (mode == "bad-bool") made = new tribo_test::BadBoolCommandPubSubType();
+  if (mode == "long") made = new tribo_test::LongCommandPubSubType();
+  fdds::TypeSupport type(made);
   const std::string type_name = mode == "other-name" ? type.get_type_name() : "tribo::msg::ActuatorCommand";
   type.register_type(participant, type_name);
   fdds::Topic* topic = participant->create_topic(tribo::dds::kActuatorCommandTopic, type_name, fdds::TOPIC_QOS_DEFAULT);

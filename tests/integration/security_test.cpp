@@ -160,15 +160,17 @@ TEST(Security, ASignOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWith
   const fs::path dir = fs::temp_directory_path() / ("tribo_security_sign_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string tribo = std::string(TRIBO_BIN_DIR) + "/tribo";
-  ASSERT_EQ(std::system((tribo + " keys init " + (dir / "keys").string() + " --protection sign > /dev/null").c_str()), 0);
+  const std::string init = tribo + " keys init " + (dir / "keys").string() + " --protection sign > /dev/null";
+  ASSERT_EQ(std::system(init.c_str()), 0);
   const std::string domain = std::to_string(200 + ::getpid() % 10);
   const std::string log = (dir / "up.log").string();
   const pid_t up = spawn({tribo, "up", "--secure", (dir / "keys").string(), "--duration", "6", "--raw-topics", "--out",
                           (dir / "run").string(), "--set", "run.domain_id=" + domain, "--set",
                           "controller.plant_loss=resume"}, log);
   std::this_thread::sleep_for(std::chrono::milliseconds(2000));
-  const pid_t intruder = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", "blind", "--domain",
-                                domain, "--duration", "2", "--strength", "1000", "--out", (dir / "intruder.csv").string()},
+  const pid_t intruder = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", "blind",
+                                "--domain", domain, "--duration", "2", "--strength", "1000", "--out",
+                                (dir / "intruder.csv").string()},
                                (dir / "intruder.log").string());
   EXPECT_EQ(exit_code(wait_for(intruder)), 0);
   ASSERT_EQ(exit_code(wait_for(up)), 0) << "see " << log;

@@ -2,9 +2,10 @@
 // A tribo topic type that refuses, and counts, samples that are not one of its own. DDS matches a writer to a
 // reader by topic and type *name* only: a writer that registers another layout under tribo's type name is matched,
 // and its bytes reach the reader. tribo's types are fixed-size (no sequences or strings, see idl/tribo.idl), so a
-// sample of the right type has one length (and its padding); any other length, or a payload that does not
-// deserialize, is refused here and never becomes a command or a record. The reader then behaves as if the sample never came (the
-// plant's watchdog takes the safe action; the monitor's record is unchanged); the Participant reports the count.
+// sample of the right type has one length (and its padding); any other length, an encapsulation other than plain
+// CDR, or a payload that does not deserialize, is refused here and never becomes a command or a record. The reader
+// then behaves as if the sample never came (the plant's watchdog takes the safe action; the monitor's record is
+// unchanged); the Participant reports the count.
 #include <fastcdr/exceptions/Exception.h>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 

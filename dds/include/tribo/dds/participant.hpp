@@ -28,7 +28,7 @@ class SampleGuard;
 
 // What a participant refused, so far. Each refusal is also logged, with its reason, when it happens.
 struct Refusals {
-  std::uint64_t participants = 0;  // secure participants: remote participants without DDS-Security or not authenticated
+  std::uint64_t participants = 0;  // secure participants: remote ones without DDS-Security or not authenticated
   std::uint64_t endpoints = 0;     // writers and readers on a tribo topic name with another type: DDS never matches them
   std::uint64_t samples = 0;       // samples under a tribo type name that are not of its layout (guarded_type.hpp);
                                    // Fast DDS 2.9 offers such a sample more than once (1.4-2 times measured), and
