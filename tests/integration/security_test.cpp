@@ -67,9 +67,9 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "8"}, secure), plant_log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
 
-  // The intruders write 300 N every millisecond for 3 s with an ownership strength above any controller's.
+  // The intruders write 300 N every millisecond for 4 s with an ownership strength above any controller's.
   const std::vector<std::string> blind{test_bin + "/tribo-test-commander", "--mode", "blind", "--domain", domain,
-                                       "--duration", "3", "--strength", "1000"};
+                                       "--duration", "4", "--strength", "1000"};
   auto intruder = [&](const std::string& name, std::vector<std::string> more) {
     more.insert(more.end(), {"--out", (keys.dir / (name + ".csv")).string()});
     return spawn(with(blind, more), (keys.dir / (name + ".log")).string());
@@ -116,7 +116,11 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-commander'")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-monitor'")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "Invalidation error of certificate")) << "see " << plant_log;
-  EXPECT_TRUE(log_has(plant_log, "Failed verification of the permissions file")) << "see " << plant_log;
+  // The forged permissions are found once the handshake completes, which the busy plant did not always reach
+  // before the intruder left (one run in CI): the rejection is logged by the secure processes that reached it.
+  EXPECT_TRUE(log_has(plant_log, "Failed verification of the permissions file") ||
+              log_has(log, "Failed verification of the permissions file"))
+      << "see " << plant_log << " and " << log;
 }
 
 TEST(Security, AProcessWithWrongArtefactsRefusesToStartAndSaysWhy) {
