@@ -6,7 +6,7 @@
 // the same CommandGuard as the plant-sim's. A drive fault, quick stop or loss of operation enabled zeroes the
 // torque and latches until `tribo enable plant`, which resets the fault (rising edge of controlword bit 7) and
 // walks the drive back to operation enabled. If the drive stops answering, no state is published: the
-// controller's deadline sees a lost plant.
+// controller's watchdog sees a lost plant.
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
 #include <atomic>
@@ -149,7 +149,7 @@ int main(int argc, char** argv) {
       drive_state.store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
       if (!s.fresh) {
         silent_periods.fetch_add(1, std::memory_order_relaxed);
-        continue;  // nothing to publish: the controller's deadline notices a silent drive
+        continue;  // nothing to publish: the controller's watchdog notices a silent drive
       }
       silent_periods.store(0, std::memory_order_relaxed);
       const bool operating = s.state_known && s.state == drive::State::operation_enabled;
