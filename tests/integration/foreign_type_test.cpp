@@ -62,12 +62,12 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
     args.insert(args.end(), d.begin(), d.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--duration", "13",
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--duration", "15",
                                     "--out", (dir / "run").string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "12.5"}), log);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "14.5"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "12"}), plant_log);
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "14"}), plant_log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
 
   std::map<std::string, Written> w;
