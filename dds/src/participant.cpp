@@ -184,10 +184,14 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
     fdds::Log::SetCategoryFilter(std::regex("^(?!SECURITY_CRYPTO).*"));
   }
+  // The types first: the watcher, which is the participant's listener from its creation on, needs their names.
+  std::vector<fdds::TypeSupport> types;
   std::map<std::string, std::string> topic_types;
   for (const auto& t : kTopicTypes) {
-    const std::unique_ptr<fdds::TopicDataType> type(t.make());
-    topic_types[t.topic] = type->getName();
+    fdds::TopicDataType* made = t.make();
+    types.emplace_back(made);
+    guarded_.push_back({t.topic, made->getName(), t.guard(made)});
+    topic_types[t.topic] = made->getName();
   }
   watcher_ = std::make_unique<Watcher>(security.enabled(), topic_types);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos, watcher_.get(),
@@ -198,19 +202,16 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
                                                        security.dir + "): see Fast DDS's messages above"
                                                  : std::string()));
   }
-  for (const auto& t : kTopicTypes) {
-    fdds::TopicDataType* made = t.make();
-    guarded_.push_back({t.topic, made->getName(), t.guard(made)});
-    fdds::TypeSupport type(made);
-    type.register_type(participant_);
-    fdds::Topic* topic = participant_->create_topic(t.topic, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-    if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + t.topic);
-    topics_[t.topic] = topic;
+  for (std::size_t i = 0; i < types.size(); ++i) {
+    const char* name = kTopicTypes[i].topic;
+    types[i].register_type(participant_);
+    fdds::Topic* topic = participant_->create_topic(name, types[i].get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + name);
+    topics_[name] = topic;
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) throw std::runtime_error("cannot create publisher/subscriber");
-  reported_.assign(guarded_.size(), 0);
   reporter_ = std::thread([this] {
     make_thread_normal();
     while (!done_.load(std::memory_order_relaxed)) {
@@ -221,13 +222,13 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
 }
 
 void Participant::report_refused_samples() {
-  for (std::size_t i = 0; i < guarded_.size(); ++i) {
-    const std::uint64_t n = guarded_[i].guard->refused();
-    if (n == reported_[i]) continue;
+  for (auto& g : guarded_) {
+    const std::uint64_t n = g.guard->refused();
+    if (n == g.reported) continue;
     spdlog::warn("refused {} times on {} ({} in all): a sample that is not a {} (not {} bytes, or not "
                  "deserializable); dropped",
-                 n - reported_[i], guarded_[i].topic, n, guarded_[i].type_name, guarded_[i].guard->expected_length());
-    reported_[i] = n;
+                 n - g.reported, g.topic, n, g.type_name, g.guard->expected_length());
+    g.reported = n;
   }
 }
 

@@ -42,11 +42,17 @@ TEST(GuardedType, EveryTriboMessageAsFastDdsWritesItPasses) {
   passes_its_own_samples<msg::OperatorRequest, msg::OperatorRequestPubSubType>({});
 }
 
-TEST(GuardedType, AShorterPayloadIsRefusedAndCounted) {
+// A command as the guarded type writes it, and the generated type beside it.
+class GuardedCommand : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_TRUE(guarded.serialize(&c, &payload)); }
   dds::GuardedType<msg::ActuatorCommand, msg::ActuatorCommandPubSubType> guarded;
+  msg::ActuatorCommandPubSubType plain;
   msg::ActuatorCommand c = command(), out;
-  SerializedPayload_t payload(guarded.m_typeSize);
-  ASSERT_TRUE(guarded.serialize(&c, &payload));
+  SerializedPayload_t payload{guarded.m_typeSize + 8};
+};
+
+TEST_F(GuardedCommand, AShorterPayloadIsRefusedAndCounted) {
   payload.length -= 8;
   EXPECT_FALSE(guarded.deserialize(&payload, &out));
   payload.length = 2;  // not even an encapsulation header
@@ -54,12 +60,7 @@ TEST(GuardedType, AShorterPayloadIsRefusedAndCounted) {
   EXPECT_EQ(guarded.refused(), 2u);
 }
 
-TEST(GuardedType, ALongerPayloadTheGeneratedCodeWouldAcceptIsRefused) {
-  dds::GuardedType<msg::ActuatorCommand, msg::ActuatorCommandPubSubType> guarded;
-  msg::ActuatorCommandPubSubType plain;
-  msg::ActuatorCommand c = command(), out;
-  SerializedPayload_t payload(guarded.m_typeSize + 8);
-  ASSERT_TRUE(guarded.serialize(&c, &payload));
+TEST_F(GuardedCommand, ALongerPayloadTheGeneratedCodeWouldAcceptIsRefused) {
   // Another type's fields after tribo's, beyond the padding to 4 bytes.
   payload.length = ((guarded.expected_length() + 3u) & ~3u) + 1u;
   EXPECT_TRUE(plain.deserialize(&payload, &out)) << "the generated deserializer reads the prefix and stops";
@@ -67,11 +68,7 @@ TEST(GuardedType, ALongerPayloadTheGeneratedCodeWouldAcceptIsRefused) {
   EXPECT_EQ(guarded.refused(), 1u);
 }
 
-TEST(GuardedType, TheWirePaddingToFourBytesIsAccepted) {
-  dds::GuardedType<msg::ActuatorCommand, msg::ActuatorCommandPubSubType> guarded;
-  msg::ActuatorCommand c = command(), out;
-  SerializedPayload_t payload(guarded.m_typeSize + 8);
-  ASSERT_TRUE(guarded.serialize(&c, &payload));
+TEST_F(GuardedCommand, TheWirePaddingToFourBytesIsAccepted) {
   ASSERT_NE(payload.length % 4, 0u) << "the command's length is not a multiple of 4: this test needs one that is not";
   while (payload.length % 4 != 0) payload.data[payload.length++] = 0;  // as the receiver sees it
   EXPECT_TRUE(guarded.deserialize(&payload, &out));
@@ -81,12 +78,7 @@ TEST(GuardedType, TheWirePaddingToFourBytesIsAccepted) {
 
 // Found by fuzz/payload_fuzz.cpp: fastcdr throws for these, the generated code does not catch it, and in Fast DDS's
 // receive thread that ended the process.
-TEST(GuardedType, AnUnknownEncapsulationOrABadBooleanIsRefusedNotThrown) {
-  dds::GuardedType<msg::ActuatorCommand, msg::ActuatorCommandPubSubType> guarded;
-  msg::ActuatorCommandPubSubType plain;
-  msg::ActuatorCommand c = command(), out;
-  SerializedPayload_t payload(guarded.m_typeSize + 8);
-  ASSERT_TRUE(guarded.serialize(&c, &payload));
+TEST_F(GuardedCommand, AnUnknownEncapsulationOrABadBooleanIsRefusedNotThrown) {
   SerializedPayload_t encapsulation(guarded.m_typeSize + 8);
   encapsulation.copy(&payload, false);
   encapsulation.data[1] = 4;  // not plain CDR

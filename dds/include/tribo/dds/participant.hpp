@@ -61,6 +61,7 @@ class Participant {
     const char* topic;
     std::string type_name;
     const SampleGuard* guard;  // owned by the participant's registered type
+    std::uint64_t reported = 0;  // refusals already logged
   };
 
   eprosima::fastdds::dds::Topic* topic(const char* name);
@@ -68,7 +69,6 @@ class Participant {
 
   std::unique_ptr<Watcher> watcher_;
   std::vector<Guarded> guarded_;
-  std::vector<std::uint64_t> reported_;  // refused samples already logged, per guarded_ entry
   std::atomic<bool> done_{false};
   std::thread reporter_;  // logs refused samples every 250 ms
 
