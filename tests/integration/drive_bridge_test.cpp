@@ -181,8 +181,10 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   EXPECT_EQ(wait_for(controller), 0) << "one controller ran through all of it";
   EXPECT_EQ(wait_for(monitor), 0);
 
+  // From 100 ms before the kill: in one CI run a stall of this VM starved the bridge's SYNC just before the kill
+  // and the drive's watchdog stopped it then (its figure is the same watchdog's), leaving nothing to stop after.
   const double quick_stop_ms =
-      logged_figure(log, kill_bridge_s - 0.002, "virtual-drive", "communication lost: no SYNC for ", " ms");
+      logged_figure(log, kill_bridge_s - 0.1, "virtual-drive", "communication lost: no SYNC for ", " ms");
   const double safe_ms = loss_detection_ms(log, kill_drive_s - 0.002);
   std::cout << "[figure] kill -9 of the bridge: the drive quick-stopped after " << quick_stop_ms
             << " ms without SYNC; kill -9 of the virtual drive: the controller noticed after " << safe_ms
