@@ -20,6 +20,7 @@ plant:
   viscous_n_s_per_m: 100    # 10 N at 0.1 m/s (grease)
   travel_min_m: 0.0         # a 300 mm stage
   travel_max_m: 0.3
+  max_speed_mps: 0.3        # overspeed trip: 90 mm/s screw speed limit x 3 (the strokes peak at 0.11 m/s)
   initial_position_m: 0.1
   encoder_resolution_m: 0.5e-6  # 10 000 counts per revolution on the 5 mm lead
   position_noise_m: 0.1e-6      # vibration and interpolation noise, standard deviation
@@ -33,6 +34,12 @@ controller:
   mass_kg: 20.0
   c_hat_initial: 0.0
   force_limit_n: 800
+  c_hat_max: 4                   # c^ in [0, 4]
+  following_error_m: 0.015       # envelope: 10 mm steps, 1.5 steps at rest ...
+  following_error_per_speed_s: 0.05  # ... plus 50 ms of travel at speed
+  travel_min_m: 0.01             # soft limits 10 mm inside the end stops
+  travel_max_m: 0.29
+  max_speed_mps: 0.25            # the strokes peak at 0.11 m/s (tribo-sim)
   profile: plant            # replace by a measured file: controller.profile=runs/cal/profile.csv
   velocity_deadband_mps: 0.0011  # two counts per period: a table at rest reads +-1 count now and then
   standstill_tolerance_m: 2.0e-6 # with controller.standstill=breakaway: four counts

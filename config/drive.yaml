@@ -25,3 +25,10 @@ plant:
 controller:
   start: enable               # do not drive the table until `build/tribo enable controller`
   force_limit_n: 300
+  # The motion envelope: set these to your table before the first enable. Leaving it latches zero torque.
+  # The values below fit tribo-virtual-drive's table (the paper's: 0 .. 1.1 m strokes, 7.5 m/s peaks).
+  following_error_m: 1.5      # |x - x_d| at rest, m: more than the reference's step
+  following_error_per_speed_s: 0.05
+  travel_min_m: -0.2          # soft travel limits, m, inside the table's end stops
+  travel_max_m: 1.3
+  max_speed_mps: 10           # m/s: below the drive's own overspeed trip

@@ -11,6 +11,9 @@ plant:
   paper_period_m: 1.0
   paper_min_n: 30
   paper_max_n: 80
+  travel_min_m: -0.3    # end stops: the paper's table is about a metre long (strokes 0 .. 1.1 m, overshoot ~5 cm)
+  travel_max_m: 1.4
+  max_speed_mps: 12     # overspeed trip (the strokes peak at 7.5 m/s)
 controller:
   scheme: position      # none | constant | position | asymmetric
   kp_n_per_m: 200       # eq. (18)
@@ -20,6 +23,12 @@ controller:
   mass_kg: 1.0
   c_hat_initial: 0.0
   force_limit_n: 400
+  c_hat_max: 4          # the observer's c^ stays in [0, 4]: friction up to four times the model profile
+  following_error_m: 1.5            # envelope: the reference steps by 1.1 m; 1.4 steps at rest ...
+  following_error_per_speed_s: 0.05 # ... plus 50 ms of travel at the measured speed
+  travel_min_m: -0.2                # soft travel limits, inside the end stops
+  travel_max_m: 1.3
+  max_speed_mps: 10                 # the strokes peak at 7.5 m/s (tribo-sim)
   profile: plant        # the observer uses the plant's profile, as if measured exactly
 reference:
   low_m: 0.0

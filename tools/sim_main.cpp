@@ -146,7 +146,9 @@ int compare(const Params& base_params, const std::string& out_dir) {
       {"profile shift 1 segment", {"plant.profile_shift_m=0.01"}, 0.0},
       {"profile shift 5 segments", {"plant.profile_shift_m=0.05"}, 0.0},
       {"ballscrew, shift 0.3 mm", {"@" + ballscrew, "plant.profile_shift_m=0.0003"}, 0.0},
-      {"high speed", {"reference.high_m=3.3"}, 0.0},
+      {"high speed", {"reference.high_m=3.3", "plant.travel_max_m=3.6", "plant.max_speed_mps=40",
+                      "controller.travel_max_m=3.5", "controller.following_error_m=4", "controller.max_speed_mps=30"},
+       0.0},
   };
   const std::vector<std::string> paper_method = {"controller.scheme=position", "controller.observer_update=euler",
                                                  "controller.observer_input=command"};

@@ -7,6 +7,7 @@
 #include <functional>
 #include <iomanip>
 #include <limits>
+#include <map>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
@@ -69,8 +70,10 @@ const std::vector<ParamSpec>& specs() {
               "Stribeck: Coulomb friction at speed / breakaway friction at rest (1 = no Stribeck effect)"),
       TRIBO_D("plant.stribeck_velocity_mps", plant, stribeck_velocity_mps, "m/s", 1e-6, 10.0, "Stribeck velocity"),
       TRIBO_D("plant.viscous_n_s_per_m", plant, viscous_n_s_per_m, "N s/m", 0.0, 1e6, "viscous friction"),
-      TRIBO_D("plant.travel_min_m", plant, travel_min_m, "m", -1e3, 1e3, "end stop at the low end"),
+      TRIBO_D("plant.travel_min_m", plant, travel_min_m, "m", -1e3, 1e3, "end stop at the low end (hard: the table stops dead)"),
       TRIBO_D("plant.travel_max_m", plant, travel_max_m, "m", -1e3, 1e3, "end stop at the high end"),
+      TRIBO_D("plant.max_speed_mps", plant, max_speed_mps, "m/s", 1e-6, 1e4,
+              "overspeed trip, as a drive's: a faster table latches zero force until `tribo enable plant`"),
       TRIBO_D("plant.encoder_resolution_m", plant, encoder_resolution_m, "m", 0.0, 1e-2,
               "position quantum of the encoder, 0 = exact; with it the velocity is the position difference per period"),
       TRIBO_D("plant.position_noise_m", plant, position_noise_m, "m", 0.0, 1e-2,
@@ -95,6 +98,20 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.mass_kg", controller, mass_kg, "kg", 1e-3, 1e4, "table mass the observer assumes"),
       TRIBO_D("controller.c_hat_initial", controller, c_hat_initial, "1", -1e6, 1e6, "c^ at start"),
       TRIBO_D("controller.force_limit_n", controller, force_limit_n, "N", 1e-3, 1e6, "|u| saturates here"),
+      TRIBO_D("controller.c_hat_max", controller, c_hat_max, "1", 1e-3, 1e6,
+              "projection of the observer: c^ stays in [0, c_hat_max] (the friction over the model profile; the "
+              "constant scheme's c^, a force, in [0, c_hat_max x mean f_s]); a non-finite state resets it and faults"),
+      TRIBO_D("controller.following_error_m", controller, following_error_m, "m", 1e-9, 1e3,
+              "envelope: |x - x_d| beyond this (plus the growth with speed) latches zero force; the reference is a "
+              "step, so this must exceed the step |reference.high_m - reference.low_m|"),
+      TRIBO_D("controller.following_error_per_speed_s", controller, following_error_per_speed_s, "s", 0.0, 100.0,
+              "envelope: the following-error limit grows by |v| times this (LinuxCNC's FERROR grows with speed)"),
+      TRIBO_D("controller.travel_min_m", controller, travel_min_m, "m", -1e3, 1e3,
+              "envelope: soft travel limit at the low end; beyond it latches zero force"),
+      TRIBO_D("controller.travel_max_m", controller, travel_max_m, "m", -1e3, 1e3,
+              "envelope: soft travel limit at the high end"),
+      TRIBO_D("controller.max_speed_mps", controller, max_speed_mps, "m/s", 1e-6, 1e4,
+              "envelope: |v| beyond this latches zero force"),
       TRIBO_S("controller.profile", controller, profile, "",
               "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"),
       TRIBO_D("controller.velocity_deadband_mps", controller, velocity_deadband_mps, "m/s", 0.0, 10.0,
@@ -183,7 +200,8 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_S("rt.controller_wait", rt, controller_wait, "listener|waitset",
               "controller cycle runs in the Fast DDS receive thread (listener) or a thread of ours on a WaitSet"),
       TRIBO_D("run.duration_s", run, duration_s, "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
-      TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232, "DDS domain id"),
+      TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232,
+              "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
       TRIBO_I("run.axes", run, axes, "1", 1, 64, "axes served by the plant and the controller"),
       TRIBO_S("run.out_dir", run, out_dir, "", "directory for records and reports"),
   };
@@ -235,13 +253,20 @@ void assign(const ParamSpec& spec, const std::string& text, Params& params, cons
   switch (spec.kind) {
     case ParamSpec::kDouble: *static_cast<double*>(field) = value; break;
     case ParamSpec::kInt: *static_cast<int*>(field) = static_cast<int>(value); break;
-    case ParamSpec::kUint: *static_cast<std::uint64_t*>(field) = static_cast<std::uint64_t>(std::stoull(text)); break;
+    case ParamSpec::kUint:
+      // All digits: exact (a double holds integers exactly only up to 2^53); otherwise ("1e3") the whole,
+      // in-range value checked above.
+      *static_cast<std::uint64_t*>(field) = text.find_first_not_of("0123456789") == std::string::npos
+                                                ? static_cast<std::uint64_t>(std::stoull(text))
+                                                : static_cast<std::uint64_t>(value);
+      break;
     case ParamSpec::kString: break;
   }
 }
 
 void overlay(const YAML::Node& node, const std::string& prefix, Params& params, const std::string& path) {
   if (!node.IsMap()) throw std::invalid_argument(path + ": '" + prefix + "' must be a map of parameters");
+  std::map<std::string, int> seen;  // key -> line (YAML forbids a key twice in one map; yaml-cpp keeps both)
   for (const auto& kv : node) {
     // A key that is not a plain name (YAML allows maps and lists as keys: "? a: b") names no parameter.
     if (!kv.first.IsScalar()) {
@@ -249,6 +274,12 @@ void overlay(const YAML::Node& node, const std::string& prefix, Params& params, 
                                   ": a key must be a plain parameter name");
     }
     const std::string key = prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>();
+    const int line = kv.first.Mark().line + 1;
+    if (const auto [at, fresh] = seen.emplace(key, line); !fresh) {
+      throw std::invalid_argument(path + ":" + std::to_string(line) + ": '" + key + "' is given twice (lines " +
+                                  std::to_string(at->second) + " and " + std::to_string(line) +
+                                  "): keep one of them");
+    }
     if (kv.second.IsMap()) {
       overlay(kv.second, key, params, path);
     } else if (kv.second.IsScalar()) {
@@ -325,6 +356,22 @@ void validate(const Params& p) {
                          std::to_string(p.plant.travel_max_m) + " m)");
     }
   }
+  const auto& c = p.controller;
+  if (!(c.travel_min_m < c.travel_max_m)) problems.push_back("controller.travel_min_m must be < controller.travel_max_m");
+  for (const auto& [key, x] : setpoints) {
+    if (x < c.travel_min_m || x > c.travel_max_m) {
+      problems.push_back(std::string(key) + " = " + std::to_string(x) + " m is outside the controller's soft travel "
+                         "limits controller.travel_min_m .. controller.travel_max_m (" + std::to_string(c.travel_min_m) +
+                         " .. " + std::to_string(c.travel_max_m) + " m): the axis would trip at once");
+    }
+  }
+  const double step_m = std::fabs(p.reference.high_m - p.reference.low_m);
+  if (c.following_error_m <= step_m) {
+    problems.push_back("controller.following_error_m = " + std::to_string(c.following_error_m) +
+                       " m must exceed the reference's step of " + std::to_string(step_m) +
+                       " m (the square wave jumps by that much): the axis would trip at every step");
+  }
+  if (c.c_hat_initial < 0.0) problems.push_back("controller.c_hat_initial must be >= 0 (c^ is a friction scale)");
   if (p.controller.force_limit_n > p.plant.force_limit_n) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
   }

@@ -45,11 +45,14 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
         std::isfinite(config.standstill_tolerance_m) && std::isfinite(config.standstill_scale))) {
     throw std::invalid_argument("controller: standstill tolerance and scale must be finite and >= 0");
   }
-  for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
-    if (s != Scheme::constant && model_profile.forward.empty()) continue;
-    observers_[static_cast<std::size_t>(s)].emplace(config.observer, shape_for(s, model_profile));
+  if (!(config.c_hat_max > 0.0 && std::isfinite(config.c_hat_max))) {
+    throw std::invalid_argument("controller: c_hat_max must be a positive finite bound");
   }
   if (!model_profile.forward.empty()) mean_shape_n_ = model_profile.forward.mean_n();
+  for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
+    if (s != Scheme::constant && model_profile.forward.empty()) continue;
+    observers_[static_cast<std::size_t>(s)].emplace(observer_params(s, model_profile), shape_for(s, model_profile));
+  }
   if (config.learn_bins > 0) {
     LearnerConfig lc;
     lc.period_m = config.learn_period_m > 0.0 ? config.learn_period_m
@@ -72,11 +75,34 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
       const auto i = static_cast<std::size_t>(s);
       const FrictionShape shape = shape_for(s, model_profile);
       banks_[i].reserve(static_cast<std::size_t>(k));
-      for (int j = 0; j < k; ++j) banks_[i].emplace_back(config.observer, shape.shifted((j - k / 2) * period / k));
+      for (int j = 0; j < k; ++j) {
+        banks_[i].emplace_back(observer_params(s, model_profile), shape.shifted((j - k / 2) * period / k));
+      }
       costs_[i].assign(static_cast<std::size_t>(k), 0.0);
       best_[i] = static_cast<std::size_t>(k / 2);  // offset 0: the profile as measured
     }
   }
+}
+
+// Setup: the observer parameters of a scheme, with its projection range (AxisConfig::c_hat_max).
+ObserverParams AxisController::observer_params(Scheme scheme, const ProfileSet& profiles) const {
+  ObserverParams p = config_.observer;
+  p.c_hat_min = 0.0;
+  if (scheme == Scheme::constant) {
+    p.c_hat_max = profiles.forward.empty() ? config_.force_limit_n : config_.c_hat_max * mean_shape_n_;
+  } else {
+    p.c_hat_max = config_.c_hat_max;
+  }
+  // c_hat_initial is in the configured scheme's unit (N for constant, 1 otherwise): checked for that scheme, clamped
+  // for the others (a retune carries the learnt level over anyway).
+  if (scheme != config_.scheme) {
+    p.c_hat_initial = std::clamp(p.c_hat_initial, p.c_hat_min, p.c_hat_max);
+  } else if (!(p.c_hat_initial >= 0.0 && p.c_hat_initial <= p.c_hat_max)) {
+    throw std::invalid_argument("controller: c_hat_initial = " + std::to_string(p.c_hat_initial) + " is outside the " +
+                                scheme_name(scheme) + " observer's range [0, " + std::to_string(p.c_hat_max) +
+                                "] (controller.c_hat_max)");
+  }
+  return p;
 }
 
 // RT-safe: K observer updates, no allocation.
@@ -183,6 +209,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   have_last_ = true;
 
   const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
+  const std::uint64_t resets_before = observer_resets();
   if (obs) {
     if (out.gap) obs->break_interval();
     if (out.gap && learner_) learner_->break_interval();
@@ -197,10 +224,6 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     } else {
       out.c_hat = obs->update(in.position_m, v, w, dt_s);
     }
-    if (!std::isfinite(out.c_hat)) {
-      obs->reset(config_.observer.c_hat_initial);
-      out.c_hat = obs->c_hat();
-    }
     out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
     out.compensation_n = config_.predict_s == 0.0 ? out.friction_estimate_n
                                                   : obs->friction_estimate_n(in.position_m + v * config_.predict_s, v);
@@ -212,6 +235,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
       if (s != 0.0 && learner_->at(in.position_m + v * config_.predict_s, s, f)) out.compensation_n = s * f;
     }
   }
+  out.observer_reset = observer_resets() != resets_before;
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
   // Hysteresis: once at rest within the tolerance the axis is settled, and stays so (no push) until the setpoint
   // moves or the error exceeds twice the tolerance, so that encoder noise at the edge of the tolerance does not

@@ -15,6 +15,7 @@ AxisConfig axis_config_from(const Params& p) {
   c.gains = PdGains{p.controller.kp_n_per_m, p.controller.kd_n_s_per_m};
   c.observer = ObserverParams{p.controller.k, p.controller.mu, p.controller.mass_kg, p.controller.c_hat_initial};
   c.force_limit_n = p.controller.force_limit_n;
+  c.c_hat_max = p.controller.c_hat_max;
   c.period_s = p.rt.period_s;
   c.bumpless_step_n = p.controller.bumpless_step_n;
   c.velocity_deadband_mps = p.controller.velocity_deadband_mps;
@@ -40,6 +41,16 @@ SupervisorConfig supervisor_config_from(const Params& p) {
   c.auto_start = p.controller.start == "auto";
   c.resume_same_plant = p.controller.plant_loss == "resume";
   return c;
+}
+
+EnvelopeLimits envelope_from(const Params& p) {
+  EnvelopeLimits e;
+  e.following_error_m = p.controller.following_error_m;
+  e.following_error_per_speed_s = p.controller.following_error_per_speed_s;
+  e.travel_min_m = p.controller.travel_min_m;
+  e.travel_max_m = p.controller.travel_max_m;
+  e.max_speed_mps = p.controller.max_speed_mps;
+  return e;
 }
 
 SquareWave reference_from(const Params& p) {

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -27,6 +28,7 @@
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/control/config.hpp"
+#include "tribo/control/envelope.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/requests.hpp"
@@ -45,13 +47,34 @@ constexpr int kStandbyStrength = 50;
 static_assert(control::kFaultPlantLost == msg::CONTROLLER_FAULT_PLANT_LOST &&
               control::kFaultPlantChanged == msg::CONTROLLER_FAULT_PLANT_CHANGED &&
               control::kFaultPlantGap == msg::CONTROLLER_FAULT_PLANT_GAP &&
-              control::kFaultOperator == msg::CONTROLLER_FAULT_OPERATOR,
+              control::kFaultOperator == msg::CONTROLLER_FAULT_OPERATOR &&
+              control::kFaultFollowingError == msg::CONTROLLER_FAULT_FOLLOWING_ERROR &&
+              control::kFaultTravel == msg::CONTROLLER_FAULT_TRAVEL && control::kFaultSpeed == msg::CONTROLLER_FAULT_SPEED &&
+              control::kFaultObserver == msg::CONTROLLER_FAULT_OBSERVER &&
+              control::kFaultForeignWriter == msg::CONTROLLER_FAULT_FOREIGN_WRITER,
               "control/plant_supervisor.hpp and idl/tribo.idl disagree on a fault bit");
 
-// A scheme/gain change on its way from the request listener (a Fast DDS thread) to the cycle.
+// A scheme/gain change on its way from the request listener (a Fast DDS thread) to the cycle, and, with its
+// revision, from the cycle (which applied it) to the helper thread (which publishes it).
 struct TuningChange {
   std::uint32_t axis = 0;
   control::Tuning tuning;
+  std::uint64_t revision = 0;
+};
+
+// Another writer's commands applied for this many consecutive samples while this controller drives: it faults. A
+// takeover of ours (after a start, or a standby's commands applied while we stalled) ends within a sample or two,
+// because the plant applies the strongest live writer's command as soon as ours arrives again.
+constexpr std::uint32_t kForeignSamples = 5;
+
+// Why the cycle stopped an axis, for the helper thread's log.
+struct TripEvent {
+  std::uint32_t axis;
+  std::uint32_t fault;   // control::kFault*
+  double value, limit;   // of the envelope check (control::EnvelopeCheck)
+  double position_m, velocity_mps, setpoint_m;
+  std::uint64_t writer;  // kFaultForeignWriter: the writer whose commands the plant applied
+  std::uint64_t state_seq;
 };
 
 // One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
@@ -80,6 +103,11 @@ std::string describe_faults(std::uint32_t f) {
   add(control::kFaultPlantChanged, "another plant");
   add(control::kFaultPlantGap, "samples jumped");
   add(control::kFaultOperator, "operator disable");
+  add(control::kFaultFollowingError, "following error");
+  add(control::kFaultTravel, "soft travel limit");
+  add(control::kFaultSpeed, "speed limit");
+  add(control::kFaultObserver, "observer state not finite");
+  add(control::kFaultForeignWriter, "another writer drove the plant");
   return out.empty() ? "no fault" : out;
 }
 
@@ -95,11 +123,15 @@ msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
 // Everything one axis keeps between cycles. The atomics are shared with the plant watchdog and the helper
 // thread; the rest belongs to the cycle.
 struct Axis {
-  Axis(const control::AxisConfig& config, const ProfileSet& model, const control::SupervisorConfig& supervision)
-      : core(config, model), supervisor(supervision), have_profile(!model.forward.empty()) {}
+  Axis(const control::AxisConfig& config, const ProfileSet& model, const control::SupervisorConfig& supervision,
+       const control::EnvelopeLimits& limits)
+      : core(config, model), supervisor(supervision), envelope(limits), have_profile(!model.forward.empty()) {}
   control::AxisController core;
   control::PlantSupervisor supervisor;
+  control::MotionEnvelope envelope;
   bool have_profile;
+  bool inside = true;                 // the last sample was inside the envelope (an enable needs it)
+  std::uint32_t foreign_run = 0;      // consecutive driven samples with another writer's command applied
   msg::ActuatorCommand command;       // written by the cycle
   msg::ActuatorCommand safe_command;  // written by the plant watchdog
   std::uint64_t states_skipped = 0;
@@ -124,6 +156,9 @@ struct Axis {
   std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
   std::atomic<std::uint32_t> faults{0};
   std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
+  std::atomic<std::uint32_t> outside_fault{0};     // for the log: the envelope limit the last sample broke, 0 inside
+  std::atomic<double> outside_value{0.0};
+  std::atomic<double> outside_limit{0.0};
 };
 
 // Configuration requests (tribo configure) arrive in a Fast DDS thread, which may be the receive thread that runs
@@ -161,8 +196,11 @@ class ControllerNode : public fdds::DataReaderListener {
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
     const control::AxisConfig config = control::axis_config_from(params);
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
+    const control::EnvelopeLimits limits = control::envelope_from(params);
     for (int a = 0; a < params.run.axes; ++a) {
-      axes_.push_back(std::make_unique<Axis>(config, controller_profile(params, static_cast<unsigned>(a)), supervision));
+      axes_.push_back(
+          std::make_unique<Axis>(config, controller_profile(params, static_cast<unsigned>(a)), supervision, limits));
+      published_tuning_.push_back(axes_.back()->core.tuning());
       axes_.back()->command.axis(static_cast<std::uint32_t>(a));
       axes_.back()->safe_command.axis(static_cast<std::uint32_t>(a));
     }
@@ -199,7 +237,10 @@ class ControllerNode : public fdds::DataReaderListener {
     while (tunings_.pop(change)) {
       Axis& a = *axes_[change.axis];
       a.core.retune(change.tuning);
-      a.applied_revision.store(++a.config_revision, std::memory_order_relaxed);
+      change.revision = ++a.config_revision;
+      // The helper publishes what the cycle applied, from this copy: it never reads the core the cycle changes.
+      if (!applied_.push(change)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
+      a.applied_revision.store(change.revision, std::memory_order_relaxed);
     }
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
@@ -281,18 +322,19 @@ class ControllerNode : public fdds::DataReaderListener {
         ++drained;
       }
       for (auto& b : batches) send(b);
+      report_trips();
+      TuningChange applied;
+      while (applied_.pop(applied)) published_tuning_[applied.axis] = applied.tuning;
       for (std::size_t i = 0; i < axes_.size(); ++i) {
         Axis& a = *axes_[i];
         report_link(i, a, shown_link[i]);
         const std::uint64_t rev = a.applied_revision.load(std::memory_order_relaxed);
         const std::int64_t origin = a.origin_out_ns.load(std::memory_order_relaxed);
         if ((rev != published_revision[i] || origin != published_origin[i]) && config_writer) {
-          // Reads the core's tuning, which the cycle changes only when a change is queued: changes are queued
-          // below, after this, and the cycle applies them within a period, long before the next pass.
           publish_config(config_writer, static_cast<unsigned>(i), rev);
           if (rev != published_revision[i]) {
             spdlog::info("axis {}: configuration revision {} in effect: scheme {}", i, rev,
-                         control::scheme_name(a.core.tuning().scheme));
+                         control::scheme_name(published_tuning_[i].scheme));
           }
           published_revision[i] = rev;
           published_origin[i] = origin;
@@ -305,9 +347,11 @@ class ControllerNode : public fdds::DataReaderListener {
   }
 
   // Setup, or the helper thread: the configuration of an axis as published (latched, so a late monitor learns it).
+  // The tuning is the copy the cycle handed over (published_tuning_); the rest of the configuration never changes
+  // after setup.
   void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision) {
-    const control::Tuning t = axes_[axis]->core.tuning();
-    const control::AxisConfig& c = axes_[axis]->core.config();
+    const control::Tuning t = published_tuning_[axis];
+    const control::AxisConfig c = control::axis_config_from(params_);
     msg::ControllerConfig m;
     m.axis(axis);
     m.revision(revision);
@@ -341,6 +385,8 @@ class ControllerNode : public fdds::DataReaderListener {
     axes_[b.axis()]->c_hat_in.store(last.c_hat(), std::memory_order_relaxed);
   }
   bool standby() const { return standby_; }
+  // Setup: how the helper names a writer in the log (Participant::describe_writer).
+  void set_writer_names(std::function<std::string(std::uint64_t)> describe) { describe_writer_ = std::move(describe); }
 
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
   std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
@@ -379,6 +425,11 @@ class ControllerNode : public fdds::DataReaderListener {
     if (enabled == static_cast<std::int32_t>(control::EnableResult::not_ready)) {
       spdlog::warn("axis {}: enable refused: the plant's samples are not consistent yet (need {} in a row)", i,
                    params_.controller.consistent_samples);
+    } else if (enabled == static_cast<std::int32_t>(control::EnableResult::outside_envelope)) {
+      spdlog::warn("axis {}: enable refused: the axis is outside its envelope ({}); move it back inside first", i,
+                   describe_outside(a.outside_fault.load(std::memory_order_relaxed),
+                                    a.outside_value.load(std::memory_order_relaxed),
+                                    a.outside_limit.load(std::memory_order_relaxed)));
     } else if (enabled == static_cast<std::int32_t>(control::EnableResult::enabled)) {
       spdlog::info("axis {}: enabled by the operator", i);
     }
@@ -386,7 +437,14 @@ class ControllerNode : public fdds::DataReaderListener {
     if (link == shown) return;
     const std::uint32_t f = a.faults.load(std::memory_order_relaxed);
     switch (link) {
-      case msg::CONTROLLER_ACTIVE: spdlog::info("axis {}: driving the plant", i); break;
+      case msg::CONTROLLER_ACTIVE:
+        if (standby_ && shown == msg::CONTROLLER_STANDBY) {
+          spdlog::warn("axis {}: failover: the plant applies this standby's commands now (the active controller "
+                       "stopped writing); an expected takeover, driving the plant", i);
+        } else {
+          spdlog::info("axis {}: driving the plant", i);
+        }
+        break;
       case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
       case msg::CONTROLLER_LATCHED:
         spdlog::warn("axis {}: LATCHED, zero force ({}); `tribo enable controller` takes the plant that is writing "
@@ -395,6 +453,44 @@ class ControllerNode : public fdds::DataReaderListener {
       default: spdlog::info("axis {}: waiting for consistent plant samples", i); break;
     }
     shown = link;
+  }
+
+  // Non-RT. What an envelope check found, in words with the parameter to change.
+  static std::string describe_outside(std::uint32_t fault, double value, double limit) {
+    switch (fault) {
+      case control::kFaultFollowingError:
+        return fmt::format("following error |x - x_d| = {:.6g} m beyond the limit {:.6g} m "
+                           "(controller.following_error_m + |v| controller.following_error_per_speed_s)", value, limit);
+      case control::kFaultTravel:
+        return fmt::format("position x = {:.6g} m beyond the soft travel limit {:.6g} m (controller.travel_{}_m)",
+                           value, limit, value < limit ? "min" : "max");
+      case control::kFaultSpeed:
+        return fmt::format("speed |v| = {:.6g} m/s beyond controller.max_speed_mps = {:.6g} m/s", value, limit);
+      default: return "inside";
+    }
+  }
+
+  // Non-RT. Logs why the cycle stopped an axis.
+  void report_trips() {
+    TripEvent t{};
+    while (trips_.pop(t)) {
+      if (t.fault & control::kEnvelopeFaults) {
+        spdlog::error("axis {}: STOPPED at state {}: {}; x = {:.6g} m, v = {:.6g} m/s, x_d = {:.6g} m; zero force, "
+                      "latched until `tribo enable controller` (refused while the axis is outside)",
+                      t.axis, t.state_seq, describe_outside(t.fault & control::kEnvelopeFaults, t.value, t.limit),
+                      t.position_m, t.velocity_mps, t.setpoint_m);
+      }
+      if (t.fault & control::kFaultObserver) {
+        spdlog::error("axis {}: STOPPED at state {}: the observer's state was not finite; reset to c^0, zero force, "
+                      "latched until `tribo enable controller`", t.axis, t.state_seq);
+      }
+      if (t.fault & control::kFaultForeignWriter) {
+        spdlog::error("axis {}: STOPPED at state {}: for {} samples the plant applied the commands of {}, not this "
+                      "controller's, while it drove the plant; zero force and not fighting for the plant, latched "
+                      "until `tribo enable controller`", t.axis, t.state_seq, kForeignSamples,
+                      describe_writer_ ? describe_writer_(t.writer) : fmt::format("writer {:016x}", t.writer));
+      }
+    }
   }
 
   void fill(msg::ControllerStatus& out, const StatusSample& s) const {
@@ -456,13 +552,14 @@ class ControllerNode : public fdds::DataReaderListener {
     }
     if (requests_.enable.load(std::memory_order_relaxed) & bit) {
       requests_.enable.fetch_and(~bit, std::memory_order_relaxed);
-      axis.enable_result.store(static_cast<std::int32_t>(axis.supervisor.enable()), std::memory_order_relaxed);
+      axis.enable_result.store(static_cast<std::int32_t>(axis.supervisor.enable(axis.inside)),
+                               std::memory_order_relaxed);
     }
     const std::uint64_t last_seq = axis.last_state_seq.load(std::memory_order_relaxed);
     if (last_seq != 0 && state_.seq() > last_seq + 1) axis.states_skipped += state_.seq() - last_seq - 1;
     axis.last_state_seq.store(state_.seq(), std::memory_order_relaxed);
 
-    const control::PlantSupervisor::Decision d =
+    control::PlantSupervisor::Decision d =
         axis.supervisor.on_sample(source, state_.seq(), state_.sample_time_ns(), start_ns);
     if (d.started) {
       // Bumpless from what the plant applies now; after a transient of the same plant, from the last command
@@ -497,14 +594,35 @@ class ControllerNode : public fdds::DataReaderListener {
     in.velocity_mps = state_.velocity_mps();
     in.applied_force_n = state_.applied_force_n();
     control::CycleOutput out;
-    if (d.drive) {
-      axis.t_ref_s = static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9;
-      in.setpoint_m = reference_.at(axis.t_ref_s);
+    if (d.drive) axis.t_ref_s = static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9;
+    in.setpoint_m = reference_.at(axis.t_ref_s);
+    // The envelope, every sample: a driven axis outside it stops at this very sample; an enable waits until the
+    // axis is back inside.
+    const control::EnvelopeCheck env = axis.envelope.check(in.position_m, in.velocity_mps, in.setpoint_m);
+    axis.inside = env.inside();
+    axis.outside_fault.store(env.fault, std::memory_order_relaxed);
+    axis.outside_value.store(env.value, std::memory_order_relaxed);
+    axis.outside_limit.store(env.limit, std::memory_order_relaxed);
+    std::uint32_t trip = d.drive ? env.fault : 0;
+    // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. (A
+    // standby's commands are applied only when the active controller is silent, so the standby never counts.)
+    const std::uint64_t applied_source = state_.command_source();
+    axis.foreign_run = d.drive && !standby_ && applied_source != 0 && applied_source != own_id_ ? axis.foreign_run + 1 : 0;
+    if (axis.foreign_run >= kForeignSamples) trip |= control::kFaultForeignWriter;
+    if (d.drive && trip == 0) {
       out = axis.core.step(in);
-    } else {
-      in.setpoint_m = reference_.at(axis.t_ref_s);
-      out.c_hat = axis.core.c_hat();  // safe action: zero force, enable = false
+      if (out.observer_reset) trip |= control::kFaultObserver;
     }
+    if (trip != 0) {
+      axis.supervisor.trip(trip);
+      d.drive = false;
+      out = control::CycleOutput{};
+      axis.foreign_run = 0;
+      const TripEvent t{axis_id, trip, env.value, env.limit, in.position_m, in.velocity_mps, in.setpoint_m,
+                        applied_source, state_.seq()};
+      if (!trips_.push(t)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (!d.drive) out.c_hat = axis.core.c_hat();  // safe action: zero force, enable = false
     axis.driving.store(d.drive, std::memory_order_relaxed);
 
     axis.command.seq(axis.command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
@@ -577,6 +695,10 @@ class ControllerNode : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
   SpscQueue<StatusSample, 16384> status_;
   SpscQueue<TuningChange, 64> tunings_;
+  SpscQueue<TuningChange, 64> applied_;  // the cycle -> the helper: tunings in effect
+  SpscQueue<TripEvent, 64> trips_;       // the cycle -> the helper: why an axis stopped
+  std::vector<control::Tuning> published_tuning_;  // the helper's copy of each axis's tuning in effect
+  std::function<std::string(std::uint64_t)> describe_writer_;
   ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
   std::atomic<std::uint64_t> deadline_misses_{0};
@@ -640,6 +762,7 @@ int main(int argc, char** argv) {
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller",
                                         tribo::dds::security_for(common, params.controller.role == "standby" ? "standby" : "controller"));
+    node.set_writer_names([&participant](std::uint64_t id) { return participant.describe_writer(id); });
     const bool active = params.controller.role == "active";
     // The standby publishes neither configuration nor model profile: the active controller owns those topics.
     auto* config_writer =

@@ -30,7 +30,14 @@ FrictionObserver::FrictionObserver(const ObserverParams& params, FrictionShape s
     throw std::invalid_argument("observer: mu must be >= 1 (|v|^(mu-1) is unbounded at rest otherwise)");
   }
   if (!(params.mass_kg > 0.0 && std::isfinite(params.mass_kg))) throw std::invalid_argument("observer: mass must be > 0");
-  if (!std::isfinite(params.c_hat_initial)) throw std::invalid_argument("observer: initial c^ must be finite");
+  if (!(params.c_hat_min <= params.c_hat_max)) {
+    throw std::invalid_argument("observer: the range of c^ must be ordered (c_hat_min <= c_hat_max)");
+  }
+  if (!(std::isfinite(params.c_hat_initial) && params.c_hat_initial >= params.c_hat_min &&
+        params.c_hat_initial <= params.c_hat_max)) {
+    throw std::invalid_argument("observer: initial c^ must be finite and within its range [" +
+                                std::to_string(params.c_hat_min) + ", " + std::to_string(params.c_hat_max) + "]");
+  }
 }
 
 // RT-safe.
@@ -63,6 +70,14 @@ double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_
   }
   x_prev_m_ = x_m;
   v_prev_mps_ = v_mps;
+  if (!(std::isfinite(c_hat_) && std::isfinite(z_))) {
+    reset(params_.c_hat_initial);
+    residual_n_ = 0.0;
+    ++resets_;
+  } else if (c_hat_ < params_.c_hat_min || c_hat_ > params_.c_hat_max) {
+    c_hat_ = std::clamp(c_hat_, params_.c_hat_min, params_.c_hat_max);  // the projection
+    z_ = c_hat_ + speed_term(v_mps);
+  }
   return c_hat_;
 }
 

@@ -51,9 +51,10 @@ PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::
 }
 
 // RT-safe.
-EnableResult PlantSupervisor::enable() noexcept {
+EnableResult PlantSupervisor::enable(bool inside_envelope) noexcept {
   if (state_ == LinkState::active) return EnableResult::already_active;
   if (!ready()) return EnableResult::not_ready;
+  if (!inside_envelope) return EnableResult::outside_envelope;
   // The operator accepts whichever plant is writing now: the next consistent sample is driven.
   state_ = LinkState::waiting;
   operator_hold_ = false;

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -18,6 +19,7 @@
 #include "tribo/common/rt.hpp"
 #include "tribo/dds/guarded_type.hpp"
 #include "tribo/dds/topics.hpp"
+#include "tribo/dds/writer_id.hpp"
 #include "triboPubSubTypes.h"
 
 namespace tribo::dds {
@@ -99,16 +101,22 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   Watcher(bool secure, std::map<std::string, std::string> topic_types)
       : secure_(secure), topic_types_(std::move(topic_types)) {}
 
-#if HAVE_SECURITY  // Fast DDS built with security (Debian's is); the tokens below exist only then
   void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
-    if (!secure_ || info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
-    if (info.info.identity_token_.class_id().empty() && first_refusal(info.info.m_guid)) {
+    if (info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      names_[info.info.m_guid.guidPrefix] = info.info.m_participantName.to_string();
+    }
+#if HAVE_SECURITY  // Fast DDS built with security (Debian's is); the identity token exists only then
+    if (secure_ && info.info.identity_token_.class_id().empty() && first_refusal(info.info.m_guid)) {
       spdlog::warn("refused participant '{}' ({}): it does not use DDS-Security and this domain admits only "
                    "authenticated participants ({} refused)",
                    info.info.m_participantName.c_str(), text(info.info.m_guid.guidPrefix), participants.load());
     }
+#endif
   }
 
+#if HAVE_SECURITY
   // Also called for a participant without security, and again at every handshake a refused one retries.
   void onParticipantAuthentication(fdds::DomainParticipant*, rtps::ParticipantAuthenticationInfo&& info) override {
     if (info.status != rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT || !first_refusal(info.guid)) {
@@ -120,6 +128,11 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
 #endif
 
   void on_publisher_discovery(fdds::DomainParticipant*, rtps::WriterDiscoveryInfo&& info) override {
+    if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {
+      const rtps::GUID_t guid = info.info.guid();
+      const std::lock_guard<std::mutex> lock(mutex_);
+      writers_[writer_id(fdds::InstanceHandle_t(guid))] = guid;
+    }
     if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {
       check("writer", info.info.topicName().c_str(), info.info.typeName().c_str(), info.info.guid());
     }
@@ -133,6 +146,17 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
 
   std::atomic<std::uint64_t> participants{0};  // distinct ones
   std::atomic<std::uint64_t> endpoints{0};
+
+  // The writer's GUID and its participant's name, if discovery has seen them.
+  bool lookup(std::uint64_t id, std::string& participant_name, std::string& guid) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const auto w = writers_.find(id);
+    if (w == writers_.end()) return false;
+    guid = text(w->second);
+    const auto n = names_.find(w->second.guidPrefix);
+    participant_name = n == names_.end() ? std::string("?") : n->second;
+    return true;
+  }
 
  private:
   // Counts a remote participant the first time it is refused.
@@ -154,6 +178,8 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   std::map<std::string, std::string> topic_types_;  // tribo's topics and their type names
   std::mutex mutex_;
   std::set<rtps::GuidPrefix_t> refused_;
+  std::map<rtps::GuidPrefix_t, std::string> names_;  // remote participants' names
+  std::map<std::uint64_t, rtps::GUID_t> writers_;     // remote writers by writer_id()
 };
 
 Participant::Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security) {
@@ -232,6 +258,15 @@ void Participant::report_refused_samples() {
   }
 }
 
+std::string Participant::describe_writer(std::uint64_t id) const {
+  if (id == 0) return "no writer";
+  std::string name, guid;
+  if (watcher_ && watcher_->lookup(id, name, guid)) return "'" + name + "' (writer " + guid + ")";
+  char hex[32];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(id));
+  return std::string("writer id ") + hex + (local_writer(id) ? " (this process's own)" : " (not yet named by discovery)");
+}
+
 Refusals Participant::refusals() const {
   Refusals r;
   if (watcher_) {
@@ -241,6 +276,11 @@ Refusals Participant::refusals() const {
   for (const auto& g : guarded_) r.samples += g.guard->refused();
   r.oversized = g_oversized.load(std::memory_order_relaxed);
   return r;
+}
+
+bool Participant::local_writer(std::uint64_t id) const {
+  const std::lock_guard<std::mutex> lock(local_mutex_);
+  return local_writers_.count(id) > 0;
 }
 
 Participant::~Participant() {
@@ -274,6 +314,8 @@ fdds::DataWriter* Participant::writer(const char* topic_name, const char* profil
     throw std::runtime_error(std::string("cannot create a writer on ") + topic_name + " with QoS profile '" + profile +
                              "' (is it in the QoS file?)");
   }
+  const std::lock_guard<std::mutex> lock(local_mutex_);
+  local_writers_.insert(writer_id(w->get_instance_handle()));
   return w;
 }
 

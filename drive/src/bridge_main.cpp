@@ -90,7 +90,8 @@ int main(int argc, char** argv) {
     state_writer->register_instance(&state);
 
     ResourceSampler resources;
-    tribo::dds::FaultReporter faults;
+    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); });
+    tribo::dds::SourceTracker sources;
     std::atomic<int> drive_state{-1};
     std::atomic<std::uint64_t> silent_periods{0};
     std::atomic<bool> done{false};
@@ -176,6 +177,7 @@ int main(int argc, char** argv) {
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
       state.command_source(guard.command_source());
+      sources.update(faults, 0, guard.command_source(), seq);
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
       guard.note_published(seq, publish_ns);

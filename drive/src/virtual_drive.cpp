@@ -120,6 +120,11 @@ void VirtualDrive::on_sync(std::int64_t t_ns, Outbox& out) noexcept {
     trip_silence_ns_ = 0;
     abort_connection(out);  // the commands stopped while the SYNC goes on
   }
+  if (std::fabs(table_.velocity_mps()) > config_.max_speed_mps && machine_.state() != State::fault &&
+      machine_.state() != State::fault_reaction_active) {
+    ++overspeed_trips_;  // a drive's overspeed error: fault reaction, torque off
+    machine_.fault();
+  }
   settle_machine();
   const bool torque = machine_.torque_enabled() && mode_ == kModeCyclicSynchronousTorque;
   const auto limit = static_cast<std::int16_t>(std::min<int>(max_torque_permille_, 32767));

@@ -14,7 +14,7 @@ CommandGuard::CommandGuard(const GuardConfig& config) : config_(config) {
 // RT-safe.
 void CommandGuard::clear_fault(std::uint64_t next_seq) noexcept {
   flags_ &= ~(kFaultLatched | kFaultNonFinite | kFaultOutOfRange | kFaultSequence | kFaultCommandRejected |
-              kFaultCommandStale | kFaultDrive);
+              kFaultCommandStale | kFaultDrive | kFaultOverspeed);
   // Fresh again from the next sample: a stream that does not resume within the watchdog latches anew.
   fresh_from_seq_ = next_seq;
 }

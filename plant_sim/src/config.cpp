@@ -22,6 +22,7 @@ EmulatorConfig emulator_config_from(const Params& p, unsigned axis) {
   c.sensor.position_noise_m = p.plant.position_noise_m;
   c.sensor.noise_seed = p.plant.seed * 1000003u + axis;
   c.period_s = p.rt.period_s;
+  c.max_speed_mps = p.plant.max_speed_mps;
   c.guard.force_limit_n = p.plant.force_limit_n;
   c.guard.latch_faults = p.plant.latch_faults == "on";
   return c;

@@ -14,6 +14,7 @@ PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& tru
       last_sample_ns_(t0_ns),
       rng_state_(config.sensor.noise_seed) {
   if (!(config.period_s > 0.0)) throw std::invalid_argument("plant: period must be > 0");
+  if (!(config.max_speed_mps > 0.0)) throw std::invalid_argument("plant: the overspeed trip must be > 0 m/s");
   if (!(config.sensor.encoder_resolution_m >= 0.0 && std::isfinite(config.sensor.encoder_resolution_m))) {
     throw std::invalid_argument("plant: encoder resolution must be >= 0");
   }
@@ -85,6 +86,9 @@ PlantSample PlantEmulator::sample(std::int64_t t_ns) noexcept {
   PlantSample s;
   s.seq = next_seq_++;
   guard_.on_sample(s.seq);
+  if (std::fabs(table_.velocity_mps()) > config_.max_speed_mps && !(guard_.fault_flags() & kFaultOverspeed)) {
+    guard_.latch(kFaultOverspeed);
+  }
   s.sample_time_ns = t_ns;
   const double span_s = static_cast<double>(t_ns - last_sample_ns_) * 1e-9;
   if (config_.sensor.exact()) {

@@ -29,7 +29,7 @@ static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && pla
               msg::PLANT_FAULT_COMMAND_REJECTED && plant::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
               plant::kFaultLatched == msg::PLANT_FAULT_LATCHED && plant::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
               plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE &&
-              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE,
+              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE && plant::kFaultOverspeed == msg::PLANT_FAULT_OVERSPEED,
               "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
 
 }  // namespace
@@ -83,7 +83,8 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
     ResourceSampler resources;
-    tribo::dds::FaultReporter faults;
+    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); });
+    tribo::dds::SourceTracker sources;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
     auto publish = [&](unsigned axis, const plant::PlantSample& s) {
@@ -105,6 +106,7 @@ int main(int argc, char** argv) {
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
       state.command_source(emus[axis].command_source());
+      sources.update(faults, axis, emus[axis].command_source(), s.seq);
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
       emus[axis].note_published(s.seq, publish_ns);

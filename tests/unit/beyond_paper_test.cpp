@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "closed_loop.hpp"
 #include "tribo/control/observer.hpp"
@@ -27,9 +28,11 @@ test::LoopRun run(const Params& p, double delay_s = 0.0) {
   return test::closed_loop(p, plant_profile(p.plant), controller_profile(p), delay_s);
 }
 // |c^ - c| after n samples at constant speed v over a flat 80 N profile, the force balancing friction (c = 1).
+// The paper's observer, unprojected (c^ free in R), at constant speed v for n samples: |c^ - c|.
 double error_at_speed(ObserverUpdate update, double v, int n) {
   ObserverParams op{1.0, 2.0, 1.0, 0.0};
   op.update = update;
+  op.c_hat_min = -std::numeric_limits<double>::infinity();
   FrictionObserver obs(op, FrictionShape::symmetric(FrictionProfile(1.0, 0.0, {80.0})));
   for (int k = 0; k <= n; ++k) obs.update(v * k * 1e-3, v, 80.0, 1e-3);
   return std::fabs(obs.c_hat() - 1.0);
@@ -42,12 +45,19 @@ TEST(ExactObserverUpdate, ConvergesAtSpeedsWhereTheEulerStepDiverges) {
   EXPECT_LT(error_at_speed(ObserverUpdate::exact, 20.0, 20), 1e-9);
   // At low speed the two agree to first order.
   EXPECT_NEAR(error_at_speed(ObserverUpdate::euler, 0.01, 50), error_at_speed(ObserverUpdate::exact, 0.01, 50), 1e-4);
-  // On the paper's scenario with 3.3 m strokes (21 m/s) the Euler observer blows up, the exact one does not.
+  // On the paper's scenario with 3.3 m strokes (21 m/s) the Euler step is unstable. Unprojected it blew up (friction
+  // error 5329 N before the projection existed); projected onto [0, c_hat_max] it stays bounded but swings between
+  // the ends of the range (19 N measured), while the exact update converges.
   const auto fast = [](const char* update) {
-    return run(paper({"reference.high_m=3.3", std::string("controller.observer_update=") + update})).figures();
+    return run(paper({"reference.high_m=3.3", "plant.travel_max_m=3.6", "plant.max_speed_mps=40",
+                      "controller.travel_max_m=3.5", "controller.following_error_m=4", "controller.max_speed_mps=30",
+                      std::string("controller.observer_update=") + update}))
+        .figures();
   };
-  EXPECT_GT(fast("euler").friction_error_moving_n, 100.0);
-  EXPECT_LT(fast("exact").friction_error_moving_n, 5.0);
+  const double euler = fast("euler").friction_error_moving_n, exact = fast("exact").friction_error_moving_n;
+  EXPECT_GT(euler, 3.0 * exact);
+  EXPECT_LT(euler, 4.0 * 80.0) << "projected: never more than c_hat_max times the largest f_s";
+  EXPECT_LT(exact, 5.0);
 }
 
 TEST(StandstillBreakaway, EndsEveryStrokeOfThePaperScenarioAtTheSetpointWithoutALimitCycle) {

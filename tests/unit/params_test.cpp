@@ -106,3 +106,44 @@ TEST(Params, AKeyThatIsNotAPlainNameIsRefusedWithItsLine) {
         << e.what();
   }
 }
+
+TEST(Params, AnIntegerWrittenWithAnExponentIsTheWholeValueNotItsPrefix) {
+  tribo::Params p;
+  tribo::set_param("plant.seed=1e3", p);
+  EXPECT_EQ(p.plant.seed, 1000u);
+  tribo::set_param("plant.seed=18000000000000000001", p);  // beyond 2^53: parsed exactly
+  EXPECT_EQ(p.plant.seed, 18000000000000000001ull);
+  tribo::set_param("run.axes=4e0", p);
+  EXPECT_EQ(p.run.axes, 4);
+  EXPECT_THROW(tribo::set_param("plant.seed=1.5e0", p), std::invalid_argument);
+  EXPECT_THROW(tribo::set_param("plant.seed=-1", p), std::invalid_argument);
+}
+
+TEST(Params, AKeyGivenTwiceInAYamlFileIsRefusedWithBothLines) {
+  tribo::Params p;
+  try {
+    tribo::parse_params_yaml("controller:\n  kp_n_per_m: 100\n  k: 2\n  kp_n_per_m: 300\n", "twice.yaml", p);
+    FAIL() << "a duplicated key was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("'controller.kp_n_per_m' is given twice (lines 2 and 4)"), std::string::npos) << what;
+  }
+  EXPECT_THROW(tribo::parse_params_yaml("plant:\n  c: 1\nplant:\n  seed: 2\n", "sections.yaml", p),
+               std::invalid_argument);
+}
+
+TEST(Params, TheEnvelopeMustHoldTheReference) {
+  tribo::Params p;
+  p.controller.following_error_m = 1.0;  // the paper's step is 1.1 m
+  try {
+    tribo::validate(p);
+    FAIL() << "a following-error limit below the step was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("controller.following_error_m"), std::string::npos) << e.what();
+  }
+  p = tribo::Params{};
+  p.controller.travel_max_m = 1.0;  // the setpoint 1.1 m lies beyond
+  EXPECT_THROW(tribo::validate(p), std::invalid_argument);
+  p = tribo::Params{};
+  EXPECT_NE(p.run.domain_id, 0) << "domain 0 is every ROS 2 system's default";
+}

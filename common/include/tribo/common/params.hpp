@@ -30,8 +30,9 @@ struct PlantParams {
   double coulomb_ratio = 1.0;          // Coulomb level at speed / breakaway level (Stribeck), 1 = none
   double stribeck_velocity_mps = 0.002;  // Stribeck velocity, m/s
   double viscous_n_s_per_m = 0.0;      // viscous friction, N s/m
-  double travel_min_m = -1000.0;       // end stops, m
-  double travel_max_m = 1000.0;
+  double travel_min_m = -0.3;          // end stops, m: the paper's table is about a metre long
+  double travel_max_m = 1.4;
+  double max_speed_mps = 12.0;         // overspeed trip: faster than this latches zero force, m/s
   double encoder_resolution_m = 0.0;   // position quantum, m (0: exact); velocity then from position differences
   double position_noise_m = 0.0;       // standard deviation of measurement noise added before quantisation, m
   double profile_shift_m = 0.0;        // the true profile moved along x after it was measured (re-homing), m
@@ -49,6 +50,13 @@ struct ControllerParams {
   double mass_kg = 1.0;            // mass the observer assumes, kg
   double c_hat_initial = 0.0;      // c^ at start
   double force_limit_n = 400.0;    // |u| saturates here, N
+  double c_hat_max = 4.0;          // projection: c^ stays in [0, c_hat_max] (constant scheme: times mean f_s), 1
+  // The motion envelope (control/envelope.hpp): leaving it latches zero force for the axis.
+  double following_error_m = 1.5;            // |x - x_d| limit at rest, m (must exceed the reference's step)
+  double following_error_per_speed_s = 0.05; // the limit grows by |v| times this, s
+  double travel_min_m = -0.2;                // soft travel limits, m
+  double travel_max_m = 1.3;
+  double max_speed_mps = 10.0;               // |v| limit, m/s
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
   double velocity_deadband_mps = 0.0;  // |v| <= this is rest for observer and compensation (encoder noise)
   std::string observer_update = "euler";   // euler (the paper's) | exact (issue 8)
@@ -89,7 +97,7 @@ struct RtParams {
 
 struct RunParams {
   double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
-  int domain_id = 0;               // DDS domain
+  int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   std::string out_dir = "runs/latest"; // where records and reports go
 };

@@ -20,6 +20,11 @@ struct AxisConfig {
   PdGains gains;
   ObserverParams observer;
   double force_limit_n = 400.0;
+  // The observers' c^ is projected onto [0, c_hat_max] (observer.hpp). For the profile schemes c^ is the ratio of
+  // the friction to the model profile f_s(x), so the bound is dimensionless; the constant scheme's c^ is a force,
+  // bounded by c_hat_max times the profile's mean (or by force_limit_n without a profile: friction the motor could
+  // not overcome is not a plausible estimate).
+  double c_hat_max = 4.0;
   double period_s = 0.001;  // nominal sample period; intervals outside (0, 10 periods] break the observer's pairing
   double bumpless_step_n = 5.0;  // after start() or a change of tuning the command slews at most this per cycle, N
   // |v| at or below this counts as rest for the observer and the compensation (sgn(v) = 0): with a quantised
@@ -86,6 +91,7 @@ struct CycleOutput {
   bool input_valid = false;        // false: non-finite input, the safe action (zero force) was taken
   bool gap = false;                // the sample did not follow the previous one; the observer re-primed
   bool blending = false;           // command_n is slewing towards the law's value (bumpless transfer)
+  bool observer_reset = false;     // an observer's state was not finite: it was reset to c^0 (the caller faults)
 };
 
 class AxisController {
@@ -130,6 +136,13 @@ class AxisController {
 
  private:
   static FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles);
+  ObserverParams observer_params(Scheme scheme, const ProfileSet& profiles) const;
+  // Resets of every observer so far (the phase candidates included). RT-safe.
+  std::uint64_t observer_resets() noexcept {
+    std::uint64_t n = 0;
+    for_each_observer([&n](const FrictionObserver& o) { n += o.resets(); });
+    return n;
+  }
   double breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept;
   // The observer in use: the scheme's, or the best of its phase candidates. RT-safe.
   FrictionObserver* observer() noexcept {

@@ -34,7 +34,18 @@
 //   c^_k = c^_{k-1} + (1 - exp(-a dt)) (c_obs - c^_{k-1}):
 // the exact solution of the error dynamics for a constant rate over the sample, with a gain in [0, 1) whatever
 // the speed, so it cannot go unstable; for a dt -> 0 both agree.
+//
+// Projection (beyond the paper; DESIGN.md's safety model: no estimator state may grow without bound). c^ is a
+// friction scale, so it lies in [c_hat_min, c_hat_max] = [0, c_max]: after each update c^ is clamped to that range
+// and z moved with it so that eq. (7) still holds. The Lyapunov argument above survives: the true c lies in the
+// range, and clamping towards it never increases |c - c^|. Without it, the Euler step at a speed where
+// dt k mu |v| f_s / m > 2 (a table pushed at hundreds of m/s) grows c^ by that factor every sample, to 1e200 in a
+// few hundred samples. A state that is not finite even so (a non-finite input slipping past the caller) resets
+// the observer to c^0 and is counted (resets()).
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string_view>
@@ -55,6 +66,8 @@ struct ObserverParams {
   double mu = 2.0;
   double mass_kg = 1.0;
   double c_hat_initial = 0.0;
+  double c_hat_min = 0.0;                                       // projection range of c^ (see above)
+  double c_hat_max = std::numeric_limits<double>::infinity();
   ObserverUpdate update = ObserverUpdate::euler;  // euler: the paper's; exact: see above
 };
 
@@ -95,7 +108,8 @@ constexpr double sgn(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0
 
 class FrictionObserver {
  public:
-  // Setup: validates the parameters (k > 0, mu >= 1, m > 0, finite c^0) and throws std::invalid_argument.
+  // Setup: validates the parameters (k > 0, mu >= 1, m > 0, c_hat_min <= c^0 <= c_hat_max) and throws
+  // std::invalid_argument.
   FrictionObserver(const ObserverParams& params, FrictionShape shape);
 
   // RT-safe. Takes the sample at the end of an interval of dt_s seconds over which force w_n was applied.
@@ -104,11 +118,13 @@ class FrictionObserver {
 
   // RT-safe. Forget the previous sample (after a gap in the data); c^ is kept.
   void break_interval() noexcept { primed_ = false; }
-  // RT-safe. Restart from a given c^.
+  // RT-safe. Restart from a given c^, projected onto [c_hat_min, c_hat_max] (c^0 if it is not finite).
   void reset(double c_hat) noexcept {
-    c_hat_ = c_hat;
+    c_hat_ = std::isfinite(c_hat) ? std::clamp(c_hat, params_.c_hat_min, params_.c_hat_max) : params_.c_hat_initial;
     primed_ = false;
   }
+  // How often a non-finite state reset the observer to c^0 (RT-safe read).
+  std::uint64_t resets() const noexcept { return resets_; }
 
   // RT-safe. New gains k, mu (validated by the caller); c^ is kept and the next sample re-primes z.
   void set_gains(double k, double mu) noexcept {
@@ -145,6 +161,7 @@ class FrictionObserver {
   double x_prev_m_ = 0.0;
   double v_prev_mps_ = 0.0;
   double residual_n_ = 0.0;
+  std::uint64_t resets_ = 0;
   bool primed_ = false;
 };
 

@@ -8,7 +8,8 @@
 //   active  --(loss, another plant, a jump, an operator disable)--> latched          (plant_loss = latch)
 //   active  --(loss)--> waiting; the same writer's next sample in sequence resumes      (plant_loss = resume)
 //   active  --(a jump of the same writer)--> active, the fault noted                     (plant_loss = resume)
-//   latched --(an operator enable, once the samples are consistent)--> active
+//   active  --(trip: the node found the axis outside its envelope, or another writer driving it)--> latched
+//   latched --(an operator enable, once the samples are consistent and the axis is inside its envelope)--> active
 //
 // A sample is consistent with the previous one when it comes from the same writer, its sequence is the next one,
 // its sample time advanced by less than loss_periods periods and it arrived within loss_periods periods of the
@@ -23,6 +24,14 @@ inline constexpr std::uint32_t kFaultPlantLost = 1;
 inline constexpr std::uint32_t kFaultPlantChanged = 2;
 inline constexpr std::uint32_t kFaultPlantGap = 4;
 inline constexpr std::uint32_t kFaultOperator = 8;
+// The motion envelope (envelope.hpp) and the controller's own checks: each latches the axis.
+inline constexpr std::uint32_t kFaultFollowingError = 16;  // |x - x_d| beyond the following-error limit
+inline constexpr std::uint32_t kFaultTravel = 32;          // x beyond a soft travel limit
+inline constexpr std::uint32_t kFaultSpeed = 64;           // |v| beyond the maximum speed
+inline constexpr std::uint32_t kFaultObserver = 128;       // the observer's state was not finite (it was reset)
+inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied another writer's commands while
+                                                           // this controller drove it
+inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
 
 enum class LinkState { waiting, active, latched };
 
@@ -34,7 +43,7 @@ struct SupervisorConfig {
   bool resume_same_plant = false;  // after a loss, drive the same writer again once consistent, without an enable
 };
 
-enum class EnableResult { enabled, already_active, not_ready };
+enum class EnableResult { enabled, already_active, not_ready, outside_envelope };
 
 class PlantSupervisor {
  public:
@@ -53,9 +62,17 @@ class PlantSupervisor {
                      std::int64_t arrival_ns) noexcept;
   // RT-safe. The deadline reported that no sample came for loss_periods periods.
   void on_loss() noexcept { fault(kFaultPlantLost); }
-  // RT-safe. An operator's enable / disable.
-  EnableResult enable() noexcept;
+  // RT-safe. An operator's enable (refused while the axis is outside its envelope: inside_envelope false) /
+  // disable.
+  EnableResult enable(bool inside_envelope = true) noexcept;
   void disable() noexcept { fault(kFaultOperator); }
+  // RT-safe. The node stops a driven axis for a reason of its own (kEnvelopeFaults, kFaultObserver,
+  // kFaultForeignWriter): latched until an enable, whatever plant_loss says.
+  void trip(std::uint32_t why) noexcept {
+    faults_ |= why;
+    state_ = LinkState::latched;
+    operator_hold_ = true;
+  }
 
   LinkState state() const noexcept { return state_; }
   std::uint32_t faults() const noexcept { return faults_; }

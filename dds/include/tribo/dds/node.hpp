@@ -16,6 +16,7 @@
 #include "tribo/common/rt.hpp"
 #include "tribo/control/observer.hpp"
 #include "tribo/dds/security.hpp"
+#include "tribo/dds/writer_id.hpp"
 
 namespace tribo::dds {
 
@@ -35,14 +36,6 @@ Params load_params(const CommonOptions& options);
 // spdlog to stderr with the process name in every line. Non-RT threads only.
 void setup_logging(const std::string& process_name);
 void log_realtime_outcome(const RtOutcome& outcome, const RtRequest& request);
-
-// RT-safe. A stable 64-bit id of a DDS writer (FNV-1a of its 16-byte handle): PlantState.command_source, and
-// how the plant and the controller tell one peer from another.
-inline std::uint64_t writer_id(const eprosima::fastdds::dds::InstanceHandle_t& handle) noexcept {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (int i = 0; i < 16; ++i) h = (h ^ handle.value[i]) * 1099511628211ULL;
-  return h;
-}
 
 // The scheme enum of the core <-> of the IDL. RT-safe.
 msg::Scheme to_msg(control::Scheme scheme) noexcept;

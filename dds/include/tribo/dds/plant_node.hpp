@@ -7,7 +7,9 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
+#include <array>
 #include <atomic>
+#include <functional>
 #include <chrono>
 #include <cstdint>
 #include <string>
@@ -69,18 +71,25 @@ inline std::string describe_faults(std::uint32_t f) {
   add(plant::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");
   add(plant::kFaultDisabled, "commands say disabled");
   add(plant::kFaultDrive, "the drive is not in operation enabled (fault, quick stop or lost): see the bridge's log");
+  add(plant::kFaultOverspeed, "OVERSPEED: the table moved faster than plant.max_speed_mps");
   return out.empty() ? "none" : out;
 }
 
-// Non-RT: logs every change of the plant's fault flags (the cycle only stores them in an atomic).
+// Non-RT: logs every change of the plant's fault flags (the cycle only stores them in an atomic) and every change
+// of the writer whose commands an axis applies (the cycle reports it with note_source(); the reporter names the
+// writers through the participant's discovery: participant name and GUID). Nothing moves the table unseen: a
+// stranger writing with a higher ownership strength shows up here the period it takes over.
 class FaultReporter {
  public:
-  FaultReporter()
-      : thread_([this] {
+  // describe: who a writer is (Participant::describe_writer), called from the reporter's thread.
+  explicit FaultReporter(std::function<std::string(std::uint64_t)> describe = nullptr)
+      : describe_(std::move(describe)),
+        thread_([this] {
           make_thread_normal();
           std::uint32_t shown = kNever;
           while (!done_.load(std::memory_order_relaxed)) {
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            report_sources();
             const std::uint32_t now = flags.load(std::memory_order_relaxed);
             if (now != shown && now != kNever) {
               if (now & plant::kFaultLatched) {
@@ -91,17 +100,67 @@ class FaultReporter {
               shown = now;
             }
           }
+          report_sources();
         }) {}
   ~FaultReporter() {
     done_.store(true, std::memory_order_relaxed);
     thread_.join();
   }
+  FaultReporter(const FaultReporter&) = delete;
+  FaultReporter& operator=(const FaultReporter&) = delete;
+
+  // RT-safe (the plant's cycle, one thread): axis `axis` applied its first command of writer `now` (was `before`,
+  // 0 = none) in the period that ended with state `seq`.
+  void note_source(std::uint32_t axis, std::uint64_t before, std::uint64_t now, std::uint64_t seq) noexcept {
+    if (!changes_.push(SourceChange{axis, before, now, seq})) lost_.fetch_add(1, std::memory_order_relaxed);
+  }
+
   static constexpr std::uint32_t kNever = ~0U;
   std::atomic<std::uint32_t> flags{kNever};  // OR of all axes' flags, written by the cycle
 
  private:
+  struct SourceChange {
+    std::uint32_t axis;
+    std::uint64_t before, now, seq;
+  };
+  std::string name(std::uint64_t id) const {
+    if (id == 0) return "none";
+    return describe_ ? describe_(id) : fmt::format("writer id {:016x}", id);
+  }
+  void report_sources() {
+    SourceChange c{};
+    while (changes_.pop(c)) {
+      if (c.before == 0) {
+        spdlog::info("axis {}: applying the commands of {} (from state {})", c.axis, name(c.now), c.seq);
+      } else {
+        spdlog::warn("axis {}: the writer whose commands move the table changed at state {}: from {} to {}", c.axis,
+                     c.seq, name(c.before), name(c.now));
+      }
+    }
+    if (const std::uint64_t lost = lost_.exchange(0, std::memory_order_relaxed)) {
+      spdlog::warn("{} changes of the command writer not logged: more than 64 in 50 ms", lost);
+    }
+  }
+
+  std::function<std::string(std::uint64_t)> describe_;
+  SpscQueue<SourceChange, 64> changes_;
+  std::atomic<std::uint64_t> lost_{0};
   std::atomic<bool> done_{false};
   std::thread thread_;
+};
+
+// RT-safe. Tracks the command writer of each axis (up to kMaxAxes) and tells the reporter when it changes.
+class SourceTracker {
+ public:
+  static constexpr unsigned kMaxAxes = 64;
+  void update(FaultReporter& reporter, std::uint32_t axis, std::uint64_t source, std::uint64_t seq) noexcept {
+    if (axis >= kMaxAxes || source == last_[axis]) return;
+    reporter.note_source(axis, last_[axis], source, seq);
+    last_[axis] = source;
+  }
+
+ private:
+  std::array<std::uint64_t, kMaxAxes> last_{};
 };
 
 }  // namespace tribo::dds

@@ -24,6 +24,7 @@ struct VirtualDriveConfig {
   plant::TableParams table;
   double period_s = 0.001;      // expected SYNC period (0x1006 may change it)
   int watchdog_periods = 3;     // SYNC or RPDO1 missing this long: abort connection
+  double max_speed_mps = 1e300; // overspeed: a faster table at a SYNC faults the drive (torque off at once)
 };
 
 // Up to four frames a call may answer with.
@@ -49,6 +50,7 @@ class VirtualDrive {
   bool operational() const noexcept { return nmt_ == Nmt::operational; }
   std::uint64_t unexpected_frames() const noexcept { return unexpected_; }
   std::uint64_t watchdog_trips() const noexcept { return trips_; }
+  std::uint64_t overspeed_trips() const noexcept { return overspeed_trips_; }
   // How long the SYNC had been silent at the last trip, ns (0: the RPDOs stopped while the SYNC went on).
   std::int64_t last_trip_silence_ns() const noexcept { return trip_silence_ns_; }
   std::uint64_t syncs() const noexcept { return syncs_; }
@@ -84,6 +86,7 @@ class VirtualDrive {
   std::array<PdoMap, 3> tpdo_;       // 0x1A00..0x1A02
   std::uint64_t unexpected_ = 0;
   std::uint64_t trips_ = 0;
+  std::uint64_t overspeed_trips_ = 0;
   std::int64_t trip_silence_ns_ = 0;
 };
 

@@ -20,6 +20,7 @@ inline constexpr std::uint32_t kFaultNonFinite = 16;     // reason: a command wa
 inline constexpr std::uint32_t kFaultOutOfRange = 32;    // reason: a command exceeded the force limit
 inline constexpr std::uint32_t kFaultSequence = 64;      // reason: a command's sequence regressed or answered the future
 inline constexpr std::uint32_t kFaultDrive = 128;        // reason: the drive faulted or left operation enabled (bridge)
+inline constexpr std::uint32_t kFaultOverspeed = 256;    // reason: the table moved faster than its overspeed trip
 
 struct GuardConfig {
   double force_limit_n = 1000.0;  // commands beyond this are refused

@@ -8,6 +8,7 @@
 // counts the plant's own samples: no valid command answering one of the last watchdog_periods states means
 // zero force from the next sample on.
 #include <cstdint>
+#include <limits>
 
 #include "tribo/plant/command_guard.hpp"
 #include "tribo/plant/table_model.hpp"
@@ -29,6 +30,9 @@ struct EmulatorConfig {
   double period_s = 0.001;
   GuardConfig guard;  // force limit, watchdog, latch
   SensorConfig sensor;
+  // Overspeed trip, as a drive's: a table faster than this (the model's true speed) latches zero force until
+  // clear_fault(), m/s.
+  double max_speed_mps = std::numeric_limits<double>::infinity();
 };
 
 struct PlantSample {
