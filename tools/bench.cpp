@@ -171,6 +171,22 @@ json run_ddsperf(double seconds, int priority, int cpu, int domain, std::size_t 
   return json{{"p50", median(p50)}, {"p99", median(p99)}, {"p99_9", nullptr}, {"max", max}, {"count", count}};
 }
 
+// What a key directory protects, from its governance: auth (authentication and access control only), sign or
+// encrypt; the directory's name if the governance cannot be read.
+std::string protection_label(const std::string& dir) {
+  std::ifstream in(fs::path(dir) / "governance.xml");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string g = text.str();
+  const auto at = g.find("<rtps_protection_kind>");
+  if (at == std::string::npos) return fs::path(dir).filename().string();
+  const std::string kind = g.substr(at + 22, 4);
+  if (kind == "NONE") return "auth";
+  if (kind == "SIGN") return "sign";
+  if (kind == "ENCR") return "encrypt";
+  return fs::path(dir).filename().string();
+}
+
 json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::string& secure_dir = "") {
   std::ostringstream cmd;
   cmd << quote((bin_dir() / "tribo").string()) << " up --duration " << o.duration_s << " --out "
@@ -247,9 +263,13 @@ int run_latency_bench(const LatencyBenchOptions& o) {
     std::fprintf(stderr, "[bench] tribo up %.0f s\n", o.duration_s);
     const json s = run_tribo(o, out / "tribo");
     result["tribo"] = s;
-    if (!o.secure_dir.empty()) {
-      std::fprintf(stderr, "[bench] tribo up %.0f s with DDS-Security\n", o.duration_s);
-      result["tribo_secure"] = run_tribo(o, out / "tribo-secure", o.secure_dir);
+    result["tribo_secure"] = json::array();
+    for (std::size_t i = 0; i < o.secure_dirs.size(); ++i) {
+      const std::string label = protection_label(o.secure_dirs[i]);
+      std::fprintf(stderr, "[bench] tribo up %.0f s with DDS-Security (%s, %s)\n", o.duration_s, label.c_str(),
+                   o.secure_dirs[i].c_str());
+      json run = run_tribo(o, out / ("tribo-secure-" + std::to_string(i + 1) + "-" + label), o.secure_dirs[i]);
+      result["tribo_secure"].push_back({{"label", label}, {"dir", o.secure_dirs[i]}, {"summary", run}});
     }
   } catch (...) {
     stop(load);
@@ -287,13 +307,14 @@ int run_latency_bench(const LatencyBenchOptions& o) {
   ratios("ratio: plant clock wake-up / cyclictest", field(t, "plant_wake_latency"), cyc);
   ratios("ratio: sensor to actuator / Fast DDS ping-pong", field(t, "sensor_to_actuator"), pp);
   ratios("ratio: sensor to actuator / ddsperf", field(t, "sensor_to_actuator"), dp);
-  if (!o.secure_dir.empty()) {
-    const json ts = object_or_empty(result["tribo_secure"].value("timing_us", json()));
-    row("tribo sensor to actuator, with DDS-Security", field(ts, "sensor_to_actuator"));
-    row("tribo controller compute, with DDS-Security", field(ts, "compute"));
-    ratios("ratio: sensor to actuator, with / without DDS-Security", field(ts, "sensor_to_actuator"),
+  for (const json& variant : result["tribo_secure"]) {
+    const std::string with = "with DDS-Security (" + variant["label"].get<std::string>() + ")";
+    const json ts = object_or_empty(variant["summary"].value("timing_us", json()));
+    row(("tribo sensor to actuator, " + with).c_str(), field(ts, "sensor_to_actuator"));
+    row(("tribo controller compute, " + with).c_str(), field(ts, "compute"));
+    ratios(("ratio: sensor to actuator, " + with + " / without").c_str(), field(ts, "sensor_to_actuator"),
            field(t, "sensor_to_actuator"));
-    ratios("ratio: controller compute, with / without DDS-Security", field(ts, "compute"), field(t, "compute"));
+    ratios(("ratio: controller compute, " + with + " / without").c_str(), field(ts, "compute"), field(t, "compute"));
   }
   const json res = object_or_empty(result["tribo"].value("resources", json()));
   const json rec = object_or_empty(result["tribo"].value("record", json()));
@@ -319,17 +340,18 @@ int run_latency_bench(const LatencyBenchOptions& o) {
         << num(field(t, "plant_commands_missed_plant_on_time")) << " on time); controller: "
         << num(field(t, "controller_deadline_misses")) << " deadline misses, "
         << num(field(result["tribo"], "controller_cycle_allocations")) << " allocations in cycles\n";
-  if (!o.secure_dir.empty()) {
-    const json& sec = result["tribo_secure"];
+  for (const json& variant : result["tribo_secure"]) {
+    const json& sec = variant["summary"];
     const json ts = object_or_empty(sec.value("timing_us", json()));
     auto pct = [](const json& v) {
       char b[32];
       std::snprintf(b, sizeof b, "%.2f", v.is_number() ? v.get<double>() : std::nan(""));
       return std::string(b);
     };
-    extra << "with DDS-Security: controller " << pct(get(sec, {"resources", "controller", "cpu_percent_of_one_core"}))
-          << " % and plant " << pct(get(sec, {"resources", "plant", "cpu_percent_of_one_core"}))
-          << " % of one core; monitor: " << num(get(sec, {"record", "samples_recorded"})) << " cycles recorded, "
+    extra << "with DDS-Security (" << variant["label"].get<std::string>() << "): controller "
+          << pct(get(sec, {"resources", "controller", "cpu_percent_of_one_core"})) << " % and plant "
+          << pct(get(sec, {"resources", "plant", "cpu_percent_of_one_core"})) << " % of one core; monitor: "
+          << num(get(sec, {"record", "samples_recorded"})) << " cycles recorded, "
           << num(get(sec, {"record", "samples_lost"})) << " lost; plant: " << num(field(ts, "plant_commands_missed"))
           << " periods without their command; controller: " << num(field(ts, "controller_deadline_misses"))
           << " deadline misses, " << num(field(sec, "controller_cycle_allocations")) << " allocations in cycles\n";

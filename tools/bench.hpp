@@ -15,7 +15,7 @@ struct LatencyBenchOptions {
   std::string qos_file;            // passed to tribo and to the ping-pong
   std::vector<std::string> sets;   // --set for tribo up
   std::string label;               // a name for this configuration in the table
-  std::string secure_dir;          // latency: also run tribo with DDS-Security from this key directory, side by side
+  std::vector<std::string> secure_dirs;  // latency: also run tribo with DDS-Security from each key directory
 };
 
 // Returns the process exit code; writes out_dir/bench.json and prints the table.

@@ -436,8 +436,9 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default config/qos.xml)");
   latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
-  latency_cmd->add_option("--secure", bench.secure_dir,
-                          "also run tribo with DDS-Security from this key directory (tribo keys init), side by side");
+  latency_cmd->add_option("--secure", bench.secure_dirs,
+                          "also run tribo with DDS-Security from this key directory (tribo keys init), side by side "
+                          "(repeatable: one run per directory, in the order given)");
   std::vector<int> bench_axes{1, 2, 8, 32, 64};
   auto* axes_cmd = bench_cmd->add_subcommand("axes", "the live system with N axes in one controller, for each N");
   axes_cmd->add_option("--axes", bench_axes, "axis counts to run (default 1 2 8 32 64)")->delimiter(',');
@@ -491,8 +492,9 @@ int main(int argc, char** argv) {
   keys_init->add_option("dir", keys_dir, "the directory to create")->required();
   keys_init->add_option("--days", keys_days, "validity of the certificates and permissions (default 365)");
   keys_init->add_option("--protection", keys_protection,
-                        "encrypt (default): samples and discovery confidential and authentic; sign: authentic only")
-      ->check(CLI::IsMember({"encrypt", "sign"}));
+                        "encrypt (default): samples and discovery confidential and authentic; sign: authentic only; "
+                        "auth: authentication and access control, no per-message protection")
+      ->check(CLI::IsMember({"encrypt", "sign", "auth"}));
   auto* keys_check = keys_cmd->add_subcommand("check", "check one role's artefacts as a process does at start-up");
   keys_check->add_option("dir", keys_dir, "the key directory")->required();
   keys_check->add_option("role", keys_role, "the role")->required();

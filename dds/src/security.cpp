@@ -82,6 +82,10 @@ std::string utc(std::time_t t) {
 }
 
 // protection "ENCRYPT": discovery, liveliness, RTPS messages, metadata and data all encrypted (AES-GCM).
+// protection "NONE" (tribo keys init --protection auth): authentication and access control only. Only participants
+// with an identity from the CA join (allow_unauthenticated_participants false), and each may read and write only
+// the topics its signed permissions grant (read/write access control); no message is signed or encrypted, so
+// someone who can forge packets on the wire is not stopped (that needs SIGN).
 // protection "SIGN": discovery, liveliness and every RTPS message signed (GMAC), nothing encrypted; metadata and
 // data get no protection of their own, the message's signature covers them (with data_protection_kind SIGN,
 // Fast DDS 2.9.1 failed to decode the plant's commands: "Error decoding encoded payload" for every sample).
@@ -113,6 +117,15 @@ std::string governance_xml(const std::string& protection) {
 </dds>
 )";
   if (protection == "ENCRYPT") return xml;
+  const char* message_kind = protection == "NONE" ? "NONE" : "SIGN";
+  if (protection == "NONE") {
+    for (const char* e : {"enable_discovery_protection", "enable_liveliness_protection"}) {
+      const std::string from = std::string("<") + e + ">true<", to = std::string("<") + e + ">false<";
+      for (std::size_t at = xml.find(from); at != std::string::npos; at = xml.find(from, at)) {
+        xml.replace(at, from.size(), to);
+      }
+    }
+  }
   auto set = [&xml](const std::string& element, const std::string& kind) {
     const std::string from = "<" + element + ">ENCRYPT<", to = "<" + element + ">" + kind + "<";
     for (std::size_t at = xml.find(from); at != std::string::npos; at = xml.find(from, at)) {
@@ -120,7 +133,7 @@ std::string governance_xml(const std::string& protection) {
     }
   };
   for (const char* e : {"discovery_protection_kind", "liveliness_protection_kind", "rtps_protection_kind"}) {
-    set(e, "SIGN");
+    set(e, message_kind);
   }
   for (const char* e : {"metadata_protection_kind", "data_protection_kind"}) set(e, "NONE");
   return xml;
@@ -165,8 +178,8 @@ void sign(const fs::path& dir, const std::string& name) {
 void init_keys(const std::string& dir_str, int days, const std::string& protection) {
   const fs::path dir(dir_str);
   if (days < 1) throw std::runtime_error("keys: --days must be >= 1");
-  if (protection != "encrypt" && protection != "sign") {
-    throw std::runtime_error("keys: --protection must be encrypt or sign, not '" + protection + "'");
+  if (protection != "encrypt" && protection != "sign" && protection != "auth") {
+    throw std::runtime_error("keys: --protection must be auth, sign or encrypt, not '" + protection + "'");
   }
   if (fs::exists(dir / "ca.pem")) {
     throw std::runtime_error("keys: " + (dir / "ca.pem").string() + " exists: use another directory, or remove it");
@@ -198,7 +211,8 @@ void init_keys(const std::string& dir_str, int days, const std::string& protecti
     std::ofstream(dir / ("permissions_" + r + ".xml")) << permissions_xml(g, now - 3600, now + days * 86400L);
     sign(dir, "permissions_" + r);
   }
-  std::ofstream(dir / "governance.xml") << governance_xml(protection == "sign" ? "SIGN" : "ENCRYPT");
+  std::ofstream(dir / "governance.xml")
+      << governance_xml(protection == "sign" ? "SIGN" : (protection == "auth" ? "NONE" : "ENCRYPT"));
   sign(dir, "governance");
   fs::permissions(dir / "ca_key.pem", fs::perms::owner_read | fs::perms::owner_write);
 }

@@ -5,6 +5,9 @@
 //   huge     force = 1e9 N (beyond any plant.force_limit_n)
 //   regress  the sequence number goes back by 10
 //   blind    (an intruder) 300 N every millisecond from the start, whether or not it sees any plant state
+//   stranger (issue 14's runaway) answers every PlantState from the start, in sequence and with the right
+//            answers_seq, with --force N (default +100 N) enabled: with --strength above the controller's the plant
+//            applies it
 // and logs every PlantState it receives to --out (CSV: seq, sample_time_ns, applied_force_n, fault_flags,
 // answered_seq, arrival_ns), so the test can see what the plant did. Test code only: never installed.
 #include <CLI/CLI.hpp>
@@ -26,8 +29,9 @@ namespace fdds = eprosima::fastdds::dds;
 
 class Commander : public fdds::DataReaderListener {
  public:
-  Commander(fdds::DataWriter* writer, std::string mode, double good_s, std::FILE* out)
-      : writer_(writer), mode_(std::move(mode)), good_ns_(static_cast<std::int64_t>(good_s * 1e9)), out_(out) {}
+  Commander(fdds::DataWriter* writer, std::string mode, double good_s, double force_n, std::FILE* out)
+      : writer_(writer), mode_(std::move(mode)), good_ns_(static_cast<std::int64_t>(good_s * 1e9)),
+        stranger_force_n_(force_n), out_(out) {}
 
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
@@ -49,7 +53,7 @@ class Commander : public fdds::DataReaderListener {
       command_.seq(seq_);
       command_.answers_seq(state_.seq());
       command_.state_sample_time_ns(state_.sample_time_ns());
-      double force = 1.0;
+      double force = mode_ == "stranger" ? stranger_force_n_ : 1.0;
       if (bad && mode_ == "nan") force = std::numeric_limits<double>::quiet_NaN();
       if (bad && mode_ == "inf") force = std::numeric_limits<double>::infinity();
       if (bad && mode_ == "huge") force = 1e9;
@@ -63,6 +67,7 @@ class Commander : public fdds::DataReaderListener {
   fdds::DataWriter* writer_;
   std::string mode_;
   std::int64_t good_ns_;
+  double stranger_force_n_;
   std::FILE* out_;
   std::int64_t start_ns_ = 0;
   std::int64_t bad_since_ = 0;
@@ -79,9 +84,10 @@ int main(int argc, char** argv) {
   int domain = 0;
   int strength = -1;
   tribo::dds::Security security;
-  double good_s = 1.0, duration_s = 4.0;
-  app.add_option("--mode", mode, "nan | inf | huge | regress")->required()->check(
-      CLI::IsMember({"nan", "inf", "huge", "regress", "blind"}));
+  double good_s = 1.0, duration_s = 4.0, force_n = 100.0;
+  app.add_option("--mode", mode, "nan | inf | huge | regress | blind | stranger")->required()->check(
+      CLI::IsMember({"nan", "inf", "huge", "regress", "blind", "stranger"}));
+  app.add_option("--force", force_n, "stranger: the force it commands, N");
   app.add_option("--secure", security.dir, "DDS-Security key directory");
   app.add_option("--role", security.role, "DDS-Security role");
   app.add_option("--permissions-ca", security.permissions_ca, "check the documents against this CA instead");
@@ -124,7 +130,7 @@ int main(int argc, char** argv) {
       }
       std::fprintf(stderr, "[commander] blind: wrote for %.1f s\n", duration_s);
     } else {
-      Commander commander(writer, mode, good_s, file);
+      Commander commander(writer, mode, good_s, force_n, file);
       participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &commander);
       std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
     }

@@ -160,11 +160,14 @@ TEST(Security, AProcessWithWrongArtefactsRefusesToStartAndSaysWhy) {
   refused("doc-mis-signed", keys.b / "governance.p7s", "governance.p7s", "governance.p7s is not signed by");
 }
 
-TEST(Security, ASignOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWithoutKeys) {
-  const fs::path dir = fs::temp_directory_path() / ("tribo_security_sign_" + std::to_string(::getpid()));
+namespace {
+// A governance with less than encryption (tribo keys init --protection sign | auth): the loop runs through it, and a
+// participant without keys (the stranger of issue 14, writing at ownership strength 1000) is still refused.
+void lighter_governance_drives_the_plant_and_refuses_a_keyless_writer(const std::string& protection) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_security_" + protection + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string tribo = std::string(TRIBO_BIN_DIR) + "/tribo";
-  const std::string init = tribo + " keys init " + (dir / "keys").string() + " --protection sign > /dev/null";
+  const std::string init = tribo + " keys init " + (dir / "keys").string() + " --protection " + protection + " > /dev/null";
   ASSERT_EQ(std::system(init.c_str()), 0);
   const std::string domain = std::to_string(200 + ::getpid() % 10);
   const std::string log = (dir / "up.log").string();
@@ -192,5 +195,14 @@ TEST(Security, ASignOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWith
   EXPECT_GT(fresh, s.rows() * 9 / 10) << "see " << log;
   EXPECT_EQ(sources.size(), 1u);
   EXPECT_TRUE(log_has(log, "refused participant 'tribo-commander'")) << "see " << log;
-  if (!HasFailure()) fs::remove_all(dir);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+}  // namespace
+
+TEST(Security, ASignOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWithoutKeys) {
+  lighter_governance_drives_the_plant_and_refuses_a_keyless_writer("sign");
+}
+
+TEST(Security, AnAuthenticationOnlyGovernanceDrivesThePlantAndStillKeepsOutAParticipantWithoutKeys) {
+  lighter_governance_drives_the_plant_and_refuses_a_keyless_writer("auth");
 }
