@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "tribo/control/axis_controller.hpp"
+#include "tribo/control/envelope.hpp"
 
 namespace {
 using namespace tribo;
@@ -28,9 +29,17 @@ std::vector<control::AxisController> make_axes(int n, control::Scheme scheme, Ex
   return axes;
 }
 
-void run(benchmark::State& state, control::Scheme scheme, Extra extra = Extra::none) {
+// with_envelope: the node's motion-envelope check before each step (issue 14), as the live controller runs it.
+void run(benchmark::State& state, control::Scheme scheme, Extra extra = Extra::none, bool with_envelope = false) {
   const int n = static_cast<int>(state.range(0));
   auto axes = make_axes(n, scheme, extra);
+  control::EnvelopeLimits limits;
+  limits.following_error_m = 1.5;
+  limits.following_error_per_speed_s = 0.05;
+  limits.travel_min_m = -0.2;
+  limits.travel_max_m = 1.3;
+  limits.max_speed_mps = 10.0;
+  const control::MotionEnvelope envelope(limits);
   std::uint64_t k = 0;
   for (auto _ : state) {
     ++k;
@@ -38,6 +47,11 @@ void run(benchmark::State& state, control::Scheme scheme, Extra extra = Extra::n
     for (int a = 0; a < n; ++a) {
       const double x = 0.55 + 0.5 * std::sin(t + a);
       const double v = 0.5 * std::cos(t + a);
+      if (with_envelope) {
+        const control::EnvelopeCheck inside = envelope.check(x, v, 1.1);
+        benchmark::DoNotOptimize(inside);
+        if (!inside.inside()) continue;
+      }
       const control::CycleOutput out =
           axes[static_cast<std::size_t>(a)].step({k, static_cast<std::int64_t>(k) * 1'000'000, x, v, 40.0, 1.1});
       benchmark::DoNotOptimize(out);
@@ -57,10 +71,14 @@ void BM_Cycle_Standstill(benchmark::State& state) { run(state, control::Scheme::
 void BM_Cycle_PhaseTracking200(benchmark::State& state) { run(state, control::Scheme::position, Extra::phase); }
 void BM_Cycle_OnlineLearning(benchmark::State& state) { run(state, control::Scheme::constant, Extra::learn); }
 void BM_Cycle_AllTogether(benchmark::State& state) { run(state, control::Scheme::position, Extra::all); }
+void BM_CycleAllAxes_PositionWithEnvelope(benchmark::State& state) {
+  run(state, control::Scheme::position, Extra::none, true);
+}
 
 }  // namespace
 
 BENCHMARK(BM_CycleAllAxes_Position)->Arg(1)->Arg(2)->Arg(8)->Arg(32)->Arg(64);
+BENCHMARK(BM_CycleAllAxes_PositionWithEnvelope)->Arg(1)->Arg(64);
 BENCHMARK(BM_CycleAllAxes_Constant)->Arg(1)->Arg(64);
 BENCHMARK(BM_CycleAllAxes_None)->Arg(1)->Arg(64);
 BENCHMARK(BM_Cycle_ExactUpdate)->Arg(1);
