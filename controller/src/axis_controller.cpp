@@ -209,7 +209,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   have_last_ = true;
 
   const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
-  const std::uint64_t resets_before = observer_resets();
+  const std::uint64_t resets_before = obs ? observer_resets() : 0;
   if (obs) {
     if (out.gap) obs->break_interval();
     if (out.gap && learner_) learner_->break_interval();
@@ -235,7 +235,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
       if (s != 0.0 && learner_->at(in.position_m + v * config_.predict_s, s, f)) out.compensation_n = s * f;
     }
   }
-  out.observer_reset = observer_resets() != resets_before;
+  out.observer_reset = obs && observer_resets() != resets_before;
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
   // Hysteresis: once at rest within the tolerance the axis is settled, and stays so (no push) until the setpoint
   // moves or the error exceeds twice the tolerance, so that encoder noise at the edge of the tolerance does not

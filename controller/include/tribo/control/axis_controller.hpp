@@ -137,10 +137,11 @@ class AxisController {
  private:
   static FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles);
   ObserverParams observer_params(Scheme scheme, const ProfileSet& profiles) const;
-  // Resets of every observer so far (the phase candidates included). RT-safe.
+  // Resets so far of the observers step() updates: the scheme's, or its phase candidates. RT-safe.
   std::uint64_t observer_resets() noexcept {
-    std::uint64_t n = 0;
-    for_each_observer([&n](const FrictionObserver& o) { n += o.resets(); });
+    const auto i = static_cast<std::size_t>(config_.scheme);
+    std::uint64_t n = observers_[i] ? observers_[i]->resets() : 0;
+    for (const auto& o : banks_[i]) n += o.resets();
     return n;
   }
   double breakaway_n(const FrictionObserver& obs, double x_m, double direction) const noexcept;
