@@ -196,8 +196,7 @@ json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::str
   cmd << " --set controller.plant_loss=resume";
   for (const auto& s : o.sets) cmd << " --set " << quote(s);
   if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
-  // The baseline runs without DDS-Security, as the floors do; each --secure directory is a run of its own.
-  cmd << (secure_dir.empty() ? std::string(" --insecure") : " --secure " + quote(secure_dir));
+  if (!secure_dir.empty()) cmd << " --secure " << quote(secure_dir);
   cmd << " > " << quote((dir.string() + ".log")) << " 2>&1";
   capture(cmd.str());
   std::ifstream in(dir / "summary.json");

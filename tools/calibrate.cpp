@@ -99,7 +99,7 @@ class LivePlant : public fdds::DataReaderListener {
         rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true},
         outcome_(apply_realtime(rt_)),
         participant_(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos, "tribo-calibrate",
-                     tribo::dds::resolve_security(o.secure_dir, o.insecure, "calibrate")) {
+                     tribo::dds::Security{o.secure_dir, "calibrate", ""}) {
     make_thread_normal();  // this thread prints and writes files
     writer_ = participant_.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile);
     // Below every controller's (50 standby, 100 active): a running controller keeps the plant, and the scan,

@@ -13,8 +13,7 @@ struct Options {
   std::string config_file;
   std::vector<std::string> sets;
   std::string qos;
-  std::string secure_dir;  // DDS-Security key directory (role 'calibrate'), empty = this host's default keys
-  bool insecure = false;   // no DDS-Security
+  std::string secure_dir;  // DDS-Security key directory (role 'calibrate'), empty = off
   std::string out_dir = "runs/calibrate";
   bool offline = false;
   bool publish = true;

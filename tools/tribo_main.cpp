@@ -34,9 +34,8 @@ namespace fs = std::filesystem;
 
 fs::path bin_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
-// --secure / --insecure of the subcommand in use (neither: this host's default keys, made on first use).
+// --secure of the subcommand in use (empty: no DDS-Security).
 std::string g_secure_dir;
-bool g_insecure = false;
 
 struct Child {
   std::string name;
@@ -93,18 +92,7 @@ int up(const std::string& config, const std::vector<std::string>& sets, double d
   if (!config.empty()) common.insert(common.end(), {"--config", config});
   for (const auto& s : sets) common.insert(common.end(), {"--set", s});
   if (!qos.empty()) common.insert(common.end(), {"--qos", qos});
-  if (g_insecure) {
-    if (!g_secure_dir.empty()) throw std::runtime_error("--insecure and --secure exclude each other");
-    common.push_back("--insecure");
-    std::fprintf(stderr, "[tribo] --insecure: no DDS-Security; any program on the network can read the topics and "
-                 "command the table on domain %d\n", params.run.domain_id);
-  } else {
-    // Made here, once, before the processes that use them start.
-    const std::string keys = g_secure_dir.empty() ? tribo::dds::ensure_default_keys() : g_secure_dir;
-    common.insert(common.end(), {"--secure", keys});
-    std::fprintf(stderr, "[tribo] DDS-Security: only participants with keys from %s join domain %d\n", keys.c_str(),
-                 params.run.domain_id);
-  }
+  if (!g_secure_dir.empty()) common.insert(common.end(), {"--secure", g_secure_dir});
   const std::string out_dir = out.empty() ? params.run.out_dir : out;
   if (duration_s < 0) duration_s = params.run.duration_s;
 
@@ -213,7 +201,7 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
   const tribo::Params params = request_params(sets);
   const bool to_plant = target == "plant";
   tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
-                                      "tribo-request", tribo::dds::resolve_security(g_secure_dir, g_insecure, "operator"));
+                                      "tribo-request", tribo::dds::Security{g_secure_dir, "operator", ""});
   fdds::DataReader* answers =
       to_plant ? participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile)
                : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
@@ -312,7 +300,7 @@ int configure(const ConfigureOptions& o) {
     return 1;
   }
   tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
-                                      "tribo-configure", tribo::dds::resolve_security(g_secure_dir, g_insecure, "operator"));
+                                      "tribo-configure", tribo::dds::Security{g_secure_dir, "operator", ""});
   fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);
   std::map<std::uint32_t, tribo::msg::ControllerConfig> current;
@@ -397,11 +385,7 @@ int main(int argc, char** argv) {
                      "virtual-drive (the bridge and tribo-virtual-drive)")
       ->check(CLI::IsMember({"sim", "bridge", "virtual-drive"}));
   up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
-  up_cmd->add_option("--secure", g_secure_dir,
-                     "DDS-Security for every process from this key directory of `tribo keys init` (default: this "
-                     "host's keys, made on first use in $TRIBO_KEYS_DIR or ~/.local/share/tribo/keys)");
-  up_cmd->add_flag("--insecure", g_insecure,
-                   "no DDS-Security: any program on the network can read the topics and command the table");
+  up_cmd->add_option("--secure", g_secure_dir, "DDS-Security for every process: the key directory of `tribo keys init`");
   up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
   std::string report_dir;
@@ -424,7 +408,6 @@ int main(int argc, char** argv) {
     c->add_option("--set", request_sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
     c->add_option("--qos", qos, "Fast DDS QoS file (default config/qos.xml)");
     c->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
-    c->add_flag("--insecure", g_insecure, "no DDS-Security (to reach processes started with --insecure)");
   }
 
   ConfigureOptions configure_opts;
@@ -440,7 +423,6 @@ int main(int argc, char** argv) {
   configure_cmd->add_option("--qos", configure_opts.qos, "Fast DDS QoS file (default config/qos.xml)");
   configure_cmd->add_option("--timeout", configure_opts.timeout_s, "seconds to wait for the new revision (default 3)");
   configure_cmd->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
-  configure_cmd->add_flag("--insecure", g_insecure, "no DDS-Security (to reach processes started with --insecure)");
 
   tribo::bench::LatencyBenchOptions bench;
   auto* bench_cmd = app.add_subcommand("bench", "measure tribo beside the machine's floors");
@@ -486,7 +468,6 @@ int main(int argc, char** argv) {
     c->add_option("--travel-min", cal.travel_min_m, "soft limit, m (default plant.travel_min_m)");
     c->add_option("--travel-max", cal.travel_max_m, "soft limit, m (default plant.travel_max_m)");
     c->add_option("--secure", cal.secure_dir, "DDS-Security: the key directory (runs as role 'calibrate')");
-    c->add_flag("--insecure", cal.insecure, "no DDS-Security (to reach processes started with --insecure)");
   }
   breakaway_cmd->add_option("--positions", cal.positions, "segments measured over one pitch (default 50)")
       ->check(CLI::Range(2, 1024));

@@ -11,16 +11,17 @@ void add_common_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--config", o.config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
   app.add_option("--set", o.overrides, "override one parameter: section.key=value (repeatable)");
   app.add_option("--qos", o.qos_file, "Fast DDS QoS profile file (default: config/qos.xml)");
-  app.add_option("--secure", o.secure_dir,
-                 "DDS-Security: the key directory of `tribo keys init` (default: this host's keys, made on first use "
-                 "in $TRIBO_KEYS_DIR or ~/.local/share/tribo/keys)");
-  app.add_flag("--insecure", o.insecure,
-               "no DDS-Security: any program on the network can read the topics and command the table");
+  app.add_option("--secure", o.secure_dir, "DDS-Security: the key directory of `tribo keys init` (default: off)");
   app.add_option("--role", o.role, "DDS-Security: the identity to run as (default: this process's own role)");
 }
 
 Security security_for(const CommonOptions& o, const char* default_role) {
-  return resolve_security(o.secure_dir, o.insecure, default_role, o.role);
+  if (o.secure_dir.empty()) {
+    spdlog::warn("no DDS-Security (--secure DIR turns it on): any program that joins this DDS domain can read "
+                 "tribo's topics and command the table; the plant logs each change of the writer it obeys and the "
+                 "controller stops an axis another writer drives");
+  }
+  return Security{o.secure_dir, o.role.empty() ? default_role : o.role, ""};
 }
 
 Params load_params(const CommonOptions& o) {

@@ -1,15 +1,9 @@
 #include "tribo/dds/security.hpp"
 
-#include <fcntl.h>
-#include <spdlog/spdlog.h>
-#include <sys/file.h>
-#include <sys/stat.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <array>
 #include <cstdio>
-#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -180,64 +174,6 @@ void sign(const fs::path& dir, const std::string& name) {
        "signing " + name + ".xml");
 }
 }  // namespace
-
-std::string default_keys_dir() {
-  if (const char* dir = std::getenv("TRIBO_KEYS_DIR"); dir != nullptr && *dir != '\0') return dir;
-  if (const char* data = std::getenv("XDG_DATA_HOME"); data != nullptr && *data != '\0') {
-    return (fs::path(data) / "tribo" / "keys").string();
-  }
-  if (const char* home = std::getenv("HOME"); home != nullptr && *home != '\0') {
-    return (fs::path(home) / ".local" / "share" / "tribo" / "keys").string();
-  }
-  return "/var/lib/tribo/keys";
-}
-
-std::string ensure_default_keys() {
-  const fs::path dir(default_keys_dir());
-  if (fs::exists(dir / "governance.p7s")) return dir.string();
-  std::error_code ec;
-  fs::create_directories(dir.parent_path(), ec);
-  if (ec) {
-    throw std::runtime_error("security: cannot create " + dir.parent_path().string() + " for the default keys (" +
-                             ec.message() + "): set TRIBO_KEYS_DIR, pass --secure DIR, or --insecure");
-  }
-  // Processes started together (tribo up, a test) must not make two CAs: one makes them, the others wait for it.
-  const fs::path lock_path = dir.parent_path() / "keys.lock";
-  const int lock = ::open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
-  if (lock < 0) throw std::runtime_error("security: cannot open " + lock_path.string());
-  ::flock(lock, LOCK_EX);
-  try {
-    if (!fs::exists(dir / "governance.p7s")) {
-      const fs::path making = dir.string() + ".making";
-      fs::remove_all(making);
-      init_keys(making.string(), 3650, "auth");
-      fs::rename(making, dir);
-      spdlog::info("made this host's DDS-Security keys in {} (authentication and access control; `tribo keys init "
-                   "DIR --protection sign|encrypt` makes others, --secure DIR uses them)", dir.string());
-    }
-  } catch (...) {
-    ::flock(lock, LOCK_UN);
-    ::close(lock);
-    throw;
-  }
-  ::flock(lock, LOCK_UN);
-  ::close(lock);
-  return dir.string();
-}
-
-Security resolve_security(const std::string& secure_dir, bool insecure, const std::string& role,
-                          const std::string& role_override) {
-  if (insecure) {
-    if (!secure_dir.empty()) throw std::runtime_error("security: --insecure and --secure exclude each other");
-    spdlog::warn("--insecure: no DDS-Security. Any program on this host's network that joins DDS domain this run "
-                 "uses can read every tribo topic and command the table: a writer with a higher ownership strength "
-                 "has its commands applied by the plant (each change of writer is logged, and the controller stops "
-                 "the axis when it sees one)");
-    return Security{};
-  }
-  return Security{secure_dir.empty() ? ensure_default_keys() : secure_dir, role_override.empty() ? role : role_override,
-                  ""};
-}
 
 void init_keys(const std::string& dir_str, int days, const std::string& protection) {
   const fs::path dir(dir_str);

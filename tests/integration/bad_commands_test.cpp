@@ -45,9 +45,7 @@ TEST_P(BadCommands, ZeroTheForceWithinThreePeriodsLatchAndSayWhy) {
   fs::create_directories(dir);
   const std::string log = (dir / "processes.log").string();
   const std::string domain = std::to_string(60 + ::getpid() % 40);
-  // --insecure: the commander has no keys; what is tested is the plant's command guard, behind DDS-Security's
-  // gate (security_test.cpp tests the gate).
-  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--insecure", "--duration", "4.5", "--set",
+  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
                              "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
   const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", c.mode, "--good",
                                  "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},

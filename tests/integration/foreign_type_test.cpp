@@ -57,10 +57,7 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
   const std::string bin = TRIBO_BIN_DIR, test_bin = TRIBO_TEST_BIN_DIR;
   const std::string domain = std::to_string(190 + ::getpid() % 10);
   const std::string log = (dir / "loop.log").string(), plant_log = (dir / "plant.log").string();
-  // --insecure: the foreign programs are plain DDS participants; what is tested is the type guard behind
-  // DDS-Security's gate (security_test.cpp tests the gate).
-  const std::vector<std::string> d{"--insecure", "--set", "run.domain_id=" + domain, "--set",
-                                   "controller.plant_loss=resume"};
+  const std::vector<std::string> d{"--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), d.begin(), d.end());
     return args;

@@ -79,7 +79,7 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   const pid_t no_grant = intruder("no-grant", {"--secure", keys.a.string(), "--role", "monitor"});
   const pid_t forged = intruder("forged", {"--secure", keys.forged.string(), "--role", "monitor", "--permissions-ca",
                                            (keys.b / "ca.pem").string()});
-  const pid_t eavesdropper = spawn({bin + "/tribo-monitor", "--insecure", "--raw-topics", "--no-report", "--duration", "4", "--set",
+  const pid_t eavesdropper = spawn({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "4", "--set",
                                     "run.domain_id=" + domain, "--out", (keys.dir / "eavesdropper").string()},
                                    (keys.dir / "eavesdropper.log").string());
   EXPECT_EQ(exit_code(wait_for(no_security)), 0);
@@ -92,7 +92,7 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   EXPECT_EQ(wait_for(monitor), 0) << "see " << log;
 
   // Only the controller's commands were ever applied, and the plant never applied more than it could ask for.
-  // The plant runs 8 s; the monitor records it from the handshake on (a second or so with security on this VM).
+  // The plant runs 8 s; the monitor records it from the handshake on (about a second with security on this VM).
   Table states((keys.dir / "run" / "plant_state.csv").string());
   ASSERT_GT(states.rows(), 5000u);
   std::set<double> sources;

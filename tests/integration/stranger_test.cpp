@@ -33,8 +33,7 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
   const std::string bin = TRIBO_BIN_DIR, test_bin = TRIBO_TEST_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::string domain = std::to_string(210 + ::getpid() % 20);
-  const pid_t up = spawn({bin + "/tribo", "up", "--insecure", "--duration", "12", "--raw-topics", "--out",
-                          (dir / "run").string(),
+  const pid_t up = spawn({bin + "/tribo", "up", "--duration", "12", "--raw-topics", "--out", (dir / "run").string(),
                           "--set", "run.domain_id=" + domain,
                           // A VM stall of the plant before the stranger comes must not latch the controller first.
                           "--set", "controller.plant_loss=resume"},
@@ -102,43 +101,5 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
   nlohmann::json parsed;
   EXPECT_NO_THROW(parsed = nlohmann::json::parse(summary)) << "summary.json is not strict JSON";
   EXPECT_TRUE(parsed.is_object());
-  if (!HasFailure()) fs::remove_all(dir);
-}
-
-// The same stranger against the default mode (DDS-Security, authentication and access control, with this host's
-// keys made on first use): it is refused and logged, and the plant applies only the controller's commands.
-TEST(Stranger, TheDefaultModeRefusesTheStrangerAndLogsIt) {
-  const fs::path dir = fs::temp_directory_path() / ("tribo_stranger_default_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const std::string bin = TRIBO_BIN_DIR, test_bin = TRIBO_TEST_BIN_DIR;
-  const std::string log = (dir / "processes.log").string();
-  const std::string domain = std::to_string(210 + ::getpid() % 20);
-  const pid_t up = spawn({bin + "/tribo", "up", "--duration", "9", "--raw-topics", "--out", (dir / "run").string(),
-                          "--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume"},
-                         log);
-  std::this_thread::sleep_for(std::chrono::seconds(4));
-  const pid_t stranger = spawn({test_bin + "/tribo-test-commander", "--mode", "stranger", "--force", "100",
-                                "--strength", "1000", "--duration", "3", "--domain", domain, "--out",
-                                (dir / "stranger_states.csv").string()},
-                               log);
-  EXPECT_EQ(wait_for(stranger), 0) << "see " << log;
-  EXPECT_EQ(wait_for(up), 0) << "see " << log;
-
-  const Table states(dir / "run" / "plant_state.csv");
-  const auto record = tribo::monitor::read_record((dir / "run" / "record.csv").string());
-  ASSERT_GT(states.rows(), 4000u) << "see " << log;
-  ASSERT_FALSE(record.empty()) << "see " << log;
-  const double controller = static_cast<double>(record.front().controller_id);
-  for (std::size_t i = 0; i < states.rows(); ++i) {
-    const double src = states["command_source"][i];
-    ASSERT_TRUE(src == 0.0 || src == controller) << "state " << states["seq"][i] << " applied another writer's command";
-  }
-  EXPECT_TRUE(log_has(log, "refused participant 'tribo-commander'")) << "see " << log;
-  const Table seen(dir / "stranger_states.csv");
-  EXPECT_EQ(seen.rows(), 0u) << "the stranger read plant states it has no permission for";
-  std::uint32_t faults = 0;
-  for (const auto& r : record) faults |= r.controller_faults;
-  EXPECT_EQ(faults & kForeignWriter, 0u) << "no foreign writer ever reached the plant";
   if (!HasFailure()) fs::remove_all(dir);
 }

@@ -24,8 +24,7 @@ struct CommonOptions {
   std::string config_file;            // --config
   std::vector<std::string> overrides; // --set key=value
   std::string qos_file;               // --qos
-  std::string secure_dir;             // --secure: DDS-Security key directory, empty = the default one
-  bool insecure = false;              // --insecure: no DDS-Security
+  std::string secure_dir;             // --secure: DDS-Security key directory, empty = off
   std::string role;                   // --role: the identity to use (default: the process's own)
 };
 

@@ -31,17 +31,6 @@ struct Security {
 // authentic) or "sign" (every RTPS message signed with GMAC: authentic, readable on the wire).
 void init_keys(const std::string& dir, int days, const std::string& protection = "encrypt");
 
-// Where tribo keeps the keys it makes on first use: $TRIBO_KEYS_DIR if set, else $XDG_DATA_HOME/tribo/keys, else
-// ~/.local/share/tribo/keys (/var/lib/tribo/keys without a home directory).
-std::string default_keys_dir();
-// The default key directory, made on first use (protection "auth": authentication and access control, valid 10
-// years; an advisory lock keeps processes that start together from making two CAs). Returns its path.
-std::string ensure_default_keys();
-// The security of a process: none with insecure (a warning says what that allows), the key directory given, or
-// the default one made on first use. role: the process's own role unless role_override names another.
-Security resolve_security(const std::string& secure_dir, bool insecure, const std::string& role,
-                          const std::string& role_override = "");
-
 // Checks the role's artefacts before a participant is created (the participant itself only says "initialization
 // error"): every file present; the identity and both documents signed by the CA; the identity's subject is the
 // one its permissions grant; the certificates within their validity dates.
