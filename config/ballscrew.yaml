@@ -1,6 +1,6 @@
 # The realistic ballscrew scenario: a single-axis stage driven by a 5 mm-lead ballscrew. Only the lead comes from
 # the paper (section 2: "the pattern repeats itself in 5 mm, the pitch of the ballscrew"); every other value is
-# our choice of a typical precision stage, stated here and in the README ("The realistic ballscrew scenario").
+# our choice of a typical precision stage, stated here and in docs/calibration.md.
 # Use: build/tribo-sim --config config/ballscrew.yaml, build/tribo up --config config/ballscrew.yaml,
 #      build/tribo calibrate breakaway --config config/ballscrew.yaml
 plant:

@@ -7,7 +7,7 @@ drive:
   node_id: 1                  # the drive's CANopen node id
   transport: socketcan        # socketcan (a CAN interface on this host) | udp (an Ethernet-to-CAN gateway)
   can_interface: can0         # socketcan: `ip link set can0 type can bitrate 1000000 && ip link set can0 up`
-  peer: 192.168.1.50:15000    # udp: the gateway's address; frames are 13-byte datagrams (README)
+  peer: 192.168.1.50:15000    # udp: the gateway's address; frames are 13-byte datagrams (docs/drive.md)
   local_port: 15001           # udp: this host's port
   counts_per_rev: 10000       # encoder counts per motor revolution (the drive's position unit)
   pitch_m: 0.005              # ballscrew lead, m per revolution

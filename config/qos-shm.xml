@@ -5,7 +5,7 @@
      1 kHz topics (PlantState, ActuatorCommand): best effort, keep last 1, preallocated. ActuatorCommand has a
      3 ms deadline (the plant's ownership passes to a standby controller on it); PlantState has none: Fast DDS
      restarts a deadline's timer at every sample by waking its event thread, which cost the loop a quarter of
-     its median latency, and the controller's own watchdog thread detects a silent plant (README "Timing").
+     its median latency, and the controller's own watchdog thread detects a silent plant (docs/timing.md).
      ControllerStatus: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle.
      FrictionProfile, ControllerConfig: reliable, transient local, so a late monitor learns them. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

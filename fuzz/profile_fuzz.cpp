@@ -1,4 +1,4 @@
-// libFuzzer target: the profile file parser (README, "Profile files"). Any input either parses into a valid
+// libFuzzer target: the profile file parser (docs/usage.md, "Profile files"). Any input either parses into a valid
 // profile or is refused with std::invalid_argument; anything else (a crash, another exception, a profile that
 // breaks its own invariants) is a bug.
 #include <cmath>

@@ -66,3 +66,7 @@ add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-
   tribo-drive-bridge tribo-virtual-drive
   tribo-test-commander tribo-test-foreign)
 gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# The parameters page is the registry's table (scripts/docs-params writes it).
+add_test(NAME ParametersDocIsCurrent
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/params_doc_current.sh $<TARGET_FILE:tribo> ${CMAKE_SOURCE_DIR}/docs/parameters.md)

@@ -252,7 +252,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // lock; syscalls: clock reads, clock_nanosleep, the DDS write of a safe command. It sleeps until the newest
   // PlantState of some axis is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2
   // periods. It replaces the PlantState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
-  // event thread on the cycle's CPU (README "Timing": a quarter of the loop's median latency).
+  // event thread on the cycle's CPU (docs/timing.md: a quarter of the loop's median latency).
   void watchdog_loop() {
     while (!stop_requested()) {
       std::int64_t due = tribo::now_ns() + deadline_ns_;

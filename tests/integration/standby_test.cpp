@@ -100,7 +100,7 @@ TEST(HotStandby, WhenTheActiveControllerIsKilledTheStandbyDrivesThePlantWithinFi
             << " plant periods apart in the record\n";
   // Warm: the standby joined with the table at rest, where its own observer learns nothing (a cold one would be at
   // c^0 = 0); it took the active one's c^ from its status. The rows are ~15 periods apart at speed, where c^
-  // itself wanders by up to 30 % (README, offline figures), hence the tolerance.
+  // itself wanders by up to 30 % (docs/figures.md), hence the tolerance.
   EXPECT_NEAR(after.c_hat, before.c_hat, 0.3 * std::fabs(before.c_hat)) << "the standby's observer was warm";
   // The same reference: the standby's next step of the square wave comes a whole number of half periods (2 s)
   // after the active controller's last one (or after its reference started, at its first driven cycle, if the

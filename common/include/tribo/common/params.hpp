@@ -140,7 +140,7 @@ void parse_params_yaml(const std::string& text, const std::string& source_name, 
 void set_param(const std::string& assignment, Params& params);
 // Checks every range and cross-field rule. Throws std::invalid_argument listing each problem.
 void validate(const Params& params);
-// The table: key, default, unit, range, meaning (for `tribo params` and the README).
+// The table: key, default, unit, range, meaning (for `tribo params` and docs/parameters.md).
 void print_param_table(std::ostream& out);
 // The parameters as YAML that load_params_yaml reads back (recorded with every run).
 std::string params_to_yaml(const Params& params);

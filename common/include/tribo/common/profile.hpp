@@ -59,7 +59,7 @@ struct ProfileSet {
 ProfileSet paper_profile(std::uint64_t seed, int segments = 100, double period_m = 1.0, double min_n = 30.0,
                          double max_n = 80.0);
 
-// The realistic ballscrew (README, "The realistic ballscrew scenario"): a smooth profile repeating with the
+// The realistic ballscrew (docs/calibration.md): a smooth profile repeating with the
 // screw pitch, f(x) = level (1 + sum_h ripple / 2^(h-1) cos(2 pi h x / pitch + phase_h)), h = 1..harmonics, with
 // its own level and higher-harmonic phases backward, phases drawn from `seed`; each of `segments` equal segments
 // holds the profile's mean over it.
@@ -74,7 +74,7 @@ struct BallscrewProfileSpec {
 };
 ProfileSet ballscrew_profile(const BallscrewProfileSpec& spec);
 
-// Profile files: CSV, one row per segment (README, "Profile files").
+// Profile files: CSV, one row per segment (docs/usage.md, "Profile files").
 //   # period_m: 1.0           optional header; when present the rows must span exactly one period
 //   x_m,forward_n[,backward_n]
 //   0.00,52.3[,49.0]

@@ -51,7 +51,7 @@ bool have_gnuplot();
 void run_gnuplot(const std::string& dir, const std::string& script_name, const std::string& script,
                  nlohmann::json& warnings);
 
-// One line per run: scheme, c^, convergence, friction error, tracking (for terminals and the README).
+// One line per run: scheme, c^, convergence, friction error, tracking (for terminals and docs/figures.md).
 std::string summary_table(const nlohmann::json& summary);
 
 }  // namespace tribo::monitor

@@ -9,7 +9,7 @@
 // advance() integrates exactly from event to event (segment boundary crossed, velocity reaching zero, breakaway,
 // end stop) by solving the constant-acceleration kinematics in closed form: there is no step size.
 //
-// A real ballscrew's sliding friction also depends on speed (the realistic scenario, README): Stribeck and
+// A real ballscrew's sliding friction also depends on speed (the realistic scenario, docs/calibration.md): Stribeck and
 // viscous terms,
 //   F_r = sgn(v) c f_s(x) [r + (1 - r) exp(-(v / v_s)^2)] + b v      (r = coulomb_ratio, v_s, b = viscous)
 // so that the breakaway force is static_ratio c f_s(x) and the Coulomb level at speed r c f_s(x). With them
