@@ -22,6 +22,7 @@
 #include "tribo/common/signals.hpp"
 #include "tools/bench.hpp"
 #include "tools/calibrate.hpp"
+#include "tribo/control/plant_supervisor.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/topics.hpp"
@@ -247,8 +248,9 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
         const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
         std::string text = state_name(c.state());
         if (enable && !ok_axis) {
-          text += " (" + std::to_string(c.consistent_samples()) + " consistent samples in a row, " +
-                  std::to_string(params.controller.consistent_samples) + " needed: see the controller's log)";
+          text += " (" + tribo::control::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
+                  " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
+                  " needed; an axis outside its envelope is not enabled: see the controller's log)";
         }
         seen[c.axis()] = {ok_axis, text};
       }

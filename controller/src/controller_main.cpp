@@ -93,24 +93,6 @@ struct StatusSample {
   msg::ControllerState state;
 };
 
-// Names the controller's fault bits for the log.
-std::string describe_faults(std::uint32_t f) {
-  std::string out;
-  auto add = [&](std::uint32_t bit, const char* what) {
-    if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
-  };
-  add(control::kFaultPlantLost, "plant lost");
-  add(control::kFaultPlantChanged, "another plant");
-  add(control::kFaultPlantGap, "samples jumped");
-  add(control::kFaultOperator, "operator disable");
-  add(control::kFaultFollowingError, "following error");
-  add(control::kFaultTravel, "soft travel limit");
-  add(control::kFaultSpeed, "speed limit");
-  add(control::kFaultObserver, "observer state not finite");
-  add(control::kFaultForeignWriter, "another writer drove the plant");
-  return out.empty() ? "no fault" : out;
-}
-
 msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
   switch (s) {
     case control::LinkState::active: return standby ? msg::CONTROLLER_STANDBY : msg::CONTROLLER_ACTIVE;
@@ -448,7 +430,7 @@ class ControllerNode : public fdds::DataReaderListener {
       case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
       case msg::CONTROLLER_LATCHED:
         spdlog::warn("axis {}: LATCHED, zero force ({}); `tribo enable controller` takes the plant that is writing "
-                     "now", i, describe_faults(f));
+                     "now", i, control::fault_names(f));
         break;
       default: spdlog::info("axis {}: waiting for consistent plant samples", i); break;
     }

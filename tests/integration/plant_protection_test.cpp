@@ -68,11 +68,12 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "8"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
-  // A stall of this VM at start-up may have latched the plant already (the same protection at work); clear it,
-  // so that the latch after the kill is the kill's.
+  // A stall of this VM may have latched the plant already (the same protection at work); clear it, so that the
+  // latch after the kill is the kill's, and kill at once: `tribo enable plant` returns when the plant's states
+  // say it accepts commands again. (With half a second between the two, one CI run met a stall that latched the
+  // plant 217 ms before the kill.)
   const pid_t early = spawn(with({bin + "/tribo", "enable", "plant"}), log);
   EXPECT_EQ(wait_for(early), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);  // the plant stamps its samples on this clock too
   const std::int64_t kill_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;

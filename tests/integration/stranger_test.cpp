@@ -4,7 +4,8 @@
 // x = 197 m, the observer diverged (c^ = -1e200) and, once the stranger left, the saturated controller drove the
 // table into the far end stop. Now: the plant logs the change of writer with the stranger's name, the controller
 // stops the axis and says why, the plant applies nothing but zero force after the stranger has gone, the table
-// stays within its end stops, and every figure of the run is finite (summary.json strict JSON).
+// stays within its end stops, an enable is refused while the table is beyond the soft travel limit, and every
+// figure of the run is finite (summary.json strict JSON).
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -36,7 +37,10 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
   const pid_t up = spawn({bin + "/tribo", "up", "--duration", "12", "--raw-topics", "--out", (dir / "run").string(),
                           "--set", "run.domain_id=" + domain,
                           // A VM stall of the plant before the stranger comes must not latch the controller first.
-                          "--set", "controller.plant_loss=resume"},
+                          "--set", "controller.plant_loss=resume",
+                          // No overspeed trip: the stranger pushes the table all the way into the end stop at 1.4 m,
+                          // beyond the soft travel limit (1.3 m), where an enable must be refused.
+                          "--set", "plant.max_speed_mps=1000"},
                          log);
   std::this_thread::sleep_for(std::chrono::seconds(5));
   const pid_t stranger = spawn({test_bin + "/tribo-test-commander", "--mode", "stranger", "--force", "100",
@@ -44,6 +48,13 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
                                 (dir / "stranger_states.csv").string()},
                                log);
   EXPECT_EQ(wait_for(stranger), 0) << "see " << log;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // The operator tries to enable the axis the stranger left beyond the soft travel limit: refused, saying why.
+  const int enable = wait_for(spawn({bin + "/tribo", "enable", "controller", "--timeout", "1.5", "--set",
+                                     "run.domain_id=" + domain}, log));
+  EXPECT_NE(enable, 0) << "an axis outside its envelope was enabled; see " << log;
+  EXPECT_TRUE(log_has(log, "enable refused: the axis is outside its envelope (position x = 1.4 m beyond the soft "
+                           "travel limit 1.3 m (controller.travel_max_m))")) << log;
   EXPECT_EQ(wait_for(up), 0) << "see " << log;
 
   // Who drove each period, from the plant's own states.
@@ -86,6 +97,7 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
     ASSERT_GE(states["position_m"][i], -0.3) << "beyond the paper table's end stop";
     ASSERT_LE(states["position_m"][i], 1.4) << "beyond the paper table's end stop";
   }
+  EXPECT_EQ(states["position_m"].back(), 1.4) << "the stranger pushed the table into the end stop, and it stayed";
 
   // Nothing non-finite in what the controller computed and recorded.
   for (const auto& r : record) {

@@ -16,6 +16,7 @@
 // previous one. A different plant (another writer) always needs an operator enable. Pure and single-threaded:
 // the node feeds it from the cycle.
 #include <cstdint>
+#include <string>
 
 namespace tribo::control {
 
@@ -32,6 +33,9 @@ inline constexpr std::uint32_t kFaultObserver = 128;       // the observer's sta
 inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied another writer's commands while
                                                            // this controller drove it
 inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
+
+// Not RT (allocates): the fault bits in words, for logs and the operator's tools ("no fault" for none).
+std::string fault_names(std::uint32_t faults);
 
 enum class LinkState { waiting, active, latched };
 
