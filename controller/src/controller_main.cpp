@@ -131,7 +131,6 @@ struct Axis {
   std::atomic<bool> driving{false};
   std::atomic<bool> loss_pending{false};
   std::atomic<std::int64_t> loss_silence_ns{-1};   // for the log: how long the plant was silent when detected
-  std::atomic<std::uint64_t> applied_revision{0};  // for the helper thread: publish the configuration again
   std::atomic<std::int64_t> origin_out_ns{0};      // origin_ns, for the published configuration
   std::atomic<std::int64_t> origin_in_ns{0};       // the active controller's origin, for a standby
   std::atomic<double> c_hat_in{std::numeric_limits<double>::quiet_NaN()};  // the active controller's c^, for a standby
@@ -220,9 +219,9 @@ class ControllerNode : public fdds::DataReaderListener {
       Axis& a = *axes_[change.axis];
       a.core.retune(change.tuning);
       change.revision = ++a.config_revision;
-      // The helper publishes what the cycle applied, from this copy: it never reads the core the cycle changes.
-      if (!applied_.push(change)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
-      a.applied_revision.store(change.revision, std::memory_order_relaxed);
+      // The helper publishes what the cycle applied, tuning and revision together, from this copy: it never reads
+      // the core the cycle changes.
+      if (!applied_.push(change)) events_dropped_.fetch_add(1, std::memory_order_relaxed);
     }
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
@@ -284,6 +283,7 @@ class ControllerNode : public fdds::DataReaderListener {
       batches[a].count(0);
     }
     std::vector<std::uint64_t> published_revision(axes_.size(), 0);
+    std::vector<std::uint64_t> applied_revision(axes_.size(), 0);  // the newest the cycle applied
     std::vector<std::int64_t> published_origin(axes_.size(), 0);
     std::vector<std::uint32_t> shown_link(axes_.size(), msg::CONTROLLER_WAITING);
     auto send = [&](msg::ControllerStatusBatch& b) {
@@ -306,11 +306,18 @@ class ControllerNode : public fdds::DataReaderListener {
       for (auto& b : batches) send(b);
       report_trips();
       TuningChange applied;
-      while (applied_.pop(applied)) published_tuning_[applied.axis] = applied.tuning;
+      while (applied_.pop(applied)) {
+        published_tuning_[applied.axis] = applied.tuning;
+        applied_revision[applied.axis] = applied.revision;
+      }
+      if (const std::uint64_t lost = events_dropped_.exchange(0, std::memory_order_relaxed)) {
+        spdlog::error("{} events of the cycle (tunings applied, axes stopped) did not fit the queue to this thread",
+                      lost);
+      }
       for (std::size_t i = 0; i < axes_.size(); ++i) {
         Axis& a = *axes_[i];
         report_link(i, a, shown_link[i]);
-        const std::uint64_t rev = a.applied_revision.load(std::memory_order_relaxed);
+        const std::uint64_t rev = applied_revision[i];
         const std::int64_t origin = a.origin_out_ns.load(std::memory_order_relaxed);
         if ((rev != published_revision[i] || origin != published_origin[i]) && config_writer) {
           publish_config(config_writer, static_cast<unsigned>(i), rev);
@@ -585,7 +592,10 @@ class ControllerNode : public fdds::DataReaderListener {
     axis.outside_fault.store(env.fault, std::memory_order_relaxed);
     axis.outside_value.store(env.value, std::memory_order_relaxed);
     axis.outside_limit.store(env.limit, std::memory_order_relaxed);
-    std::uint32_t trip = d.drive ? env.fault : 0;
+    // A state that is not finite is the core's to refuse (zero force for that sample, input_valid = false); it
+    // keeps an enable waiting (inside is false) but is not reported as a limit.
+    const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps);
+    std::uint32_t trip = d.drive && finite ? env.fault : 0;
     // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. (A
     // standby's commands are applied only when the active controller is silent, so the standby never counts.)
     const std::uint64_t applied_source = state_.command_source();
@@ -602,7 +612,7 @@ class ControllerNode : public fdds::DataReaderListener {
       axis.foreign_run = 0;
       const TripEvent t{axis_id, trip, env.value, env.limit, in.position_m, in.velocity_mps, in.setpoint_m,
                         applied_source, state_.seq()};
-      if (!trips_.push(t)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
+      if (!trips_.push(t)) events_dropped_.fetch_add(1, std::memory_order_relaxed);
     }
     if (!d.drive) out.c_hat = axis.core.c_hat();  // safe action: zero force, enable = false
     axis.driving.store(d.drive, std::memory_order_relaxed);
@@ -677,8 +687,11 @@ class ControllerNode : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
   SpscQueue<StatusSample, 16384> status_;
   SpscQueue<TuningChange, 64> tunings_;
-  SpscQueue<TuningChange, 64> applied_;  // the cycle -> the helper: tunings in effect
-  SpscQueue<TripEvent, 64> trips_;       // the cycle -> the helper: why an axis stopped
+  // The cycle -> the helper: tunings in effect (at most the 64 the helper validated since its last pass, so 128
+  // cannot overflow while the helper runs), and why an axis stopped (one per latch, until an enable).
+  SpscQueue<TuningChange, 128> applied_;
+  SpscQueue<TripEvent, 64> trips_;
+  std::atomic<std::uint64_t> events_dropped_{0};
   std::vector<control::Tuning> published_tuning_;  // the helper's copy of each axis's tuning in effect
   std::function<std::string(std::uint64_t)> describe_writer_;
   ResourceSampler resources_;

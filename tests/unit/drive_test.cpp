@@ -290,6 +290,34 @@ TEST(VirtualDrive, TheMasterConfiguresItEnablesItAndTheTorqueMovesTheTable) {
   EXPECT_GT(s.position_m, 0.3);
 }
 
+// Issue 14: the virtual drive's overspeed trip (plant.max_speed_mps), as a real drive's overspeed error: the
+// drive faults, torque off, and the master sees it leave operation enabled.
+TEST(VirtualDrive, AnOverspeedFaultsTheDriveAndTakesTheTorqueOff) {
+  VirtualDriveConfig cfg = drive_config();
+  cfg.max_speed_mps = 1.0;
+  VirtualDrive vd(cfg, flat(10.0), 0.0, 0);
+  Loopback link(vd);
+  DriveMaster master(link, master_config(), cfg.scaling);
+  ASSERT_NO_THROW(master.configure());
+  DriveSample s = drive_cycles(master, link, 1, 5, 0.0);
+  ASSERT_EQ(s.state, State::operation_enabled);
+  // 20 m/s^2: 1 m/s after 50 ms. The master's walk resets a fault by itself (the bridge latches on the drive
+  // leaving operation enabled), so what is checked is the period the drive reports it.
+  bool left_enabled = false;
+  double fastest = 0.0;
+  for (int k = 6; k <= 80 && !left_enabled; ++k) {
+    s = drive_cycles(master, link, k, k, 30.0);
+    fastest = std::max(fastest, vd.table().velocity_mps());
+    if (s.fresh && s.state != State::operation_enabled) {
+      left_enabled = true;
+      EXPECT_EQ(vd.overspeed_trips(), 1u);
+      EXPECT_DOUBLE_EQ(vd.torque_force_n(), 0.0) << "torque off at the trip";
+    }
+  }
+  EXPECT_TRUE(left_enabled) << "the drive never reported the overspeed fault";
+  EXPECT_LT(fastest, 1.0 + 20.0 * 2e-3) << "tripped within a period or two of passing 1 m/s";
+}
+
 TEST(VirtualDrive, AnotherMappingFromTheConfigurationWorksTheSame) {
   VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
   Loopback link(vd);

@@ -192,3 +192,38 @@ TEST(PlantEmulator, PositionNoiseHasTheConfiguredSpreadAndIsReproducible) {
   EXPECT_NEAR(sd, 1e-6, 0.03e-6);
   EXPECT_EQ(run().second, sd) << "seeded: the same noise every run";
 }
+
+// Issue 14: the table's overspeed trip, as a drive's. 200 N on 1 kg against 30 N of friction accelerates the
+// table at 170 m/s^2; with the trip at 1 m/s it latches within the period the speed passes 1 m/s (about 6 ms in),
+// whether or not plant.latch_faults is on, and the force is zero from then until an operator enable.
+TEST(PlantEmulator, AnOverspeedLatchesZeroForceUntilCleared) {
+  EmulatorConfig cfg;
+  cfg.guard.latch_faults = false;
+  cfg.max_speed_mps = 1.0;
+  PlantEmulator emu(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {30.0})), 0.0, 0);
+  PlantSample s = emu.sample(1 * kMs);
+  std::uint64_t seq = 1;
+  int tripped_at = -1;
+  for (int k = 2; k <= 20; ++k) {
+    emu.command({(k - 1) * kMs, seq++, s.seq, 200.0, true});
+    s = emu.sample(k * kMs);
+    if (tripped_at < 0 && (s.fault_flags & kFaultOverspeed)) tripped_at = k;
+    if (tripped_at < 0) {
+      EXPECT_LE(std::fabs(emu.table().velocity_mps()), 1.0 + 170.0 * 1e-3) << k;
+    } else {
+      EXPECT_TRUE(s.fault_flags & kFaultLatched) << k;
+      EXPECT_DOUBLE_EQ(emu.force_n(), 0.0) << k;
+      if (k > tripped_at) EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0) << "a whole period after the trip, " << k;
+    }
+  }
+  ASSERT_GT(tripped_at, 0) << "never tripped";
+  EXPECT_LE(tripped_at, 8);
+  // Friction stops the table; an enable clears the trip and the next command drives again.
+  for (int k = 21; k <= 60; ++k) s = emu.sample(k * kMs);
+  ASSERT_EQ(emu.table().velocity_mps(), 0.0);
+  emu.clear_fault(60 * kMs);
+  emu.command({60 * kMs, seq++, s.seq, 20.0, true});
+  s = emu.sample(61 * kMs);
+  EXPECT_EQ(s.fault_flags & (kFaultOverspeed | kFaultLatched), 0u);
+  EXPECT_NEAR(s.applied_force_n, 20.0, 1e-9);
+}
