@@ -81,7 +81,7 @@ class Commander : public fdds::DataReaderListener {
 int main(int argc, char** argv) {
   CLI::App app{"tribo-test-commander: a misbehaving controller, for the plant-protection tests"};
   std::string mode, out, qos;
-  int domain = 0;
+  int domain = 17;  // tribo's default (run.domain_id)
   int strength = -1;
   tribo::dds::Security security;
   double good_s = 1.0, duration_s = 4.0, force_n = 100.0;

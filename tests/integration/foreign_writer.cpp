@@ -44,7 +44,7 @@ long write_for(fdds::DataWriter* writer, double duration_s, T sample) {
 int main(int argc, char** argv) {
   CLI::App app{"tribo-test-foreign: another type on tribo's command topic, for the wrong-type test"};
   std::string mode, qos_file = tribo::dds::default_qos_file();
-  int domain = 0, strength = 1000;
+  int domain = 17, strength = 1000;  // tribo's default domain (run.domain_id)
   double duration_s = 2.0;
   app.add_option("--mode", mode, "other-name | short | bad-bool | long")->required()->check(
       CLI::IsMember({"other-name", "short", "bad-bool", "long"}));

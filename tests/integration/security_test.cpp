@@ -116,9 +116,16 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   EXPECT_TRUE(log_has((keys.dir / "no-grant.log").string(), "cannot create a writer on tribo/actuator_command"));
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-commander'")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-monitor'")) << "see " << plant_log;
-  EXPECT_TRUE(log_has(plant_log, "Invalidation error of certificate")) << "see " << plant_log;
-  // The forged permissions are found once the handshake completes, which the busy plant did not always reach
-  // before the intruder left (one run in CI): the rejection is logged by the secure processes that reached it.
+  // The other CA's certificate and the forged permissions are found in the handshake. Which side validates the
+  // other's certificate first depends on the participants' GUIDs (one CI run: the other-CA intruder refused the
+  // tribo participants' certificates and no tribo process reached the intruder's), and a busy process may not reach
+  // the handshake before the intruder leaves (one run: the plant missed the forged permissions). So the refusal
+  // must be logged by a secure tribo process or, for the other CA, by the intruder itself; that the plant applied
+  // none of their commands is asserted above.
+  EXPECT_TRUE(log_has(plant_log, "Invalidation error of certificate") ||
+              log_has(log, "Invalidation error of certificate") ||
+              log_has((keys.dir / "other-ca.log").string(), "Invalidation error of certificate"))
+      << "see " << plant_log << ", " << log << " and other-ca.log";
   EXPECT_TRUE(log_has(plant_log, "Failed verification of the permissions file") ||
               log_has(log, "Failed verification of the permissions file"))
       << "see " << plant_log << " and " << log;
