@@ -86,6 +86,9 @@ TEST(HotStandby, WhenTheActiveControllerIsKilledTheStandbyDrivesThePlantWithinFi
   bool driven_after = false;
   for (std::size_t k = switched; k < std::min(states.rows(), switched + 500); ++k) driven_after |= force[k] != 0.0;
   EXPECT_TRUE(driven_after);
+  // Both sides of the failover are in the logs: the plant names the change of writer, the standby calls it expected.
+  EXPECT_TRUE(tribo::test::log_has(log, "the writer whose commands move the table changed")) << "see " << log;
+  EXPECT_TRUE(tribo::test::log_has(log, "failover: the plant applies this standby's commands now")) << "see " << log;
 
   // In the record: the standby's rows take over, with the observer and the command where the active left them.
   const auto rows = tribo::monitor::read_record((dir / "record.csv").string());
