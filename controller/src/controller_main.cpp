@@ -112,7 +112,7 @@ struct Axis {
   control::PlantSupervisor supervisor;
   control::MotionEnvelope envelope;
   bool have_profile;
-  bool inside = true;                 // the last sample was inside the envelope (an enable needs it)
+  control::EnvelopeCheck last_check;  // the last sample's: an enable needs it inside
   std::uint32_t foreign_run = 0;      // consecutive driven samples with another writer's command applied
   msg::ActuatorCommand command;       // written by the cycle
   msg::ActuatorCommand safe_command;  // written by the plant watchdog
@@ -137,9 +137,9 @@ struct Axis {
   std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
   std::atomic<std::uint32_t> faults{0};
   std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
-  std::atomic<std::uint32_t> outside_fault{0};     // for the log: the envelope limit the last sample broke, 0 inside
-  std::atomic<double> outside_value{0.0};
-  std::atomic<double> outside_limit{0.0};
+  std::atomic<std::uint32_t> refused_fault{0};     // for the log: why the last enable was refused (an envelope bit)
+  std::atomic<double> refused_value{0.0};
+  std::atomic<double> refused_limit{0.0};
 };
 
 // Configuration requests (tribo configure) arrive in a Fast DDS thread, which may be the receive thread that runs
@@ -171,11 +171,12 @@ class ControllerNode : public fdds::DataReaderListener {
  public:
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
   ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
-      : params_(params), reference_(control::reference_from(params)), requests_(requests),
+      : params_(params), base_config_(control::axis_config_from(params)),
+        reference_(control::reference_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
         auto_start_(params.controller.start == "auto"),
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
-    const control::AxisConfig config = control::axis_config_from(params);
+    const control::AxisConfig& config = base_config_;
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
     const control::EnvelopeLimits limits = control::envelope_from(params);
     for (int a = 0; a < params.run.axes; ++a) {
@@ -340,7 +341,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // after setup.
   void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision) {
     const control::Tuning t = published_tuning_[axis];
-    const control::AxisConfig c = control::axis_config_from(params_);
+    const control::AxisConfig& c = base_config_;
     msg::ControllerConfig m;
     m.axis(axis);
     m.revision(revision);
@@ -416,9 +417,9 @@ class ControllerNode : public fdds::DataReaderListener {
                    params_.controller.consistent_samples);
     } else if (enabled == static_cast<std::int32_t>(control::EnableResult::outside_envelope)) {
       spdlog::warn("axis {}: enable refused: the axis is outside its envelope ({}); move it back inside first", i,
-                   describe_outside(a.outside_fault.load(std::memory_order_relaxed),
-                                    a.outside_value.load(std::memory_order_relaxed),
-                                    a.outside_limit.load(std::memory_order_relaxed)));
+                   describe_outside(a.refused_fault.load(std::memory_order_relaxed),
+                                    a.refused_value.load(std::memory_order_relaxed),
+                                    a.refused_limit.load(std::memory_order_relaxed)));
     } else if (enabled == static_cast<std::int32_t>(control::EnableResult::enabled)) {
       spdlog::info("axis {}: enabled by the operator", i);
     }
@@ -541,8 +542,13 @@ class ControllerNode : public fdds::DataReaderListener {
     }
     if (requests_.enable.load(std::memory_order_relaxed) & bit) {
       requests_.enable.fetch_and(~bit, std::memory_order_relaxed);
-      axis.enable_result.store(static_cast<std::int32_t>(axis.supervisor.enable(axis.inside)),
-                               std::memory_order_relaxed);
+      const control::EnableResult r = axis.supervisor.enable(axis.last_check.inside());
+      if (r == control::EnableResult::outside_envelope) {
+        axis.refused_fault.store(axis.last_check.fault, std::memory_order_relaxed);
+        axis.refused_value.store(axis.last_check.value, std::memory_order_relaxed);
+        axis.refused_limit.store(axis.last_check.limit, std::memory_order_relaxed);
+      }
+      axis.enable_result.store(static_cast<std::int32_t>(r), std::memory_order_relaxed);
     }
     const std::uint64_t last_seq = axis.last_state_seq.load(std::memory_order_relaxed);
     if (last_seq != 0 && state_.seq() > last_seq + 1) axis.states_skipped += state_.seq() - last_seq - 1;
@@ -588,12 +594,9 @@ class ControllerNode : public fdds::DataReaderListener {
     // The envelope, every sample: a driven axis outside it stops at this very sample; an enable waits until the
     // axis is back inside.
     const control::EnvelopeCheck env = axis.envelope.check(in.position_m, in.velocity_mps, in.setpoint_m);
-    axis.inside = env.inside();
-    axis.outside_fault.store(env.fault, std::memory_order_relaxed);
-    axis.outside_value.store(env.value, std::memory_order_relaxed);
-    axis.outside_limit.store(env.limit, std::memory_order_relaxed);
+    axis.last_check = env;
     // A state that is not finite is the core's to refuse (zero force for that sample, input_valid = false); it
-    // keeps an enable waiting (inside is false) but is not reported as a limit.
+    // keeps an enable waiting (the check is not inside) but is not reported as a limit.
     const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps);
     std::uint32_t trip = d.drive && finite ? env.fault : 0;
     // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. (A
@@ -672,6 +675,7 @@ class ControllerNode : public fdds::DataReaderListener {
   }
 
   const Params params_;
+  const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   control::SquareWave reference_;
   tribo::dds::RequestInbox& requests_;

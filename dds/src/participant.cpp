@@ -264,7 +264,7 @@ std::string Participant::describe_writer(std::uint64_t id) const {
   if (watcher_ && watcher_->lookup(id, name, guid)) return "'" + name + "' (writer " + guid + ")";
   char hex[32];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(id));
-  return std::string("writer id ") + hex + (local_writer(id) ? " (this process's own)" : " (not yet named by discovery)");
+  return std::string("writer id ") + hex + " (not yet named by discovery)";
 }
 
 Refusals Participant::refusals() const {
@@ -276,11 +276,6 @@ Refusals Participant::refusals() const {
   for (const auto& g : guarded_) r.samples += g.guard->refused();
   r.oversized = g_oversized.load(std::memory_order_relaxed);
   return r;
-}
-
-bool Participant::local_writer(std::uint64_t id) const {
-  const std::lock_guard<std::mutex> lock(local_mutex_);
-  return local_writers_.count(id) > 0;
 }
 
 Participant::~Participant() {
@@ -314,8 +309,6 @@ fdds::DataWriter* Participant::writer(const char* topic_name, const char* profil
     throw std::runtime_error(std::string("cannot create a writer on ") + topic_name + " with QoS profile '" + profile +
                              "' (is it in the QoS file?)");
   }
-  const std::lock_guard<std::mutex> lock(local_mutex_);
-  local_writers_.insert(writer_id(w->get_instance_handle()));
   return w;
 }
 

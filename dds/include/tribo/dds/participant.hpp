@@ -12,8 +12,6 @@
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <mutex>
-#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -57,7 +55,7 @@ class Participant {
   // Thread-safe.
   Refusals refusals() const;
   // Non-RT, thread-safe. Who a DDS writer is, for the log: "'tribo-controller' (writer GUID 01.0f...)" from
-  // discovery, "this process's own" for a local writer, or its id alone if discovery has not named it (yet).
+  // discovery, or its id alone if discovery has not named it (yet).
   std::string describe_writer(std::uint64_t writer_id) const;
 
  private:
@@ -70,7 +68,6 @@ class Participant {
   };
 
   eprosima::fastdds::dds::Topic* topic(const char* name);
-  bool local_writer(std::uint64_t writer_id) const;
   void report_refused_samples();  // non-RT: logs the samples refused since the last call
 
   std::unique_ptr<Watcher> watcher_;
@@ -82,8 +79,6 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
-  mutable std::mutex local_mutex_;
-  std::set<std::uint64_t> local_writers_;
 };
 
 }  // namespace tribo::dds
