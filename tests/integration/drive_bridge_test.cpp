@@ -143,6 +143,7 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   // Plant-sim -> bridge + virtual drive.
   kill(sim_a, SIGKILL);
   wait_for(sim_a);
+  const double spawn_drive1_s = time_of_day_s();
   const pid_t vd1 = spawn(with({bin + "/tribo-virtual-drive"}), log);
   pause(200);
   const pid_t bridge1 = spawn(with({bin + "/tribo-drive-bridge"}), log);
@@ -158,6 +159,7 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   kill(bridge1, SIGKILL);
   wait_for(bridge1);
   pause(300);
+  const double stop_drive1_s = time_of_day_s();
   kill(vd1, SIGTERM);
   wait_for(vd1);
   // A fresh pair; then kill -9 of the virtual drive: the bridge publishes nothing, the controller goes safe.
@@ -181,18 +183,27 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   EXPECT_EQ(wait_for(controller), 0) << "one controller ran through all of it";
   EXPECT_EQ(wait_for(monitor), 0);
 
-  // From 100 ms before the kill: in one CI run a stall of this VM starved the bridge's SYNC just before the kill
-  // and the drive's watchdog stopped it then (its figure is the same watchdog's), leaving nothing to stop after.
+  // The first drive after its bridge died: not left in operation enabled, and its watchdog is what stopped it. A
+  // stall of this VM may starve the SYNC between `tribo enable plant` and the kill (a CI run: 300 ms before it),
+  // and then the same watchdog stopped the drive before the kill and nothing is left to stop after it; so the
+  // invariant is the drive's last state, not that the trip follows the kill.
+  std::string drive1_state = "none logged";
+  bool drive1_watchdog = false;
+  for (const auto& message : logged_messages(log, "virtual-drive", spawn_drive1_s, stop_drive1_s)) {
+    if (message.rfind("state: ", 0) == 0) drive1_state = message.substr(7);
+    if (message.rfind("communication lost: no SYNC for ", 0) == 0) drive1_watchdog = true;
+  }
   const double quick_stop_ms =
-      logged_figure(log, kill_bridge_s - 0.1, "virtual-drive", "communication lost: no SYNC for ", " ms");
+      logged_figure(log, kill_bridge_s, "virtual-drive", "communication lost: no SYNC for ", " ms");
   const double safe_ms = loss_detection_ms(log, kill_drive_s - 0.002);
   std::cout << "[figure] kill -9 of the bridge: the drive quick-stopped after " << quick_stop_ms
-            << " ms without SYNC; kill -9 of the virtual drive: the controller noticed after " << safe_ms
-            << " ms without a state\n";
-  // Both watchdogs fired and said so; how fast is a timing figure of this VM (printed above: 3.1-4.2 ms in CI
-  // runs), not asserted. The drive's 3-period bound is asserted on a virtual clock in the unit tests
+            << " ms without SYNC (-1: a stall had stopped it before the kill); kill -9 of the virtual drive: the "
+            << "controller noticed after " << safe_ms << " ms without a state\n";
+  // How fast is a timing figure of this VM (printed above: 3.1-4.2 ms in CI runs), not asserted. The drive's
+  // 3-period bound is asserted on a virtual clock in the unit tests
   // (VirtualDrive.WithoutSyncItQuickStopsOnItsOwnAndSendsAnEmergency).
-  ASSERT_GE(quick_stop_ms, 0.0) << "the drive did not report its watchdog; see " << log;
+  EXPECT_NE(drive1_state, "operation enabled") << "the drive kept its torque after its bridge died; see " << log;
+  EXPECT_TRUE(drive1_watchdog) << "the drive did not report its watchdog; see " << log;
   ASSERT_GE(safe_ms, 0.0) << "the controller did not report the lost plant; see " << log;
 
   // The record: driven on plant-sim, on each bridge, and on plant-sim again (sequence restarts mark the plants).

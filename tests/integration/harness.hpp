@@ -119,6 +119,22 @@ inline double logged_figure(const std::string& log, double from_s, const std::st
   return -1.0;
 }
 
+// The messages (after "[process] [level] ") of `process` logged in [from_s, until_s) (time of day), in order.
+inline std::vector<std::string> logged_messages(const std::string& log, const std::string& process, double from_s,
+                                                double until_s) {
+  std::ifstream in(log);
+  std::string line;
+  const std::regex re("^\\[(\\d+):(\\d+):([0-9.]+)\\] \\[" + process + "\\] \\[[a-z]+\\] (.*)$");
+  std::smatch m;
+  std::vector<std::string> messages;
+  while (std::getline(in, line)) {
+    if (!std::regex_search(line, m, re)) continue;
+    const double at_s = std::stod(m[1]) * 3600.0 + std::stod(m[2]) * 60.0 + std::stod(m[3]);
+    if (at_s >= from_s && at_s < until_s) messages.push_back(m[4]);
+  }
+  return messages;
+}
+
 // The silence, ms, of the first "plant lost: no state for X ms" the controller logged at or after from_s.
 inline double loss_detection_ms(const std::string& log, double from_s) {
   return logged_figure(log, from_s, "controller", "plant lost: no state for ", " ms");
