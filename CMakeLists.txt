@@ -26,6 +26,8 @@ find_package(spdlog REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify: readiness and watchdog under systemd
 
 # --- topic types: generated from the IDL at build time, never committed ---------------------------------------
 set(TRIBO_GEN_DIR ${CMAKE_BINARY_DIR}/gen)
@@ -46,8 +48,11 @@ set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
 add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/rt.cpp
-                                common/src/signals.cpp common/src/resources.cpp)
+                                common/src/signals.cpp common/src/resources.cpp common/src/data_dir.cpp)
 target_include_directories(tribo_common PUBLIC common/include)
+# The source tree's config/ serves only executables inside this build tree (common/data_dir.hpp).
+set_source_files_properties(common/src/data_dir.cpp PROPERTIES COMPILE_DEFINITIONS
+  "TRIBO_BUILD_DIR=\"${CMAKE_BINARY_DIR}\";TRIBO_SOURCE_CONFIG_DIR=\"${CMAKE_SOURCE_DIR}/config\"")
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
 add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp
@@ -80,10 +85,10 @@ target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
 
 # --- DDS glue -------------------------------------------------------------------------------------------------
-add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp)
+add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
-target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common tribo_control spdlog::spdlog CLI11::CLI11)
-target_compile_definitions(tribo_dds PUBLIC TRIBO_DEFAULT_QOS_FILE="${CMAKE_SOURCE_DIR}/config/qos.xml")
+target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common tribo_control spdlog::spdlog CLI11::CLI11
+                      PRIVATE PkgConfig::SYSTEMD)
 
 # --- executables ----------------------------------------------------------------------------------------------
 # Counts allocations inside the cycle of the running processes (replaces global operator new).
@@ -107,12 +112,10 @@ target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds
 
 add_executable(tribo-sim tools/sim_main.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report tribo_calibrate spdlog::spdlog CLI11::CLI11)
-target_compile_definitions(tribo-sim PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(tribo tools/tribo_main.cpp tools/bench.cpp tools/calibrate.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate spdlog::spdlog CLI11::CLI11)
-target_compile_definitions(tribo PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(tribo-pingpong bench/pingpong_main.cpp)
 target_link_libraries(tribo-pingpong PRIVATE tribo_dds)
@@ -120,6 +123,9 @@ target_link_libraries(tribo-pingpong PRIVATE tribo_dds)
 find_package(benchmark REQUIRED)
 add_executable(tribo-core-benchmark bench/core_benchmark.cpp)
 target_link_libraries(tribo-core-benchmark PRIVATE tribo_control benchmark::benchmark)
+
+# --- installation and the Debian package ----------------------------------------------------------------------
+add_subdirectory(packaging)
 
 # --- tests ----------------------------------------------------------------------------------------------------
 enable_testing()

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "tribo.h"
+#include "tribo/common/data_dir.hpp"
 #include "tribo/common/params.hpp"
 
 extern char** environ;
@@ -233,7 +234,8 @@ std::string ratio(const json& a, const json& b) {
 
 int run_latency_bench(const LatencyBenchOptions& o) {
   const double floor_s = o.floor_duration_s < 0 ? o.duration_s : o.floor_duration_s;
-  capture(quote(std::string(TRIBO_SOURCE_DIR) + "/scripts/install-deps") + " --bench >&2");
+  // From a checkout, what the bench runs beside tribo is installed first; an installed tribo says what is missing.
+  if (const auto src = tribo::source_tree()) capture(quote((*src / "scripts" / "install-deps").string()) + " --bench >&2");
   Params params;
   for (const auto& s : o.sets) set_param(s, params);
   validate(params);

@@ -12,6 +12,7 @@
 
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/offline.hpp"
+#include "tribo/common/data_dir.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/monitor/report.hpp"
@@ -138,7 +139,7 @@ std::string learning_table(const Params& base_params, const std::string& ballscr
 }
 
 int compare(const Params& base_params, const std::string& out_dir) {
-  const std::string ballscrew = std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml";
+  const std::string ballscrew = tribo::data_file("ballscrew.yaml").string();
   const std::vector<Scenario> scenarios = {
       {"paper", {}, 0.0},
       {"ballscrew", {"@" + ballscrew}, 0.0},

@@ -386,7 +386,7 @@ int main(int argc, char** argv) {
   up_cmd->add_option("--plant", plant, "sim (tribo-plant-sim), bridge (tribo-drive-bridge to the drive in drive.*), "
                      "virtual-drive (the bridge and tribo-virtual-drive)")
       ->check(CLI::IsMember({"sim", "bridge", "virtual-drive"}));
-  up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default config/qos.xml)")->check(CLI::ExistingFile);
+  up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default: qos.xml in tribo's share directory)")->check(CLI::ExistingFile);
   up_cmd->add_option("--secure", g_secure_dir, "DDS-Security for every process: the key directory of `tribo keys init`");
   up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
 
@@ -408,7 +408,7 @@ int main(int argc, char** argv) {
     c->add_option("--axis", axis, "one axis (default: all)");
     c->add_option("--timeout", request_timeout_s, "seconds to wait for the controller's answer (default 3)");
     c->add_option("--set", request_sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
-    c->add_option("--qos", qos, "Fast DDS QoS file (default config/qos.xml)");
+    c->add_option("--qos", qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
     c->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
   }
 
@@ -422,7 +422,7 @@ int main(int argc, char** argv) {
   configure_cmd->add_option("--k", configure_opts.k, "observer gain k of eq. (7)");
   configure_cmd->add_option("--mu", configure_opts.mu, "observer exponent mu of eq. (7)");
   configure_cmd->add_option("--set", configure_opts.sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
-  configure_cmd->add_option("--qos", configure_opts.qos, "Fast DDS QoS file (default config/qos.xml)");
+  configure_cmd->add_option("--qos", configure_opts.qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
   configure_cmd->add_option("--timeout", configure_opts.timeout_s, "seconds to wait for the new revision (default 3)");
   configure_cmd->add_option("--secure", g_secure_dir, "DDS-Security: the key directory (runs as role 'operator')");
 
@@ -435,7 +435,7 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--floor-duration", bench.floor_duration_s, "seconds of each floor (default: --duration)");
   latency_cmd->add_flag("--load", bench.load, "run stress-ng on the other core throughout");
   latency_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
-  latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default config/qos.xml)");
+  latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default: qos.xml in tribo's share directory)");
   latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
   latency_cmd->add_option("--secure", bench.secure_dirs,
@@ -446,7 +446,7 @@ int main(int argc, char** argv) {
   axes_cmd->add_option("--axes", bench_axes, "axis counts to run (default 1 2 8 32 64)")->delimiter(',');
   axes_cmd->add_option("--duration", bench.duration_s, "seconds per run (default 30)");
   axes_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
-  axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default config/qos.xml)");
+  axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
   axes_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
 
   tribo::calibrate_tool::Options cal;
@@ -459,7 +459,7 @@ int main(int argc, char** argv) {
   for (auto* c : {breakaway_cmd, pitch_cmd}) {
     c->add_option("--config", cal.config_file, "YAML parameter file (the plant's or the bridge's)")->check(CLI::ExistingFile);
     c->add_option("--set", cal.sets, "parameter override (repeatable)");
-    c->add_option("--qos", cal.qos, "Fast DDS QoS file (default config/qos.xml)");
+    c->add_option("--qos", cal.qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
     c->add_option("--out", cal.out_dir, "output directory (default runs/calibrate)");
     c->add_flag("--offline", cal.offline, "against the plant emulator on a virtual clock (plant.* parameters), no DDS");
     c->add_option("--axis", cal.axis, "axis (default 0)");

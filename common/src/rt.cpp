@@ -23,7 +23,7 @@ RtOutcome apply_realtime(const RtRequest& request) {
     } else {
       out.warnings.push_back(std::string("mlockall refused (") + std::strerror(errno) +
                              "): page faults may stall the cycle; run as root or raise the limit "
-                             "(ulimit -l unlimited, or 'memlock' in /etc/security/limits.conf)");
+                             "(systemd: LimitMEMLOCK=infinity; ulimit -l unlimited; 'memlock' in /etc/security/limits.conf)");
     }
   }
   if (request.cpu >= 0) {
@@ -37,6 +37,13 @@ RtOutcome apply_realtime(const RtRequest& request) {
                              "): choose a CPU this machine has (nproc) or -1 for any");
     }
   }
+  if (request.defer_fifo && sched_getscheduler(0) != SCHED_OTHER) {
+    // Started at a real-time policy (systemd's CPUSchedulingPolicy=, chrt): the set-up still runs at SCHED_OTHER,
+    // as deferring asks; promote_threads() gives the priority back.
+    sched_param sp{};
+    sp.sched_priority = 0;
+    sched_setscheduler(0, SCHED_OTHER, &sp);
+  }
   if (request.fifo_priority > 0 && !request.defer_fifo) {
     sched_param sp{};
     sp.sched_priority = request.fifo_priority;
@@ -46,8 +53,8 @@ RtOutcome apply_realtime(const RtRequest& request) {
       out.warnings.push_back("SCHED_FIFO priority " + std::to_string(request.fifo_priority) + " refused (" +
                              std::strerror(errno) +
                              "): running as SCHED_OTHER with worse latency; run as root, or grant "
-                             "CAP_SYS_NICE (setcap cap_sys_nice+ep), or set 'rtprio' in "
-                             "/etc/security/limits.conf");
+                             "CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise RLIMIT_RTPRIO (systemd: "
+                             "LimitRTPRIO=; /etc/security/limits.conf: rtprio)");
     }
   }
   return out;
@@ -86,7 +93,8 @@ void promote_threads(const RtRequest& request, RtOutcome& out) {
   out.fifo = all;
   if (!all) {
     out.warnings.push_back("SCHED_FIFO priority " + std::to_string(request.fifo_priority) + " refused (" +
-                           std::strerror(errno) + "): run as root, or grant CAP_SYS_NICE (setcap cap_sys_nice+ep)");
+                           std::strerror(errno) + "): run as root, or grant CAP_SYS_NICE (setcap cap_sys_nice+ep), or "
+                           "raise RLIMIT_RTPRIO (systemd: LimitRTPRIO=; limits.conf: rtprio)");
   }
 }
 

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
@@ -32,6 +33,7 @@
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/requests.hpp"
+#include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 
 namespace {
@@ -215,6 +217,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // syscalls are clock reads and the DDS write.
   void on_data_available(fdds::DataReader* reader) override {
     const CycleAllocationScope count_allocations;
+    liveness_.enter(tribo::now_ns());
     TuningChange change;
     while (tunings_.pop(change)) {
       Axis& a = *axes_[change.axis];
@@ -228,6 +231,7 @@ class ControllerNode : public fdds::DataReaderListener {
       if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
       cycle(*axes_[state_.axis()], tribo::now_ns(), tribo::dds::writer_id(info_.publication_handle));
     }
+    liveness_.leave();
   }
 
   // RT: the plant watchdog thread (SCHED_FIFO, promoted with the cycle's threads). RT-safe: no allocation, no
@@ -236,7 +240,9 @@ class ControllerNode : public fdds::DataReaderListener {
   // periods. It replaces the PlantState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
   // event thread on the cycle's CPU (docs/timing.md: a quarter of the loop's median latency).
   void watchdog_loop() {
+    pthread_setname_np(pthread_self(), "tribo-watchdog");
     while (!stop_requested()) {
+      liveness_.beat();
       std::int64_t due = tribo::now_ns() + deadline_ns_;
       for (auto& a : axes_) {
         const std::int64_t last = a->last_arrival_ns.load(std::memory_order_relaxed);
@@ -379,6 +385,8 @@ class ControllerNode : public fdds::DataReaderListener {
   void set_writer_names(std::function<std::string(std::uint64_t)> describe) { describe_writer_ = std::move(describe); }
 
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
+  // The plant watchdog beats it, the cycle marks when it is inside: what systemd's watchdog is fed on.
+  CycleLiveness& liveness() { return liveness_; }
   std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
   std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
   std::size_t axes() const { return axes_.size(); }
@@ -700,6 +708,7 @@ class ControllerNode : public fdds::DataReaderListener {
   std::function<std::string(std::uint64_t)> describe_writer_;
   ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
+  CycleLiveness liveness_;
   std::atomic<std::uint64_t> deadline_misses_{0};
   std::atomic<std::uint64_t> status_dropped_{0};
 };
@@ -767,7 +776,9 @@ int main(int argc, char** argv) {
     auto* config_writer =
         active ? participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile) : nullptr;
     auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
-    node.attach(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile));
+    fdds::DataWriter* command_writer =
+        participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile);
+    node.attach(command_writer);
     if (active) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       for (int a = 0; a < params.run.axes; ++a) {
@@ -788,15 +799,18 @@ int main(int argc, char** argv) {
 
     std::thread status_thread([&] { node.status_loop(status_writer, config_writer, configs); });
     std::thread waitset_thread;
+    fdds::DataReader* state_reader = nullptr;
     if (params.rt.controller_wait == "listener") {
-      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node,
-                         fdds::StatusMask::data_available());
+      state_reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node,
+                                        fdds::StatusMask::data_available());
     } else {
       // No listener: a thread of ours (SCHED_FIFO, inherited) runs the cycle when the WaitSet reports data.
       fdds::DataReader* reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile,
                                                     nullptr, fdds::StatusMask::none());
+      state_reader = reader;
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
       waitset_thread = std::thread([&node, reader] {
+        pthread_setname_np(pthread_self(), "tribo-cycle");
         fdds::WaitSet waitset;
         waitset.attach_condition(reader->get_statuscondition());
         fdds::ConditionSeq triggered;
@@ -816,6 +830,20 @@ int main(int argc, char** argv) {
                  params.controller.k, params.controller.mu, params.controller.force_limit_n, params.controller.start,
                  params.controller.plant_loss);
 
+    // Under systemd: ready once a plant's state and our commands matched (so a unit ordered after this one finds
+    // a loop); a restarted controller is then waiting for an enable or standing by, never driving on its own
+    // (packaging/systemd/tribo-controller.service sets controller.start=enable).
+    tribo::dds::ServiceNotifier service(
+        node.liveness(),
+        [state_reader, command_writer] {
+          fdds::SubscriptionMatchedStatus in;
+          fdds::PublicationMatchedStatus out;
+          return state_reader->get_subscription_matched_status(in) == ReturnCode_t::RETCODE_OK &&
+                 command_writer->get_publication_matched_status(out) == ReturnCode_t::RETCODE_OK &&
+                 in.current_count > 0 && out.current_count > 0;
+        },
+        "waiting for a plant: no PlantState writer and ActuatorCommand reader matched yet",
+        params.controller.role == "standby" ? "matched a plant; standing by" : "matched a plant; its log says whether it drives");
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -10,7 +10,7 @@ namespace tribo::dds {
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.add_option("--config", o.config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
   app.add_option("--set", o.overrides, "override one parameter: section.key=value (repeatable)");
-  app.add_option("--qos", o.qos_file, "Fast DDS QoS profile file (default: config/qos.xml)");
+  app.add_option("--qos", o.qos_file, "Fast DDS QoS profile file (default: qos.xml in tribo's share directory: /usr/share/tribo installed, config/ in a build tree)");
   app.add_option("--secure", o.secure_dir, "DDS-Security: the key directory of `tribo keys init` (default: off)");
   app.add_option("--role", o.role, "DDS-Security: the identity to run as (default: this process's own role)");
 }

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "tribo/common/data_dir.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/dds/guarded_type.hpp"
 #include "tribo/dds/topics.hpp"
@@ -27,7 +28,7 @@ namespace fdds = eprosima::fastdds::dds;
 
 std::string default_qos_file() {
   if (const char* env = std::getenv("TRIBO_QOS_FILE")) return env;
-  return TRIBO_DEFAULT_QOS_FILE;
+  return tribo::data_file("qos.xml").string();
 }
 
 namespace {
@@ -195,6 +196,7 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     throw std::runtime_error("QoS file '" + qos_file + "' has no participant profile '" +
                              std::string(kParticipantProfile) + "'");
   }
+  spdlog::info("DDS domain {}, QoS profiles from {}", domain_id, qos_file);
   qos.name(name);
   static std::once_flag log_installed;
   std::call_once(log_installed, [] {

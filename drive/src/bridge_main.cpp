@@ -16,11 +16,13 @@
 #include <thread>
 
 #include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/plant_node.hpp"
+#include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/drive/drive_master.hpp"
 
@@ -122,11 +124,17 @@ int main(int argc, char** argv) {
     bool was_enabled = false;     // the drive reached operation enabled since the last operator enable
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the reporters and resource sampler
     tribo::dds::log_realtime_outcome(outcome, rt);
+    // Under systemd: ready once the clock runs (the drive's state follows), fed while it runs.
+    CycleLiveness clock;
+    const tribo::dds::ServiceNotifier service(
+        clock, [&clock] { return clock.beats() > 0; }, "starting the drive's clock",
+        "sending SYNC every period and publishing the drive's state");
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       tick_ns += period_ns;
       sleep_until_ns(tick_ns);
+      clock.beat();
       // The first state published allocates its history slot inside Fast DDS: counted from the second on.
       std::optional<CycleAllocationScope> count_allocations;
       if (seq > 0) count_allocations.emplace();

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <ctime>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -15,10 +16,12 @@
 #include <optional>
 #include <thread>
 
+#include "tribo/common/liveness.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/control/observer.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
+#include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/monitor/report.hpp"
 
@@ -278,6 +281,25 @@ class LatchedState : public fdds::DataReaderListener {
 
 }  // namespace
 
+// Setup. A new directory under `runs` named by the UTC time (a suffix if that second is taken), and runs/latest
+// pointing at it (replaced atomically).
+std::string new_run_dir(const std::filesystem::path& runs) {
+  namespace fs = std::filesystem;
+  fs::create_directories(runs);
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
+  std::string name = stamp;
+  for (int n = 1; !fs::create_directory(runs / name); ++n) name = std::string(stamp) + "-" + std::to_string(n);
+  const fs::path link = runs / "latest", tmp = runs / ".latest.new";
+  fs::remove(tmp);
+  fs::create_directory_symlink(name, tmp);
+  fs::rename(tmp, link);
+  return (runs / name).string();
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"tribo-monitor: records every controller cycle, shows live status, writes the report"};
   tribo::dds::CommonOptions common;
@@ -287,7 +309,12 @@ int main(int argc, char** argv) {
   bool no_report = false;
   bool raw_topics = false;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  app.add_option("--out", out_dir, "run directory (default: run.out_dir)");
+  std::string runs_dir;
+  auto* out_opt = app.add_option("--out", out_dir, "run directory (default: run.out_dir)");
+  app.add_option("--runs", runs_dir,
+                 "record into a new directory under this one, named by the start time (UTC), with 'latest' linked "
+                 "to it: a restarted monitor never overwrites a record (the systemd unit's choice)")
+      ->excludes(out_opt);
   app.add_flag("--no-report", no_report, "record only; `tribo report DIR` writes the report later");
   app.add_flag("--raw-topics", raw_topics,
                "also log the 1 kHz PlantState and ActuatorCommand streams (plant_state.csv, command.csv); each "
@@ -297,6 +324,7 @@ int main(int argc, char** argv) {
 
   try {
     const Params params = tribo::dds::load_params(common);
+    if (!runs_dir.empty()) out_dir = new_run_dir(runs_dir);
     if (out_dir.empty()) out_dir = params.run.out_dir;
     std::filesystem::create_directories(out_dir);
     const RtRequest rt{0, params.rt.monitor_cpu, false};
@@ -329,18 +357,30 @@ int main(int argc, char** argv) {
                                           "tribo-monitor", tribo::dds::security_for(common, "monitor"));
       participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
-      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
+      fdds::DataReader* status_reader =
+          participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
       if (raw_topics) {
         participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
         participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
       }
       spdlog::info("recording into {}", out_dir);
 
+      // Under systemd: ready once a controller's status matched; fed while this loop runs.
+      CycleLiveness loop;
+      const tribo::dds::ServiceNotifier service(
+          loop,
+          [status_reader] {
+            fdds::SubscriptionMatchedStatus s;
+            return status_reader->get_subscription_matched_status(s) == ReturnCode_t::RETCODE_OK &&
+                   s.current_count > 0;
+          },
+          "waiting for a controller's status", "recording into " + out_dir);
       const bool tty = isatty(STDERR_FILENO) != 0;
       const std::int64_t start_ns = tribo::now_ns();
       std::int64_t next_line_ns = start_ns;
       while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() - start_ns < duration_s * 1e9)) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        loop.beat();
         if (raw_topics) {
           state_log->flush();
           command_log->flush();

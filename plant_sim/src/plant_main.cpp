@@ -11,12 +11,14 @@
 #include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/plant_node.hpp"
+#include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/plant/config.hpp"
 
@@ -118,11 +120,17 @@ int main(int argc, char** argv) {
     for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the fault reporter and resource sampler
     tribo::dds::log_realtime_outcome(outcome, rt);
+    // Under systemd: ready once the clock runs (the plant serves; it waits for no one), fed while it runs.
+    CycleLiveness clock;
+    const tribo::dds::ServiceNotifier service(
+        clock, [&clock] { return clock.beats() > 0; }, "starting the table's clock",
+        "publishing the table's state every period");
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       tick_ns += period_ns;
       sleep_until_ns(tick_ns);
       const CycleAllocationScope count_allocations;
+      clock.beat();
       const std::int64_t woke_ns = tribo::now_ns();
       wake_latency_ns = woke_ns - tick_ns;
       if (wake_latency_ns > period_ns) {

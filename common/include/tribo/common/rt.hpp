@@ -18,7 +18,8 @@ struct RtRequest {
   int fifo_priority = 0;   // 0: stay SCHED_OTHER
   int cpu = -1;            // -1: any CPU
   bool lock_memory = true; // mlockall(MCL_CURRENT | MCL_FUTURE)
-  bool defer_fifo = false; // true: SCHED_FIFO only at promote_threads()
+  bool defer_fifo = false; // true: SCHED_FIFO only at promote_threads() (a process started at SCHED_FIFO, by
+                           // systemd's CPUSchedulingPolicy=fifo, runs its set-up at SCHED_OTHER all the same)
 };
 
 struct RtOutcome {

@@ -21,7 +21,7 @@
 
 namespace tribo::dds {
 
-// The QoS file: --qos, else $TRIBO_QOS_FILE, else the build tree's config/qos.xml.
+// The QoS file: --qos, else $TRIBO_QOS_FILE, else qos.xml of tribo's data directory (common/data_dir.hpp).
 std::string default_qos_file();
 
 class SampleGuard;
