@@ -11,7 +11,8 @@ add_executable(tribo_unit_tests
   unit/drive_test.cpp
   unit/calibrate_test.cpp
   unit/beyond_paper_test.cpp
-  unit/envelope_test.cpp)
+  unit/envelope_test.cpp
+  unit/liveness_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -57,11 +58,11 @@ add_executable(tribo_integration_tests integration/live_loop_test.cpp integratio
   integration/standby_test.cpp integration/bad_commands_test.cpp
   integration/monitor_test.cpp integration/two_hosts_test.cpp
   integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
-  integration/foreign_type_test.cpp integration/stranger_test.cpp)
+  integration/foreign_type_test.cpp integration/stranger_test.cpp integration/service_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
   TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>")
+  TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>" TRIBO_UNIT_DIR="${TRIBO_UNIT_DIR}")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong
   tribo-drive-bridge tribo-virtual-drive
   tribo-test-commander tribo-test-foreign)

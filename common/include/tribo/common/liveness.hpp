@@ -5,6 +5,7 @@
 // Lock-free: the loop's side is two relaxed atomic stores.
 #include <atomic>
 #include <cstdint>
+#include <limits>
 
 namespace tribo {
 
@@ -14,7 +15,7 @@ class CycleLiveness {
   void beat() noexcept { beats_.fetch_add(1, std::memory_order_relaxed); }
   // RT-safe: around a cycle (now_ns: its start, CLOCK_MONOTONIC).
   void enter(std::int64_t now_ns) noexcept { inside_since_ns_.store(now_ns, std::memory_order_relaxed); }
-  void leave() noexcept { inside_since_ns_.store(0, std::memory_order_relaxed); }
+  void leave() noexcept { inside_since_ns_.store(kOutside, std::memory_order_relaxed); }
 
   std::uint64_t beats() const noexcept { return beats_.load(std::memory_order_relaxed); }
 
@@ -25,12 +26,13 @@ class CycleLiveness {
     const bool beat_since = b != seen_;
     seen_ = b;
     const std::int64_t inside = inside_since_ns_.load(std::memory_order_relaxed);
-    return beat_since && (inside == 0 || now_ns - inside <= stall_ns);
+    return beat_since && (inside == kOutside || now_ns - inside <= stall_ns);
   }
 
  private:
+  static constexpr std::int64_t kOutside = std::numeric_limits<std::int64_t>::min();
   std::atomic<std::uint64_t> beats_{0};
-  std::atomic<std::int64_t> inside_since_ns_{0};
+  std::atomic<std::int64_t> inside_since_ns_{kOutside};
   std::uint64_t seen_ = 0;  // the supervising thread's
 };
 
