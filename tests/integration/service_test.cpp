@@ -144,8 +144,13 @@ void expect_feed_follows_thread(NotifySocket& s, pid_t tid, const std::string& l
   EXPECT_LE(count(while_stopped, "WATCHDOG=1"), 2u) << "the watchdog was fed while the real-time loop stood still";
   stop.resume();
   EXPECT_GE(wait_for_messages(s, "WATCHDOG=1", 1, 10000), 1u) << "no feed after the loop ran again; see " << log;
-  EXPECT_TRUE(log_has(log, "the real-time loop has not run for")) << log;
-  EXPECT_TRUE(log_has(log, "the real-time loop runs again")) << log;
+  // The log line follows the message it explains (the process's output reaches the file when it is flushed).
+  auto logged = [&](const std::string& text) {
+    for (int i = 0; i < 100 && !log_has(log, text); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return log_has(log, text);
+  };
+  EXPECT_TRUE(logged("the real-time loop has not run for")) << log;
+  EXPECT_TRUE(logged("the real-time loop runs again")) << log;
 }
 
 struct RunDir {
