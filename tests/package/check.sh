@@ -3,8 +3,9 @@
 #   1. lintian: no error (warnings are printed; docs/install.md explains any that remain);
 #   2. systemd-analyze verify of its units (it exits 0 on some errors, so any line it prints fails the check);
 #   3. the loop from the package's files alone: extracted into a scratch root (dpkg-deb -x), started from a scratch
-#      working directory with a bare environment, no path into the checkout; the record must show the controller
-#      driving the plant, and every process must have loaded its QoS from the extracted share directory;
+#      working directory with a bare environment and (as root) the checkout hidden under an empty tmpfs; the record
+#      must show the controller driving the plant, and every process must have loaded its QoS from the extracted
+#      share directory;
 #   4. as root, where tribo is not installed already: dpkg -i, the service user and its directories (keys readable
 #      by it alone), the plant-sim run as that user with the units' limits (SCHED_FIFO and locked memory), and
 #      dpkg --purge.
@@ -35,8 +36,18 @@ echo "5 units verified: $(ls "$work/units" | tr '\n' ' ')"
 echo "== the loop from the extracted package alone"
 mkdir "$work/cwd"
 domain=$((100 + $$ % 50))
-(cd "$work/cwd" && env -i PATH=/usr/bin:/bin HOME="$work" "$root/usr/bin/tribo" up --duration 4 \
-   --out "$work/run" --set run.domain_id=$domain --set controller.plant_loss=resume > "$work/up.log" 2>&1) || { cat "$work/up.log"; fail "tribo up"; }
+up=(env -i PATH=/usr/bin:/bin HOME="$work" "$root/usr/bin/tribo" up --duration 4 --out "$work/run"
+    --set run.domain_id=$domain --set controller.plant_loss=resume)
+checkout=$(cd "$(dirname "$0")/../.." && pwd)
+if [ "$(id -u)" -eq 0 ] && unshare --mount true 2> /dev/null; then
+  # The checkout hidden under an empty tmpfs in a mount namespace of its own: nothing of it can be read.
+  (cd "$work/cwd" && unshare --mount sh -c 'mount -t tmpfs tribo-hidden "$0" && exec "$@"' "$checkout" "${up[@]}" \
+     > "$work/up.log" 2>&1) || { cat "$work/up.log"; fail "tribo up"; }
+  hidden=" with the checkout $checkout hidden"
+else
+  (cd "$work/cwd" && "${up[@]}" > "$work/up.log" 2>&1) || { cat "$work/up.log"; fail "tribo up"; }
+  hidden=""
+fi
 qos_lines=$(grep -c "QoS profiles from $root/usr/share/tribo/qos.xml" "$work/up.log" || true)
 other_qos=$(grep "QoS profiles from" "$work/up.log" | grep -vc "from $root/usr/share/tribo/" || true)
 [ "$qos_lines" -ge 3 ] && [ "$other_qos" -eq 0 ] || { cat "$work/up.log"; fail "QoS not from the extracted share directory"; }
@@ -44,7 +55,7 @@ other_qos=$(grep "QoS profiles from" "$work/up.log" | grep -vc "from $root/usr/s
 state_col=$(head -1 "$work/run/record.csv" | tr ',' '\n' | grep -n '^controller_state$' | cut -d: -f1)
 active=$(awk -F, -v c="$state_col" 'NR > 1 && $c == "active"' "$work/run/record.csv" | wc -l)
 [ "$active" -ge 1000 ] || fail "only $active cycles drove the plant in 4 s (record: $work/run)"
-echo "tribo up from $root/usr/bin: $active cycles driven, QoS from the extracted share directory ($qos_lines processes)"
+echo "tribo up from $root/usr/bin$hidden: $active cycles driven, QoS from the extracted share directory ($qos_lines processes)"
 
 if [ "$(id -u)" -ne 0 ] || dpkg-query -W -f='${Status}' tribo 2>/dev/null | grep -q "install ok installed"; then
   echo "== install check skipped (not root, or tribo is installed already and is left alone)"
