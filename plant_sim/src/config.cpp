@@ -10,6 +10,10 @@ TableParams table_params_from(const Params& p) {
   t.coulomb_ratio = p.plant.coulomb_ratio;
   t.stribeck_velocity_mps = p.plant.stribeck_velocity_mps;
   t.viscous_n_s_per_m = p.plant.viscous_n_s_per_m;
+  t.friction_model = p.plant.friction_model == "lugre" ? FrictionModel::lugre : FrictionModel::coulomb;
+  t.lugre_sigma0_n_per_m = p.plant.lugre_sigma0_n_per_m;
+  t.lugre_sigma1_n_s_per_m = p.plant.lugre_sigma1_n_s_per_m;
+  t.lugre_damping_speed_mps = p.plant.lugre_damping_speed_mps;
   t.travel_min_m = p.plant.travel_min_m;
   t.travel_max_m = p.plant.travel_max_m;
   return t;

@@ -38,6 +38,67 @@ TableModel::TableModel(const TableParams& params, const ProfileSet& truth, doubl
     throw std::invalid_argument("table: initial position outside the travel (plant.travel_min_m .. plant.travel_max_m)");
   }
   speed_dependent_ = params.coulomb_ratio < 1.0 || params.viscous_n_s_per_m > 0.0;
+  if (params.friction_model == FrictionModel::lugre) {
+    if (!(params.lugre_sigma0_n_per_m > 0.0 && std::isfinite(params.lugre_sigma0_n_per_m))) {
+      throw std::invalid_argument("table: lugre_sigma0_n_per_m must be > 0");
+    }
+    if (!(params.lugre_sigma1_n_s_per_m >= 0.0 && std::isfinite(params.lugre_sigma1_n_s_per_m))) {
+      throw std::invalid_argument("table: lugre_sigma1_n_s_per_m must be >= 0");
+    }
+    if (!(params.lugre_damping_speed_mps > 0.0 && std::isfinite(params.lugre_damping_speed_mps))) {
+      throw std::invalid_argument("table: lugre_damping_speed_mps must be > 0");
+    }
+    const double omega = std::sqrt(params.lugre_sigma0_n_per_m / params.mass_kg);
+    const double damping = params.lugre_sigma1_n_s_per_m + params.viscous_n_s_per_m;
+    lugre_step_s_ = std::min(kMaxSubstepS, 0.05 / omega);
+    if (damping > 0.0) lugre_step_s_ = std::min(lugre_step_s_, 0.2 * params.mass_kg / damping);
+    if (params.lugre_max_step_s > 0.0) lugre_step_s_ = std::min(lugre_step_s_, params.lugre_max_step_s);
+  }
+}
+
+// RT-safe.
+double TableModel::lugre_g_n(double x_m, double v_mps, double z_m) const noexcept {
+  const double s = v_mps != 0.0 ? sgn(v_mps) : (z_m != 0.0 ? sgn(z_m) : 1.0);
+  const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
+  const double level = params_.c * p.at(x_m);
+  const double q = v_mps / params_.stribeck_velocity_mps;
+  const double r = params_.coulomb_ratio;
+  return std::max(level * (r + (params_.static_ratio - r) * std::exp(-q * q)), 1e-12);
+}
+
+// RT-safe.
+double TableModel::lugre_force_n(double x_m, double v_mps, double z_m) const noexcept {
+  const double g = lugre_g_n(x_m, v_mps, z_m);
+  const double zdot = v_mps - params_.lugre_sigma0_n_per_m * std::fabs(v_mps) * z_m / g;
+  const double d = v_mps / params_.lugre_damping_speed_mps;
+  return params_.lugre_sigma0_n_per_m * z_m + params_.lugre_sigma1_n_s_per_m * std::exp(-d * d) * zdot +
+         params_.viscous_n_s_per_m * v_mps;
+}
+
+// RT-safe: at most ceil(dt / h) sub-steps (bounded), no allocation.
+void TableModel::advance_lugre(double dt_s, double u_n) noexcept {
+  if (!(dt_s > 0.0)) return;
+  const double steps = std::min(std::ceil(dt_s / lugre_step_s_ - 1e-9), 1e6);
+  const int n = static_cast<int>(std::max(steps, 1.0));
+  const double h = dt_s / n;
+  const double s0 = params_.lugre_sigma0_n_per_m, s1 = params_.lugre_sigma1_n_s_per_m;
+  const double s2 = params_.viscous_n_s_per_m, m = params_.mass_kg;
+  for (int i = 0; i < n; ++i) {
+    const double v = v_mps_;
+    const double g = lugre_g_n(x_m_, v, z_m_);
+    const double z_new = (z_m_ + h * v) / (1.0 + h * s0 * std::fabs(v) / g);
+    const double zdot = (z_new - z_m_) / h;
+    const double d = v / params_.lugre_damping_speed_mps;
+    const double friction = s0 * z_new + s1 * std::exp(-d * d) * zdot + s2 * v;
+    z_m_ = z_new;
+    v_mps_ = v + h * (u_n - friction) / m;
+    x_m_ += h * v_mps_;
+    if (x_m_ > params_.travel_max_m || x_m_ < params_.travel_min_m) {
+      x_m_ = std::clamp(x_m_, params_.travel_min_m, params_.travel_max_m);
+      v_mps_ = 0.0;  // the end stop: inelastic, as for the Coulomb model
+      ++events_;
+    }
+  }
 }
 
 // RT-safe.
@@ -72,6 +133,7 @@ double TableModel::breakaway_n(double x_m, double direction) const noexcept {
 }
 
 double TableModel::friction_force_n(double u_n) const noexcept {
+  if (params_.friction_model == FrictionModel::lugre) return lugre_force_n(x_m_, v_mps_, z_m_);
   if (v_mps_ != 0.0) {
     const double s = sgn(v_mps_);
     return s * sliding_n(segment_ahead(x_m_, s), s, std::fabs(v_mps_));
@@ -85,6 +147,10 @@ double TableModel::friction_force_n(double u_n) const noexcept {
 
 // RT-safe: bounded loop, no allocation.
 void TableModel::advance(double dt_s, double u_n) noexcept {
+  if (params_.friction_model == FrictionModel::lugre) {
+    advance_lugre(dt_s, u_n);
+    return;
+  }
   double remaining = dt_s;
   // A period crosses at most a few segments at the speeds a table reaches; the bound only guards against a
   // pathological input (it would need > 10^5 segments or sub-steps per call).

@@ -30,6 +30,10 @@ struct PlantParams {
   double coulomb_ratio = 1.0;          // Coulomb level at speed / breakaway level (Stribeck), 1 = none
   double stribeck_velocity_mps = 0.002;  // Stribeck velocity, m/s
   double viscous_n_s_per_m = 0.0;      // viscous friction, N s/m
+  std::string friction_model = "coulomb";  // coulomb (sticks, slides at the Stribeck curve) | lugre (presliding)
+  double lugre_sigma0_n_per_m = 1e6;       // LuGre bristle stiffness sigma_0, N/m
+  double lugre_sigma1_n_s_per_m = 2e3;     // LuGre bristle damping sigma_1 at rest, N s/m
+  double lugre_damping_speed_mps = 1e-3;   // sigma_1(v) = sigma_1 exp(-(v / this)^2), m/s
   double travel_min_m = -0.3;          // end stops, m: the paper's table is about a metre long
   double travel_max_m = 1.4;
   double max_speed_mps = 12.0;         // overspeed trip: faster than this latches zero force, m/s

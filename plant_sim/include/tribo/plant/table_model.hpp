@@ -18,11 +18,28 @@
 //
 // End stops at travel_min_m / travel_max_m: the table stops dead there (an inelastic hard stop) and stays while
 // pushed into it.
+//
+// Presliding (friction_model = lugre; Canudas de Wit, Olsson, Astrom and Lischinsky 1995). The contact is a
+// bristle of deflection z:
+//   z' = v - sigma_0 |v| z / g(v),   F_r = sigma_0 z + sigma_1(v) z' + sigma_2 v,   m v' = u - F_r
+//   g(v) = c f_s(x) [r + (static_ratio - r) exp(-(v / v_s)^2)],   sigma_1(v) = sigma_1 exp(-(v / v_d)^2)
+// with f_s by the direction of motion (of the deflection at rest) and sigma_2 = viscous_n_s_per_m. At constant speed
+// z settles at sgn(v) g(v) / sigma_0, so the steady friction is the Stribeck curve of the model above,
+// sgn(v) g(v) + sigma_2 v; below breakaway the table moves elastically by about F / sigma_0 and springs back on
+// release. sigma_1 fades with speed so that the model stays passive (Olsson's condition). The bristle is stiff
+// (sqrt(sigma_0 / m) of 1e3 rad/s on the paper's table): advance() takes fixed sub-steps of
+//   h = min(kMaxSubstepS, 0.05 / sqrt(sigma_0 / m), 0.2 m / (sigma_1 + sigma_2))
+// (dt split evenly), each updating z by backward Euler, which for a frozen v is exact at steady state and never
+// overshoots the bound |z| <= g / sigma_0, then v and x by semi-implicit Euler with the friction of the new z.
+// The step bound keeps the spring-mass-damper of the bristle well inside the stable range of that scheme; the
+// tests show the trajectory converging at first order as h shrinks.
 #include <cstdint>
 
 #include "tribo/common/profile.hpp"
 
 namespace tribo::plant {
+
+enum class FrictionModel { coulomb, lugre };
 
 struct TableParams {
   double mass_kg = 1.0;
@@ -33,6 +50,11 @@ struct TableParams {
   double viscous_n_s_per_m = 0.0;      // b >= 0
   double travel_min_m = -1e3;          // end stops, m
   double travel_max_m = 1e3;
+  FrictionModel friction_model = FrictionModel::coulomb;
+  double lugre_sigma0_n_per_m = 1e6;      // bristle stiffness, N/m
+  double lugre_sigma1_n_s_per_m = 2e3;    // bristle damping at rest, N s/m
+  double lugre_damping_speed_mps = 1e-3;  // v_d, m/s
+  double lugre_max_step_s = 0.0;          // > 0: a sub-step no longer than this (the convergence test); 0: the bound above
 };
 
 class TableModel {
@@ -53,8 +75,12 @@ class TableModel {
   const TableParams& params() const noexcept { return params_; }
   const ProfileSet& profile() const noexcept { return truth_; }
   std::uint64_t events() const noexcept { return events_; }
-  // Sub-step over which the speed-dependent friction is held, s.
+  // Sub-step over which the speed-dependent friction is held, s (and the LuGre integration's longest).
   static constexpr double kMaxSubstepS = 50e-6;
+  // The LuGre bristle deflection z, m (0 for the Coulomb model).
+  double bristle_m() const noexcept { return z_m_; }
+  // The LuGre integration's sub-step, s (0 for the Coulomb model).
+  double lugre_step_s() const noexcept { return lugre_step_s_; }
 
  private:
   // Index of the segment the table is in when moving in `direction` from x (a boundary point belongs to the
@@ -62,11 +88,18 @@ class TableModel {
   std::int64_t segment_ahead(double x_m, double direction) const noexcept;
   // Sliding friction magnitude at speed |v| in the segment seg of direction s. RT-safe.
   double sliding_n(std::int64_t seg, double s, double speed_mps) const noexcept;
+  // LuGre: g(v) at x, and the friction force of the state (x, v, z). RT-safe.
+  double lugre_g_n(double x_m, double v_mps, double z_m) const noexcept;
+  double lugre_force_n(double x_m, double v_mps, double z_m) const noexcept;
+  // LuGre: advance by dt with sub-steps of lugre_step_s_. RT-safe.
+  void advance_lugre(double dt_s, double u_n) noexcept;
 
   TableParams params_;
   ProfileSet truth_;
   double x_m_;
   double v_mps_ = 0.0;
+  double z_m_ = 0.0;
+  double lugre_step_s_ = 0.0;
   bool speed_dependent_ = false;
   std::uint64_t events_ = 0;
 };
