@@ -80,7 +80,7 @@ add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/
 target_include_directories(tribo_drive PUBLIC drive/include)
 target_link_libraries(tribo_drive PUBLIC tribo_plant)
 
-add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp)
+add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/strokes.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
 

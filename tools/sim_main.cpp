@@ -140,7 +140,10 @@ std::string learning_table(const Params& base_params, const std::string& ballscr
 
 int compare(const Params& base_params, const std::string& out_dir) {
   const std::string ballscrew = tribo::data_file("ballscrew.yaml").string();
+  const std::string robust = "@" + tribo::data_file("controller-robust.yaml").string();
   const std::vector<Scenario> scenarios = {
+      {"paper, LuGre", {"@" + tribo::data_file("paper-lugre.yaml").string()}, 0.0},
+      {"ballscrew, LuGre", {"@" + tribo::data_file("ballscrew-lugre.yaml").string()}, 0.0},
       {"paper", {}, 0.0},
       {"ballscrew", {"@" + ballscrew}, 0.0},
       {"1-period delay", {}, 1e-3},
@@ -169,10 +172,17 @@ int compare(const Params& base_params, const std::string& out_dir) {
       {"online learning, no profile", {"controller.scheme=constant", "controller.observer_input=applied", "LEARN"}},
       {"all together", plus({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
                              "controller.standstill=breakaway", "controller.phase_candidates=200"})},
+      // Presliding (presliding.hpp), with d = c mean(f_s) / sigma_0 the scenario's presliding distance (on the
+      // Coulomb scenarios sigma_0 is plant.lugre_sigma0_n_per_m's default, which only sets the distance).
+      {"presliding gate (5 d)", plus({"ADAPT"})},
+      {"gate + bristle (1.25 d)", plus({"ADAPT", "BRISTLE"})},
+      {"robust preset", {"controller.scheme=position", robust}},
   };
   nlohmann::json all = nlohmann::json::array();
   std::string table = "| scenario | scheme | mean \\|F^-F\\| moving, N | tracking RMS, last cycle, mm | "
-                      "\\|end-of-stroke error\\|, mean, mm | \\|c^ - c\\| at end |\n|---|---|---:|---:|---:|---:|\n";
+                      "\\|end-of-stroke error\\|, mean, mm | \\|c^ - c\\| at end | dwell reversals, mean | "
+                      "at rest after arrival, max, ms | \\|c^ drift\\| over a dwell, max |\n"
+                      "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const Scenario& sc : scenarios) {
     Params scenario = base_params;
     for (const auto& s : sc.sets) {
@@ -183,11 +193,19 @@ int compare(const Params& base_params, const std::string& out_dir) {
       }
     }
     const double predict = sc.delay_s + 0.5 * scenario.rt.period_s;
+    const double presliding_m = scenario.plant.c * plant_profile(scenario.plant).forward.mean_n() /
+                                scenario.plant.lugre_sigma0_n_per_m;
     for (const Variant& va : variants) {
       Params run = scenario;
       for (const auto& s : va.sets) {
         if (s == "PREDICT") {
           run.controller.predict_s = predict;
+        } else if (s == "ADAPT") {
+          run.controller.presliding_adapt_after_m = 5.0 * presliding_m;
+        } else if (s == "BRISTLE") {
+          run.controller.presliding_bristle_m = 1.25 * presliding_m;
+        } else if (s[0] == '@') {
+          load_params_yaml(s.substr(1), run);
         } else if (s == "LEARN") {
           // As many bins per pitch as the scenario's profile has segments (100 over 1 m; 50 over the 5 mm lead).
           const bool screw = run.plant.profile == "ballscrew";
@@ -216,12 +234,24 @@ int compare(const Params& base_params, const std::string& out_dir) {
       const double fe = r["friction_error_moving_n"]["mean"].get<double>();
       const double rms = r["tracking_rms_per_cycle_m"].back().get<double>();
       const double c_hat = r["c_hat_final"].is_number() ? r["c_hat_final"].get<double>() : std::nan("");
-      char line[512];
-      std::snprintf(line, sizeof line, "| %s | %s | %.3f | %.3f | %.4f | %s |\n", sc.name, va.name, fe, 1e3 * rms,
-                    1e3 * end_err,
+      double reversals = 0.0, settle = 0.0, drift = 0.0;
+      std::size_t strokes = 0;
+      for (const auto& se : r["stroke_ends"]) {
+        if (!se["arrived"].get<bool>()) continue;
+        ++strokes;
+        reversals += se["dwell_reversals"].get<double>();
+        if (se["settle_s"].is_number()) settle = std::max(settle, se["settle_s"].get<double>());
+        if (se["c_hat_drift"].is_number()) drift = std::max(drift, std::fabs(se["c_hat_drift"].get<double>()));
+      }
+      if (strokes > 0) reversals /= static_cast<double>(strokes);
+      char line[640];
+      std::snprintf(line, sizeof line, "| %s | %s | %.3f | %.3f | %.4f | %s | %.1f | %.0f | %s |\n", sc.name, va.name,
+                    fe, 1e3 * rms, 1e3 * end_err,
                     std::isfinite(c_hat) && run.controller.scheme != "constant"
                         ? (std::to_string(std::fabs(c_hat - run.plant.c)).substr(0, 6)).c_str()
-                        : "-");
+                        : "-",
+                    reversals, 1e3 * settle,
+                    run.controller.scheme == "none" ? "-" : (std::to_string(100.0 * drift).substr(0, 5) + " %").c_str());
       table += line;
       all.push_back({{"scenario", sc.name}, {"scheme", va.name}, {"settings", va.sets}, {"summary", r},
                      {"wall_s", wall_s}});
@@ -250,11 +280,15 @@ std::vector<std::string> split(const std::string& list) {
 
 int main(int argc, char** argv) {
   CLI::App app{"tribo-sim: the offline twin (control core + table model, deterministic, faster than real time)"};
-  std::string config_file, out_dir, schemes;
+  std::vector<std::string> config_files;
+  std::string out_dir, schemes;
   std::vector<std::string> overrides;
   double delay_us = 0.0;
   bool no_report = false, comparison = false;
-  app.add_option("--config", config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
+  app.add_option("--config", config_files,
+                 "YAML parameter file (see `tribo params`); repeatable, later files override earlier ones (a scenario, "
+                 "then a controller preset)")
+      ->check(CLI::ExistingFile);
   app.add_option("--set", overrides, "override one parameter: section.key=value (repeatable)");
   app.add_option("--schemes", schemes, "comma-separated schemes to run one after another (default: controller.scheme)");
   app.add_option("--out", out_dir, "output directory (default: run.out_dir); one sub-directory per scheme if several");
@@ -267,7 +301,7 @@ int main(int argc, char** argv) {
 
   try {
     Params params;
-    if (!config_file.empty()) load_params_yaml(config_file, params);
+    for (const auto& file : config_files) load_params_yaml(file, params);
     for (const auto& s : overrides) set_param(s, params);
     if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
     validate(params);

@@ -83,14 +83,14 @@ void stop(Child& c, double timeout_s) {
 
 bool ok(const Child& c) { return WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
 
-int up(const std::string& config, const std::vector<std::string>& sets, double duration_s, const std::string& out,
+int up(const std::vector<std::string>& configs, const std::vector<std::string>& sets, double duration_s, const std::string& out,
        bool monitor, bool raw_topics, const std::string& qos, bool standby, const std::string& plant) {
   tribo::Params params;
-  if (!config.empty()) tribo::load_params_yaml(config, params);
+  for (const auto& file : configs) tribo::load_params_yaml(file, params);
   for (const auto& s : sets) tribo::set_param(s, params);
   tribo::validate(params);  // fail here, before anything starts, with the same message the processes would give
   std::vector<std::string> common;
-  if (!config.empty()) common.insert(common.end(), {"--config", config});
+  for (const auto& file : configs) common.insert(common.end(), {"--config", file});
   for (const auto& s : sets) common.insert(common.end(), {"--set", s});
   if (!qos.empty()) common.insert(common.end(), {"--qos", qos});
   if (!g_secure_dir.empty()) common.insert(common.end(), {"--secure", g_secure_dir});
@@ -371,13 +371,15 @@ int main(int argc, char** argv) {
   CLI::App app{"tribo: position-dependent friction compensation for ballscrew tables, over DDS"};
   app.require_subcommand(1);
 
-  std::string config, out, qos;
+  std::vector<std::string> configs;
+  std::string out, qos;
   std::vector<std::string> sets;
   double duration = -1.0;
   bool no_monitor = false, raw_topics = false, standby = false;
   std::string plant = "sim";
   auto* up_cmd = app.add_subcommand("up", "start monitor, controller and plant-sim on this host; Ctrl-C stops all");
-  up_cmd->add_option("--config", config, "YAML parameter file")->check(CLI::ExistingFile);
+  up_cmd->add_option("--config", configs, "YAML parameter file; repeatable, later files override earlier ones")
+      ->check(CLI::ExistingFile);
   up_cmd->add_option("--set", sets, "override one parameter: section.key=value (repeatable)");
   up_cmd->add_option("--duration", duration, "run this many seconds, then stop (default: run.duration_s; 0: forever)");
   up_cmd->add_option("--out", out, "run directory (default: run.out_dir)");
@@ -518,7 +520,7 @@ int main(int argc, char** argv) {
     }
     if (*breakaway_cmd) return tribo::calibrate_tool::run_breakaway(cal);
     if (*pitch_cmd) return tribo::calibrate_tool::run_pitch(cal);
-    if (*up_cmd) return up(config, sets, duration, out, !no_monitor, raw_topics, qos, standby, plant);
+    if (*up_cmd) return up(configs, sets, duration, out, !no_monitor, raw_topics, qos, standby, plant);
     if (*report_cmd) {
       const auto summary = tribo::monitor::write_report(report_dir);
       std::printf("%s", tribo::monitor::summary_table(summary).c_str());

@@ -155,6 +155,15 @@ const std::vector<ParamSpec>& specs() {
               "online learning: the period (screw pitch); 0 = the model profile's"),
       TRIBO_I("controller.learn_max_weight", controller, learn_max_weight, "1", 1, 1000000,
               "online learning: memory per bin, samples (an exact mean of the first ones)"),
+      TRIBO_D("controller.presliding_fade_m", controller, presliding_fade_m, "m", 0.0, 1.0,
+              "presliding: the compensation fades in over this travel after each reversal instead of switching with "
+              "sgn(v) (no limit cycle against the contact's spring); 0 = the paper's switch"),
+      TRIBO_D("controller.presliding_adapt_after_m", controller, presliding_adapt_after_m, "m", 0.0, 1.0,
+              "presliding: the observer learns only once the table is this far past its last reversal, where "
+              "c sgn(v) f_s(x) holds; 0 = always (the paper's)"),
+      TRIBO_D("controller.presliding_bristle_m", controller, presliding_bristle_m, "m", 0.0, 1.0,
+              "presliding: the compensation carries a bristle state (Dahl, LuGre) of this presliding distance with "
+              "f_s(x) as its level, instead of sgn(v); it holds at rest; 0 = the paper's sgn(v)"),
       TRIBO_D("controller.bumpless_step_n", controller, bumpless_step_n, "N", 1e-6, 1e6,
               "after an enable or a scheme/gain change the command slews at most this much per cycle"),
       TRIBO_S("controller.start", controller, start, "auto|enable",

@@ -35,6 +35,11 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
                                 "' needs a friction profile");
   }
   if (!(config.bumpless_step_n > 0.0)) throw std::invalid_argument("controller: bumpless step must be > 0 N");
+  for (double d : {config.presliding.fade_m, config.presliding.adapt_after_m, config.presliding.bristle_m}) {
+    if (!(d >= 0.0 && std::isfinite(d))) {
+      throw std::invalid_argument("controller: presliding distances must be finite and >= 0 m");
+    }
+  }
   if (!(config.velocity_deadband_mps >= 0.0 && std::isfinite(config.velocity_deadband_mps))) {
     throw std::invalid_argument("controller: velocity deadband must be >= 0");
   }
@@ -149,6 +154,8 @@ Tuning AxisController::tuning() const noexcept {
 // RT-safe.
 void AxisController::start(bool reset_observer, double applied_force_n) noexcept {
   have_last_ = false;
+  reversals_.reset();
+  bristle_primed_ = false;
   for_each_observer([&](FrictionObserver& o) {
     if (reset_observer) {
       o.reset(config_.observer.c_hat_initial);
@@ -209,20 +216,25 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   have_last_ = true;
 
   const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
+  if (out.gap) reversals_.reset();
+  reversals_.update(in.position_m, v);
   const std::uint64_t resets_before = obs ? observer_resets() : 0;
   if (obs) {
-    if (out.gap) obs->break_interval();
+    // Within the presliding travel the model does not hold: the observer neither learns nor forgets, and the
+    // next sample past it starts a fresh interval.
+    const bool adapt = reversals_.may_adapt(config_.presliding);
+    if (out.gap || !adapt) obs->break_interval();
     if (out.gap && learner_) learner_->break_interval();
     const double w = config_.observer_input_applied ? in.applied_force_n : last_command_n_;
     if (!banks_[static_cast<std::size_t>(config_.scheme)].empty()) {
-      if (out.gap) {
+      if (out.gap || !adapt) {
         for (auto& o : banks_[static_cast<std::size_t>(config_.scheme)]) o.break_interval();
       }
-      track_phase(in.position_m, v, w, dt_s);
+      if (adapt) track_phase(in.position_m, v, w, dt_s);
       obs = observer();
       out.c_hat = obs->c_hat();
     } else {
-      out.c_hat = obs->update(in.position_m, v, w, dt_s);
+      out.c_hat = adapt ? obs->update(in.position_m, v, w, dt_s) : obs->c_hat();
     }
     out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
     out.compensation_n = config_.predict_s == 0.0 ? out.friction_estimate_n
@@ -234,6 +246,20 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
       if (s != 0.0 && learner_->at(in.position_m, s, f)) out.friction_estimate_n = s * f;
       if (s != 0.0 && learner_->at(in.position_m + v * config_.predict_s, s, f)) out.compensation_n = s * f;
     }
+    if (config_.presliding.bristle_m > 0.0) {
+      // The bristle state instead of sgn(v) f_s(x): c^ beta.
+      const double dx = bristle_primed_ ? in.position_m - bristle_x_m_ : 0.0;
+      const double mean = config_.scheme == Scheme::constant ? 1.0 : mean_shape_n_;
+      bristle_.update(dx, obs->shape_at(in.position_m, sgn(dx)), mean, config_.presliding.bristle_m);
+      bristle_x_m_ = in.position_m;
+      bristle_primed_ = true;
+      out.friction_estimate_n = obs->c_hat() * bristle_.value();
+      out.compensation_n = out.friction_estimate_n;
+    }
+    // Fading in after a reversal: the contact's force grows over the presliding travel too.
+    const double fade = reversals_.fade(config_.presliding);
+    out.friction_estimate_n *= fade;
+    out.compensation_n *= fade;
   }
   out.observer_reset = obs && observer_resets() != resets_before;
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);

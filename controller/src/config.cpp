@@ -31,6 +31,9 @@ AxisConfig axis_config_from(const Params& p) {
   c.learn_bins = p.controller.learn_bins;
   c.learn_period_m = p.controller.learn_period_m;
   c.learn_max_weight = p.controller.learn_max_weight;
+  c.presliding.fade_m = p.controller.presliding_fade_m;
+  c.presliding.adapt_after_m = p.controller.presliding_adapt_after_m;
+  c.presliding.bristle_m = p.controller.presliding_bristle_m;
   return c;
 }
 

@@ -8,7 +8,10 @@
 namespace tribo::dds {
 
 void add_common_options(CLI::App& app, CommonOptions& o) {
-  app.add_option("--config", o.config_file, "YAML parameter file (see `tribo params`)")->check(CLI::ExistingFile);
+  app.add_option("--config", o.config_files,
+                 "YAML parameter file (see `tribo params`); repeatable, later files override earlier ones (a scenario, "
+                 "then a controller preset)")
+      ->check(CLI::ExistingFile);
   app.add_option("--set", o.overrides, "override one parameter: section.key=value (repeatable)");
   app.add_option("--qos", o.qos_file, "Fast DDS QoS profile file (default: qos.xml in tribo's share directory: /usr/share/tribo installed, config/ in a build tree)");
   app.add_option("--secure", o.secure_dir, "DDS-Security: the key directory of `tribo keys init` (default: off)");
@@ -26,7 +29,7 @@ Security security_for(const CommonOptions& o, const char* default_role) {
 
 Params load_params(const CommonOptions& o) {
   Params p;
-  if (!o.config_file.empty()) load_params_yaml(o.config_file, p);
+  for (const auto& file : o.config_files) load_params_yaml(file, p);
   for (const auto& s : o.overrides) set_param(s, p);
   validate(p);
   return p;

@@ -1,4 +1,5 @@
 #include "tribo/monitor/report.hpp"
+#include "tribo/monitor/strokes.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -161,6 +162,14 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
   for (std::size_t sw : switches) stroke_end.push_back(rows[sw - 1].error_m);
   stroke_end.push_back(rows[e - 1].error_m);
   s["stroke_end_error_m"] = stroke_end;
+  // How each stroke ends: at rest or hunting, and what the dwell did to c^ (strokes.hpp).
+  json ends = json::array();
+  for (const StrokeEnd& se : stroke_ends(rows, b, e)) {
+    ends.push_back({{"arrived", se.arrived}, {"settle_s", number_or_null(se.settle_s)},
+                    {"dwell_reversals", se.dwell_reversals}, {"c_hat_drift", number_or_null(se.c_hat_drift)},
+                    {"end_error_m", number_or_null(se.end_error_m)}});
+  }
+  s["stroke_ends"] = ends;
 
   std::vector<std::size_t> cycle_starts{b};
   for (std::size_t sw : switches) {

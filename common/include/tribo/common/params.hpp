@@ -75,6 +75,9 @@ struct ControllerParams {
   int learn_bins = 0;                      // online learning of f_s: bins per period and direction, 0 = off
   double learn_period_m = 0.0;             // its period (the pitch), m; 0 = the model profile's
   int learn_max_weight = 200;              // its memory per bin, samples
+  double presliding_fade_m = 0.0;          // compensation fades in over this travel after a reversal, m; 0 = off
+  double presliding_adapt_after_m = 0.0;   // the observer learns only this far past a reversal, m; 0 = always
+  double presliding_bristle_m = 0.0;       // compensation by a bristle state of this presliding distance, m; 0 = off
   double bumpless_step_n = 5.0;    // after an enable or a change the command slews at most this per cycle, N
   std::string start = "auto";      // auto | enable: drive the first plant once consistent, or only after an enable
   std::string plant_loss = "latch"; // latch | resume: after a loss, wait for an enable, or drive the same plant on

@@ -11,6 +11,7 @@
 #include "tribo/common/profile.hpp"
 #include "tribo/control/observer.hpp"
 #include "tribo/control/pd.hpp"
+#include "tribo/control/presliding.hpp"
 #include "tribo/control/profile_learner.hpp"
 
 namespace tribo::control {
@@ -60,6 +61,9 @@ struct AxisConfig {
   int learn_bins = 0;
   double learn_period_m = 0.0;
   int learn_max_weight = 200;
+  // Presliding (presliding.hpp): the compensation fades in over presliding.fade_m after a reversal, and the
+  // observer learns only presliding.adapt_after_m past one. Both 0: the paper's.
+  PreslidingParams presliding;
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.
@@ -173,6 +177,10 @@ class AxisController {
   std::array<std::vector<double>, 4> costs_;
   std::array<std::size_t, 4> best_{};
   std::optional<ProfileLearner> learner_;
+  ReversalTracker reversals_;
+  Bristle bristle_;
+  double bristle_x_m_ = 0.0;  // the position the bristle last moved from
+  bool bristle_primed_ = false;
   // Standstill: cycles the push has been applied without motion, and how it then grows.
   static constexpr int kStuckCycles = 20;
   static constexpr double kStuckGrowth = 0.002;

@@ -21,7 +21,7 @@
 namespace tribo::dds {
 
 struct CommonOptions {
-  std::string config_file;            // --config
+  std::vector<std::string> config_files;  // --config, in order
   std::vector<std::string> overrides; // --set key=value
   std::string qos_file;               // --qos
   std::string secure_dir;             // --secure: DDS-Security key directory, empty = off

@@ -1,0 +1,12 @@
+# A controller preset for a real table measured no further than its breakaway profile (tribo calibrate
+# breakaway): only controller.* keys, so it goes after the table's own file:
+#   build/tribo-sim --config config/ballscrew-lugre.yaml --config config/controller-robust.yaml
+#   tribo up --config /etc/tribo/tribo.yaml --config /usr/share/tribo/controller-robust.yaml
+# Each setting with its reason; docs/presliding.md compares it with the paper's defaults on every scenario.
+controller:
+  observer_update: exact        # the exact solution of the error dynamics over a sample: cannot go unstable at speed
+  observer_input: applied       # the force the plant applied over the interval, right under any loop delay
+  presliding_adapt_after_m: 2.0e-5  # learn only 20 um past a reversal: the presliding of ballscrews and guides is
+                                    # 1-10 um, where c sgn(v) f_s(x) does not hold and c^ would collapse
+  standstill: breakaway         # at rest short of the setpoint, push with the measured breakaway force towards it
+  standstill_tolerance_m: 1.0e-6  # ... until within 1 um (two encoder counts of the ballscrew scenario)
