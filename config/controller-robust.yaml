@@ -10,3 +10,6 @@ controller:
                                     # 1-10 um, where c sgn(v) f_s(x) does not hold and c^ would collapse
   standstill: breakaway         # at rest short of the setpoint, push with the measured breakaway force towards it
   standstill_tolerance_m: 1.0e-6  # ... until within 1 um (two encoder counts of the ballscrew scenario)
+  presliding_bristle_m: 2.5e-6  # the compensation carries a bristle of 2.5 um presliding (at the profile's mean
+                                # level) instead of switching with sgn(v): a little above the 1-2 um of a typical
+                                # ballscrew, as an overestimate only softens it while an underestimate hunts

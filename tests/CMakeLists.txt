@@ -13,7 +13,8 @@ add_executable(tribo_unit_tests
   unit/beyond_paper_test.cpp
   unit/envelope_test.cpp
   unit/liveness_test.cpp
-  unit/lugre_test.cpp)
+  unit/lugre_test.cpp
+  unit/presliding_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

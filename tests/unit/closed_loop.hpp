@@ -13,7 +13,7 @@
 namespace tribo::test {
 
 struct LoopSample {
-  double t_s, x_m, v_mps, setpoint_m, friction_estimate_n, true_friction_n, command_n;
+  double t_s, x_m, v_mps, setpoint_m, friction_estimate_n, true_friction_n, command_n, c_hat;
 };
 
 struct LoopRun {
@@ -70,7 +70,7 @@ inline LoopRun closed_loop(const Params& p, const ProfileSet& truth, const Profi
     emu.command(plant::CommandEvent{t_ns + delay_ns, static_cast<std::uint64_t>(k), s.seq, out.command_n,
                                     out.input_valid});
     run.samples.push_back({t_s, s.position_m, s.velocity_mps, in.setpoint_m, out.friction_estimate_n,
-                           s.true_friction_n, out.command_n});
+                           s.true_friction_n, out.command_n, out.c_hat});
   }
   run.phase_offset_m = c.phase_offset_m();
   return run;
