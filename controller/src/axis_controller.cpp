@@ -173,6 +173,9 @@ void AxisController::retune(const Tuning& t) noexcept {
   // The friction level in newtons the old observer had learnt, as c^ of the new one.
   double level_n = std::numeric_limits<double>::quiet_NaN();
   if (old) level_n = config_.scheme == Scheme::constant ? old->c_hat() : old->c_hat() * mean_shape_n_;
+  // The bristle is kept in the old scheme's shape units: into the new one's (1 for constant, f_s in N otherwise).
+  const bool was_constant = config_.scheme == Scheme::constant, now_constant = t.scheme == Scheme::constant;
+  if (was_constant != now_constant) bristle_.rescale(now_constant ? 1.0 / mean_shape_n_ : mean_shape_n_);
   config_.scheme = t.scheme;
   config_.gains = t.gains;
   config_.observer.k = t.k;

@@ -279,8 +279,6 @@ class LatchedState : public fdds::DataReaderListener {
   monitor::RunInfo info_;
 };
 
-}  // namespace
-
 // Setup. A new directory under `runs` named by the UTC time (a suffix if that second is taken), and runs/latest
 // pointing at it (replaced atomically).
 std::string new_run_dir(const std::filesystem::path& runs) {
@@ -299,6 +297,8 @@ std::string new_run_dir(const std::filesystem::path& runs) {
   fs::rename(tmp, link);
   return (runs / name).string();
 }
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"tribo-monitor: records every controller cycle, shows live status, writes the report"};

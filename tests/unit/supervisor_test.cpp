@@ -234,3 +234,30 @@ TEST(BumplessTransfer, CheckRefusesBadTunings) {
   t.gains.kp_n_per_m = std::nan("");
   EXPECT_STRNE(AxisController::check(t, true), "");
 }
+
+TEST(BumplessTransfer, ASchemeSwitchCarriesTheBristleIntoTheNewSchemesUnits) {
+  const FrictionProfile profile(1.0, 0.0, {40.0, 60.0});  // mean 50 N
+  AxisConfig c = blend_config(2.0);
+  c.presliding.bristle_m = 1e-3;
+  AxisController core(c, ProfileSet::symmetric(profile));
+  double x = 0.0;
+  CycleOutput out;
+  for (std::uint64_t k = 1; k <= 2000; ++k) {
+    x += 0.2e-3;
+    out = core.step(sample(k, x, 0.2, 50.0, x));
+  }
+  ASSERT_NEAR(out.friction_estimate_n, 50.0, 1.0) << "constant scheme, bristle in units of 1: c^ (N) times ~1";
+  Tuning t = core.tuning();
+  t.scheme = Scheme::position;
+  core.retune(t);
+  x += 0.2e-3;
+  const CycleOutput after = core.step(sample(2001, x, 0.2, 50.0, x));
+  // The bristle now in newtons of f_s: c^ (about 1) times about 50 N, not 1 N (units of the old scheme).
+  EXPECT_NEAR(after.friction_estimate_n, out.friction_estimate_n, 0.05 * out.friction_estimate_n);
+  t.scheme = Scheme::constant;
+  core.retune(t);
+  x += 0.2e-3;
+  const CycleOutput back = core.step(sample(2002, x, 0.2, 50.0, x));
+  EXPECT_NEAR(back.friction_estimate_n, out.friction_estimate_n, 0.05 * out.friction_estimate_n)
+      << "and back: not c^ (50 N) times 50";
+}

@@ -39,7 +39,7 @@ class ReversalTracker {
       reversal_m_ = x_m;  // a reversal, or the first motion
       direction_ = direction;
     }
-    travel_m_ = std::fabs(x_m - reversal_m_);
+    travel_m_ = direction_ == 0 ? 0.0 : std::fabs(x_m - reversal_m_);  // no motion since a reset: at a reversal
   }
   // RT-safe. After a gap in the data (or a start): the next motion counts as a reversal.
   void reset() noexcept {
@@ -78,6 +78,8 @@ class Bristle {
     beta_ = target + (beta_ - target) * std::exp(-std::fabs(dx) * mean_level / (bristle_m * level));
   }
   double value() const noexcept { return beta_; }
+  // RT-safe. Into other units (a switch between the constant scheme's shape 1 and a profile's newtons).
+  void rescale(double factor) noexcept { beta_ *= factor; }
 
  private:
   double beta_ = 0.0;
