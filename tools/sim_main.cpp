@@ -193,8 +193,7 @@ int compare(const Params& base_params, const std::string& out_dir) {
       }
     }
     const double predict = sc.delay_s + 0.5 * scenario.rt.period_s;
-    const double presliding_m = scenario.plant.c * plant_profile(scenario.plant).forward.mean_n() /
-                                scenario.plant.lugre_sigma0_n_per_m;
+    const double presliding_m = plant::presliding_distance_m(scenario.plant);
     for (const Variant& va : variants) {
       Params run = scenario;
       for (const auto& s : va.sets) {

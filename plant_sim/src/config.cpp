@@ -19,6 +19,10 @@ TableParams table_params_from(const Params& p) {
   return t;
 }
 
+double presliding_distance_m(const PlantParams& plant) {
+  return plant.c * plant_profile(plant).forward.mean_n() / plant.lugre_sigma0_n_per_m;
+}
+
 EmulatorConfig emulator_config_from(const Params& p, unsigned axis) {
   EmulatorConfig c;
   c.table = table_params_from(p);

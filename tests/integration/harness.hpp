@@ -13,6 +13,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -103,22 +104,6 @@ inline double time_of_day_s() {
   return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
 }
 
-// The number X of the first log line of `process` containing `before` X `after` (e.g. "plant lost: no state
-// for " X " ms"), logged at or after `from_s` (time of day); -1 if none.
-inline double logged_figure(const std::string& log, double from_s, const std::string& process, const std::string& before,
-                            const std::string& after) {
-  std::ifstream in(log);
-  std::string line;
-  const std::regex re("^\\[(\\d+):(\\d+):([0-9.]+)\\] \\[" + process + "\\].*" + before + "([0-9.]+)" + after);
-  std::smatch m;
-  while (std::getline(in, line)) {
-    if (!std::regex_search(line, m, re)) continue;
-    const double at_s = std::stod(m[1]) * 3600.0 + std::stod(m[2]) * 60.0 + std::stod(m[3]);
-    if (at_s >= from_s) return std::stod(m[4]);
-  }
-  return -1.0;
-}
-
 // The messages (after "[process] [level] ") of `process` logged in [from_s, until_s) (time of day), in order.
 inline std::vector<std::string> logged_messages(const std::string& log, const std::string& process, double from_s,
                                                 double until_s) {
@@ -133,6 +118,18 @@ inline std::vector<std::string> logged_messages(const std::string& log, const st
     if (at_s >= from_s && at_s < until_s) messages.push_back(m[4]);
   }
   return messages;
+}
+
+// The number X of the first log line of `process` containing `before` X `after` (e.g. "plant lost: no state
+// for " X " ms"), logged at or after `from_s` (time of day); -1 if none.
+inline double logged_figure(const std::string& log, double from_s, const std::string& process, const std::string& before,
+                            const std::string& after) {
+  const std::regex re(before + "([0-9.]+)" + after);
+  std::smatch m;
+  for (const std::string& message : logged_messages(log, process, from_s, std::numeric_limits<double>::infinity())) {
+    if (std::regex_search(message, m, re)) return std::stod(m[1]);
+  }
+  return -1.0;
 }
 
 // The silence, ms, of the first "plant lost: no state for X ms" the controller logged at or after from_s.

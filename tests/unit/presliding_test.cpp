@@ -8,6 +8,7 @@
 #include "closed_loop.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/presliding.hpp"
+#include "tribo/plant/config.hpp"
 #include "tribo/monitor/strokes.hpp"
 
 using namespace tribo;
@@ -119,7 +120,7 @@ TEST(PreslidingLoop, OnThePaperTableWithLuGreTheRemedyEndsTheHuntingAndKeepsCHat
   EXPECT_GT(today.mean_reversals, 20.0);
   EXPECT_GT(today.worst_drift, 0.5) << "and c^ collapses during the dwell";
 
-  const double d = paper.plant.c * plant_profile(paper.plant).forward.mean_n() / paper.plant.lugre_sigma0_n_per_m;
+  const double d = plant::presliding_distance_m(paper.plant);
   Params remedy = paper;
   remedy.controller.presliding_adapt_after_m = 5.0 * d;
   remedy.controller.presliding_bristle_m = 1.25 * d;

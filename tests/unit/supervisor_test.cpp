@@ -164,6 +164,16 @@ CycleInput sample(std::uint64_t seq, double x, double v, double w, double xd) {
   in.setpoint_m = xd;
   return in;
 }
+// The constant observer sliding at 0.2 m/s against 50 N for 2 s (samples 1..2000, the setpoint following x, so the
+// PD force is 0): it learns c^ = 50 N. Returns the last output; x is where the table is.
+CycleOutput slide_two_seconds(AxisController& core, double& x) {
+  CycleOutput out;
+  for (std::uint64_t k = 1; k <= 2000; ++k) {
+    x += 0.2e-3;
+    out = core.step(sample(k, x, 0.2, 50.0, x));
+  }
+  return out;
+}
 }  // namespace
 
 TEST(BumplessTransfer, AfterStartTheCommandSlewsFromZeroByAtMostTheStep) {
@@ -206,11 +216,7 @@ TEST(BumplessTransfer, ASchemeSwitchCarriesTheFrictionLevelAndSlews) {
   AxisConfig c = blend_config(2.0);
   AxisController core(c, ProfileSet::symmetric(profile));
   double x = 0.0;
-  CycleOutput out;
-  for (std::uint64_t k = 1; k <= 2000; ++k) {
-    x += 0.2e-3;
-    out = core.step(sample(k, x, 0.2, 50.0, x));
-  }
+  const CycleOutput out = slide_two_seconds(core, x);
   ASSERT_NEAR(core.c_hat(), 50.0, 1.0);  // constant observer: the mean level in N
   Tuning t = core.tuning();
   t.scheme = Scheme::position;
@@ -241,11 +247,7 @@ TEST(BumplessTransfer, ASchemeSwitchCarriesTheBristleIntoTheNewSchemesUnits) {
   c.presliding.bristle_m = 1e-3;
   AxisController core(c, ProfileSet::symmetric(profile));
   double x = 0.0;
-  CycleOutput out;
-  for (std::uint64_t k = 1; k <= 2000; ++k) {
-    x += 0.2e-3;
-    out = core.step(sample(k, x, 0.2, 50.0, x));
-  }
+  const CycleOutput out = slide_two_seconds(core, x);
   ASSERT_NEAR(out.friction_estimate_n, 50.0, 1.0) << "constant scheme, bristle in units of 1: c^ (N) times ~1";
   Tuning t = core.tuning();
   t.scheme = Scheme::position;
