@@ -97,7 +97,7 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
   constexpr std::uint32_t kLatched = 8, kDrive = 128;
   ASSERT_GT(s.rows(), 4000u) << "see " << log;
   bool driven_before = false;
-  std::size_t latched = 0, driven_after = 0;
+  std::size_t latched = 0, driven_after = 0, relatched_after = 0;
   for (std::size_t k = 0; k < s.rows(); ++k) {
     const auto f = static_cast<std::uint32_t>(flags[k]);
     if (t[k] < static_cast<double>(stop_ns)) {
@@ -107,12 +107,28 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
       ASSERT_EQ(force[k], 0.0) << "zero force while latched, at row " << k;
       ++latched;
     } else if (t[k] > static_cast<double>(enable_ns)) {
+      if (f & kLatched) {
+        // Only a drive that stopped again may latch the bridge again, and then with zero force.
+        ASSERT_TRUE(f & kDrive) << "latched again after the enable with another reason, at row " << k;
+        ASSERT_EQ(force[k], 0.0) << "zero force while latched again, at row " << k;
+        relatched_after += driven_after > 0;
+      }
       driven_after += !(f & kLatched) && force[k] != 0.0;
     }
   }
   EXPECT_TRUE(driven_before);
   EXPECT_GT(latched, 1000u) << "held from the quick stop to the enable";
-  EXPECT_GT(driven_after, 200u) << "after the enable the drive was walked back to operation enabled and driven";
+  // The enable walks the drive back to operation enabled and the bridge drives it again. How long it drives until
+  // the run ends is the VM's: a stall over the drive's 10 ms watchdog after the enable (a CI run: 38 ms driven)
+  // quick-stops it again, which the drive counts and the bridge latches as above.
+  EXPECT_GT(driven_after, 0u) << "after the enable the drive was walked back to operation enabled and driven";
+  const double trips = logged_figure(log, 0.0, "virtual-drive", "SYNCs, ", " watchdog trips");
+  EXPECT_GE(trips, 1.0) << "the drive counted the quick stop of its watchdog; see " << log;
+  if (relatched_after > 0) {
+    EXPECT_GE(trips, 2.0) << "latched again after the enable without a second watchdog trip; see " << log;
+  }
+  std::cout << "[figure] driven after the enable: " << driven_after << " plant periods; drive watchdog trips "
+            << trips << "\n";
   if (!HasFailure()) fs::remove_all(dir);
 }
 
