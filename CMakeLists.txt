@@ -55,11 +55,11 @@ set_source_files_properties(common/src/data_dir.cpp PROPERTIES COMPILE_DEFINITIO
   "TRIBO_BUILD_DIR=\"${CMAKE_BINARY_DIR}\";TRIBO_SOURCE_CONFIG_DIR=\"${CMAKE_SOURCE_DIR}/config\"")
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
-add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp
+add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp controller/src/trajectory.cpp
                                  controller/src/config.cpp controller/src/plant_supervisor.cpp
                                  controller/src/profile_learner.cpp controller/src/envelope.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
-target_link_libraries(tribo_control PUBLIC tribo_common Eigen3::Eigen)
+target_link_libraries(tribo_control PUBLIC tribo_common)
 
 add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/command_guard.cpp
                                plant_sim/src/config.cpp)
@@ -80,9 +80,9 @@ add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/
 target_include_directories(tribo_drive PUBLIC drive/include)
 target_link_libraries(tribo_drive PUBLIC tribo_plant)
 
-add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/strokes.cpp)
+add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
-target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json)
+target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen)
 
 # --- DDS glue -------------------------------------------------------------------------------------------------
 add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp)

@@ -15,6 +15,7 @@
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/config.hpp"
+#include "tribo/monitor/circle.hpp"
 #include "tribo/monitor/report.hpp"
 #include "tribo/plant/config.hpp"
 
@@ -22,14 +23,24 @@ namespace {
 using namespace tribo;
 namespace fs = std::filesystem;
 
-// One run of one scheme; each row goes to `sink`. Returns the number of cycles.
+// One run of one scheme on run.axes axes (one table each; the trajectory gives each axis its own
+// reference: the circle's X and Y); each row goes to `sink` with the axis' controller. Returns the number of cycles.
 template <typename Sink>
 std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s,
                           Sink&& sink) {
   const control::AxisConfig axis = control::axis_config_from(params);
-  control::AxisController controller(axis, model);
-  const control::SquareWave reference = control::reference_from(params);
-  plant::PlantEmulator emu(plant::emulator_config_from(params), truth, params.plant.initial_position_m, 0);
+  const control::Trajectory reference = control::reference_from(params);
+  const auto axes = static_cast<unsigned>(params.run.axes);
+  std::vector<control::AxisController> controllers;
+  std::vector<plant::PlantEmulator> emus;
+  controllers.reserve(axes);
+  emus.reserve(axes);
+  for (unsigned a = 0; a < axes; ++a) {
+    // Axis 0 takes the caller's profiles; each other axis its own, as the plant-sim and the controller give it.
+    controllers.emplace_back(axis, a == 0 ? model : (model.forward.empty() ? model : controller_profile(params, a)));
+    emus.emplace_back(plant::emulator_config_from(params, a), a == 0 ? truth : plant_profile(params.plant, a),
+                      params.plant.initial_position_m, 0);
+  }
 
   const auto period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
   const auto delay_ns = static_cast<std::int64_t>(std::llround(delay_s * 1e9));
@@ -38,36 +49,43 @@ std::uint64_t run_offline(const Params& params, const ProfileSet& truth, const P
   row.scheme = control::scheme_name(axis.scheme);
   for (std::uint64_t k = 1; k <= cycles; ++k) {
     const std::int64_t t_ns = static_cast<std::int64_t>(k) * period_ns;
-    const plant::PlantSample s = emu.sample(t_ns);
-    control::CycleInput in;
-    in.seq = s.seq;
-    in.sample_time_ns = s.sample_time_ns;
-    in.position_m = s.position_m;
-    in.velocity_mps = s.velocity_mps;
-    in.applied_force_n = s.applied_force_n;
-    in.setpoint_m = reference.at(static_cast<double>(t_ns - period_ns) * 1e-9);
-    const control::CycleOutput out = controller.step(in);
-    emu.command(plant::CommandEvent{t_ns + delay_ns, k, s.seq, out.command_n, out.input_valid});
+    const double t_ref_s = static_cast<double>(t_ns - period_ns) * 1e-9;
+    for (unsigned a = 0; a < axes; ++a) {
+      const plant::PlantSample s = emus[a].sample(t_ns);
+      const control::Setpoint sp = reference.at(t_ref_s, a);
+      control::CycleInput in;
+      in.seq = s.seq;
+      in.sample_time_ns = s.sample_time_ns;
+      in.position_m = s.position_m;
+      in.velocity_mps = s.velocity_mps;
+      in.applied_force_n = s.applied_force_n;
+      in.setpoint_m = sp.position_m;
+      in.setpoint_velocity_mps = sp.velocity_mps;
+      in.setpoint_acceleration_mps2 = sp.acceleration_mps2;
+      const control::CycleOutput out = controllers[a].step(in);
+      emus[a].command(plant::CommandEvent{t_ns + delay_ns, k, s.seq, out.command_n, out.input_valid});
 
-    row.time_s = static_cast<double>(t_ns - period_ns) * 1e-9;
-    row.state_sample_time_ns = t_ns;
-    row.status_seq = k;
-    row.state_seq = s.seq;
-    row.setpoint_m = in.setpoint_m;
-    row.position_m = s.position_m;
-    row.velocity_mps = s.velocity_mps;
-    row.error_m = s.position_m - in.setpoint_m;
-    row.pd_force_n = out.pd_force_n;
-    row.friction_estimate_n = out.friction_estimate_n;
-    row.command_n = out.command_n;
-    row.c_hat = out.c_hat;
-    row.applied_force_n = s.applied_force_n;
-    row.true_friction_n = s.true_friction_n;
-    row.saturated = out.saturated;
-    row.input_valid = out.input_valid;
-    row.plant_commands_missed = s.commands_missed;
-    row.plant_fault_flags = s.fault_flags;
-    sink(row, controller);
+      row.time_s = t_ref_s;
+      row.state_sample_time_ns = t_ns;
+      row.axis = a;
+      row.status_seq = k;
+      row.state_seq = s.seq;
+      row.setpoint_m = in.setpoint_m;
+      row.position_m = s.position_m;
+      row.velocity_mps = s.velocity_mps;
+      row.error_m = s.position_m - in.setpoint_m;
+      row.pd_force_n = out.pd_force_n;
+      row.friction_estimate_n = out.friction_estimate_n;
+      row.command_n = out.command_n;
+      row.c_hat = out.c_hat;
+      row.applied_force_n = s.applied_force_n;
+      row.true_friction_n = s.true_friction_n;
+      row.saturated = out.saturated;
+      row.input_valid = out.input_valid;
+      row.plant_commands_missed = s.commands_missed;
+      row.plant_fault_flags = s.fault_flags;
+      sink(row, controllers[a]);
+    }
   }
   return cycles;
 }
@@ -265,6 +283,94 @@ int compare(const Params& base_params, const std::string& out_dir) {
   return 0;
 }
 
+// The circular test (ISO 230-4) of each scheme of the comparison on the base parameters' circle: one table
+// (circle.md) and one ballbar plot of them all (circle.png).
+int compare_circle(const Params& base, const std::string& out_dir) {
+  const std::string robust = "@" + tribo::data_file("controller-robust.yaml").string();
+  const std::vector<std::string> paper = {"controller.scheme=position", "controller.observer_update=euler",
+                                          "controller.observer_input=command"};
+  auto plus = [&paper](std::vector<std::string> extra) {
+    std::vector<std::string> v = paper;
+    v.insert(v.end(), extra.begin(), extra.end());
+    return v;
+  };
+  const std::vector<Variant> variants = {
+      {"none", {"controller.scheme=none"}},
+      {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
+      {"paper (position)", paper},
+      {"reference direction at rest", plus({"controller.rest_direction=reference"})},
+      {"standstill breakaway", plus({"controller.standstill=breakaway"})},
+      {"both", plus({"controller.rest_direction=reference", "controller.standstill=breakaway"})},
+      {"phase tracking", plus({"controller.phase_candidates=200"})},
+      {"robust preset", {"controller.scheme=position", robust}},
+  };
+  fs::create_directories(out_dir);
+  std::string table =
+      "| scheme | circular deviation G, um | quadrant glitch, mean, um | max, um | at 0 / 90 / 180 / 270 deg, um | "
+      "glitch / uncompensated | mean \\|F^-F\\| moving, N |\n|---|---:|---:|---:|---|---:|---:|\n";
+  nlohmann::json all = nlohmann::json::array();
+  std::vector<monitor::PolarTrace> traces;
+  double worst_um = 0.0, none_glitch = std::nan("");
+  for (std::size_t i = 0; i < variants.size(); ++i) {
+    Params run = base;
+    for (const auto& s : variants[i].sets) {
+      if (s[0] == '@') {
+        load_params_yaml(s.substr(1), run);
+      } else {
+        set_param(s, run);
+      }
+    }
+    validate(run);
+    std::vector<monitor::RecordRow> rows;
+    rows.reserve(static_cast<std::size_t>(run.run.axes * run.run.duration_s / run.rt.period_s) + 1);
+    run_offline(run, plant_profile(run.plant), controller_profile(run), 0.0,
+                [&rows](const monitor::RecordRow& r, const control::AxisController&) { rows.push_back(r); });
+    std::string why;
+    const auto test = monitor::circle_test(rows, why);
+    if (!test) throw std::invalid_argument("circle comparison: " + why + " (reference.shape=circle, run.axes >= 2)");
+    monitor::RunInfo info;
+    info.c_true = run.plant.c;
+    info.true_profile = plant_profile(run.plant);
+    info.has_true_profile = true;
+    const nlohmann::json summary = monitor::summarize_record(rows, info);
+    double fe = 0.0;
+    for (const auto& r : summary["runs"]) fe += r["friction_error_moving_n"]["mean"].get<double>();
+    fe /= static_cast<double>(summary["runs"].size());
+    if (i == 0) none_glitch = test->glitch_mean_m;
+    std::string at;
+    for (const auto& g : test->glitches) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%s%.0f", at.empty() ? "" : " / ", 1e6 * g.height_m);
+      at += b;
+    }
+    char line[512];
+    std::snprintf(line, sizeof line, "| %s | %.0f | %.0f | %.0f | %s | %.2f | %.2f |\n", variants[i].name,
+                  1e6 * test->circular_deviation_m, 1e6 * test->glitch_mean_m, 1e6 * test->glitch_max_m, at.c_str(),
+                  test->glitch_mean_m / none_glitch, fe);
+    table += line;
+    const std::string csv = "circle_" + std::to_string(i) + ".csv";
+    monitor::write_polar_csv((fs::path(out_dir) / csv).string(), *test);
+    traces.push_back({csv, variants[i].name});
+    worst_um = std::max({worst_um, -1e6 * test->radial_error_min_m, 1e6 * test->radial_error_max_m});
+    all.push_back({{"scheme", variants[i].name}, {"settings", variants[i].sets}, {"circle", monitor::circle_json(*test)},
+                   {"friction_error_moving_n", fe}});
+  }
+  std::ofstream(fs::path(out_dir) / "circle.json") << all.dump(2) << "\n";
+  std::ofstream(fs::path(out_dir) / "circle.md") << table;
+  nlohmann::json warnings = nlohmann::json::array();
+  if (monitor::have_gnuplot()) {
+    fs::remove(fs::path(out_dir) / "plots.gp");
+    const std::string title = "Circular test: R " + std::to_string(std::lround(1e3 * base.reference.radius_m)) +
+                              " mm, feed " + std::to_string(std::lround(6e4 * base.reference.feed_mps)) + " mm/min";
+    monitor::run_gnuplot(out_dir, "plots.gp",
+                         monitor::polar_plot("circle.png", title, traces, monitor::polar_scale_um(worst_um)), warnings);
+  }
+  for (const auto& w : warnings) spdlog::warn("{}", w.get<std::string>());
+  std::printf("%s", table.c_str());
+  std::printf("circle comparison: %s\n", (fs::path(out_dir) / "circle.md").string().c_str());
+  return 0;
+}
+
 std::vector<std::string> split(const std::string& list) {
   std::vector<std::string> out;
   std::stringstream ss(list);
@@ -295,7 +401,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--no-report", no_report, "write the records only");
   app.add_flag("--compare", comparison,
-               "the observers (paper's and each improvement) on every scenario: one table (comparison.md)");
+               "the observers (paper's and each improvement) on every scenario: one table (comparison.md); with "
+               "reference.shape=circle, the circular test of each on the given scenario (circle.md, circle.png)");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -305,7 +412,7 @@ int main(int argc, char** argv) {
     if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
     validate(params);
     if (out_dir.empty()) out_dir = params.run.out_dir;
-    if (comparison) return compare(params, out_dir);
+    if (comparison) return params.reference.shape == "circle" ? compare_circle(params, out_dir) : compare(params, out_dir);
     const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{params.controller.scheme}
                                                           : split(schemes);
     const ProfileSet truth = plant_profile(params.plant);

@@ -140,6 +140,11 @@ const std::vector<ParamSpec>& specs() {
               "no breakaway push within this distance of the setpoint"),
       TRIBO_D("controller.standstill_scale", controller, standstill_scale, "1", 0.0, 10.0,
               "the breakaway push is this times f_s(x) (1 for a measured breakaway profile)"),
+      TRIBO_S("controller.rest_direction", controller, rest_direction, "velocity|reference",
+              "velocity: at rest (|v| within the deadband) there is no compensation, sgn(0) = 0 (the paper's); "
+              "reference: at rest the compensation pushes the way the reference moves, c^ sgn(x_d') f_s(x), so an "
+              "axis that stops where a moving reference reverses breaks away at once (the circle's quadrant "
+              "glitch); no effect on the square wave"),
       TRIBO_D("controller.standstill_speed_mps", controller, standstill_speed_mps, "m/s", 0.0, 10.0,
               "standstill=breakaway: below this speed the compensation stays at the breakaway force (creeping to the "
               "setpoint); 0 = only at rest"),
@@ -205,9 +210,17 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_S("drive.tpdo1", drive, tpdo1, "",
               "TPDO1 mapping; TPDO1 and TPDO2 together must hold 6041, 6064, 606C, 6077"),
       TRIBO_S("drive.tpdo2", drive, tpdo2, "", "TPDO2 mapping (may be empty)"),
-      TRIBO_D("reference.low_m", reference, low_m, "m", -1e3, 1e3, "square wave low level"),
-      TRIBO_D("reference.high_m", reference, high_m, "m", -1e3, 1e3, "square wave high level"),
-      TRIBO_D("reference.period_s", reference, period_s, "s", 1e-3, 1e5, "square wave period"),
+      TRIBO_S("reference.shape", reference, shape, "square|sine|circle",
+              "square: the paper's; sine: low to high and back once per period; circle: the ISO 230-4 circular "
+              "test, axes 2k and 2k+1 as X and Y"),
+      TRIBO_D("reference.low_m", reference, low_m, "m", -1e3, 1e3,
+              "square wave and sine: low level; circle: where both axes start (the circle's 180 deg point)"),
+      TRIBO_D("reference.high_m", reference, high_m, "m", -1e3, 1e3, "square wave and sine: high level"),
+      TRIBO_D("reference.period_s", reference, period_s, "s", 1e-3, 1e5, "square wave and sine: period"),
+      TRIBO_D("reference.radius_m", reference, radius_m, "m", 1e-4, 10.0, "circle: radius"),
+      TRIBO_D("reference.feed_mps", reference, feed_mps, "m/s", 1e-5, 10.0, "circle: path speed (feed)"),
+      TRIBO_D("reference.lead_in_s", reference, lead_in_s, "s", 0.0, 100.0,
+              "circle: the feed ramps up from rest over this time (constant angular acceleration)"),
       TRIBO_D("rt.period_s", rt, period_s, "s", 1e-4, 0.1, "plant clock period (1 kHz = 0.001)"),
       TRIBO_I("rt.plant_priority", rt, plant_priority, "1", 0, 99, "SCHED_FIFO priority of the plant, 0 = none"),
       TRIBO_I("rt.controller_priority", rt, controller_priority, "1", 0, 99,
@@ -363,9 +376,15 @@ void validate(const Params& p) {
   if (p.plant.initial_position_m < p.plant.travel_min_m || p.plant.initial_position_m > p.plant.travel_max_m) {
     problems.push_back("plant.initial_position_m must lie within plant.travel_min_m .. plant.travel_max_m");
   }
-  if (p.reference.high_m == p.reference.low_m) problems.push_back("reference.high_m must differ from reference.low_m");
-  const std::pair<const char*, double> setpoints[] = {{"reference.low_m", p.reference.low_m},
-                                                      {"reference.high_m", p.reference.high_m}};
+  const auto& ref = p.reference;
+  const bool circle = ref.shape == "circle";
+  if (!circle && ref.high_m == ref.low_m) problems.push_back("reference.high_m must differ from reference.low_m");
+  // Where the reference goes: its two levels, or the circle's extent (X in [low, low + 2R], Y in [low - R, low + R]).
+  const std::pair<const char*, double> setpoints[] = {
+      {circle ? "reference.low_m - reference.radius_m (the circle's lowest Y)" : "reference.low_m",
+       circle ? ref.low_m - ref.radius_m : ref.low_m},
+      {circle ? "reference.low_m + 2 reference.radius_m (the circle's highest X)" : "reference.high_m",
+       circle ? ref.low_m + 2.0 * ref.radius_m : ref.high_m}};
   for (const auto& [key, x] : setpoints) {
     if (x < p.plant.travel_min_m || x > p.plant.travel_max_m) {
       problems.push_back(std::string(key) + " = " + std::to_string(x) +
@@ -384,7 +403,7 @@ void validate(const Params& p) {
     }
   }
   const double step_m = std::fabs(p.reference.high_m - p.reference.low_m);
-  if (c.following_error_m <= step_m) {
+  if (ref.shape == "square" && c.following_error_m <= step_m) {
     problems.push_back("controller.following_error_m = " + std::to_string(c.following_error_m) +
                        " m must exceed the reference's step of " + std::to_string(step_m) +
                        " m (the square wave jumps by that much): the axis would trip at every step");

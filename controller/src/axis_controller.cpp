@@ -7,11 +7,6 @@
 
 namespace tribo::control {
 
-double SquareWave::at(double t_s) const noexcept {
-  const double phase = std::fmod(t_s, period_s);
-  return (phase < 0.5 * period_s && phase >= 0.0) ? high_m : low_m;
-}
-
 FrictionShape AxisController::shape_for(Scheme scheme, const ProfileSet& profiles) {
   switch (scheme) {
     case Scheme::constant: return FrictionShape::unit();
@@ -202,7 +197,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   FrictionObserver* obs = observer();
   out.c_hat = obs ? obs->c_hat() : std::numeric_limits<double>::quiet_NaN();
   const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps) &&
-                      std::isfinite(in.applied_force_n) && std::isfinite(in.setpoint_m);
+                      std::isfinite(in.applied_force_n) && std::isfinite(in.setpoint_m) &&
+                      std::isfinite(in.setpoint_velocity_mps) && std::isfinite(in.setpoint_acceleration_mps2);
   if (!finite) {
     // Safe action: zero force; the next good sample starts a fresh interval.
     if (obs) obs->break_interval();
@@ -239,12 +235,14 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     } else {
       out.c_hat = adapt ? obs->update(in.position_m, v, w, dt_s) : obs->c_hat();
     }
-    out.friction_estimate_n = obs->friction_estimate_n(in.position_m, v);
+    // At rest, the direction the reference moves in is where friction will act (rest_follows_reference).
+    const double vc = v == 0.0 && config_.rest_follows_reference ? in.setpoint_velocity_mps : v;
+    out.friction_estimate_n = obs->friction_estimate_n(in.position_m, vc);
     out.compensation_n = config_.predict_s == 0.0 ? out.friction_estimate_n
-                                                  : obs->friction_estimate_n(in.position_m + v * config_.predict_s, v);
+                                                  : obs->friction_estimate_n(in.position_m + vc * config_.predict_s, vc);
     if (learner_) {
       learner_->update(in.position_m, v, w, dt_s);
-      const double s = sgn(v);
+      const double s = sgn(vc);
       double f = 0.0;
       if (s != 0.0 && learner_->at(in.position_m, s, f)) out.friction_estimate_n = s * f;
       if (s != 0.0 && learner_->at(in.position_m + v * config_.predict_s, s, f)) out.compensation_n = s * f;
@@ -265,7 +263,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     out.compensation_n *= fade;
   }
   out.observer_reset = obs && observer_resets() != resets_before;
-  out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps);
+  out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps, in.setpoint_velocity_mps) +
+                   config_.observer.mass_kg * in.setpoint_acceleration_mps2;
   // Hysteresis: once at rest within the tolerance the axis is settled, and stays so (no push) until the setpoint
   // moves or the error exceeds twice the tolerance, so that encoder noise at the edge of the tolerance does not
   // switch the push on and off every cycle.

@@ -19,6 +19,7 @@ AxisConfig axis_config_from(const Params& p) {
   c.period_s = p.rt.period_s;
   c.bumpless_step_n = p.controller.bumpless_step_n;
   c.velocity_deadband_mps = p.controller.velocity_deadband_mps;
+  c.rest_follows_reference = p.controller.rest_direction == "reference";
   c.observer.update = p.controller.observer_update == "exact" ? ObserverUpdate::exact : ObserverUpdate::euler;
   c.observer_input_applied = p.controller.observer_input == "applied";
   c.predict_s = p.controller.predict_s;
@@ -56,8 +57,16 @@ EnvelopeLimits envelope_from(const Params& p) {
   return e;
 }
 
-SquareWave reference_from(const Params& p) {
-  return SquareWave{p.reference.low_m, p.reference.high_m, p.reference.period_s};
+Trajectory reference_from(const Params& p) {
+  const auto shape = shape_from_name(p.reference.shape);
+  if (!shape) throw std::invalid_argument("reference.shape: '" + p.reference.shape + "' is not one of square|sine|circle");
+  Trajectory t;
+  t.shape = *shape;
+  t.levels = SquareWave{p.reference.low_m, p.reference.high_m, p.reference.period_s};
+  t.radius_m = p.reference.radius_m;
+  t.feed_mps = p.reference.feed_mps;
+  t.lead_in_s = p.reference.lead_in_s;
+  return t;
 }
 
 }  // namespace tribo::control

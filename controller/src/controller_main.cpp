@@ -598,7 +598,10 @@ class ControllerNode : public fdds::DataReaderListener {
     in.applied_force_n = state_.applied_force_n();
     control::CycleOutput out;
     if (d.drive) axis.t_ref_s = static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9;
-    in.setpoint_m = reference_.at(axis.t_ref_s);
+    const control::Setpoint ref = reference_.at(axis.t_ref_s, axis_id);
+    in.setpoint_m = ref.position_m;
+    in.setpoint_velocity_mps = ref.velocity_mps;
+    in.setpoint_acceleration_mps2 = ref.acceleration_mps2;
     // The envelope, every sample: a driven axis outside it stops at this very sample; an enable waits until the
     // axis is back inside.
     const control::EnvelopeCheck env = axis.envelope.check(in.position_m, in.velocity_mps, in.setpoint_m);
@@ -685,7 +688,7 @@ class ControllerNode : public fdds::DataReaderListener {
   const Params params_;
   const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
-  control::SquareWave reference_;
+  control::Trajectory reference_;
   tribo::dds::RequestInbox& requests_;
   const bool standby_;
   const bool reset_on_enable_;

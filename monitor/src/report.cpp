@@ -1,4 +1,6 @@
 #include "tribo/monitor/report.hpp"
+
+#include "tribo/monitor/circle.hpp"
 #include "tribo/monitor/strokes.hpp"
 
 #include <algorithm>
@@ -317,6 +319,10 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   }
   out["record"] = rec;
   if (!info.streams.is_null()) out["streams"] = info.streams;
+  if (axes.size() >= 2) {
+    std::string why;
+    if (const auto circle = circle_test(all, why)) out["circle"] = circle_json(*circle);
+  }
 
   if (info.kind == "live" && !all.empty()) {
     json timing;
@@ -498,6 +504,16 @@ json write_report(const std::string& dir_str) {
       }
     }
     if (info.kind == "live") run_gnuplot(dir.string(), "plots.gp", timing_histogram(dir, rows), warnings);
+    std::string why;
+    if (const auto circle = summary.contains("circle") ? circle_test(rows, why) : std::nullopt) {
+      // The ballbar plot: the radial error, its scale the largest error rounded up.
+      write_polar_csv((dir / "circle.csv").string(), *circle);
+      const double worst_um = 1e6 * std::max(std::fabs(circle->radial_error_min_m), std::fabs(circle->radial_error_max_m));
+      const std::string title = "Circular test, " + rows.front().scheme + ": R " +
+                                std::to_string(std::lround(1e3 * circle->reference.r_m)) + " mm";
+      run_gnuplot(dir.string(), "plots.gp",
+                  polar_plot("circle.png", title, {{"circle.csv", "path"}}, polar_scale_um(worst_um)), warnings);
+    }
   } else {
     warnings.push_back("gnuplot not found: no plots (apt-get install gnuplot-nox)");
   }

@@ -53,7 +53,7 @@ struct LoopRun {
 
 inline LoopRun closed_loop(const Params& p, const ProfileSet& truth, const ProfileSet& model, double delay_s = 0.0) {
   control::AxisController c(control::axis_config_from(p), model);
-  const control::SquareWave ref = control::reference_from(p);
+  const control::Trajectory ref = control::reference_from(p);
   plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
   const auto period_ns = static_cast<std::int64_t>(std::llround(p.rt.period_s * 1e9));
   const auto delay_ns = static_cast<std::int64_t>(std::llround(delay_s * 1e9));
@@ -65,7 +65,9 @@ inline LoopRun closed_loop(const Params& p, const ProfileSet& truth, const Profi
     const std::int64_t t_ns = k * period_ns;
     const plant::PlantSample s = emu.sample(t_ns);
     const double t_s = (k - 1) * p.rt.period_s;
-    control::CycleInput in{s.seq, s.sample_time_ns, s.position_m, s.velocity_mps, s.applied_force_n, ref.at(t_s)};
+    const control::Setpoint sp = ref.at(t_s, 0);
+    control::CycleInput in{s.seq,          s.sample_time_ns, s.position_m,     s.velocity_mps, s.applied_force_n,
+                           sp.position_m, sp.velocity_mps,  sp.acceleration_mps2};
     const control::CycleOutput out = c.step(in);
     emu.command(plant::CommandEvent{t_ns + delay_ns, static_cast<std::uint64_t>(k), s.seq, out.command_n,
                                     out.input_valid});

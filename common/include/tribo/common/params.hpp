@@ -69,6 +69,7 @@ struct ControllerParams {
   std::string standstill = "off";          // off | breakaway: breakaway compensation at rest
   double standstill_tolerance_m = 1e-6;    // no breakaway push within this of the setpoint
   double standstill_scale = 1.0;           // the push is this times f_s(x)
+  std::string rest_direction = "velocity"; // velocity | reference: the compensation's direction at rest
   double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
   int phase_candidates = 0;                // phase tracking: observers on shifted profiles, 0 = off
   double phase_memory_s = 0.5;             // their residuals are weighted over this much motion, s
@@ -90,6 +91,10 @@ struct ReferenceParams {
   double low_m = 0.0;              // square wave low level, m
   double high_m = 1.1;             // square wave high level, m (paper: 1.1 m, just above the 1 m period)
   double period_s = 4.0;           // square wave period, s
+  std::string shape = "square";    // square | sine | circle (control/trajectory.hpp)
+  double radius_m = 0.05;          // circle: radius, m (axes 2k, 2k+1: X and Y, starting at (low, low))
+  double feed_mps = 1.0 / 30.0;    // circle: path speed, m/s (2 m/min)
+  double lead_in_s = 1.0;          // circle: the feed ramps up from rest over this, s
 };
 
 struct RtParams {

@@ -13,6 +13,7 @@
 #include "tribo/control/pd.hpp"
 #include "tribo/control/presliding.hpp"
 #include "tribo/control/profile_learner.hpp"
+#include "tribo/control/trajectory.hpp"
 
 namespace tribo::control {
 
@@ -32,6 +33,12 @@ struct AxisConfig {
   // encoder a table at rest reads +-1 count per period now and then, and without it each such reading would kick
   // a full friction force. 0 = the paper's sgn.
   double velocity_deadband_mps = 0.0;
+  // At rest (|v| within the deadband) while the reference moves, the compensation takes the reference's
+  // direction, c^ sgn(x_d') f_s(x), instead of sgn(0) = 0: an axis that stops where the reference reverses (the
+  // circle's quadrants) is pushed on through its breakaway instead of waiting for the PD error to grow to it (the
+  // quadrant glitch). The observer still learns from sgn(v). No effect on the square wave (x_d' = 0). false = the
+  // paper's.
+  bool rest_follows_reference = false;
   // Beyond the paper (issue 8); the defaults are the paper's method.
   // The observer's input w: the force the plant reports applied over the sample's interval (true), or the
   // controller's own previous command (false: what the paper's simulation uses, right only without delay).
@@ -81,11 +88,13 @@ struct CycleInput {
   double velocity_mps = 0.0;
   double applied_force_n = 0.0;    // force applied over the interval that ends at this sample
   double setpoint_m = 0.0;
+  double setpoint_velocity_mps = 0.0;       // x_d' (trajectory.hpp); 0 for the paper's square wave
+  double setpoint_acceleration_mps2 = 0.0;  // x_d'': the feedforward m^ x_d'' goes into the PD force
 };
 
 struct CycleOutput {
   double command_n = 0.0;          // what goes to the motor: finite and |u| <= force_limit_n, always
-  double pd_force_n = 0.0;
+  double pd_force_n = 0.0;          // -Kp (x - x_d) - Kd (v - x_d') + m^ x_d''
   double friction_estimate_n = 0.0;  // the friction the command expects at the sample (what the report scores):
                                      // F^ = c^ sgn(v) f_s(x), or the breakaway push at rest
   double compensation_n = 0.0;       // what the command adds to the PD force: F^ at the predicted position, or

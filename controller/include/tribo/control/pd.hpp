@@ -1,6 +1,8 @@
 #pragma once
 // PD law of the paper, eq. (18): u_pd = -Kp (x - x_d) - Kd v, defaults Kp = 200 N/m, Kd = 20 N s/m.
-// As in the paper the damping acts on v itself (the reference is a square wave, so x_d' = 0 between steps).
+// As in the paper the damping acts on the velocity error v - x_d', which is v itself for its square wave
+// (x_d' = 0 between steps); a moving reference (trajectory.hpp: sine, circle) adds its own x_d' here and the
+// feedforward m^ x_d'' in the controller (axis_controller.hpp), both zero for the square wave.
 
 namespace tribo::control {
 
@@ -10,18 +12,9 @@ struct PdGains {
 };
 
 // RT-safe: pure arithmetic.
-constexpr double pd_force_n(const PdGains& g, double x_m, double setpoint_m, double v_mps) noexcept {
-  return -g.kp_n_per_m * (x_m - setpoint_m) - g.kd_n_s_per_m * v_mps;
+constexpr double pd_force_n(const PdGains& g, double x_m, double setpoint_m, double v_mps,
+                            double setpoint_velocity_mps = 0.0) noexcept {
+  return -g.kp_n_per_m * (x_m - setpoint_m) - g.kd_n_s_per_m * (v_mps - setpoint_velocity_mps);
 }
-
-// Square wave reference (section 4): high for the first half of each period, low for the second.
-struct SquareWave {
-  double low_m = 0.0;
-  double high_m = 1.1;
-  double period_s = 4.0;
-
-  // RT-safe. t_s: time since the reference started, s.
-  double at(double t_s) const noexcept;
-};
 
 }  // namespace tribo::control
