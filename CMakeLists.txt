@@ -110,8 +110,12 @@ target_link_libraries(tribo-virtual-drive PRIVATE tribo_drive tribo_dds)
 add_executable(tribo-monitor monitor/src/monitor_main.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds)
 
+# The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
+add_library(tribo_sim INTERFACE)
+target_include_directories(tribo_sim INTERFACE tools/include)
+target_link_libraries(tribo_sim INTERFACE tribo_control tribo_plant tribo_report)
 add_executable(tribo-sim tools/sim_main.cpp)
-target_link_libraries(tribo-sim PRIVATE tribo_control tribo_plant tribo_report tribo_calibrate spdlog::spdlog CLI11::CLI11)
+target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
 
 add_executable(tribo tools/tribo_main.cpp tools/bench.cpp tools/calibrate.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})

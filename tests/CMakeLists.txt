@@ -14,8 +14,10 @@ add_executable(tribo_unit_tests
   unit/envelope_test.cpp
   unit/liveness_test.cpp
   unit/lugre_test.cpp
-  unit/presliding_test.cpp)
-target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate
+  unit/presliding_test.cpp
+  unit/trajectory_test.cpp
+  unit/circle_test.cpp)
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate tribo_sim
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)

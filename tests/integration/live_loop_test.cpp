@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 
 #include "tribo/monitor/record.hpp"
@@ -85,5 +86,50 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   // The report exists: plots like the paper's Figures 5 and 7.
   EXPECT_TRUE(fs::exists(fs::path(live) / "fig5_profile.png"));
   EXPECT_TRUE(fs::exists(fs::path(live) / "response_0_position.png"));
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// The XY circle live (issue 15): two axes of one plant, each tick's pair in the record, the report's circular test
+// like the offline twin's on the same scenario.
+TEST(LiveLoop, TwoAxesFollowTheCircleTickByTickAndTheReportGivesItsCircularTestLikeTheOfflineTwin) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_circle_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string live = (dir / "live").string(), offline = (dir / "offline").string();
+  const std::string src = TRIBO_SOURCE_DIR;
+  // A faster feed than the scenario's (6 m/min: 1.6 s per revolution) so that 5 s hold the lead-in and a whole
+  // revolution; resume: a VM stall must not end the run.
+  const std::string scenario = " --config " + src + "/config/ballscrew.yaml --config " + src +
+                               "/config/xy-circle.yaml --set reference.feed_mps=0.1 --set run.duration_s=5";
+  const std::string domain =
+      " --set run.domain_id=" + std::to_string(150 + ::getpid() % 10) + " --set controller.plant_loss=resume";
+  ASSERT_EQ(std::system((bin("tribo") + " up --out " + live + scenario + domain + " > " + dir.string() + ".log 2>&1")
+                            .c_str()),
+            0)
+      << "tribo up failed; see " << dir.string() << ".log";
+  ASSERT_EQ(std::system((bin("tribo-sim") + " --out " + offline + scenario + " > /dev/null 2>&1").c_str()), 0);
+
+  const auto rows = tribo::monitor::read_record((fs::path(live) / "record.csv").string());
+  const json s_live = read_json(fs::path(live) / "summary.json");
+  const json s_off = read_json(fs::path(offline) / "summary.json");
+  EXPECT_EQ(s_live["record"]["axes"], 2);
+  EXPECT_EQ(s_live["record"]["samples_lost"], 0);
+  // Each plant tick the controller answered holds both axes: as many rows of axis 0 as of axis 1, on the same ticks.
+  std::map<std::int64_t, int> per_tick;
+  for (const auto& r : rows) per_tick[r.state_sample_time_ns] |= 1 << r.axis;
+  std::size_t both = 0;
+  for (const auto& kv : per_tick) both += kv.second == 3;
+  EXPECT_GE(both, per_tick.size() - 2) << "ticks with one axis only (the first and last may be cut)";
+  ASSERT_TRUE(s_live.contains("circle")) << "no circular test in " << live << "/summary.json";
+  const json& c = s_live["circle"];
+  EXPECT_NEAR(c["reference"]["radius_m"].get<double>(), 0.05, 1e-6);
+  EXPECT_EQ(c["glitches"].size(), 4u);
+  EXPECT_TRUE(fs::exists(fs::path(live) / "circle.png"));
+  // Like the offline twin: the same scenario, with this host's delay and stalls (a wrong axis or a missing
+  // feedforward is many times off).
+  const double g_live = c["circular_deviation_um"], g_off = s_off["circle"]["circular_deviation_um"];
+  std::cout << "[figure] circular deviation live " << g_live << " um, offline " << g_off << " um; quadrant glitch "
+            << c["quadrant_glitch_um"]["mean"] << " vs " << s_off["circle"]["quadrant_glitch_um"]["mean"] << " um\n";
+  EXPECT_GT(g_live, 0.5 * g_off);
+  EXPECT_LT(g_live, 2.0 * g_off);
   if (!HasFailure()) fs::remove_all(dir);
 }
