@@ -123,7 +123,7 @@
           <max_samples>1280000</max_samples>
           <max_instances>64</max_instances>
           <max_samples_per_instance>20000</max_samples_per_instance>
-          <allocated_samples>2000</allocated_samples>
+          <allocated_samples>256</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -146,7 +146,7 @@
           <max_samples>1280000</max_samples>
           <max_instances>64</max_instances>
           <max_samples_per_instance>20000</max_samples_per_instance>
-          <allocated_samples>2000</allocated_samples>
+          <allocated_samples>256</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>

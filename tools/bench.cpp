@@ -223,6 +223,10 @@ std::string cell(const json& v) {
   return b;
 }
 
+std::string mib(const json& kib) {
+  return kib.is_number() ? cell(json(kib.get<double>() / 1024.0)) : cell(kib);
+}
+
 std::string ratio(const json& a, const json& b) {
   char buf[32];
   if (!a.is_number() || !b.is_number() || b.get<double>() <= 0.0) return "–";
@@ -379,8 +383,9 @@ int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
   json result = json::array();
   std::ostringstream table;
   table << "| axes | compute per axis p50 / p99.9 us | tick round p50 us | p99 us | p99.9 us | max us | controller CPU % "
-           "| plant CPU % | plant periods without command | status rows lost |\n"
-           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+           "| plant CPU % | controller / plant resident MB | minor faults after warm-up | "
+           "plant periods without command | status rows lost |\n"
+           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   int largest_ok = 0;
   bool passing = true;
   for (int n : axes) {
@@ -396,6 +401,10 @@ int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
           << cell(get(round, {"p99"})) << " | " << cell(get(round, {"p99_9"})) << " | " << cell(get(round, {"max"}))
           << " | " << cell(get(s, {"resources", "controller", "cpu_percent_of_one_core"})) << " | "
           << cell(get(s, {"resources", "plant", "cpu_percent_of_one_core"})) << " | "
+          << mib(get(s, {"resources", "controller", "rss_kib_max_after_warmup"})) << " / "
+          << mib(get(s, {"resources", "plant", "rss_kib_max_after_warmup"})) << " | "
+          << get(s, {"resources", "controller", "minor_faults_after_warmup"}).dump() << " / "
+          << get(s, {"resources", "plant", "minor_faults_after_warmup"}).dump() << " | "
           << get(s, {"timing_us", "plant_commands_missed"}).dump() << " | " << lost.dump() << " |\n";
     const json p999 = get(round, {"p99_9"});
     const bool ok = p999.is_number() && p999.get<double>() < half_period_us && lost.is_number() && lost == 0;

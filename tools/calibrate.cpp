@@ -96,7 +96,7 @@ class LivePlant : public fdds::DataReaderListener {
  public:
   LivePlant(const Params& params, const Options& o)
       : axis_(static_cast<unsigned>(o.axis)),
-        rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true},
+        rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true, params.rt.memory_lock == "all"},
         outcome_(apply_realtime(rt_)),
         participant_(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos, "tribo-calibrate",
                      tribo::dds::Security{o.secure_dir, "calibrate", ""}) {

@@ -1,6 +1,7 @@
 #include "tribo/common/rt.hpp"
 
 #include <dirent.h>
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -18,7 +19,21 @@ namespace tribo {
 RtOutcome apply_realtime(const RtRequest& request) {
   RtOutcome out;
   if (request.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    // Locked memory that malloc keeps: one arena for every thread (a helper thread's first malloc would otherwise
+    // map a new 64 MiB arena and fault it in, seen from the watchdog thread after warm-up), freed memory never
+    // trimmed back to the kernel nor large blocks mmapped and unmapped, so a page once in stays in.
+    mallopt(M_ARENA_MAX, 1);
+    mallopt(M_TRIM_THRESHOLD, -1);
+    mallopt(M_MMAP_MAX, 0);
+    pthread_attr_t attr;
+    if (pthread_attr_init(&attr) == 0) {
+      if (pthread_attr_setstacksize(&attr, kLockedThreadStackBytes) != 0 || pthread_setattr_default_np(&attr) != 0) {
+        out.warnings.push_back("cannot set the default thread stack size: each thread's stack stays at the "
+                               "RLIMIT_STACK default (ulimit -s), all of it locked");
+      }
+      pthread_attr_destroy(&attr);
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE | (request.lock_all_now ? 0 : MCL_ONFAULT)) == 0) {
       out.locked = true;
     } else {
       out.warnings.push_back(std::string("mlockall refused (") + std::strerror(errno) +

@@ -762,7 +762,8 @@ int main(int argc, char** argv) {
   try {
     const Params params = tribo::dds::load_params(common);
     // SCHED_FIFO after the DDS set-up (common/rt.hpp): memory lock and CPU now.
-    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true};
+    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true,
+                       params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 

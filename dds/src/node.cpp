@@ -45,7 +45,8 @@ void log_realtime_outcome(const RtOutcome& out, const RtRequest& req) {
   for (const auto& w : out.warnings) spdlog::warn("{}", w);
   spdlog::info("real-time: SCHED_FIFO {} (priority {}), CPU {}, memory {}", out.fifo ? "on" : "off",
                req.fifo_priority, out.pinned ? std::to_string(req.cpu) : std::string("any"),
-               out.locked ? "locked" : "not locked");
+               out.locked ? (req.lock_all_now ? "locked (all pages now)" : "locked (each page from its first use)")
+                          : "not locked");
 }
 
 msg::Scheme to_msg(control::Scheme s) noexcept {

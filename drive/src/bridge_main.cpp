@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
     mc.tpdo1 = mapping("drive.tpdo1", params.drive.tpdo1);
     mc.tpdo2 = mapping("drive.tpdo2", params.drive.tpdo2);
     // SCHED_FIFO from the start, as the plant-sim (plant_main.cpp says why); the teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
     config.period_s = params.rt.period_s;
     config.watchdog_periods = params.drive.watchdog_periods;
     config.max_speed_mps = params.plant.max_speed_mps;
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     install_stop_handlers();

@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     const Params params = tribo::dds::load_params(common);
     // SCHED_FIFO from the start: set up at SCHED_OTHER (common/rt.hpp) the plant took 0.6 s instead of 50 ms to be
     // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
     install_stop_handlers();
 

@@ -104,6 +104,7 @@ struct RtParams {
   int plant_cpu = 1;               // CPU of the plant, -1 = any
   int controller_cpu = 1;          // CPU of the controller, -1 = any
   int monitor_cpu = 0;             // CPU of the monitor, -1 = any
+  std::string memory_lock = "touched";  // touched | all: lock pages once used, or every mapped page at start
   std::string controller_wait = "listener";  // listener | waitset: how the controller's cycle is woken
 };
 

@@ -7,6 +7,7 @@
 // promote_threads() gives every thread of the process SCHED_FIFO (but those that made themselves normal); every
 // node calls demote_threads() before its teardown. (The plant-sim deferred, a waiting controller matched it after
 // 0.6 s instead of 50 ms; it still sets SCHED_FIFO first.)
+#include <cstddef>
 #include <cstdint>
 #include <ctime>
 #include <string>
@@ -17,10 +18,24 @@ namespace tribo {
 struct RtRequest {
   int fifo_priority = 0;   // 0: stay SCHED_OTHER
   int cpu = -1;            // -1: any CPU
-  bool lock_memory = true; // mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool lock_memory = true; // mlockall(MCL_CURRENT | MCL_FUTURE [| MCL_ONFAULT]), and threads created from here on get stacks of
+                           // kLockedThreadStackBytes (under MCL_FUTURE a thread's whole stack is resident)
   bool defer_fifo = false; // true: SCHED_FIFO only at promote_threads() (a process started at SCHED_FIFO, by
                            // systemd's CPUSchedulingPolicy=fifo, runs its set-up at SCHED_OTHER all the same)
+  // Which pages are locked (rt.memory_lock): false = each page once the process first touches it (MCL_ONFAULT:
+  // what the set-up and the warm-up use stays resident, the libraries' untouched code does not, 26 MB for the
+  // controller here); true = every page mapped, resident from the start (41 MB), so that not even a path first
+  // taken late faults (seen with false: the controller's watchdog thread writing its first zero command after a
+  // plant loss faulted in a page of Fast DDS's code, a minor fault; the other was a malloc, which the cycles
+  // never call).
+  bool lock_all_now = false;
 };
+
+// The stack of each thread a process with locked memory creates (its own, Fast DDS's, spdlog's). mlockall's
+// MCL_FUTURE makes every new mapping resident in full, so glibc's default (RLIMIT_STACK, 8 MiB here) cost 8 MiB
+// of locked memory per thread: 72 of the controller's 117 MB with its nine threads. The deepest of them, Fast
+// DDS's, used at most 20 KiB (the monitor's 32 KiB), measured with the lock refused (docs/timing.md).
+inline constexpr std::size_t kLockedThreadStackBytes = 512 * 1024;
 
 struct RtOutcome {
   bool fifo = false;
