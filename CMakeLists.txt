@@ -57,7 +57,7 @@ target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
 add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp controller/src/trajectory.cpp
                                  controller/src/config.cpp controller/src/plant_supervisor.cpp
-                                 controller/src/profile_learner.cpp controller/src/envelope.cpp)
+                                 controller/src/profile_learner.cpp controller/src/envelope.cpp controller/src/axis_session.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common)
 

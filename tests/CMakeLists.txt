@@ -16,7 +16,8 @@ add_executable(tribo_unit_tests
   unit/lugre_test.cpp
   unit/presliding_test.cpp
   unit/trajectory_test.cpp
-  unit/circle_test.cpp)
+  unit/circle_test.cpp
+  unit/axis_session_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate tribo_sim
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -28,6 +28,7 @@
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
+#include "tribo/control/axis_session.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/control/envelope.hpp"
 #include "tribo/dds/node.hpp"
@@ -67,7 +68,7 @@ struct TuningChange {
 // Another writer's commands applied for this many consecutive samples while this controller drives: it faults. A
 // takeover of ours (after a start, or a standby's commands applied while we stalled) ends within a sample or two,
 // because the plant applies the strongest live writer's command as soon as ours arrives again.
-constexpr std::uint32_t kForeignSamples = 5;
+using control::kForeignSamples;
 
 // Why the cycle stopped an axis, for the helper thread's log.
 struct TripEvent {
@@ -107,23 +108,14 @@ msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
 // Everything one axis keeps between cycles. The atomics are shared with the plant watchdog and the helper
 // thread; the rest belongs to the cycle.
 struct Axis {
-  Axis(const control::AxisConfig& config, const ProfileSet& model, const control::SupervisorConfig& supervision,
-       const control::EnvelopeLimits& limits)
-      : core(config, model), supervisor(supervision), envelope(limits), have_profile(!model.forward.empty()) {}
-  control::AxisController core;
-  control::PlantSupervisor supervisor;
-  control::MotionEnvelope envelope;
-  bool have_profile;
-  control::EnvelopeCheck last_check;  // the last sample's: an enable needs it inside
-  std::uint32_t foreign_run = 0;      // consecutive driven samples with another writer's command applied
+  Axis(unsigned id, const control::AxisConfig& config, const ProfileSet& model,
+       const control::SupervisorConfig& supervision, const control::EnvelopeLimits& limits,
+       const control::Trajectory& reference, const control::SessionConfig& policy)
+      : session(id, config, model, supervision, limits, reference, policy) {}
+  control::AxisSession session;       // supervisor, envelope, core and the policy between them
   msg::ActuatorCommand command;       // written by the cycle
   msg::ActuatorCommand safe_command;  // written by the plant watchdog
   std::uint64_t states_skipped = 0;
-  std::int64_t origin_ns = 0;         // plant time at which the reference's time is zero
-  double t_ref_s = 0.0;               // reference time of the last driven sample: it resumes from here
-  bool driven_before = false;
-  double last_driven_force_n = 0.0;   // the last command sent with enable = true
-  std::uint64_t driven_source = 0;    // the writer of the plant driven last
   std::uint64_t config_revision = 0;
   std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
   std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the plant watchdog
@@ -173,18 +165,20 @@ class ControllerNode : public fdds::DataReaderListener {
  public:
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
   ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
-      : params_(params), base_config_(control::axis_config_from(params)),
-        reference_(control::reference_from(params)), requests_(requests),
-        standby_(params.controller.role == "standby"), reset_on_enable_(params.controller.observer_on_enable == "reset"),
-        auto_start_(params.controller.start == "auto"),
+      : params_(params), base_config_(control::axis_config_from(params)), requests_(requests),
+        standby_(params.controller.role == "standby"),
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
     const control::AxisConfig& config = base_config_;
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
     const control::EnvelopeLimits limits = control::envelope_from(params);
+    const control::Trajectory reference = control::reference_from(params);
+    const control::SessionConfig policy{standby_, params.controller.observer_on_enable == "reset",
+                                        params.controller.start == "auto"};
     for (int a = 0; a < params.run.axes; ++a) {
-      axes_.push_back(
-          std::make_unique<Axis>(config, controller_profile(params, static_cast<unsigned>(a)), supervision, limits));
-      published_tuning_.push_back(axes_.back()->core.tuning());
+      const auto id = static_cast<unsigned>(a);
+      axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision, limits,
+                                             reference, policy));
+      published_tuning_.push_back(axes_.back()->session.core().tuning());
       axes_.back()->command.axis(static_cast<std::uint32_t>(a));
       axes_.back()->safe_command.axis(static_cast<std::uint32_t>(a));
     }
@@ -203,6 +197,7 @@ class ControllerNode : public fdds::DataReaderListener {
     }
     own_id_ = tribo::dds::writer_id(command_writer_->get_instance_handle());
     for (auto& a : axes_) {
+      a->session.set_own_id(own_id_);
       command_writer_->register_instance(&a->command);
       a->command.seq(0);
       a->command.answers_seq(0);
@@ -221,7 +216,7 @@ class ControllerNode : public fdds::DataReaderListener {
     TuningChange change;
     while (tunings_.pop(change)) {
       Axis& a = *axes_[change.axis];
-      a.core.retune(change.tuning);
+      a.session.core().retune(change.tuning);
       change.revision = ++a.config_revision;
       // The helper publishes what the cycle applied, tuning and revision together, from this copy: it never reads
       // the core the cycle changes.
@@ -404,7 +399,7 @@ class ControllerNode : public fdds::DataReaderListener {
                       axes_.size() - 1);
         continue;
       }
-      const char* problem = control::AxisController::check(c.tuning, axes_[c.axis]->have_profile);
+      const char* problem = control::AxisController::check(c.tuning, axes_[c.axis]->session.have_profile());
       if (*problem != '\0') {
         spdlog::error("configuration request for axis {} refused: {}", c.axis, problem);
         continue;
@@ -542,19 +537,20 @@ class ControllerNode : public fdds::DataReaderListener {
     const std::uint64_t bit = axis_id < 64 ? 1ULL << axis_id : 0;
     axis.last_arrival_ns.store(start_ns, std::memory_order_relaxed);
     if (axis.loss_pending.load(std::memory_order_relaxed) && axis.loss_pending.exchange(false)) {
-      axis.supervisor.on_loss();
+      axis.session.on_loss();
     }
     if (requests_.disable.load(std::memory_order_relaxed) & bit) {
       requests_.disable.fetch_and(~bit, std::memory_order_relaxed);
-      axis.supervisor.disable();
+      axis.session.disable();
     }
     if (requests_.enable.load(std::memory_order_relaxed) & bit) {
       requests_.enable.fetch_and(~bit, std::memory_order_relaxed);
-      const control::EnableResult r = axis.supervisor.enable(axis.last_check.inside());
+      const control::EnableResult r = axis.session.enable();
       if (r == control::EnableResult::outside_envelope) {
-        axis.refused_fault.store(axis.last_check.fault, std::memory_order_relaxed);
-        axis.refused_value.store(axis.last_check.value, std::memory_order_relaxed);
-        axis.refused_limit.store(axis.last_check.limit, std::memory_order_relaxed);
+        const control::EnvelopeCheck& outside = axis.session.last_check();
+        axis.refused_fault.store(outside.fault, std::memory_order_relaxed);
+        axis.refused_value.store(outside.value, std::memory_order_relaxed);
+        axis.refused_limit.store(outside.limit, std::memory_order_relaxed);
       }
       axis.enable_result.store(static_cast<std::int32_t>(r), std::memory_order_relaxed);
     }
@@ -562,87 +558,40 @@ class ControllerNode : public fdds::DataReaderListener {
     if (last_seq != 0 && state_.seq() > last_seq + 1) axis.states_skipped += state_.seq() - last_seq - 1;
     axis.last_state_seq.store(state_.seq(), std::memory_order_relaxed);
 
-    control::PlantSupervisor::Decision d =
-        axis.supervisor.on_sample(source, state_.seq(), state_.sample_time_ns(), start_ns);
-    if (d.started) {
-      // Bumpless from what the plant applies now; after a transient of the same plant, from the last command
-      // (the plant applied it until the loss, and our zero for at most a period since).
-      // The very first plant taken on its own (controller.start = auto) gets the law at once, as in the paper's
-      // experiment; every later start, and one an operator enabled, slews.
-      const bool same_plant = axis.driven_before && source == axis.driven_source;
-      if (axis.driven_before || !auto_start_) {
-        axis.core.start(reset_on_enable_, same_plant ? axis.last_driven_force_n : state_.applied_force_n());
-      }
-      if (!axis.driven_before || source != axis.driven_source) {
-        // A new plant (maybe on another host's clock): the reference resumes where it stopped. The same plant
-        // after a transient keeps its timeline.
-        axis.origin_ns = state_.sample_time_ns() - static_cast<std::int64_t>(axis.t_ref_s * 1e9);
-        axis.origin_out_ns.store(axis.origin_ns, std::memory_order_relaxed);
-      }
-      axis.driven_before = true;
-      axis.driven_source = source;
-    }
-    const bool in_control = state_.command_source() == own_id_;
-    if (standby_ && !in_control) {
-      // A standby follows the active controller's reference, so that a takeover is bumpless.
-      const std::int64_t followed = axis.origin_in_ns.load(std::memory_order_relaxed);
-      if (followed != 0) axis.origin_ns = followed;
-      // ... and keeps its observer where the active one's is (its status is at most ~15 ms old).
-      axis.core.adopt_c_hat(axis.c_hat_in.load(std::memory_order_relaxed));
-    }
-    control::CycleInput in;
-    in.seq = state_.seq();
-    in.sample_time_ns = state_.sample_time_ns();
-    in.position_m = state_.position_m();
-    in.velocity_mps = state_.velocity_mps();
-    in.applied_force_n = state_.applied_force_n();
-    control::CycleOutput out;
-    if (d.drive) axis.t_ref_s = static_cast<double>(state_.sample_time_ns() - axis.origin_ns) * 1e-9;
-    const control::Setpoint ref = reference_.at(axis.t_ref_s, axis_id);
-    in.setpoint_m = ref.position_m;
-    in.setpoint_velocity_mps = ref.velocity_mps;
-    in.setpoint_acceleration_mps2 = ref.acceleration_mps2;
-    // The envelope, every sample: a driven axis outside it stops at this very sample; an enable waits until the
-    // axis is back inside.
-    const control::EnvelopeCheck env = axis.envelope.check(in.position_m, in.velocity_mps, in.setpoint_m);
-    axis.last_check = env;
-    // A state that is not finite is the core's to refuse (zero force for that sample, input_valid = false); it
-    // keeps an enable waiting (the check is not inside) but is not reported as a limit.
-    const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps);
-    std::uint32_t trip = d.drive && finite ? env.fault : 0;
-    // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. (A
-    // standby's commands are applied only when the active controller is silent, so the standby never counts.)
-    const std::uint64_t applied_source = state_.command_source();
-    axis.foreign_run = d.drive && !standby_ && applied_source != 0 && applied_source != own_id_ ? axis.foreign_run + 1 : 0;
-    if (axis.foreign_run >= kForeignSamples) trip |= control::kFaultForeignWriter;
-    if (d.drive && trip == 0) {
-      out = axis.core.step(in);
-      if (out.observer_reset) trip |= control::kFaultObserver;
-    }
-    if (trip != 0) {
-      axis.supervisor.trip(trip);
-      d.drive = false;
-      out = control::CycleOutput{};
-      axis.foreign_run = 0;
-      const TripEvent t{axis_id, trip, env.value, env.limit, in.position_m, in.velocity_mps, in.setpoint_m,
-                        applied_source, state_.seq()};
+    control::SessionSample sample;
+    sample.source = source;
+    sample.seq = state_.seq();
+    sample.sample_time_ns = state_.sample_time_ns();
+    sample.arrival_ns = start_ns;
+    sample.position_m = state_.position_m();
+    sample.velocity_mps = state_.velocity_mps();
+    sample.applied_force_n = state_.applied_force_n();
+    sample.command_source = state_.command_source();
+    sample.followed_origin_ns = axis.origin_in_ns.load(std::memory_order_relaxed);
+    sample.followed_c_hat = axis.c_hat_in.load(std::memory_order_relaxed);
+    const control::SessionStep r = axis.session.step(sample);
+    const control::CycleInput& in = r.in;
+    const control::CycleOutput& out = r.out;
+    const bool in_control = r.in_control;
+    if (r.origin_changed) axis.origin_out_ns.store(axis.session.origin_ns(), std::memory_order_relaxed);
+    if (r.trip != 0) {
+      const TripEvent t{axis_id, r.trip, r.envelope.value, r.envelope.limit, in.position_m, in.velocity_mps,
+                        in.setpoint_m, sample.command_source, state_.seq()};
       if (!trips_.push(t)) events_dropped_.fetch_add(1, std::memory_order_relaxed);
     }
-    if (!d.drive) out.c_hat = axis.core.c_hat();  // safe action: zero force, enable = false
-    axis.driving.store(d.drive, std::memory_order_relaxed);
+    axis.driving.store(r.drive, std::memory_order_relaxed);
 
     axis.command.seq(axis.command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
     axis.command.answers_seq(state_.seq());
     axis.command.state_sample_time_ns(state_.sample_time_ns());
     axis.command.force_n(out.command_n);
-    if (d.drive) axis.last_driven_force_n = out.command_n;
-    axis.command.enable(d.drive && out.input_valid);
+    axis.command.enable(r.enable);
     command_writer_->write(&axis.command);
     const std::int64_t end_ns = tribo::now_ns();
 
-    const msg::ControllerState link = to_msg(axis.supervisor.state(), standby_ && !in_control);
+    const msg::ControllerState link = to_msg(axis.session.supervisor().state(), standby_ && !in_control);
     axis.link.store(link, std::memory_order_relaxed);
-    axis.faults.store(axis.supervisor.faults(), std::memory_order_relaxed);
+    axis.faults.store(axis.session.supervisor().faults(), std::memory_order_relaxed);
 
     StatusSample s{};
     s.axis = axis_id;
@@ -675,9 +624,9 @@ class ControllerNode : public fdds::DataReaderListener {
     s.plant_commands_missed = state_.commands_missed();
     s.config_revision = axis.config_revision;
     s.plant_fault_flags = state_.fault_flags();
-    s.faults = axis.supervisor.faults();
-    s.consistent_samples = axis.supervisor.consistent_run();
-    s.scheme = tribo::dds::to_msg(axis.core.config().scheme);
+    s.faults = axis.session.supervisor().faults();
+    s.consistent_samples = axis.session.supervisor().consistent_run();
+    s.scheme = tribo::dds::to_msg(axis.session.core().config().scheme);
     s.state = link;
     // A standby's cycles are its own business until the plant applies its commands: the record then continues
     // with them (under its controller_id).
@@ -688,11 +637,8 @@ class ControllerNode : public fdds::DataReaderListener {
   const Params params_;
   const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
-  control::Trajectory reference_;
   tribo::dds::RequestInbox& requests_;
   const bool standby_;
-  const bool reset_on_enable_;
-  const bool auto_start_;
   static constexpr std::int64_t kDeadlinePeriods = 3;
   const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
   const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a PlantState
