@@ -48,7 +48,7 @@ set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
 add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/rt.cpp
-                                common/src/signals.cpp common/src/resources.cpp common/src/data_dir.cpp)
+                                common/src/signals.cpp common/src/resources.cpp common/src/vocabulary.cpp common/src/data_dir.cpp)
 target_include_directories(tribo_common PUBLIC common/include)
 # The source tree's config/ serves only executables inside this build tree (common/data_dir.hpp).
 set_source_files_properties(common/src/data_dir.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -61,10 +61,14 @@ add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common)
 
-add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/command_guard.cpp
-                               plant_sim/src/config.cpp)
+# What a plant process checks of every command before it reaches the motor (the plant-sim and the drive bridge).
+add_library(tribo_command_guard STATIC plant_sim/src/command_guard.cpp)
+target_include_directories(tribo_command_guard PUBLIC plant_sim/include)
+target_link_libraries(tribo_command_guard PUBLIC tribo_common)
+# The table model and its emulator on a clock.
+add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp)
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
-target_link_libraries(tribo_plant PUBLIC tribo_common)
+target_link_libraries(tribo_plant PUBLIC tribo_common tribo_command_guard)
 
 add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
@@ -75,20 +79,29 @@ if(TRIBO_FUZZ)
   return()
 endif()
 
+# CiA 402 over CANopen: what the bridge speaks. The virtual drive (a drive around the table model) is its own.
 add_library(tribo_drive STATIC drive/src/cia402.cpp drive/src/canopen.cpp drive/src/transport.cpp
-                               drive/src/virtual_drive.cpp drive/src/drive_master.cpp drive/src/pdo.cpp)
+                               drive/src/drive_master.cpp drive/src/pdo.cpp)
 target_include_directories(tribo_drive PUBLIC drive/include)
-target_link_libraries(tribo_drive PUBLIC tribo_plant)
+target_link_libraries(tribo_drive PUBLIC tribo_common)
+add_library(tribo_virtual_drive STATIC drive/src/virtual_drive.cpp)
+target_link_libraries(tribo_virtual_drive PUBLIC tribo_drive tribo_plant)
 
 add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen)
 
-# --- DDS glue -------------------------------------------------------------------------------------------------
+# --- DDS ------------------------------------------------------------------------------------------------------
+# The transport: participant, security, guarded types, QoS, discovery, service notification, the conversions of
+# the shared vocabulary. It includes nothing of the control core, the plant or the monitor.
 add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
-target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common tribo_control spdlog::spdlog CLI11::CLI11
+target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11
                       PRIVATE PkgConfig::SYSTEMD)
+# The plant processes' adapter: commands from DDS through the command guard into the plant's cycle.
+add_library(tribo_plant_node INTERFACE)
+target_include_directories(tribo_plant_node INTERFACE adapters/include)
+target_link_libraries(tribo_plant_node INTERFACE tribo_dds tribo_command_guard)
 
 # --- executables ----------------------------------------------------------------------------------------------
 # Counts allocations inside the cycle of the running processes (replaces global operator new).
@@ -99,16 +112,16 @@ add_executable(tribo-controller controller/src/controller_main.cpp $<TARGET_OBJE
 target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
 
 add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_dds)
+target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_plant_node)
 
 add_executable(tribo-drive-bridge drive/src/bridge_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_dds)
+target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node)
 
 add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
-target_link_libraries(tribo-virtual-drive PRIVATE tribo_drive tribo_dds)
+target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_dds)
 
 add_executable(tribo-monitor monitor/src/monitor_main.cpp)
-target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_control tribo_dds)
+target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_dds)
 
 # The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
 add_library(tribo_sim INTERFACE)
@@ -127,6 +140,51 @@ target_link_libraries(tribo-pingpong PRIVATE tribo_dds)
 find_package(benchmark REQUIRED)
 add_executable(tribo-core-benchmark bench/core_benchmark.cpp)
 target_link_libraries(tribo-core-benchmark PRIVATE tribo_control benchmark::benchmark)
+
+# --- layers, checked over the targets (the include rules: tests/unit/layers.sh) ----------------------------------
+# Every library links exactly what it includes, so an include of a layer a target does not link fails to
+# compile; and these links must not exist at all.
+function(tribo_link_closure target out)
+  set(seen "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo t)
+    string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" t "${t}")
+    if(NOT TARGET ${t} OR t IN_LIST seen)
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    get_target_property(type ${t} TYPE)
+    if(NOT type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(direct ${t} LINK_LIBRARIES)
+      if(direct)
+        list(APPEND todo ${direct})
+      endif()
+    endif()
+    get_target_property(usage ${t} INTERFACE_LINK_LIBRARIES)
+    if(usage)
+      list(APPEND todo ${usage})
+    endif()
+  endwhile()
+  set(${out} ${seen} PARENT_SCOPE)
+endfunction()
+function(tribo_forbid target)
+  tribo_link_closure(${target} closure)
+  foreach(forbidden ${ARGN})
+    if(forbidden IN_LIST closure)
+      message(FATAL_ERROR "layering: ${target} links ${forbidden}, which its layer must not (CMakeLists.txt, "
+                          "tests/unit/layers.sh)")
+    endif()
+  endforeach()
+endfunction()
+tribo_forbid(tribo_dds tribo_control tribo_plant tribo_command_guard tribo_report tribo_drive tribo_calibrate)
+tribo_forbid(tribo_control tribo_dds tribo_msgs tribo_plant)
+tribo_forbid(tribo_plant tribo_dds tribo_msgs tribo_control)
+tribo_forbid(tribo_report tribo_dds tribo_msgs tribo_control tribo_plant)
+tribo_forbid(tribo-monitor tribo_control tribo_plant tribo_command_guard)
+tribo_forbid(tribo-drive-bridge tribo_plant tribo_virtual_drive tribo_control)
+tribo_forbid(tribo-plant-sim tribo_control)
+tribo_forbid(tribo-controller tribo_plant tribo_command_guard)
 
 # --- installation and the Debian package ----------------------------------------------------------------------
 add_subdirectory(packaging)

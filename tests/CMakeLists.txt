@@ -18,7 +18,7 @@ add_executable(tribo_unit_tests
   unit/trajectory_test.cpp
   unit/circle_test.cpp
   unit/axis_session_test.cpp)
-target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_report tribo_calibrate tribo_sim
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
@@ -33,9 +33,8 @@ add_executable(tribo_dds_tests unit/guarded_type_test.cpp)
 target_link_libraries(tribo_dds_tests PRIVATE tribo_dds GTest::gtest_main)
 gtest_discover_tests(tribo_dds_tests DISCOVERY_TIMEOUT 30)
 
-# The middleware stays out of the control math (STYLE.md, point 1).
-add_test(NAME ControlMathIncludesNoMiddleware
-         COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/no_middleware_in_core.sh ${CMAKE_SOURCE_DIR})
+# The layers of the design (STYLE.md, point 1; issue 16): the include rules here, the link rules at configure time.
+add_test(NAME LayersFollowTheDesign COMMAND ${CMAKE_SOURCE_DIR}/tests/unit/layers.sh ${CMAKE_SOURCE_DIR})
 
 # A misbehaving controller for the plant-protection tests (test code, never installed).
 add_executable(tribo-test-commander integration/bad_commander.cpp)

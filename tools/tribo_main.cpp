@@ -22,7 +22,7 @@
 #include "tribo/common/signals.hpp"
 #include "tools/bench.hpp"
 #include "tools/calibrate.hpp"
-#include "tribo/control/plant_supervisor.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/topics.hpp"
@@ -248,7 +248,7 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
         const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
         std::string text = state_name(c.state());
         if (enable && !ok_axis) {
-          text += " (" + tribo::control::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
+          text += " (" + tribo::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
                   " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
                   " needed; an axis outside its envelope is not enabled: see the controller's log)";
         }
@@ -297,7 +297,7 @@ struct ConfigureOptions {
 
 int configure(const ConfigureOptions& o) {
   const tribo::Params params = request_params(o.sets);
-  if (!o.scheme.empty() && !tribo::control::scheme_from_name(o.scheme)) {
+  if (!o.scheme.empty() && !tribo::scheme_from_name(o.scheme)) {
     std::fprintf(stderr, "tribo: scheme '%s' is not one of none|constant|position|asymmetric\n", o.scheme.c_str());
     return 1;
   }
@@ -337,7 +337,7 @@ int configure(const ConfigureOptions& o) {
   std::map<std::uint32_t, std::uint64_t> before;
   for (auto [a, c] : current) {
     before[a] = c.revision();
-    if (!o.scheme.empty()) c.scheme(tribo::dds::to_msg(*tribo::control::scheme_from_name(o.scheme)));
+    if (!o.scheme.empty()) c.scheme(tribo::dds::to_msg(*tribo::scheme_from_name(o.scheme)));
     if (o.kp) c.kp_n_per_m(*o.kp);
     if (o.kd) c.kd_n_s_per_m(*o.kd);
     if (o.k) c.observer_k(*o.k);
@@ -355,7 +355,7 @@ int configure(const ConfigureOptions& o) {
     if (c.revision() > before[a]) {
       std::fprintf(stderr, "tribo: axis %u: revision %llu in effect: scheme %s, Kp %g N/m, Kd %g N s/m, k %g, mu %g\n",
                    a, static_cast<unsigned long long>(c.revision()),
-                   tribo::control::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                   tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
                    c.observer_k(), c.observer_mu());
     } else {
       std::fprintf(stderr, "tribo: axis %u: not applied within %.0f s: the controller refused it (its log says why) "

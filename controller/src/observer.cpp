@@ -5,24 +5,6 @@
 
 namespace tribo::control {
 
-std::optional<Scheme> scheme_from_name(std::string_view name) noexcept {
-  if (name == "none") return Scheme::none;
-  if (name == "constant") return Scheme::constant;
-  if (name == "position") return Scheme::position;
-  if (name == "asymmetric") return Scheme::asymmetric;
-  return std::nullopt;
-}
-
-const char* scheme_name(Scheme scheme) noexcept {
-  switch (scheme) {
-    case Scheme::none: return "none";
-    case Scheme::constant: return "constant";
-    case Scheme::position: return "position";
-    case Scheme::asymmetric: return "asymmetric";
-  }
-  return "unknown";
-}
-
 FrictionObserver::FrictionObserver(const ObserverParams& params, FrictionShape shape)
     : params_(params), shape_(std::move(shape)), c_hat_(params.c_hat_initial) {
   if (!(params.k > 0.0 && std::isfinite(params.k))) throw std::invalid_argument("observer: k must be > 0");

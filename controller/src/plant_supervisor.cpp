@@ -4,19 +4,6 @@
 
 namespace tribo::control {
 
-std::string fault_names(std::uint32_t f) {
-  const std::pair<std::uint32_t, const char*> names[] = {
-      {kFaultPlantLost, "plant lost"}, {kFaultPlantChanged, "another plant"}, {kFaultPlantGap, "samples jumped"},
-      {kFaultOperator, "operator disable"}, {kFaultFollowingError, "following error"},
-      {kFaultTravel, "soft travel limit"}, {kFaultSpeed, "speed limit"},
-      {kFaultObserver, "observer state not finite"}, {kFaultForeignWriter, "another writer drove the plant"}};
-  std::string out;
-  for (const auto& [bit, name] : names) {
-    if (f & bit) out += std::string(out.empty() ? "" : ", ") + name;
-  }
-  return out.empty() ? "no fault" : out;
-}
-
 // RT-safe.
 PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::uint64_t seq,
                                                      std::int64_t sample_time_ns, std::int64_t arrival_ns) noexcept {

@@ -49,24 +49,24 @@ void log_realtime_outcome(const RtOutcome& out, const RtRequest& req) {
                           : "not locked");
 }
 
-msg::Scheme to_msg(control::Scheme s) noexcept {
+msg::Scheme to_msg(Scheme s) noexcept {
   switch (s) {
-    case control::Scheme::none: return msg::SCHEME_NONE;
-    case control::Scheme::constant: return msg::SCHEME_CONSTANT;
-    case control::Scheme::position: return msg::SCHEME_POSITION;
-    case control::Scheme::asymmetric: return msg::SCHEME_ASYMMETRIC;
+    case Scheme::none: return msg::SCHEME_NONE;
+    case Scheme::constant: return msg::SCHEME_CONSTANT;
+    case Scheme::position: return msg::SCHEME_POSITION;
+    case Scheme::asymmetric: return msg::SCHEME_ASYMMETRIC;
   }
   return msg::SCHEME_NONE;
 }
 
-control::Scheme from_msg(msg::Scheme s) noexcept {
+Scheme from_msg(msg::Scheme s) noexcept {
   switch (s) {
-    case msg::SCHEME_NONE: return control::Scheme::none;
-    case msg::SCHEME_CONSTANT: return control::Scheme::constant;
-    case msg::SCHEME_POSITION: return control::Scheme::position;
-    case msg::SCHEME_ASYMMETRIC: return control::Scheme::asymmetric;
+    case msg::SCHEME_NONE: return Scheme::none;
+    case msg::SCHEME_CONSTANT: return Scheme::constant;
+    case msg::SCHEME_POSITION: return Scheme::position;
+    case msg::SCHEME_ASYMMETRIC: return Scheme::asymmetric;
   }
-  return control::Scheme::none;
+  return Scheme::none;
 }
 
 msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c) {

@@ -21,7 +21,7 @@
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
-#include "tribo/dds/plant_node.hpp"
+#include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/drive/drive_master.hpp"

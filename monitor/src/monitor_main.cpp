@@ -18,7 +18,7 @@
 
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/signals.hpp"
-#include "tribo/control/observer.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/service.hpp"
@@ -29,7 +29,7 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
-const char* scheme_name(msg::Scheme s) { return control::scheme_name(tribo::dds::from_msg(s)); }
+const char* scheme_name(msg::Scheme s) { return tribo::scheme_name(tribo::dds::from_msg(s)); }
 
 monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   monitor::RecordRow r;

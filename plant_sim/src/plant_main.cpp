@@ -17,7 +17,7 @@
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
-#include "tribo/dds/plant_node.hpp"
+#include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/plant/config.hpp"

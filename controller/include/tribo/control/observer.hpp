@@ -51,13 +51,13 @@
 #include <string_view>
 
 #include "tribo/common/profile.hpp"
+#include "tribo/common/vocabulary.hpp"
 
 namespace tribo::control {
 
-enum class Scheme { none, constant, position, asymmetric };
-
-std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
-const char* scheme_name(Scheme scheme) noexcept;
+using tribo::Scheme;
+using tribo::scheme_from_name;
+using tribo::scheme_name;
 
 enum class ObserverUpdate { euler, exact };
 

@@ -18,24 +18,22 @@
 #include <cstdint>
 #include <string>
 
+#include "tribo/common/vocabulary.hpp"
+
 namespace tribo::control {
 
-// ControllerStatus.faults, mirrored in the IDL (CONTROLLER_FAULT_*).
-inline constexpr std::uint32_t kFaultPlantLost = 1;
-inline constexpr std::uint32_t kFaultPlantChanged = 2;
-inline constexpr std::uint32_t kFaultPlantGap = 4;
-inline constexpr std::uint32_t kFaultOperator = 8;
-// The motion envelope (envelope.hpp) and the controller's own checks: each latches the axis.
-inline constexpr std::uint32_t kFaultFollowingError = 16;  // |x - x_d| beyond the following-error limit
-inline constexpr std::uint32_t kFaultTravel = 32;          // x beyond a soft travel limit
-inline constexpr std::uint32_t kFaultSpeed = 64;           // |v| beyond the maximum speed
-inline constexpr std::uint32_t kFaultObserver = 128;       // the observer's state was not finite (it was reset)
-inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied another writer's commands while
-                                                           // this controller drove it
-inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
-
-// Not RT (allocates): the fault bits in words, for logs and the operator's tools ("no fault" for none).
-std::string fault_names(std::uint32_t faults);
+// The fault bits (kFault*) and fault_names() are the shared vocabulary (common/vocabulary.hpp).
+using tribo::fault_names;
+using tribo::kEnvelopeFaults;
+using tribo::kFaultFollowingError;
+using tribo::kFaultForeignWriter;
+using tribo::kFaultObserver;
+using tribo::kFaultOperator;
+using tribo::kFaultPlantChanged;
+using tribo::kFaultPlantGap;
+using tribo::kFaultPlantLost;
+using tribo::kFaultSpeed;
+using tribo::kFaultTravel;
 
 enum class LinkState { waiting, active, latched };
 

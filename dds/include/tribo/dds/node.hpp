@@ -14,7 +14,7 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/common/rt.hpp"
-#include "tribo/control/observer.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/security.hpp"
 #include "tribo/dds/writer_id.hpp"
 
@@ -38,8 +38,8 @@ void setup_logging(const std::string& process_name);
 void log_realtime_outcome(const RtOutcome& outcome, const RtRequest& request);
 
 // The scheme enum of the core <-> of the IDL. RT-safe.
-msg::Scheme to_msg(control::Scheme scheme) noexcept;
-control::Scheme from_msg(msg::Scheme scheme) noexcept;
+msg::Scheme to_msg(Scheme scheme) noexcept;
+Scheme from_msg(msg::Scheme scheme) noexcept;
 
 // Setup only (the profile message is 16 KiB of arrays).
 msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c);

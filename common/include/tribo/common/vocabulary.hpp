@@ -1,0 +1,35 @@
+#pragma once
+// The words every layer shares: the compensation schemes and the controller's fault bits. They sit below the
+// control core, the DDS adapters and the monitor, so that none of those has to include another to name them
+// (the IDL mirrors both: idl/tribo.idl's Scheme and CONTROLLER_FAULT_*).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace tribo {
+
+// Which friction model the observer and the compensation use (the paper's eq. (5) with f_s(x), a constant, none).
+enum class Scheme { none, constant, position, asymmetric };
+
+std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
+const char* scheme_name(Scheme scheme) noexcept;
+
+// ControllerStatus.faults (CONTROLLER_FAULT_* in the IDL).
+inline constexpr std::uint32_t kFaultPlantLost = 1;
+inline constexpr std::uint32_t kFaultPlantChanged = 2;
+inline constexpr std::uint32_t kFaultPlantGap = 4;
+inline constexpr std::uint32_t kFaultOperator = 8;
+// The motion envelope (control/envelope.hpp) and the controller's own checks: each latches the axis.
+inline constexpr std::uint32_t kFaultFollowingError = 16;  // |x - x_d| beyond the following-error limit
+inline constexpr std::uint32_t kFaultTravel = 32;          // x beyond a soft travel limit
+inline constexpr std::uint32_t kFaultSpeed = 64;           // |v| beyond the maximum speed
+inline constexpr std::uint32_t kFaultObserver = 128;       // the observer's state was not finite (it was reset)
+inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied another writer's commands while
+                                                           // this controller drove it
+inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
+
+// Not RT (allocates): the fault bits in words, for logs and the operator's tools ("no fault" for none).
+std::string fault_names(std::uint32_t faults);
+
+}  // namespace tribo

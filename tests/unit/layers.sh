@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The layers of the design, checked over the sources (the link rules are checked over the CMake targets at
+# configure time: CMakeLists.txt, tribo_check_layers). Each rule prints the includes that break it.
+set -euo pipefail
+root=${1:?source dir}
+cd "$root"
+failed=0
+rule() {  # rule "what must hold" 'include regex' files...
+  local what=$1 pattern=$2
+  shift 2
+  if grep -nE "#include *[<\"]($pattern)" "$@"; then
+    echo "broken: $what (above)" >&2
+    failed=1
+  else
+    echo "holds: $what"
+  fi
+}
+mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
+mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp')
+mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive)
+mapfile -t core < <(find common controller plant_sim drive calibrate monitor tools/include \
+                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp')
+rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
+  "${transport[@]}"
+rule "the monitor includes nothing of the control loop or the plant" 'tribo/(control|plant|adapters)/' "${monitor[@]}"
+rule "the drive bridge includes no table model (only tribo-virtual-drive does)" \
+  'tribo/plant/(table_model|emulator|config)\.hpp' "${bridge[@]}"
+rule "the control core, the table model, the drive, the calibration and the report include no middleware" \
+  '(fastdds|fastrtps|fastcdr)/|tribo(PubSubTypes)?\.h|tribo/(dds|adapters)/' "${core[@]}"
+exit $failed
