@@ -101,7 +101,9 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("controller.kp_n_per_m", controller, kp_n_per_m, "N/m", 0.0, 1e7, "PD position gain, eq. (18)"),
       TRIBO_D("controller.kd_n_s_per_m", controller, kd_n_s_per_m, "N s/m", 0.0, 1e6,
               "PD velocity gain, eq. (18)"),
-      TRIBO_D("controller.k", controller, k, "1", 1e-9, 1e6, "observer gain k, eq. (7)"),
+      TRIBO_D("controller.k", controller, k, "(s/m)^mu", 1e-9, 1e6,
+              "observer gain k, eq. (7): c^ = z - k |v|^mu, so k |v|^mu has c^'s unit: 1 for the profile schemes "
+              "(c^ scales f_s), N for the constant one (its c^ is a force), whose k is then in N (s/m)^mu"),
       TRIBO_D("controller.mu", controller, mu, "1", 1.0, 10.0,
               "observer exponent mu, eq. (7); >= 1 keeps |v|^(mu-1) finite at rest"),
       TRIBO_D("controller.mass_kg", controller, mass_kg, "kg", 1e-3, 1e4, "table mass the observer assumes"),

@@ -639,7 +639,7 @@ class ControllerNode : public fdds::DataReaderListener {
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   tribo::dds::RequestInbox& requests_;
   const bool standby_;
-  static constexpr std::int64_t kDeadlinePeriods = 3;
+  static constexpr std::int64_t kDeadlinePeriods = kWatchdogPeriods;
   const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
   const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a PlantState
   std::uint64_t own_id_ = 0;

@@ -65,7 +65,7 @@ inline std::string describe_faults(std::uint32_t f) {
     if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
   };
   add(plant::kFaultLatched, "LATCHED: zero force until cleared");
-  add(plant::kFaultCommandStale, "no fresh command for 3 periods");
+  add(plant::kFaultCommandStale, ("no fresh command for " + std::to_string(kWatchdogPeriods) + " periods").c_str());
   add(plant::kFaultNonFinite, "a command was not finite");
   add(plant::kFaultOutOfRange, "a command exceeded plant.force_limit_n");
   add(plant::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");

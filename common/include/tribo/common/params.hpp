@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tribo/common/profile.hpp"
+#include "tribo/common/vocabulary.hpp"
 
 namespace tribo {
 
@@ -49,7 +50,7 @@ struct ControllerParams {
   std::string scheme = "position"; // none | constant | position | asymmetric
   double kp_n_per_m = 200.0;       // eq. (18)
   double kd_n_s_per_m = 20.0;      // eq. (18)
-  double k = 1.0;                  // eq. (7)
+  double k = 1.0;                  // eq. (7), (s/m)^mu (N (s/m)^mu for the constant scheme)
   double mu = 2.0;                 // eq. (7)
   double mass_kg = 1.0;            // mass the observer assumes, kg
   double c_hat_initial = 0.0;      // c^ at start
@@ -129,7 +130,7 @@ struct DriveParams {
   int max_torque_permille = 32767; // 0x6072
   int abort_connection_option = 3; // 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
   int quick_stop_option = 2;       // 0x605A
-  int watchdog_periods = 3;        // tribo-virtual-drive: SYNC or RPDO missing this long trips 0x6007
+  int watchdog_periods = kWatchdogPeriods;  // tribo-virtual-drive: SYNC or RPDO missing this long trips 0x6007
   std::string simulated_friction = "off";  // on: read tribo-virtual-drive's true friction (TPDO3), for scoring
   std::string rpdo1 = "6040:0:16,6071:0:16";  // PDO mappings, index:sub:bits (hexadecimal index)
   std::string tpdo1 = "6041:0:16,6064:0:32";

@@ -29,6 +29,11 @@ inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied 
                                                            // this controller drove it
 inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
 
+// The loop's watchdog, one definition: a party silent for this many periods is lost and the safe action is taken
+// (the plant's command guard: no fresh command; the controller's plant watchdog and supervisor: no plant state;
+// the virtual drive's default for a missing SYNC or RPDO, drive.watchdog_periods).
+inline constexpr int kWatchdogPeriods = 3;
+
 // Not RT (allocates): the fault bits in words, for logs and the operator's tools ("no fault" for none).
 std::string fault_names(std::uint32_t faults);
 

@@ -39,7 +39,7 @@ enum class LinkState { waiting, active, latched };
 
 struct SupervisorConfig {
   double period_s = 0.001;
-  int loss_periods = 3;          // no sample for this many periods: the plant is lost (the DDS deadline)
+  int loss_periods = kWatchdogPeriods;  // no sample for this many periods: the plant is lost (the plant watchdog)
   int consistent_samples = 20;   // consecutive consistent samples before a plant may be driven
   bool auto_start = true;        // drive the first plant without an operator enable
   bool resume_same_plant = false;  // after a loss, drive the same writer again once consistent, without an enable

@@ -10,6 +10,7 @@
 #include <cstdint>
 
 #include "tribo/common/profile.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/drive/canopen.hpp"
 #include "tribo/drive/cia402.hpp"
 #include "tribo/drive/pdo.hpp"
@@ -23,7 +24,7 @@ struct VirtualDriveConfig {
   DriveScaling scaling;
   plant::TableParams table;
   double period_s = 0.001;      // expected SYNC period (0x1006 may change it)
-  int watchdog_periods = 3;     // SYNC or RPDO1 missing this long: abort connection
+  int watchdog_periods = kWatchdogPeriods;  // SYNC or RPDO1 missing this long: abort connection
   double max_speed_mps = 1e300; // overspeed: a faster table at a SYNC faults the drive (torque off at once)
 };
 

@@ -10,6 +10,8 @@
 #include <array>
 #include <cstdint>
 
+#include "tribo/common/vocabulary.hpp"
+
 namespace tribo::plant {
 
 inline constexpr std::uint32_t kFaultCommandStale = 1;
@@ -24,7 +26,7 @@ inline constexpr std::uint32_t kFaultOverspeed = 256;    // reason: the table mo
 
 struct GuardConfig {
   double force_limit_n = 1000.0;  // commands beyond this are refused
-  int watchdog_periods = 3;
+  int watchdog_periods = kWatchdogPeriods;
   bool latch_faults = false;      // a stale or bad command stream latches zero force until clear_fault()
 };
 
