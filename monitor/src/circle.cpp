@@ -162,6 +162,7 @@ std::optional<CircleTest> circle_test(const std::vector<RecordRow>& rows, std::s
   }
   if (!out.glitches.empty()) out.glitch_mean_m /= static_cast<double>(out.glitches.size());
   // The polar plot: one point per step of angle (the tick nearest it), 0 .. 360 deg.
+  if (!(polar_step_deg > 0.0 && polar_step_deg <= 90.0)) polar_step_deg = 0.5;
   std::size_t i = b;
   for (double a = 0.0; a < 360.0; a += polar_step_deg) {
     const double target = start_phi + direction * a * kPi / 180.0;
