@@ -229,8 +229,8 @@ const std::vector<ParamSpec>& specs() {
               "SCHED_FIFO priority of the controller, 0 = none"),
       TRIBO_S("rt.memory_lock", rt, memory_lock, "touched|all",
               "the real-time processes' locked memory: touched = each page from its first use on (mlockall "
-              "MCL_ONFAULT; what set-up and warm-up touch stays resident, about 26 MB for the controller); all = "
-              "every mapped page resident from the start (about 42 MB), so that not even a path first taken late "
+              "MCL_ONFAULT; what set-up and warm-up touch stays resident, about 25 MB for the controller); all = "
+              "every mapped page resident from the start (about 40 MB), so that not even a path first taken late "
               "faults"),
       TRIBO_I("rt.plant_cpu", rt, plant_cpu, "1", -1, 1023, "CPU of the plant, -1 = any"),
       TRIBO_I("rt.controller_cpu", rt, controller_cpu, "1", -1, 1023, "CPU of the controller, -1 = any"),

@@ -23,7 +23,7 @@ struct RtRequest {
   bool defer_fifo = false; // true: SCHED_FIFO only at promote_threads() (a process started at SCHED_FIFO, by
                            // systemd's CPUSchedulingPolicy=fifo, runs its set-up at SCHED_OTHER all the same)
   // Which pages are locked (rt.memory_lock): false = each page once the process first touches it (MCL_ONFAULT:
-  // what the set-up and the warm-up use stays resident, the libraries' untouched code does not, 26 MB for the
+  // what the set-up and the warm-up use stays resident, the libraries' untouched code does not, 25 MB for the
   // controller here); true = every page mapped, resident from the start (40 MB), so that not even a path first
   // taken late faults (seen with false: the controller's watchdog thread writing its first zero command after a
   // plant loss faulted in a page of Fast DDS's code, a minor fault; the other was a malloc, which the cycles
