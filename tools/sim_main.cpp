@@ -36,6 +36,24 @@ struct Variant {
   std::vector<std::string> sets;  // "PREDICT" is replaced by the scenario's delay + half a period
 };
 
+// A setting of a scenario or variant: "section.key=value", or "@file.yaml" (a parameter file overlaid).
+void apply_setting(const std::string& s, Params& p) {
+  if (!s.empty() && s[0] == '@') {
+    load_params_yaml(s.substr(1), p);
+  } else {
+    set_param(s, p);
+  }
+}
+
+// The paper's method (the position scheme, the Euler update, the controller's own command as the observer's
+// input), and it with more settings.
+std::vector<std::string> paper_method(std::vector<std::string> extra = {}) {
+  std::vector<std::string> v = {"controller.scheme=position", "controller.observer_update=euler",
+                                "controller.observer_input=command"};
+  v.insert(v.end(), extra.begin(), extra.end());
+  return v;
+}
+
 // The learnt profile against the one a breakaway scan measures on the same plant, after 1, 5 and 20 strokes:
 // RMS of the difference once the learnt table is scaled to the scan's mean (shape), and the ratio of the means
 // (the table learns sliding friction at stroke speed, the scan breakaway).
@@ -107,28 +125,21 @@ int compare(const Params& base_params, const std::string& out_dir) {
                       "controller.travel_max_m=3.5", "controller.following_error_m=4", "controller.max_speed_mps=30"},
        0.0},
   };
-  const std::vector<std::string> paper_method = {"controller.scheme=position", "controller.observer_update=euler",
-                                                 "controller.observer_input=command"};
-  auto plus = [&paper_method](std::vector<std::string> extra) {
-    std::vector<std::string> v = paper_method;
-    v.insert(v.end(), extra.begin(), extra.end());
-    return v;
-  };
   const std::vector<Variant> variants = {
       {"none", {"controller.scheme=none"}},
       {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
-      {"paper (position)", paper_method},
-      {"exact update", plus({"controller.observer_update=exact"})},
-      {"delay-aware", plus({"controller.observer_input=applied", "PREDICT"})},
-      {"standstill breakaway", plus({"controller.standstill=breakaway"})},
-      {"phase tracking", plus({"controller.phase_candidates=200"})},
+      {"paper (position)", paper_method()},
+      {"exact update", paper_method({"controller.observer_update=exact"})},
+      {"delay-aware", paper_method({"controller.observer_input=applied", "PREDICT"})},
+      {"standstill breakaway", paper_method({"controller.standstill=breakaway"})},
+      {"phase tracking", paper_method({"controller.phase_candidates=200"})},
       {"online learning, no profile", {"controller.scheme=constant", "controller.observer_input=applied", "LEARN"}},
-      {"all together", plus({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
+      {"all together", paper_method({"controller.observer_update=exact", "controller.observer_input=applied", "PREDICT",
                              "controller.standstill=breakaway", "controller.phase_candidates=200"})},
       // Presliding (presliding.hpp), with d = c mean(f_s) / sigma_0 the scenario's presliding distance (on the
       // Coulomb scenarios sigma_0 is plant.lugre_sigma0_n_per_m's default, which only sets the distance).
-      {"presliding gate (5 d)", plus({"ADAPT"})},
-      {"gate + bristle (1.25 d)", plus({"ADAPT", "BRISTLE"})},
+      {"presliding gate (5 d)", paper_method({"ADAPT"})},
+      {"gate + bristle (1.25 d)", paper_method({"ADAPT", "BRISTLE"})},
       {"robust preset", {"controller.scheme=position", robust}},
   };
   nlohmann::json all = nlohmann::json::array();
@@ -138,13 +149,7 @@ int compare(const Params& base_params, const std::string& out_dir) {
                       "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const Scenario& sc : scenarios) {
     Params scenario = base_params;
-    for (const auto& s : sc.sets) {
-      if (s[0] == '@') {
-        load_params_yaml(s.substr(1), scenario);
-      } else {
-        set_param(s, scenario);
-      }
-    }
+    for (const auto& s : sc.sets) apply_setting(s, scenario);
     const double predict = sc.delay_s + 0.5 * scenario.rt.period_s;
     const double presliding_m = plant::presliding_distance_m(scenario.plant);
     for (const Variant& va : variants) {
@@ -156,15 +161,13 @@ int compare(const Params& base_params, const std::string& out_dir) {
           run.controller.presliding_adapt_after_m = 5.0 * presliding_m;
         } else if (s == "BRISTLE") {
           run.controller.presliding_bristle_m = 1.25 * presliding_m;
-        } else if (s[0] == '@') {
-          load_params_yaml(s.substr(1), run);
         } else if (s == "LEARN") {
           // As many bins per pitch as the scenario's profile has segments (100 over 1 m; 50 over the 5 mm lead).
           const bool screw = run.plant.profile == "ballscrew";
           run.controller.learn_period_m = screw ? run.plant.ballscrew_pitch_m : run.plant.paper_period_m;
           run.controller.learn_bins = screw ? 50 : run.plant.paper_segments;
         } else {
-          set_param(s, run);
+          apply_setting(s, run);
         }
       }
       validate(run);
@@ -222,21 +225,14 @@ int compare(const Params& base_params, const std::string& out_dir) {
 // (circle.md) and one ballbar plot of them all (circle.png).
 int compare_circle(const Params& base, const std::string& out_dir) {
   const std::string robust = "@" + tribo::data_file("controller-robust.yaml").string();
-  const std::vector<std::string> paper = {"controller.scheme=position", "controller.observer_update=euler",
-                                          "controller.observer_input=command"};
-  auto plus = [&paper](std::vector<std::string> extra) {
-    std::vector<std::string> v = paper;
-    v.insert(v.end(), extra.begin(), extra.end());
-    return v;
-  };
   const std::vector<Variant> variants = {
       {"none", {"controller.scheme=none"}},
       {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
-      {"paper (position)", paper},
-      {"reference direction at rest", plus({"controller.rest_direction=reference"})},
-      {"standstill breakaway", plus({"controller.standstill=breakaway"})},
-      {"both", plus({"controller.rest_direction=reference", "controller.standstill=breakaway"})},
-      {"phase tracking", plus({"controller.phase_candidates=200"})},
+      {"paper (position)", paper_method()},
+      {"reference direction at rest", paper_method({"controller.rest_direction=reference"})},
+      {"standstill breakaway", paper_method({"controller.standstill=breakaway"})},
+      {"both", paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"})},
+      {"phase tracking", paper_method({"controller.phase_candidates=200"})},
       {"robust preset", {"controller.scheme=position", robust}},
   };
   fs::create_directories(out_dir);
@@ -248,13 +244,7 @@ int compare_circle(const Params& base, const std::string& out_dir) {
   double worst_um = 0.0, none_glitch = std::nan("");
   for (std::size_t i = 0; i < variants.size(); ++i) {
     Params run = base;
-    for (const auto& s : variants[i].sets) {
-      if (s[0] == '@') {
-        load_params_yaml(s.substr(1), run);
-      } else {
-        set_param(s, run);
-      }
-    }
+    for (const auto& s : variants[i].sets) apply_setting(s, run);
     validate(run);
     std::vector<monitor::RecordRow> rows;
     rows.reserve(static_cast<std::size_t>(run.run.axes * run.run.duration_s / run.rt.period_s) + 1);

@@ -319,10 +319,6 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   }
   out["record"] = rec;
   if (!info.streams.is_null()) out["streams"] = info.streams;
-  if (axes.size() >= 2) {
-    std::string why;
-    if (const auto circle = circle_test(all, why)) out["circle"] = circle_json(*circle);
-  }
 
   if (info.kind == "live" && !all.empty()) {
     json timing;
@@ -485,6 +481,14 @@ json write_report(const std::string& dir_str) {
   if (rows.empty()) throw std::runtime_error((dir / "record.csv").string() + ": no rows recorded");
   const RunInfo info = read_run_info(dir_str);
   json summary = summarize_record(rows, info);
+  // A record of two axes on a circle: its circular test (circle.hpp), its data and, below, its ballbar plot.
+  std::string why;
+  const std::optional<CircleTest> circle =
+      summary["record"]["axes"].get<std::size_t>() >= 2 ? circle_test(rows, why) : std::nullopt;
+  if (circle) {
+    summary["circle"] = circle_json(*circle);
+    write_polar_csv((dir / "circle.csv").string(), *circle);
+  }
   json warnings = json::array();
   if (have_gnuplot()) {
     fs::remove(dir / "plots.gp");
@@ -504,10 +508,8 @@ json write_report(const std::string& dir_str) {
       }
     }
     if (info.kind == "live") run_gnuplot(dir.string(), "plots.gp", timing_histogram(dir, rows), warnings);
-    std::string why;
-    if (const auto circle = summary.contains("circle") ? circle_test(rows, why) : std::nullopt) {
+    if (circle) {
       // The ballbar plot: the radial error, its scale the largest error rounded up.
-      write_polar_csv((dir / "circle.csv").string(), *circle);
       const double worst_um = 1e6 * std::max(std::fabs(circle->radial_error_min_m), std::fabs(circle->radial_error_max_m));
       const std::string title = "Circular test, " + rows.front().scheme + ": R " +
                                 std::to_string(std::lround(1e3 * circle->reference.r_m)) + " mm";
