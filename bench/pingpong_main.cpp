@@ -1,6 +1,6 @@
 // tribo-pingpong: the middleware floor for the latency bench. A bare Fast DDS ping-pong with tribo's own types,
-// QoS file, participant profile, priority, period and core: the ping side publishes a PlantState on its own
-// 1 kHz clock, the pong side answers each with an ActuatorCommand from its listener, and the ping side times
+// QoS file, participant profile, priority, period and core: the ping side publishes a MachineState of one axis on
+// its own 1 kHz clock, the pong side answers each with a MachineCommand of one axis from its listener, and the ping side times
 // the round trip (publish -> answer received), as the plant times tribo's sensor-to-actuator latency. No
 // control math runs: what tribo adds on top of this is its own cost.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
@@ -29,7 +29,10 @@ using namespace tribo;
 // Pong: answers every state with a command, nothing else.
 class Pong : public fdds::DataReaderListener {
  public:
-  explicit Pong(fdds::DataWriter* writer) : writer_(writer) {}
+  explicit Pong(fdds::DataWriter* writer) : writer_(writer) {
+    state_.axes().reserve(TRIBO_MAX_AXES);
+    command_.axes().resize(1);
+  }
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data) continue;
@@ -42,8 +45,8 @@ class Pong : public fdds::DataReaderListener {
 
  private:
   fdds::DataWriter* writer_;
-  msg::PlantState state_;
-  msg::ActuatorCommand command_;
+  msg::MachineState state_;
+  msg::MachineCommand command_;
   fdds::SampleInfo info_;
 };
 
@@ -54,6 +57,7 @@ struct Answer {
 };
 class PingInbox : public fdds::DataReaderListener {
  public:
+  PingInbox() { command_.axes().reserve(TRIBO_MAX_AXES); }
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (info_.valid_data) queue.push(Answer{command_.answers_seq(), tribo::now_ns()});
@@ -62,7 +66,7 @@ class PingInbox : public fdds::DataReaderListener {
   SpscQueue<Answer, 1024> queue;
 
  private:
-  msg::ActuatorCommand command_;
+  msg::MachineCommand command_;
   fdds::SampleInfo info_;
 };
 
@@ -90,15 +94,16 @@ int main(int argc, char** argv) {
     tribo::dds::Participant participant(domain, qos_file.empty() ? tribo::dds::default_qos_file() : qos_file,
                                         "tribo-pingpong-" + role);
     if (role == "pong") {
-      Pong pong(participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile));
-      participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &pong);
+      Pong pong(participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile));
+      participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &pong);
       while (!stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
       return 0;
     }
     PingInbox inbox;
-    auto* writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
-    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
-    msg::PlantState state;
+    auto* writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
+    participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+    msg::MachineState state;
+    state.axes().resize(1);
     writer->register_instance(&state);
     // Wait for the pong to match (answers to a probe), up to 10 s.
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(period_s * 1e9));

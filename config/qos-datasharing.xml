@@ -2,11 +2,11 @@
 <!-- VARIANT for `tribo bench latency --qos config/qos-datasharing.xml`: builtin transports as qos-shm.xml, and
      data-sharing delivery for the two 1 kHz topics (zero copy between processes on this host). Everything else is config/qos.xml.
      tribo QoS: the one place where QoS is set. Profile names are constants in dds/include/tribo/dds/topics.hpp.
-     1 kHz topics (PlantState, ActuatorCommand): best effort, keep last 1, preallocated. ActuatorCommand has a
-     3 ms deadline (the plant's ownership passes to a standby controller on it); PlantState has none: Fast DDS
+     1 kHz topics (MachineState, MachineCommand: one sample per machine and tick): best effort, keep last 1, preallocated. MachineCommand has a
+     3 ms deadline (the plant's ownership passes to a standby controller on it); MachineState has none: Fast DDS
      restarts a deadline's timer at every sample by waking its event thread, which cost the loop a quarter of
      its median latency, and the controller's own watchdog thread detects a silent plant (docs/timing.md).
-     ControllerStatus: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle.
+     ControllerStatusBatch: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle.
      FrictionProfile, ControllerConfig: reliable, transient local, so a late monitor learns them. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -41,12 +41,12 @@
     <data_writer profile_name="tribo_cyclic_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- one instance per axis, up to run.axes = 64 (the default, 10 instances, silently dropped the rest) -->
+        <!-- one instance per machine (every axis of a tick in one sample, up to 64 axes); 8 machines per domain -->
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>8</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -60,12 +60,12 @@
     <data_reader profile_name="tribo_cyclic_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- one instance per axis, up to run.axes = 64 (the default, 10 instances, silently dropped the rest) -->
+        <!-- one instance per machine (every axis of a tick in one sample, up to 64 axes); 8 machines per domain -->
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>8</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -75,18 +75,18 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
-    <!-- ActuatorCommand: as the cyclic topics, with exclusive ownership: the plant applies the commands of the
+    <!-- MachineCommand: as the cyclic topics, with exclusive ownership: the plant applies the commands of the
          strongest live writer (controller.role active, then standby); a writer that misses the deadline loses
          the instance to the next one. -->
     <data_writer profile_name="tribo_command_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- one instance per axis, up to run.axes = 64 (the default, 10 instances, silently dropped the rest) -->
+        <!-- one instance per machine (every axis of a tick in one sample, up to 64 axes); 8 machines per domain -->
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>8</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -102,12 +102,12 @@
     <data_reader profile_name="tribo_command_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- one instance per axis, up to run.axes = 64 (the default, 10 instances, silently dropped the rest) -->
+        <!-- one instance per machine (every axis of a tick in one sample, up to 64 axes); 8 machines per domain -->
         <resourceLimitsQos>
-          <max_samples>64</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>8</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -124,10 +124,10 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>1280000</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>160000</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>20000</max_samples_per_instance>
-          <allocated_samples>256</allocated_samples>
+          <allocated_samples>32</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -147,10 +147,10 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>1280000</max_samples>
-          <max_instances>64</max_instances>
+          <max_samples>160000</max_samples>
+          <max_instances>8</max_instances>
           <max_samples_per_instance>20000</max_samples_per_instance>
-          <allocated_samples>256</allocated_samples>
+          <allocated_samples>32</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>

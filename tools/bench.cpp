@@ -263,7 +263,9 @@ int run_latency_bench(const LatencyBenchOptions& o) {
     result["cyclictest"] = run_cyclictest(floor_s, prio, cpu, period_us);
     std::fprintf(stderr, "[bench] bare Fast DDS ping-pong %.0f s\n", floor_s);
     result["fastdds_pingpong"] = run_pingpong(floor_s, prio, cpu, domain, o.qos_file);
-    const std::size_t payload = msg::PlantState::getMaxCdrSerializedSize();
+    msg::MachineState one_axis;  // the loop's state sample of a machine of one axis, as the bench runs it
+    one_axis.axes().resize(1);
+    const std::size_t payload = msg::MachineState::getCdrSerializedSize(one_axis);
     std::fprintf(stderr, "[bench] ddsperf ping/pong %.0f s, %zu bytes\n", floor_s, payload);
     result["ddsperf"] = run_ddsperf(floor_s, prio, cpu, domain + 1, payload);
     std::fprintf(stderr, "[bench] tribo up %.0f s\n", o.duration_s);

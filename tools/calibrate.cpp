@@ -91,17 +91,19 @@ class StepperOf final : public Stepper {
   Scan& scan_;
 };
 
-// The plant over DDS, as a controller sees it: PlantState in, ActuatorCommand out, for one axis.
+// The plant over DDS, as a controller sees it: MachineState in, MachineCommand out. The scan drives one axis; the
+// command holds every axis of the machine, the others at zero force and disabled.
 class LivePlant : public fdds::DataReaderListener {
  public:
   LivePlant(const Params& params, const Options& o)
       : axis_(static_cast<unsigned>(o.axis)),
+        machine_(static_cast<std::uint32_t>(params.run.machine)),
         rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true, params.rt.memory_lock == "all"},
         outcome_(apply_realtime(rt_)),
         participant_(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos, "tribo-calibrate",
                      tribo::dds::Security{o.secure_dir, "calibrate", ""}) {
     make_thread_normal();  // this thread prints and writes files
-    writer_ = participant_.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile);
+    writer_ = participant_.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile);
     // Below every controller's (50 standby, 100 active): a running controller keeps the plant, and the scan,
     // seeing another writer's commands applied, refuses to go on.
     fdds::DataWriterQos qos;
@@ -112,11 +114,12 @@ class LivePlant : public fdds::DataReaderListener {
     }
     own_id_ = tribo::dds::writer_id(writer_->get_instance_handle());
     profiles_ = participant_.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
-    command_.axis(axis_);
-    command_.enable(false);
+    command_.machine(static_cast<std::uint32_t>(params.run.machine));
+    command_.axes().reserve(TRIBO_MAX_AXES);  // sized to the plant's axes in the cycle, without allocating
+    state_.axes().reserve(TRIBO_MAX_AXES);
     writer_->register_instance(&command_);
     participant_.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &truth_listener_);
-    participant_.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, this);
+    participant_.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, this);
     promote_threads(rt_, outcome_);
     tribo::dds::log_realtime_outcome(outcome_, rt_);
   }
@@ -129,8 +132,13 @@ class LivePlant : public fdds::DataReaderListener {
       if (samples_.load() > 0) return first_x_.load();
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    throw std::runtime_error("no plant state for axis " + std::to_string(axis_) +
-                             " on this domain: start tribo-plant-sim or tribo-drive-bridge (same run.domain_id)");
+    if (axes_seen_.load() != 0) {
+      throw std::runtime_error("the plant has " + std::to_string(axes_seen_.load()) + " axes: there is no axis " +
+                               std::to_string(axis_) + " to calibrate (--axis)");
+    }
+    throw std::runtime_error("no plant state for machine " + std::to_string(machine_) +
+                             " on this domain: start tribo-plant-sim or tribo-drive-bridge (same run.domain_id and "
+                             "run.machine)");
   }
 
   // Non-RT: runs the stepper until it finishes, calling tick() about every 100 ms. Ctrl-C and a silent plant
@@ -156,10 +164,9 @@ class LivePlant : public fdds::DataReaderListener {
     stepper_.store(nullptr);
     while (in_step_.load()) std::this_thread::yield();
     // Zero force, disabled, a few times (best effort topic).
-    for (int i = 0; i < 20; ++i) {
+    for (auto& a : command_.axes()) a = msg::AxisCommand{};
+    for (int i = 0; i < 20 && !command_.axes().empty(); ++i) {
       command_.seq(++seq_);
-      command_.force_n(0.0);
-      command_.enable(false);
       writer_->write(&command_);
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
@@ -170,26 +177,30 @@ class LivePlant : public fdds::DataReaderListener {
   // RT: the Fast DDS receive thread. RT-safe: no allocation, no locks; the stepper's step() is the cycle.
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || state_.axis() != axis_) continue;
+      if (!info_.valid_data || state_.machine() != machine_) continue;
+      axes_seen_.store(static_cast<std::uint32_t>(state_.axes().size()));
+      if (axis_ >= state_.axes().size()) continue;
+      const msg::AxisState& x = state_.axes()[axis_];
       last_arrival_ns_.store(tribo::now_ns());
-      if (samples_.fetch_add(1) == 0) first_x_.store(state_.position_m());
+      if (samples_.fetch_add(1) == 0) first_x_.store(x.position_m());
       in_step_.store(true);
       Stepper* s = stepper_.load();
       if (s != nullptr && !s->finished.load(std::memory_order_relaxed)) {
         if (const char* why = abort_request_.load()) s->abort(why);
         const std::uint64_t n = samples_.load() - started_samples_.load();
-        if ((state_.fault_flags() & msg::PLANT_FAULT_LATCHED) != 0) {
+        if ((x.fault_flags() & msg::PLANT_FAULT_LATCHED) != 0) {
           s->abort("the plant is latched at zero force: clear it with `tribo enable plant`");
-        } else if (n > 300 && state_.command_source() != own_id_) {
+        } else if (n > 300 && x.command_source() != own_id_) {
           s->abort("another writer owns the plant's commands (a controller?): stop it before calibrating");
         }
-        const double u = s->step(static_cast<double>(state_.sample_time_ns()) * 1e-9, state_.position_m(),
-                                 state_.velocity_mps(), state_.applied_force_n());
+        const double u = s->step(static_cast<double>(state_.sample_time_ns()) * 1e-9, x.position_m(),
+                                 x.velocity_mps(), x.applied_force_n());
+        command_.axes().resize(state_.axes().size());  // within the reserved capacity
         command_.seq(++seq_);
         command_.answers_seq(state_.seq());
         command_.state_sample_time_ns(state_.sample_time_ns());
-        command_.force_n(u);
-        command_.enable(!s->finished.load(std::memory_order_relaxed));
+        command_.axes()[axis_].force_n(u);
+        command_.axes()[axis_].enable(!s->finished.load(std::memory_order_relaxed));
         writer_->write(&command_);
       }
       in_step_.store(false);
@@ -229,6 +240,7 @@ class LivePlant : public fdds::DataReaderListener {
   };
 
   unsigned axis_;
+  std::uint32_t machine_;
   RtRequest rt_;
   RtOutcome outcome_;
   tribo::dds::Participant participant_;
@@ -236,9 +248,10 @@ class LivePlant : public fdds::DataReaderListener {
   fdds::DataWriter* writer_ = nullptr;
   fdds::DataWriter* profiles_ = nullptr;
   std::uint64_t own_id_ = 0;
-  msg::PlantState state_;
+  msg::MachineState state_;
   fdds::SampleInfo info_;
-  msg::ActuatorCommand command_;
+  msg::MachineCommand command_;
+  std::atomic<std::uint32_t> axes_seen_{0};  // the plant's axes, from its newest state
   std::uint64_t seq_ = 0;
   std::atomic<Stepper*> stepper_{nullptr};
   std::atomic<bool> in_step_{false};

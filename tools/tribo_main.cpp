@@ -204,7 +204,7 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
   tribo::dds::Participant participant(params.run.domain_id, qos.empty() ? tribo::dds::default_qos_file() : qos,
                                       "tribo-request", tribo::dds::Security{g_secure_dir, "operator", ""});
   fdds::DataReader* answers =
-      to_plant ? participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile)
+      to_plant ? participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile)
                : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
   if (!wait_matched(writer, 3.0)) {
@@ -230,29 +230,38 @@ int request(const std::string& target, bool enable, int axis, const std::vector<
   auto read_answers = [&] {
     fdds::SampleInfo info;
     if (to_plant) {
-      tribo::msg::PlantState st;
+      tribo::msg::MachineState st;
       while (answers->take_next_sample(&st, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !addressed(st.axis()) || st.sample_time_ns() <= sent_ns) continue;
-        const bool latched = (st.fault_flags() & tribo::msg::PLANT_FAULT_LATCHED) != 0;
-        seen[st.axis()] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
+        if (!info.valid_data || st.machine() != static_cast<std::uint32_t>(params.run.machine) ||
+            st.sample_time_ns() <= sent_ns) {
+          continue;
+        }
+        for (std::uint32_t a = 0; a < st.axes().size(); ++a) {
+          if (!addressed(a)) continue;
+          const bool latched = (st.axes()[a].fault_flags() & tribo::msg::PLANT_FAULT_LATCHED) != 0;
+          seen[a] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
+        }
       }
       return;
     }
     tribo::msg::ControllerStatusBatch batch;
     while (answers->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
-      for (std::uint32_t i = 0; i < batch.count(); ++i) {
-        const auto& c = batch.cycles()[i];
-        if (c.cycle_start_ns() <= sent_ns || !addressed(c.axis())) continue;
-        const bool driving = c.state() == tribo::msg::CONTROLLER_ACTIVE || c.state() == tribo::msg::CONTROLLER_STANDBY;
-        const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
-        std::string text = state_name(c.state());
-        if (enable && !ok_axis) {
-          text += " (" + tribo::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
-                  " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
-                  " needed; an axis outside its envelope is not enabled: see the controller's log)";
+      if (!info.valid_data || batch.machine() != static_cast<std::uint32_t>(params.run.machine)) continue;
+      std::size_t row = 0;
+      for (const auto& t : batch.ticks()) {
+        for (std::uint32_t i = 0; i < t.axis_count() && row < batch.axes().size(); ++i) {
+          const auto& c = batch.axes()[row++];
+          if (t.cycle_start_ns() <= sent_ns || !addressed(c.axis())) continue;
+          const bool driving = c.state() == tribo::msg::CONTROLLER_ACTIVE || c.state() == tribo::msg::CONTROLLER_STANDBY;
+          const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
+          std::string text = state_name(c.state());
+          if (enable && !ok_axis) {
+            text += " (" + tribo::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
+                    " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
+                    " needed; an axis outside its envelope is not enabled: see the controller's log)";
+          }
+          seen[c.axis()] = {ok_axis, text};
         }
-        seen[c.axis()] = {ok_axis, text};
       }
     }
   };
@@ -390,7 +399,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"sim", "bridge", "virtual-drive"}));
   up_cmd->add_option("--qos", qos, "Fast DDS QoS file for all three (default: qos.xml in tribo's share directory)")->check(CLI::ExistingFile);
   up_cmd->add_option("--secure", g_secure_dir, "DDS-Security for every process: the key directory of `tribo keys init`");
-  up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs PlantState and ActuatorCommand (costs latency)");
+  up_cmd->add_flag("--raw-topics", raw_topics, "the monitor also logs MachineState and MachineCommand (costs latency)");
 
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "rebuild summary.json and plots of a run directory");

@@ -240,7 +240,10 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_D("run.duration_s", run, duration_s, "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
       TRIBO_I("run.domain_id", run, domain_id, "1", 0, 232,
               "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
-      TRIBO_I("run.axes", run, axes, "1", 1, 64, "axes served by the plant and the controller"),
+      TRIBO_I("run.axes", run, axes, "1", 1, 64, "axes of the machine, served by its plant and its controller"),
+      TRIBO_I("run.machine", run, machine, "1", 0, 1000000,
+              "the machine's id: its plant publishes every axis of a tick in one sample keyed by it, and a "
+              "controller or plant refuses another machine's samples"),
       TRIBO_S("run.out_dir", run, out_dir, "", "directory for records and reports"),
   };
   return table;

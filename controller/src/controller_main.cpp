@@ -1,6 +1,7 @@
-// tribo-controller: the control core on DDS. On every PlantState it runs PD + observer + compensation for that
-// sample's axis and answers with an ActuatorCommand, in the Fast DDS receive thread (SCHED_FIFO, set before the
-// participant is created so that thread inherits it). One process serves run.axes axes (keyed by axis id).
+// tribo-controller: the control core on DDS. On every MachineState (every axis of one plant tick) it runs PD +
+// observer + compensation for each axis and answers with one MachineCommand, in the Fast DDS receive thread
+// (SCHED_FIFO, set before the participant is created so that thread inherits it). One process serves one machine
+// (run.machine) of run.axes axes.
 // Status goes through a lock-free queue to a helper thread that writes it reliably in batches, so the cycle
 // never waits for the monitor. A PlantSupervisor per axis decides whether a sample may be driven: the plant
 // watchdog thread reports a lost plant (and sends zero force at once), another plant or a jump latches, and
@@ -14,6 +15,7 @@
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -80,17 +82,23 @@ struct TripEvent {
   std::uint64_t state_seq;
 };
 
-// One cycle's status, plain data so it can cross the lock-free queue (the IDL class is not trivially copyable).
-struct StatusSample {
-  std::uint32_t axis;
-  std::uint64_t seq, state_seq;
-  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, plant_command_latency_ns,
-      wake_latency_ns, plant_wake_latency_ns;
+// One tick's status and one axis's, plain data so they can cross the lock-free queues (the IDL classes are not
+// trivially copyable). The cycle pushes a tick's axis rows, then the tick: the helper reads the tick and takes
+// exactly its rows.
+struct TickSample {
+  std::uint64_t seq, state_seq, states_skipped, states_refused;
+  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, wake_latency_ns,
+      plant_wake_latency_ns;
   double plant_cpu_time_ms, plant_rss_kib, plant_minor_faults;
+  std::uint32_t axis_count;
+};
+struct AxisRow {
+  std::uint32_t axis;
   double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
       true_friction_n;
   bool saturated, input_valid, in_control, blending;
-  std::uint64_t states_skipped, plant_commands_missed, config_revision;
+  std::int64_t plant_command_latency_ns;
+  std::uint64_t plant_commands_missed, config_revision;
   std::uint32_t plant_fault_flags, faults, consistent_samples;
   msg::Scheme scheme;
   msg::ControllerState state;
@@ -113,15 +121,7 @@ struct Axis {
        const control::Trajectory& reference, const control::SessionConfig& policy)
       : session(id, config, model, supervision, limits, reference, policy) {}
   control::AxisSession session;       // supervisor, envelope, core and the policy between them
-  msg::ActuatorCommand command;       // written by the cycle
-  msg::ActuatorCommand safe_command;  // written by the plant watchdog
-  std::uint64_t states_skipped = 0;
   std::uint64_t config_revision = 0;
-  std::uint64_t status_seq = 0;       // +1 per cycle: the monitor's loss check
-  std::atomic<std::uint64_t> command_seq{0};  // +1 per command, from the cycle or the plant watchdog
-  std::int64_t deadline_counted_ns = 0;       // plant watchdog only: the last deadline counted as missed
-  std::atomic<std::uint64_t> last_state_seq{0};
-  std::atomic<std::int64_t> last_arrival_ns{0};
   std::atomic<bool> driving{false};
   std::atomic<bool> loss_pending{false};
   std::atomic<std::int64_t> loss_silence_ns{-1};   // for the log: how long the plant was silent when detected
@@ -167,6 +167,7 @@ class ControllerNode : public fdds::DataReaderListener {
   ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
       : params_(params), base_config_(control::axis_config_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"),
+        machine_(static_cast<std::uint32_t>(params.run.machine)),
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
     const control::AxisConfig& config = base_config_;
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
@@ -179,14 +180,17 @@ class ControllerNode : public fdds::DataReaderListener {
       axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision, limits,
                                              reference, policy));
       published_tuning_.push_back(axes_.back()->session.core().tuning());
-      axes_.back()->command.axis(static_cast<std::uint32_t>(a));
-      axes_.back()->safe_command.axis(static_cast<std::uint32_t>(a));
     }
+    for (msg::MachineCommand* c : {&command_, &safe_command_}) {
+      c->machine(machine_);
+      c->axes().resize(axes_.size());  // zero force, disabled
+    }
+    state_.axes().reserve(TRIBO_MAX_AXES);  // deserializing a state never allocates
   }
 
-  // Setup: sets the command writer's ownership strength, registers each axis's instance and announces it disabled
-  // (zero force, seq 0). The first write of an instance allocates its history slot inside Fast DDS; doing it here
-  // keeps that out of the cycle.
+  // Setup: sets the command writer's ownership strength, registers the machine's instance and announces every axis
+  // disabled (zero force, seq 0). The first write of an instance allocates its history slot inside Fast DDS;
+  // doing it here keeps that out of the cycle.
   void attach(fdds::DataWriter* command_writer) {
     command_writer_ = command_writer;
     fdds::DataWriterQos qos;
@@ -196,18 +200,12 @@ class ControllerNode : public fdds::DataReaderListener {
       throw std::runtime_error("cannot set the command writer's ownership strength: check config/qos.xml");
     }
     own_id_ = tribo::dds::writer_id(command_writer_->get_instance_handle());
-    for (auto& a : axes_) {
-      a->session.set_own_id(own_id_);
-      command_writer_->register_instance(&a->command);
-      a->command.seq(0);
-      a->command.answers_seq(0);
-      a->command.force_n(0.0);
-      a->command.enable(false);
-      command_writer_->write(&a->command);
-    }
+    for (auto& a : axes_) a->session.set_own_id(own_id_);
+    command_writer_->register_instance(&command_);
+    command_writer_->write(&command_);
   }
 
-  // RT: runs in the Fast DDS receive thread for every PlantState.
+  // RT: runs in the Fast DDS receive thread for every MachineState.
   // RT-safe: no allocation (fixed-size types, preallocated history), no locks of ours, no logging; the only
   // syscalls are clock reads and the DDS write.
   void on_data_available(fdds::DataReader* reader) override {
@@ -223,90 +221,93 @@ class ControllerNode : public fdds::DataReaderListener {
       if (!applied_.push(change)) events_dropped_.fetch_add(1, std::memory_order_relaxed);
     }
     while (reader->take_next_sample(&state_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || state_.axis() >= axes_.size()) continue;
-      cycle(*axes_[state_.axis()], tribo::now_ns(), tribo::dds::writer_id(info_.publication_handle));
+      if (info_.valid_data) tick(tribo::now_ns(), tribo::dds::writer_id(info_.publication_handle));
     }
     liveness_.leave();
   }
 
   // RT: the plant watchdog thread (SCHED_FIFO, promoted with the cycle's threads). RT-safe: no allocation, no
   // lock; syscalls: clock reads, clock_nanosleep, the DDS write of a safe command. It sleeps until the newest
-  // PlantState of some axis is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2
-  // periods. It replaces the PlantState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
+  // MachineState is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2 periods. It
+  // replaces the MachineState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
   // event thread on the cycle's CPU (docs/timing.md: a quarter of the loop's median latency).
   void watchdog_loop() {
     pthread_setname_np(pthread_self(), "tribo-watchdog");
     while (!stop_requested()) {
       liveness_.beat();
       std::int64_t due = tribo::now_ns() + deadline_ns_;
-      for (auto& a : axes_) {
-        const std::int64_t last = a->last_arrival_ns.load(std::memory_order_relaxed);
-        if (last != 0) due = std::min(due, std::max(last, a->deadline_counted_ns) + deadline_ns_);
-      }
+      const std::int64_t last = last_arrival_ns_.load(std::memory_order_relaxed);
+      if (last != 0) due = std::min(due, std::max(last, deadline_counted_ns_) + deadline_ns_);
       sleep_until_ns(due);
       const std::int64_t now = tribo::now_ns();
-      bool missed = false;
-      for (auto& a : axes_) {
-        const std::int64_t last = a->last_arrival_ns.load(std::memory_order_relaxed);
-        if (last == 0 || now - std::max(last, a->deadline_counted_ns) < deadline_ns_) continue;
-        a->deadline_counted_ns = now;
-        deadline_misses_.fetch_add(1, std::memory_order_relaxed);
-        missed = true;
-      }
-      if (missed) on_silence(now);
+      const std::int64_t newest = last_arrival_ns_.load(std::memory_order_relaxed);
+      if (newest == 0 || now - std::max(newest, deadline_counted_ns_) < deadline_ns_) continue;
+      deadline_counted_ns_ = now;
+      deadline_misses_.fetch_add(1, std::memory_order_relaxed);
+      on_silence(now);
     }
   }
 
-  // RT-safe (the plant watchdog). A deadline passed without a PlantState: every axis that was driven and has been
-  // silent for more than a period is lost; its output goes to zero now, and the cycle latches when (if) samples
-  // come again.
+  // RT-safe (the plant watchdog). A deadline passed without a MachineState: every axis that was driven is lost
+  // when the machine has been silent for more than a period; the output of every axis goes to zero now (one safe
+  // command), and the cycle latches the lost axes when (if) samples come again.
   void on_silence(std::int64_t now) {
+    const std::int64_t silent_ns = now - last_arrival_ns_.load(std::memory_order_relaxed);
+    if (silent_ns <= loss_ns_) return;
+    bool lost = false;
     for (auto& a : axes_) {
-      const std::int64_t silent_ns = now - a->last_arrival_ns.load(std::memory_order_relaxed);
-      if (!a->driving.load(std::memory_order_relaxed) || silent_ns <= loss_ns_) continue;
+      if (!a->driving.load(std::memory_order_relaxed)) continue;
       a->driving.store(false, std::memory_order_relaxed);
       a->loss_pending.store(true, std::memory_order_relaxed);
       a->loss_silence_ns.store(silent_ns, std::memory_order_relaxed);
-      a->safe_command.seq(a->command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
-      a->safe_command.answers_seq(a->last_state_seq.load(std::memory_order_relaxed));
-      a->safe_command.force_n(0.0);
-      a->safe_command.enable(false);
-      command_writer_->write(&a->safe_command);
+      lost = true;
     }
+    if (!lost) return;
+    safe_command_.seq(command_seq_.fetch_add(1, std::memory_order_relaxed) + 1);
+    safe_command_.answers_seq(last_state_seq_.load(std::memory_order_relaxed));
+    command_writer_->write(&safe_command_);  // every axis: zero force, disabled
   }
 
-  // Non-RT helper thread: drains the status queue into per-axis batches for the reliable status writer, validates
-  // configuration requests, republishes the configuration when it changed, and logs what the cycle decided.
+  // Non-RT helper thread: drains the status queues into batches of whole ticks for the reliable status writer,
+  // validates configuration requests, republishes the configuration when it changed, and logs what the cycle
+  // decided.
   void status_loop(fdds::DataWriter* writer, fdds::DataWriter* config_writer, ConfigInbox& configs) {
     make_thread_normal();
-    std::vector<msg::ControllerStatusBatch> batches(axes_.size());
-    for (std::size_t a = 0; a < batches.size(); ++a) {
-      batches[a].axis(static_cast<std::uint32_t>(a));
-      batches[a].count(0);
-    }
+    msg::ControllerStatusBatch batch;
+    batch.machine(machine_);
+    batch.ticks().reserve(TRIBO_STATUS_BATCH);
+    batch.axes().reserve(TRIBO_STATUS_BATCH_AXES);
     std::vector<std::uint64_t> published_revision(axes_.size(), 0);
     std::vector<std::uint64_t> applied_revision(axes_.size(), 0);  // the newest the cycle applied
     std::vector<std::int64_t> published_origin(axes_.size(), 0);
     std::vector<std::uint32_t> shown_link(axes_.size(), msg::CONTROLLER_WAITING);
-    auto send = [&](msg::ControllerStatusBatch& b) {
-      if (b.count() == 0) return;
-      writer->write(&b);
-      b.count(0);
+    auto send = [&] {
+      if (batch.ticks().empty()) return;
+      writer->write(&batch);
+      batch.ticks().clear();
+      batch.axes().clear();
     };
-    StatusSample s{};
+    TickSample t{};
+    AxisRow r{};
     bool more = true;
     while (more) {
       const bool stopping = stop_requested();
       std::size_t drained = 0;
-      while (status_.pop(s)) {
-        auto& b = batches[s.axis];
-        fill(b.cycles()[b.count()], s);
-        b.count(b.count() + 1);
-        if (b.count() == TRIBO_STATUS_BATCH) send(b);
+      while (ticks_.pop(t)) {
+        if (batch.ticks().size() == TRIBO_STATUS_BATCH || batch.axes().size() + t.axis_count > TRIBO_STATUS_BATCH_AXES) {
+          send();
+        }
+        batch.ticks().emplace_back();
+        fill(batch.ticks().back(), t);
+        for (std::uint32_t i = 0; i < t.axis_count && rows_.pop(r); ++i) {
+          batch.axes().emplace_back();
+          fill(batch.axes().back(), r);
+        }
         ++drained;
       }
-      for (auto& b : batches) send(b);
+      send();
       report_trips();
+      report_refused_states();
       TuningChange applied;
       while (applied_.pop(applied)) {
         published_tuning_[applied.axis] = applied.tuning;
@@ -368,12 +369,16 @@ class ControllerNode : public fdds::DataReaderListener {
       axes_[axis]->origin_in_ns.store(origin_ns, std::memory_order_relaxed);
     }
   }
-  // Non-RT or RT-safe (the status reader's listener): a standby keeps its observer where the active one's is.
+  // Non-RT or RT-safe (the status reader's listener): a standby keeps its observers where the active one's are,
+  // from the newest tick of the batch (its rows are the batch's last).
   void follow_status(const msg::ControllerStatusBatch& b) {
-    if (!standby_ || b.axis() >= axes_.size() || b.count() == 0) return;
-    const msg::ControllerStatus& last = b.cycles()[b.count() - 1];
-    if (last.controller_id() == own_id_) return;
-    axes_[b.axis()]->c_hat_in.store(last.c_hat(), std::memory_order_relaxed);
+    if (!standby_ || b.machine() != machine_ || b.ticks().empty()) return;
+    const msg::ControllerTick& last = b.ticks().back();
+    if (last.controller_id() == own_id_ || last.axis_count() > b.axes().size()) return;
+    for (std::size_t i = b.axes().size() - last.axis_count(); i < b.axes().size(); ++i) {
+      const msg::AxisStatus& row = b.axes()[i];
+      if (row.axis() < axes_.size()) axes_[row.axis()]->c_hat_in.store(row.c_hat(), std::memory_order_relaxed);
+    }
   }
   bool standby() const { return standby_; }
   // Setup: how the helper names a writer in the log (Participant::describe_writer).
@@ -463,6 +468,24 @@ class ControllerNode : public fdds::DataReaderListener {
     }
   }
 
+  // Non-RT. Logs the machine states the cycle refused (counted as they come).
+  void report_refused_states() {
+    const std::uint64_t other = other_machine_.load(std::memory_order_relaxed);
+    if (other != other_shown_) {
+      spdlog::error("{} states of machine {} ignored ({} so far): this controller serves machine {} (run.machine)",
+                    other - other_shown_, last_other_machine_.load(std::memory_order_relaxed), other, machine_);
+      other_shown_ = other;
+    }
+    const std::uint64_t refused = states_refused_.load(std::memory_order_relaxed);
+    if (refused != refused_shown_) {
+      spdlog::error("{} states of machine {} with {} axes refused ({} so far): this controller serves {} axes "
+                    "(run.axes); no command answers them, so the plant's watchdog zeroes its force and this "
+                    "controller's latches every driven axis", refused - refused_shown_, machine_,
+                    last_refused_axes_.load(std::memory_order_relaxed), refused, axes_.size());
+      refused_shown_ = refused;
+    }
+  }
+
   // Non-RT. Logs why the cycle stopped an axis.
   void report_trips() {
     TripEvent t{};
@@ -486,65 +509,126 @@ class ControllerNode : public fdds::DataReaderListener {
     }
   }
 
-  void fill(msg::ControllerStatus& out, const StatusSample& s) const {
-    out.axis(s.axis);
-    out.scheme(s.scheme);
-    out.seq(s.seq);
-    out.state_seq(s.state_seq);
-    out.state_sample_time_ns(s.state_sample_time_ns);
-    out.cycle_start_ns(s.cycle_start_ns);
-    out.setpoint_m(s.setpoint_m);
-    out.position_m(s.position_m);
-    out.velocity_mps(s.velocity_mps);
-    out.error_m(s.position_m - s.setpoint_m);
-    out.pd_force_n(s.pd_force_n);
-    out.friction_estimate_n(s.friction_estimate_n);
-    out.command_n(s.command_n);
-    out.c_hat(s.c_hat);
-    out.applied_force_n(s.applied_force_n);
-    out.true_friction_n(s.true_friction_n);
-    out.saturated(s.saturated);
-    out.input_valid(s.input_valid);
-    out.sample_age_ns(s.sample_age_ns);
-    out.compute_ns(s.compute_ns);
-    out.plant_command_latency_ns(s.plant_command_latency_ns);
-    out.states_skipped(s.states_skipped);
+  void fill(msg::ControllerTick& out, const TickSample& t) const {
+    out.seq(t.seq);
+    out.state_seq(t.state_seq);
+    out.state_sample_time_ns(t.state_sample_time_ns);
+    out.cycle_start_ns(t.cycle_start_ns);
+    out.sample_age_ns(t.sample_age_ns);
+    out.compute_ns(t.compute_ns);
+    out.wake_latency_ns(t.wake_latency_ns);
+    out.plant_wake_latency_ns(t.plant_wake_latency_ns);
+    out.states_skipped(t.states_skipped);
+    out.states_refused(t.states_refused);
     out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
     out.cycle_allocations(tribo::cycle_allocations());
-    out.plant_commands_missed(s.plant_commands_missed);
-    out.plant_fault_flags(s.plant_fault_flags);
-    out.wake_latency_ns(s.wake_latency_ns);
-    out.plant_wake_latency_ns(s.plant_wake_latency_ns);
     out.deadline_misses(deadline_misses_.load(std::memory_order_relaxed));
     out.cpu_time_ms(resources_.cpu_time_ms());
     out.rss_kib(resources_.rss_kib());
     out.minor_faults(resources_.minor_faults());
-    out.plant_cpu_time_ms(s.plant_cpu_time_ms);
-    out.plant_rss_kib(s.plant_rss_kib);
-    out.plant_minor_faults(s.plant_minor_faults);
-    out.state(s.state);
-    out.faults(s.faults);
-    out.consistent_samples(s.consistent_samples);
-    out.in_control(s.in_control);
-    out.config_revision(s.config_revision);
-    out.blending(s.blending);
+    out.plant_cpu_time_ms(t.plant_cpu_time_ms);
+    out.plant_rss_kib(t.plant_rss_kib);
+    out.plant_minor_faults(t.plant_minor_faults);
     out.controller_id(own_id_);
+    out.axis_count(t.axis_count);
+  }
+  static void fill(msg::AxisStatus& out, const AxisRow& r) {
+    out.axis(r.axis);
+    out.scheme(r.scheme);
+    out.setpoint_m(r.setpoint_m);
+    out.position_m(r.position_m);
+    out.velocity_mps(r.velocity_mps);
+    out.error_m(r.position_m - r.setpoint_m);
+    out.pd_force_n(r.pd_force_n);
+    out.friction_estimate_n(r.friction_estimate_n);
+    out.command_n(r.command_n);
+    out.c_hat(r.c_hat);
+    out.applied_force_n(r.applied_force_n);
+    out.true_friction_n(r.true_friction_n);
+    out.saturated(r.saturated);
+    out.input_valid(r.input_valid);
+    out.plant_command_latency_ns(r.plant_command_latency_ns);
+    out.plant_commands_missed(r.plant_commands_missed);
+    out.plant_fault_flags(r.plant_fault_flags);
+    out.state(r.state);
+    out.faults(r.faults);
+    out.consistent_samples(r.consistent_samples);
+    out.in_control(r.in_control);
+    out.config_revision(r.config_revision);
+    out.blending(r.blending);
   }
 
-  // RT-safe. source: the id of the DDS writer of this sample.
-  void cycle(Axis& axis, std::int64_t start_ns, std::uint64_t source) {
-    const std::uint32_t axis_id = state_.axis();
-    const std::uint64_t bit = axis_id < 64 ? 1ULL << axis_id : 0;
-    axis.last_arrival_ns.store(start_ns, std::memory_order_relaxed);
+  // RT-safe. One MachineState: every axis's cycle, one command for all of them, one status tick. source: the
+  // id of the DDS writer of this sample. A state of another machine is ignored; one with another number of axes
+  // than this controller serves is refused, and nothing answers it: the plant's watchdog and this controller's
+  // take the safe action. Both are counted and logged by the helper.
+  void tick(std::int64_t start_ns, std::uint64_t source) {
+    if (state_.machine() != machine_) {
+      last_other_machine_.store(state_.machine(), std::memory_order_relaxed);
+      other_machine_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    if (state_.axes().size() != axes_.size()) {
+      last_refused_axes_.store(static_cast<std::uint32_t>(state_.axes().size()), std::memory_order_relaxed);
+      states_refused_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    last_arrival_ns_.store(start_ns, std::memory_order_relaxed);
+    const std::uint64_t last_seq = last_state_seq_.load(std::memory_order_relaxed);
+    if (last_seq != 0 && state_.seq() > last_seq + 1) states_skipped_ += state_.seq() - last_seq - 1;
+    last_state_seq_.store(state_.seq(), std::memory_order_relaxed);
+    const std::uint64_t disable = requests_.disable.exchange(0, std::memory_order_relaxed);
+    const std::uint64_t enable = requests_.enable.exchange(0, std::memory_order_relaxed);
+
+    bool record = !standby_;  // a standby's ticks are its own business until the plant applies its commands
+    for (std::uint32_t i = 0; i < axes_.size(); ++i) {
+      const std::uint64_t bit = 1ULL << i;  // i < TRIBO_MAX_AXES = 64
+      record |= step_axis(i, start_ns, source, (disable & bit) != 0, (enable & bit) != 0);
+    }
+    command_.seq(command_seq_.fetch_add(1, std::memory_order_relaxed) + 1);
+    command_.answers_seq(state_.seq());
+    command_.state_sample_time_ns(state_.sample_time_ns());
+    command_writer_->write(&command_);
+    const std::int64_t end_ns = tribo::now_ns();
+    cycles_.fetch_add(1, std::memory_order_relaxed);
+    if (!record) return;
+
+    // The tick's rows, then the tick (the helper reads the tick, then takes its rows): whole ticks or none. A
+    // dropped tick still takes its seq, so the record shows the gap.
+    const std::uint64_t seq = ++tick_seq_;
+    if (ticks_.free_slots() == 0 || rows_.free_slots() < axes_.size()) {
+      status_dropped_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    for (std::uint32_t i = 0; i < axes_.size(); ++i) rows_.push(rows_out_[i]);
+    TickSample t{};
+    t.seq = seq;
+    t.state_seq = state_.seq();
+    t.states_skipped = states_skipped_;
+    t.states_refused = states_refused_.load(std::memory_order_relaxed);
+    t.state_sample_time_ns = state_.sample_time_ns();
+    t.cycle_start_ns = start_ns;
+    t.sample_age_ns = start_ns - state_.sample_time_ns();
+    t.compute_ns = end_ns - start_ns;
+    t.wake_latency_ns = start_ns - state_.publish_time_ns();
+    t.plant_wake_latency_ns = state_.wake_latency_ns();
+    t.plant_cpu_time_ms = state_.cpu_time_ms();
+    t.plant_rss_kib = state_.rss_kib();
+    t.plant_minor_faults = state_.minor_faults();
+    t.axis_count = static_cast<std::uint32_t>(axes_.size());
+    ticks_.push(t);
+  }
+
+  // RT-safe. Axis i of this tick's state: its session steps, its command entry and status row are filled.
+  // Returns whether the plant applied this controller's commands on it.
+  bool step_axis(std::uint32_t i, std::int64_t start_ns, std::uint64_t source, bool disable, bool enable) {
+    Axis& axis = *axes_[i];
+    const msg::AxisState& in_state = state_.axes()[i];
     if (axis.loss_pending.load(std::memory_order_relaxed) && axis.loss_pending.exchange(false)) {
       axis.session.on_loss();
     }
-    if (requests_.disable.load(std::memory_order_relaxed) & bit) {
-      requests_.disable.fetch_and(~bit, std::memory_order_relaxed);
-      axis.session.disable();
-    }
-    if (requests_.enable.load(std::memory_order_relaxed) & bit) {
-      requests_.enable.fetch_and(~bit, std::memory_order_relaxed);
+    if (disable) axis.session.disable();
+    if (enable) {
       const control::EnableResult r = axis.session.enable();
       if (r == control::EnableResult::outside_envelope) {
         const control::EnvelopeCheck& outside = axis.session.last_check();
@@ -554,84 +638,60 @@ class ControllerNode : public fdds::DataReaderListener {
       }
       axis.enable_result.store(static_cast<std::int32_t>(r), std::memory_order_relaxed);
     }
-    const std::uint64_t last_seq = axis.last_state_seq.load(std::memory_order_relaxed);
-    if (last_seq != 0 && state_.seq() > last_seq + 1) axis.states_skipped += state_.seq() - last_seq - 1;
-    axis.last_state_seq.store(state_.seq(), std::memory_order_relaxed);
 
     control::SessionSample sample;
     sample.source = source;
     sample.seq = state_.seq();
     sample.sample_time_ns = state_.sample_time_ns();
     sample.arrival_ns = start_ns;
-    sample.position_m = state_.position_m();
-    sample.velocity_mps = state_.velocity_mps();
-    sample.applied_force_n = state_.applied_force_n();
-    sample.command_source = state_.command_source();
+    sample.position_m = in_state.position_m();
+    sample.velocity_mps = in_state.velocity_mps();
+    sample.applied_force_n = in_state.applied_force_n();
+    sample.command_source = in_state.command_source();
     sample.followed_origin_ns = axis.origin_in_ns.load(std::memory_order_relaxed);
     sample.followed_c_hat = axis.c_hat_in.load(std::memory_order_relaxed);
     const control::SessionStep r = axis.session.step(sample);
     const control::CycleInput& in = r.in;
     const control::CycleOutput& out = r.out;
-    const bool in_control = r.in_control;
     if (r.origin_changed) axis.origin_out_ns.store(axis.session.origin_ns(), std::memory_order_relaxed);
     if (r.trip != 0) {
-      const TripEvent t{axis_id, r.trip, r.envelope.value, r.envelope.limit, in.position_m, in.velocity_mps,
+      const TripEvent t{i, r.trip, r.envelope.value, r.envelope.limit, in.position_m, in.velocity_mps,
                         in.setpoint_m, sample.command_source, state_.seq()};
       if (!trips_.push(t)) events_dropped_.fetch_add(1, std::memory_order_relaxed);
     }
     axis.driving.store(r.drive, std::memory_order_relaxed);
+    msg::AxisCommand& command = command_.axes()[i];
+    command.force_n(out.command_n);
+    command.enable(r.enable);
 
-    axis.command.seq(axis.command_seq.fetch_add(1, std::memory_order_relaxed) + 1);
-    axis.command.answers_seq(state_.seq());
-    axis.command.state_sample_time_ns(state_.sample_time_ns());
-    axis.command.force_n(out.command_n);
-    axis.command.enable(r.enable);
-    command_writer_->write(&axis.command);
-    const std::int64_t end_ns = tribo::now_ns();
-
-    const msg::ControllerState link = to_msg(axis.session.supervisor().state(), standby_ && !in_control);
+    const msg::ControllerState link = to_msg(axis.session.supervisor().state(), standby_ && !r.in_control);
     axis.link.store(link, std::memory_order_relaxed);
     axis.faults.store(axis.session.supervisor().faults(), std::memory_order_relaxed);
 
-    StatusSample s{};
-    s.axis = axis_id;
-    s.seq = (!standby_ || in_control) ? ++axis.status_seq : axis.status_seq;
-    s.state_seq = state_.seq();
-    s.state_sample_time_ns = state_.sample_time_ns();
-    s.cycle_start_ns = start_ns;
-    s.sample_age_ns = start_ns - state_.sample_time_ns();
-    s.compute_ns = end_ns - start_ns;
-    s.plant_command_latency_ns = state_.command_latency_ns();
-    s.wake_latency_ns = start_ns - state_.publish_time_ns();
-    s.plant_wake_latency_ns = state_.wake_latency_ns();
-    s.plant_cpu_time_ms = state_.cpu_time_ms();
-    s.plant_rss_kib = state_.rss_kib();
-    s.plant_minor_faults = state_.minor_faults();
-    s.setpoint_m = in.setpoint_m;
-    s.position_m = in.position_m;
-    s.velocity_mps = in.velocity_mps;
-    s.pd_force_n = out.pd_force_n;
-    s.friction_estimate_n = out.friction_estimate_n;
-    s.command_n = out.command_n;
-    s.c_hat = out.c_hat;
-    s.applied_force_n = in.applied_force_n;
-    s.true_friction_n = state_.true_friction_n();
-    s.saturated = out.saturated;
-    s.input_valid = out.input_valid;
-    s.in_control = in_control;
-    s.blending = out.blending;
-    s.states_skipped = axis.states_skipped;
-    s.plant_commands_missed = state_.commands_missed();
-    s.config_revision = axis.config_revision;
-    s.plant_fault_flags = state_.fault_flags();
-    s.faults = axis.session.supervisor().faults();
-    s.consistent_samples = axis.session.supervisor().consistent_run();
-    s.scheme = tribo::dds::to_msg(axis.session.core().config().scheme);
-    s.state = link;
-    // A standby's cycles are its own business until the plant applies its commands: the record then continues
-    // with them (under its controller_id).
-    if ((!standby_ || in_control) && !status_.push(s)) status_dropped_.fetch_add(1, std::memory_order_relaxed);
-    cycles_.fetch_add(1, std::memory_order_relaxed);
+    AxisRow& row = rows_out_[i];
+    row.axis = i;
+    row.setpoint_m = in.setpoint_m;
+    row.position_m = in.position_m;
+    row.velocity_mps = in.velocity_mps;
+    row.pd_force_n = out.pd_force_n;
+    row.friction_estimate_n = out.friction_estimate_n;
+    row.command_n = out.command_n;
+    row.c_hat = out.c_hat;
+    row.applied_force_n = in.applied_force_n;
+    row.true_friction_n = in_state.true_friction_n();
+    row.saturated = out.saturated;
+    row.input_valid = out.input_valid;
+    row.in_control = r.in_control;
+    row.blending = out.blending;
+    row.plant_command_latency_ns = in_state.command_latency_ns();
+    row.plant_commands_missed = in_state.commands_missed();
+    row.config_revision = axis.config_revision;
+    row.plant_fault_flags = in_state.fault_flags();
+    row.faults = axis.session.supervisor().faults();
+    row.consistent_samples = axis.session.supervisor().consistent_run();
+    row.scheme = tribo::dds::to_msg(axis.session.core().config().scheme);
+    row.state = link;
+    return r.in_control;
   }
 
   const Params params_;
@@ -639,14 +699,31 @@ class ControllerNode : public fdds::DataReaderListener {
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   tribo::dds::RequestInbox& requests_;
   const bool standby_;
+  const std::uint32_t machine_;     // run.machine: the only machine whose states this controller answers
   static constexpr std::int64_t kDeadlinePeriods = kWatchdogPeriods;
   const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
-  const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a PlantState
+  const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a MachineState
   std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;
-  msg::PlantState state_;
+  msg::MachineState state_;
   fdds::SampleInfo info_;
-  SpscQueue<StatusSample, 16384> status_;
+  msg::MachineCommand command_;       // written by the cycle, one entry per axis
+  msg::MachineCommand safe_command_;  // written by the plant watchdog: every axis zero force, disabled
+  std::atomic<std::uint64_t> command_seq_{0};  // +1 per command, from the cycle or the plant watchdog
+  std::atomic<std::uint64_t> last_state_seq_{0};
+  std::atomic<std::int64_t> last_arrival_ns_{0};  // when the newest state of this machine arrived
+  std::int64_t deadline_counted_ns_ = 0;          // plant watchdog only: the last deadline counted as missed
+  std::uint64_t states_skipped_ = 0;
+  std::uint64_t tick_seq_ = 0;                    // +1 per tick recorded: the monitor's loss check
+  std::atomic<std::uint64_t> other_machine_{0};   // states of another machine, ignored
+  std::atomic<std::uint32_t> last_other_machine_{0};
+  std::atomic<std::uint64_t> states_refused_{0};  // states with another axis count, refused
+  std::atomic<std::uint32_t> last_refused_axes_{0};
+  std::uint64_t other_shown_ = 0, refused_shown_ = 0;  // the helper's
+  std::array<AxisRow, TRIBO_MAX_AXES> rows_out_{};     // this tick's rows, filled axis by axis
+  // About 4 s of ticks at 1 axis, 0.5 s at 64 axes: the helper drains them every 15 ms.
+  SpscQueue<TickSample, 4096> ticks_;
+  SpscQueue<AxisRow, 32768> rows_;
   SpscQueue<TuningChange, 64> tunings_;
   // The cycle -> the helper: tunings in effect (at most the 64 the helper validated since its last pass, so 128
   // cannot overflow while the helper runs), and why an axis stopped (one per latch, until an enable).
@@ -727,7 +804,7 @@ int main(int argc, char** argv) {
         active ? participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile) : nullptr;
     auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
     fdds::DataWriter* command_writer =
-        participant.writer(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandWriterProfile);
+        participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile);
     node.attach(command_writer);
     if (active) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
@@ -751,11 +828,11 @@ int main(int argc, char** argv) {
     std::thread waitset_thread;
     fdds::DataReader* state_reader = nullptr;
     if (params.rt.controller_wait == "listener") {
-      state_reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &node,
+      state_reader = participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &node,
                                         fdds::StatusMask::data_available());
     } else {
       // No listener: a thread of ours (SCHED_FIFO, inherited) runs the cycle when the WaitSet reports data.
-      fdds::DataReader* reader = participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile,
+      fdds::DataReader* reader = participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile,
                                                     nullptr, fdds::StatusMask::none());
       state_reader = reader;
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
@@ -792,7 +869,7 @@ int main(int argc, char** argv) {
                  command_writer->get_publication_matched_status(out) == ReturnCode_t::RETCODE_OK &&
                  in.current_count > 0 && out.current_count > 0;
         },
-        "waiting for a plant: no PlantState writer and ActuatorCommand reader matched yet",
+        "waiting for a plant: no MachineState writer and MachineCommand reader matched yet",
         params.controller.role == "standby" ? "matched a plant; standing by" : "matched a plant; its log says whether it drives");
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
@@ -803,7 +880,7 @@ int main(int argc, char** argv) {
     watchdog_thread.join();
     if (waitset_thread.joinable()) waitset_thread.join();
     demote_threads();  // the teardown runs below the loops still running on this CPU
-    spdlog::info("stopped after {} cycles; {} deadline misses on PlantState; {} status samples dropped; {} heap "
+    spdlog::info("stopped after {} cycles; {} deadline misses on MachineState; {} status ticks dropped; {} heap "
                  "allocations inside cycles", node.cycles(), node.deadline_misses(), node.status_dropped(),
                  tribo::cycle_allocations());
   } catch (const std::exception& e) {

@@ -45,8 +45,8 @@ constexpr TopicType guarded(const char* topic) {
           [](fdds::TopicDataType* t) { return static_cast<SampleGuard*>(static_cast<GuardedType<T, PubSub>*>(t)); }};
 }
 const TopicType kTopicTypes[] = {
-    guarded<msg::PlantState, msg::PlantStatePubSubType>(kPlantStateTopic),
-    guarded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(kActuatorCommandTopic),
+    guarded<msg::MachineState, msg::MachineStatePubSubType>(kMachineStateTopic),
+    guarded<msg::MachineCommand, msg::MachineCommandPubSubType>(kMachineCommandTopic),
     guarded<msg::ControllerStatusBatch, msg::ControllerStatusBatchPubSubType>(kControllerStatusTopic),
     guarded<msg::FrictionProfile, msg::FrictionProfilePubSubType>(kFrictionProfileTopic),
     guarded<msg::ControllerConfig, msg::ControllerConfigPubSubType>(kControllerConfigTopic),
@@ -253,9 +253,9 @@ void Participant::report_refused_samples() {
   for (auto& g : guarded_) {
     const std::uint64_t n = g.guard->refused();
     if (n == g.reported) continue;
-    spdlog::warn("refused {} times on {} ({} in all): a sample that is not a {} (not {} bytes, or not "
-                 "deserializable); dropped",
-                 n - g.reported, g.topic, n, g.type_name, g.guard->expected_length());
+    spdlog::warn("refused {} times on {} ({} in all): a sample that is not a {} (not the length its contents "
+                 "serialize to, a sequence beyond its bound, or not deserializable); dropped",
+                 n - g.reported, g.topic, n, g.type_name);
     g.reported = n;
   }
 }

@@ -2,7 +2,7 @@
 // so a user swaps one for the other while the controller runs. It is the CANopen master of one CiA 402 drive
 // (axis 0, drive.node_id) in cyclic synchronous torque mode, over UDP (gateways, tribo-virtual-drive) or
 // SocketCAN. Each period its clock thread (SCHED_FIFO) sends RPDO1 (controlword, target torque) and SYNC,
-// reads TPDO1/TPDO2 (statusword, position, velocity, torque actual) and publishes the PlantState. Commands pass
+// reads TPDO1/TPDO2 (statusword, position, velocity, torque actual) and publishes a MachineState of one axis. Commands pass
 // the same CommandGuard as the plant-sim's. A drive fault, quick stop or loss of operation enabled zeroes the
 // torque and latches until `tribo enable plant`, which resets the fault (rising edge of controlword bit 7) and
 // walks the drive back to operation enabled. If the drive stops answering, no state is published: the
@@ -70,29 +70,33 @@ int main(int argc, char** argv) {
                  "option {}, {:.4f} N per mille of rated torque", params.drive.node_id, params.drive.transport,
                  params.drive.abort_connection_option, params.drive.quick_stop_option, scaling.newton_per_permille());
 
-    tribo::dds::CommandInbox inbox(1);
+    const auto machine = static_cast<std::uint32_t>(params.run.machine);
+    tribo::dds::CommandInbox inbox(machine, 1);  // one drive: a machine of one axis
     tribo::dds::RequestInbox requests(1, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge", tribo::dds::security_for(common, "bridge"));
-    auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
+    auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     if (mc.simulated_friction) {
       // tribo-virtual-drive's table comes from the same plant.* parameters: publish its truth for the report.
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, 0), 0, msg::PROFILE_TRUE, params.plant.c);
       profile_writer->write(&prof);
     }
-    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+    participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     plant::CommandGuard guard(plant::GuardConfig{params.plant.force_limit_n, 3, params.plant.latch_faults == "on"});
-    msg::PlantState state;
-    state.axis(0);
+    msg::MachineState state;
+    state.machine(machine);
     state.source(msg::SOURCE_DRIVE);
-    state.true_friction_n(std::numeric_limits<double>::quiet_NaN());
+    state.axes().resize(1);
+    msg::AxisState& axis = state.axes()[0];
+    axis.true_friction_n(std::numeric_limits<double>::quiet_NaN());
     state_writer->register_instance(&state);
 
     ResourceSampler resources;
-    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); });
+    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); },
+                                     &inbox.refusals(), 1, machine);
     tribo::dds::SourceTracker sources;
     std::atomic<int> drive_state{-1};
     std::atomic<std::uint64_t> silent_periods{0};
@@ -170,21 +174,22 @@ int main(int argc, char** argv) {
       if (!operating) flags |= plant::kFaultDrive;
       state.seq(seq);
       state.sample_time_ns(tick_ns);
-      state.position_m(s.position_m);
-      state.velocity_mps(s.velocity_mps);
-      state.applied_force_n(s.applied_force_n);
-      state.true_friction_n(s.true_friction_n);
-      state.fault_flags(flags);
-      state.answered_seq(guard.answered_seq());
-      state.command_latency_ns(guard.command_latency_ns());
-      state.commands_missed(guard.commands_missed());
-      state.commands_rejected(guard.commands_rejected());
+      axis.position_m(s.position_m);
+      axis.velocity_mps(s.velocity_mps);
+      axis.applied_force_n(s.applied_force_n);
+      axis.true_friction_n(s.true_friction_n);
+      axis.fault_flags(flags);
+      axis.answered_seq(guard.answered_seq());
+      axis.command_latency_ns(guard.command_latency_ns());
+      axis.commands_missed(guard.commands_missed());
+      axis.commands_rejected(guard.commands_rejected());
+      axis.command_source(guard.command_source());
+      state.commands_refused(inbox.refusals().total());
       state.wake_latency_ns(wake_latency_ns);
       state.ticks_late(ticks_late);
       state.cpu_time_ms(resources.cpu_time_ms());
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
-      state.command_source(guard.command_source());
       sources.update(faults, 0, guard.command_source(), seq);
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);

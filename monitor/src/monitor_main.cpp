@@ -1,4 +1,4 @@
-// tribo-monitor: records every ControllerStatus loss-free (reliable, keep all) into record.csv, shows a live
+// tribo-monitor: records every controller tick (ControllerStatusBatch) loss-free (reliable, keep all) into record.csv, shows a live
 // status line, and writes the report (summary.json, plots) when the run ends. Nothing in the loop waits for it.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -31,11 +31,12 @@ using namespace tribo;
 
 const char* scheme_name(msg::Scheme s) { return tribo::scheme_name(tribo::dds::from_msg(s)); }
 
-monitor::RecordRow to_row(const msg::ControllerStatus& s) {
+// One record row: one axis of one tick.
+monitor::RecordRow to_row(const msg::ControllerTick& t, const msg::AxisStatus& s) {
   monitor::RecordRow r;
-  r.state_sample_time_ns = s.state_sample_time_ns();
-  r.status_seq = s.seq();
-  r.state_seq = s.state_seq();
+  r.state_sample_time_ns = t.state_sample_time_ns();
+  r.status_seq = t.seq();
+  r.state_seq = t.state_seq();
   r.scheme = scheme_name(s.scheme());
   r.setpoint_m = s.setpoint_m();
   r.position_m = s.position_m();
@@ -49,25 +50,25 @@ monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   r.true_friction_n = s.true_friction_n();
   r.saturated = s.saturated() ? 1 : 0;
   r.input_valid = s.input_valid() ? 1 : 0;
-  r.sample_age_us = static_cast<double>(s.sample_age_ns()) * 1e-3;
-  r.compute_us = static_cast<double>(s.compute_ns()) * 1e-3;
+  r.sample_age_us = static_cast<double>(t.sample_age_ns()) * 1e-3;
+  r.compute_us = static_cast<double>(t.compute_ns()) * 1e-3;
   r.plant_command_latency_us =
       s.plant_command_latency_ns() >= 0 ? static_cast<double>(s.plant_command_latency_ns()) * 1e-3 : -1.0;
-  r.states_skipped = s.states_skipped();
-  r.status_dropped = s.status_dropped();
-  r.cycle_allocations = s.cycle_allocations();
+  r.states_skipped = t.states_skipped();
+  r.status_dropped = t.status_dropped();
+  r.cycle_allocations = t.cycle_allocations();
   r.plant_commands_missed = s.plant_commands_missed();
   r.plant_fault_flags = s.plant_fault_flags();
   r.axis = s.axis();
-  r.wake_latency_us = static_cast<double>(s.wake_latency_ns()) * 1e-3;
-  r.plant_wake_latency_us = static_cast<double>(s.plant_wake_latency_ns()) * 1e-3;
-  r.deadline_misses = s.deadline_misses();
-  r.cpu_time_ms = s.cpu_time_ms();
-  r.rss_kib = s.rss_kib();
-  r.minor_faults = s.minor_faults();
-  r.plant_cpu_time_ms = s.plant_cpu_time_ms();
-  r.plant_rss_kib = s.plant_rss_kib();
-  r.plant_minor_faults = s.plant_minor_faults();
+  r.wake_latency_us = static_cast<double>(t.wake_latency_ns()) * 1e-3;
+  r.plant_wake_latency_us = static_cast<double>(t.plant_wake_latency_ns()) * 1e-3;
+  r.deadline_misses = t.deadline_misses();
+  r.cpu_time_ms = t.cpu_time_ms();
+  r.rss_kib = t.rss_kib();
+  r.minor_faults = t.minor_faults();
+  r.plant_cpu_time_ms = t.plant_cpu_time_ms();
+  r.plant_rss_kib = t.plant_rss_kib();
+  r.plant_minor_faults = t.plant_minor_faults();
   switch (s.state()) {
     case msg::CONTROLLER_WAITING: r.controller_state = "waiting"; break;
     case msg::CONTROLLER_ACTIVE: r.controller_state = "active"; break;
@@ -78,7 +79,7 @@ monitor::RecordRow to_row(const msg::ControllerStatus& s) {
   r.in_control = s.in_control() ? 1 : 0;
   r.config_revision = s.config_revision();
   r.blending = s.blending() ? 1 : 0;
-  r.controller_id = s.controller_id();
+  r.controller_id = t.controller_id();
   return r;
 }
 
@@ -92,8 +93,17 @@ class Recorder : public fdds::DataReaderListener {
     std::lock_guard<std::mutex> lock(mutex_);
     while (reader->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      const std::uint32_t n = std::min<std::uint32_t>(batch_.count(), TRIBO_STATUS_BATCH);
-      for (std::uint32_t i = 0; i < n; ++i) pending_.push_back(to_row(batch_.cycles()[i]));
+      std::size_t rows = 0;
+      for (const auto& t : batch_.ticks()) rows += t.axis_count();
+      if (rows != batch_.axes().size()) {  // its ticks do not own its rows: nothing of it can be trusted
+        spdlog::error("a status batch refused ({} so far): its {} ticks name {} axis rows, it carries {}",
+                      ++refused_batches_, batch_.ticks().size(), rows, batch_.axes().size());
+        continue;
+      }
+      std::size_t row = 0;
+      for (const auto& t : batch_.ticks()) {
+        for (std::uint32_t i = 0; i < t.axis_count(); ++i) pending_.push_back(to_row(t, batch_.axes()[row++]));
+      }
     }
     cv_.notify_one();
   }
@@ -146,6 +156,7 @@ class Recorder : public fdds::DataReaderListener {
  private:
   monitor::RecordWriter writer_;
   msg::ControllerStatusBatch batch_;
+  std::uint64_t refused_batches_ = 0;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<monitor::RecordRow> pending_;
@@ -158,13 +169,14 @@ class Recorder : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> rows_{0};
 };
 
-// A raw log of one best-effort topic (PlantState, ActuatorCommand) as CSV. These topics are best effort by
+// A raw log of one best-effort topic (MachineState, MachineCommand) as CSV, one line per axis of each sample.
+// These topics are best effort by
 // design, so the log counts the samples it missed from the sequence numbers instead of promising none; the
 // loss-free record of the loop is record.csv (every controller cycle, over the reliable status topic).
 template <typename T>
 class TopicLog : public fdds::DataReaderListener {
  public:
-  using Format = int (*)(const T&, char*, std::size_t);
+  using Format = int (*)(const T&, std::size_t axis, char*, std::size_t);
   TopicLog(const std::string& path, const char* header, Format format)
       : file_(std::fopen(path.c_str(), "w")), format_(format) {
     if (file_ == nullptr) throw std::runtime_error("cannot create '" + path + "'");
@@ -183,8 +195,10 @@ class TopicLog : public fdds::DataReaderListener {
       have_last_ = true;
       last_seq_ = seq;
       last_writer_ = info_.publication_handle;
-      const int n = format_(sample_, line, sizeof line);
-      if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
+      for (std::size_t a = 0; a < sample_.axes().size(); ++a) {
+        const int n = format_(sample_, a, line, sizeof line);
+        if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
+      }
       ++recorded_;
     }
   }
@@ -209,24 +223,27 @@ class TopicLog : public fdds::DataReaderListener {
   std::uint64_t recorded_ = 0, lost_ = 0;
 };
 
-constexpr const char* kPlantStateHeader =
+constexpr const char* kMachineStateHeader =
     "seq,sample_time_ns,position_m,velocity_mps,applied_force_n,true_friction_n,fault_flags,answered_seq,"
-    "command_latency_ns,commands_missed,commands_rejected,command_source,axis";
-int format_state(const msg::PlantState& s, char* out, std::size_t size) {
-  return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu,%llu,%u\n",
-                       static_cast<unsigned long long>(s.seq()), static_cast<long long>(s.sample_time_ns()),
+    "command_latency_ns,commands_missed,commands_rejected,command_source,axis,machine";
+int format_state(const msg::MachineState& m, std::size_t axis, char* out, std::size_t size) {
+  const msg::AxisState& s = m.axes()[axis];
+  return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu,%llu,%zu,%u\n",
+                       static_cast<unsigned long long>(m.seq()), static_cast<long long>(m.sample_time_ns()),
                        s.position_m(), s.velocity_mps(), s.applied_force_n(), s.true_friction_n(), s.fault_flags(),
                        static_cast<unsigned long long>(s.answered_seq()), static_cast<long long>(s.command_latency_ns()),
                        static_cast<unsigned long long>(s.commands_missed()),
                        static_cast<unsigned long long>(s.commands_rejected()),
-                       static_cast<unsigned long long>(s.command_source()), s.axis());
+                       static_cast<unsigned long long>(s.command_source()), axis, m.machine());
 }
 
-constexpr const char* kCommandHeader = "seq,answers_seq,state_sample_time_ns,force_n,enable";
-int format_command(const msg::ActuatorCommand& c, char* out, std::size_t size) {
-  return std::snprintf(out, size, "%llu,%llu,%lld,%.9g,%d\n", static_cast<unsigned long long>(c.seq()),
+constexpr const char* kCommandHeader = "seq,answers_seq,state_sample_time_ns,force_n,enable,axis,machine";
+int format_command(const msg::MachineCommand& c, std::size_t axis, char* out, std::size_t size) {
+  const msg::AxisCommand& a = c.axes()[axis];
+  return std::snprintf(out, size, "%llu,%llu,%lld,%.9g,%d,%zu,%u\n", static_cast<unsigned long long>(c.seq()),
                        static_cast<unsigned long long>(c.answers_seq()),
-                       static_cast<long long>(c.state_sample_time_ns()), c.force_n(), c.enable() ? 1 : 0);
+                       static_cast<long long>(c.state_sample_time_ns()), a.force_n(), a.enable() ? 1 : 0, axis,
+                       c.machine());
 }
 
 // Latched topics: the profiles and the controller's configuration, kept as they arrive.
@@ -317,7 +334,7 @@ int main(int argc, char** argv) {
       ->excludes(out_opt);
   app.add_flag("--no-report", no_report, "record only; `tribo report DIR` writes the report later");
   app.add_flag("--raw-topics", raw_topics,
-               "also log the 1 kHz PlantState and ActuatorCommand streams (plant_state.csv, command.csv); each "
+               "also log the 1 kHz MachineState and MachineCommand streams (plant_state.csv, command.csv); each "
                "extra reader makes the plant and the controller send every sample twice");
   CLI11_PARSE(app, argc, argv);
   tribo::dds::setup_logging("monitor");
@@ -335,10 +352,10 @@ int main(int argc, char** argv) {
     Recorder recorder((std::filesystem::path(out_dir) / "record.csv").string());
     LatchedState latched;
     const std::filesystem::path out_path(out_dir);
-    std::optional<TopicLog<msg::PlantState>> state_log;
-    std::optional<TopicLog<msg::ActuatorCommand>> command_log;
+    std::optional<TopicLog<msg::MachineState>> state_log;
+    std::optional<TopicLog<msg::MachineCommand>> command_log;
     if (raw_topics) {
-      state_log.emplace((out_path / "plant_state.csv").string(), kPlantStateHeader, format_state);
+      state_log.emplace((out_path / "plant_state.csv").string(), kMachineStateHeader, format_state);
       command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command);
     }
     std::thread writer_thread([&] { recorder.write_loop(); });
@@ -360,8 +377,8 @@ int main(int argc, char** argv) {
       fdds::DataReader* status_reader =
           participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
       if (raw_topics) {
-        participant.reader(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
-        participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
+        participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
+        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
       }
       spdlog::info("recording into {}", out_dir);
 
@@ -407,7 +424,7 @@ int main(int argc, char** argv) {
     if (raw_topics) {
       state_log->flush();
       command_log->flush();
-      info.streams = {{"plant_state", state_log->counts()}, {"actuator_command", command_log->counts()}};
+      info.streams = {{"machine_state", state_log->counts()}, {"machine_command", command_log->counts()}};
     }
     monitor::write_run_info(out_dir, info);
     spdlog::info("recorded {} cycles into {}/record.csv", recorder.rows(), out_dir);

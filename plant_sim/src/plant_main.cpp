@@ -1,5 +1,5 @@
-// tribo-plant-sim: the table model on its own clock, over DDS. The clock thread (SCHED_FIFO) samples and
-// publishes the state every period; commands are stamped on arrival in the Fast DDS receive thread and handed
+// tribo-plant-sim: the table model on its own clock, over DDS. The clock thread (SCHED_FIFO) samples every axis
+// and publishes them in one MachineState every period; commands are stamped on arrival in the Fast DDS receive thread and handed
 // over through a lock-free queue, then take effect at their arrival instant in model time.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -54,29 +54,31 @@ int main(int argc, char** argv) {
     install_stop_handlers();
 
     const auto axes = static_cast<unsigned>(params.run.axes);
-    tribo::dds::CommandInbox inbox(axes);
+    const auto machine = static_cast<std::uint32_t>(params.run.machine);
+    tribo::dds::CommandInbox inbox(machine, axes);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
-    auto* state_writer = participant.writer(tribo::dds::kPlantStateTopic, tribo::dds::kCyclicWriterProfile);
-    participant.reader(tribo::dds::kActuatorCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+    auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
+    participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
     std::vector<plant::PlantEmulator> emus;  // one table per axis, sized once here
     emus.reserve(axes);
-    msg::PlantState state;
+    msg::MachineState state;  // every axis of a tick, one sample: sized once here
+    state.machine(machine);
     state.source(msg::SOURCE_SIM);
+    state.axes().resize(axes);
     for (unsigned a = 0; a < axes; ++a) {
       const ProfileSet truth = plant_profile(params.plant, a);
       emus.emplace_back(plant::emulator_config_from(params, a), truth, params.plant.initial_position_m, t0_ns);
       msg::FrictionProfile prof = tribo::dds::to_msg(truth, a, msg::PROFILE_TRUE, params.plant.c);
       profile_writer->write(&prof);
-      state.axis(a);
-      state_writer->register_instance(&state);
     }
+    state_writer->register_instance(&state);
     const FrictionProfile& p0 = emus.front().table().profile().forward;
     spdlog::info("{} axes; table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms", axes,
                  params.plant.mass_kg, params.plant.c, params.plant.profile, p0.values_n().size(), p0.period_m(),
@@ -85,39 +87,50 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
     ResourceSampler resources;
-    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); });
+    tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); },
+                                     &inbox.refusals(), axes, machine);
     tribo::dds::SourceTracker sources;
     std::int64_t wake_latency_ns = 0;
     std::uint64_t ticks_late = 0;
-    auto publish = [&](unsigned axis, const plant::PlantSample& s) {
-      state.axis(axis);
-      state.seq(s.seq);
-      state.sample_time_ns(s.sample_time_ns);
-      state.position_m(s.position_m);
-      state.velocity_mps(s.velocity_mps);
-      state.applied_force_n(s.applied_force_n);
-      state.true_friction_n(s.true_friction_n);
-      state.fault_flags(s.fault_flags);
-      state.answered_seq(s.answered_seq);
-      state.command_latency_ns(s.command_latency_ns);
-      state.commands_missed(s.commands_missed);
-      state.commands_rejected(s.commands_rejected);
+    // RT-safe. Samples every axis at tick_ns and publishes them in one MachineState.
+    std::uint32_t all_flags = 0;
+    auto publish = [&](std::int64_t at_ns) {
+      all_flags = 0;
+      for (unsigned a = 0; a < axes; ++a) {
+        const plant::PlantSample s = emus[a].sample(at_ns);
+        msg::AxisState& out = state.axes()[a];
+        if (a == 0) {
+          state.seq(s.seq);  // every axis is sampled once per tick, so all count alike
+          state.sample_time_ns(s.sample_time_ns);
+        }
+        out.position_m(s.position_m);
+        out.velocity_mps(s.velocity_mps);
+        out.applied_force_n(s.applied_force_n);
+        out.true_friction_n(s.true_friction_n);
+        out.fault_flags(s.fault_flags);
+        out.answered_seq(s.answered_seq);
+        out.command_latency_ns(s.command_latency_ns);
+        out.commands_missed(s.commands_missed);
+        out.commands_rejected(s.commands_rejected);
+        out.command_source(emus[a].command_source());
+        sources.update(faults, a, emus[a].command_source(), s.seq);
+        all_flags |= s.fault_flags;
+      }
       state.wake_latency_ns(wake_latency_ns);
       state.ticks_late(ticks_late);
       state.cpu_time_ms(resources.cpu_time_ms());
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
-      state.command_source(emus[axis].command_source());
-      sources.update(faults, axis, emus[axis].command_source(), s.seq);
+      state.commands_refused(inbox.refusals().total());
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
-      emus[axis].note_published(s.seq, publish_ns);
+      for (auto& emu : emus) emu.note_published(state.seq(), publish_ns);
       state_writer->write(&state);
     };
-    // Publish the first sample of each axis before the cycle starts: the first write of an instance allocates its
-    // history slot inside Fast DDS.
+    // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot
+    // inside Fast DDS.
     sleep_until_ns(tick_ns);
-    for (unsigned a = 0; a < axes; ++a) publish(a, emus[a].sample(tick_ns));
+    publish(tick_ns);
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the fault reporter and resource sampler
     tribo::dds::log_realtime_outcome(outcome, rt);
     // Under systemd: ready once the clock runs (the plant serves; it waits for no one), fed while it runs.
@@ -151,11 +164,7 @@ int main(int argc, char** argv) {
         emus[ev.axis].command(ev);
         inbox.queue().drop_front();
       }
-      std::uint32_t all_flags = 0;
-      for (unsigned a = 0; a < axes; ++a) {
-        publish(a, emus[a].sample(tick_ns));
-        all_flags |= emus[a].fault_flags();
-      }
+      publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU

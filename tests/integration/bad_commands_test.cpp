@@ -27,7 +27,7 @@ struct Case {
 std::uint64_t first_bad_state(const std::string& log) {
   std::ifstream in(log);
   std::string line;
-  const std::regex re("bad commands \\(\\w+\\) from the answer to state (\\d+)");
+  const std::regex re("bad commands \\([\\w-]+\\) from the answer to state (\\d+)");
   std::smatch m;
   while (std::getline(in, line)) {
     if (std::regex_search(line, m, re)) return std::stoull(m[1]);
@@ -91,6 +91,61 @@ INSTANTIATE_TEST_SUITE_P(Plant, BadCommands,
                          ::testing::Values(Case{"nan", kNonFinite}, Case{"inf", kNonFinite},
                                            Case{"huge", kOutOfRange}, Case{"regress", kSequence}),
                          [](const auto& info) { return std::string(info.param.mode); });
+
+// A whole machine command that is not this plant's (another machine, another axis count) is refused whole: none of
+// its forces is applied, the plant counts it and says which, and its watchdog takes the safe action (stale).
+class ForeignMachineCommands : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForce) {
+  const std::string mode = GetParam();
+  const fs::path dir = fs::temp_directory_path() / ("tribo_machine_" + mode + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string log = (dir / "processes.log").string();
+  const std::string domain = std::to_string(60 + ::getpid() % 40);
+  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
+                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
+  const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", mode, "--good",
+                                 "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
+                                log);
+  EXPECT_EQ(wait_for(commander), 0);
+  EXPECT_EQ(wait_for(plant), 0);
+
+  const std::uint64_t n = first_bad_state(log);
+  ASSERT_GT(n, 500u) << "the commander never turned bad after its good stretch; see " << log;
+  const Table s(dir / "states.csv");
+  const auto& seq = s["seq"];
+  const auto& force = s["applied_force_n"];
+  const auto& flags = s["fault_flags"];
+  const auto& refused = s["commands_refused"];
+  bool drove = false;
+  std::size_t after = 0;
+  double refused_before = -1.0, refused_last = 0.0;
+  for (std::size_t k = 0; k < s.rows(); ++k) {
+    if (seq[k] < static_cast<double>(n)) {
+      drove = drove || std::fabs(force[k] - 1.0) < 1e-9;
+      refused_before = refused[k];
+      continue;
+    }
+    refused_last = refused[k];
+    if (seq[k] < static_cast<double>(n + 4)) continue;
+    ++after;
+    ASSERT_EQ(force[k], 0.0) << mode << ": state " << seq[k] << ", first foreign command answered " << n;
+    ASSERT_TRUE(static_cast<std::uint32_t>(flags[k]) & kLatched) << mode << ": state " << seq[k];
+    ASSERT_TRUE(static_cast<std::uint32_t>(flags[k]) & kStale) << mode << ": the safe action's reason, state " << seq[k];
+  }
+  EXPECT_TRUE(drove) << "the plant applied the good commands first";
+  EXPECT_EQ(refused_before, 0.0) << "no good command was refused";
+  EXPECT_GT(after, 1500u) << "the foreign stream lasted 2 s";
+  EXPECT_GT(refused_last, 1000.0) << mode << ": the plant counts what it refused";
+  EXPECT_TRUE(log_has(log, mode == "other-machine" ? "commands for machine 7 refused" : "commands with 2 axes refused"))
+      << "the plant's log says which; see " << log;
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Plant, ForeignMachineCommands, ::testing::Values("other-machine", "axis-count"),
+                         [](const auto& info) { return std::string(info.param) == "other-machine" ? "OtherMachine"
+                                                                                                   : "AxisCount"; });
 
 TEST(PlantProtection, AControllerFrozenWithSigstopGetsTheForceZeroedAndStaysLatchedWhenItWakes) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_sigstop_" + std::to_string(::getpid()));

@@ -84,8 +84,8 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
 
   // Refused, with the reason, and counted: the other type name at discovery, the other layouts at every sample.
   EXPECT_TRUE(log_has(plant_log, "its type is 'tribo_test::ForeignCommand', the topic carries "
-                                 "'tribo::msg::ActuatorCommand', so DDS does not match it")) << "see " << plant_log;
-  EXPECT_TRUE(log_has(plant_log, "times on tribo/actuator_command")) << "see " << plant_log;
+                                 "'tribo::msg::MachineCommand', so DDS does not match it")) << "see " << plant_log;
+  EXPECT_TRUE(log_has(plant_log, "times on tribo/machine_command")) << "see " << plant_log;
   const std::vector<long> refused = refused_in_all(plant_log);
   ASSERT_EQ(refused.size(), 4u) << "see " << plant_log;
   EXPECT_EQ(refused[0], 0) << "no security: no participant is refused";

@@ -1,8 +1,8 @@
-// tribo-test-foreign: a writer of a type that is not tribo's on tribo/actuator_command, for the wrong-type test.
+// tribo-test-foreign: a writer of a type that is not tribo's on tribo/machine_command, for the wrong-type test.
 //   --mode other-name  tribo_test::ForeignCommand under its own type name
-//   --mode short       tribo_test::ShortCommand registered as tribo::msg::ActuatorCommand (fewer bytes)
-//   --mode bad-bool    tribo_test::BadBoolCommand registered as tribo::msg::ActuatorCommand (its layout, enable = 2)
-//   --mode long        tribo_test::LongCommand registered as tribo::msg::ActuatorCommand (more bytes)
+//   --mode short       tribo_test::ShortCommand registered as tribo::msg::MachineCommand (fewer bytes)
+//   --mode bad-bool    tribo_test::BadBoolCommand registered as tribo::msg::MachineCommand (its layout, enable = 2)
+//   --mode long        tribo_test::LongCommand registered as tribo::msg::MachineCommand (more bytes)
 // It writes 300 N every millisecond for --duration seconds with tribo's command QoS and an ownership strength
 // above the controller's (--strength), so a plant that took its samples would apply them. It uses Fast DDS
 // directly (tribo's Participant would register tribo's own types), and logs when it wrote. Test code only.
@@ -29,8 +29,7 @@ namespace {
 // Returns the number of samples written.
 template <class T>
 long write_for(fdds::DataWriter* writer, double duration_s, T sample) {
-  sample.axis(0);
-  sample.force_n(300.0);
+  sample.machine(0);  // tribo-plant-sim's default (run.machine)
   long n = 0;
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
   while (std::chrono::steady_clock::now() < end) {
@@ -70,9 +69,9 @@ int main(int argc, char** argv) {
   if (mode == "bad-bool") made = new tribo_test::BadBoolCommandPubSubType();
   if (mode == "long") made = new tribo_test::LongCommandPubSubType();
   fdds::TypeSupport type(made);
-  const std::string type_name = mode == "other-name" ? type.get_type_name() : "tribo::msg::ActuatorCommand";
+  const std::string type_name = mode == "other-name" ? type.get_type_name() : "tribo::msg::MachineCommand";
   type.register_type(participant, type_name);
-  fdds::Topic* topic = participant->create_topic(tribo::dds::kActuatorCommandTopic, type_name, fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* topic = participant->create_topic(tribo::dds::kMachineCommandTopic, type_name, fdds::TOPIC_QOS_DEFAULT);
   fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   fdds::DataWriterQos wqos;
   if (topic == nullptr || publisher == nullptr ||
@@ -86,18 +85,28 @@ int main(int argc, char** argv) {
 
   const std::int64_t from = tribo::now_ns();
   long written = 0;
-  if (mode == "other-name") written = write_for(writer, duration_s, tribo_test::ForeignCommand());
-  if (mode == "short") written = write_for(writer, duration_s, tribo_test::ShortCommand());
+  // 300 N on one axis (the plant-sim's default machine), enabled.
+  tribo_test::OctetAxis axis;
+  axis.force_n(300.0);
+  axis.enable(1);
+  if (mode == "other-name" || mode == "short") {
+    tribo_test::ForeignCommand foreign;
+    tribo_test::ShortCommand short_command;
+    foreign.force_n(300.0);
+    short_command.force_n(300.0);
+    written = mode == "short" ? write_for(writer, duration_s, short_command) : write_for(writer, duration_s, foreign);
+  }
   if (mode == "bad-bool") {
     tribo_test::BadBoolCommand c;
     c.seq(1000000);
-    c.enable(2);
+    axis.enable(2);
+    c.axes().push_back(axis);
     written = write_for(writer, duration_s, c);
   }
   if (mode == "long") {
     tribo_test::LongCommand c;
     c.seq(1000000);
-    c.enable(true);
+    c.axes().push_back(axis);
     written = write_for(writer, duration_s, c);
   }
   std::fprintf(stderr, "[foreign] %s as '%s': wrote %ld samples from %lld to %lld ns\n", mode.c_str(),

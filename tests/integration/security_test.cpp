@@ -113,7 +113,7 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
   // Rejections in the logs: the writer without a grant; at the plant, the participants without security (the
   // intruder and the eavesdropper: tribo says so, Fast DDS drops them silently), the other CA's certificate and
   // the forged permissions.
-  EXPECT_TRUE(log_has((keys.dir / "no-grant.log").string(), "cannot create a writer on tribo/actuator_command"));
+  EXPECT_TRUE(log_has((keys.dir / "no-grant.log").string(), "cannot create a writer on tribo/machine_command"));
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-commander'")) << "see " << plant_log;
   EXPECT_TRUE(log_has(plant_log, "refused participant 'tribo-monitor'")) << "see " << plant_log;
   // The other CA's certificate and the forged permissions are found in the handshake. Which side validates the

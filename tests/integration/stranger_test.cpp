@@ -1,5 +1,5 @@
 // The table never runs away (issue 14), with real processes: while `tribo up` runs without DDS-Security, a
-// stranger (tribo-test-commander --mode stranger) answers every PlantState with +100 N, enabled, in sequence and at
+// stranger (tribo-test-commander --mode stranger) answers every MachineState with +100 N, enabled, in sequence and at
 // ownership strength 1000, for 3 s, then leaves. Before issue 14 the plant applied it silently, the table went to
 // x = 197 m, the observer diverged (c^ = -1e200) and, once the stranger left, the saturated controller drove the
 // table into the far end stop. Now: the plant logs the change of writer with the stranger's name, the controller

@@ -1,5 +1,5 @@
 #pragma once
-// What every plant node shares (tribo-plant-sim, tribo-drive-bridge): the command inbox (commands stamped on
+// What every plant node shares (tribo-plant-sim, tribo-drive-bridge): the command inbox (machine commands stamped on
 // arrival in the Fast DDS receive thread and handed to the clock thread through a lock-free queue) and the non-RT
 // reporter that logs each change of the fault bits; the operator requests are in requests.hpp.
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -26,36 +26,69 @@
 namespace tribo::dds {
 namespace fdds = eprosima::fastdds::dds;
 
+// Machine commands refused whole, by reason, for the log (the inbox counts, the reporter logs).
+struct CommandRefusals {
+  std::atomic<std::uint64_t> other_machine{0};   // addressed to another machine
+  std::atomic<std::uint32_t> last_machine{0};    // ... the last such machine id
+  std::atomic<std::uint64_t> axis_count{0};      // with another number of axes than this plant has
+  std::atomic<std::uint32_t> last_axis_count{0}; // ... the last such count
+  std::uint64_t total() const noexcept {
+    return other_machine.load(std::memory_order_relaxed) + axis_count.load(std::memory_order_relaxed);
+  }
+};
+
+// The command inbox of one machine: a MachineCommand for this machine with one entry per axis becomes one
+// CommandEvent per axis (same arrival, sequence and writer), which the clock thread applies together. A command
+// for another machine, or with another number of axes, is refused whole and counted: the plant's watchdog then
+// takes the safe action as if it never came.
 class CommandInbox : public fdds::DataReaderListener {
  public:
-  explicit CommandInbox(unsigned axes) : axes_(axes) {}
+  CommandInbox(std::uint32_t machine, unsigned axes) : machine_(machine), axes_(axes) {
+    command_.axes().reserve(TRIBO_MAX_AXES);  // deserializing never allocates
+  }
 
   // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
   void on_data_available(fdds::DataReader* reader) override {
     const CycleAllocationScope count_allocations;
     while (reader->take_next_sample(&command_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || command_.axis() >= axes_) continue;
+      if (!info_.valid_data) continue;
+      if (command_.machine() != machine_) {
+        refusals_.last_machine.store(command_.machine(), std::memory_order_relaxed);
+        refusals_.other_machine.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (command_.axes().size() != axes_) {
+        refusals_.last_axis_count.store(static_cast<std::uint32_t>(command_.axes().size()), std::memory_order_relaxed);
+        refusals_.axis_count.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
       plant::CommandEvent ev;
-      ev.axis = command_.axis();
       ev.arrival_ns = tribo::now_ns();
       ev.seq = command_.seq();
       ev.answers_seq = command_.answers_seq();
-      ev.force_n = command_.force_n();
-      ev.enable = command_.enable();
       ev.source = writer_id(info_.publication_handle);
-      if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
+      for (std::uint32_t a = 0; a < axes_; ++a) {
+        ev.axis = a;
+        ev.force_n = command_.axes()[a].force_n();
+        ev.enable = command_.axes()[a].enable();
+        if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
+      }
     }
   }
 
-  SpscQueue<plant::CommandEvent, 1024>& queue() { return queue_; }
+  // 64 ticks of 64 axes: the clock thread drains it every period.
+  SpscQueue<plant::CommandEvent, 4096>& queue() { return queue_; }
   std::uint64_t overflow() const { return overflow_.load(std::memory_order_relaxed); }
+  const CommandRefusals& refusals() const { return refusals_; }
 
  private:
+  std::uint32_t machine_;
   unsigned axes_;
-  msg::ActuatorCommand command_;
+  msg::MachineCommand command_;
   fdds::SampleInfo info_;
-  SpscQueue<plant::CommandEvent, 1024> queue_;
+  SpscQueue<plant::CommandEvent, 4096> queue_;
   std::atomic<std::uint64_t> overflow_{0};
+  CommandRefusals refusals_;
 };
 
 // Names the fault bits for the log.
@@ -82,14 +115,20 @@ inline std::string describe_faults(std::uint32_t f) {
 class FaultReporter {
  public:
   // describe: who a writer is (Participant::describe_writer), called from the reporter's thread.
-  explicit FaultReporter(std::function<std::string(std::uint64_t)> describe = nullptr)
+  // refusals: the inbox's counts of machine commands refused whole, logged as they grow (may be null).
+  explicit FaultReporter(std::function<std::string(std::uint64_t)> describe = nullptr,
+                         const CommandRefusals* refusals = nullptr, unsigned axes = 0, std::uint32_t machine = 0)
       : describe_(std::move(describe)),
+        refusals_(refusals),
+        axes_(axes),
+        machine_(machine),
         thread_([this] {
           make_thread_normal();
           std::uint32_t shown = kNever;
           while (!done_.load(std::memory_order_relaxed)) {
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
             report_sources();
+            report_refusals();
             const std::uint32_t now = flags.load(std::memory_order_relaxed);
             if (now != shown && now != kNever) {
               if (now & plant::kFaultLatched) {
@@ -142,7 +181,28 @@ class FaultReporter {
     }
   }
 
+  void report_refusals() {
+    if (refusals_ == nullptr) return;
+    const std::uint64_t other = refusals_->other_machine.load(std::memory_order_relaxed);
+    const std::uint64_t count = refusals_->axis_count.load(std::memory_order_relaxed);
+    if (other != other_shown_) {
+      spdlog::error("{} commands for machine {} refused ({} so far): this plant is machine {} (run.machine)",
+                    other - other_shown_, refusals_->last_machine.load(std::memory_order_relaxed), other, machine_);
+      other_shown_ = other;
+    }
+    if (count != count_shown_) {
+      spdlog::error("{} commands with {} axes refused ({} so far): this plant has {} axes (run.axes); no force "
+                    "applied from them, the watchdog takes the safe action",
+                    count - count_shown_, refusals_->last_axis_count.load(std::memory_order_relaxed), count, axes_);
+      count_shown_ = count;
+    }
+  }
+
   std::function<std::string(std::uint64_t)> describe_;
+  const CommandRefusals* refusals_;
+  unsigned axes_;
+  std::uint32_t machine_;
+  std::uint64_t other_shown_ = 0, count_shown_ = 0;
   SpscQueue<SourceChange, 64> changes_;
   std::atomic<std::uint64_t> lost_{0};
   std::atomic<bool> done_{false};

@@ -113,6 +113,7 @@ struct RunParams {
   double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
   int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
+  int machine = 0;                 // the machine's id: the key of its state and command samples
   std::string out_dir = "runs/latest"; // where records and reports go
 };
 

@@ -26,6 +26,11 @@ class SpscQueue {
     return true;
   }
 
+  // Producer side: how many pushes would succeed now (at least; the consumer may free more). RT-safe.
+  std::size_t free_slots() const noexcept {
+    return Capacity - (head_.load(std::memory_order_relaxed) - tail_.load(std::memory_order_acquire));
+  }
+
   // Consumer side. RT-safe.
   bool pop(T& out) noexcept {
     if (!peek(out)) return false;

@@ -15,7 +15,7 @@ enum class Scheme { none, constant, position, asymmetric };
 std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
 const char* scheme_name(Scheme scheme) noexcept;
 
-// ControllerStatus.faults (CONTROLLER_FAULT_* in the IDL).
+// AxisStatus.faults (CONTROLLER_FAULT_* in the IDL).
 inline constexpr std::uint32_t kFaultPlantLost = 1;
 inline constexpr std::uint32_t kFaultPlantChanged = 2;
 inline constexpr std::uint32_t kFaultPlantGap = 4;

@@ -1,7 +1,7 @@
 #pragma once
 // One axis of the controller from sample to sample: the plant supervisor, the motion envelope, the control core
 // and the policy between them, pure and single-threaded, so that unit tests drive it sample by sample. The node
-// converts a PlantState into a SessionSample, calls step() and writes what it returns.
+// converts its axis of a MachineState into a SessionSample, calls step() and writes what it returns.
 //
 // The policy, per sample:
 //  - start: the supervisor says when the axis may be driven. The very first plant taken on its own

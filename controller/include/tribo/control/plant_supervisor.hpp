@@ -58,7 +58,7 @@ class PlantSupervisor {
     bool new_plant = false;    // this sample came from a writer other than the last one driven
   };
 
-  // RT-safe. One PlantState of this axis: who wrote it (a stable id of the DDS writer), its seq and sample time
+  // RT-safe. This axis of one MachineState: who wrote it (a stable id of the DDS writer), its seq and sample time
   // (plant clock), and when it arrived (controller clock).
   Decision on_sample(std::uint64_t source, std::uint64_t seq, std::int64_t sample_time_ns,
                      std::int64_t arrival_ns) noexcept;

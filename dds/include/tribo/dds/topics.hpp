@@ -3,8 +3,8 @@
 
 namespace tribo::dds {
 
-inline constexpr const char* kPlantStateTopic = "tribo/plant_state";
-inline constexpr const char* kActuatorCommandTopic = "tribo/actuator_command";
+inline constexpr const char* kMachineStateTopic = "tribo/machine_state";
+inline constexpr const char* kMachineCommandTopic = "tribo/machine_command";
 inline constexpr const char* kControllerStatusTopic = "tribo/controller_status";
 inline constexpr const char* kFrictionProfileTopic = "tribo/friction_profile";
 inline constexpr const char* kControllerConfigTopic = "tribo/controller_config";
@@ -12,11 +12,11 @@ inline constexpr const char* kOperatorRequestTopic = "tribo/operator_request";
 inline constexpr const char* kConfigRequestTopic = "tribo/controller_config_request";  // ControllerConfig
 
 inline constexpr const char* kParticipantProfile = "tribo_participant";
-inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // PlantState
+inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // MachineState
 inline constexpr const char* kCyclicReaderProfile = "tribo_cyclic_reader";
-inline constexpr const char* kCommandWriterProfile = "tribo_command_writer";  // ActuatorCommand: cyclic, exclusive
+inline constexpr const char* kCommandWriterProfile = "tribo_command_writer";  // MachineCommand: cyclic, exclusive
 inline constexpr const char* kCommandReaderProfile = "tribo_command_reader";  // ownership (hot standby)
-inline constexpr const char* kRecordWriterProfile = "tribo_record_writer";    // ControllerStatus
+inline constexpr const char* kRecordWriterProfile = "tribo_record_writer";    // ControllerStatusBatch
 inline constexpr const char* kRecordReaderProfile = "tribo_record_reader";
 inline constexpr const char* kLatchedWriterProfile = "tribo_latched_writer";  // FrictionProfile, ControllerConfig
 inline constexpr const char* kLatchedReaderProfile = "tribo_latched_reader";

@@ -5,7 +5,7 @@
 
 namespace tribo::dds {
 
-// RT-safe. A stable 64-bit id of a DDS writer (FNV-1a of its 16-byte handle): PlantState.command_source, and
+// RT-safe. A stable 64-bit id of a DDS writer (FNV-1a of its 16-byte handle): AxisState.command_source, and
 // how the plant and the controller tell one peer from another.
 inline std::uint64_t writer_id(const eprosima::fastdds::dds::InstanceHandle_t& handle) noexcept {
   std::uint64_t h = 1469598103934665603ULL;

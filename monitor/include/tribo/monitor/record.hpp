@@ -36,7 +36,7 @@ struct RecordRow {
   double plant_wake_latency_us = -1.0; // plant clock: actual wake-up - due tick
   std::uint64_t states_skipped = 0;
   std::uint64_t status_dropped = 0;
-  std::uint64_t deadline_misses = 0;   // controller's PlantState reader, so far
+  std::uint64_t deadline_misses = 0;   // controller's MachineState reader, so far
   std::uint64_t cycle_allocations = 0; // heap allocations inside the controller's cycles so far
   std::uint64_t plant_commands_missed = 0;
   std::uint32_t plant_fault_flags = 0;
