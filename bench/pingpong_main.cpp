@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -91,15 +92,17 @@ int main(int argc, char** argv) {
     const RtRequest rt{priority, cpu, true};
     tribo::dds::log_realtime_outcome(apply_realtime(rt), rt);
     install_stop_handlers();
+    // The listeners outlive the participant: its readers may call them until the participant is gone.
+    std::optional<Pong> pong;
+    PingInbox inbox;
     tribo::dds::Participant participant(domain, qos_file.empty() ? tribo::dds::default_qos_file() : qos_file,
                                         "tribo-pingpong-" + role);
     if (role == "pong") {
-      Pong pong(participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile));
-      participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &pong);
+      pong.emplace(participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile));
+      participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &*pong);
       while (!stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
       return 0;
     }
-    PingInbox inbox;
     auto* writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     msg::MachineState state;

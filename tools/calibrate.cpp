@@ -243,7 +243,6 @@ class LivePlant : public fdds::DataReaderListener {
   std::uint32_t machine_;
   RtRequest rt_;
   RtOutcome outcome_;
-  tribo::dds::Participant participant_;
   TruthListener truth_listener_{axis_};
   fdds::DataWriter* writer_ = nullptr;
   fdds::DataWriter* profiles_ = nullptr;
@@ -259,6 +258,8 @@ class LivePlant : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> samples_{0}, started_samples_{0};
   std::atomic<double> first_x_{0.0};
   std::atomic<std::int64_t> last_arrival_ns_{0};
+  // Last: destroyed first, so its readers stop calling this object and truth_listener_ before any member goes.
+  tribo::dds::Participant participant_;
 };
 
 void progress_bar(double fraction, const std::string& what) {

@@ -468,9 +468,14 @@ class ControllerNode : public fdds::DataReaderListener {
     }
   }
 
-  // Non-RT. Logs the machine states the cycle refused (counted as they come).
+  // Non-RT. Logs the machine states the cycle refused (counted as they come), at most once a second each.
   void report_refused_states() {
+    const std::int64_t now = tribo::now_ns();
+    if (now - refusals_shown_ns_ < 1'000'000'000) return;
     const std::uint64_t other = other_machine_.load(std::memory_order_relaxed);
+    if (other != other_shown_ || states_refused_.load(std::memory_order_relaxed) != refused_shown_) {
+      refusals_shown_ns_ = now;
+    }
     if (other != other_shown_) {
       spdlog::error("{} states of machine {} ignored ({} so far): this controller serves machine {} (run.machine)",
                     other - other_shown_, last_other_machine_.load(std::memory_order_relaxed), other, machine_);
@@ -720,6 +725,7 @@ class ControllerNode : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> states_refused_{0};  // states with another axis count, refused
   std::atomic<std::uint32_t> last_refused_axes_{0};
   std::uint64_t other_shown_ = 0, refused_shown_ = 0;  // the helper's
+  std::int64_t refusals_shown_ns_ = 0;
   std::array<AxisRow, TRIBO_MAX_AXES> rows_out_{};     // this tick's rows, filled axis by axis
   // About 4 s of ticks at 1 axis, 0.5 s at 64 axes: the helper drains them every 15 ms.
   SpscQueue<TickSample, 4096> ticks_;

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -117,6 +118,8 @@ int main(int argc, char** argv) {
   std::fprintf(file, "seq,sample_time_ns,applied_force_n,fault_flags,answered_seq,arrival_ns,commands_refused\n");
   try {
     if (security.enabled() && security.role.empty()) security.role = "controller";
+    // The listener outlives the participant: its reader may call it until the participant is gone.
+    std::optional<Commander> commander;
     tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander",
                                         security);
     fdds::DataWriter* writer = participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile);
@@ -141,8 +144,8 @@ int main(int argc, char** argv) {
       }
       std::fprintf(stderr, "[commander] blind: wrote for %.1f s\n", duration_s);
     } else {
-      Commander commander(writer, mode, good_s, force_n, file);
-      participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &commander);
+      commander.emplace(writer, mode, good_s, force_n, file);
+      participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &*commander);
       std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
     }
   } catch (const std::exception& e) {

@@ -166,25 +166,47 @@ class FaultReporter {
     if (id == 0) return "none";
     return describe_ ? describe_(id) : fmt::format("writer id {:016x}", id);
   }
+  // One line per change of writer: the axes of a machine change together (one command serves them all), and a
+  // run of axes with the same change at the same state is named as a range.
   void report_sources() {
     SourceChange c{};
-    while (changes_.pop(c)) {
-      if (c.before == 0) {
-        spdlog::info("axis {}: applying the commands of {} (from state {})", c.axis, name(c.now), c.seq);
+    bool have = false;
+    SourceChange run{};
+    std::uint32_t last_axis = 0;
+    auto say = [&] {
+      const std::string axes = run.axis == last_axis ? fmt::format("axis {}", run.axis)
+                                                     : fmt::format("axes {}-{}", run.axis, last_axis);
+      if (run.before == 0) {
+        spdlog::info("{}: applying the commands of {} (from state {})", axes, name(run.now), run.seq);
       } else {
-        spdlog::warn("axis {}: the writer whose commands move the table changed at state {}: from {} to {}", c.axis,
-                     c.seq, name(c.before), name(c.now));
+        spdlog::warn("{}: the writer whose commands move the table changed at state {}: from {} to {}", axes,
+                     run.seq, name(run.before), name(run.now));
       }
+    };
+    while (changes_.pop(c)) {
+      if (have && c.axis == last_axis + 1 && c.before == run.before && c.now == run.now && c.seq == run.seq) {
+        last_axis = c.axis;
+        continue;
+      }
+      if (have) say();
+      run = c;
+      last_axis = c.axis;
+      have = true;
     }
+    if (have) say();
     if (const std::uint64_t lost = lost_.exchange(0, std::memory_order_relaxed)) {
-      spdlog::warn("{} changes of the command writer not logged: more than 64 in 50 ms", lost);
+      spdlog::warn("{} changes of the command writer not logged: more than 256 in 50 ms", lost);
     }
   }
 
+  // At most once a second, with the counts.
   void report_refusals() {
     if (refusals_ == nullptr) return;
+    const std::int64_t now = tribo::now_ns();
+    if (now - refusals_shown_ns_ < 1'000'000'000) return;
     const std::uint64_t other = refusals_->other_machine.load(std::memory_order_relaxed);
     const std::uint64_t count = refusals_->axis_count.load(std::memory_order_relaxed);
+    if (other != other_shown_ || count != count_shown_) refusals_shown_ns_ = now;
     if (other != other_shown_) {
       spdlog::error("{} commands for machine {} refused ({} so far): this plant is machine {} (run.machine)",
                     other - other_shown_, refusals_->last_machine.load(std::memory_order_relaxed), other, machine_);
@@ -203,7 +225,8 @@ class FaultReporter {
   unsigned axes_;
   std::uint32_t machine_;
   std::uint64_t other_shown_ = 0, count_shown_ = 0;
-  SpscQueue<SourceChange, 64> changes_;
+  std::int64_t refusals_shown_ns_ = 0;
+  SpscQueue<SourceChange, 256> changes_;
   std::atomic<std::uint64_t> lost_{0};
   std::atomic<bool> done_{false};
   std::thread thread_;
