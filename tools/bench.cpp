@@ -384,7 +384,7 @@ int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
   fs::create_directories(out);
   json result = json::array();
   std::ostringstream table;
-  table << "| axes | compute per axis p50 / p99.9 us | tick round p50 us | p99 us | p99.9 us | max us | controller CPU % "
+  table << "| axes | tick compute p50 / p99.9 us | tick round p50 us | p99 us | p99.9 us | max us | controller CPU % "
            "| plant CPU % | controller / plant resident MB | minor faults after warm-up | "
            "plant periods without command | status rows lost |\n"
            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
