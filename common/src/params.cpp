@@ -186,7 +186,7 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_S("controller.role", controller, role, "active|standby",
               "active, or hot standby: both compute every cycle, the plant applies the active one's commands "
               "(DDS exclusive ownership) and the standby's when the active one stops"),
-      TRIBO_I("drive.node_id", drive, node_id, "1", 1, 127, "CANopen node id of the drive"),
+      TRIBO_I("drive.node_id", drive, node_id, "1", 1, 127, "CANopen node id of axis 0's drive (axis a: node_id + a, on one bus)"),
       TRIBO_S("drive.transport", drive, transport, "udp|socketcan",
               "udp: CAN frames in UDP datagrams (gateways, tribo-virtual-drive); socketcan: a CAN interface"),
       TRIBO_S("drive.peer", drive, peer, "", "udp: host:port of the drive or gateway"),

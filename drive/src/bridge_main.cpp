@@ -1,19 +1,23 @@
 // tribo-drive-bridge: a real servo drive behind the same DDS face, QoS and fault behaviour as tribo-plant-sim,
-// so a user swaps one for the other while the controller runs. It is the CANopen master of one CiA 402 drive
-// (axis 0, drive.node_id) in cyclic synchronous torque mode, over UDP (gateways, tribo-virtual-drive) or
-// SocketCAN. Each period its clock thread (SCHED_FIFO) sends RPDO1 (controlword, target torque) and SYNC,
-// reads TPDO1/TPDO2 (statusword, position, velocity, torque actual) and publishes a MachineState of one axis. Commands pass
-// the same CommandGuard as the plant-sim's. A drive fault, quick stop or loss of operation enabled zeroes the
+// so a user swaps one for the other while the controller runs. It is the CANopen master of run.axes CiA 402
+// drives on one bus (axis a is node drive.node_id + a) in cyclic synchronous torque mode, over UDP (gateways,
+// tribo-virtual-drive) or SocketCAN. Each period its clock thread (SCHED_FIFO) sends every drive's RPDO1
+// (controlword, target torque), one SYNC, reads every drive's TPDO1/TPDO2 (statusword, position, velocity, torque
+// actual) and publishes one MachineState with every axis. Each axis's commands pass a CommandGuard as the
+// plant-sim's. A drive fault, quick stop or loss of operation enabled zeroes the
 // torque and latches until `tribo enable plant`, which resets the fault (rising edge of controlword bit 7) and
-// walks the drive back to operation enabled. If the drive stops answering, no state is published: the
+// walks the drive back to operation enabled. If a drive stops answering, no state is published: the
 // controller's watchdog sees a lost plant.
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
 #include <atomic>
 #include <cmath>
+#include <algorithm>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/liveness.hpp"
@@ -38,11 +42,15 @@ int main(int argc, char** argv) {
   namespace msg = tribo::msg;
   try {
     const Params params = tribo::dds::load_params(common);
-    if (params.run.axes != 1) throw std::invalid_argument("tribo-drive-bridge drives one axis: set run.axes=1");
+    const auto axes = static_cast<unsigned>(params.run.axes);
+    if (params.drive.node_id + params.run.axes - 1 > 127) {
+      throw std::invalid_argument("drive.node_id + run.axes - 1 = " +
+                                  std::to_string(params.drive.node_id + params.run.axes - 1) +
+                                  " is beyond the last CANopen node id, 127: axis a is node drive.node_id + a");
+    }
     const drive::DriveScaling scaling{params.drive.counts_per_rev, params.drive.pitch_m, params.drive.gear_ratio,
                                       params.drive.rated_torque_nm};
     drive::MasterConfig mc;
-    mc.node = static_cast<std::uint8_t>(params.drive.node_id);
     mc.period_s = params.rt.period_s;
     mc.abort_connection_option = params.drive.abort_connection_option;
     mc.quick_stop_option = params.drive.quick_stop_option;
@@ -64,57 +72,78 @@ int main(int argc, char** argv) {
 
     auto transport = params.drive.transport == "socketcan" ? drive::open_socketcan(params.drive.can_interface)
                                                           : drive::open_udp(params.drive.local_port, params.drive.peer);
-    drive::DriveMaster master(*transport, mc, scaling);
-    master.configure();
-    spdlog::info("drive node {} over {} configured: cyclic synchronous torque, abort connection option {}, quick stop "
-                 "option {}, {:.4f} N per mille of rated torque", params.drive.node_id, params.drive.transport,
-                 params.drive.abort_connection_option, params.drive.quick_stop_option, scaling.newton_per_permille());
+    // One drive per axis on the one transport: axis a is node drive.node_id + a.
+    std::vector<drive::DriveMaster> masters;
+    masters.reserve(axes);
+    std::vector<drive::DriveMaster*> bus_masters;
+    for (unsigned a = 0; a < axes; ++a) {
+      mc.node = static_cast<std::uint8_t>(params.drive.node_id + static_cast<int>(a));
+      masters.emplace_back(*transport, mc, scaling);
+      masters.back().configure();
+      bus_masters.push_back(&masters.back());
+      spdlog::info("axis {}: drive node {} over {} configured: cyclic synchronous torque, abort connection option "
+                   "{}, quick stop option {}, {:.4f} N per mille of rated torque", a, mc.node,
+                   params.drive.transport, params.drive.abort_connection_option, params.drive.quick_stop_option,
+                   scaling.newton_per_permille());
+    }
+    drive::DriveBus bus(*transport, bus_masters.data(), bus_masters.size());
 
     const auto machine = static_cast<std::uint32_t>(params.run.machine);
-    tribo::dds::CommandInbox inbox(machine, 1);  // one drive: a machine of one axis
-    tribo::dds::RequestInbox requests(1, msg::TARGET_PLANT);
+    tribo::dds::CommandInbox inbox(machine, axes);
+    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge", tribo::dds::security_for(common, "bridge"));
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     if (mc.simulated_friction) {
-      // tribo-virtual-drive's table comes from the same plant.* parameters: publish its truth for the report.
+      // tribo-virtual-drive's tables come from the same plant.* parameters: publish their truth for the report.
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
-      msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, 0), 0, msg::PROFILE_TRUE, params.plant.c);
-      profile_writer->write(&prof);
+      for (unsigned a = 0; a < axes; ++a) {
+        msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), a, msg::PROFILE_TRUE, params.plant.c);
+        profile_writer->write(&prof);
+      }
     }
     participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
-    plant::CommandGuard guard(plant::GuardConfig{params.plant.force_limit_n, 3, params.plant.latch_faults == "on"});
+    std::vector<plant::CommandGuard> guards(
+        axes, plant::CommandGuard(plant::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
+                                                     params.plant.latch_faults == "on"}));
     msg::MachineState state;
     state.machine(machine);
     state.source(msg::SOURCE_DRIVE);
-    state.axes().resize(1);
-    msg::AxisState& axis = state.axes()[0];
-    axis.true_friction_n(std::numeric_limits<double>::quiet_NaN());
+    state.axes().resize(axes);
+    for (auto& a : state.axes()) a.true_friction_n(std::numeric_limits<double>::quiet_NaN());
     state_writer->register_instance(&state);
 
     ResourceSampler resources;
     tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); },
-                                     &inbox.refusals(), 1, machine);
+                                     &inbox.refusals(), axes, machine);
     tribo::dds::SourceTracker sources;
-    std::atomic<int> drive_state{-1};
+    std::vector<std::atomic<int>> drive_state(axes);
+    for (auto& d : drive_state) d.store(-1);
     std::atomic<std::uint64_t> silent_periods{0};
+    std::atomic<int> silent_node{-1};
     std::atomic<bool> done{false};
-    std::thread reporter([&] {  // non-RT: the drive's state changes and silences
+    std::thread reporter([&] {  // non-RT: the drives' state changes and silences
       make_thread_normal();
-      int shown = -2;
+      std::vector<int> shown(axes, -2);
       bool silent_shown = false;
       while (!done.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        const int s = drive_state.load();
-        if (s != shown) {
-          spdlog::info("drive: {}", s < 0 ? "statusword not a CiA 402 state" : drive::state_name(static_cast<drive::State>(s)));
+        for (unsigned a = 0; a < axes; ++a) {
+          const int s = drive_state[a].load();
+          if (s != shown[a]) {
+            spdlog::info("drive{}: {}", axes > 1 ? fmt::format(" of axis {}", a) : std::string(),
+                         s < 0 ? "statusword not a CiA 402 state" : drive::state_name(static_cast<drive::State>(s)));
+          }
+          shown[a] = s;
         }
-        shown = s;
         const bool silent = silent_periods.load() > 0;
-        if (silent && !silent_shown) spdlog::warn("drive: no TPDO for {} periods: no plant state published", silent_periods.load());
-        if (!silent && silent_shown) spdlog::info("drive: answering again");
+        if (silent && !silent_shown) {
+          spdlog::warn("drive node {}: no TPDO for {} periods: no machine state published", silent_node.load(),
+                       silent_periods.load());
+        }
+        if (!silent && silent_shown) spdlog::info("drives: answering again");
         silent_shown = silent;
       }
     });
@@ -125,14 +154,19 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::uint64_t seq = 0;
     std::uint64_t ticks_late = 0;
-    bool was_enabled = false;     // the drive reached operation enabled since the last operator enable
+    // Per axis, sized here: the drive reached operation enabled since the last operator enable; this period's
+    // forces, enables and samples.
+    std::vector<char> was_enabled(axes, 0);
+    std::vector<double> forces(axes, 0.0);
+    std::unique_ptr<bool[]> enables(new bool[axes]());
+    std::vector<drive::DriveSample> samples(axes);
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the reporters and resource sampler
     tribo::dds::log_realtime_outcome(outcome, rt);
-    // Under systemd: ready once the clock runs (the drive's state follows), fed while it runs.
+    // Under systemd: ready once the clock runs (the drives' state follows), fed while it runs.
     CycleLiveness clock;
     const tribo::dds::ServiceNotifier service(
-        clock, [&clock] { return clock.beats() > 0; }, "starting the drive's clock",
-        "sending SYNC every period and publishing the drive's state");
+        clock, [&clock] { return clock.beats() > 0; }, "starting the drives' clock",
+        "sending SYNC every period and publishing the drives' state");
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
@@ -147,66 +181,96 @@ int main(int argc, char** argv) {
         tick_ns += (wake_latency_ns / period_ns) * period_ns;
         ++ticks_late;
       }
-      if (requests.disable.exchange(0, std::memory_order_relaxed) & 1) guard.hold();
-      if (requests.enable.exchange(0, std::memory_order_relaxed) & 1) {
-        guard.clear_fault(seq);
-        was_enabled = false;
+      const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
+      const std::uint64_t enable = requests.enable.exchange(0, std::memory_order_relaxed);
+      for (unsigned a = 0; a < axes; ++a) {
+        if (disable & (1ULL << a)) guards[a].hold();
+        if (enable & (1ULL << a)) {
+          guards[a].clear_fault(seq);
+          was_enabled[a] = 0;
+        }
       }
       plant::CommandEvent ev;
       while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
-        guard.command(ev, seq);
+        guards[ev.axis].command(ev, seq);
         inbox.queue().drop_front();
       }
-      const bool enable = !guard.latched();
-      const drive::DriveSample s = master.cycle(guard.force_n(), enable, wait_us);
-      drive_state.store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
-      if (!s.fresh) {
+      for (unsigned a = 0; a < axes; ++a) {
+        forces[a] = guards[a].force_n();
+        enables[a] = !guards[a].latched();
+      }
+      bus.cycle(forces.data(), enables.get(), wait_us, samples.data());
+      bool fresh = true;
+      for (unsigned a = 0; a < axes; ++a) {
+        const drive::DriveSample& s = samples[a];
+        drive_state[a].store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
+        if (!s.fresh && fresh) silent_node.store(masters[a].node(), std::memory_order_relaxed);
+        fresh = fresh && s.fresh;
+      }
+      if (!fresh) {
         silent_periods.fetch_add(1, std::memory_order_relaxed);
-        continue;  // nothing to publish: the controller's watchdog notices a silent drive
+        continue;  // no whole machine to publish: the controller's watchdog notices a silent drive
       }
       silent_periods.store(0, std::memory_order_relaxed);
-      const bool operating = s.state_known && s.state == drive::State::operation_enabled;
-      if (operating) was_enabled = true;
-      // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
-      if (was_enabled && !operating && enable) guard.latch(plant::kFaultDrive);
-      guard.on_sample(seq);
-      std::uint32_t flags = guard.fault_flags();
-      if (!operating) flags |= plant::kFaultDrive;
+      std::uint32_t all_flags = 0;
+      for (unsigned a = 0; a < axes; ++a) {
+        const drive::DriveSample& s = samples[a];
+        plant::CommandGuard& guard = guards[a];
+        const bool operating = s.state_known && s.state == drive::State::operation_enabled;
+        if (operating) was_enabled[a] = 1;
+        // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
+        if (was_enabled[a] && !operating && enables[a]) guard.latch(plant::kFaultDrive);
+        guard.on_sample(seq);
+        std::uint32_t flags = guard.fault_flags();
+        if (!operating) flags |= plant::kFaultDrive;
+        msg::AxisState& axis = state.axes()[a];
+        axis.position_m(s.position_m);
+        axis.velocity_mps(s.velocity_mps);
+        axis.applied_force_n(s.applied_force_n);
+        axis.true_friction_n(s.true_friction_n);
+        axis.fault_flags(flags);
+        axis.answered_seq(guard.answered_seq());
+        axis.command_latency_ns(guard.command_latency_ns());
+        axis.commands_missed(guard.commands_missed());
+        axis.commands_rejected(guard.commands_rejected());
+        axis.command_source(guard.command_source());
+        sources.update(faults, a, guard.command_source(), seq);
+        all_flags |= flags;
+      }
       state.seq(seq);
       state.sample_time_ns(tick_ns);
-      axis.position_m(s.position_m);
-      axis.velocity_mps(s.velocity_mps);
-      axis.applied_force_n(s.applied_force_n);
-      axis.true_friction_n(s.true_friction_n);
-      axis.fault_flags(flags);
-      axis.answered_seq(guard.answered_seq());
-      axis.command_latency_ns(guard.command_latency_ns());
-      axis.commands_missed(guard.commands_missed());
-      axis.commands_rejected(guard.commands_rejected());
-      axis.command_source(guard.command_source());
       state.commands_refused(inbox.refusals().total());
       state.wake_latency_ns(wake_latency_ns);
       state.ticks_late(ticks_late);
       state.cpu_time_ms(resources.cpu_time_ms());
       state.rss_kib(resources.rss_kib());
       state.minor_faults(resources.minor_faults());
-      sources.update(faults, 0, guard.command_source(), seq);
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
-      guard.note_published(seq, publish_ns);
+      for (auto& guard : guards) guard.note_published(seq, publish_ns);
       state_writer->write(&state);
-      faults.flags.store(flags, std::memory_order_relaxed);
+      faults.flags.store(all_flags, std::memory_order_relaxed);
       ++seq;
     }
-    // Leave the drive safe: disable voltage.
-    master.cycle(0.0, false, wait_us);
+    // Leave the drives safe: disable voltage.
+    for (unsigned a = 0; a < axes; ++a) enables[a] = false;
+    std::fill(forces.begin(), forces.end(), 0.0);
+    bus.cycle(forces.data(), enables.get(), wait_us, samples.data());
     demote_threads();  // the teardown runs below the loops still running on this CPU
     done.store(true);
     reporter.join();
-    spdlog::info("stopped after {} states; {} late wake-ups; drive: {} late frames dropped, {} unexpected frames, {} "
-                 "malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq, ticks_late,
-                 master.late_frames(), master.unexpected_frames(), transport->malformed(), master.emergencies(),
-                 master.last_emergency_code(), tribo::cycle_allocations());
+    std::uint64_t late = 0, unexpected = bus.unexpected_frames(), emergencies = 0;
+    std::uint16_t last_emcy = 0;
+    for (const auto& m : masters) {
+      late += m.late_frames();
+      unexpected += m.unexpected_frames();
+      emergencies += m.emergencies();
+      if (m.emergencies() > 0) last_emcy = m.last_emergency_code();
+    }
+    spdlog::info("stopped after {} states; {} late wake-ups; drives: {} late frames dropped, {} unexpected frames, "
+                 "{} malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq,
+                 ticks_late, late, unexpected, transport->malformed(), emergencies, last_emcy,
+                 tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -87,56 +87,56 @@ void DriveMaster::configure() {
 }
 
 // RT-safe.
-DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcept {
-  // Whatever is still queued answered an earlier SYNC (it came after that cycle stopped waiting): taking it for
-  // this period's would shift every later sample by a period, so it is dropped and counted.
-  CanFrame stale;
-  while (transport_.receive(stale, 0)) {
-    if (stale.id == cob_emcy(config_.node) && stale.dlc == 8) {
-      ++emergencies_;
-      last_emcy_ = static_cast<std::uint16_t>(stale.data[0] | (stale.data[1] << 8));
-    } else {
-      ++late_;
-    }
+void DriveMaster::note_late(const CanFrame& f) noexcept {
+  if (f.id == cob_emcy(config_.node) && f.dlc == 8) {
+    ++emergencies_;
+    last_emcy_ = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
+  } else {
+    ++late_;
   }
+}
+
+// RT-safe.
+void DriveMaster::send_outputs(double force_n, bool enable) noexcept {
   controlword_ = enable && state_known_ ? controlword_towards_enabled(state_, controlword_) : cw::kDisableVoltage;
   const bool torque = enable && state_known_ && state_ == State::operation_enabled;
   ProcessData out;
   out.controlword = controlword_;
   out.target_torque = torque ? scaling_.permille(force_n) : std::int16_t{0};
   transport_.send(pack(config_.rpdo1, out, cob_rpdo1(config_.node)));
-  transport_.send(sync());
+  in_ = ProcessData{};
+  have1_ = config_.tpdo1.count == 0;
+  have2_ = config_.tpdo2.count == 0;
+  have3_ = !config_.simulated_friction;
+}
 
-  DriveSample s;
-  ProcessData in;
-  bool have1 = config_.tpdo1.count == 0, have2 = config_.tpdo2.count == 0, have3 = !config_.simulated_friction;
-  const PdoMap tpdo3 = simulated_friction_tpdo3();
-  const auto t0 = std::chrono::steady_clock::now();
-  CanFrame f;
-  while (!(have1 && have2 && have3)) {
-    const auto waited =
-        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
-    const int remaining_us = wait_us - static_cast<int>(waited);
-    if (remaining_us < 0 || !transport_.receive(f, remaining_us)) break;
-    if (f.id == cob_tpdo1(config_.node) && unpack(config_.tpdo1, f, in)) {
-      have1 = true;
-    } else if (f.id == cob_tpdo2(config_.node) && unpack(config_.tpdo2, f, in)) {
-      have2 = true;
-    } else if (config_.simulated_friction && f.id == cob_tpdo3(config_.node) && unpack(tpdo3, f, in)) {
-      have3 = true;
-    } else if (f.id == cob_emcy(config_.node) && f.dlc == 8) {
-      ++emergencies_;
-      last_emcy_ = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
-    } else {
-      ++unexpected_;
-    }
+// RT-safe.
+bool DriveMaster::accept(const CanFrame& f) noexcept {
+  if (f.id == cob_tpdo1(config_.node) && unpack(config_.tpdo1, f, in_)) {
+    have1_ = true;
+  } else if (f.id == cob_tpdo2(config_.node) && unpack(config_.tpdo2, f, in_)) {
+    have2_ = true;
+  } else if (config_.simulated_friction && f.id == cob_tpdo3(config_.node) &&
+             unpack(simulated_friction_tpdo3(), f, in_)) {
+    have3_ = true;
+  } else if (f.id == cob_emcy(config_.node) && f.dlc == 8) {
+    ++emergencies_;
+    last_emcy_ = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
+  } else {
+    return false;
   }
-  s.statusword = in.statusword;
-  s.position_m = scaling_.meters(in.position);
-  s.velocity_mps = static_cast<double>(in.velocity) / scaling_.counts_per_m();
-  s.applied_force_n = scaling_.newtons(in.torque_actual);
-  if (config_.simulated_friction) s.true_friction_n = static_cast<double>(in.simulated_friction) * 1e-3;
-  s.fresh = have1 && have2 && have3;
+  return true;
+}
+
+// RT-safe.
+DriveSample DriveMaster::finish() noexcept {
+  DriveSample s;
+  s.statusword = in_.statusword;
+  s.position_m = scaling_.meters(in_.position);
+  s.velocity_mps = static_cast<double>(in_.velocity) / scaling_.counts_per_m();
+  s.applied_force_n = scaling_.newtons(in_.torque_actual);
+  if (config_.simulated_friction) s.true_friction_n = static_cast<double>(in_.simulated_friction) * 1e-3;
+  s.fresh = inputs_complete();
   if (s.fresh) {
     const auto st = decode_state(s.statusword);
     state_known_ = st.has_value();
@@ -145,6 +145,57 @@ DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcep
   s.state_known = state_known_;
   s.state = state_;
   return s;
+}
+
+// RT-safe.
+DriveSample DriveMaster::cycle(double force_n, bool enable, int wait_us) noexcept {
+  DriveMaster* self = this;
+  DriveBus bus(transport_, &self, 1);
+  DriveSample s;
+  bus.cycle(&force_n, &enable, wait_us, &s);
+  unexpected_ += bus.unexpected_frames();
+  return s;
+}
+
+// RT-safe.
+DriveMaster* DriveBus::find(const CanFrame& f) const noexcept {
+  const auto node = static_cast<std::uint8_t>(f.id & 0x7F);
+  for (std::size_t i = 0; i < count_; ++i) {
+    if (masters_[i]->node() == node) return masters_[i];
+  }
+  return nullptr;
+}
+
+// RT-safe.
+void DriveBus::cycle(const double* forces, const bool* enables, int wait_us, DriveSample* out) noexcept {
+  // Whatever is still queued answered an earlier SYNC (it came after that period stopped waiting): taking it for
+  // this period's would shift every later sample by a period, so it is dropped and counted by its drive.
+  CanFrame f;
+  while (transport_.receive(f, 0)) {
+    if (DriveMaster* m = find(f)) {
+      m->note_late(f);
+    } else {
+      ++unexpected_;
+    }
+  }
+  for (std::size_t i = 0; i < count_; ++i) masters_[i]->send_outputs(forces[i], enables[i]);
+  transport_.send(sync());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto complete = [&] {
+    for (std::size_t i = 0; i < count_; ++i) {
+      if (!masters_[i]->inputs_complete()) return false;
+    }
+    return true;
+  };
+  while (!complete()) {
+    const auto waited =
+        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
+    const int remaining_us = wait_us - static_cast<int>(waited);
+    if (remaining_us < 0 || !transport_.receive(f, remaining_us)) break;
+    DriveMaster* m = find(f);
+    if (m == nullptr || !m->accept(f)) ++unexpected_;
+  }
+  for (std::size_t i = 0; i < count_; ++i) out[i] = masters_[i]->finish();
 }
 
 }  // namespace tribo::drive

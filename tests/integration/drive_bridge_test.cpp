@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -52,6 +53,36 @@ TEST(DriveBridge, TheLoopThroughTheBridgeAndAVirtualDriveConvergesLikeThePlantSi
   EXPECT_GT(e_drv, 0.7 * e_sim);
   EXPECT_LT(e_drv, 1.4 * e_sim);
   EXPECT_NEAR(c_drv, c_sim, 0.2 * c_sim);
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// Issue 15: several drives per bridge. Two virtual drives on one bus (nodes 1 and 2) behind one bridge are one
+// machine of two axes: one SYNC and one MachineState a period, both axes driven and converging, nothing lost. The
+// paper's scheme ends near the true c = 1 with about 1.6 N of friction error per axis here (one run, 10 s,
+// 2026-12-17); uncompensated it is about 57 N.
+TEST(DriveBridge, TwoDrivesOnOneBusAreOneMachineOfTwoAxesAndBothConverge) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_bus2_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cmd = std::string(TRIBO_BIN_DIR) + "/tribo up --duration 10 --plant virtual-drive --out " +
+                          (dir / "run").string() + " --set run.axes=2 --set run.domain_id=" +
+                          std::to_string(210 + ::getpid() % 10) +
+                          " --set controller.plant_loss=resume --set drive.watchdog_periods=50 > " +
+                          (dir / "run.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << "see " << dir / "run.log";
+  std::ifstream in(dir / "run" / "summary.json");
+  const auto summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary["record"]["axes"], 2);
+  EXPECT_EQ(summary["record"]["samples_lost"], 0);
+  std::set<int> axes;
+  for (const auto& run : summary["runs"]) {
+    const int axis = run["axis"];
+    axes.insert(axis);
+    EXPECT_NEAR(run["c_hat_final"].get<double>(), 1.0, 0.1) << "axis " << axis;
+    EXPECT_LT(run["friction_error_moving_n"]["mean"].get<double>(), 5.0) << "axis " << axis;
+  }
+  EXPECT_EQ(axes, (std::set<int>{0, 1}));
+  EXPECT_TRUE(log_has((dir / "run.log").string(), "nodes 1-2 listening")) << "see " << dir / "run.log";
   if (!HasFailure()) fs::remove_all(dir);
 }
 

@@ -417,3 +417,76 @@ TEST(VirtualDrive, UnexpectedFramesAreIgnoredAndCounted) {
   EXPECT_EQ(out.count, 0);
   EXPECT_EQ(vd.state(), State::switch_on_disabled);
 }
+
+namespace {
+// Two virtual drives on one bus (nodes 2 and 3), in the same thread: NMT and SYNC reach both, every other frame
+// the drive of its node; `mute` drops everything one node sends.
+class TwoDriveBus : public FrameTransport {
+ public:
+  TwoDriveBus(VirtualDrive& a, VirtualDrive& b) : drives_{&a, &b} {}
+  bool send(const CanFrame& f) noexcept override {
+    for (std::size_t i = 0; i < drives_.size(); ++i) {
+      const std::uint8_t node = static_cast<std::uint8_t>(2 + i);
+      if (f.id != kCobNmt && f.id != kCobSync && (f.id & 0x7F) != node) continue;
+      Outbox out;
+      drives_[i]->on_frame(f, t_ns, out);
+      for (int k = 0; k < out.count && node != mute; ++k) queue_[(head_ + size_++) % queue_.size()] = out.frames[static_cast<std::size_t>(k)];
+    }
+    return true;
+  }
+  bool receive(CanFrame& f, int) noexcept override {
+    if (size_ == 0) return false;
+    f = queue_[head_];
+    head_ = (head_ + 1) % queue_.size();
+    --size_;
+    return true;
+  }
+  std::int64_t t_ns = 0;
+  std::uint8_t mute = 0;
+
+ private:
+  std::array<VirtualDrive*, 2> drives_;
+  std::array<CanFrame, 64> queue_{};
+  std::size_t head_ = 0, size_ = 0;
+};
+}  // namespace
+
+// Issue 15: several drives per bridge. One SYNC a period for both, each drive's RPDO and TPDOs its own: opposite
+// forces move the two tables apart, and a drive that stops answering leaves the other's samples fresh.
+TEST(DriveBus, TwoDrivesOnOneBusShareTheSyncAndKeepTheirOwnProcessData) {
+  VirtualDriveConfig c2 = drive_config(), c3 = drive_config();
+  c3.node = 3;
+  VirtualDrive d2(c2, flat(10.0), 0.0, 0), d3(c3, flat(10.0), 0.0, 0);
+  TwoDriveBus link(d2, d3);
+  MasterConfig m2 = master_config(), m3 = master_config();
+  m3.node = 3;
+  DriveMaster a(link, m2, c2.scaling), b(link, m3, c3.scaling);
+  ASSERT_NO_THROW(a.configure());
+  ASSERT_NO_THROW(b.configure());
+  DriveMaster* masters[] = {&a, &b};
+  DriveBus bus(link, masters, 2);
+  const bool enables[] = {true, true};
+  DriveSample s[2];
+  auto run = [&](int from, int to, double f2, double f3) {
+    const double forces[] = {f2, f3};
+    for (int k = from; k <= to; ++k) {
+      link.t_ns = k * 1'000'000;
+      bus.cycle(forces, enables, 0, s);
+    }
+  };
+  run(1, 5, 0.0, 0.0);
+  ASSERT_TRUE(s[0].fresh && s[1].fresh);
+  EXPECT_EQ(s[0].state, State::operation_enabled);
+  EXPECT_EQ(s[1].state, State::operation_enabled);
+  run(6, 200, 30.0, -30.0);
+  EXPECT_GT(s[0].position_m, 0.3);
+  EXPECT_LT(s[1].position_m, -0.3);
+  EXPECT_NEAR(s[1].applied_force_n, -30.0, c3.scaling.newton_per_permille());
+  EXPECT_EQ(d2.syncs(), d3.syncs()) << "one SYNC reaches both";
+  EXPECT_EQ(bus.unexpected_frames(), 0u);
+  EXPECT_EQ(a.unexpected_frames() + b.unexpected_frames(), 0u);
+  link.mute = 3;
+  run(201, 203, 0.0, 0.0);
+  EXPECT_TRUE(s[0].fresh) << "node 2 still answers";
+  EXPECT_FALSE(s[1].fresh) << "node 3 is silent";
+}

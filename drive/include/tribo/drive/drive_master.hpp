@@ -46,9 +46,18 @@ class DriveMaster {
 
   // Setup, blocking. Throws std::runtime_error naming the object, and the drive's abort code, when a step fails.
   void configure();
-  // RT-safe. One period: RPDO1 with the controlword for `enable` and the torque for force_n (zero unless the
-  // drive is in operation enabled), then SYNC; waits up to wait_us for the TPDOs.
+  // RT-safe. One period of this drive alone on its transport: RPDO1 with the controlword for `enable` and the
+  // torque for force_n (zero unless the drive is in operation enabled), then SYNC; waits up to wait_us for the
+  // TPDOs. Several drives on one transport: DriveBus.
   DriveSample cycle(double force_n, bool enable, int wait_us) noexcept;
+
+  // The steps of a period, for a bus of several drives (DriveBus). RT-safe.
+  void send_outputs(double force_n, bool enable) noexcept;  // RPDO1, no SYNC; starts the period's inputs
+  bool accept(const CanFrame& f) noexcept;  // a frame of this node's (TPDO, EMCY): taken; else false
+  void note_late(const CanFrame& f) noexcept;  // a frame of this node's left from an earlier period: counted
+  bool inputs_complete() const noexcept { return have1_ && have2_ && have3_; }
+  DriveSample finish() noexcept;  // the period's sample, from the inputs taken
+  std::uint8_t node() const noexcept { return config_.node; }
 
   std::uint64_t unexpected_frames() const noexcept { return unexpected_; }
   // Frames that arrived after their period's wait and were dropped at the next period.
@@ -70,6 +79,26 @@ class DriveMaster {
   std::uint64_t late_ = 0;
   std::uint64_t emergencies_ = 0;
   std::uint16_t last_emcy_ = 0;
+  ProcessData in_;  // this period's inputs so far
+  bool have1_ = false, have2_ = false, have3_ = false;
+};
+
+// Several drives on one transport (one CAN bus, or one gateway), one SYNC for all: each period every drive's
+// RPDO1, then SYNC, then every drive's TPDOs, routed by node id. The masters are the caller's (configured each).
+class DriveBus {
+ public:
+  DriveBus(FrameTransport& transport, DriveMaster* const* masters, std::size_t count) noexcept
+      : transport_(transport), masters_(masters), count_(count) {}
+  // RT-safe. forces, enables: one per drive; out: one sample per drive. Waits up to wait_us for every TPDO.
+  void cycle(const double* forces, const bool* enables, int wait_us, DriveSample* out) noexcept;
+  std::uint64_t unexpected_frames() const noexcept { return unexpected_; }  // of no drive of this bus
+
+ private:
+  DriveMaster* find(const CanFrame& f) const noexcept;
+  FrameTransport& transport_;
+  DriveMaster* const* masters_;
+  std::size_t count_;
+  std::uint64_t unexpected_ = 0;
 };
 
 }  // namespace tribo::drive
