@@ -34,6 +34,23 @@ std::uint64_t first_bad_state(const std::string& log) {
   }
   return 0;
 }
+
+// A latching plant and a commander that turns bad (--mode) after 1.5 s of good commands, 4 s in all, in `dir`
+// (processes.log, states.csv). Returns the state whose answer was the first bad command, 0 if it never turned.
+std::uint64_t run_bad_commander(const fs::path& dir, const std::string& mode) {
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string log = (dir / "processes.log").string();
+  const std::string domain = std::to_string(60 + ::getpid() % 40);
+  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
+                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
+  const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", mode, "--good",
+                                 "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
+                                log);
+  EXPECT_EQ(wait_for(commander), 0);
+  EXPECT_EQ(wait_for(plant), 0);
+  return first_bad_state(log);
+}
 }  // namespace
 
 class BadCommands : public ::testing::TestWithParam<Case> {};
@@ -41,19 +58,8 @@ class BadCommands : public ::testing::TestWithParam<Case> {};
 TEST_P(BadCommands, ZeroTheForceWithinThreePeriodsLatchAndSayWhy) {
   const Case c = GetParam();
   const fs::path dir = fs::temp_directory_path() / ("tribo_bad_" + std::string(c.mode) + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
   const std::string log = (dir / "processes.log").string();
-  const std::string domain = std::to_string(60 + ::getpid() % 40);
-  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
-                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
-  const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", c.mode, "--good",
-                                 "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
-                                log);
-  EXPECT_EQ(wait_for(commander), 0);
-  EXPECT_EQ(wait_for(plant), 0);
-
-  const std::uint64_t n = first_bad_state(log);
+  const std::uint64_t n = run_bad_commander(dir, c.mode);
   ASSERT_GT(n, 500u) << "the commander never turned bad after its good stretch; see " << log;
   const Table s(dir / "states.csv");
   const auto& seq = s["seq"];
@@ -99,19 +105,8 @@ class ForeignMachineCommands : public ::testing::TestWithParam<const char*> {};
 TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForce) {
   const std::string mode = GetParam();
   const fs::path dir = fs::temp_directory_path() / ("tribo_machine_" + mode + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
   const std::string log = (dir / "processes.log").string();
-  const std::string domain = std::to_string(60 + ::getpid() % 40);
-  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
-                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
-  const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", mode, "--good",
-                                 "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
-                                log);
-  EXPECT_EQ(wait_for(commander), 0);
-  EXPECT_EQ(wait_for(plant), 0);
-
-  const std::uint64_t n = first_bad_state(log);
+  const std::uint64_t n = run_bad_commander(dir, mode);
   ASSERT_GT(n, 500u) << "the commander never turned bad after its good stretch; see " << log;
   const Table s(dir / "states.csv");
   const auto& seq = s["seq"];

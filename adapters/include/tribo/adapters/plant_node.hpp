@@ -232,10 +232,11 @@ class FaultReporter {
   std::thread thread_;
 };
 
-// RT-safe. Tracks the command writer of each axis (up to kMaxAxes) and tells the reporter when it changes.
+// RT-safe. Tracks the command writer of each axis (up to a machine's TRIBO_MAX_AXES) and tells the reporter when
+// it changes.
 class SourceTracker {
  public:
-  static constexpr unsigned kMaxAxes = 64;
+  static constexpr unsigned kMaxAxes = TRIBO_MAX_AXES;
   void update(FaultReporter& reporter, std::uint32_t axis, std::uint64_t source, std::uint64_t seq) noexcept {
     if (axis >= kMaxAxes || source == last_[axis]) return;
     reporter.note_source(axis, last_[axis], source, seq);
