@@ -55,7 +55,7 @@ set_source_files_properties(common/src/data_dir.cpp PROPERTIES COMPILE_DEFINITIO
   "TRIBO_BUILD_DIR=\"${CMAKE_BINARY_DIR}\";TRIBO_SOURCE_CONFIG_DIR=\"${CMAKE_SOURCE_DIR}/config\"")
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
-add_library(tribo_control STATIC controller/src/observer.cpp controller/src/axis_controller.cpp controller/src/trajectory.cpp
+add_library(tribo_control STATIC controller/src/observer.cpp controller/src/stages.cpp controller/src/axis_controller.cpp controller/src/trajectory.cpp
                                  controller/src/config.cpp controller/src/plant_supervisor.cpp
                                  controller/src/profile_learner.cpp controller/src/envelope.cpp controller/src/axis_session.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
@@ -66,13 +66,14 @@ add_library(tribo_command_guard STATIC plant_sim/src/command_guard.cpp)
 target_include_directories(tribo_command_guard PUBLIC plant_sim/include)
 target_link_libraries(tribo_command_guard PUBLIC tribo_common)
 # The table model and its emulator on a clock.
-add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp)
+add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp
+                               plant_sim/src/virtual_plant.cpp)
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common tribo_command_guard)
 
 add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
-target_link_libraries(tribo_calibrate PUBLIC tribo_common tribo_plant)
+target_link_libraries(tribo_calibrate PUBLIC tribo_common)
 
 if(TRIBO_FUZZ)
   add_subdirectory(fuzz)
@@ -102,6 +103,10 @@ target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CL
 add_library(tribo_plant_node INTERFACE)
 target_include_directories(tribo_plant_node INTERFACE adapters/include)
 target_link_libraries(tribo_plant_node INTERFACE tribo_dds tribo_command_guard)
+# The plant over DDS behind the plant interface, as a controller sees it (tribo calibrate).
+add_library(tribo_dds_plant STATIC adapters/src/dds_plant.cpp)
+target_include_directories(tribo_dds_plant PUBLIC adapters/include)
+target_link_libraries(tribo_dds_plant PUBLIC tribo_dds)
 
 # --- executables ----------------------------------------------------------------------------------------------
 # Counts allocations inside the cycle of the running processes (replaces global operator new).
@@ -130,9 +135,18 @@ target_link_libraries(tribo_sim INTERFACE tribo_control tribo_plant tribo_report
 add_executable(tribo-sim tools/sim_main.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
 
-add_executable(tribo tools/tribo_main.cpp tools/bench.cpp tools/calibrate.cpp)
+# tribo calibrate: the procedure (calibrate.cpp) sees only the plant interface; calibrate_plant.cpp picks the
+# backend (the emulator on a virtual clock, or the plant over DDS).
+add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp)
+target_include_directories(tribo_calibrate_tool PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_report spdlog::spdlog)
+add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
+target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant)
+add_executable(tribo tools/tribo_main.cpp tools/bench.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate spdlog::spdlog CLI11::CLI11)
+target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant
+                      spdlog::spdlog CLI11::CLI11)
 
 add_executable(tribo-pingpong bench/pingpong_main.cpp)
 target_link_libraries(tribo-pingpong PRIVATE tribo_dds)
@@ -185,6 +199,9 @@ tribo_forbid(tribo-monitor tribo_control tribo_plant tribo_command_guard)
 tribo_forbid(tribo-drive-bridge tribo_plant tribo_virtual_drive tribo_control)
 tribo_forbid(tribo-plant-sim tribo_control)
 tribo_forbid(tribo-controller tribo_plant tribo_command_guard)
+tribo_forbid(tribo_calibrate tribo_plant tribo_dds tribo_control)
+tribo_forbid(tribo_calibrate_tool tribo_plant tribo_dds tribo_dds_plant tribo_control)
+tribo_forbid(tribo_dds_plant tribo_plant tribo_command_guard tribo_control)
 
 # --- installation and the Debian package ----------------------------------------------------------------------
 add_subdirectory(packaging)

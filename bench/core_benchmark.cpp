@@ -18,11 +18,11 @@ enum class Extra { none, exact, standstill, phase, learn, all };
 std::vector<control::AxisController> make_axes(int n, control::Scheme scheme, Extra extra = Extra::none) {
   control::AxisConfig cfg;
   cfg.scheme = scheme;
-  if (extra == Extra::exact || extra == Extra::all) cfg.observer.update = control::ObserverUpdate::exact;
-  if (extra == Extra::standstill || extra == Extra::all) cfg.standstill_breakaway = true;
-  if (extra == Extra::phase || extra == Extra::all) cfg.phase_candidates = 200;
-  if (extra == Extra::learn) cfg.learn_bins = 100;
-  if (extra == Extra::all) cfg.predict_s = 0.0005;
+  if (extra == Extra::exact || extra == Extra::all) cfg.estimator.observer.update = control::ObserverUpdate::exact;
+  if (extra == Extra::standstill || extra == Extra::all) cfg.standstill.enabled = true;
+  if (extra == Extra::phase || extra == Extra::all) cfg.estimator.phase_candidates = 200;
+  if (extra == Extra::learn) cfg.compensation.learn_bins = 100;
+  if (extra == Extra::all) cfg.lookup.predict_s = 0.0005;
   std::vector<control::AxisController> axes;
   axes.reserve(static_cast<std::size_t>(n));
   for (int a = 0; a < n; ++a) axes.emplace_back(cfg, paper_profile(1 + static_cast<std::uint64_t>(a)));

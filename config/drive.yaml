@@ -24,6 +24,8 @@ plant:
   latch_faults: "on"          # a stale or bad command stream latches zero torque until `tribo enable plant`
 controller:
   start: enable               # do not drive the table until `build/tribo enable controller`
+  observer_input: applied     # the torque the drive reports applied: a drive acts on a command from its next SYNC,
+                              # a period late, where the paper's input (our previous command) pairs the wrong interval
   force_limit_n: 300
   # The motion envelope: set these to your table before the first enable. Leaving it latches zero torque.
   # The values below fit tribo-virtual-drive's table (the paper's: 0 .. 1.1 m strokes, 7.5 m/s peaks).

@@ -17,7 +17,8 @@ add_executable(tribo_unit_tests
   unit/presliding_test.cpp
   unit/trajectory_test.cpp
   unit/circle_test.cpp
-  unit/axis_session_test.cpp)
+  unit/axis_session_test.cpp
+  unit/stages_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -25,7 +26,7 @@ gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
 
 # Counts heap allocations during control cycles: its own binary, because it replaces global operator new.
 add_executable(tribo_alloc_tests unit/cycle_allocation_test.cpp)
-target_link_libraries(tribo_alloc_tests PRIVATE tribo_control tribo_plant GTest::gtest_main)
+target_link_libraries(tribo_alloc_tests PRIVATE tribo_sim GTest::gtest_main)
 gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
 
 # The DDS glue that needs no network: the guarded topic types.

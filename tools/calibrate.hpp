@@ -1,9 +1,10 @@
 #pragma once
-// `tribo calibrate breakaway` and `tribo calibrate pitch`: the paper's measurements (section 2) through the same
-// DDS plant interface as the controller, so they run against the plant-sim or the drive bridge; `--offline`
-// runs them against the plant emulator on a virtual clock instead. They write into --out: the raw
-// measurements as they come (breakaway.csv, pitch_runs.csv), the result (profile.csv, pitch.json), a summary
-// (calibration.json) and plots.
+// `tribo calibrate breakaway` and `tribo calibrate pitch`: the paper's measurements (section 2) through the plant
+// interface (common/plant_interface.hpp): over DDS, as the controller sees the plant, so they run against the
+// plant-sim or the drive bridge; `--offline` against the plant emulator on a virtual clock instead. They write
+// into --out: the raw measurements as they come (breakaway.csv, pitch_runs.csv), the result (profile.csv,
+// pitch.json), a summary (calibration.json) and plots.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,12 +19,12 @@ struct Options {
   bool offline = false;
   bool publish = true;
   int axis = 0;
-  double start_m = -1e300;      // default: where the table is (live) / plant.initial_position_m (offline)
+  std::optional<double> start_m;       // default: where the table is
   double period_m = 0.0;        // default: drive.pitch_m (the configured screw lead)
   double force_limit_n = 0.0;   // default: controller.force_limit_n
   double motion_threshold_m = 2e-6;
-  double travel_min_m = -1e300; // default: plant.travel_min_m / plant.travel_max_m
-  double travel_max_m = 1e300;
+  std::optional<double> travel_min_m;  // default: plant.travel_min_m / plant.travel_max_m
+  std::optional<double> travel_max_m;
   // breakaway
   int positions = 50;
   int repeats = 3;

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "tribo/calibrate/breakaway.hpp"
-#include "tribo/calibrate/offline.hpp"
+#include "tribo/calibrate/run.hpp"
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/config.hpp"
@@ -46,7 +46,7 @@ void apply_setting(const std::string& s, Params& p) {
 }
 
 // The paper's method (the position scheme, the Euler update, the controller's own command as the observer's
-// input), and it with more settings.
+// input: the defaults, named so that a --config cannot change them), and it with more settings.
 std::vector<std::string> paper_method(std::vector<std::string> extra = {}) {
   std::vector<std::string> v = {"controller.scheme=position", "controller.observer_update=euler",
                                 "controller.observer_input=command"};
@@ -80,8 +80,8 @@ std::string learning_table(const Params& base_params, const std::string& ballscr
     bc.travel_max_m = p.plant.travel_max_m;
     bc.force_limit_n = p.controller.force_limit_n;
     calibrate::BreakawayScan scan(bc);
-    plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
-    calibrate::run_offline(scan, emu, p.rt.period_s, 0.0, 1e5);
+    plant::VirtualPlant plant(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0.0);
+    calibrate::run_scan(scan, plant);
     if (scan.failed()) {
       return out + "(the scan failed at position " + std::to_string(scan.current_position()) + " after " +
              std::to_string(scan.elapsed_s()) + " s: " + scan.failure() + ")\n";

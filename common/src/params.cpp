@@ -131,9 +131,9 @@ const std::vector<ParamSpec>& specs() {
       TRIBO_S("controller.observer_update", controller, observer_update, "euler|exact",
               "euler: the paper's discrete update; exact: the error dynamics solved over each sample (stable at any "
               "speed)"),
-      TRIBO_S("controller.observer_input", controller, observer_input, "applied|command",
-              "the observer's force input: what the plant reports applied over the sample's interval, or the "
-              "controller's previous command (the paper's, right only without delay)"),
+      TRIBO_S("controller.observer_input", controller, observer_input, "command|applied",
+              "the observer's force input w: the controller's previous command (the paper's, right only without "
+              "delay) or what the plant reports applied over the sample's interval (right with delay)"),
       TRIBO_D("controller.predict_s", controller, predict_s, "s", -1.0, 1.0,
               "the compensation looks up f_s at x + v predict_s, where the force will act (delay + half a period)"),
       TRIBO_S("controller.standstill", controller, standstill, "off|breakaway",

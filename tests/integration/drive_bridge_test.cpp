@@ -18,11 +18,17 @@ namespace fs = std::filesystem;
 using namespace tribo::test;
 
 namespace {
+// Through a drive the command acts from the drive's next SYNC, a period after the sample it answers, so the
+// paper's observer input (the controller's previous command, the default) pairs the force with the wrong interval
+// (11 N of friction error against 1.8 N with the plant-sim, 2026-12-17); the drive reports the torque it applied,
+// and config/drive.yaml selects it. The tests here do the same.
+const char* const kAppliedInput = " --set controller.observer_input=applied";
+
 // A 12 s run of the paper's scenario. The virtual drive's own watchdog is set to 50 ms here, so that a stall of
 // this VM does not quick-stop it mid-comparison (its 3-period watchdog has the test below).
 nlohmann::json run_up(const fs::path& out, const std::string& plant, int domain) {
   const std::string cmd = std::string(TRIBO_BIN_DIR) + "/tribo up --duration 12 --plant " + plant + " --out " +
-                          out.string() + " --set run.domain_id=" + std::to_string(domain) +
+                          out.string() + " --set run.domain_id=" + std::to_string(domain) + kAppliedInput +
                           " --set controller.plant_loss=resume --set drive.watchdog_periods=50 > " + out.string() +
                           ".log 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << "see " << out.string() << ".log";
@@ -48,11 +54,13 @@ TEST(DriveBridge, TheLoopThroughTheBridgeAndAVirtualDriveConvergesLikeThePlantSi
             << sim["timing_us"]["sensor_to_actuator"]["p50"] << " vs " << drv["timing_us"]["sensor_to_actuator"]["p50"]
             << " us\n";
   // The bridge's path is longer (CANopen over UDP, the drive's own cycle): its error ran 1.02-1.23 times the
-  // plant-sim's in five runs here (2026-12-12), so 20 % failed now and then; a broken path (a wrong force scale,
-  // no compensation) is many times off.
-  EXPECT_GT(e_drv, 0.7 * e_sim);
-  EXPECT_LT(e_drv, 1.4 * e_sim);
-  EXPECT_NEAR(c_drv, c_sim, 0.2 * c_sim);
+  // plant-sim's in five runs here (2026-12-12) and up to 1.7 times on a loaded VM (2026-12-17), which a 1.4 bound
+  // failed now and then. A broken path is many times off: uncompensated the error is about 57 N, with the wrong
+  // observer input 11 N, with a wrong force scale c^ ends far from 1. So: both converge to the same c, and the
+  // bridge's error is within 3 times the plant-sim's and under 5 N.
+  EXPECT_LT(e_drv, 3.0 * e_sim);
+  EXPECT_LT(e_drv, 5.0);
+  EXPECT_NEAR(c_drv, c_sim, 0.1 * c_sim);
   if (!HasFailure()) fs::remove_all(dir);
 }
 
@@ -67,7 +75,7 @@ TEST(DriveBridge, TwoDrivesOnOneBusAreOneMachineOfTwoAxesAndBothConverge) {
   const std::string cmd = std::string(TRIBO_BIN_DIR) + "/tribo up --duration 10 --plant virtual-drive --out " +
                           (dir / "run").string() + " --set run.axes=2 --set run.domain_id=" +
                           std::to_string(210 + ::getpid() % 10) +
-                          " --set controller.plant_loss=resume --set drive.watchdog_periods=50 > " +
+                          kAppliedInput + " --set controller.plant_loss=resume --set drive.watchdog_periods=50 > " +
                           (dir / "run.log").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << "see " << dir / "run.log";
   std::ifstream in(dir / "run" / "summary.json");

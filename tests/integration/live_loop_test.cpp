@@ -39,16 +39,19 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   const fs::path dir = fs::temp_directory_path() / ("tribo_live_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string live = (dir / "live").string(), offline = (dir / "offline").string();
-  // resume: a VM stall longer than the 3 ms deadline must not end the run (the latch has its own tests).
-  const std::string domain =
-      "--set run.domain_id=" + std::to_string(40 + ::getpid() % 100) + " --set controller.plant_loss=resume";
+  // resume: a VM stall longer than the 3 ms deadline must not end the run (the latch has its own tests). The
+  // observer takes the force the plant applied: live, a command acts some 100 us after its sample, which the
+  // paper's input (our previous command, the default) pairs with the wrong interval (23 % more friction error than
+  // the undelayed twin in one run here, 2026-12-17); this test compares the transport, not that pairing.
+  const std::string domain = "--set run.domain_id=" + std::to_string(40 + ::getpid() % 100) +
+                             " --set controller.plant_loss=resume --set controller.observer_input=applied";
   ASSERT_EQ(std::system((bin("tribo") + " up --duration " + std::to_string(kDurationS) + " --out " + live + " " +
                          domain + " > " + (dir.string() + ".log") + " 2>&1")
                             .c_str()),
             0)
       << "tribo up failed; see " << dir.string() << ".log";
   ASSERT_EQ(std::system((bin("tribo-sim") + " --out " + offline + " --set run.duration_s=" +
-                         std::to_string(kDurationS) + " > /dev/null 2>&1")
+                         std::to_string(kDurationS) + " --set controller.observer_input=applied > /dev/null 2>&1")
                             .c_str()),
             0);
 

@@ -26,9 +26,9 @@ AxisSession make(const Options& o) {
   AxisConfig c;
   c.scheme = o.scheme;
   c.gains = PdGains{1000.0, 0.0};
-  c.force_limit_n = 400.0;
-  c.bumpless_step_n = 5.0;
-  c.observer.c_hat_initial = 0.5;
+  c.output.force_limit_n = 400.0;
+  c.output.bumpless_step_n = 5.0;
+  c.estimator.observer.c_hat_initial = 0.5;
   SupervisorConfig sup;
   sup.consistent_samples = 3;
   sup.auto_start = o.auto_start;

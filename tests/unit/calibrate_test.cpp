@@ -3,12 +3,13 @@
 #include <cmath>
 
 #include "tribo/calibrate/breakaway.hpp"
-#include "tribo/calibrate/offline.hpp"
+#include "tribo/calibrate/run.hpp"
 #include "tribo/calibrate/pitch.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/plant/config.hpp"
+#include "tribo/plant/virtual_plant.hpp"
 #include "closed_loop.hpp"
 
 using namespace tribo;
@@ -37,9 +38,9 @@ BreakawayConfig scan_config(const Params& p, int positions, int repeats) {
 TEST(BreakawayScan, MeasuresTheRealisticProfileWithinThreePercentInEachDirection) {
   const Params p = ballscrew();
   const ProfileSet truth = plant_profile(p.plant);
-  plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 50, 2));
-  const double t = run_offline(scan, emu, 0.001, 100e-6, 2000.0);
+  const double t = run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();
   EXPECT_EQ(scan.count(), 200u);
   const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
@@ -56,13 +57,13 @@ BreakawayScan blocked_scan(int blocked_segment) {
   v[static_cast<std::size_t>(blocked_segment)] = 900.0;
   plant::EmulatorConfig cfg;
   cfg.table.mass_kg = 20.0;
-  plant::PlantEmulator emu(cfg, ProfileSet::symmetric(FrictionProfile(0.005, 0.0, v)), 0.00025, 0);
+  plant::VirtualPlant emu(cfg, ProfileSet::symmetric(FrictionProfile(0.005, 0.0, v)), 0.00025, 100e-6);
   BreakawayConfig c;
   c.start_m = 0.00025;
   c.positions = 10;
   c.repeats = 1;
   BreakawayScan scan(c);
-  run_offline(scan, emu, 0.001, 100e-6, 600.0);
+  run_scan(scan, emu, RunLimits{600.0});
   return scan;
 }
 }  // namespace
@@ -89,9 +90,9 @@ TEST(BreakawayScan, KeepsItsMeasurementsWhenAMoveCannotArrive) {
 TEST(BreakawayScan, RefusesToRunWhenThePositionNoiseHidesMotion) {
   Params p = ballscrew();
   p.plant.position_noise_m = 5e-6;  // the motion threshold is 2 um
-  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 0);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 10, 1));
-  run_offline(scan, emu, 0.001, 100e-6, 60.0);
+  run_scan(scan, emu, RunLimits{60.0});
   ASSERT_TRUE(scan.failed());
   EXPECT_NE(std::string(scan.failure()).find("noise"), std::string::npos) << scan.failure();
   EXPECT_EQ(scan.count(), 0u);
@@ -99,11 +100,11 @@ TEST(BreakawayScan, RefusesToRunWhenThePositionNoiseHidesMotion) {
 
 TEST(BreakawayScan, StopsWhenTheTableIsOutsideTheSoftTravelLimits) {
   const Params p = ballscrew();
-  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.2, 0);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.2, 100e-6);
   BreakawayConfig c = scan_config(p, 10, 1);
   c.travel_max_m = 0.15;  // the scan's range fits, the table is beyond
   BreakawayScan scan(c);
-  run_offline(scan, emu, 0.001, 100e-6, 10.0);
+  run_scan(scan, emu, RunLimits{10.0});
   ASSERT_TRUE(scan.failed());
   EXPECT_NE(std::string(scan.failure()).find("travel limit"), std::string::npos) << scan.failure();
   c.travel_max_m = 0.102;  // the range itself does not fit
@@ -113,14 +114,14 @@ TEST(BreakawayScan, StopsWhenTheTableIsOutsideTheSoftTravelLimits) {
 TEST(PitchRun, FindsTheScrewPitchWithinOnePercentInEachDirection) {
   const Params p = ballscrew();
   for (int dir : {1, -1}) {
-    plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), dir > 0 ? 0.05 : 0.25, 0);
+    plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), dir > 0 ? 0.05 : 0.25, 100e-6);
     PitchRunConfig c;
     c.direction = dir;
     c.distance_m = 0.05;
     c.travel_min_m = p.plant.travel_min_m;
     c.travel_max_m = p.plant.travel_max_m;
     PitchRun run(c);
-    run_offline(run, emu, 0.001, 100e-6, 30.0);
+    run_scan(run, emu, RunLimits{30.0});
     ASSERT_FALSE(run.failed()) << run.failure();
     const PitchEstimate e = estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005);
     std::printf("[figure] pitch run %+d: %.4f mm +- %.4f mm, peak correlation %.2f, %d peaks over %.1f mm\n", dir,
@@ -133,11 +134,11 @@ TEST(PitchRun, FindsTheScrewPitchWithinOnePercentInEachDirection) {
 TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
   Params p = ballscrew();
   p.plant.ballscrew_ripple = 0.0;
-  plant::PlantEmulator emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 0);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 100e-6);
   PitchRunConfig c;
   c.distance_m = 0.05;
   PitchRun run(c);
-  run_offline(run, emu, 0.001, 100e-6, 30.0);
+  run_scan(run, emu, RunLimits{30.0});
   ASSERT_FALSE(run.failed()) << run.failure();
   EXPECT_THROW(estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005), std::invalid_argument);
 }
@@ -145,9 +146,9 @@ TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
 TEST(BreakawayScan, TheObserverWithTheMeasuredProfileIsWithinTenPercentOfItWithTheTrueOne) {
   const Params p = ballscrew();
   const ProfileSet truth = plant_profile(p.plant);
-  plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 50, 2));
-  run_offline(scan, emu, 0.001, 100e-6, 2000.0);
+  run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();
   for (const char* scheme : {"position", "asymmetric"}) {
     Params q = p;

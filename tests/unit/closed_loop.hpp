@@ -1,14 +1,12 @@
 #pragma once
-// The paper's loop on the plant emulator, as tribo-sim runs it (no delay unless given), for tests that need the
-// whole loop: every sample's position, velocity, setpoint and friction, and the controller at the end.
+// The paper's loop as tribo-sim runs it (no delay unless given), for tests that need the whole loop: every sample's
+// position, velocity, setpoint and friction, and the phase tracker's offset at the end.
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "tribo/common/params.hpp"
-#include "tribo/control/axis_controller.hpp"
-#include "tribo/control/config.hpp"
-#include "tribo/plant/config.hpp"
+#include "tribo/sim/offline.hpp"
 
 namespace tribo::test {
 
@@ -51,30 +49,17 @@ struct LoopRun {
   }
 };
 
+// The offline twin's loop (sim/offline.hpp) on axis 0, each command arriving delay_s after its sample.
 inline LoopRun closed_loop(const Params& p, const ProfileSet& truth, const ProfileSet& model, double delay_s = 0.0) {
-  control::AxisController c(control::axis_config_from(p), model);
-  const control::Trajectory ref = control::reference_from(p);
-  plant::PlantEmulator emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0);
-  const auto period_ns = static_cast<std::int64_t>(std::llround(p.rt.period_s * 1e9));
-  const auto delay_ns = static_cast<std::int64_t>(std::llround(delay_s * 1e9));
-  const int cycles = static_cast<int>(p.run.duration_s / p.rt.period_s);
   LoopRun run;
   run.stroke_s = 0.5 * p.reference.period_s;
-  run.samples.reserve(static_cast<std::size_t>(cycles));
-  for (int k = 1; k <= cycles; ++k) {
-    const std::int64_t t_ns = k * period_ns;
-    const plant::PlantSample s = emu.sample(t_ns);
-    const double t_s = (k - 1) * p.rt.period_s;
-    const control::Setpoint sp = ref.at(t_s, 0);
-    control::CycleInput in{s.seq,          s.sample_time_ns, s.position_m,     s.velocity_mps, s.applied_force_n,
-                           sp.position_m, sp.velocity_mps,  sp.acceleration_mps2};
-    const control::CycleOutput out = c.step(in);
-    emu.command(plant::CommandEvent{t_ns + delay_ns, static_cast<std::uint64_t>(k), s.seq, out.command_n,
-                                    out.input_valid});
-    run.samples.push_back({t_s, s.position_m, s.velocity_mps, in.setpoint_m, out.friction_estimate_n,
-                           s.true_friction_n, out.command_n, out.c_hat});
-  }
-  run.phase_offset_m = c.phase_offset_m();
+  run.samples.reserve(static_cast<std::size_t>(p.run.duration_s / p.rt.period_s) + 1);
+  sim::run_offline(p, truth, model, delay_s, [&](const monitor::RecordRow& r, const control::AxisController& c) {
+    if (r.axis != 0) return;
+    run.samples.push_back({r.time_s, r.position_m, r.velocity_mps, r.setpoint_m, r.friction_estimate_n,
+                           r.true_friction_n, r.command_n, r.c_hat});
+    run.phase_offset_m = c.phase_offset_m();
+  });
   return run;
 }
 

@@ -1,13 +1,13 @@
 // The 1 kHz cycle must not allocate. This binary replaces the global allocation functions with counting ones
-// and runs the control core and the plant emulator through the paper's experiment.
+// and runs the offline twin's loop (the control core and the plant emulator) through the paper's experiment.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
-#include "tribo/control/axis_controller.hpp"
-#include "tribo/plant/emulator.hpp"
+#include "tribo/common/params.hpp"
+#include "tribo/sim/offline.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -30,57 +30,46 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 using namespace tribo;
 
 namespace {
-// The paper's experiment, 20 s: the plant emulator and the control core, the command 50 us after each sample.
-void run_paper_experiment(control::AxisController& ctl, plant::PlantEmulator& emu) {
-  const control::SquareWave ref{0.0, 1.1, 4.0};
-  for (int k = 1; k <= 20000; ++k) {
-    const std::int64_t t = k * 1'000'000LL;
-    const plant::PlantSample s = emu.sample(t);
-    const control::CycleOutput out =
-        ctl.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
-    emu.command({t + 50'000, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
-  }
+// The paper's experiment, 20 s, as tribo-sim runs it (sim/offline.hpp): the plant emulator on a virtual clock and
+// the control core, the command 50 us after each sample. Counts the allocations of the loop alone.
+long allocations_of_the_papers_experiment(const Params& p) {
+  sim::OfflineLoop loop(p, plant_profile(p.plant), controller_profile(p), 50e-6);
+  g_allocations = 0;
+  g_counting = true;
+  const std::uint64_t cycles = loop.run([](const monitor::RecordRow&, const control::AxisController&) {});
+  g_counting = false;
+  EXPECT_EQ(cycles, 20000u);
+  return g_allocations.load();
 }
 }  // namespace
 
 TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExperiment) {
-  for (const auto scheme : {control::Scheme::none, control::Scheme::constant, control::Scheme::position,
-                            control::Scheme::asymmetric}) {
-    const ProfileSet truth = paper_profile(1);
-    control::AxisConfig cfg;
-    cfg.scheme = scheme;
-    control::AxisController ctl(cfg, truth);
-    plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
-
-    // Sanity check that the counter works at all.
-    g_counting = true;
-    auto* probe = new int(3);
-    g_counting = false;
-    delete probe;
-    ASSERT_EQ(g_allocations.exchange(0), 1);
-
-    g_counting = true;
-    run_paper_experiment(ctl, emu);
-    g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0) << "scheme " << control::scheme_name(scheme);
+  // Sanity check that the counter works at all.
+  g_allocations = 0;
+  g_counting = true;
+  auto* probe = new int(3);
+  g_counting = false;
+  delete probe;
+  ASSERT_EQ(g_allocations.exchange(0), 1);
+  for (const char* scheme : {"none", "constant", "position", "asymmetric"}) {
+    Params p;
+    p.controller.scheme = scheme;
+    EXPECT_EQ(allocations_of_the_papers_experiment(p), 0) << "scheme " << scheme;
   }
 }
 
 TEST(CycleAllocations, TheObserversBeyondThePaperAllocateNothingInTheCycleEither) {
-  const ProfileSet truth = paper_profile(1);
-  control::AxisConfig cfg;
-  cfg.scheme = control::Scheme::position;
-  cfg.observer.update = control::ObserverUpdate::exact;
-  cfg.predict_s = 0.0005;
-  cfg.standstill_breakaway = true;
-  cfg.standstill_speed_mps = 0.01;
-  cfg.phase_candidates = 64;
-  cfg.learn_bins = 100;
-  control::AxisController ctl(cfg, truth);
-  plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
-  g_allocations = 0;
-  g_counting = true;
-  run_paper_experiment(ctl, emu);
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  Params p;
+  p.controller.observer_update = "exact";
+  p.controller.observer_input = "applied";
+  p.controller.predict_s = 0.0005;
+  p.controller.standstill = "breakaway";
+  p.controller.standstill_speed_mps = 0.01;
+  p.controller.phase_candidates = 64;
+  p.controller.learn_bins = 100;
+  p.controller.presliding_fade_m = 1e-4;
+  p.controller.presliding_adapt_after_m = 1e-4;
+  EXPECT_EQ(allocations_of_the_papers_experiment(p), 0);
+  p.controller.presliding_bristle_m = 1e-4;
+  EXPECT_EQ(allocations_of_the_papers_experiment(p), 0);
 }

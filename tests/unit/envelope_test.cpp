@@ -154,7 +154,8 @@ TEST(ObserverProjection, ANonFiniteStateResetsTheObserverToItsInitialEstimate) {
 
 TEST(ObserverProjection, TheAxisControllerReportsTheResetAndCommandsOnlyFiniteForces) {
   AxisConfig cfg;
-  cfg.c_hat_max = 4.0;
+  cfg.estimator.c_hat_max = 4.0;
+  cfg.estimator.input = ObserverInput::applied;  // so that the applied force below reaches the observer
   AxisController core(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {50.0})));
   CycleInput in;
   in.velocity_mps = 1000.0;
@@ -169,16 +170,16 @@ TEST(ObserverProjection, TheAxisControllerReportsTheResetAndCommandsOnlyFiniteFo
   const CycleOutput out = core.step(in);
   EXPECT_TRUE(out.observer_reset);
   EXPECT_TRUE(std::isfinite(out.command_n));
-  EXPECT_LE(std::fabs(out.command_n), cfg.force_limit_n);
-  EXPECT_DOUBLE_EQ(out.c_hat, cfg.observer.c_hat_initial);
+  EXPECT_LE(std::fabs(out.command_n), cfg.output.force_limit_n);
+  EXPECT_DOUBLE_EQ(out.c_hat, cfg.estimator.observer.c_hat_initial);
 }
 
 TEST(ObserverProjection, TheConstantSchemesBoundIsAForce) {
   AxisConfig cfg;
   cfg.scheme = Scheme::constant;
-  cfg.c_hat_max = 2.0;
-  cfg.observer.c_hat_initial = 90.0;  // N: within 2 x the profile's mean of 50 N
+  cfg.estimator.c_hat_max = 2.0;
+  cfg.estimator.observer.c_hat_initial = 90.0;  // N: within 2 x the profile's mean of 50 N
   EXPECT_NO_THROW(AxisController(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {50.0}))));
-  cfg.observer.c_hat_initial = 110.0;
+  cfg.estimator.observer.c_hat_initial = 110.0;
   EXPECT_THROW(AxisController(cfg, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {50.0}))), std::invalid_argument);
 }

@@ -27,4 +27,7 @@ rule "the drive bridge includes no table model (only tribo-virtual-drive does)" 
   'tribo/plant/(table_model|emulator|config)\.hpp' "${bridge[@]}"
 rule "the control core, the table model, the drive, the calibration and the report include no middleware" \
   '(fastdds|fastrtps|fastcdr)/|tribo(PubSubTypes)?\.h|tribo/(dds|adapters)/' "${core[@]}"
+rule "tribo calibrate's procedure sees only the plant interface (tools/calibrate_plant.cpp picks the backend)" \
+  'tribo/(plant|adapters|dds|control|sim)/|(fastdds|fastrtps|fastcdr)/' \
+  tools/calibrate.hpp tools/calibrate.cpp tools/calibrate_output.hpp tools/calibrate_output.cpp tools/calibrate_plant.hpp
 exit $failed

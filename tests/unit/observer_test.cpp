@@ -3,7 +3,9 @@
 #include <cmath>
 
 #include "tribo/control/axis_controller.hpp"
-#include "tribo/plant/emulator.hpp"
+#include "tribo/control/trajectory.hpp"
+#include "tribo/common/params.hpp"
+#include "tribo/sim/offline.hpp"
 
 using namespace tribo;
 using namespace tribo::control;
@@ -111,8 +113,8 @@ TEST(AsymmetricObserver, UsesTheBackwardProfileWhenMovingBackward) {
 TEST(AxisControllerCycle, CompensatesWithTheEstimateAndSaturates) {
   AxisConfig cfg;
   cfg.scheme = Scheme::constant;
-  cfg.observer.c_hat_initial = 30.0;
-  cfg.force_limit_n = 100.0;
+  cfg.estimator.observer.c_hat_initial = 30.0;
+  cfg.output.force_limit_n = 100.0;
   AxisController ctl(cfg, ProfileSet{});
   CycleInput in{1, 1'000'000, 0.5, 0.2, 0.0, 0.6};
   CycleOutput out = ctl.step(in);
@@ -158,27 +160,21 @@ struct LoopResult {
 };
 
 LoopResult run_paper_loop(Scheme scheme, double seconds) {
-  const ProfileSet truth = paper_profile(1);
-  AxisConfig cfg;
-  cfg.scheme = scheme;
-  AxisController ctl(cfg, truth);
-  plant::PlantEmulator emu(plant::EmulatorConfig{}, truth, 0.0, 0);
-  const SquareWave ref{0.0, 1.1, 4.0};
-  double err_sum = 0.0;
+  Params p;  // the paper's experiment: its profile (seed 1), table and square wave
+  p.controller.scheme = scheme_name(scheme);
+  p.run.duration_s = seconds;
+  double err_sum = 0.0, c_hat = 0.0;
   int err_n = 0;
-  CycleOutput out;
-  const int cycles = static_cast<int>(seconds * 1000);
-  for (int k = 1; k <= cycles; ++k) {
-    const std::int64_t t = k * 1'000'000LL;
-    const plant::PlantSample s = emu.sample(t);
-    out = ctl.step(CycleInput{s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, ref.at((k - 1) * 1e-3)});
-    emu.command(plant::CommandEvent{t, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
-    if (k > cycles - 10000 && s.velocity_mps != 0.0) {
-      err_sum += std::fabs(out.friction_estimate_n - s.true_friction_n);
-      ++err_n;
-    }
-  }
-  return LoopResult{out.c_hat, err_sum / err_n};
+  const double late_s = seconds - 10.0;
+  sim::run_offline(p, plant_profile(p.plant), controller_profile(p), 0.0,
+                   [&](const monitor::RecordRow& r, const AxisController&) {
+                     c_hat = r.c_hat;
+                     if (r.time_s >= late_s && r.velocity_mps != 0.0) {
+                       err_sum += std::fabs(r.friction_estimate_n - r.true_friction_n);
+                       ++err_n;
+                     }
+                   });
+  return LoopResult{c_hat, err_sum / err_n};
 }
 }  // namespace
 

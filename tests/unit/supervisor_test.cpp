@@ -149,9 +149,10 @@ namespace {
 AxisConfig blend_config(double step_n) {
   AxisConfig c;
   c.scheme = Scheme::constant;
-  c.bumpless_step_n = step_n;
-  c.observer.c_hat_initial = 0.0;
-  c.observer.k = 100.0;  // learns within a fraction of a second at these speeds
+  c.output.bumpless_step_n = step_n;
+  c.estimator.observer.c_hat_initial = 0.0;
+  c.estimator.observer.k = 100.0;  // learns within a fraction of a second at these speeds
+  c.estimator.input = ObserverInput::applied;  // the samples below carry the force w as the applied force
   return c;
 }
 CycleInput sample(std::uint64_t seq, double x, double v, double w, double xd) {

@@ -3,7 +3,9 @@
 #include <cmath>
 
 #include "tribo/control/axis_controller.hpp"
+#include "tribo/control/trajectory.hpp"
 #include "tribo/plant/emulator.hpp"
+#include "tribo/sim/offline.hpp"
 #include "tribo/plant/table_model.hpp"
 
 using namespace tribo;
@@ -122,20 +124,20 @@ TEST(TableModelCrossCheck, ExactEventDrivenAgreesWithFineFixedStepOverThePapersE
   const ProfileSet truth = paper_profile(1);
   control::AxisConfig cfg;  // position-dependent observer, the paper's gains
   control::AxisController ctl_exact(cfg, truth), ctl_fine(cfg, truth);
-  plant::PlantEmulator exact(plant::EmulatorConfig{}, truth, 0.0, 0);
+  plant::VirtualPlant exact(plant::EmulatorConfig{}, truth, 0.0, 0.0);
   FineStepTable fine(1.0, 1.0, truth.forward.values_n(), 1.0, 1e-7);
   const control::SquareWave ref{0.0, 1.1, 4.0};
   double u_fine = 0.0, max_diff = 0.0, travelled = 0.0, last_x = 0.0;
+  PlantReading s;
+  control::CycleInput in;
+  control::CycleOutput out;
   for (int k = 1; k <= 20000; ++k) {
-    const std::int64_t t = k * 1'000'000LL;
-    const plant::PlantSample s = exact.sample(t);
     const double xd = ref.at((k - 1) * 1e-3);
-    const auto out = ctl_exact.step({s.seq, t, s.position_m, s.velocity_mps, s.applied_force_n, xd});
-    exact.command({t, static_cast<std::uint64_t>(k), s.seq, out.command_n, true});
+    ASSERT_TRUE(sim::cycle(exact, ctl_exact, control::Setpoint{xd, 0.0, 0.0}, s, in, out));
 
-    fine.advance(k == 1 ? 1e-3 : 1e-3, u_fine);
+    fine.advance(1e-3, u_fine);
     const double applied = u_fine;
-    const auto out_f = ctl_fine.step({s.seq, t, fine.x, fine.v, applied, xd});
+    const auto out_f = ctl_fine.step({s.seq, s.sample_time_ns, fine.x, fine.v, applied, xd});
     u_fine = out_f.command_n;
 
     max_diff = std::max(max_diff, std::fabs(s.position_m - fine.x));
@@ -144,7 +146,7 @@ TEST(TableModelCrossCheck, ExactEventDrivenAgreesWithFineFixedStepOverThePapersE
   }
   EXPECT_LT(max_diff, 1e-4) << "largest position difference over 20 s, m";
   EXPECT_GT(travelled, 8.0) << "the experiment must actually move the table (10 strokes of 1.1 m)";
-  EXPECT_GT(exact.table().events(), 1000u) << "many segment crossings and stops were integrated";
+  EXPECT_GT(exact.emulator().table().events(), 1000u) << "many segment crossings and stops were integrated";
 }
 
 TEST(TableModel, StribeckAndViscousFrictionSetTheTerminalSpeed) {

@@ -111,8 +111,8 @@ TEST(PdFeedforward, AnAxisOnAMovingReferenceGetsItsMassTimesTheAccelerationAndNo
   AxisConfig c;
   c.scheme = Scheme::none;
   c.gains = PdGains{1000.0, 50.0};
-  c.observer.mass_kg = 20.0;
-  c.force_limit_n = 400.0;
+  c.estimator.observer.mass_kg = 20.0;
+  c.output.force_limit_n = 400.0;
   AxisController ctl(c, ProfileSet{});
   CycleInput in{1, 1'000'000, 0.2, 0.03, 0.0, 0.2, 0.03, 0.5};  // on the reference, at its speed
   CycleOutput out = ctl.step(in);
@@ -129,8 +129,8 @@ CycleOutput at_rest_with_reference_moving(bool follow, double setpoint_velocity_
   AxisConfig c;
   c.scheme = Scheme::position;
   c.gains = PdGains{0.0, 0.0};
-  c.observer.c_hat_initial = 0.5;
-  c.rest_follows_reference = follow;
+  c.estimator.observer.c_hat_initial = 0.5;
+  c.lookup.rest_follows_reference = follow;
   const ProfileSet profile{FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)),
                            FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)), false};
   AxisController ctl(c, profile);
@@ -145,9 +145,9 @@ TEST(RestDirection, AtRestTheCompensationPushesTheWayTheReferenceMovesOnlyWhenAs
   EXPECT_NEAR(at_rest_with_reference_moving(true, -0.01).compensation_n, -0.5 * 40.0, 1e-12);
   EXPECT_EQ(at_rest_with_reference_moving(true, 0.0).compensation_n, 0.0) << "a still reference (the square wave)";
   Params p;
-  EXPECT_FALSE(axis_config_from(p).rest_follows_reference) << "the default is the paper's";
+  EXPECT_FALSE(axis_config_from(p).lookup.rest_follows_reference) << "the default is the paper's";
   set_param("controller.rest_direction=reference", p);
-  EXPECT_TRUE(axis_config_from(p).rest_follows_reference);
+  EXPECT_TRUE(axis_config_from(p).lookup.rest_follows_reference);
 }
 
 TEST(RestDirection, ANonFiniteReferenceSpeedOrAccelerationIsRefusedWithZeroForce) {

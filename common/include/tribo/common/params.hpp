@@ -65,7 +65,7 @@ struct ControllerParams {
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
   double velocity_deadband_mps = 0.0;  // |v| <= this is rest for observer and compensation (encoder noise)
   std::string observer_update = "euler";   // euler (the paper's) | exact (issue 8)
-  std::string observer_input = "applied";  // applied: the plant's applied force | command: our last command
+  std::string observer_input = "command";  // command: our last command (the paper's) | applied: the plant's
   double predict_s = 0.0;                  // compensation looks up f_s at x + v predict_s
   std::string standstill = "off";          // off | breakaway: breakaway compensation at rest
   double standstill_tolerance_m = 1e-6;    // no breakaway push within this of the setpoint

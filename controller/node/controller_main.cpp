@@ -352,13 +352,13 @@ class ControllerNode : public fdds::DataReaderListener {
     m.kd_n_s_per_m(t.gains.kd_n_s_per_m);
     m.observer_k(t.k);
     m.observer_mu(t.mu);
-    m.mass_kg(c.observer.mass_kg);
-    m.c_hat_initial(c.observer.c_hat_initial);
-    m.force_limit_n(c.force_limit_n);
+    m.mass_kg(c.estimator.observer.mass_kg);
+    m.c_hat_initial(c.estimator.observer.c_hat_initial);
+    m.force_limit_n(c.output.force_limit_n);
     m.reference_low_m(params_.reference.low_m);
     m.reference_high_m(params_.reference.high_m);
     m.reference_period_s(params_.reference.period_s);
-    m.bumpless_step_n(c.bumpless_step_n);
+    m.bumpless_step_n(c.output.bumpless_step_n);
     m.reference_origin_ns(axes_[axis]->origin_out_ns.load(std::memory_order_relaxed));
     writer->write(&m);
   }

@@ -1,0 +1,246 @@
+// The stages of the controller cycle (control/stages.hpp), each alone, then the pipeline's defaults against the
+// paper's method written out by hand.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "tribo/common/params.hpp"
+#include "tribo/control/axis_controller.hpp"
+#include "tribo/control/config.hpp"
+#include "tribo/control/stages.hpp"
+
+using namespace tribo;
+using namespace tribo::control;
+
+namespace {
+
+// Two segments of 40 and 60 N over a 1 m period: mean 50 N.
+ProfileSet two_segments() { return ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {40.0, 60.0})); }
+
+// Slides the estimator at v against c f_s(x) (w = the friction: no acceleration) for n samples of 1 ms from x.
+void slide(FrictionEstimator& e, const ProfileSet& truth, double c, double v, int n, double& x) {
+  for (int k = 0; k < n; ++k) {
+    x += v * 1e-3;
+    e.update(x, v, c * sgn(v) * truth.at(x, sgn(v)), 1e-3, k == 0, true);
+  }
+}
+
+}  // namespace
+
+TEST(ObserverInput, ThePapersInputIsThePreviousCommand) {
+  EXPECT_EQ(observer_input_n(ObserverInput::command, 7.0, 3.0), 3.0);
+  EXPECT_EQ(observer_input_n(ObserverInput::applied, 7.0, 3.0), 7.0);
+  EXPECT_EQ(EstimatorConfig{}.input, ObserverInput::command) << "the default is the paper's";
+}
+
+TEST(FrictionEstimator, LearnsTheFrictionScaleWhileSliding) {
+  EstimatorConfig cfg;
+  cfg.observer.k = 20.0;
+  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
+  double x = 0.0;
+  slide(e, two_segments(), 1.3, 0.5, 3000, x);
+  EXPECT_NEAR(e.c_hat(), 1.3, 0.01);
+}
+
+TEST(FrictionEstimator, WithTheGateClosedItNeitherLearnsNorForgets) {
+  EstimatorConfig cfg;
+  cfg.observer.k = 20.0;
+  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
+  double x = 0.0;
+  slide(e, two_segments(), 1.3, 0.5, 3000, x);
+  const double learnt = e.c_hat();
+  for (int k = 0; k < 500; ++k) {  // data that say c = 0 (no force), while the gate is closed
+    x += 0.5e-3;
+    e.update(x, 0.5, 0.0, 1e-3, false, false);
+  }
+  EXPECT_EQ(e.c_hat(), learnt);
+}
+
+TEST(FrictionEstimator, ASchemeSwitchCarriesTheLevelInNewtons) {
+  EstimatorConfig cfg;
+  cfg.observer.k = 20.0;
+  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
+  double x = 0.0;
+  slide(e, two_segments(), 1.2, 0.5, 3000, x);
+  ASSERT_NEAR(e.c_hat(), 1.2, 0.01);
+  e.retune(Scheme::constant, cfg.observer.k, cfg.observer.mu);
+  EXPECT_NEAR(e.c_hat(), 1.2 * 50.0, 0.5) << "the constant scheme's c^ is a force: scale times mean f_s";
+  e.retune(Scheme::none, cfg.observer.k, cfg.observer.mu);
+  EXPECT_EQ(e.observer(), nullptr);
+  EXPECT_TRUE(std::isnan(e.c_hat()));
+}
+
+TEST(FrictionEstimator, RefusesAnInitialEstimateOutsideItsProjection) {
+  EstimatorConfig cfg;
+  cfg.c_hat_max = 2.0;
+  cfg.observer.c_hat_initial = 2.5;
+  EXPECT_THROW(FrictionEstimator(cfg, Scheme::position, two_segments(), 400.0), std::invalid_argument);
+}
+
+TEST(Lookup, TheDefaultIsTheSampleAndItsVelocity) {
+  const LookupPoint p = lookup(LookupConfig{}, 0.3, -0.2, 1.0);
+  EXPECT_EQ(p.x_m, 0.3);
+  EXPECT_EQ(p.x_ahead_m, 0.3);
+  EXPECT_EQ(p.direction, -0.2);
+}
+
+TEST(Lookup, PredictionLooksAheadAndAtRestTheReferenceGivesTheDirection) {
+  LookupConfig c;
+  c.predict_s = 0.002;
+  c.rest_follows_reference = true;
+  const LookupPoint moving = lookup(c, 0.3, -0.5, 1.0);
+  EXPECT_DOUBLE_EQ(moving.x_ahead_m, 0.3 - 0.001);
+  EXPECT_EQ(moving.direction, -0.5) << "moving, the velocity decides";
+  const LookupPoint resting = lookup(c, 0.3, 0.0, 0.25);
+  EXPECT_EQ(resting.direction, 0.25) << "at rest, the reference's direction";
+  EXPECT_DOUBLE_EQ(resting.x_ahead_m, 0.3 + 0.0005);
+}
+
+TEST(Compensator, ThePapersCompensationIsTheEstimateAtTheSample) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.5;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  Compensator comp(CompensationConfig{}, PreslidingParams{}, two_segments(), 1.0, 0.0);
+  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), -0.1, 0.0, 1e-3, false, 1.0);
+  EXPECT_DOUBLE_EQ(c.friction_estimate_n, -1.5 * 60.0);
+  EXPECT_DOUBLE_EQ(c.compensation_n, c.friction_estimate_n);
+  const Compensation half = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), -0.1, 0.0, 1e-3, false, 0.5);
+  EXPECT_DOUBLE_EQ(half.compensation_n, -0.5 * 1.5 * 60.0) << "faded in after a reversal";
+}
+
+TEST(Compensator, WithoutAnObserverItAddsNothing) {
+  const FrictionEstimator e(EstimatorConfig{}, Scheme::none, two_segments(), 400.0);
+  Compensator comp(CompensationConfig{}, PreslidingParams{}, two_segments(), 1.0, 0.0);
+  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.2, 1.0, 0.0), 1.0, 50.0, 1e-3, false, 1.0);
+  EXPECT_EQ(c.compensation_n, 0.0);
+  EXPECT_EQ(c.friction_estimate_n, 0.0);
+}
+
+TEST(Compensator, TheLearntTableTakesOverWhereItsBinHasASample) {
+  const FrictionEstimator e(EstimatorConfig{}, Scheme::constant, ProfileSet{}, 400.0);  // c^ = 0: F^ = 0
+  CompensationConfig cc;
+  cc.learn_bins = 10;
+  cc.learn_period_m = 1.0;
+  Compensator comp(cc, PreslidingParams{}, ProfileSet{}, 1.0, 0.0);
+  double x = 0.0;
+  Compensation c;
+  for (int k = 0; k < 450; ++k) {  // 0.45 m at 1 m/s against 30 N, w = 30 N
+    x += 1e-3;
+    comp.compute(e, lookup(LookupConfig{}, x, 1.0, 0.0), 1.0, 30.0, 1e-3, k == 0, 1.0);
+  }
+  c = comp.compute(e, lookup(LookupConfig{}, 0.25, 1.0, 0.0), 1.0, 30.0, 1e-3, true, 1.0);
+  EXPECT_NEAR(c.compensation_n, 30.0, 1e-6);
+  const Compensation unlearnt = comp.compute(e, lookup(LookupConfig{}, 0.9, 1.0, 0.0), 1.0, 30.0, 1e-3, true, 1.0);
+  EXPECT_EQ(unlearnt.compensation_n, 0.0) << "a bin without a sample keeps the estimator's F^";
+  EXPECT_THROW(Compensator(CompensationConfig{10, 0.0, 200}, PreslidingParams{}, ProfileSet{}, 1.0, 0.0),
+               std::invalid_argument)
+      << "learning without a period to learn over";
+}
+
+TEST(StandstillPush, OffItChangesNothing) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.0;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  StandstillPush push{StandstillConfig{}};
+  Compensation c{0.0, 0.0};
+  push.apply(e, 0.2, 0.0, 0.3, c);
+  EXPECT_EQ(c.compensation_n, 0.0);
+}
+
+TEST(StandstillPush, AtRestOffTheSetpointItPushesWithTheBreakawayForceUntilSettled) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.0;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  StandstillConfig sc;
+  sc.enabled = true;
+  sc.tolerance_m = 1e-6;
+  StandstillPush push(sc);
+  Compensation c{0.0, 0.0};
+  push.apply(e, 0.7, 0.0, 0.2, c);  // at rest at 0.7, the setpoint behind: push backwards with f_s(0.7) = 60 N
+  EXPECT_DOUBLE_EQ(c.compensation_n, -60.0);
+  EXPECT_EQ(c.friction_estimate_n, c.compensation_n);
+  c = Compensation{0.0, 0.0};
+  push.apply(e, 0.2 + 5e-7, 0.0, 0.2, c);  // arrived within the tolerance: settled
+  EXPECT_EQ(c.compensation_n, 0.0);
+  push.apply(e, 0.2 + 1.5e-6, 0.0, 0.2, c);  // noise beyond the tolerance but within twice it: still settled
+  EXPECT_EQ(c.compensation_n, 0.0);
+  EXPECT_THROW(StandstillPush(StandstillConfig{true, -1.0, 1.0, 0.0}), std::invalid_argument);
+}
+
+TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {
+  CommandShaper s(ShaperConfig{100.0, 5.0});
+  const Shaped high = s.shape(250.0);
+  EXPECT_EQ(high.command_n, 100.0);
+  EXPECT_TRUE(high.saturated);
+  const Shaped bad = s.shape(std::nan(""));
+  EXPECT_EQ(bad.command_n, 0.0);
+  EXPECT_FALSE(bad.finite);
+  EXPECT_EQ(s.last_command_n(), 0.0);
+  EXPECT_THROW(CommandShaper(ShaperConfig{0.0, 5.0}), std::invalid_argument);
+}
+
+TEST(CommandShaper, AfterABlendItSlewsByAtMostTheStep) {
+  CommandShaper s(ShaperConfig{400.0, 5.0});
+  s.blend_from(10.0);
+  EXPECT_DOUBLE_EQ(s.shape(100.0).command_n, 15.0);
+  EXPECT_TRUE(s.shape(100.0).blending);
+  for (int k = 0; k < 20; ++k) s.shape(100.0);
+  const Shaped done = s.shape(100.0);
+  EXPECT_EQ(done.command_n, 100.0);
+  EXPECT_FALSE(done.blending);
+}
+
+// The pipeline with every default against the paper written out: u = -Kp (x - x_d) - Kd v + c^ sgn(v) f_s(x),
+// with c^ from eq. (7), (8) fed the previous command.
+TEST(Pipeline, TheDefaultsAreThePapersMethod) {
+  const ProfileSet profile = two_segments();
+  AxisController core(AxisConfig{}, profile);
+  ObserverParams with_projection;  // the paper's observer, projected onto [0, 4] as every observer of tribo is
+  with_projection.c_hat_max = AxisConfig{}.estimator.c_hat_max;
+  FrictionObserver paper(with_projection, FrictionShape::symmetric(profile.forward));
+  const PdGains gains;
+  double last_u = 0.0;
+  for (std::uint64_t k = 1; k <= 3000; ++k) {
+    CycleInput in;
+    in.seq = k;
+    in.sample_time_ns = static_cast<std::int64_t>(k) * 1'000'000;
+    in.position_m = 0.3 + 0.4 * std::sin(1e-3 * static_cast<double>(k));
+    in.velocity_mps = 0.4 * std::cos(1e-3 * static_cast<double>(k));
+    in.applied_force_n = 1e3;  // not the paper's input: must not reach the observer
+    in.setpoint_m = 0.5;
+    const CycleOutput out = core.step(in);
+    const double c_hat = paper.update(in.position_m, in.velocity_mps, last_u, 1e-3);
+    const double u = std::clamp(pd_force_n(gains, in.position_m, in.setpoint_m, in.velocity_mps) +
+                                    paper.friction_estimate_n(in.position_m, in.velocity_mps),
+                                -400.0, 400.0);
+    ASSERT_DOUBLE_EQ(out.c_hat, c_hat) << "sample " << k;
+    ASSERT_DOUBLE_EQ(out.command_n, u) << "sample " << k;
+    last_u = u;
+  }
+}
+
+// The parameters' defaults give the same pipeline as AxisConfig's.
+TEST(Pipeline, TheParametersDefaultsAreTheControlCoresDefaults) {
+  const AxisConfig fromParams = axis_config_from(Params{});
+  const AxisConfig core;
+  EXPECT_EQ(fromParams.scheme, core.scheme);
+  EXPECT_EQ(fromParams.estimator.input, core.estimator.input);
+  EXPECT_EQ(fromParams.estimator.observer.update, core.estimator.observer.update);
+  EXPECT_EQ(fromParams.estimator.observer.k, core.estimator.observer.k);
+  EXPECT_EQ(fromParams.estimator.observer.mu, core.estimator.observer.mu);
+  EXPECT_EQ(fromParams.estimator.c_hat_max, core.estimator.c_hat_max);
+  EXPECT_EQ(fromParams.estimator.phase_candidates, core.estimator.phase_candidates);
+  EXPECT_EQ(fromParams.lookup.predict_s, core.lookup.predict_s);
+  EXPECT_EQ(fromParams.lookup.rest_follows_reference, core.lookup.rest_follows_reference);
+  EXPECT_EQ(fromParams.compensation.learn_bins, core.compensation.learn_bins);
+  EXPECT_EQ(fromParams.standstill.enabled, core.standstill.enabled);
+  EXPECT_EQ(fromParams.standstill.speed_mps, core.standstill.speed_mps);
+  EXPECT_EQ(fromParams.output.force_limit_n, core.output.force_limit_n);
+  EXPECT_EQ(fromParams.output.bumpless_step_n, core.output.bumpless_step_n);
+  EXPECT_EQ(fromParams.presliding.fade_m, core.presliding.fade_m);
+  EXPECT_EQ(fromParams.presliding.adapt_after_m, core.presliding.adapt_after_m);
+  EXPECT_EQ(fromParams.presliding.bristle_m, core.presliding.bristle_m);
+  EXPECT_EQ(fromParams.velocity_deadband_mps, core.velocity_deadband_mps);
+}
