@@ -88,7 +88,7 @@ target_link_libraries(tribo_drive PUBLIC tribo_common)
 add_library(tribo_virtual_drive STATIC drive/src/virtual_drive.cpp)
 target_link_libraries(tribo_virtual_drive PUBLIC tribo_drive tribo_plant)
 
-add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
+add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/metrics.cpp monitor/src/plots.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen)
 
@@ -113,7 +113,8 @@ target_link_libraries(tribo_dds_plant PUBLIC tribo_dds)
 add_library(tribo_alloc_counter OBJECT common/src/alloc_counter.cpp)
 target_include_directories(tribo_alloc_counter PUBLIC common/include)
 
-add_executable(tribo-controller controller/src/controller_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
+add_executable(tribo-controller controller/node/controller_main.cpp controller/node/controller_cycle.cpp
+                                controller/node/controller_helper.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
 target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
 
 add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)

@@ -19,7 +19,7 @@ mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
 mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp')
 mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive)
 mapfile -t core < <(find common controller plant_sim drive calibrate monitor tools/include \
-                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp')
+                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp' ! -path 'controller/node/*')
 rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
   "${transport[@]}"
 rule "the monitor includes nothing of the control loop or the plant" 'tribo/(control|plant|adapters)/' "${monitor[@]}"
@@ -27,6 +27,9 @@ rule "the drive bridge includes no table model (only tribo-virtual-drive does)" 
   'tribo/plant/(table_model|emulator|config)\.hpp' "${bridge[@]}"
 rule "the control core, the table model, the drive, the calibration and the report include no middleware" \
   '(fastdds|fastrtps|fastcdr)/|tribo(PubSubTypes)?\.h|tribo/(dds|adapters)/' "${core[@]}"
+mapfile -t controller_node < <(find controller/node -name '*.hpp' -o -name '*.cpp')
+rule "the controller process (controller/node: the core on DDS) includes no table model or plant adapter" \
+  'tribo/(plant|adapters|sim)/' "${controller_node[@]}"
 rule "tribo calibrate's procedure sees only the plant interface (tools/calibrate_plant.cpp picks the backend)" \
   'tribo/(plant|adapters|dds|control|sim)/|(fastdds|fastrtps|fastcdr)/' \
   tools/calibrate.hpp tools/calibrate.cpp tools/calibrate_output.hpp tools/calibrate_output.cpp tools/calibrate_plant.hpp

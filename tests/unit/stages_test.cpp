@@ -27,6 +27,16 @@ void slide(FrictionEstimator& e, const ProfileSet& truth, double c, double v, in
   }
 }
 
+// The position scheme's estimator (k = 20) after 3 s at 0.5 m/s against c f_s(x); x is where the table ended.
+FrictionEstimator slid_estimator(double c, double& x) {
+  EstimatorConfig cfg;
+  cfg.observer.k = 20.0;
+  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
+  x = 0.0;
+  slide(e, two_segments(), c, 0.5, 3000, x);
+  return e;
+}
+
 }  // namespace
 
 TEST(ObserverInput, ThePapersInputIsThePreviousCommand) {
@@ -36,20 +46,13 @@ TEST(ObserverInput, ThePapersInputIsThePreviousCommand) {
 }
 
 TEST(FrictionEstimator, LearnsTheFrictionScaleWhileSliding) {
-  EstimatorConfig cfg;
-  cfg.observer.k = 20.0;
-  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
   double x = 0.0;
-  slide(e, two_segments(), 1.3, 0.5, 3000, x);
-  EXPECT_NEAR(e.c_hat(), 1.3, 0.01);
+  EXPECT_NEAR(slid_estimator(1.3, x).c_hat(), 1.3, 0.01);
 }
 
 TEST(FrictionEstimator, WithTheGateClosedItNeitherLearnsNorForgets) {
-  EstimatorConfig cfg;
-  cfg.observer.k = 20.0;
-  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
   double x = 0.0;
-  slide(e, two_segments(), 1.3, 0.5, 3000, x);
+  FrictionEstimator e = slid_estimator(1.3, x);
   const double learnt = e.c_hat();
   for (int k = 0; k < 500; ++k) {  // data that say c = 0 (no force), while the gate is closed
     x += 0.5e-3;
@@ -59,15 +62,12 @@ TEST(FrictionEstimator, WithTheGateClosedItNeitherLearnsNorForgets) {
 }
 
 TEST(FrictionEstimator, ASchemeSwitchCarriesTheLevelInNewtons) {
-  EstimatorConfig cfg;
-  cfg.observer.k = 20.0;
-  FrictionEstimator e(cfg, Scheme::position, two_segments(), 400.0);
   double x = 0.0;
-  slide(e, two_segments(), 1.2, 0.5, 3000, x);
+  FrictionEstimator e = slid_estimator(1.2, x);
   ASSERT_NEAR(e.c_hat(), 1.2, 0.01);
-  e.retune(Scheme::constant, cfg.observer.k, cfg.observer.mu);
+  e.retune(Scheme::constant, 20.0, 2.0);
   EXPECT_NEAR(e.c_hat(), 1.2 * 50.0, 0.5) << "the constant scheme's c^ is a force: scale times mean f_s";
-  e.retune(Scheme::none, cfg.observer.k, cfg.observer.mu);
+  e.retune(Scheme::none, 20.0, 2.0);
   EXPECT_EQ(e.observer(), nullptr);
   EXPECT_TRUE(std::isnan(e.c_hat()));
 }

@@ -1,0 +1,268 @@
+#include "controller_node.hpp"
+
+namespace tribo::controller_node {
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* config_writer, ConfigInbox& configs) {
+  make_thread_normal();
+  msg::ControllerStatusBatch batch;
+  batch.machine(machine_);
+  batch.ticks().reserve(TRIBO_STATUS_BATCH);
+  batch.axes().reserve(TRIBO_STATUS_BATCH_AXES);
+  std::vector<std::uint64_t> published_revision(axes_.size(), 0);
+  std::vector<std::uint64_t> applied_revision(axes_.size(), 0);  // the newest the cycle applied
+  std::vector<std::int64_t> published_origin(axes_.size(), 0);
+  std::vector<std::uint32_t> shown_link(axes_.size(), msg::CONTROLLER_WAITING);
+  auto send = [&] {
+    if (batch.ticks().empty()) return;
+    writer->write(&batch);
+    batch.ticks().clear();
+    batch.axes().clear();
+  };
+  TickSample t{};
+  AxisRow r{};
+  bool more = true;
+  while (more) {
+    const bool stopping = stop_requested();
+    std::size_t drained = 0;
+    while (ticks_.pop(t)) {
+      if (batch.ticks().size() == TRIBO_STATUS_BATCH || batch.axes().size() + t.axis_count > TRIBO_STATUS_BATCH_AXES) {
+        send();
+      }
+      batch.ticks().emplace_back();
+      fill(batch.ticks().back(), t);
+      for (std::uint32_t i = 0; i < t.axis_count && rows_.pop(r); ++i) {
+        batch.axes().emplace_back();
+        fill(batch.axes().back(), r);
+      }
+      ++drained;
+    }
+    send();
+    report_trips();
+    report_refused_states();
+    TuningChange applied;
+    while (applied_.pop(applied)) {
+      published_tuning_[applied.axis] = applied.tuning;
+      applied_revision[applied.axis] = applied.revision;
+    }
+    if (const std::uint64_t lost = events_dropped_.exchange(0, std::memory_order_relaxed)) {
+      spdlog::error("{} events of the cycle (tunings applied, axes stopped) did not fit the queue to this thread",
+                    lost);
+    }
+    for (std::size_t i = 0; i < axes_.size(); ++i) {
+      Axis& a = *axes_[i];
+      report_link(i, a, shown_link[i]);
+      const std::uint64_t rev = applied_revision[i];
+      const std::int64_t origin = a.origin_out_ns.load(std::memory_order_relaxed);
+      if ((rev != published_revision[i] || origin != published_origin[i]) && config_writer) {
+        publish_config(config_writer, static_cast<unsigned>(i), rev);
+        if (rev != published_revision[i]) {
+          spdlog::info("axis {}: configuration revision {} in effect: scheme {}", i, rev,
+                       control::scheme_name(published_tuning_[i].scheme));
+        }
+        published_revision[i] = rev;
+        published_origin[i] = origin;
+      }
+    }
+    validate_requests(configs);
+    more = !stopping || drained > 0;
+    if (more) std::this_thread::sleep_for(std::chrono::milliseconds(kStatusPeriodMs));
+  }
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision) {
+  const control::Tuning t = published_tuning_[axis];
+  const control::AxisConfig& c = base_config_;
+  msg::ControllerConfig m;
+  m.axis(axis);
+  m.revision(revision);
+  m.scheme(tribo::dds::to_msg(t.scheme));
+  m.kp_n_per_m(t.gains.kp_n_per_m);
+  m.kd_n_s_per_m(t.gains.kd_n_s_per_m);
+  m.observer_k(t.k);
+  m.observer_mu(t.mu);
+  m.mass_kg(c.estimator.observer.mass_kg);
+  m.c_hat_initial(c.estimator.observer.c_hat_initial);
+  m.force_limit_n(c.output.force_limit_n);
+  m.reference_low_m(params_.reference.low_m);
+  m.reference_high_m(params_.reference.high_m);
+  m.reference_period_s(params_.reference.period_s);
+  m.bumpless_step_n(c.output.bumpless_step_n);
+  m.reference_origin_ns(axes_[axis]->origin_out_ns.load(std::memory_order_relaxed));
+  writer->write(&m);
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::validate_requests(ConfigInbox& configs) {
+  if (const std::uint64_t lost = configs.dropped.exchange(0, std::memory_order_relaxed)) {
+    spdlog::error("{} configuration requests dropped: more than 64 arrived between two checks", lost);
+  }
+  TuningChange c;
+  while (configs.raw.pop(c)) {
+    if (c.axis >= axes_.size()) {
+      spdlog::error("configuration request for axis {} refused: this controller serves axes 0..{}", c.axis,
+                    axes_.size() - 1);
+      continue;
+    }
+    const char* problem = control::AxisController::check(c.tuning, axes_[c.axis]->session.have_profile());
+    if (*problem != '\0') {
+      spdlog::error("configuration request for axis {} refused: {}", c.axis, problem);
+      continue;
+    }
+    if (!tunings_.push(c)) spdlog::error("configuration request for axis {} dropped: queue full", c.axis);
+  }
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
+  const std::int64_t silent = a.loss_silence_ns.exchange(-1, std::memory_order_relaxed);
+  if (silent >= 0) {
+    spdlog::warn("axis {}: plant lost: no state for {:.2f} ms (watchdog); output zero", i, silent * 1e-6);
+  }
+  const std::int32_t enabled = a.enable_result.exchange(-1, std::memory_order_relaxed);
+  if (enabled == static_cast<std::int32_t>(control::EnableResult::not_ready)) {
+    spdlog::warn("axis {}: enable refused: the plant's samples are not consistent yet (need {} in a row)", i,
+                 params_.controller.consistent_samples);
+  } else if (enabled == static_cast<std::int32_t>(control::EnableResult::outside_envelope)) {
+    spdlog::warn("axis {}: enable refused: the axis is outside its envelope ({}); move it back inside first", i,
+                 describe_outside(a.refused_fault.load(std::memory_order_relaxed),
+                                  a.refused_value.load(std::memory_order_relaxed),
+                                  a.refused_limit.load(std::memory_order_relaxed)));
+  } else if (enabled == static_cast<std::int32_t>(control::EnableResult::enabled)) {
+    spdlog::info("axis {}: enabled by the operator", i);
+  }
+  const std::uint32_t link = a.link.load(std::memory_order_relaxed);
+  if (link == shown) return;
+  const std::uint32_t f = a.faults.load(std::memory_order_relaxed);
+  switch (link) {
+    case msg::CONTROLLER_ACTIVE:
+      if (standby_ && shown == msg::CONTROLLER_STANDBY) {
+        spdlog::warn("axis {}: failover: the plant applies this standby's commands now (the active controller "
+                     "stopped writing); an expected takeover, driving the plant", i);
+      } else {
+        spdlog::info("axis {}: driving the plant", i);
+      }
+      break;
+    case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
+    case msg::CONTROLLER_LATCHED:
+      spdlog::warn("axis {}: LATCHED, zero force ({}); `tribo enable controller` takes the plant that is writing "
+                   "now", i, control::fault_names(f));
+      break;
+    default: spdlog::info("axis {}: waiting for consistent plant samples", i); break;
+  }
+  shown = link;
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+std::string ControllerNode::describe_outside(std::uint32_t fault, double value, double limit) {
+  switch (fault) {
+    case control::kFaultFollowingError:
+      return fmt::format("following error |x - x_d| = {:.6g} m beyond the limit {:.6g} m "
+                         "(controller.following_error_m + |v| controller.following_error_per_speed_s)", value, limit);
+    case control::kFaultTravel:
+      return fmt::format("position x = {:.6g} m beyond the soft travel limit {:.6g} m (controller.travel_{}_m)",
+                         value, limit, value < limit ? "min" : "max");
+    case control::kFaultSpeed:
+      return fmt::format("speed |v| = {:.6g} m/s beyond controller.max_speed_mps = {:.6g} m/s", value, limit);
+    default: return "inside";
+  }
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::report_refused_states() {
+  const std::int64_t now = tribo::now_ns();
+  if (now - refusals_shown_ns_ < 1'000'000'000) return;
+  const std::uint64_t other = other_machine_.load(std::memory_order_relaxed);
+  if (other != other_shown_ || states_refused_.load(std::memory_order_relaxed) != refused_shown_) {
+    refusals_shown_ns_ = now;
+  }
+  if (other != other_shown_) {
+    spdlog::error("{} states of machine {} ignored ({} so far): this controller serves machine {} (run.machine)",
+                  other - other_shown_, last_other_machine_.load(std::memory_order_relaxed), other, machine_);
+    other_shown_ = other;
+  }
+  const std::uint64_t refused = states_refused_.load(std::memory_order_relaxed);
+  if (refused != refused_shown_) {
+    spdlog::error("{} states of machine {} with {} axes refused ({} so far): this controller serves {} axes "
+                  "(run.axes); no command answers them, so the plant's watchdog zeroes its force and this "
+                  "controller's latches every driven axis", refused - refused_shown_, machine_,
+                  last_refused_axes_.load(std::memory_order_relaxed), refused, axes_.size());
+    refused_shown_ = refused;
+  }
+}
+
+// Non-RT (controller_node.hpp says where it runs).
+void ControllerNode::report_trips() {
+  TripEvent t{};
+  while (trips_.pop(t)) {
+    if (t.fault & control::kEnvelopeFaults) {
+      spdlog::error("axis {}: STOPPED at state {}: {}; x = {:.6g} m, v = {:.6g} m/s, x_d = {:.6g} m; zero force, "
+                    "latched until `tribo enable controller` (refused while the axis is outside)",
+                    t.axis, t.state_seq, describe_outside(t.fault & control::kEnvelopeFaults, t.value, t.limit),
+                    t.position_m, t.velocity_mps, t.setpoint_m);
+    }
+    if (t.fault & control::kFaultObserver) {
+      spdlog::error("axis {}: STOPPED at state {}: the observer's state was not finite; reset to c^0, zero force, "
+                    "latched until `tribo enable controller`", t.axis, t.state_seq);
+    }
+    if (t.fault & control::kFaultForeignWriter) {
+      spdlog::error("axis {}: STOPPED at state {}: for {} samples the plant applied the commands of {}, not this "
+                    "controller's, while it drove the plant; zero force and not fighting for the plant, latched "
+                    "until `tribo enable controller`", t.axis, t.state_seq, kForeignSamples,
+                    describe_writer_ ? describe_writer_(t.writer) : fmt::format("writer {:016x}", t.writer));
+    }
+  }
+}
+
+void ControllerNode::fill(msg::ControllerTick& out, const TickSample& t) const {
+  out.seq(t.seq);
+  out.state_seq(t.state_seq);
+  out.state_sample_time_ns(t.state_sample_time_ns);
+  out.cycle_start_ns(t.cycle_start_ns);
+  out.sample_age_ns(t.sample_age_ns);
+  out.compute_ns(t.compute_ns);
+  out.wake_latency_ns(t.wake_latency_ns);
+  out.plant_wake_latency_ns(t.plant_wake_latency_ns);
+  out.states_skipped(t.states_skipped);
+  out.states_refused(t.states_refused);
+  out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
+  out.cycle_allocations(tribo::cycle_allocations());
+  out.deadline_misses(deadline_misses_.load(std::memory_order_relaxed));
+  out.cpu_time_ms(resources_.cpu_time_ms());
+  out.rss_kib(resources_.rss_kib());
+  out.minor_faults(resources_.minor_faults());
+  out.plant_cpu_time_ms(t.plant_cpu_time_ms);
+  out.plant_rss_kib(t.plant_rss_kib);
+  out.plant_minor_faults(t.plant_minor_faults);
+  out.controller_id(own_id_);
+  out.axis_count(t.axis_count);
+}
+
+void ControllerNode::fill(msg::AxisStatus& out, const AxisRow& r) {
+  out.axis(r.axis);
+  out.scheme(r.scheme);
+  out.setpoint_m(r.setpoint_m);
+  out.position_m(r.position_m);
+  out.velocity_mps(r.velocity_mps);
+  out.error_m(r.position_m - r.setpoint_m);
+  out.pd_force_n(r.pd_force_n);
+  out.friction_estimate_n(r.friction_estimate_n);
+  out.command_n(r.command_n);
+  out.c_hat(r.c_hat);
+  out.applied_force_n(r.applied_force_n);
+  out.true_friction_n(r.true_friction_n);
+  out.saturated(r.saturated);
+  out.input_valid(r.input_valid);
+  out.plant_command_latency_ns(r.plant_command_latency_ns);
+  out.plant_commands_missed(r.plant_commands_missed);
+  out.plant_fault_flags(r.plant_fault_flags);
+  out.state(r.state);
+  out.faults(r.faults);
+  out.consistent_samples(r.consistent_samples);
+  out.in_control(r.in_control);
+  out.config_revision(r.config_revision);
+  out.blending(r.blending);
+}
+
+}  // namespace tribo::controller_node

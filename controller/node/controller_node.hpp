@@ -1,0 +1,334 @@
+#pragma once
+// tribo-controller's node: the control core on DDS (controller_main.cpp has the whole picture). The cycle's half
+// is controller_cycle.cpp (RT), the helper thread's controller_helper.cpp (non-RT).
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tribo/common/alloc_counter.hpp"
+#include "tribo/common/liveness.hpp"
+#include "tribo/common/resources.hpp"
+#include "tribo/common/signals.hpp"
+#include "tribo/common/spsc_queue.hpp"
+#include "tribo/control/axis_session.hpp"
+#include "tribo/control/config.hpp"
+#include "tribo/control/envelope.hpp"
+#include "tribo/dds/node.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/requests.hpp"
+#include "tribo/dds/service.hpp"
+#include "tribo/dds/topics.hpp"
+
+namespace tribo::controller_node {
+namespace fdds = eprosima::fastdds::dds;
+using namespace tribo;
+
+namespace fdds = eprosima::fastdds::dds;
+using namespace tribo;
+
+// The status helper thread wakes this often: about one full batch (TRIBO_STATUS_BATCH cycles) per wake at 1 kHz.
+constexpr int kStatusPeriodMs = 15;
+// Ownership strength of the commands by controller.role: the plant applies the strongest live writer's.
+constexpr int kActiveStrength = 100;
+constexpr int kStandbyStrength = 50;
+
+static_assert(control::kFaultPlantLost == msg::CONTROLLER_FAULT_PLANT_LOST &&
+              control::kFaultPlantChanged == msg::CONTROLLER_FAULT_PLANT_CHANGED &&
+              control::kFaultPlantGap == msg::CONTROLLER_FAULT_PLANT_GAP &&
+              control::kFaultOperator == msg::CONTROLLER_FAULT_OPERATOR &&
+              control::kFaultFollowingError == msg::CONTROLLER_FAULT_FOLLOWING_ERROR &&
+              control::kFaultTravel == msg::CONTROLLER_FAULT_TRAVEL && control::kFaultSpeed == msg::CONTROLLER_FAULT_SPEED &&
+              control::kFaultObserver == msg::CONTROLLER_FAULT_OBSERVER &&
+              control::kFaultForeignWriter == msg::CONTROLLER_FAULT_FOREIGN_WRITER,
+              "control/plant_supervisor.hpp and idl/tribo.idl disagree on a fault bit");
+
+// A scheme/gain change on its way from the request listener (a Fast DDS thread) to the cycle, and, with its
+// revision, from the cycle (which applied it) to the helper thread (which publishes it).
+struct TuningChange {
+  std::uint32_t axis = 0;
+  control::Tuning tuning;
+  std::uint64_t revision = 0;
+};
+
+// Another writer's commands applied for this many consecutive samples while this controller drives: it faults. A
+// takeover of ours (after a start, or a standby's commands applied while we stalled) ends within a sample or two,
+// because the plant applies the strongest live writer's command as soon as ours arrives again.
+using control::kForeignSamples;
+
+// Why the cycle stopped an axis, for the helper thread's log.
+struct TripEvent {
+  std::uint32_t axis;
+  std::uint32_t fault;   // control::kFault*
+  double value, limit;   // of the envelope check (control::EnvelopeCheck)
+  double position_m, velocity_mps, setpoint_m;
+  std::uint64_t writer;  // kFaultForeignWriter: the writer whose commands the plant applied
+  std::uint64_t state_seq;
+};
+
+// One tick's status and one axis's, plain data so they can cross the lock-free queues (the IDL classes are not
+// trivially copyable). The cycle pushes a tick's axis rows, then the tick: the helper reads the tick and takes
+// exactly its rows.
+struct TickSample {
+  std::uint64_t seq, state_seq, states_skipped, states_refused;
+  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, wake_latency_ns,
+      plant_wake_latency_ns;
+  double plant_cpu_time_ms, plant_rss_kib, plant_minor_faults;
+  std::uint32_t axis_count;
+};
+struct AxisRow {
+  std::uint32_t axis;
+  double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
+      true_friction_n;
+  bool saturated, input_valid, in_control, blending;
+  std::int64_t plant_command_latency_ns;
+  std::uint64_t plant_commands_missed, config_revision;
+  std::uint32_t plant_fault_flags, faults, consistent_samples;
+  msg::Scheme scheme;
+  msg::ControllerState state;
+};
+
+inline msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
+  switch (s) {
+    case control::LinkState::active: return standby ? msg::CONTROLLER_STANDBY : msg::CONTROLLER_ACTIVE;
+    case control::LinkState::latched: return msg::CONTROLLER_LATCHED;
+    case control::LinkState::waiting: break;
+  }
+  return msg::CONTROLLER_WAITING;
+}
+
+// Everything one axis keeps between cycles. The atomics are shared with the plant watchdog and the helper
+// thread; the rest belongs to the cycle.
+struct Axis {
+  Axis(unsigned id, const control::AxisConfig& config, const ProfileSet& model,
+       const control::SupervisorConfig& supervision, const control::EnvelopeLimits& limits,
+       const control::Trajectory& reference, const control::SessionConfig& policy)
+      : session(id, config, model, supervision, limits, reference, policy) {}
+  control::AxisSession session;       // supervisor, envelope, core and the policy between them
+  std::uint64_t config_revision = 0;
+  std::atomic<bool> driving{false};
+  std::atomic<bool> loss_pending{false};
+  std::atomic<std::int64_t> loss_silence_ns{-1};   // for the log: how long the plant was silent when detected
+  std::atomic<std::int64_t> origin_out_ns{0};      // origin_ns, for the published configuration
+  std::atomic<std::int64_t> origin_in_ns{0};       // the active controller's origin, for a standby
+  std::atomic<double> c_hat_in{std::numeric_limits<double>::quiet_NaN()};  // the active controller's c^, for a standby
+  std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
+  std::atomic<std::uint32_t> faults{0};
+  std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
+  std::atomic<std::uint32_t> refused_fault{0};     // for the log: why the last enable was refused (an envelope bit)
+  std::atomic<double> refused_value{0.0};
+  std::atomic<double> refused_limit{0.0};
+};
+
+// Configuration requests (tribo configure) arrive in a Fast DDS thread, which may be the receive thread that runs
+// the cycle: the listener only copies into a lock-free queue (operator requests: tribo/dds/requests.hpp).
+class ConfigInbox : public fdds::DataReaderListener {
+ public:
+  // RT-safe: copies into the queue; the helper thread validates and logs.
+  void on_data_available(fdds::DataReader* reader) override {
+    while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
+      if (!info_.valid_data) continue;
+      TuningChange c;
+      c.axis = request_.axis();
+      c.tuning.scheme = tribo::dds::from_msg(request_.scheme());
+      c.tuning.gains = control::PdGains{request_.kp_n_per_m(), request_.kd_n_s_per_m()};
+      c.tuning.k = request_.observer_k();
+      c.tuning.mu = request_.observer_mu();
+      if (!raw.push(c)) dropped.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  SpscQueue<TuningChange, 64> raw;
+  std::atomic<std::uint64_t> dropped{0};
+
+ private:
+  msg::ControllerConfig request_;
+  fdds::SampleInfo info_;
+};
+
+class ControllerNode : public fdds::DataReaderListener {
+ public:
+  // Setup: one control core and supervisor per axis, each with its axis's model profile.
+  ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
+      : params_(params), base_config_(control::axis_config_from(params)), requests_(requests),
+        standby_(params.controller.role == "standby"),
+        machine_(static_cast<std::uint32_t>(params.run.machine)),
+        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
+    const control::AxisConfig& config = base_config_;
+    const control::SupervisorConfig supervision = control::supervisor_config_from(params);
+    const control::EnvelopeLimits limits = control::envelope_from(params);
+    const control::Trajectory reference = control::reference_from(params);
+    const control::SessionConfig policy{standby_, params.controller.observer_on_enable == "reset",
+                                        params.controller.start == "auto"};
+    for (int a = 0; a < params.run.axes; ++a) {
+      const auto id = static_cast<unsigned>(a);
+      axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision, limits,
+                                             reference, policy));
+      published_tuning_.push_back(axes_.back()->session.core().tuning());
+    }
+    for (msg::MachineCommand* c : {&command_, &safe_command_}) {
+      c->machine(machine_);
+      c->axes().resize(axes_.size());  // zero force, disabled
+    }
+    state_.axes().reserve(TRIBO_MAX_AXES);  // deserializing a state never allocates
+  }
+
+  // Setup: sets the command writer's ownership strength, registers the machine's instance and announces every axis
+  // disabled (zero force, seq 0). The first write of an instance allocates its history slot inside Fast DDS;
+  // doing it here keeps that out of the cycle.
+  void attach(fdds::DataWriter* command_writer) {
+    command_writer_ = command_writer;
+    fdds::DataWriterQos qos;
+    command_writer_->get_qos(qos);
+    qos.ownership_strength().value = standby_ ? kStandbyStrength : kActiveStrength;
+    if (command_writer_->set_qos(qos) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot set the command writer's ownership strength: check config/qos.xml");
+    }
+    own_id_ = tribo::dds::writer_id(command_writer_->get_instance_handle());
+    for (auto& a : axes_) a->session.set_own_id(own_id_);
+    command_writer_->register_instance(&command_);
+    command_writer_->write(&command_);
+  }
+
+  // RT: runs in the Fast DDS receive thread for every MachineState.
+  // RT-safe: no allocation (fixed-size types, preallocated history), no locks of ours, no logging; the only
+  // syscalls are clock reads and the DDS write.
+  void on_data_available(fdds::DataReader* reader) override;
+
+  // RT: the plant watchdog thread (SCHED_FIFO, promoted with the cycle's threads). RT-safe: no allocation, no
+  // lock; syscalls: clock reads, clock_nanosleep, the DDS write of a safe command. It sleeps until the newest
+  // MachineState is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2 periods. It
+  // replaces the MachineState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
+  // event thread on the cycle's CPU (docs/timing.md: a quarter of the loop's median latency).
+  void watchdog_loop();
+
+  // RT-safe (the plant watchdog). A deadline passed without a MachineState: every axis that was driven is lost
+  // when the machine has been silent for more than a period; the output of every axis goes to zero now (one safe
+  // command), and the cycle latches the lost axes when (if) samples come again.
+  void on_silence(std::int64_t now);
+
+  // Non-RT helper thread: drains the status queues into batches of whole ticks for the reliable status writer,
+  // validates configuration requests, republishes the configuration when it changed, and logs what the cycle
+  // decided.
+  void status_loop(fdds::DataWriter* writer, fdds::DataWriter* config_writer, ConfigInbox& configs);
+
+  // Setup, or the helper thread: the configuration of an axis as published (latched, so a late monitor learns it).
+  // The tuning is the copy the cycle handed over (published_tuning_); the rest of the configuration never changes
+  // after setup.
+  void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision);
+
+  // Non-RT (the configuration reader's listener): a standby follows the active controller's reference.
+  void follow_origin(unsigned axis, std::int64_t origin_ns) {
+    if (standby_ && axis < axes_.size() && origin_ns != 0) {
+      axes_[axis]->origin_in_ns.store(origin_ns, std::memory_order_relaxed);
+    }
+  }
+  // Non-RT or RT-safe (the status reader's listener): a standby keeps its observers where the active one's are,
+  // from the newest tick of the batch (its rows are the batch's last).
+  void follow_status(const msg::ControllerStatusBatch& b) {
+    if (!standby_ || b.machine() != machine_ || b.ticks().empty()) return;
+    const msg::ControllerTick& last = b.ticks().back();
+    if (last.controller_id() == own_id_ || last.axis_count() > b.axes().size()) return;
+    for (std::size_t i = b.axes().size() - last.axis_count(); i < b.axes().size(); ++i) {
+      const msg::AxisStatus& row = b.axes()[i];
+      if (row.axis() < axes_.size()) axes_[row.axis()]->c_hat_in.store(row.c_hat(), std::memory_order_relaxed);
+    }
+  }
+  bool standby() const { return standby_; }
+  // Setup: how the helper names a writer in the log (Participant::describe_writer).
+  void set_writer_names(std::function<std::string(std::uint64_t)> describe) { describe_writer_ = std::move(describe); }
+
+  std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
+  // The plant watchdog beats it, the cycle marks when it is inside: what systemd's watchdog is fed on.
+  CycleLiveness& liveness() { return liveness_; }
+  std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
+  std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
+  std::size_t axes() const { return axes_.size(); }
+
+ private:
+  // Non-RT. Checks each configuration request; a good one goes to the cycle, a bad one is logged and dropped.
+  void validate_requests(ConfigInbox& configs);
+
+  // Non-RT. Logs each change of an axis's link state, with the reason.
+  void report_link(std::size_t i, Axis& a, std::uint32_t& shown);
+
+  // Non-RT. What an envelope check found, in words with the parameter to change.
+  static std::string describe_outside(std::uint32_t fault, double value, double limit);
+
+  // Non-RT. Logs the machine states the cycle refused (counted as they come), at most once a second each.
+  void report_refused_states();
+
+  // Non-RT. Logs why the cycle stopped an axis.
+  void report_trips();
+
+  void fill(msg::ControllerTick& out, const TickSample& t) const;
+  static void fill(msg::AxisStatus& out, const AxisRow& r);
+
+  // RT-safe. One MachineState: every axis's cycle, one command for all of them, one status tick. source: the
+  // id of the DDS writer of this sample. A state of another machine is ignored; one with another number of axes
+  // than this controller serves is refused, and nothing answers it: the plant's watchdog and this controller's
+  // take the safe action. Both are counted and logged by the helper.
+  void tick(std::int64_t start_ns, std::uint64_t source);
+
+  // RT-safe. Axis i of this tick's state: its session steps, its command entry and status row are filled.
+  // Returns whether the plant applied this controller's commands on it.
+  bool step_axis(std::uint32_t i, std::int64_t start_ns, std::uint64_t source, bool disable, bool enable);
+
+  const Params params_;
+  const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
+  std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
+  tribo::dds::RequestInbox& requests_;
+  const bool standby_;
+  const std::uint32_t machine_;     // run.machine: the only machine whose states this controller answers
+  static constexpr std::int64_t kDeadlinePeriods = kWatchdogPeriods;
+  const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
+  const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a MachineState
+  std::uint64_t own_id_ = 0;
+  fdds::DataWriter* command_writer_ = nullptr;
+  msg::MachineState state_;
+  fdds::SampleInfo info_;
+  msg::MachineCommand command_;       // written by the cycle, one entry per axis
+  msg::MachineCommand safe_command_;  // written by the plant watchdog: every axis zero force, disabled
+  std::atomic<std::uint64_t> command_seq_{0};  // +1 per command, from the cycle or the plant watchdog
+  std::atomic<std::uint64_t> last_state_seq_{0};
+  std::atomic<std::int64_t> last_arrival_ns_{0};  // when the newest state of this machine arrived
+  std::int64_t deadline_counted_ns_ = 0;          // plant watchdog only: the last deadline counted as missed
+  std::uint64_t states_skipped_ = 0;
+  std::uint64_t tick_seq_ = 0;                    // +1 per tick recorded: the monitor's loss check
+  std::atomic<std::uint64_t> other_machine_{0};   // states of another machine, ignored
+  std::atomic<std::uint32_t> last_other_machine_{0};
+  std::atomic<std::uint64_t> states_refused_{0};  // states with another axis count, refused
+  std::atomic<std::uint32_t> last_refused_axes_{0};
+  std::uint64_t other_shown_ = 0, refused_shown_ = 0;  // the helper's
+  std::int64_t refusals_shown_ns_ = 0;
+  std::array<AxisRow, TRIBO_MAX_AXES> rows_out_{};     // this tick's rows, filled axis by axis
+  // About 4 s of ticks at 1 axis, 0.5 s at 64 axes: the helper drains them every 15 ms.
+  SpscQueue<TickSample, 4096> ticks_;
+  SpscQueue<AxisRow, 32768> rows_;
+  SpscQueue<TuningChange, 64> tunings_;
+  // The cycle -> the helper: tunings in effect (at most the 64 the helper validated since its last pass, so 128
+  // cannot overflow while the helper runs), and why an axis stopped (one per latch, until an enable).
+  SpscQueue<TuningChange, 128> applied_;
+  SpscQueue<TripEvent, 64> trips_;
+  std::atomic<std::uint64_t> events_dropped_{0};
+  std::vector<control::Tuning> published_tuning_;  // the helper's copy of each axis's tuning in effect
+  std::function<std::string(std::uint64_t)> describe_writer_;
+  ResourceSampler resources_;
+  std::atomic<std::uint64_t> cycles_{0};
+  CycleLiveness liveness_;
+  std::atomic<std::uint64_t> deadline_misses_{0};
+  std::atomic<std::uint64_t> status_dropped_{0};
+};
+
+}  // namespace tribo::controller_node
