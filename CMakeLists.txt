@@ -47,7 +47,10 @@ target_compile_options(tribo_msgs PRIVATE -w)
 set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
-add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/rt.cpp
+add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/params/plant.cpp
+                                common/src/params/controller.cpp common/src/params/drive.cpp
+                                common/src/params/reference.cpp common/src/params/rt.cpp common/src/params/run.cpp
+                                common/src/rt.cpp
                                 common/src/signals.cpp common/src/resources.cpp common/src/vocabulary.cpp common/src/data_dir.cpp)
 target_include_directories(tribo_common PUBLIC common/include)
 # The source tree's config/ serves only executables inside this build tree (common/data_dir.hpp).
@@ -126,7 +129,7 @@ target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node)
 add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
 target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_dds)
 
-add_executable(tribo-monitor monitor/src/monitor_main.cpp)
+add_executable(tribo-monitor monitor/node/monitor_main.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_dds)
 
 # The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
@@ -144,7 +147,8 @@ target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_report s
 add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
 target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant)
-add_executable(tribo tools/tribo_main.cpp tools/bench.cpp)
+add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp
+                     tools/bench_floors.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant
                       spdlog::spdlog CLI11::CLI11)

@@ -9,6 +9,7 @@ add_executable(tribo_unit_tests
   unit/record_test.cpp
   unit/supervisor_test.cpp
   unit/drive_test.cpp
+  unit/drive_master_test.cpp
   unit/calibrate_test.cpp
   unit/beyond_paper_test.cpp
   unit/envelope_test.cpp

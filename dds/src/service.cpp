@@ -23,7 +23,7 @@ ServiceNotifier::ServiceNotifier(CycleLiveness& cycle, std::function<bool()> rea
   std::uint64_t usec = 0;
   if (sd_watchdog_enabled(0, &usec) > 0) watchdog_ns_ = static_cast<std::int64_t>(usec) * 1000;
   sd_notifyf(0, "STATUS=%s", waiting_.c_str());
-  spdlog::info("systemd: notifying readiness{}", watchdog_ns_ > 0 ? fmt::format(", watchdog every {} ms while the "
+  spdlog::info("service manager (systemd, or tribo up): notifying readiness{}", watchdog_ns_ > 0 ? fmt::format(", watchdog every {} ms while the "
                                                                                 "real-time loop runs",
                                                                                 watchdog_ns_ / 2'000'000)
                                                                   : std::string());
@@ -51,7 +51,7 @@ void ServiceNotifier::run() {
     if (!ready && ready_()) {
       ready = true;
       sd_notifyf(0, "READY=1\nSTATUS=%s", running_.c_str());
-      spdlog::info("systemd: ready ({})", running_);
+      spdlog::info("ready ({})", running_);
     }
     if (watchdog_ns_ > 0 && now >= next_feed) {
       next_feed = now + feed_every;

@@ -11,10 +11,12 @@
 #include <thread>
 #include <vector>
 
+#include "tribo/common/liveness.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/node.hpp"
+#include "tribo/dds/service.hpp"
 #include "tribo/drive/transport.hpp"
 #include "tribo/drive/virtual_drive.hpp"
 #include "tribo/plant/config.hpp"
@@ -94,11 +96,16 @@ int main(int argc, char** argv) {
       }
     });
 
+    // Ready once the port is bound (tribo up starts the bridge then; so would a systemd unit ordered after it).
+    CycleLiveness loop;
+    const tribo::dds::ServiceNotifier service(loop, [] { return true; }, "opening the drives' port",
+                                              "answering on UDP port " + std::to_string(params.drive.virtual_port));
     // The drives' loop. RT-safe: no allocation; syscalls: clock reads, ppoll, recvfrom, sendto.
     const std::int64_t end_ns = now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     drive::CanFrame frame;
     std::uint64_t unrouted = 0;  // frames for a node that is not on this bus
     while (!stop_requested() && (duration_s <= 0.0 || now_ns() < end_ns)) {
+      loop.beat();
       drive::Outbox out;
       if (transport->receive(frame, 200)) {
         const unsigned node = frame.id & 0x7F;

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 
@@ -64,6 +65,12 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   EXPECT_EQ(s_live["record"]["samples_lost"], 0);
   EXPECT_EQ(s_live["record"]["out_of_order_or_duplicate"], 0);
   for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].status_seq, rows[i - 1].status_seq + 1) << i;
+  // tribo up started the plant once the monitor said it was ready (it matched the controller's status): the record
+  // starts at the controller's first tick.
+  EXPECT_EQ(rows.front().status_seq, 1u);
+  std::ifstream log(dir.string() + ".log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("[tribo] tribo-monitor ready after"), std::string::npos) << "see " << dir.string() << ".log";
 
   // Nothing unsafe reached the motor: every command finite and within the controller's limit.
   for (const auto& r : rows) {

@@ -19,7 +19,7 @@ mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
 mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp')
 mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive)
 mapfile -t core < <(find common controller plant_sim drive calibrate monitor tools/include \
-                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp' ! -path 'controller/node/*')
+                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp' ! -path 'controller/node/*' ! -path 'monitor/node/*')
 rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
   "${transport[@]}"
 rule "the monitor includes nothing of the control loop or the plant" 'tribo/(control|plant|adapters)/' "${monitor[@]}"

@@ -3,7 +3,8 @@
 // A helper thread (SCHED_OTHER) sends READY=1 once the process is ready (its DDS entities matched the peers it
 // needs: `ready` says when), then WATCHDOG=1 every half WatchdogSec= for as long as the real-time loop runs
 // (common/liveness.hpp): a stuck cycle stops the feed and systemd restarts the service, not only a dead process.
-// STATUS= says what it waits for. Without $NOTIFY_SOCKET (not started by systemd) the thread never starts.
+// STATUS= says what it waits for. `tribo up` speaks the same protocol to order its start-up (tools/supervisor.hpp).
+// Without $NOTIFY_SOCKET (started by neither) the thread never starts.
 #include <atomic>
 #include <cstdint>
 #include <functional>

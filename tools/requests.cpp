@@ -1,0 +1,228 @@
+// The request clients of `tribo`: enable|disable (an OperatorRequest, answered by what the target publishes) and
+// configure (a ControllerConfig request, answered by the new revision).
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <thread>
+
+#include "tools/commands.hpp"
+#include "tribo/common/params.hpp"
+#include "tribo/common/rt.hpp"
+#include "tribo/common/vocabulary.hpp"
+#include "tribo/dds/node.hpp"
+#include "tribo/dds/participant.hpp"
+#include "tribo/dds/topics.hpp"
+
+namespace tribo::commands {
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+tribo::Params request_params(const std::vector<std::string>& sets) {
+  tribo::Params params;
+  for (const auto& s : sets) tribo::set_param(s, params);
+  tribo::validate(params);
+  return params;
+}
+
+// Waits until `writer` has matched a reader; false after timeout_s.
+bool wait_matched(fdds::DataWriter* writer, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  fdds::PublicationMatchedStatus matched;
+  while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && matched.current_count == 0 &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return matched.current_count > 0;
+}
+
+const char* state_name(tribo::msg::ControllerState s) {
+  switch (s) {
+    case tribo::msg::CONTROLLER_ACTIVE: return "driving the plant";
+    case tribo::msg::CONTROLLER_LATCHED: return "latched";
+    case tribo::msg::CONTROLLER_STANDBY: return "standby";
+    case tribo::msg::CONTROLLER_WAITING: break;
+  }
+  return "waiting for consistent plant samples";
+}
+
+}  // namespace
+
+// tribo enable|disable plant|controller: an OperatorRequest, delivered reliably, and the answer read back from
+// what the target publishes: the plant's fault bits in its state (latched or not), the controller's state in its
+// status (driving or latched). The command succeeds once every addressed axis shows the asked-for state, and says
+// why not otherwise. The request is idempotent and sent again every 200 ms meanwhile: the writer may match one
+// process's request reader before another's, and a volatile request reaches only the readers matched when it is
+// sent.
+int request(const RequestOptions& o) {
+  const std::string& target = o.target;
+  const bool enable = o.enable;
+  const int axis = o.axis;
+  const double timeout_s = o.timeout_s;
+  const tribo::Params params = request_params(o.sets);
+  const bool to_plant = target == "plant";
+  tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
+                                      "tribo-request", tribo::dds::Security{o.secure_dir, "operator", ""});
+  fdds::DataReader* answers =
+      to_plant ? participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile)
+               : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
+  fdds::DataWriter* writer = participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
+  if (!wait_matched(writer, 3.0)) {
+    std::fprintf(stderr, "tribo: nothing listens for requests on DDS domain %d: is the %s running?\n",
+                 params.run.domain_id, target.c_str());
+    return 1;
+  }
+  tribo::msg::OperatorRequest r;
+  r.seq(static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()));
+  r.target(to_plant ? tribo::msg::TARGET_PLANT : tribo::msg::TARGET_CONTROLLER);
+  r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
+  r.axis(axis);
+  const std::int64_t sent_ns = tribo::now_ns();
+  writer->write(&r);
+
+  // Per addressed axis: whether it is in the asked-for state, and what to say about it.
+  struct Seen {
+    bool ok = false;
+    std::string text;
+  };
+  std::map<std::uint32_t, Seen> seen;
+  auto addressed = [&](std::uint32_t a) { return axis < 0 || a == static_cast<std::uint32_t>(axis); };
+  auto read_answers = [&] {
+    fdds::SampleInfo info;
+    if (to_plant) {
+      tribo::msg::MachineState st;
+      while (answers->take_next_sample(&st, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data || st.machine() != static_cast<std::uint32_t>(params.run.machine) ||
+            st.sample_time_ns() <= sent_ns) {
+          continue;
+        }
+        for (std::uint32_t a = 0; a < st.axes().size(); ++a) {
+          if (!addressed(a)) continue;
+          const bool latched = (st.axes()[a].fault_flags() & tribo::msg::PLANT_FAULT_LATCHED) != 0;
+          seen[a] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
+        }
+      }
+      return;
+    }
+    tribo::msg::ControllerStatusBatch batch;
+    while (answers->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data || batch.machine() != static_cast<std::uint32_t>(params.run.machine)) continue;
+      std::size_t row = 0;
+      for (const auto& t : batch.ticks()) {
+        for (std::uint32_t i = 0; i < t.axis_count() && row < batch.axes().size(); ++i) {
+          const auto& c = batch.axes()[row++];
+          if (t.cycle_start_ns() <= sent_ns || !addressed(c.axis())) continue;
+          const bool driving = c.state() == tribo::msg::CONTROLLER_ACTIVE || c.state() == tribo::msg::CONTROLLER_STANDBY;
+          const bool ok_axis = enable ? driving : c.state() == tribo::msg::CONTROLLER_LATCHED;
+          std::string text = state_name(c.state());
+          if (enable && !ok_axis) {
+            text += " (" + tribo::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
+                    " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
+                    " needed; an axis outside its envelope is not enabled: see the controller's log)";
+          }
+          seen[c.axis()] = {ok_axis, text};
+        }
+      }
+    }
+  };
+  auto done = [&] {
+    if (seen.empty()) return false;
+    for (const auto& [a, v] : seen) {
+      if (!v.ok) return false;
+    }
+    return true;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  auto next_send = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    read_answers();
+    if (std::chrono::steady_clock::now() >= next_send && !done()) {
+      r.seq(r.seq() + 1);
+      writer->write(&r);
+      next_send += std::chrono::milliseconds(200);
+    }
+  }
+  if (seen.empty()) {
+    std::fprintf(stderr, "tribo: no %s%s within %.0f s: is %s running?\n",
+                 to_plant ? "plant state" : "controller cycle", axis < 0 ? "" : (" of axis " + std::to_string(axis)).c_str(),
+                 timeout_s, to_plant ? "the plant" : "a plant (the controller cycles on its samples)");
+    return 1;
+  }
+  for (const auto& [a, v] : seen) std::fprintf(stderr, "tribo: %s axis %u: %s\n", target.c_str(), a, v.text.c_str());
+  return done() ? 0 : 1;
+}
+
+// tribo configure: changes scheme and gains of a running controller. Starts from the configuration the controller
+// publishes (latched), applies the options given, sends the request and waits for the new revision.
+
+int configure(const ConfigureOptions& o) {
+  const tribo::Params params = request_params(o.sets);
+  if (!o.scheme.empty() && !tribo::scheme_from_name(o.scheme)) {
+    std::fprintf(stderr, "tribo: scheme '%s' is not one of none|constant|position|asymmetric\n", o.scheme.c_str());
+    return 1;
+  }
+  tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
+                                      "tribo-configure", tribo::dds::Security{o.secure_dir, "operator", ""});
+  fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
+  fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);
+  std::map<std::uint32_t, tribo::msg::ControllerConfig> current;
+  auto read_configs = [&] {
+    tribo::msg::ControllerConfig c;
+    fdds::SampleInfo info;
+    while (active->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data && (o.axis < 0 || c.axis() == static_cast<std::uint32_t>(o.axis))) current[c.axis()] = c;
+    }
+  };
+  auto until = [&](double s, auto pred) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+    while (!pred() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      read_configs();
+    }
+    return pred();
+  };
+  // Latched samples arrive shortly after matching; give every axis a moment to show up.
+  until(o.timeout_s, [&] { return !current.empty(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  read_configs();
+  if (current.empty()) {
+    std::fprintf(stderr, "tribo: no controller configuration%s on DDS domain %d: is tribo-controller running?\n",
+                 o.axis < 0 ? "" : (" for axis " + std::to_string(o.axis)).c_str(), params.run.domain_id);
+    return 1;
+  }
+  if (!wait_matched(writer, 3.0)) {
+    std::fprintf(stderr, "tribo: the controller does not listen for configuration requests\n");
+    return 1;
+  }
+  std::map<std::uint32_t, std::uint64_t> before;
+  for (auto [a, c] : current) {
+    before[a] = c.revision();
+    if (!o.scheme.empty()) c.scheme(tribo::dds::to_msg(*tribo::scheme_from_name(o.scheme)));
+    if (o.kp) c.kp_n_per_m(*o.kp);
+    if (o.kd) c.kd_n_s_per_m(*o.kd);
+    if (o.k) c.observer_k(*o.k);
+    if (o.mu) c.observer_mu(*o.mu);
+    writer->write(&c);
+  }
+  writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
+  const bool applied = until(o.timeout_s, [&] {
+    for (const auto& [a, rev] : before) {
+      if (current[a].revision() <= rev) return false;
+    }
+    return true;
+  });
+  for (const auto& [a, c] : current) {
+    if (c.revision() > before[a]) {
+      std::fprintf(stderr, "tribo: axis %u: revision %llu in effect: scheme %s, Kp %g N/m, Kd %g N s/m, k %g, mu %g\n",
+                   a, static_cast<unsigned long long>(c.revision()),
+                   tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                   c.observer_k(), c.observer_mu());
+    } else {
+      std::fprintf(stderr, "tribo: axis %u: not applied within %.0f s: the controller refused it (its log says why) "
+                   "or runs no cycles (no plant)\n", a, o.timeout_s);
+    }
+  }
+  return applied ? 0 : 1;
+}
+
+}  // namespace tribo::commands

@@ -1,0 +1,97 @@
+// tribo up: the whole system on this host. The monitor and the controller(s) first; the plant once the monitor
+// reports ready (it matched a controller's status), so the record starts at the first cycle; against the virtual
+// drive, the bridge once the drive's port is bound. Readiness is the notify protocol (supervisor.hpp), not a sleep.
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include "tools/commands.hpp"
+#include "tools/supervisor.hpp"
+#include "tribo/common/params.hpp"
+#include "tribo/common/signals.hpp"
+
+namespace tribo::commands {
+namespace {
+// How long a process may take to become ready before the next starts anyway (with a warning): discovery takes
+// about 0.1-0.5 s here; a loaded machine may take longer.
+constexpr double kReadyTimeoutS = 10.0;
+
+void wait_ready(up::Supervisor& s, up::Child& c, const char* what) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (s.wait_ready(c, kReadyTimeoutS)) {
+    std::fprintf(stderr, "[tribo] %s ready after %.2f s (%s)\n", c.name.c_str(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), what);
+  } else if (c.running) {
+    std::fprintf(stderr, "[tribo] %s not ready within %.0f s (%s): starting the next anyway\n", c.name.c_str(),
+                 kReadyTimeoutS, what);
+  }
+}
+}  // namespace
+
+int up(const UpOptions& o) {
+  Params params;
+  for (const auto& file : o.configs) load_params_yaml(file, params);
+  for (const auto& s : o.sets) set_param(s, params);
+  validate(params);  // fail here, before anything starts, with the same message the processes would give
+  std::vector<std::string> common;
+  for (const auto& file : o.configs) common.insert(common.end(), {"--config", file});
+  for (const auto& s : o.sets) common.insert(common.end(), {"--set", s});
+  if (!o.qos.empty()) common.insert(common.end(), {"--qos", o.qos});
+  if (!o.secure_dir.empty()) common.insert(common.end(), {"--secure", o.secure_dir});
+  const std::string out_dir = o.out.empty() ? params.run.out_dir : o.out;
+  const double duration_s = o.duration_s < 0 ? params.run.duration_s : o.duration_s;
+
+  install_stop_handlers();
+  up::Supervisor processes;
+  std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
+               "run directory %s\n",
+               params.rt.monitor_cpu, params.rt.controller_priority, params.rt.controller_cpu,
+               params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
+  up::Child* monitor = nullptr;
+  if (o.monitor) {
+    auto args = common;
+    args.insert(args.end(), {"--out", out_dir});
+    if (o.raw_topics) args.push_back("--raw-topics");
+    monitor = &processes.start("tribo-monitor", args);
+  }
+  processes.start("tribo-controller", common);
+  if (o.standby) {
+    auto args = common;
+    args.insert(args.end(), {"--set", "controller.role=standby"});
+    processes.start("tribo-controller", args);
+  }
+  if (monitor != nullptr) wait_ready(processes, *monitor, "it matched the controller's status");
+  if (o.plant == "sim") {
+    processes.start("tribo-plant-sim", common);
+  } else {
+    auto args = common;
+    if (o.plant == "virtual-drive") {
+      wait_ready(processes, processes.start("tribo-virtual-drive", common), "its port is open");
+      // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
+      args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
+    }
+    processes.start("tribo-drive-bridge", args);
+  }
+
+  const auto start = std::chrono::steady_clock::now();
+  bool failed = false;
+  while (!stop_requested()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (const up::Child* c = processes.exited()) {
+      std::fprintf(stderr, "[tribo] %s exited unexpectedly (status %d): stopping the others\n", c->name.c_str(),
+                   c->status);
+      failed = true;
+      break;
+    }
+    if (duration_s > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) {
+      break;
+    }
+  }
+  std::fprintf(stderr, "[tribo] stopping\n");
+  // Plant first (the table stops being driven by a clock), then the controller, then the monitor, which records
+  // to the end and writes the report.
+  const bool stopped_ok = processes.stop_all(5.0, 120.0);
+  return failed || !stopped_ok ? 1 : 0;
+}
+
+}  // namespace tribo::commands
