@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(tribo VERSION 0.1.0 LANGUAGES CXX)
+project(tribo VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -33,10 +33,18 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify: rea
 set(TRIBO_GEN_DIR ${CMAKE_BINARY_DIR}/gen)
 set(TRIBO_IDL ${CMAKE_SOURCE_DIR}/idl/tribo.idl)
 set(TRIBO_GEN_SOURCES ${TRIBO_GEN_DIR}/tribo.cxx ${TRIBO_GEN_DIR}/triboPubSubTypes.cxx)
+# ROS 2's naming (not tested here: no ROS 2 on this machine): type names as ROS 2 registers them
+# (tribo::msg::dds_::MachineState_, fastddsgen -typeros2) and "rt/" before every topic, so that `ros2 topic echo
+# /tribo/machine_state` sees tribo where ROS 2 is installed. Off by default: tribo's own names.
+option(TRIBO_ROS2_NAMING "ROS 2 topic and type names (rt/ prefix, ::dds_:: types)" OFF)
+set(TRIBO_GEN_FLAGS -replace)
+if(TRIBO_ROS2_NAMING)
+  list(APPEND TRIBO_GEN_FLAGS -typeros2)
+endif()
 add_custom_command(
   OUTPUT ${TRIBO_GEN_SOURCES} ${TRIBO_GEN_DIR}/tribo.h ${TRIBO_GEN_DIR}/triboPubSubTypes.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${TRIBO_GEN_DIR}
-  COMMAND ${FASTDDSGEN} -replace -d ${TRIBO_GEN_DIR} ${TRIBO_IDL}
+  COMMAND ${FASTDDSGEN} ${TRIBO_GEN_FLAGS} -d ${TRIBO_GEN_DIR} ${TRIBO_IDL}
   DEPENDS ${TRIBO_IDL}
   COMMENT "fastddsgen: generating topic types from idl/tribo.idl"
   VERBATIM)
@@ -44,6 +52,9 @@ add_library(tribo_msgs STATIC ${TRIBO_GEN_SOURCES})
 target_include_directories(tribo_msgs SYSTEM PUBLIC ${TRIBO_GEN_DIR})
 target_link_libraries(tribo_msgs PUBLIC fastrtps fastcdr)
 target_compile_options(tribo_msgs PRIVATE -w)
+if(TRIBO_ROS2_NAMING)
+  target_compile_definitions(tribo_msgs PUBLIC TRIBO_ROS2_NAMING)
+endif()
 set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
@@ -91,7 +102,8 @@ target_link_libraries(tribo_drive PUBLIC tribo_common)
 add_library(tribo_virtual_drive STATIC drive/src/virtual_drive.cpp)
 target_link_libraries(tribo_virtual_drive PUBLIC tribo_drive tribo_plant)
 
-add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/metrics.cpp monitor/src/plots.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
+add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/metrics.cpp monitor/src/plots.cpp
+                                 monitor/src/mcap_writer.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
 target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen)
 
@@ -129,7 +141,11 @@ target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node)
 add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
 target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_dds)
 
-add_executable(tribo-monitor monitor/node/monitor_main.cpp)
+# record.mcap's schema: the IDL itself, compiled in (re-read whenever the IDL changes).
+file(READ ${CMAKE_SOURCE_DIR}/idl/tribo.idl TRIBO_IDL_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/idl/tribo.idl)
+configure_file(monitor/node/tribo_idl.cpp.in ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp @ONLY)
+add_executable(tribo-monitor monitor/node/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_dds)
 
 # The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.

@@ -19,7 +19,8 @@ add_executable(tribo_unit_tests
   unit/trajectory_test.cpp
   unit/circle_test.cpp
   unit/axis_session_test.cpp
-  unit/stages_test.cpp)
+  unit/stages_test.cpp
+  unit/mcap_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -58,6 +59,13 @@ add_executable(tribo-test-foreign integration/foreign_writer.cpp ${TRIBO_FOREIGN
 target_include_directories(tribo-test-foreign SYSTEM PRIVATE ${TRIBO_FOREIGN_GEN})
 target_link_libraries(tribo-test-foreign PRIVATE tribo_dds)
 
+# Another vendor's DDS (issue 18, item 3): Cyclone DDS reads tribo's topics, with the types its own idlc generates
+# from idl/tribo.idl at build time (test code, never installed).
+find_package(CycloneDDS REQUIRED)
+idlc_generate(TARGET tribo_cyclone_types FILES ${CMAKE_SOURCE_DIR}/idl/tribo.idl WARNINGS no-implicit-extensibility)
+add_executable(tribo-test-cyclone integration/cyclone_reader.c)
+target_link_libraries(tribo-test-cyclone PRIVATE tribo_cyclone_types CycloneDDS::ddsc)
+
 # Real processes over DDS on this host.
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
   integration/plant_protection_test.cpp integration/swap_test.cpp
@@ -65,15 +73,21 @@ add_executable(tribo_integration_tests integration/live_loop_test.cpp integratio
   integration/monitor_test.cpp integration/two_hosts_test.cpp
   integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
   integration/foreign_type_test.cpp integration/stranger_test.cpp integration/service_test.cpp
-  integration/machine_test.cpp)
+  integration/machine_test.cpp integration/cyclone_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
   TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   TRIBO_TEST_BIN_DIR="$<TARGET_FILE_DIR:tribo-test-commander>" TRIBO_UNIT_DIR="${TRIBO_UNIT_DIR}")
 add_dependencies(tribo_integration_tests tribo tribo-sim tribo-controller tribo-plant-sim tribo-monitor tribo-pingpong
   tribo-drive-bridge tribo-virtual-drive
-  tribo-test-commander tribo-test-foreign)
+  tribo-test-commander tribo-test-foreign tribo-test-cyclone)
 gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# record.mcap of a live run, read by the reference readers (npm: @mcap/core, @foxglove/omgidl-*; issue 18).
+add_test(NAME McapRecord.TheReferenceReadersReadALiveRunAndItsTicksAreTheRecordsRows
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/node/mcap_live.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(McapRecord.TheReferenceReadersReadALiveRunAndItsTicksAreTheRecordsRows PROPERTIES
+                     RUN_SERIAL TRUE TIMEOUT 300)
 
 # The parameters page is the registry's table (scripts/docs-params writes it).
 add_test(NAME ParametersDocIsCurrent

@@ -26,6 +26,8 @@
 #include "tribo/dds/topics.hpp"
 #include "tribo/monitor/report.hpp"
 
+#include "mcap_recorder.hpp"
+
 namespace tribo::monitor_node {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
@@ -87,7 +89,8 @@ inline monitor::RecordRow to_row(const msg::ControllerTick& t, const msg::AxisSt
 // Status samples arrive in a Fast DDS thread; a writer thread turns them into CSV rows and flushes every 10 ms.
 class Recorder : public fdds::DataReaderListener {
  public:
-  explicit Recorder(const std::string& path) : writer_(path) {}
+  // mcap: where every batch recorded also goes, as received (nullptr: nowhere).
+  Recorder(const std::string& path, McapRecorder* mcap) : writer_(path), mcap_(mcap) {}
 
   void on_data_available(fdds::DataReader* reader) override {
     fdds::SampleInfo info;
@@ -104,6 +107,10 @@ class Recorder : public fdds::DataReaderListener {
       std::size_t row = 0;
       for (const auto& t : batch_.ticks()) {
         for (std::uint32_t i = 0; i < t.axis_count(); ++i) pending_.push_back(to_row(t, batch_.axes()[row++]));
+      }
+      if (mcap_ != nullptr && !batch_.ticks().empty()) {
+        const msg::ControllerTick& first = batch_.ticks().front();
+        mcap_->record(tribo::dds::kControllerStatusTopic, batch_, first.seq(), first.state_sample_time_ns());
       }
     }
     cv_.notify_one();
@@ -156,6 +163,7 @@ class Recorder : public fdds::DataReaderListener {
 
  private:
   monitor::RecordWriter writer_;
+  McapRecorder* mcap_;
   msg::ControllerStatusBatch batch_;
   std::uint64_t refused_batches_ = 0;
   std::mutex mutex_;
@@ -178,8 +186,9 @@ template <typename T>
 class TopicLog : public fdds::DataReaderListener {
  public:
   using Format = int (*)(const T&, std::size_t axis, char*, std::size_t);
-  TopicLog(const std::string& path, const char* header, Format format)
-      : file_(std::fopen(path.c_str(), "w")), format_(format) {
+  using Time = std::int64_t (*)(const T&);  // the sample's own time, ns (its log time in record.mcap)
+  TopicLog(const std::string& path, const char* header, Format format, McapRecorder* mcap, Time time)
+      : file_(std::fopen(path.c_str(), "w")), format_(format), mcap_(mcap), time_(time) {
     if (file_ == nullptr) throw std::runtime_error("cannot create '" + path + "'");
     std::fprintf(file_, "%s\n", header);
   }
@@ -200,6 +209,7 @@ class TopicLog : public fdds::DataReaderListener {
         const int n = format_(sample_, a, line, sizeof line);
         if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
       }
+      if (mcap_ != nullptr) mcap_->record(reader->get_topicdescription()->get_name().c_str(), sample_, seq, time_(sample_));
       ++recorded_;
     }
   }
@@ -215,6 +225,8 @@ class TopicLog : public fdds::DataReaderListener {
  private:
   std::FILE* file_;
   Format format_;
+  McapRecorder* mcap_;
+  Time time_;
   std::mutex mutex_;
   T sample_;
   fdds::SampleInfo info_;
@@ -227,6 +239,7 @@ class TopicLog : public fdds::DataReaderListener {
 constexpr const char* kMachineStateHeader =
     "seq,sample_time_ns,position_m,velocity_mps,applied_force_n,true_friction_n,fault_flags,answered_seq,"
     "command_latency_ns,commands_missed,commands_rejected,command_source,axis,machine";
+inline std::int64_t state_time(const msg::MachineState& m) { return m.sample_time_ns(); }
 inline int format_state(const msg::MachineState& m, std::size_t axis, char* out, std::size_t size) {
   const msg::AxisState& s = m.axes()[axis];
   return std::snprintf(out, size, "%llu,%lld,%.12g,%.12g,%.9g,%.9g,%u,%llu,%lld,%llu,%llu,%llu,%zu,%u\n",
@@ -239,6 +252,7 @@ inline int format_state(const msg::MachineState& m, std::size_t axis, char* out,
 }
 
 constexpr const char* kCommandHeader = "seq,answers_seq,state_sample_time_ns,force_n,enable,axis,machine";
+inline std::int64_t command_time(const msg::MachineCommand& c) { return c.state_sample_time_ns(); }
 inline int format_command(const msg::MachineCommand& c, std::size_t axis, char* out, std::size_t size) {
   const msg::AxisCommand& a = c.axes()[axis];
   return std::snprintf(out, size, "%llu,%llu,%lld,%.9g,%d,%zu,%u\n", static_cast<unsigned long long>(c.seq()),
@@ -250,13 +264,17 @@ inline int format_command(const msg::MachineCommand& c, std::size_t axis, char* 
 // Latched topics: the profiles and the controller's configuration, kept as they arrive.
 class LatchedState : public fdds::DataReaderListener {
  public:
+  // mcap: where every profile and configuration also goes, stamped with its arrival (nullptr: nowhere).
+  explicit LatchedState(McapRecorder* mcap) : mcap_(mcap) {}
   void on_data_available(fdds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
     if (reader->get_topicdescription()->get_name() == tribo::dds::kFrictionProfileTopic) {
       msg::FrictionProfile p;
       fdds::SampleInfo info;
       while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || p.axis() != 0) continue;  // the report draws axis 0
+        if (!info.valid_data) continue;
+        if (mcap_ != nullptr) mcap_->record(tribo::dds::kFrictionProfileTopic, p, 0, now_ns());
+        if (p.axis() != 0) continue;  // the report draws axis 0
         try {
           const ProfileSet set = tribo::dds::from_msg(p);
           if (p.role() == msg::PROFILE_TRUE) {
@@ -276,6 +294,7 @@ class LatchedState : public fdds::DataReaderListener {
       fdds::SampleInfo info;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        if (mcap_ != nullptr) mcap_->record(tribo::dds::kControllerConfigTopic, c, c.revision(), now_ns());
         // Logged once per revision (the controller republishes it when its reference restarts, too).
         auto [it, fresh] = shown_revision_.try_emplace(c.axis(), c.revision());
         if (!fresh && it->second == c.revision()) continue;
@@ -292,6 +311,7 @@ class LatchedState : public fdds::DataReaderListener {
   }
 
  private:
+  McapRecorder* mcap_;
   std::map<std::uint32_t, std::uint64_t> shown_revision_;  // configuration revision logged, per axis
   std::mutex mutex_;
   monitor::RunInfo info_;

@@ -1,5 +1,6 @@
-// tribo-monitor: records every controller tick (ControllerStatusBatch) loss-free (reliable, keep all) into record.csv, shows a live
-// status line, and writes the report (summary.json, plots) when the run ends. Nothing in the loop waits for it.
+// tribo-monitor: records every controller tick (ControllerStatusBatch) loss-free (reliable, keep all) into record.csv,
+// and every sample it takes into record.mcap (mcap_recorder.hpp), shows a live status line, and writes the report
+// (summary.json, plots) when the run ends. Nothing in the loop waits for it.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -41,14 +42,16 @@ int main(int argc, char** argv) {
     install_stop_handlers();
     std::ofstream(std::filesystem::path(out_dir) / "params.yaml") << params_to_yaml(params);
 
-    Recorder recorder((std::filesystem::path(out_dir) / "record.csv").string());
-    LatchedState latched;
     const std::filesystem::path out_path(out_dir);
+    // Every sample taken goes to record.mcap as well (closed after the last listener, or by its destructor).
+    McapRecorder mcap((out_path / "record.mcap").string());
+    Recorder recorder((out_path / "record.csv").string(), &mcap);
+    LatchedState latched(&mcap);
     std::optional<TopicLog<msg::MachineState>> state_log;
     std::optional<TopicLog<msg::MachineCommand>> command_log;
     if (raw_topics) {
-      state_log.emplace((out_path / "plant_state.csv").string(), kMachineStateHeader, format_state);
-      command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command);
+      state_log.emplace((out_path / "plant_state.csv").string(), kMachineStateHeader, format_state, &mcap, state_time);
+      command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command, &mcap, command_time);
     }
     std::thread writer_thread([&] { recorder.write_loop(); });
     // Whatever happens below, the rows received so far reach the file.
@@ -111,6 +114,8 @@ int main(int argc, char** argv) {
     }
     recorder.finish();
     writer_thread.join();
+    mcap.close();
+    spdlog::info("recorded {} samples into {}/record.mcap", mcap.messages(), out_dir);
     monitor::RunInfo info = latched.info();
     info.kind = "live";
     if (raw_topics) {

@@ -3,13 +3,20 @@
 
 namespace tribo::dds {
 
-inline constexpr const char* kMachineStateTopic = "tribo/machine_state";
-inline constexpr const char* kMachineCommandTopic = "tribo/machine_command";
-inline constexpr const char* kControllerStatusTopic = "tribo/controller_status";
-inline constexpr const char* kFrictionProfileTopic = "tribo/friction_profile";
-inline constexpr const char* kControllerConfigTopic = "tribo/controller_config";
-inline constexpr const char* kOperatorRequestTopic = "tribo/operator_request";
-inline constexpr const char* kConfigRequestTopic = "tribo/controller_config_request";  // ControllerConfig
+// Built with TRIBO_ROS2_NAMING (CMake option) every topic is ROS 2's "rt/" + its name, as ROS 2 maps /tribo/... .
+#ifdef TRIBO_ROS2_NAMING
+#define TRIBO_TOPIC(name) "rt/tribo/" name
+#else
+#define TRIBO_TOPIC(name) "tribo/" name
+#endif
+inline constexpr const char* kMachineStateTopic = TRIBO_TOPIC("machine_state");
+inline constexpr const char* kMachineCommandTopic = TRIBO_TOPIC("machine_command");
+inline constexpr const char* kControllerStatusTopic = TRIBO_TOPIC("controller_status");
+inline constexpr const char* kFrictionProfileTopic = TRIBO_TOPIC("friction_profile");
+inline constexpr const char* kControllerConfigTopic = TRIBO_TOPIC("controller_config");
+inline constexpr const char* kOperatorRequestTopic = TRIBO_TOPIC("operator_request");
+inline constexpr const char* kConfigRequestTopic = TRIBO_TOPIC("controller_config_request");  // ControllerConfig
+#undef TRIBO_TOPIC
 
 inline constexpr const char* kParticipantProfile = "tribo_participant";
 inline constexpr const char* kCyclicWriterProfile = "tribo_cyclic_writer";    // MachineState
