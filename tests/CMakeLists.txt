@@ -20,8 +20,9 @@ add_executable(tribo_unit_tests
   unit/circle_test.cpp
   unit/axis_session_test.cpp
   unit/stages_test.cpp
-  unit/mcap_test.cpp)
-target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim
+  unit/mcap_test.cpp
+  unit/live_server_test.cpp)
+target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim tribo_live
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_unit_tests DISCOVERY_TIMEOUT 30)
@@ -87,6 +88,12 @@ gtest_discover_tests(tribo_integration_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIM
 add_test(NAME McapRecord.TheReferenceReadersReadALiveRunAndItsTicksAreTheRecordsRows
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/node/mcap_live.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(McapRecord.TheReferenceReadersReadALiveRunAndItsTicksAreTheRecordsRows PROPERTIES
+                     RUN_SERIAL TRUE TIMEOUT 300)
+
+# The live view during a run: the reference Foxglove client and bad clients against the monitor (issue 18).
+add_test(NAME LiveView.TheReferenceClientSeesTheRecordedTicksWhileBadClientsChangeNothing
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/node/live_view.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(LiveView.TheReferenceClientSeesTheRecordedTicksWhileBadClientsChangeNothing PROPERTIES
                      RUN_SERIAL TRUE TIMEOUT 300)
 
 # The parameters page is the registry's table (scripts/docs-params writes it).

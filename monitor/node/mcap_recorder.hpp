@@ -4,7 +4,8 @@
 // (tribo_idl.cpp.in), which Foxglove and the MCAP tools decode without extra set-up. Log times are the samples' own
 // (the plant's sample time; for the latched profiles and configuration, when they arrived), on the monotonic clock
 // every tribo process stamps with. The listeners call record() from Fast DDS's threads; a mutex keeps the writer to
-// one at a time (the monitor is not on the loop's path). The writer is its own unit: monitor/mcap_writer.hpp.
+// one at a time (the monitor is not on the loop's path). The writer is its own unit: monitor/mcap_writer.hpp. The
+// same payload goes to the live view's clients (live_server.hpp).
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include <cstdint>
@@ -13,6 +14,7 @@
 #include <string>
 
 #include "tribo/common/rt.hpp"
+#include "live_server.hpp"
 #include "tribo/monitor/mcap_writer.hpp"
 #include "triboPubSubTypes.h"
 
@@ -43,10 +45,17 @@ struct PubSubOf<msg::ControllerConfig> {
   using type = msg::ControllerConfigPubSubType;
 };
 
+// The channels of the live view: every topic the monitor can take, with its type's name as registered.
+template <class T>
+LiveChannel live_channel(const char* topic) {
+  return LiveChannel{topic, typename PubSubOf<T>::type().getName()};
+}
+
 class McapRecorder {
  public:
-  // Setup: creates the file. Throws std::runtime_error.
-  explicit McapRecorder(const std::string& path) : writer_(path) {}
+  // Setup: creates the file. live: where every sample also goes as it is recorded (nullptr: nowhere). Throws
+  // std::runtime_error.
+  McapRecorder(const std::string& path, LiveServer* live) : writer_(path), live_(live) {}
 
   // One sample of `topic` (a constant of dds/topics.hpp), its sequence number and its log time, ns.
   template <class T>
@@ -56,10 +65,13 @@ class McapRecorder {
                                                           4u);
     if (!type.serialize(const_cast<T*>(&sample), &payload)) return;
     const auto t = static_cast<std::uint64_t>(log_time_ns > 0 ? log_time_ns : 0);
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (closed_) return;
-    writer_.write(channel(topic, type.getName()), static_cast<std::uint32_t>(sequence), t, t, payload.data,
-                  payload.length);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (closed_) return;
+      writer_.write(channel(topic, type.getName()), static_cast<std::uint32_t>(sequence), t, t, payload.data,
+                    payload.length);
+    }
+    if (live_ != nullptr) live_->publish(topic, t, payload.data, payload.length);
   }
 
   // Writes the summary and closes the file (after the last listener has stopped). Throws std::runtime_error.
@@ -85,6 +97,7 @@ class McapRecorder {
 
   std::mutex mutex_;
   mcap::Writer writer_;
+  LiveServer* live_;
   std::map<std::string, std::uint16_t> schemas_;   // by type name
   std::map<std::string, std::uint16_t> channels_;  // by topic
   bool closed_ = false;

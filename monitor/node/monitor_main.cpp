@@ -8,6 +8,12 @@
 
 namespace {
 using namespace tribo::monitor_node;
+
+std::string host_name() {
+  char name[256] = "localhost";
+  gethostname(name, sizeof name - 1);
+  return name;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -43,8 +49,30 @@ int main(int argc, char** argv) {
     std::ofstream(std::filesystem::path(out_dir) / "params.yaml") << params_to_yaml(params);
 
     const std::filesystem::path out_path(out_dir);
+    // The live view (Foxglove WebSocket): a port taken does not stop the recording.
+    // With DDS-Security the live view, which has none, serves this host only: it must not hand the network what
+    // the domain protects.
+    std::optional<LiveServer> live;
+    const bool secure = tribo::dds::security_for(common, "monitor").enabled();
+    if (params.run.foxglove_port > 0) {
+      try {
+        live.emplace(params.run.foxglove_port, secure,
+                     std::vector<LiveChannel>{live_channel<msg::ControllerStatusBatch>(tribo::dds::kControllerStatusTopic),
+                                              live_channel<msg::MachineState>(tribo::dds::kMachineStateTopic),
+                                              live_channel<msg::MachineCommand>(tribo::dds::kMachineCommandTopic),
+                                              live_channel<msg::FrictionProfile>(tribo::dds::kFrictionProfileTopic),
+                                              live_channel<msg::ControllerConfig>(tribo::dds::kControllerConfigTopic)},
+                     kTriboIdl);
+        spdlog::info("live view: open ws://{}:{} in Foxglove (Open connection, Foxglove WebSocket){}",
+                     secure ? std::string("127.0.0.1") : host_name(),
+                     params.run.foxglove_port,
+                     raw_topics ? "" : "; the plant's state and the commands only with --raw-topics");
+      } catch (const std::exception& e) {
+        spdlog::warn("{}: recording without it", e.what());
+      }
+    }
     // Every sample taken goes to record.mcap as well (closed after the last listener, or by its destructor).
-    McapRecorder mcap((out_path / "record.mcap").string());
+    McapRecorder mcap((out_path / "record.mcap").string(), live ? &*live : nullptr);
     Recorder recorder((out_path / "record.csv").string(), &mcap);
     LatchedState latched(&mcap);
     std::optional<TopicLog<msg::MachineState>> state_log;
@@ -116,6 +144,11 @@ int main(int argc, char** argv) {
     writer_thread.join();
     mcap.close();
     spdlog::info("recorded {} samples into {}/record.mcap", mcap.messages(), out_dir);
+    if (live) {
+      const LiveServer::Counts n = live->counts();
+      spdlog::info("live view: {} clients, {} frames sent, {} dropped (clients reading too slowly), {} bad requests",
+                   n.clients, n.frames_sent, n.frames_dropped, n.bad_requests);
+    }
     monitor::RunInfo info = latched.info();
     info.kind = "live";
     if (raw_topics) {

@@ -30,6 +30,7 @@ static dds_entity_t reader_of(dds_entity_t participant, const dds_topic_descript
 }
 
 int main(int argc, char** argv) {
+  setvbuf(stdout, NULL, _IOLBF, 0); /* whole lines: stdout and stderr share the test's log */
   if (argc != 3) {
     fprintf(stderr, "usage: %s DOMAIN SECONDS\n", argv[0]);
     return 2;
@@ -79,6 +80,7 @@ int main(int argc, char** argv) {
     }
     if (n > 0) dds_return_loan(status, samples, n);
   }
+  fflush(stdout);
   fprintf(stderr, "cyclone: %ld states, %ld status rows\n", state_count, status_count);
   dds_delete(participant);
   return state_count > 0 && status_count > 0 ? 0 : 1;

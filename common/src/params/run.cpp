@@ -12,6 +12,9 @@ std::vector<ParamSpec> run_params() {
       TRIBO_NUMBER(run, machine, "1", 0, 1000000,
           "the machine's id: its plant publishes every axis of a tick in one sample keyed by it, and a "
           "controller or plant refuses another machine's samples"),
+      TRIBO_NUMBER(run, foxglove_port, "1", 0, 65535,
+          "the monitor serves the Foxglove WebSocket protocol on this TCP port (Foxglove's own 8765): the live view; "
+          "0 = off"),
       TRIBO_TEXT(run, out_dir, "", "directory for records and reports"),
   };
 }

@@ -114,6 +114,7 @@ struct RunParams {
   int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   int machine = 0;                 // the machine's id: the key of its state and command samples
+  int foxglove_port = 8765;        // the monitor's live view (Foxglove WebSocket protocol), 0 = off
   std::string out_dir = "runs/latest"; // where records and reports go
 };
 
