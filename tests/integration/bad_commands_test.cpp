@@ -149,7 +149,7 @@ TEST(PlantProtection, AControllerFrozenWithSigstopGetsTheForceZeroedAndStaysLatc
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(100 + ::getpid() % 10), "--set",
-                                        "plant.latch_faults=on", "--set", "controller.plant_loss=resume"};
+                                        "plant.latch_faults=on", "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), common.begin(), common.end());
     return args;

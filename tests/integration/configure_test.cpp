@@ -21,7 +21,7 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
   const std::string log = (dir / "processes.log").string(), late_log = (dir / "late.log").string();
   const double step_n = 5.0;
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(140 + ::getpid() % 10), "--set",
-                                        "controller.plant_loss=resume", "--set", "controller.bumpless_step_n=5",
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied", "--set", "controller.bumpless_step_n=5",
                                         // strokes every 0.3 s: the table is moving most of the time
                                         "--set", "reference.period_s=0.6"};
   auto with = [&](std::vector<std::string> args) {

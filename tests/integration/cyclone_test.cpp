@@ -24,7 +24,7 @@ TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheVal
   fs::create_directories(dir);
   const std::string domain = std::to_string(185 + ::getpid() % 10);
   const pid_t up = spawn({std::string(TRIBO_BIN_DIR) + "/tribo", "up", "--duration", "8", "--out", (dir / "run").string(),
-                          "--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume"},
+                          "--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"},
                          (dir / "up.log").string());
   std::this_thread::sleep_for(std::chrono::seconds(1));
   const pid_t reader = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-cyclone", domain, "5"},

@@ -101,7 +101,7 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(170 + ::getpid() % 10), "--set",
-                                        "controller.plant_loss=resume", "--set", "drive.virtual_port=15100", "--set",
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied", "--set", "drive.virtual_port=15100", "--set",
                                         "drive.peer=127.0.0.1:15100", "--set", "drive.local_port=15101",
                                         // 10 ms: the 50 ms freeze below trips it, this VM's few-ms stalls do not
                                         "--set", "drive.watchdog_periods=10"};
@@ -180,7 +180,7 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(80 + ::getpid() % 10), "--set",
-                                        "controller.plant_loss=resume", "--set", "drive.virtual_port=15200", "--set",
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied", "--set", "drive.virtual_port=15200", "--set",
                                         "drive.peer=127.0.0.1:15200", "--set", "drive.local_port=15201"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), common.begin(), common.end());

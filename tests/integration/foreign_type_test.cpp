@@ -57,7 +57,7 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
   const std::string bin = TRIBO_BIN_DIR, test_bin = TRIBO_TEST_BIN_DIR;
   const std::string domain = std::to_string(190 + ::getpid() % 10);
   const std::string log = (dir / "loop.log").string(), plant_log = (dir / "plant.log").string();
-  const std::vector<std::string> d{"--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume"};
+  const std::vector<std::string> d{"--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), d.begin(), d.end());
     return args;

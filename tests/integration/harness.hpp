@@ -1,6 +1,12 @@
 #pragma once
 // Real processes for the integration tests: start them with their output in one log, wait for them, read the
 // plant's published states back from the monitor's plant_state.csv (--raw-topics) by column name.
+//
+// The tests of the machinery (swaps, kills, the standby, bad input, security, the record) run the controller with
+// controller.plant_loss=resume and controller.observer_input=applied. This VM stalls for milliseconds at times:
+// with the paper's observer input (the previous command, the default) the commands a stall costs read as friction,
+// ĉ grows, and the table can be overdriven into the speed envelope (CI, 2026-12-17: both controllers of the
+// standby test stopped at 10.04 m/s). The default is exercised by the unit tests, tribo-sim and the circle test.
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <spawn.h>

@@ -20,7 +20,7 @@ TEST(MonitorOptional, KillingAndRestartingTheMonitorLeavesTheLoopAloneAndItsReco
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(20 + ::getpid() % 20), "--set",
-                                        "controller.plant_loss=resume"};
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), common.begin(), common.end());
     return args;

@@ -62,7 +62,7 @@ TEST(Security, NoIntruderReachesThePlantOrReadsItsStateWhileTheLoopRunsInFull) {
                                     (keys.dir / "run").string()}, secure), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const pid_t controller =
-      spawn(with({bin + "/tribo-controller", "--duration", "8.5", "--set", "controller.plant_loss=resume"}, secure), log);
+      spawn(with({bin + "/tribo-controller", "--duration", "8.5", "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"}, secure), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "8"}, secure), plant_log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -181,7 +181,7 @@ void lighter_governance_drives_the_plant_and_refuses_a_keyless_writer(const std:
   const std::string log = (dir / "up.log").string();
   const pid_t up = spawn({tribo, "up", "--secure", (dir / "keys").string(), "--duration", "6", "--raw-topics", "--out",
                           (dir / "run").string(), "--set", "run.domain_id=" + domain, "--set",
-                          "controller.plant_loss=resume"}, log);
+                          "controller.plant_loss=resume", "--set", "controller.observer_input=applied"}, log);
   std::this_thread::sleep_for(std::chrono::milliseconds(2000));
   const pid_t intruder = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", "blind",
                                 "--domain", domain, "--duration", "2", "--strength", "1000", "--out",

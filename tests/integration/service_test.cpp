@@ -241,7 +241,7 @@ TEST(Service, AControllerStartedOrRestartedByItsUnitWaitsForAnEnableBeforeItDriv
   ASSERT_GE(controller_cmd.size(), 4u);
   ASSERT_NE(std::find(controller_cmd.begin(), controller_cmd.end(), "controller.start=enable"), controller_cmd.end())
       << "the unit does not force controller.start=enable";
-  controller_cmd.insert(controller_cmd.end(), {"--set", "controller.plant_loss=resume"});
+  controller_cmd.insert(controller_cmd.end(), {"--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"});
   const pid_t monitor =
       spawn(with({bin + "/tribo-monitor", "--no-report", "--duration", "20", "--out", dir.path.string()}), log);
   const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "20"}), log);

@@ -37,7 +37,7 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
   const pid_t up = spawn({bin + "/tribo", "up", "--duration", "12", "--raw-topics", "--out", (dir / "run").string(),
                           "--set", "run.domain_id=" + domain,
                           // A VM stall of the plant before the stranger comes must not latch the controller first.
-                          "--set", "controller.plant_loss=resume",
+                          "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied",
                           // No overspeed trip: the stranger pushes the table all the way into the end stop at 1.4 m,
                           // beyond the soft travel limit (1.3 m), where an enable must be refused.
                           "--set", "plant.max_speed_mps=1000"},

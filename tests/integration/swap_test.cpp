@@ -27,7 +27,7 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   const std::string log = (dir / "processes.log").string();
   const double step_n = 5.0;
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(150 + ::getpid() % 40), "--set",
-                                        "controller.plant_loss=resume", "--set", "controller.bumpless_step_n=5"};
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied", "--set", "controller.bumpless_step_n=5"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), common.begin(), common.end());
     return args;

@@ -9,7 +9,7 @@ source "$(dirname "$0")/npm_tools.sh" "$build"
 run=$(mktemp -d /tmp/tribo_live_view_XXXXXX)
 port=$((18765 + $$ % 100))
 "$build/tribo" up --duration 8 --out "$run/run" --raw-topics --set run.domain_id=$((130 + $$ % 20)) \
-  --set run.foxglove_port=$port --set controller.plant_loss=resume > "$run/up.log" 2>&1 &
+  --set run.foxglove_port=$port --set controller.plant_loss=resume --set controller.observer_input=applied > "$run/up.log" 2>&1 &
 up=$!
 node "$tools/check_live.mjs" "$port" 5 "$run/live.json" || { echo "the clients failed: see $run" >&2; kill $up; exit 1; }
 wait $up || { echo "tribo up failed: see $run/up.log" >&2; exit 1; }

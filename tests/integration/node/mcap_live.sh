@@ -6,6 +6,6 @@ build=$1
 source "$(dirname "$0")/npm_tools.sh" "$build"
 run=$(mktemp -d /tmp/tribo_mcap_XXXXXX)
 "$build/tribo" up --duration 4 --out "$run/run" --raw-topics --set run.domain_id=$((100 + $$ % 30)) \
-  --set controller.plant_loss=resume > "$run/up.log" 2>&1 || { echo "tribo up failed: see $run/up.log" >&2; exit 1; }
+  --set controller.plant_loss=resume --set controller.observer_input=applied > "$run/up.log" 2>&1 || { echo "tribo up failed: see $run/up.log" >&2; exit 1; }
 node "$tools/check_mcap.mjs" "$run/run"
 rm -rf "$run"

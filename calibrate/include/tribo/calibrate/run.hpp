@@ -43,8 +43,13 @@ double run_scan(Scan& scan, PlantInterface& plant, const RunLimits& limits = {})
                                s.applied_force_n);
     plant.write(u, !scan.finished());
   }
-  // The axis disabled at zero force, answering a few more samples (the command topic is best effort).
-  for (int i = 0; i < 20 && plant.read(s, limits.read_timeout_s); ++i) plant.write(0.0, false);
+  // The axis disabled at zero force, answering a few more samples (the command topic is best effort); at least
+  // once, even to a plant gone silent or after Ctrl-C (it then answers the last sample read).
+  for (int i = 0; i < 20; ++i) {
+    const bool fresh = plant.read(s, limits.read_timeout_s);
+    plant.write(0.0, false);
+    if (!fresh) break;
+  }
   return static_cast<double>(last_ns - t0_ns) * 1e-9;
 }
 
