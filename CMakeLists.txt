@@ -147,7 +147,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DI
 configure_file(monitor/node/tribo_idl.cpp.in ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp @ONLY)
 # The live view's server (Foxglove WebSocket protocol): no DDS, tested alone too.
 find_package(OpenSSL REQUIRED)  # SHA-1 of the WebSocket handshake
-add_library(tribo_live STATIC monitor/node/live_server.cpp)
+add_library(tribo_live STATIC monitor/node/live_server.cpp monitor/node/websocket.cpp)
 target_include_directories(tribo_live PUBLIC monitor/node)
 target_link_libraries(tribo_live PUBLIC Threads::Threads PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json OpenSSL::Crypto)
 add_executable(tribo-monitor monitor/node/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)

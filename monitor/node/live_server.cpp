@@ -1,9 +1,10 @@
 #include "live_server.hpp"
 
+#include "websocket.hpp"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
-#include <openssl/evp.h>
 #include <poll.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
@@ -21,28 +22,7 @@ namespace {
 constexpr std::size_t kMaxRequestBytes = 1u << 20;  // a client's frame or handshake beyond this is garbage
 constexpr int kLoggedPerClient = 10;                // bad requests logged per client (all are counted)
 
-enum Opcode : std::uint8_t { kContinuation = 0, kText = 1, kBinary = 2, kClose = 8, kPing = 9, kPong = 10 };
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t\r");
-  return b == std::string::npos ? "" : s.substr(b, e - b + 1);
-}
-
-// RFC 6455, 4.2.2: base64(SHA-1(key + the protocol's GUID)).
-std::string accept_key(const std::string& key) {
-  const std::string text = key + "258EAFA5-E914-47DA-95CA-C5AB0DC85B11";
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  if (EVP_Digest(text.data(), text.size(), digest, &n, EVP_sha1(), nullptr) != 1) return "";
-  unsigned char out[64];
-  const int len = EVP_EncodeBlock(out, digest, static_cast<int>(n));
-  return std::string(reinterpret_cast<const char*>(out), static_cast<std::size_t>(len));
-}
+using namespace websocket;
 
 void set_nonblocking(int fd) { fcntl(fd, F_SETFL, fcntl(fd, F_GETFL, 0) | O_NONBLOCK); }
 
@@ -122,20 +102,7 @@ LiveServer::Counts LiveServer::counts() const {
 }
 
 void LiveServer::send_frame(Client& c, std::uint8_t opcode, const void* data, std::size_t size) {
-  std::uint8_t header[10];
-  std::size_t n = 0;
-  header[n++] = static_cast<std::uint8_t>(0x80 | opcode);  // FIN, unmasked (server frames are never masked)
-  if (size < 126) {
-    header[n++] = static_cast<std::uint8_t>(size);
-  } else if (size < 65536) {
-    header[n++] = 126;
-    header[n++] = static_cast<std::uint8_t>(size >> 8);
-    header[n++] = static_cast<std::uint8_t>(size);
-  } else {
-    header[n++] = 127;
-    for (int i = 7; i >= 0; --i) header[n++] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(size) >> (8 * i));
-  }
-  c.out.insert(c.out.end(), header, header + n);
+  append_header(c.out, opcode, size);
   const auto* p = static_cast<const std::uint8_t*>(data);
   c.out.insert(c.out.end(), p, p + size);
 }
@@ -275,28 +242,9 @@ bool LiveServer::handshake(Client& c) {
   if (end == std::string::npos) return c.in.size() <= kMaxRequestBytes;
   const std::string request = c.in.substr(0, end);
   c.in.erase(0, end + 4);
-  std::map<std::string, std::string> headers;
-  std::size_t at = request.find("\r\n");
-  const std::string first = request.substr(0, at);
-  while (at != std::string::npos && at < request.size()) {
-    const std::size_t next = request.find("\r\n", at + 2);
-    const std::string line = request.substr(at + 2, next == std::string::npos ? std::string::npos : next - at - 2);
-    const auto colon = line.find(':');
-    if (colon != std::string::npos) headers[lower(trim(line.substr(0, colon)))] = trim(line.substr(colon + 1));
-    at = next;
-  }
-  std::string protocol;
-  std::size_t from = 0;
-  const std::string offered = headers["sec-websocket-protocol"];
-  while (from <= offered.size()) {
-    const std::size_t comma = offered.find(',', from);
-    const std::string p = trim(offered.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
-    if (p == "foxglove.websocket.v1" || (p == "foxglove.sdk.v1" && protocol.empty())) protocol = p;
-    if (comma == std::string::npos) break;
-    from = comma + 1;
-  }
-  const bool websocket = first.rfind("GET ", 0) == 0 && lower(headers["upgrade"]) == "websocket" &&
-                         !headers["sec-websocket-key"].empty() && headers["sec-websocket-version"] == "13";
+  const Upgrade u = parse_upgrade(request);
+  const bool websocket = u.websocket;
+  const std::string& protocol = u.protocol;
   if (!websocket || protocol.empty()) {
     ++counts_.bad_requests;
     const std::string why = !websocket ? "not a WebSocket upgrade (RFC 6455)"
@@ -309,7 +257,7 @@ bool LiveServer::handshake(Client& c) {
     return true;
   }
   const std::string response = "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                               "Sec-WebSocket-Accept: " + accept_key(headers["sec-websocket-key"]) +
+                               "Sec-WebSocket-Accept: " + accept_key(u.key) +
                                "\r\nSec-WebSocket-Protocol: " + protocol + "\r\n\r\n";
   c.out.insert(c.out.end(), response.begin(), response.end());
   c.upgraded = true;

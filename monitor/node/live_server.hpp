@@ -8,8 +8,8 @@
 // `advertise` (one channel per tribo topic: encoding `cdr`, schema encoding `omgidl`, schema idl/tribo.idl); the
 // client sends `subscribe` with subscription ids of its own choosing, and `unsubscribe`; each message goes to each
 // subscription as a binary frame: opcode 0x01, uint32 subscription id, uint64 timestamp ns, payload,
-// little-endian. WebSocket framing (RFC 6455) is written here: the handshake, masked client frames, text, binary,
-// ping, pong and close.
+// little-endian. WebSocket (RFC 6455) is written here: the upgrade, the accept key and frame headers in
+// websocket.hpp; reading masked client frames, text, binary, ping, pong, close and fragments in live_server.cpp.
 //
 // A client never slows the recording: publish() only copies into each subscribed client's bounded outgoing buffer
 // (kClientBufferBytes) and a message that does not fit is dropped for that client and counted. Garbage (a frame
