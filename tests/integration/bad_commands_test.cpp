@@ -16,7 +16,6 @@ namespace fs = std::filesystem;
 using namespace tribo::test;
 
 namespace {
-constexpr std::uint32_t kStale = 1, kRejected = 2, kLatched = 8, kNonFinite = 16, kOutOfRange = 32, kSequence = 64;
 
 struct Case {
   const char* mode;
@@ -44,7 +43,10 @@ std::uint64_t run_bad_commander(const fs::path& dir, const std::string& mode) {
   const std::string domain = std::to_string(60 + ::getpid() % 40);
   const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
                              "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
-  const pid_t commander = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", mode, "--good",
+  // The commander runs SCHED_FIFO as a controller does (chrt; its DDS threads inherit it): a commander stalled by the
+  // VM for 3 periods in its good stretch would latch the plant as stale before its bad commands, and the test
+  // would check nothing.
+  const pid_t commander = spawn({"/usr/bin/chrt", "-f", "70", std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-commander", "--mode", mode, "--good",
                                  "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
                                 log);
   EXPECT_EQ(wait_for(commander), 0);
@@ -66,10 +68,12 @@ TEST_P(BadCommands, ZeroTheForceWithinThreePeriodsLatchAndSayWhy) {
   const auto& force = s["applied_force_n"];
   const auto& flags = s["fault_flags"];
   bool drove = false, saw_reason = false, rejected = false;
+  double latched_early = -1.0;
   std::size_t after = 0;
   for (std::size_t k = 0; k < s.rows(); ++k) {
     if (seq[k] < static_cast<double>(n)) {
       drove = drove || std::fabs(force[k] - 1.0) < 1e-9;  // the good commands were applied
+      if (!drove && (static_cast<std::uint32_t>(flags[k]) & kLatched)) latched_early = seq[k];
       continue;
     }
     const auto f = static_cast<std::uint32_t>(flags[k]);
@@ -86,7 +90,8 @@ TEST_P(BadCommands, ZeroTheForceWithinThreePeriodsLatchAndSayWhy) {
     rejected = rejected || (f & kRejected);
     saw_reason = saw_reason || (f & c.reason);
   }
-  EXPECT_TRUE(drove) << "the plant applied the good commands first";
+  EXPECT_TRUE(drove) << "the plant applied the good commands first"
+                     << (latched_early >= 0 ? " (it latched at state " + std::to_string(latched_early) + ")" : "");
   EXPECT_GT(after, 1500u) << "the bad stream lasted 2 s";
   EXPECT_TRUE(saw_reason) << c.mode << ": the reason bit " << c.reason << " was reported";
   EXPECT_TRUE(rejected) << c.mode << ": the plant reported the refusal";
@@ -115,10 +120,11 @@ TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForc
   const auto& refused = s["commands_refused"];
   bool drove = false;
   std::size_t after = 0;
-  double refused_before = -1.0, refused_last = 0.0;
+  double refused_before = -1.0, refused_last = 0.0, latched_early = -1.0;
   for (std::size_t k = 0; k < s.rows(); ++k) {
     if (seq[k] < static_cast<double>(n)) {
       drove = drove || std::fabs(force[k] - 1.0) < 1e-9;
+      if (!drove && (static_cast<std::uint32_t>(flags[k]) & kLatched)) latched_early = seq[k];
       refused_before = refused[k];
       continue;
     }
@@ -129,7 +135,8 @@ TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForc
     ASSERT_TRUE(static_cast<std::uint32_t>(flags[k]) & kLatched) << mode << ": state " << seq[k];
     ASSERT_TRUE(static_cast<std::uint32_t>(flags[k]) & kStale) << mode << ": the safe action's reason, state " << seq[k];
   }
-  EXPECT_TRUE(drove) << "the plant applied the good commands first";
+  EXPECT_TRUE(drove) << "the plant applied the good commands first"
+                     << (latched_early >= 0 ? " (it latched at state " + std::to_string(latched_early) + ")" : "");
   EXPECT_EQ(refused_before, 0.0) << "no good command was refused";
   EXPECT_GT(after, 1500u) << "the foreign stream lasted 2 s";
   EXPECT_GT(refused_last, 1000.0) << mode << ": the plant counts what it refused";

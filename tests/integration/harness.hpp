@@ -30,6 +30,10 @@ extern char** environ;
 
 namespace tribo::test {
 
+// The plant's fault bits as they are on the wire (PLANT_FAULT_* in idl/tribo.idl): the tests read them from the
+// records, which hold what the plant published.
+constexpr std::uint32_t kStale = 1, kRejected = 2, kLatched = 8, kNonFinite = 16, kOutOfRange = 32, kSequence = 64;
+
 inline pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));

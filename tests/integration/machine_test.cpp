@@ -13,7 +13,6 @@ namespace fs = std::filesystem;
 using namespace tribo::test;
 
 namespace {
-constexpr std::uint32_t kStale = 1;
 
 struct Mismatch {
   const char* name;
