@@ -147,9 +147,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DI
 configure_file(monitor/node/tribo_idl.cpp.in ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp @ONLY)
 # The live view's server (Foxglove WebSocket protocol): no DDS, tested alone too.
 find_package(OpenSSL REQUIRED)  # SHA-1 of the WebSocket handshake
-add_library(tribo_live STATIC monitor/node/live_server.cpp monitor/node/websocket.cpp)
+add_library(tribo_websocket STATIC monitor/node/websocket.cpp)  # RFC 6455's pieces: the server's and the bench's client's
+target_link_libraries(tribo_websocket PRIVATE OpenSSL::Crypto)
+add_library(tribo_live STATIC monitor/node/live_server.cpp)
 target_include_directories(tribo_live PUBLIC monitor/node)
-target_link_libraries(tribo_live PUBLIC Threads::Threads PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json OpenSSL::Crypto)
+target_link_libraries(tribo_live PUBLIC Threads::Threads tribo_websocket PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 add_executable(tribo-monitor monitor/node/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_dds tribo_live)
 
@@ -169,10 +171,10 @@ add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
 target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant)
 add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp
-                     tools/bench_floors.cpp)
+                     tools/bench_floors.cpp tools/live_client.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant
-                      spdlog::spdlog CLI11::CLI11)
+                      tribo_websocket spdlog::spdlog CLI11::CLI11)
 
 add_executable(tribo-pingpong bench/pingpong_main.cpp)
 target_link_libraries(tribo-pingpong PRIVATE tribo_dds)

@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "tools/live_client.hpp"
 #include "tribo.h"
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/params.hpp"
@@ -93,6 +94,55 @@ std::string ratio(const json& a, const json& b) {
   return buf;
 }
 
+json client_json(const LiveClientCounts& c) {
+  return {{"connected", c.connected}, {"protocol", c.protocol}, {"channels", c.channels},
+          {"messages", c.messages}, {"bytes", c.bytes}, {"malformed", c.malformed},
+          {"per_topic", c.per_topic}, {"error", c.error}};
+}
+
+// The run with a live-view client beside the plain one: timing rows and ratios in the table; in the text, what the
+// monitor recorded, what the server sent and dropped, what the client received, and the verdict on the goal
+// (issue 18: the client costs the loop's p50 under 5 % and loses nothing).
+void live_client_lines(const json& result, std::ostringstream& table, std::ostringstream& extra) {
+  const json& with = result["tribo_live_client"]["summary"];
+  const json& without = result["tribo"];
+  const json& client = result["tribo_live_client"]["client"];
+  for (const char* metric : {"sensor_to_actuator", "compute"}) {
+    const json a = get(with, {"timing_us", metric}), b = get(without, {"timing_us", metric});
+    const std::string name = std::string(metric) == "compute" ? "controller compute" : "sensor to actuator";
+    table << "| tribo " << name << ", with a live client | " << cell(get(a, {"p50"})) << " | "
+          << cell(get(a, {"p99"})) << " | " << cell(get(a, {"p99_9"})) << " | " << cell(get(a, {"max"})) << " |\n";
+    table << "| ratio: " << name << ", with a live client / without | " << ratio(get(a, {"p50"}), get(b, {"p50"}))
+          << " | " << ratio(get(a, {"p99"}), get(b, {"p99"})) << " | " << ratio(get(a, {"p99_9"}), get(b, {"p99_9"}))
+          << " | " << ratio(get(a, {"max"}), get(b, {"max"})) << " |\n";
+  }
+  auto count = [](const json& v) { return v.is_number() ? v.dump() : std::string("–"); };
+  const json sent = get(with, {"live_view", "frames_sent"}), dropped = get(with, {"live_view", "frames_dropped"});
+  extra << "with a live client (" << client.value("protocol", "") << "): monitor "
+        << count(get(with, {"record", "samples_recorded"})) << " cycles recorded, "
+        << count(get(with, {"record", "samples_lost"})) << " lost (without: "
+        << count(get(without, {"record", "samples_recorded"})) << ", " << count(get(without, {"record", "samples_lost"}))
+        << "); live view: " << count(sent) << " frames sent, " << count(dropped) << " dropped; the client: "
+        << client.value("channels", 0) << " channels, " << client.value("messages", 0) << " messages received ("
+        << client.value("malformed", 0) << " malformed";
+  for (const auto& [topic, n] : client["per_topic"].items()) extra << "; " << topic << " " << n.dump();
+  extra << ")";
+  if (!client.value("error", "").empty()) extra << "; client error: " << client.value("error", "");
+  extra << "\n";
+  const json a = get(with, {"timing_us", "sensor_to_actuator", "p50"});
+  const json b = get(without, {"timing_us", "sensor_to_actuator", "p50"});
+  const bool timed = a.is_number() && b.is_number() && b.get<double>() > 0.0;
+  const double cost = timed ? 100.0 * (a.get<double>() / b.get<double>() - 1.0) : std::nan("");
+  const bool nothing_lost = client.value("connected", false) && get(with, {"record", "samples_lost"}) == 0 &&
+                            dropped == 0 && sent.is_number() && client.value("messages", 0ULL) == sent &&
+                            client.value("malformed", 0ULL) == 0;
+  char line[200];
+  std::snprintf(line, sizeof line,
+                "live client: sensor-to-actuator p50 %+.1f %% (goal: under +5 %%); nothing lost: %s\n", cost,
+                nothing_lost ? "yes" : "no");
+  extra << line;
+}
+
 }  // namespace
 
 int run_latency_bench(const LatencyBenchOptions& o) {
@@ -137,6 +187,14 @@ int run_latency_bench(const LatencyBenchOptions& o) {
                    o.secure_dirs[i].c_str());
       json run = run_tribo(o, out / ("tribo-secure-" + std::to_string(i + 1) + "-" + label), o.secure_dirs[i]);
       result["tribo_secure"].push_back({{"label", label}, {"dir", o.secure_dirs[i]}, {"summary", run}});
+    }
+    if (o.live_client) {
+      std::fprintf(stderr, "[bench] tribo up %.0f s with a live-view client on port %d\n", o.duration_s,
+                   params.run.foxglove_port);
+      LiveClient client(params.run.foxglove_port);
+      const json run = run_tribo(o, out / "tribo-live-client");
+      client.stop();
+      result["tribo_live_client"] = {{"summary", run}, {"client", client_json(client.counts())}};
     }
   } catch (...) {
     stop(load);
@@ -223,6 +281,7 @@ int run_latency_bench(const LatencyBenchOptions& o) {
           << " periods without their command; controller: " << num(field(ts, "controller_deadline_misses"))
           << " deadline misses, " << num(field(sec, "controller_cycle_allocations")) << " allocations in cycles\n";
   }
+  if (result.contains("tribo_live_client")) live_client_lines(result, table, extra);
   result["table"] = table.str();
   result["resources_text"] = extra.str();
   result["options"] = {{"duration_s", o.duration_s}, {"floor_duration_s", floor_s}, {"load", o.load},

@@ -1,7 +1,9 @@
 #pragma once
 // `tribo bench latency`: the live system's timing beside the machine's own floors, measured in one run with the
 // same priority, period and core: cyclictest (timer floor), tribo-pingpong (bare Fast DDS round trip with
-// tribo's types and QoS) and ddsperf ping/pong (Cyclone DDS, a peer DDS). Prints one table with ratios.
+// tribo's types and QoS) and ddsperf ping/pong (Cyclone DDS, a peer DDS). Prints one table with ratios. With
+// --secure and --live-client, tribo runs again with DDS-Security, or with a Foxglove client watching every channel
+// (tools/live_client.hpp), and the table sets each beside the plain run.
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@ struct LatencyBenchOptions {
   std::vector<std::string> sets;   // --set for tribo up
   std::string label;               // a name for this configuration in the table
   std::vector<std::string> secure_dirs;  // latency: also run tribo with DDS-Security from each key directory
+  bool live_client = false;  // latency: also run tribo with a client of the live view subscribed to every channel
 };
 
 // Returns the process exit code; writes out_dir/bench.json and prints the table.

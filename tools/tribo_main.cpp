@@ -83,6 +83,8 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--qos", bench.qos_file, "QoS file for tribo and the ping-pong (default: qos.xml in tribo's share directory)");
   latency_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
+  latency_cmd->add_flag("--live-client", bench.live_client,
+                        "also run tribo with a live-view client subscribed to every channel: its cost and losses");
   latency_cmd->add_option("--secure", bench.secure_dirs,
                           "also run tribo with DDS-Security from this key directory (tribo keys init), side by side "
                           "(repeatable: one run per directory, in the order given)");

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cerrno>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -181,6 +182,31 @@ void LiveServer::serve() {
       it = clients_.erase(it);
     }
   }
+  going_away();
+}
+
+void LiveServer::going_away() {
+  // RFC 6455, 7.4.1: 1001, the server is going away. Each client gets what was queued for it, then the close
+  // frame, for up to kGoingAwayMs: a client that reads nothing does not hold the monitor's exit.
+  const std::uint8_t code[2] = {0x03, 0xE9};
+  std::vector<pollfd> fds;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& c : clients_) {
+      if (c->upgraded && !c->closing) send_frame(*c, kClose, code, sizeof code);
+    }
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(kGoingAwayMs);
+  while (std::chrono::steady_clock::now() < until) {
+    fds.clear();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& c : clients_) {
+        if (c->pending() > 0 && flush(*c) && c->pending() > 0) fds.push_back({c->fd, POLLOUT, 0});
+      }
+    }
+    if (fds.empty() || poll(fds.data(), fds.size(), 50) < 0) return;
+  }
 }
 
 void LiveServer::accept_clients() {
@@ -269,19 +295,10 @@ bool LiveServer::handshake(Client& c) {
 
 bool LiveServer::handle_frames(Client& c) {
   while (!c.closing) {
-    if (c.in.size() < 2) return true;
-    const auto b0 = static_cast<std::uint8_t>(c.in[0]), b1 = static_cast<std::uint8_t>(c.in[1]);
-    const bool fin = (b0 & 0x80) != 0, masked = (b1 & 0x80) != 0;
-    const std::uint8_t opcode = b0 & 0x0F;
-    std::uint64_t len = b1 & 0x7F;
-    std::size_t header = 2;
-    if (len == 126 || len == 127) {
-      const std::size_t bytes = len == 126 ? 2 : 8;
-      if (c.in.size() < 2 + bytes) return true;
-      len = 0;
-      for (std::size_t i = 0; i < bytes; ++i) len = (len << 8) | static_cast<std::uint8_t>(c.in[2 + i]);
-      header += bytes;
-    }
+    FrameHeader h;
+    if (!read_header(reinterpret_cast<const std::uint8_t*>(c.in.data()), c.in.size(), h)) return true;
+    const bool fin = h.fin;
+    const std::uint8_t opcode = h.opcode;
     auto fail = [&](const char* why) {
       ++counts_.bad_requests;
       if (c.logged++ < kLoggedPerClient) spdlog::warn("live view: closing {}: {}", c.peer, why);
@@ -290,13 +307,12 @@ bool LiveServer::handle_frames(Client& c) {
       c.closing = true;
       return true;
     };
-    if (!masked) return fail("an unmasked client frame (RFC 6455, 5.1)");
-    if (len > kMaxRequestBytes) return fail("a frame beyond 1 MiB");
-    if (c.in.size() < header + 4 + len) return true;
-    const std::uint8_t* key = reinterpret_cast<const std::uint8_t*>(c.in.data() + header);
-    std::string payload = c.in.substr(header + 4, static_cast<std::size_t>(len));
-    for (std::size_t i = 0; i < payload.size(); ++i) payload[i] = static_cast<char>(payload[i] ^ key[i % 4]);
-    c.in.erase(0, header + 4 + static_cast<std::size_t>(len));
+    if (!h.masked) return fail("an unmasked client frame (RFC 6455, 5.1)");
+    if (h.length > kMaxRequestBytes) return fail("a frame beyond 1 MiB");
+    if (c.in.size() < h.size + h.length) return true;
+    std::string payload = c.in.substr(h.size, static_cast<std::size_t>(h.length));
+    mask_payload(reinterpret_cast<std::uint8_t*>(payload.data()), payload.size(), h.mask);
+    c.in.erase(0, h.size + static_cast<std::size_t>(h.length));
     if (opcode == kClose) {
       send_frame(c, kClose, payload.data(), std::min<std::size_t>(payload.size(), 2));
       c.closing = true;

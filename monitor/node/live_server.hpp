@@ -33,6 +33,7 @@ struct LiveChannel {
 class LiveServer {
  public:
   static constexpr std::size_t kClientBufferBytes = 8u << 20;  // per client: about 10 s of the status topic
+  static constexpr int kGoingAwayMs = 1000;  // how long the server, stopping, flushes what its clients were sent
 
   // Setup: listens on port, on every interface or (loopback_only) on 127.0.0.1 alone; channels advertised in this
   // order (ids 1, 2, ...). Throws std::runtime_error with the port and the reason (taken, say).
@@ -56,6 +57,7 @@ class LiveServer {
  private:
   struct Client;
   void serve();
+  void going_away();  // at the end: flush every client and close with 1001
   void accept_clients();
   // Reads what the client sent; false once the connection is to be closed.
   bool read_from(Client& c);

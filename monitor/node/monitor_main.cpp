@@ -151,6 +151,11 @@ int main(int argc, char** argv) {
     }
     monitor::RunInfo info = latched.info();
     info.kind = "live";
+    if (live) {
+      const LiveServer::Counts n = live->counts();
+      info.live_view = {{"clients", n.clients}, {"frames_sent", n.frames_sent}, {"frames_dropped", n.frames_dropped},
+                        {"bad_requests", n.bad_requests}};
+    }
     if (raw_topics) {
       state_log->flush();
       command_log->flush();

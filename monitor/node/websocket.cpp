@@ -1,6 +1,7 @@
 #include "websocket.hpp"
 
 #include <openssl/evp.h>
+#include <openssl/rand.h>
 
 #include <algorithm>
 #include <map>
@@ -56,18 +57,56 @@ std::string accept_key(const std::string& key) {
   return std::string(reinterpret_cast<const char*>(out), static_cast<std::size_t>(len));
 }
 
-void append_header(std::vector<std::uint8_t>& out, std::uint8_t opcode, std::size_t size) {
-  out.push_back(static_cast<std::uint8_t>(0x80 | opcode));  // FIN; server frames are never masked
+std::string new_key() {
+  unsigned char nonce[16] = {};
+  RAND_bytes(nonce, sizeof nonce);
+  unsigned char out[32];
+  const int len = EVP_EncodeBlock(out, nonce, sizeof nonce);
+  return std::string(reinterpret_cast<const char*>(out), static_cast<std::size_t>(len));
+}
+
+void new_mask(std::uint8_t mask[4]) { RAND_bytes(mask, 4); }
+
+void append_header(std::vector<std::uint8_t>& out, std::uint8_t opcode, std::size_t size, const std::uint8_t* mask) {
+  out.push_back(static_cast<std::uint8_t>(0x80 | opcode));  // FIN
+  const std::uint8_t masked = mask ? 0x80 : 0x00;
   if (size < 126) {
-    out.push_back(static_cast<std::uint8_t>(size));
+    out.push_back(static_cast<std::uint8_t>(masked | size));
   } else if (size < 65536) {
-    out.push_back(126);
+    out.push_back(masked | 126);
     out.push_back(static_cast<std::uint8_t>(size >> 8));
     out.push_back(static_cast<std::uint8_t>(size));
   } else {
-    out.push_back(127);
+    out.push_back(masked | 127);
     for (int i = 7; i >= 0; --i) out.push_back(static_cast<std::uint8_t>(static_cast<std::uint64_t>(size) >> (8 * i)));
   }
+  if (mask) out.insert(out.end(), mask, mask + 4);
+}
+
+void mask_payload(std::uint8_t* data, std::size_t size, const std::uint8_t mask[4]) {
+  for (std::size_t i = 0; i < size; ++i) data[i] ^= mask[i % 4];
+}
+
+bool read_header(const std::uint8_t* data, std::size_t available, FrameHeader& h) {
+  if (available < 2) return false;
+  h.fin = (data[0] & 0x80) != 0;
+  h.opcode = data[0] & 0x0F;
+  h.masked = (data[1] & 0x80) != 0;
+  h.length = data[1] & 0x7F;
+  h.size = 2;
+  if (h.length == 126 || h.length == 127) {
+    const std::size_t bytes = h.length == 126 ? 2 : 8;
+    if (available < 2 + bytes) return false;
+    h.length = 0;
+    for (std::size_t i = 0; i < bytes; ++i) h.length = (h.length << 8) | data[2 + i];
+    h.size += bytes;
+  }
+  if (h.masked) {
+    if (available < h.size + 4) return false;
+    std::copy(data + h.size, data + h.size + 4, h.mask);
+    h.size += 4;
+  }
+  return true;
 }
 
 }  // namespace tribo::monitor_node::websocket

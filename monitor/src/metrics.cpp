@@ -266,6 +266,7 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
   }
   out["record"] = rec;
   if (!info.streams.is_null()) out["streams"] = info.streams;
+  if (!info.live_view.is_null()) out["live_view"] = info.live_view;
 
   if (info.kind == "live" && !all.empty()) {
     json timing;

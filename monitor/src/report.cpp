@@ -30,6 +30,7 @@ void write_run_info(const std::string& dir, const RunInfo& info) {
   fs::create_directories(dir);
   json j{{"kind", info.kind}, {"c_true", number_or_null(info.c_true)}};
   if (!info.streams.is_null()) j["streams"] = info.streams;
+  if (!info.live_view.is_null()) j["live_view"] = info.live_view;
   if (info.has_true_profile) {
     write_profile_file(fs::path(dir) / "profile_true.csv", info.true_profile);
     j["true_profile"] = "profile_true.csv";
@@ -54,6 +55,7 @@ RunInfo read_run_info(const std::string& dir) {
   info.kind = j.value("kind", "offline");
   if (j.contains("c_true") && j["c_true"].is_number()) info.c_true = j["c_true"].get<double>();
   if (j.contains("streams")) info.streams = j["streams"];
+  if (j.contains("live_view")) info.live_view = j["live_view"];
   if (j.contains("true_profile")) {
     info.true_profile = load_profile_csv((fs::path(dir) / j["true_profile"].get<std::string>()).string());
     info.has_true_profile = true;

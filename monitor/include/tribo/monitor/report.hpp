@@ -19,6 +19,7 @@ struct RunInfo {
   bool has_model_profile = false;
   ProfileSet model_profile;
   nlohmann::json streams;  // live runs: samples recorded and lost on each raw topic log (plant_state.csv, ...)
+  nlohmann::json live_view;  // live runs: the Foxglove server's clients and frames sent, dropped, refused
 };
 
 // Writes run.json and the profile CSVs into dir, for `tribo report DIR` to read back.
