@@ -100,15 +100,13 @@ json client_json(const LiveClientCounts& c) {
           {"per_topic", c.per_topic}, {"error", c.error}};
 }
 
-// The run with a live-view client beside the plain one: timing rows and ratios in the table; in the text, what the
-// monitor recorded, what the server sent and dropped, what the client received, and the verdict on the goal
-// (issue 18: the client costs the loop's p50 under 5 % and loses nothing).
-void live_client_lines(const json& result, std::ostringstream& table, std::ostringstream& extra) {
-  const json& with = result["tribo_live_client"]["summary"];
-  const json& without = result["tribo"];
-  const json& client = result["tribo_live_client"]["client"];
+// The runs with a live-view client beside those without: the first round's timing rows and ratios in the table;
+// in the text, per round, what the monitor recorded, what the server sent and dropped and what the client
+// received; then the verdict on the goal (issue 18: the client costs the loop's p50 under 5 %, the median over the
+// rounds, and loses nothing in any round).
+void live_client_lines(const json& rounds, std::ostringstream& table, std::ostringstream& extra) {
   for (const char* metric : {"sensor_to_actuator", "compute"}) {
-    const json a = get(with, {"timing_us", metric}), b = get(without, {"timing_us", metric});
+    const json a = get(rounds[0]["with"], {"timing_us", metric}), b = get(rounds[0]["without"], {"timing_us", metric});
     const std::string name = std::string(metric) == "compute" ? "controller compute" : "sensor to actuator";
     table << "| tribo " << name << ", with a live client | " << cell(get(a, {"p50"})) << " | "
           << cell(get(a, {"p99"})) << " | " << cell(get(a, {"p99_9"})) << " | " << cell(get(a, {"max"})) << " |\n";
@@ -117,29 +115,42 @@ void live_client_lines(const json& result, std::ostringstream& table, std::ostri
           << " | " << ratio(get(a, {"max"}), get(b, {"max"})) << " |\n";
   }
   auto count = [](const json& v) { return v.is_number() ? v.dump() : std::string("–"); };
-  const json sent = get(with, {"live_view", "frames_sent"}), dropped = get(with, {"live_view", "frames_dropped"});
-  extra << "with a live client (" << client.value("protocol", "") << "): monitor "
-        << count(get(with, {"record", "samples_recorded"})) << " cycles recorded, "
-        << count(get(with, {"record", "samples_lost"})) << " lost (without: "
-        << count(get(without, {"record", "samples_recorded"})) << ", " << count(get(without, {"record", "samples_lost"}))
-        << "); live view: " << count(sent) << " frames sent, " << count(dropped) << " dropped; the client: "
-        << client.value("channels", 0) << " channels, " << client.value("messages", 0) << " messages received ("
-        << client.value("malformed", 0) << " malformed";
-  for (const auto& [topic, n] : client["per_topic"].items()) extra << "; " << topic << " " << n.dump();
-  extra << ")";
-  if (!client.value("error", "").empty()) extra << "; client error: " << client.value("error", "");
-  extra << "\n";
-  const json a = get(with, {"timing_us", "sensor_to_actuator", "p50"});
-  const json b = get(without, {"timing_us", "sensor_to_actuator", "p50"});
-  const bool timed = a.is_number() && b.is_number() && b.get<double>() > 0.0;
-  const double cost = timed ? 100.0 * (a.get<double>() / b.get<double>() - 1.0) : std::nan("");
-  const bool nothing_lost = client.value("connected", false) && get(with, {"record", "samples_lost"}) == 0 &&
-                            dropped == 0 && sent.is_number() && client.value("messages", 0ULL) == sent &&
-                            client.value("malformed", 0ULL) == 0;
-  char line[200];
+  std::vector<double> costs;
+  bool nothing_lost = true;
+  for (std::size_t i = 0; i < rounds.size(); ++i) {
+    const json& with = rounds[i]["with"];
+    const json& without = rounds[i]["without"];
+    const json& client = rounds[i]["client"];
+    const json sent = get(with, {"live_view", "frames_sent"}), dropped = get(with, {"live_view", "frames_dropped"});
+    const json a = get(with, {"timing_us", "sensor_to_actuator", "p50"});
+    const json b = get(without, {"timing_us", "sensor_to_actuator", "p50"});
+    const bool timed = a.is_number() && b.is_number() && b.get<double>() > 0.0;
+    if (timed) costs.push_back(100.0 * (a.get<double>() / b.get<double>() - 1.0));
+    nothing_lost = nothing_lost && client.value("connected", false) && get(with, {"record", "samples_lost"}) == 0 &&
+                   dropped == 0 && sent.is_number() && client.value("messages", 0ULL) == sent &&
+                   client.value("malformed", 0ULL) == 0;
+    extra << "round " << i + 1 << ", with a live client (" << client.value("protocol", "")
+          << "): sensor-to-actuator p50 " << cell(b) << " -> " << cell(a) << " us; monitor "
+          << count(get(with, {"record", "samples_recorded"})) << " cycles recorded, "
+          << count(get(with, {"record", "samples_lost"})) << " lost (without: "
+          << count(get(without, {"record", "samples_recorded"})) << ", "
+          << count(get(without, {"record", "samples_lost"})) << "); live view: " << count(sent) << " frames sent, "
+          << count(dropped) << " dropped; the client: " << client.value("channels", 0) << " channels, "
+          << client.value("messages", 0) << " messages received (" << client.value("malformed", 0) << " malformed";
+    for (const auto& [topic, n] : client["per_topic"].items()) extra << "; " << topic << " " << n.dump();
+    extra << ")";
+    if (!client.value("error", "").empty()) extra << "; client error: " << client.value("error", "");
+    extra << "\n";
+  }
+  std::sort(costs.begin(), costs.end());
+  const double median = costs.empty() ? std::nan("")
+                        : costs.size() % 2 ? costs[costs.size() / 2]
+                                           : 0.5 * (costs[costs.size() / 2 - 1] + costs[costs.size() / 2]);
+  char line[240];
   std::snprintf(line, sizeof line,
-                "live client: sensor-to-actuator p50 %+.1f %% (goal: under +5 %%); nothing lost: %s\n", cost,
-                nothing_lost ? "yes" : "no");
+                "live client: sensor-to-actuator p50 %+.1f %% (median of %zu alternating round%s; goal: under +5 %%); "
+                "nothing lost: %s\n",
+                median, costs.size(), costs.size() == 1 ? "" : "s", nothing_lost ? "yes" : "no");
   extra << line;
 }
 
@@ -188,13 +199,23 @@ int run_latency_bench(const LatencyBenchOptions& o) {
       json run = run_tribo(o, out / ("tribo-secure-" + std::to_string(i + 1) + "-" + label), o.secure_dirs[i]);
       result["tribo_secure"].push_back({{"label", label}, {"dir", o.secure_dirs[i]}, {"summary", run}});
     }
-    if (o.live_client) {
-      std::fprintf(stderr, "[bench] tribo up %.0f s with a live-view client on port %d\n", o.duration_s,
-                   params.run.foxglove_port);
+    // With a live client: alternate runs without and with it (the first without is the plain run above), so
+    // that the host's drift over the bench falls on both sides alike; the verdict takes the median ratio.
+    result["live_client_rounds"] = json::array();
+    for (int round = 0; o.live_client && round < std::max(1, o.live_rounds); ++round) {
+      const std::string n = std::to_string(round + 1);
+      json without = result["tribo"];
+      if (round > 0) {
+        std::fprintf(stderr, "[bench] round %s: tribo up %.0f s\n", n.c_str(), o.duration_s);
+        without = run_tribo(o, out / ("tribo-" + n));
+      }
+      std::fprintf(stderr, "[bench] round %s: tribo up %.0f s with a live-view client on port %d\n", n.c_str(),
+                   o.duration_s, params.run.foxglove_port);
       LiveClient client(params.run.foxglove_port);
-      const json run = run_tribo(o, out / "tribo-live-client");
+      const json with = run_tribo(o, out / ("tribo-live-client-" + n));
       client.stop();
-      result["tribo_live_client"] = {{"summary", run}, {"client", client_json(client.counts())}};
+      result["live_client_rounds"].push_back(
+          {{"without", without}, {"with", with}, {"client", client_json(client.counts())}});
     }
   } catch (...) {
     stop(load);
@@ -281,7 +302,7 @@ int run_latency_bench(const LatencyBenchOptions& o) {
           << " periods without their command; controller: " << num(field(ts, "controller_deadline_misses"))
           << " deadline misses, " << num(field(sec, "controller_cycle_allocations")) << " allocations in cycles\n";
   }
-  if (result.contains("tribo_live_client")) live_client_lines(result, table, extra);
+  if (!result["live_client_rounds"].empty()) live_client_lines(result["live_client_rounds"], table, extra);
   result["table"] = table.str();
   result["resources_text"] = extra.str();
   result["options"] = {{"duration_s", o.duration_s}, {"floor_duration_s", floor_s}, {"load", o.load},

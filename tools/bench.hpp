@@ -19,6 +19,7 @@ struct LatencyBenchOptions {
   std::string label;               // a name for this configuration in the table
   std::vector<std::string> secure_dirs;  // latency: also run tribo with DDS-Security from each key directory
   bool live_client = false;  // latency: also run tribo with a client of the live view subscribed to every channel
+  int live_rounds = 1;       // latency --live-client: alternating runs without and with the client
 };
 
 // Returns the process exit code; writes out_dir/bench.json and prints the table.

@@ -85,6 +85,10 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--label", bench.label, "name of this configuration in the table");
   latency_cmd->add_flag("--live-client", bench.live_client,
                         "also run tribo with a live-view client subscribed to every channel: its cost and losses");
+  latency_cmd->add_option("--live-rounds", bench.live_rounds,
+                          "--live-client: alternating rounds without and with the client; the verdict takes the "
+                          "median (default 1)")
+      ->check(CLI::Range(1, 20));
   latency_cmd->add_option("--secure", bench.secure_dirs,
                           "also run tribo with DDS-Security from this key directory (tribo keys init), side by side "
                           "(repeatable: one run per directory, in the order given)");

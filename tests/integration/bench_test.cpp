@@ -41,16 +41,16 @@ TEST(LatencyBench, MeasuresTriboAndEveryFloorInOneRunAndPrintsTheRatios) {
   EXPECT_NE(table.find("ratio: controller wake-up / cyclictest"), std::string::npos);
   EXPECT_NE(table.find("ratio: sensor to actuator / Fast DDS ping-pong"), std::string::npos);
   // The live client's run: timed like the others, and the client saw every frame the live view sent.
-  const json& live = b["tribo_live_client"];
-  ASSERT_TRUE(live.is_object());
-  EXPECT_TRUE(live["summary"]["timing_us"]["sensor_to_actuator"].is_object());
+  ASSERT_EQ(b["live_client_rounds"].size(), 1u);
+  const json& live = b["live_client_rounds"][0];
+  EXPECT_TRUE(live["with"]["timing_us"]["sensor_to_actuator"].is_object());
   const json& client = live["client"];
   ASSERT_TRUE(client["connected"].get<bool>()) << client.dump();
   EXPECT_EQ(client["protocol"], "foxglove.websocket.v1");
   EXPECT_EQ(client["channels"], 5) << "state, command, status, profiles, configuration";
   EXPECT_GT(client["per_topic"].value("tribo/controller_status", 0), 0) << client.dump();
   EXPECT_EQ(client["malformed"], 0);
-  const json& served = live["summary"]["live_view"];
+  const json& served = live["with"]["live_view"];
   EXPECT_EQ(served["frames_dropped"], 0);
   EXPECT_EQ(client["messages"], served["frames_sent"]) << "the client received every frame the live view sent";
   EXPECT_NE(table.find("ratio: sensor to actuator, with a live client / without"), std::string::npos);
