@@ -10,6 +10,10 @@ controller:
                                     # 1-10 um, where c sgn(v) f_s(x) does not hold and c^ would collapse
   standstill: breakaway         # at rest short of the setpoint, push with the measured breakaway force towards it
   standstill_tolerance_m: 1.0e-6  # ... until within 1 um (two encoder counts of the ballscrew scenario)
+  standstill_wait_s: 0.002      # ... once at rest for 2 ms: at a reversal the velocity is zero for a sample or two
+                                # while the contact's friction swings through zero, and a push there is a kick
+                                # (it drove a limit cycle of +-100 um on the ballscrew with presliding)
+  standstill_ramp_s: 0.01       # ... rising to the breakaway force over 10 ms, so the contact gives elastically
   presliding_bristle_m: 2.5e-6  # the compensation carries a bristle of 2.5 um presliding (at the profile's mean
                                 # level) instead of switching with sgn(v): a little above the 1-2 um of a typical
                                 # ballscrew, as an overestimate only softens it while an underestimate hunts

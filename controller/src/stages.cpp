@@ -221,6 +221,9 @@ StandstillPush::StandstillPush(const StandstillConfig& config) : config_(config)
         std::isfinite(config.scale))) {
     throw std::invalid_argument("controller: standstill tolerance and scale must be finite and >= 0");
   }
+  if (config.wait_cycles < 0 || config.ramp_cycles < 0) {
+    throw std::invalid_argument("controller: standstill wait and ramp must be >= 0 periods");
+  }
 }
 
 // RT-safe.
@@ -242,6 +245,11 @@ void StandstillPush::apply(const FrictionEstimator& estimator, double x_m, doubl
   last_setpoint_m_ = setpoint_m;
   if (!config_.enabled || settled_ || !estimator.observer()) {
     stuck_cycles_ = 0;
+    rest_cycles_ = 0;
+    return;
+  }
+  if (v_mps == 0.0 && rest_cycles_ < config_.wait_cycles) {
+    ++rest_cycles_;  // a zero crossing at a reversal, or the start of a stop: not stuck yet
     return;
   }
   if (v_mps == 0.0) {
@@ -253,11 +261,21 @@ void StandstillPush::apply(const FrictionEstimator& estimator, double x_m, doubl
     const double growth =
         std::min(kStuckMaxGrowth, 1.0 + kStuckGrowth * static_cast<double>(std::max(0, stuck_cycles_ - kStuckCycles)));
     if (growth < kStuckMaxGrowth) ++stuck_cycles_;
-    c.compensation_n = s * growth * breakaway_n(estimator, x_m + s * 1e-9, s);
+    const double breakaway = growth * breakaway_n(estimator, x_m + s * 1e-9, s);
+    if (config_.ramp_cycles > 0) {
+      // From what the table rested with (its component towards the setpoint), up by breakaway / ramp per sample.
+      if (rest_cycles_ == config_.wait_cycles) push_n_ = std::max(0.0, s * c.compensation_n);
+      push_n_ = std::min(breakaway, push_n_ + breakaway / static_cast<double>(config_.ramp_cycles));
+    } else {
+      push_n_ = breakaway;
+    }
+    rest_cycles_ = config_.wait_cycles + 1;  // pushing: the ramp goes on from push_n_
+    c.compensation_n = s * push_n_;
     c.friction_estimate_n = c.compensation_n;  // the friction the command expects to meet
     return;
   }
   stuck_cycles_ = 0;
+  rest_cycles_ = 0;
   if (std::fabs(v_mps) < config_.speed_mps) {
     // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
     c.compensation_n = sgn(v_mps) * breakaway_n(estimator, x_m, sgn(v_mps));

@@ -86,7 +86,9 @@ TEST(AxisSession, TheFirstPlantTakenOnItsOwnGetsTheLawAtOnceAfterTheConsistentSa
 }
 
 TEST(AxisSession, AStartAnOperatorEnabledSlewsFromWhatThePlantApplies) {
-  AxisSession s = make({.auto_start = false});
+  Options o;
+  o.auto_start = false;
+  AxisSession s = make(o);
   Plant p{kPlantA, 0};
   p.applied = 40.0;
   for (int k = 0; k < 10; ++k) EXPECT_FALSE(s.step(p.next()).enable) << "start = enable: waits";
@@ -98,7 +100,9 @@ TEST(AxisSession, AStartAnOperatorEnabledSlewsFromWhatThePlantApplies) {
 }
 
 TEST(AxisSession, AfterATransientTheSamePlantKeepsItsTimelineAndTheCommandResumesFromTheLastOne) {
-  AxisSession s = make({.resume = true});
+  Options o;
+  o.resume = true;
+  AxisSession s = make(o);
   Plant p{kPlantA, 0};
   SessionStep r;
   for (int k = 0; k < 100; ++k) r = s.step(p.next());
@@ -138,7 +142,10 @@ TEST(AxisSession, ANewPlantOnAnotherClockResumesTheReferenceWhereItStopped) {
 }
 
 TEST(AxisSession, AStandbyFollowsTheActiveControllersOriginAndCHatUntilThePlantAppliesItsCommands) {
-  AxisSession s = make({.standby = true, .scheme = Scheme::position});
+  Options o;
+  o.standby = true;
+  o.scheme = Scheme::position;
+  AxisSession s = make(o);
   Plant p{kPlantA, 0};
   p.applying = kOther;  // the active controller drives
   p.x = 0.01;

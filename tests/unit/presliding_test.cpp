@@ -137,7 +137,7 @@ TEST(PreslidingLoop, OnThePaperTableWithLuGreTheRemedyEndsTheHuntingAndKeepsCHat
 
 // The recommended preset on the realistic ballscrew with presliding: every stroke ends within 10 um, c^ within
 // 10 % over each dwell, a third of the constant scheme's friction error.
-TEST(PreslidingLoop, ThePresetOnTheBallscrewWithLuGreEndsEachStrokeWithinTenMicrometres) {
+TEST(PreslidingLoop, ThePresetOnTheBallscrewWithLuGreEndsEachStrokeWithinTenMicrometresWithoutHunting) {
   Params p = scenario("ballscrew-lugre.yaml");
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
   validate(p);
@@ -145,6 +145,13 @@ TEST(PreslidingLoop, ThePresetOnTheBallscrewWithLuGreEndsEachStrokeWithinTenMicr
   ASSERT_GT(preset.strokes, 8u);
   EXPECT_LT(preset.worst_end_error_m, 10e-6);
   EXPECT_LT(preset.worst_drift, 0.10);
+  // The stand-still push waits 2 ms at rest and ramps: without the wait it kicked at every reversal's zero
+  // velocity and three of the ten dwells hunted (1, 5 and 16 reversals).
+  EXPECT_EQ(preset.hunting, 0u) << preset.mean_reversals << " reversals per dwell";
+  Params kicking = p;
+  kicking.controller.standstill_wait_s = 0.0;
+  kicking.controller.standstill_ramp_s = 0.0;
+  EXPECT_GT(ends_of(kicking).hunting, 0u) << "the wait is what ends the hunting";
   Params constant = scenario("ballscrew-lugre.yaml");
   constant.controller.scheme = "constant";
   EXPECT_LT(preset.friction_error_n, ends_of(constant).friction_error_n / 3.0);

@@ -169,6 +169,46 @@ TEST(StandstillPush, AtRestOffTheSetpointItPushesWithTheBreakawayForceUntilSettl
   EXPECT_THROW(StandstillPush(StandstillConfig{true, -1.0, 1.0, 0.0}), std::invalid_argument);
 }
 
+TEST(StandstillPush, WithAWaitAZeroCrossingIsNoKickAndWithARampThePushRisesFromTheRestingCompensation) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.0;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  StandstillConfig sc;
+  sc.enabled = true;
+  sc.speed_mps = 0.0;
+  sc.wait_cycles = 3;
+  sc.ramp_cycles = 10;
+  StandstillPush push(sc);
+  // A reversal: one or two samples at v = 0 between motions. No push: the compensation stays what it was.
+  for (int round = 0; round < 2; ++round) {
+    Compensation c{-12.0, -12.0};
+    push.apply(e, 0.7, 0.0, 0.2, c);
+    EXPECT_EQ(c.compensation_n, -12.0);
+    push.apply(e, 0.7, 0.0, 0.2, c);
+    EXPECT_EQ(c.compensation_n, -12.0);
+    Compensation moving{-30.0, -30.0};
+    push.apply(e, 0.7, -0.002, 0.2, moving);  // moving again: the count starts over
+    EXPECT_EQ(moving.compensation_n, -30.0);
+  }
+  // Stuck at 0.7 with the setpoint behind: after 3 samples the push starts from the -12 N it rested with and
+  // rises by 60 N / 10 per sample to f_s(0.7) = 60 N, never beyond.
+  Compensation c{-12.0, -12.0};
+  for (int k = 0; k < 3; ++k) push.apply(e, 0.7, 0.0, 0.2, c);
+  EXPECT_EQ(c.compensation_n, -12.0);
+  std::vector<double> pushes;
+  for (int k = 0; k < 12; ++k) {
+    Compensation now{-12.0, -12.0};
+    push.apply(e, 0.7, 0.0, 0.2, now);
+    pushes.push_back(now.compensation_n);
+  }
+  EXPECT_DOUBLE_EQ(pushes[0], -18.0);
+  EXPECT_DOUBLE_EQ(pushes[1], -24.0);
+  EXPECT_DOUBLE_EQ(pushes[6], -54.0);
+  EXPECT_DOUBLE_EQ(pushes[7], -60.0);
+  EXPECT_DOUBLE_EQ(pushes[11], -60.0);
+  EXPECT_THROW(StandstillPush(StandstillConfig{true, 1e-6, 1.0, 0.0, -1, 0}), std::invalid_argument);
+}
+
 TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {
   CommandShaper s(ShaperConfig{100.0, 5.0});
   const Shaped high = s.shape(250.0);

@@ -59,6 +59,13 @@ std::vector<ParamSpec> controller_params() {
       TRIBO_NUMBER(controller, standstill_speed_mps, "m/s", 0.0, 10.0,
           "standstill=breakaway: below this speed the compensation stays at the breakaway force (creeping to the "
           "setpoint); 0 = only at rest"),
+      TRIBO_NUMBER(controller, standstill_wait_s, "s", 0.0, 1.0,
+          "standstill=breakaway: push only once the table has been at rest this long, so that the velocity's zero "
+          "crossing at a reversal (where a presliding contact's friction is swinging through zero) is no kick; "
+          "0 = at once"),
+      TRIBO_NUMBER(controller, standstill_ramp_s, "s", 0.0, 1.0,
+          "standstill=breakaway: the push rises from the compensation the table rested with to the breakaway force "
+          "over this time, so a presliding contact deflects and gives instead of the table jumping; 0 = a step"),
       TRIBO_NUMBER(controller, phase_candidates, "1", 0, 4096,
           "phase tracking: K observers on the profile shifted by (j - K/2) period / K, the best by its friction "
           "residual is used; 0 = off"),

@@ -72,6 +72,8 @@ struct ControllerParams {
   double standstill_scale = 1.0;           // the push is this times f_s(x)
   std::string rest_direction = "velocity"; // velocity | reference: the compensation's direction at rest
   double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
+  double standstill_wait_s = 0.0;          // the push starts once at rest this long (0: at once)
+  double standstill_ramp_s = 0.0;          // the push rises to the breakaway force over this time (0: a step)
   int phase_candidates = 0;                // phase tracking: observers on shifted profiles, 0 = off
   double phase_memory_s = 0.5;             // their residuals are weighted over this much motion, s
   int learn_bins = 0;                      // online learning of f_s: bins per period and direction, 0 = off

@@ -215,10 +215,18 @@ struct StandstillConfig {
   // measured breakaway profile, so the scale is 1 for a measured profile. Below speed_mps (but moving) the
   // compensation is that breakaway force too, so the PD loop alone takes the last of the error (creeping,
   // friction is still near its breakaway level); 0 = only at rest. enabled = false: the paper's.
+  // Presliding (docs/presliding.md): the velocity is zero for a sample or two at every reversal, where the
+  // contact's friction is still swinging through zero, and a breakaway push there is a kick that drives a limit
+  // cycle about the setpoint. wait_cycles: the push starts only once the table has been at rest this many
+  // samples (0: at once, as before); ramp_cycles: it rises from the compensation the table rested with to the
+  // breakaway force over this many samples, so the contact deflects elastically and the table creeps off where
+  // it gives, instead of jumping (0: a step, as before).
   bool enabled = false;
   double tolerance_m = 1e-6;
   double scale = 1.0;
   double speed_mps = 0.01;
+  int wait_cycles = 0;
+  int ramp_cycles = 0;
 };
 
 class StandstillPush {
@@ -239,6 +247,8 @@ class StandstillPush {
   static constexpr double kStuckMaxGrowth = 1.5;
   StandstillConfig config_;
   int stuck_cycles_ = 0;
+  int rest_cycles_ = 0;   // consecutive samples at rest, off the setpoint
+  double push_n_ = 0.0;   // the ramped push's magnitude so far (towards the setpoint), N
   bool settled_ = false;
   double last_setpoint_m_ = 0.0;
 };
