@@ -56,6 +56,8 @@ std::string header(const std::string& head, const std::string& name) {
   return head.substr(from, end - from);
 }
 
+constexpr std::uint64_t kMaxFrameBytes = 64u << 20;  // beyond any frame the live view sends
+
 std::uint32_t u32_le(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
          static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
@@ -135,7 +137,9 @@ bool LiveClient::session(int fd) {
       counts_.protocol = header(head, "sec-websocket-protocol");
     }
     ws::FrameHeader h;
-    while (ws::read_header(in.data(), in.size(), h) && in.size() >= h.size + h.length) {
+    while (ws::read_header(in.data(), in.size(), h)) {
+      if (h.length > kMaxFrameBytes) return fail("a frame of " + std::to_string(h.length) + " bytes");
+      if (in.size() < h.size + h.length) break;
       const std::uint8_t* payload = in.data() + h.size;
       const std::size_t size = static_cast<std::size_t>(h.length);
       std::lock_guard<std::mutex> lock(mutex_);
@@ -143,12 +147,18 @@ bool LiveClient::session(int fd) {
         ++counts_.malformed;  // a server's frames are never masked, and this one sends no fragments
       } else if (h.opcode == ws::kText) {
         const auto j = nlohmann::json::parse(payload, payload + size, nullptr, false);
-        if (j.is_object() && j.value("op", "") == "advertise" && j.contains("channels")) {
+        if (j.is_object() && j.contains("op") && j["op"] == "advertise" && j.contains("channels") &&
+            j["channels"].is_array()) {
           nlohmann::json subscribe = {{"op", "subscribe"}, {"subscriptions", nlohmann::json::array()}};
           for (const auto& c : j["channels"]) {
+            if (!c.is_object() || !c.contains("id") || !c["id"].is_number_unsigned() || !c.contains("topic") ||
+                !c["topic"].is_string()) {
+              ++counts_.malformed;  // a channel without an unsigned id and a topic
+              continue;
+            }
             const auto id = static_cast<std::uint32_t>(100 + subscriptions.size());  // ids of the client's choosing
-            subscriptions[id] = c.value("topic", "");
-            subscribe["subscriptions"].push_back({{"id", id}, {"channelId", c.value("id", 0)}});
+            subscriptions[id] = c["topic"].get<std::string>();
+            subscribe["subscriptions"].push_back({{"id", id}, {"channelId", c["id"]}});
           }
           counts_.channels = subscriptions.size();
           if (!send_frame(fd, ws::kText, subscribe.dump())) return true;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <map>
+#include <random>
 
 namespace tribo::monitor_node::websocket {
 namespace {
@@ -57,15 +58,26 @@ std::string accept_key(const std::string& key) {
   return std::string(reinterpret_cast<const char*>(out), static_cast<std::size_t>(len));
 }
 
+namespace {
+
+// OpenSSL's generator, else the C++ one: a WebSocket key and mask need only be unpredictable to a proxy, not secret.
+void random_bytes(unsigned char* out, int n) {
+  if (RAND_bytes(out, n) == 1) return;
+  std::random_device device;
+  for (int i = 0; i < n; ++i) out[i] = static_cast<unsigned char>(device());
+}
+
+}  // namespace
+
 std::string new_key() {
   unsigned char nonce[16] = {};
-  RAND_bytes(nonce, sizeof nonce);
+  random_bytes(nonce, sizeof nonce);
   unsigned char out[32];
   const int len = EVP_EncodeBlock(out, nonce, sizeof nonce);
   return std::string(reinterpret_cast<const char*>(out), static_cast<std::size_t>(len));
 }
 
-void new_mask(std::uint8_t mask[4]) { RAND_bytes(mask, 4); }
+void new_mask(std::uint8_t mask[4]) { random_bytes(mask, 4); }
 
 void append_header(std::vector<std::uint8_t>& out, std::uint8_t opcode, std::size_t size, const std::uint8_t* mask) {
   out.push_back(static_cast<std::uint8_t>(0x80 | opcode));  // FIN
