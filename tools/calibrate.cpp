@@ -135,6 +135,7 @@ calibrate::BreakawayConfig breakaway_config(const Params& p, const Options& o, d
   c.ramp_n_per_s = o.ramp_n_per_s;
   c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : p.controller.force_limit_n;
   c.motion_threshold_m = o.motion_threshold_m;
+  c.step_hold_s = o.step_hold_s;
   c.creep_speed_mps = o.creep_speed_mps;
   c.move_timeout_s = o.move_timeout_s;
   c.kv_n_s_per_m = 100.0 * p.controller.mass_kg;
@@ -163,6 +164,18 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
     summary["warnings"].push_back("repeats spread by up to " + std::to_string(100 * worst_rel) + " %");
   }
   summary["profile_mean_n"] = {{"forward", measured.forward.mean_n()}, {"backward", measured.backward.mean_n()}};
+  // The staircase's presliding travel: its median over every breakaway, and what it suggests for the controller.
+  std::vector<double> travel;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    if (std::isfinite(scan.measurements()[i].presliding_m)) travel.push_back(scan.measurements()[i].presliding_m);
+  }
+  if (!travel.empty()) {
+    std::nth_element(travel.begin(), travel.begin() + travel.size() / 2, travel.end());
+    const double median = travel[travel.size() / 2];
+    summary["presliding_travel_m"] = median;
+    std::printf("presliding: the table deflected a median %.3g m before it broke away (%zu breakaways)\n", median,
+                travel.size());
+  }
   if (truth) {
     const calibrate::ProfileError e = calibrate::compare_profiles(measured, truth->first, truth->second);
     summary["rms_error_vs_true"] = {{"forward", e.forward_rms_rel}, {"backward", e.backward_rms_rel}};
@@ -179,7 +192,7 @@ int run_breakaway(const Options& o) {
   const Params params = load(o);
   fs::create_directories(o.out_dir);
   std::ofstream csv(fs::path(o.out_dir) / "breakaway.csv");
-  csv << "position,direction,repeat,x_m,force_n,t_s\n";
+  csv << "position,direction,repeat,x_m,force_n,t_s,presliding_m\n";
   csv.precision(9);
   std::size_t written = 0;
   const auto wall0 = std::chrono::steady_clock::now();

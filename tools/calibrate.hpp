@@ -23,6 +23,7 @@ struct Options {
   double period_m = 0.0;        // default: drive.pitch_m (the configured screw lead)
   double force_limit_n = 0.0;   // default: controller.force_limit_n
   double motion_threshold_m = 2e-6;
+  double step_hold_s = 0.0;  // breakaway: > 0, a staircase of steps held this long (a contact with presliding)
   std::optional<double> travel_min_m;  // default: plant.travel_min_m / plant.travel_max_m
   std::optional<double> travel_max_m;
   // breakaway

@@ -126,6 +126,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(2, 1024));
   breakaway_cmd->add_option("--repeats", cal.repeats, "ramps each way at each position (default 3)")->check(CLI::Range(1, 100));
   breakaway_cmd->add_option("--ramp", cal.ramp_n_per_s, "force ramp rate, N/s (default 40)");
+  breakaway_cmd->add_option("--steps", cal.step_hold_s,
+                            "a staircase instead of the ramp, each step held this long, s (0.05 for a contact with "
+                            "presliding: the breakaway is the first step the table does not come to rest after, and "
+                            "the travel before it is the presliding travel; default 0: the ramp)")
+      ->check(CLI::Range(0.0, 10.0));
   breakaway_cmd->add_option("--creep-speed", cal.creep_speed_mps, "speed of the moves between positions, m/s (default: a segment in 0.2 s, at least 0.005)");
   breakaway_cmd->add_option("--move-timeout", cal.move_timeout_s,
                             "a move between positions that takes longer stops the scan, s (default 2, at least 10 "

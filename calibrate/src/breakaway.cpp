@@ -9,6 +9,8 @@
 namespace tribo::calibrate {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Staircase: a step whose second half moved the table by this fraction of its first half or more is a slide.
+constexpr double kSlideRatio = 0.8;
 double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
 void require(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("breakaway scan: ") + what);
@@ -29,6 +31,7 @@ BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
   require(c.kv_n_s_per_m > 0.0, "the velocity gain must be > 0");
   require(c.position_tolerance_m >= 0.0, "the position tolerance must be >= 0");
   require(c.move_timeout_s > 0.0, "the move timeout must be > 0");
+  require(c.step_hold_s >= 0.0 && std::isfinite(c.step_hold_s), "the step hold must be >= 0 s (0: a ramp)");
   const double last_m = c.start_m + c.period_m * (c.positions - 1) / c.positions;
   require(c.start_m > c.travel_min_m && last_m < c.travel_max_m,
           "the positions to scan (start .. start + period) must lie inside the travel limits");
@@ -77,7 +80,39 @@ void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
   ramp_f0_ = config_.start_fraction * last;
   armed_ = true;
   last_still_force_ = kNaN;
+  step_ = 0;
+  step_mid_taken_ = false;
+  step_start_x_ = x_m;
+  elastic_m_ = 0.0;
   command_ = direction_ * ramp_f0_;
+}
+
+// RT-safe. Records a breakaway of `force` (signed) at this position, or, if it came at once at a ramp that started
+// from a previous breakaway, lowers that start for another try. False if the scan failed.
+bool BreakawayScan::record(double t_s, double force, double dt, double presliding_m) noexcept {
+  const double early = config_.step_hold_s > 0.0 ? ramp_f0_ + config_.ramp_n_per_s * config_.step_hold_s
+                                                 : ramp_f0_ + 2.5 * config_.ramp_n_per_s * std::max(dt, 1e-4);
+  if (ramp_f0_ > 0.0 && std::fabs(force) <= early) {
+    // It moved at once: the ramp started above this position's breakaway. Again, from lower.
+    last_break_[direction_ > 0.0 ? 1 : 0] *= 0.6;
+    return true;
+  }
+  if (count_ >= results_.size()) {
+    fail("more breakaways than the scan planned (a bug): stopped");
+    return false;
+  }
+  Breakaway& b = results_[count_++];
+  b.position = index_;
+  b.direction = direction_ > 0.0 ? 1 : -1;
+  b.repeat = ramp_ / 2;
+  b.x_m = hold_x_;
+  b.force_n = force;
+  b.t_s = t_s - t0_;
+  b.presliding_m = presliding_m;
+  last_break_[direction_ > 0.0 ? 1 : 0] = std::fabs(force);
+  ++ramp_;
+  direction_ = -direction_;
+  return true;
 }
 
 // RT-safe. The table has been still for settle_s: ramp, move on, or finish.
@@ -158,6 +193,10 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
     }
     case Phase::ramp: {
       const double d = direction_ * (x_m - hold_x_);
+      if (config_.step_hold_s > 0.0) {
+        if (!staircase(t_s, x_m, d)) return 0.0;
+        break;
+      }
       const bool in_band = std::fabs(x_m - hold_x_) <= std::max(noise_p2p_m_, 1e-12);
       if (in_band) {
         armed_ = true;
@@ -167,25 +206,7 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
       }
       if (d > config_.motion_threshold_m) {
         const double force = std::isfinite(last_still_force_) ? last_still_force_ : applied_n;
-        const double early = ramp_f0_ + 2.5 * config_.ramp_n_per_s * std::max(dt, 1e-4);
-        if (ramp_f0_ > 0.0 && std::fabs(force) <= early) {
-          // It moved at once: the ramp started above this position's breakaway. Again, from lower.
-          last_break_[direction_ > 0.0 ? 1 : 0] *= 0.6;
-        } else if (count_ >= results_.size()) {
-          fail("more breakaways than the scan planned (a bug): stopped");
-          return 0.0;
-        } else {
-          Breakaway& b = results_[count_++];
-          b.position = index_;
-          b.direction = direction_ > 0.0 ? 1 : -1;
-          b.repeat = ramp_ / 2;
-          b.x_m = hold_x_;
-          b.force_n = force;
-          b.t_s = t_s - t0_;
-          last_break_[direction_ > 0.0 ? 1 : 0] = std::fabs(force);
-          ++ramp_;
-          direction_ = -direction_;
-        }
+        if (!record(t_s, force, dt, std::nan(""))) return 0.0;
         move_t0_ = t_s;
         begin_settle(t_s, x_m);
         break;
@@ -237,6 +258,49 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
     case Phase::failed: command_ = 0.0; break;
   }
   return command_;
+}
+
+// RT-safe. One sample of the staircase; false if the scan failed.
+bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
+  const double hold = config_.step_hold_s;
+  const double step_n = config_.ramp_n_per_s * hold;
+  const long step = static_cast<long>(std::floor((t_s - ramp_t0_) / hold));
+  const double still_band = 0.5 * config_.motion_threshold_m;
+  if (d < -std::max(config_.motion_threshold_m, 2.0 * elastic_m_ + config_.motion_threshold_m)) {
+    fail("the table moved against the push during a ramp: check the force sign and the position's direction");
+    return false;
+  }
+  // A slide beyond half a segment needs no step's end to tell: the table is sliding now.
+  const bool sliding_now = d > std::max(0.5 * segment_m(), config_.motion_threshold_m) && d > 4.0 * elastic_m_;
+  if (step != step_ || sliding_now) {
+    // The step held until now ends. Elastic: the table came to rest, moving in the step's second half less than
+    // in its first (a spring settling). Sliding: it kept moving as fast or faster (beyond the noise band).
+    const double first = direction_ * (step_mid_x_ - step_start_x_), second = direction_ * (x_m - step_mid_x_);
+    const bool moved = sliding_now || (step_mid_taken_ && second > std::max(still_band, kSlideRatio * first));
+    if (moved) {
+      const double applied = ramp_f0_ + step_n * static_cast<double>(step_);
+      const double force = step_ == 0 ? applied : applied - 0.5 * step_n;
+      if (!record(t_s, direction_ * force, 0.0, elastic_m_)) return false;
+      move_t0_ = t_s;
+      begin_settle(t_s, x_m);
+      return true;
+    }
+    elastic_m_ = std::max(0.0, d);
+    step_ = step;
+    step_mid_taken_ = false;
+    step_start_x_ = x_m;
+  }
+  if (!step_mid_taken_ && t_s - ramp_t0_ >= (static_cast<double>(step_) + 0.5) * hold) {
+    step_mid_x_ = x_m;
+    step_mid_taken_ = true;
+  }
+  const double f = ramp_f0_ + step_n * static_cast<double>(step_);
+  if (f >= config_.force_limit_n) {
+    fail("no breakaway up to the force limit: the table is blocked, or raise --force-limit");
+    return false;
+  }
+  command_ = direction_ * f;
+  return true;
 }
 
 ProfileSet BreakawayScan::profile() const {

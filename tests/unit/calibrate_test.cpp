@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/run.hpp"
@@ -48,6 +50,62 @@ TEST(BreakawayScan, MeasuresTheRealisticProfileWithinThreePercentInEachDirection
               "backward %.2f %%\n", t, 100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
   EXPECT_LT(e.forward_rms_rel, 0.03);
   EXPECT_LT(e.backward_rms_rel, 0.03);
+}
+
+namespace {
+struct ScanResult {
+  ProfileError error;
+  double median_presliding_m = std::nan("");
+  std::size_t count = 0;
+};
+
+// The scan of 50 positions x 2 repeats on a scenario, by the ramp (hold 0) or the staircase.
+ScanResult scan_scenario(const char* file, double step_hold_s) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/" + file, p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
+  BreakawayConfig c = scan_config(p, 50, 2);
+  c.step_hold_s = step_hold_s;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{2000.0});
+  EXPECT_FALSE(scan.failed()) << file << ": " << scan.failure();
+  ScanResult r;
+  if (scan.failed()) return r;
+  r.count = scan.count();
+  r.error = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
+  std::vector<double> travel;
+  for (std::size_t i = 0; i < scan.count(); ++i) travel.push_back(scan.measurements()[i].presliding_m);
+  std::sort(travel.begin(), travel.end());
+  r.median_presliding_m = travel[travel.size() / 2];
+  return r;
+}
+}  // namespace
+
+// A contact with presliding (LuGre, 2 um of elastic travel at 60 N on the ballscrew) reaches the ramp's 2 um of
+// motion before it breaks away: the ramp reads the spring. The staircase tells a step the table comes to rest after
+// (elastic) from one it slides in, and measures the profile as on a rigid contact, with the travel before it.
+TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpring) {
+  const ScanResult ramp = scan_scenario("ballscrew-lugre.yaml", 0.0);
+  const ScanResult steps = scan_scenario("ballscrew-lugre.yaml", 0.05);
+  const ScanResult rigid = scan_scenario("ballscrew.yaml", 0.05);
+  std::printf("[figure] LuGre ballscrew, 50 positions x 2: ramp RMS error %.1f / %.1f %%, staircase %.2f / %.2f %% "
+              "(presliding travel, median, %.1f um); Coulomb ballscrew, staircase %.2f / %.2f %%\n",
+              100 * ramp.error.forward_rms_rel, 100 * ramp.error.backward_rms_rel, 100 * steps.error.forward_rms_rel,
+              100 * steps.error.backward_rms_rel, 1e6 * steps.median_presliding_m, 100 * rigid.error.forward_rms_rel,
+              100 * rigid.error.backward_rms_rel);
+  EXPECT_GT(ramp.error.forward_rms_rel, 0.3) << "the ramp's failure this test is about";
+  EXPECT_EQ(steps.count, 200u);
+  EXPECT_LT(steps.error.forward_rms_rel, 0.05);
+  EXPECT_LT(steps.error.backward_rms_rel, 0.05);
+  // The elastic travel before breakaway: micrometres on this contact (LuGre's -d ln(1 - F/F_s) near F_s, with
+  // d = 2 um), none on the rigid one.
+  EXPECT_GT(steps.median_presliding_m, 4e-6);
+  EXPECT_LT(steps.median_presliding_m, 100e-6);
+  EXPECT_LT(rigid.error.forward_rms_rel, 0.03);
+  EXPECT_LT(rigid.error.backward_rms_rel, 0.03);
+  EXPECT_LT(rigid.median_presliding_m, 1e-6);
 }
 
 namespace {

@@ -14,9 +14,18 @@
 //            measured plus kv (v_ref - v)) to the next centre, zero force once the stopping distance seen on
 //            the last move remains, settle; again while farther than position_tolerance_m
 // The first ramp starts from zero; later ones from start_fraction of the last breakaway in that direction.
+// A contact with presliding (docs/presliding.md) deflects elastically by micrometres to millimetres before it
+// slides, which the ramp's first motion_threshold_m of displacement takes for the breakaway. With step_hold_s > 0
+// the ramp is a staircase instead (steps of ramp_n_per_s x step_hold_s, each held step_hold_s): a step after which
+// the table comes to rest again is elastic (it moves less in the step's second half than in its first, as a spring
+// settles), and the breakaway is the first step during whose second half the table moves as much as in its first
+// or more (and beyond half the motion threshold): a slide. It is taken at the middle of that step and the one
+// before; the displacement from the hold at the last elastic step is the contact's presliding travel
+// (Breakaway::presliding_m).
 // Failures stop the scan at zero force and keep every measurement: no motion up to force_limit_n, a soft travel
 // limit crossed, position noise at rest larger than motion_threshold_m / 2, a move that does not arrive in
 // move_timeout_s.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -41,6 +50,7 @@ struct BreakawayConfig {
   double move_timeout_s = 2.0;       // at least 10 segments at the creep speed
   double travel_min_m = -1e3;        // soft limits: crossing one stops the scan
   double travel_max_m = 1e3;
+  double step_hold_s = 0.0;          // > 0: a staircase of steps held this long (a contact with presliding)
 };
 
 // One breakaway.
@@ -51,6 +61,7 @@ struct Breakaway {
   double x_m = 0.0;       // where the table was held
   double force_n = 0.0;   // force applied when it began to move (signed: negative backward)
   double t_s = 0.0;       // table time of the detection
+  double presliding_m = std::nan("");  // staircase only: elastic displacement at the last step at rest, m
 };
 
 class BreakawayScan {
@@ -89,6 +100,8 @@ class BreakawayScan {
   void begin_settle(double t_s, double x_m) noexcept;
   void begin_ramp(double t_s, double x_m) noexcept;
   void after_settled(double t_s, double x_m) noexcept;
+  bool record(double t_s, double force, double dt, double presliding_m) noexcept;
+  bool staircase(double t_s, double x_m, double d) noexcept;
 
   BreakawayConfig config_;
   std::vector<Breakaway> results_;  // reserved for every ramp
@@ -105,6 +118,12 @@ class BreakawayScan {
   double hold_x_ = 0.0, ramp_t0_ = 0.0, ramp_f0_ = 0.0, command_ = 0.0;
   double last_still_force_ = 0.0;  // force of the period after the last sample still in the noise band
   bool armed_ = false;             // the previous sample was still in the band
+  // staircase (step_hold_s > 0)
+  long step_ = 0;                  // the step held now, 0 = the ramp's start force
+  double step_start_x_ = 0.0;      // position at the start of this step
+  double step_mid_x_ = 0.0;        // position at the middle of this step
+  bool step_mid_taken_ = false;
+  double elastic_m_ = 0.0;         // displacement from the hold at the end of the last step at rest
   double last_break_[2] = {0.0, 0.0};  // last breakaway magnitude backward, forward
   // move
   double target_ = 0.0, move_t0_ = 0.0, release_distance_ = 0.0, coast_from_ = 0.0;
