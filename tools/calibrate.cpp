@@ -164,17 +164,24 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
     summary["warnings"].push_back("repeats spread by up to " + std::to_string(100 * worst_rel) + " %");
   }
   summary["profile_mean_n"] = {{"forward", measured.forward.mean_n()}, {"backward", measured.backward.mean_n()}};
-  // The staircase's presliding travel: its median over every breakaway, and what it suggests for the controller.
-  std::vector<double> travel;
-  for (std::size_t i = 0; i < scan.count(); ++i) {
-    if (std::isfinite(scan.measurements()[i].presliding_m)) travel.push_back(scan.measurements()[i].presliding_m);
-  }
-  if (!travel.empty()) {
-    std::nth_element(travel.begin(), travel.begin() + travel.size() / 2, travel.end());
-    const double median = travel[travel.size() / 2];
-    summary["presliding_travel_m"] = median;
-    std::printf("presliding: the table deflected a median %.3g m before it broke away (%zu breakaways)\n", median,
-                travel.size());
+  // The staircase's presliding travel (median over every breakaway) and the controller settings it gives.
+  const double travel = calibrate::median_presliding_m(scan);
+  if (std::isfinite(travel)) {
+    summary["presliding_travel_m"] = travel;
+    std::printf("presliding: the table deflected a median %.3g m before it broke away\n", travel);
+    const calibrate::PreslidingSettings s = calibrate::presliding_settings(travel);
+    if (s.bristle_m > 0.0) {
+      const fs::path fragment = fs::path(o.out_dir) / "presliding.yaml";
+      std::ofstream y(fragment);
+      y.precision(3);
+      y << "# From tribo calibrate breakaway --steps: a median presliding travel of " << travel
+        << " m before breakaway.\n# The gate is the travel / 1.7 and the bristle the travel / 7 (docs/presliding.md);"
+           " use after the preset:\n#   --config controller-robust.yaml --config presliding.yaml\ncontroller:\n"
+        << "  presliding_adapt_after_m: " << s.adapt_after_m << "\n  presliding_bristle_m: " << s.bristle_m << "\n";
+      summary["presliding_settings"] = {{"presliding_adapt_after_m", s.adapt_after_m},
+                                        {"presliding_bristle_m", s.bristle_m}};
+      std::printf("presliding: controller settings for this contact in %s\n", fragment.string().c_str());
+    }
   }
   if (truth) {
     const calibrate::ProfileError e = calibrate::compare_profiles(measured, truth->first, truth->second);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace tribo::calibrate {
 namespace {
@@ -323,6 +324,24 @@ ProfileSet BreakawayScan::profile() const {
   const double origin = config_.start_m - 0.5 * segment_m();
   return ProfileSet{FrictionProfile(config_.period_m, origin, sum[1]), FrictionProfile(config_.period_m, origin, sum[0]),
                     true};
+}
+
+PreslidingSettings presliding_settings(double travel_m) {
+  PreslidingSettings s;
+  if (!(travel_m > 0.0) || !std::isfinite(travel_m)) return s;
+  s.adapt_after_m = travel_m / 1.7;
+  s.bristle_m = travel_m / 7.0;
+  return s;
+}
+
+double median_presliding_m(const BreakawayScan& scan) {
+  std::vector<double> travel;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    if (std::isfinite(scan.measurements()[i].presliding_m)) travel.push_back(scan.measurements()[i].presliding_m);
+  }
+  if (travel.empty()) return kNaN;
+  std::nth_element(travel.begin(), travel.begin() + static_cast<std::ptrdiff_t>(travel.size() / 2), travel.end());
+  return travel[travel.size() / 2];
 }
 
 ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& truth, double scale) {

@@ -13,6 +13,7 @@
 #include "tribo/plant/config.hpp"
 #include "tribo/plant/virtual_plant.hpp"
 #include "closed_loop.hpp"
+#include "tribo/monitor/strokes.hpp"
 
 using namespace tribo;
 using namespace tribo::calibrate;
@@ -106,6 +107,48 @@ TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpr
   EXPECT_LT(rigid.error.forward_rms_rel, 0.03);
   EXPECT_LT(rigid.error.backward_rms_rel, 0.03);
   EXPECT_LT(rigid.median_presliding_m, 1e-6);
+}
+
+// From calibration to control on the LuGre ballscrew: the staircase's presliding travel gives the gate and the
+// bristle (presliding_settings), and the preset with them and the measured profile keeps every stroke end within
+// 10 um without hunting.
+TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStrokeWithoutHunting) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-lugre.yaml", p);
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
+  validate(p);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
+  BreakawayConfig c = scan_config(p, 25, 1);
+  c.step_hold_s = 0.05;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{2000.0});
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan));
+  ASSERT_GT(s.bristle_m, 0.0);
+  EXPECT_EQ(presliding_settings(0.0).bristle_m, 0.0) << "a rigid contact: no bristle";
+  p.controller.presliding_adapt_after_m = s.adapt_after_m;
+  p.controller.presliding_bristle_m = s.bristle_m;
+  validate(p);
+  // The controller uses the profile the staircase measured, as a user would.
+  const test::LoopRun run = test::closed_loop(p, plant_profile(p.plant), scan.profile());
+  std::vector<monitor::RecordRow> rows(run.samples.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].time_s = run.samples[i].t_s;
+    rows[i].setpoint_m = run.samples[i].setpoint_m;
+    rows[i].position_m = run.samples[i].x_m;
+    rows[i].velocity_mps = run.samples[i].v_mps;
+    rows[i].c_hat = run.samples[i].c_hat;
+  }
+  std::size_t strokes = 0;
+  for (const auto& e : monitor::stroke_ends(rows, 0, rows.size())) {
+    if (!e.arrived) continue;
+    ++strokes;
+    EXPECT_EQ(e.dwell_reversals, 0u) << "stroke " << strokes;
+    EXPECT_LT(std::fabs(e.end_error_m), 10e-6) << "stroke " << strokes;
+  }
+  std::printf("[figure] staircase travel %.1f um -> gate %.1f um, bristle %.2f um; %zu strokes\n",
+              1e6 * median_presliding_m(scan), 1e6 * s.adapt_after_m, 1e6 * s.bristle_m, strokes);
+  EXPECT_GT(strokes, 8u);
 }
 
 namespace {

@@ -130,6 +130,19 @@ class BreakawayScan {
   double move_integral_ = 0.0;
 };
 
+// The controller's presliding settings from the staircase's presliding travel T (the median of
+// Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 7. The rule of thumb
+// is from the LuGre scenarios (docs/presliding.md): T came out 8 to 9 times the contact's presliding distance
+// d = F / sigma0 on both (the elastic line bends as the force nears breakaway), and the gate of 5 d with a bristle of
+// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. T <= 0 (a rigid contact): both 0.
+struct PreslidingSettings {
+  double adapt_after_m = 0.0;  // controller.presliding_adapt_after_m
+  double bristle_m = 0.0;      // controller.presliding_bristle_m
+};
+PreslidingSettings presliding_settings(double travel_m);
+// The median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
+double median_presliding_m(const BreakawayScan& scan);
+
 // Setup/non-RT: compares a measured profile with the true one over one period, on a fine grid (1000 points):
 // RMS of the difference over the true profile's mean, per direction.
 struct ProfileError {
