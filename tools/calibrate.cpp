@@ -169,19 +169,25 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
   if (std::isfinite(travel)) {
     summary["presliding_travel_m"] = travel;
     std::printf("presliding: the table deflected a median %.3g m before it broke away\n", travel);
-    const calibrate::PreslidingSettings s = calibrate::presliding_settings(travel);
-    if (s.bristle_m > 0.0) {
-      const fs::path fragment = fs::path(o.out_dir) / "presliding.yaml";
-      std::ofstream y(fragment);
-      y.precision(3);
-      y << "# From tribo calibrate breakaway --steps: a median presliding travel of " << travel
-        << " m before breakaway.\n# The gate is the travel / 1.7 and the bristle the travel / 7 (docs/presliding.md);"
-           " use after the preset:\n#   --config controller-robust.yaml --config presliding.yaml\ncontroller:\n"
+    const calibrate::PreslidingSettings s = calibrate::presliding_settings(travel, o.motion_threshold_m);
+    const fs::path fragment = fs::path(o.out_dir) / "presliding.yaml";
+    std::ofstream y(fragment);
+    y.precision(3);
+    y << "# From tribo calibrate breakaway --steps: a median presliding travel of " << travel
+      << " m before breakaway.\n# Use after the preset: --config controller-robust.yaml --config presliding.yaml "
+         "(docs/presliding.md)\n";
+    if (s.rigid) {
+      y << "# Below the motion threshold: a rigid contact, whose friction switches with sgn(v); no bristle.\n"
+           "controller:\n  presliding_bristle_m: 0.0\n";
+      summary["presliding_settings"] = {{"presliding_bristle_m", 0.0}};
+    } else {
+      y << "# The gate is the travel / 1.7 and the bristle the travel / 7.\ncontroller:\n"
         << "  presliding_adapt_after_m: " << s.adapt_after_m << "\n  presliding_bristle_m: " << s.bristle_m << "\n";
       summary["presliding_settings"] = {{"presliding_adapt_after_m", s.adapt_after_m},
                                         {"presliding_bristle_m", s.bristle_m}};
-      std::printf("presliding: controller settings for this contact in %s\n", fragment.string().c_str());
     }
+    std::printf("presliding: controller settings for this contact (%s) in %s\n", s.rigid ? "rigid" : "elastic",
+                fragment.string().c_str());
   }
   if (truth) {
     const calibrate::ProfileError e = calibrate::compare_profiles(measured, truth->first, truth->second);

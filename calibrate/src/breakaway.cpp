@@ -326,9 +326,10 @@ ProfileSet BreakawayScan::profile() const {
                     true};
 }
 
-PreslidingSettings presliding_settings(double travel_m) {
+PreslidingSettings presliding_settings(double travel_m, double rigid_below_m) {
   PreslidingSettings s;
-  if (!(travel_m > 0.0) || !std::isfinite(travel_m)) return s;
+  if (!(travel_m >= rigid_below_m) || !std::isfinite(travel_m)) return s;
+  s.rigid = false;
   s.adapt_after_m = travel_m / 1.7;
   s.bristle_m = travel_m / 7.0;
   return s;

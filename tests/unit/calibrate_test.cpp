@@ -123,9 +123,11 @@ TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStroke
   BreakawayScan scan(c);
   run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();
-  const PreslidingSettings s = presliding_settings(median_presliding_m(scan));
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), c.motion_threshold_m);
+  ASSERT_FALSE(s.rigid);
   ASSERT_GT(s.bristle_m, 0.0);
-  EXPECT_EQ(presliding_settings(0.0).bristle_m, 0.0) << "a rigid contact: no bristle";
+  EXPECT_TRUE(presliding_settings(0.0, c.motion_threshold_m).rigid) << "no travel: a rigid contact";
+  EXPECT_EQ(presliding_settings(0.0, c.motion_threshold_m).bristle_m, 0.0) << "a rigid contact: no bristle";
   p.controller.presliding_adapt_after_m = s.adapt_after_m;
   p.controller.presliding_bristle_m = s.bristle_m;
   validate(p);
@@ -149,6 +151,33 @@ TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStroke
   std::printf("[figure] staircase travel %.1f um -> gate %.1f um, bristle %.2f um; %zu strokes\n",
               1e6 * median_presliding_m(scan), 1e6 * s.adapt_after_m, 1e6 * s.bristle_m, strokes);
   EXPECT_GT(strokes, 8u);
+}
+
+// On a rigid contact the staircase finds no travel, the settings take the bristle off, and the preset with them
+// and the measured profile does no worse than the paper's defaults with the true profile (it was 5.6 against 4.0 N
+// of friction error with the preset's bristle).
+TEST(BreakawayScan, OnARigidContactTheSettingsTakeTheBristleOffAndThePresetIsNoWorseThanTheDefaults) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml", p);
+  validate(p);
+  const Params defaults = p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
+  BreakawayConfig c = scan_config(p, 50, 2);
+  c.step_hold_s = 0.05;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{2000.0});
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), c.motion_threshold_m);
+  ASSERT_TRUE(s.rigid);
+  p.controller.presliding_bristle_m = s.bristle_m;
+  validate(p);
+  const double preset_n = test::closed_loop(p, plant_profile(p.plant), scan.profile()).figures().friction_error_moving_n;
+  const double paper_n =
+      test::closed_loop(defaults, plant_profile(p.plant), controller_profile(defaults)).figures().friction_error_moving_n;
+  std::printf("[figure] rigid ballscrew: preset + calibrated settings %.2f N, the paper's defaults %.2f N\n", preset_n,
+              paper_n);
+  EXPECT_LE(preset_n, paper_n);
 }
 
 namespace {

@@ -134,12 +134,16 @@ class BreakawayScan {
 // Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 7. The rule of thumb
 // is from the LuGre scenarios (docs/presliding.md): T came out 8 to 9 times the contact's presliding distance
 // d = F / sigma0 on both (the elastic line bends as the force nears breakaway), and the gate of 5 d with a bristle of
-// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. T <= 0 (a rigid contact): both 0.
+// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. T below rigid_below_m (the motion
+// threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the compensation switches with
+// sgn(v) as the contact does (the preset's bristle cost the rigid ballscrew 5.6 against 2.9 N), and the gate is
+// left as it is.
 struct PreslidingSettings {
-  double adapt_after_m = 0.0;  // controller.presliding_adapt_after_m
+  bool rigid = true;
+  double adapt_after_m = 0.0;  // controller.presliding_adapt_after_m (not rigid)
   double bristle_m = 0.0;      // controller.presliding_bristle_m
 };
-PreslidingSettings presliding_settings(double travel_m);
+PreslidingSettings presliding_settings(double travel_m, double rigid_below_m);
 // The median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);
 
