@@ -60,17 +60,23 @@ struct ScanResult {
   std::size_t count = 0;
 };
 
+// The scan on the plant of p (the emulator on a virtual clock), by the ramp (hold 0) or the staircase.
+BreakawayScan scan_plant(const Params& p, int positions, int repeats, double step_hold_s) {
+  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
+  BreakawayConfig c = scan_config(p, positions, repeats);
+  c.step_hold_s = step_hold_s;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{2000.0});
+  return scan;
+}
+
 // The scan of 50 positions x 2 repeats on a scenario, by the ramp (hold 0) or the staircase.
 ScanResult scan_scenario(const char* file, double step_hold_s) {
   Params p;
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/" + file, p);
   validate(p);
   const ProfileSet truth = plant_profile(p.plant);
-  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
-  BreakawayConfig c = scan_config(p, 50, 2);
-  c.step_hold_s = step_hold_s;
-  BreakawayScan scan(c);
-  run_scan(scan, emu, RunLimits{2000.0});
+  const BreakawayScan scan = scan_plant(p, 50, 2, step_hold_s);
   EXPECT_FALSE(scan.failed()) << file << ": " << scan.failure();
   ScanResult r;
   if (scan.failed()) return r;
@@ -117,17 +123,14 @@ TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStroke
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-lugre.yaml", p);
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
   validate(p);
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
-  BreakawayConfig c = scan_config(p, 25, 1);
-  c.step_hold_s = 0.05;
-  BreakawayScan scan(c);
-  run_scan(scan, emu, RunLimits{2000.0});
+  const BreakawayScan scan = scan_plant(p, 25, 1, 0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
-  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), c.motion_threshold_m);
+  const double threshold = scan.config().motion_threshold_m;
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), threshold);
   ASSERT_FALSE(s.rigid);
   ASSERT_GT(s.bristle_m, 0.0);
-  EXPECT_TRUE(presliding_settings(0.0, c.motion_threshold_m).rigid) << "no travel: a rigid contact";
-  EXPECT_EQ(presliding_settings(0.0, c.motion_threshold_m).bristle_m, 0.0) << "a rigid contact: no bristle";
+  EXPECT_TRUE(presliding_settings(0.0, threshold).rigid) << "no travel: a rigid contact";
+  EXPECT_EQ(presliding_settings(0.0, threshold).bristle_m, 0.0) << "a rigid contact: no bristle";
   p.controller.presliding_adapt_after_m = s.adapt_after_m;
   p.controller.presliding_bristle_m = s.bristle_m;
   validate(p);
@@ -162,13 +165,9 @@ TEST(BreakawayScan, OnARigidContactTheSettingsTakeTheBristleOffAndThePresetIsNoW
   validate(p);
   const Params defaults = p;
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
-  BreakawayConfig c = scan_config(p, 50, 2);
-  c.step_hold_s = 0.05;
-  BreakawayScan scan(c);
-  run_scan(scan, emu, RunLimits{2000.0});
+  const BreakawayScan scan = scan_plant(p, 50, 2, 0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
-  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), c.motion_threshold_m);
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), scan.config().motion_threshold_m);
   ASSERT_TRUE(s.rigid);
   p.controller.presliding_bristle_m = s.bristle_m;
   validate(p);
