@@ -132,7 +132,7 @@ class BreakawayScan {
 
 // The controller's presliding settings from the staircase's presliding travel T (the median of
 // Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 7. The rule of thumb
-// is from the LuGre scenarios (docs/presliding.md): T came out 8 to 9 times the contact's presliding distance
+// is from the LuGre scenarios (docs/presliding.md): T came out 8 to 12 times the contact's presliding distance
 // d = F / sigma0 on both (the elastic line bends as the force nears breakaway), and the gate of 5 d with a bristle of
 // 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. T below rigid_below_m (the motion
 // threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the compensation switches with
