@@ -143,8 +143,9 @@ struct PreslidingSettings {
   double adapt_after_m = 0.0;  // controller.presliding_adapt_after_m (not rigid)
   double bristle_m = 0.0;      // controller.presliding_bristle_m
 };
+// Non-RT (after the scan).
 PreslidingSettings presliding_settings(double travel_m, double rigid_below_m);
-// The median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
+// Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);
 
 // Setup/non-RT: compares a measured profile with the true one over one period, on a fine grid (1000 points):
