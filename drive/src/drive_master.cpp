@@ -1,11 +1,13 @@
 #include "tribo/drive/drive_master.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <stdexcept>
 
 namespace tribo::drive {
 namespace {
+constexpr int kReadsPastTheWait = 64;  // frames read without waiting once a period's wait is over
 std::string hex(std::uint32_t v, int digits) {
   char buf[16];
   std::snprintf(buf, sizeof buf, "0x%0*X", digits, v);
@@ -187,11 +189,17 @@ void DriveBus::cycle(const double* forces, const bool* enables, int wait_us, Dri
     }
     return true;
   };
+  // Past the wait, what is already queued still counts (non-blocking reads, at most kReadsPastTheWait: a flood of
+  // frames cannot hold the cycle): it answered this SYNC. Only what has not come by then is left for the next
+  // period to drop as late. (Breaking off at once instead made a period whose thread was pre-empted for a
+  // microsecond drop answers that were already there.)
+  int past_the_wait = 0;
   while (!complete()) {
     const auto waited =
         std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
-    const int remaining_us = wait_us - static_cast<int>(waited);
-    if (remaining_us < 0 || !transport_.receive(f, remaining_us)) break;
+    const int remaining_us = std::max(0, wait_us - static_cast<int>(waited));
+    if (remaining_us == 0 && ++past_the_wait > kReadsPastTheWait) break;
+    if (!transport_.receive(f, remaining_us)) break;
     DriveMaster* m = find(f);
     if (m == nullptr || !m->accept(f)) ++unexpected_;
   }

@@ -2,7 +2,9 @@
 // configuration, enabling, faults, late TPDOs, mappings, several drives on one bus.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 #include "tribo/drive/canopen.hpp"
 #include "tribo/drive/cia402.hpp"
@@ -140,6 +142,32 @@ TEST(VirtualDrive, ATpdoThatArrivesAfterItsPeriodIsDroppedNotTakenForTheNext) {
   ASSERT_TRUE(next.fresh);
   EXPECT_EQ(master.late_frames(), 2u) << "the two late TPDOs were dropped";
   EXPECT_NEAR(next.position_m, vd.table().position_m(), 1e-6) << "the sample is this period's, not the last one's";
+}
+
+// A period whose thread is held up past its wait (here: pre-empted for 150 us before each read, against a 100 us
+// wait) still takes the answers that are already queued: they answered this SYNC. Breaking off once the wait was
+// over left the second TPDO unread, for the next period to drop as late (a unit test saw 3 late frames for 2 on a
+// stalling VM).
+TEST(VirtualDrive, AnswersAlreadyQueuedWhenTheWaitIsOverStillCount) {
+  class SlowLink : public Loopback {
+   public:
+    using Loopback::Loopback;
+    bool receive(CanFrame& f, int timeout_us) noexcept override {
+      std::this_thread::sleep_for(std::chrono::microseconds(150));
+      return Loopback::receive(f, timeout_us);
+    }
+  };
+  VirtualDrive vd(drive_config(), flat(10.0), 0.0, 0);
+  SlowLink link(vd);
+  DriveMaster master(link, master_config(), drive_config().scaling);
+  master.configure();
+  DriveSample s;
+  for (int k = 1; k <= 20; ++k) {
+    link.t_ns = k * 1'000'000;
+    s = master.cycle(30.0, true, 100);
+    EXPECT_TRUE(s.fresh) << "period " << k;
+  }
+  EXPECT_EQ(master.late_frames(), 0u);
 }
 
 TEST(VirtualDrive, TheMasterRefusesAMappingThatLeavesAnObjectOut) {
