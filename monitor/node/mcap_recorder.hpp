@@ -60,7 +60,9 @@ class McapRecorder {
   // One sample of `topic` (a constant of dds/topics.hpp), its sequence number and its log time, ns.
   template <class T>
   void record(const char* topic, const T& sample, std::uint64_t sequence, std::int64_t log_time_ns) {
-    typename PubSubOf<T>::type type;
+    // The type support once per thread, not per sample: its constructor allocates (the generated key buffer), and
+    // its serialize() keeps no state between calls.
+    thread_local typename PubSubOf<T>::type type;
     eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(T::getCdrSerializedSize(sample)) +
                                                           4u);
     if (!type.serialize(const_cast<T*>(&sample), &payload)) return;
