@@ -169,7 +169,8 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
   if (std::isfinite(travel)) {
     summary["presliding_travel_m"] = travel;
     std::printf("presliding: the table deflected a median %.3g m before it broke away\n", travel);
-    const calibrate::PreslidingSettings s = calibrate::presliding_settings(travel, o.motion_threshold_m);
+    const calibrate::PreslidingSettings s =
+        calibrate::presliding_settings(travel, o.motion_threshold_m, o.step_hold_s);
     const fs::path fragment = fs::path(o.out_dir) / "presliding.yaml";
     std::ofstream y(fragment);
     y.precision(3);
@@ -177,14 +178,17 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
       << " m before breakaway.\n# Use after the preset: --config controller-robust.yaml --config presliding.yaml "
          "(docs/presliding.md)\n";
     if (s.rigid) {
-      y << "# Below the motion threshold: a rigid contact, whose friction switches with sgn(v); no bristle.\n"
-           "controller:\n  presliding_bristle_m: 0.0\n";
-      summary["presliding_settings"] = {{"presliding_bristle_m", 0.0}};
+      y << "# Below the motion threshold: a rigid contact, whose friction switches with sgn(v): no bristle, no "
+           "elastic push.\n";
     } else {
-      y << "# The gate is the travel / 1.7 and the bristle the travel / 7.\ncontroller:\n"
-        << "  presliding_adapt_after_m: " << s.adapt_after_m << "\n  presliding_bristle_m: " << s.bristle_m << "\n";
-      summary["presliding_settings"] = {{"presliding_adapt_after_m", s.adapt_after_m},
-                                        {"presliding_bristle_m", s.bristle_m}};
+      y << "# The gate is the travel / 1.7, the bristle the travel / 7; the stand-still push positions inside the "
+           "travel,\n# at rest below the motion threshold per held step, and does not push while creeping.\n";
+    }
+    y << "controller:\n";
+    summary["presliding_settings"] = json::object();
+    for (const auto& [key, value] : s.controller_keys()) {
+      y << "  " << key << ": " << value << "\n";
+      summary["presliding_settings"][key] = value;
     }
     std::printf("presliding: controller settings for this contact (%s) in %s\n", s.rigid ? "rigid" : "elastic",
                 fragment.string().c_str());

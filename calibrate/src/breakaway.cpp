@@ -326,13 +326,22 @@ ProfileSet BreakawayScan::profile() const {
                     true};
 }
 
-PreslidingSettings presliding_settings(double travel_m, double rigid_below_m) {
+PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s) {
   PreslidingSettings s;
   if (!(travel_m >= rigid_below_m) || !std::isfinite(travel_m)) return s;
   s.rigid = false;
   s.adapt_after_m = travel_m / 1.7;
-  s.bristle_m = travel_m / 7.0;
+  s.bristle_m = travel_m / 4.0;
+  s.elastic_m = travel_m;
+  s.rest_speed_mps = step_hold_s > 0.0 ? rigid_below_m / step_hold_s : 0.0;
   return s;
+}
+
+std::vector<std::pair<std::string, double>> PreslidingSettings::controller_keys() const {
+  if (rigid) return {{"presliding_bristle_m", 0.0}, {"standstill_elastic_m", 0.0}};
+  return {{"presliding_adapt_after_m", adapt_after_m}, {"presliding_bristle_m", bristle_m},
+          {"standstill_elastic_m", elastic_m},         {"standstill_rest_speed_mps", rest_speed_mps},
+          {"standstill_speed_mps", standstill_speed_mps}};
 }
 
 double median_presliding_m(const BreakawayScan& scan) {

@@ -34,6 +34,9 @@ AxisConfig axis_config_from(const Params& p) {
   c.standstill.speed_mps = p.controller.standstill_speed_mps;
   c.standstill.wait_cycles = static_cast<int>(std::lround(p.controller.standstill_wait_s / p.rt.period_s));
   c.standstill.ramp_cycles = static_cast<int>(std::lround(p.controller.standstill_ramp_s / p.rt.period_s));
+  c.standstill.elastic_m = p.controller.standstill_elastic_m;
+  c.standstill.rest_speed_mps = p.controller.standstill_rest_speed_mps;
+  c.standstill.period_s = p.rt.period_s;
   c.output.force_limit_n = p.controller.force_limit_n;
   c.output.bumpless_step_n = p.controller.bumpless_step_n;
   c.presliding.fade_m = p.controller.presliding_fade_m;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <vector>
 
 #include "tribo/calibrate/breakaway.hpp"
@@ -70,6 +71,16 @@ BreakawayScan scan_plant(const Params& p, int positions, int repeats, double ste
   return scan;
 }
 
+// The settings into the parameters as `--config presliding.yaml` sets them (full precision here).
+void apply(const PreslidingSettings& s, Params& p) {
+  for (const auto& [key, value] : s.controller_keys()) {
+    std::ostringstream assignment;
+    assignment.precision(17);
+    assignment << "controller." << key << "=" << value;
+    set_param(assignment.str(), p);
+  }
+}
+
 // The scan of 50 positions x 2 repeats on a scenario, by the ramp (hold 0) or the staircase.
 ScanResult scan_scenario(const char* file, double step_hold_s) {
   Params p;
@@ -126,34 +137,66 @@ TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStroke
   const BreakawayScan scan = scan_plant(p, 25, 1, 0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
   const double threshold = scan.config().motion_threshold_m;
-  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), threshold);
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), threshold, 0.05);
   ASSERT_FALSE(s.rigid);
   ASSERT_GT(s.bristle_m, 0.0);
-  EXPECT_TRUE(presliding_settings(0.0, threshold).rigid) << "no travel: a rigid contact";
-  EXPECT_EQ(presliding_settings(0.0, threshold).bristle_m, 0.0) << "a rigid contact: no bristle";
-  p.controller.presliding_adapt_after_m = s.adapt_after_m;
-  p.controller.presliding_bristle_m = s.bristle_m;
+  EXPECT_EQ(s.elastic_m, median_presliding_m(scan)) << "the push positions inside the measured travel";
+  EXPECT_DOUBLE_EQ(s.rest_speed_mps, threshold / 0.05) << "at rest as the staircase counts it";
+  const PreslidingSettings none = presliding_settings(0.0, threshold, 0.05);
+  EXPECT_TRUE(none.rigid) << "no travel: a rigid contact";
+  EXPECT_EQ(none.bristle_m, 0.0) << "a rigid contact: no bristle";
+  EXPECT_EQ(none.elastic_m, 0.0) << "and no elastic push";
+  apply(s, p);
+  EXPECT_EQ(p.controller.standstill_elastic_m, s.elastic_m);
   validate(p);
   // The controller uses the profile the staircase measured, as a user would.
-  const test::LoopRun run = test::closed_loop(p, plant_profile(p.plant), scan.profile());
-  std::vector<monitor::RecordRow> rows(run.samples.size());
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    rows[i].time_s = run.samples[i].t_s;
-    rows[i].setpoint_m = run.samples[i].setpoint_m;
-    rows[i].position_m = run.samples[i].x_m;
-    rows[i].velocity_mps = run.samples[i].v_mps;
-    rows[i].c_hat = run.samples[i].c_hat;
-  }
-  std::size_t strokes = 0;
-  for (const auto& e : monitor::stroke_ends(rows, 0, rows.size())) {
-    if (!e.arrived) continue;
-    ++strokes;
-    EXPECT_EQ(e.dwell_reversals, 0u) << "stroke " << strokes;
-    EXPECT_LT(std::fabs(e.end_error_m), 10e-6) << "stroke " << strokes;
-  }
+  const test::LoopRun::Ends ends = test::closed_loop(p, plant_profile(p.plant), scan.profile()).ends();
+  EXPECT_EQ(ends.hunting, 0u) << ends.mean_reversals << " reversals per dwell";
+  EXPECT_LT(ends.worst_end_error_m, 10e-6);
+  const std::size_t strokes = ends.strokes;
   std::printf("[figure] staircase travel %.1f um -> gate %.1f um, bristle %.2f um; %zu strokes\n",
               1e6 * median_presliding_m(scan), 1e6 * s.adapt_after_m, 1e6 * s.bristle_m, strokes);
   EXPECT_GT(strokes, 8u);
+}
+
+// On the paper's table with LuGre friction (0.55 mm of presliding at the profile's mean) the stroke ends 0.4-1.2 mm
+// off with the gate and bristle alone: the table settles against the contact's spring, and a breakaway push aimed
+// at 1 um hunts there. With the whole of the settings the stand-still push positions inside the travel: every
+// stroke within 10 um, no dwell hunting, c^ within 10 %, and a third of the constant scheme's friction error.
+TEST(BreakawayScan, OnThePapersLuGreTableTheSettingsPositionInsideThePresliding) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
+  validate(p);
+  Params constant = p;
+  constant.controller.scheme = "constant";
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
+  const BreakawayScan scan = scan_plant(p, 10, 1, 0.05);
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), scan.config().motion_threshold_m, 0.05);
+  ASSERT_FALSE(s.rigid);
+  apply(s, p);
+  validate(p);
+  // The paper's profile has 100 segments of 1 cm; ten positions measure the travel, not the profile: the
+  // controller keeps the scenario's (profile: plant).
+  const test::LoopRun run = test::closed_loop(p, plant_profile(p.plant), controller_profile(p));
+  const test::LoopRun::Ends ends = run.ends();
+  Params gate_and_bristle = p;
+  gate_and_bristle.controller.standstill_elastic_m = 0.0;
+  const test::LoopRun::Ends without =
+      test::closed_loop(gate_and_bristle, plant_profile(p.plant), controller_profile(p)).ends();
+  const double constant_n =
+      test::closed_loop(constant, plant_profile(p.plant), controller_profile(constant)).figures().friction_error_moving_n;
+  std::printf("[figure] paper's LuGre table: travel %.2f mm; worst stroke end %.2f um (without the elastic push "
+              "%.0f um), %zu of %zu dwells hunting, c^ drift <= %.1f %%, friction error %.2f N (constant scheme "
+              "%.2f N)\n",
+              1e3 * median_presliding_m(scan), 1e6 * ends.worst_end_error_m, 1e6 * without.worst_end_error_m,
+              ends.hunting, ends.strokes, 100 * ends.worst_drift, run.figures().friction_error_moving_n, constant_n);
+  ASSERT_GT(ends.strokes, 8u);
+  EXPECT_LT(ends.worst_end_error_m, 10e-6);
+  EXPECT_EQ(ends.hunting, 0u) << ends.mean_reversals << " reversals per dwell";
+  EXPECT_LT(ends.worst_drift, 0.10);
+  EXPECT_LT(run.figures().friction_error_moving_n, constant_n / 3.0);
+  EXPECT_GT(without.worst_end_error_m, 100e-6) << "the elastic push is what takes the last of the error";
 }
 
 // On a rigid contact the staircase finds no travel, the settings take the bristle off, and the preset with them
@@ -167,9 +210,10 @@ TEST(BreakawayScan, OnARigidContactTheSettingsTakeTheBristleOffAndThePresetIsNoW
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
   const BreakawayScan scan = scan_plant(p, 50, 2, 0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
-  const PreslidingSettings s = presliding_settings(median_presliding_m(scan), scan.config().motion_threshold_m);
+  const PreslidingSettings s =
+      presliding_settings(median_presliding_m(scan), scan.config().motion_threshold_m, 0.05);
   ASSERT_TRUE(s.rigid);
-  p.controller.presliding_bristle_m = s.bristle_m;
+  apply(s, p);
   validate(p);
   const double preset_n = test::closed_loop(p, plant_profile(p.plant), scan.profile()).figures().friction_error_moving_n;
   const double paper_n =

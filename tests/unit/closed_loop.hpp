@@ -1,11 +1,13 @@
 #pragma once
 // The paper's loop as tribo-sim runs it (no delay unless given), for tests that need the whole loop: every sample's
 // position, velocity, setpoint and friction, and the phase tracker's offset at the end.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "tribo/common/params.hpp"
+#include "tribo/monitor/strokes.hpp"
 #include "tribo/sim/offline.hpp"
 
 namespace tribo::test {
@@ -37,6 +39,34 @@ struct LoopRun {
       }
     }
     return {err / moving, std::sqrt(sq / last)};
+  }
+  // The stroke ends (monitor/strokes.hpp) of the strokes that arrived: how many, how many of their dwells hunt
+  // (velocity reversals in the second half), the mean reversals per dwell, the worst |c^ drift| over a dwell and the
+  // worst |end error|.
+  struct Ends {
+    std::size_t strokes = 0, hunting = 0;
+    double mean_reversals = 0.0, worst_drift = 0.0, worst_end_error_m = 0.0;
+  };
+  Ends ends() const {
+    std::vector<monitor::RecordRow> rows(samples.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      rows[i].time_s = samples[i].t_s;
+      rows[i].setpoint_m = samples[i].setpoint_m;
+      rows[i].position_m = samples[i].x_m;
+      rows[i].velocity_mps = samples[i].v_mps;
+      rows[i].c_hat = samples[i].c_hat;
+    }
+    Ends e;
+    for (const auto& se : monitor::stroke_ends(rows, 0, rows.size())) {
+      if (!se.arrived) continue;
+      ++e.strokes;
+      e.mean_reversals += static_cast<double>(se.dwell_reversals);
+      if (se.dwell_reversals > 0) ++e.hunting;
+      if (std::isfinite(se.c_hat_drift)) e.worst_drift = std::max(e.worst_drift, std::fabs(se.c_hat_drift));
+      e.worst_end_error_m = std::max(e.worst_end_error_m, std::fabs(se.end_error_m));
+    }
+    e.mean_reversals /= static_cast<double>(std::max<std::size_t>(e.strokes, 1));
+    return e;
   }
   // Position error at the end of each stroke (the last sample before each setpoint change, and the last one).
   std::vector<double> stroke_end_errors() const {

@@ -75,33 +75,14 @@ Params scenario(const char* file) {
   return p;
 }
 
-struct Ends {
-  double mean_reversals = 0.0, worst_drift = 0.0, worst_end_error_m = 0.0;
-  std::size_t strokes = 0, hunting = 0;
+struct Ends : test::LoopRun::Ends {
   double friction_error_n = 0.0;
 };
 
 Ends ends_of(const Params& p) {
   const test::LoopRun run = test::closed_loop(p, plant_profile(p.plant), controller_profile(p));
-  std::vector<monitor::RecordRow> rows(run.samples.size());
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const auto& s = run.samples[i];
-    rows[i].time_s = s.t_s;
-    rows[i].setpoint_m = s.setpoint_m;
-    rows[i].position_m = s.x_m;
-    rows[i].velocity_mps = s.v_mps;
-    rows[i].c_hat = s.c_hat;
-  }
   Ends e;
-  for (const auto& se : monitor::stroke_ends(rows, 0, rows.size())) {
-    if (!se.arrived) continue;
-    ++e.strokes;
-    e.mean_reversals += static_cast<double>(se.dwell_reversals);
-    if (se.dwell_reversals > 0) ++e.hunting;
-    if (std::isfinite(se.c_hat_drift)) e.worst_drift = std::max(e.worst_drift, std::fabs(se.c_hat_drift));
-    e.worst_end_error_m = std::max(e.worst_end_error_m, std::fabs(se.end_error_m));
-  }
-  e.mean_reversals /= static_cast<double>(std::max<std::size_t>(e.strokes, 1));
+  static_cast<test::LoopRun::Ends&>(e) = run.ends();
   e.friction_error_n = run.figures().friction_error_moving_n;
   return e;
 }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 #include "tribo/common/params.hpp"
 #include "tribo/control/axis_controller.hpp"
@@ -209,6 +210,113 @@ TEST(StandstillPush, WithAWaitAZeroCrossingIsNoKickAndWithARampThePushRisesFromT
   EXPECT_THROW(StandstillPush(StandstillConfig{true, 1e-6, 1.0, 0.0, -1, 0}), std::invalid_argument);
 }
 
+namespace {
+
+// A presliding contact, quasi-static and linear: the table sits where the spring of stiffness k balances the
+// force, x = x0 + (F - F0) / k, as long as |F| stays below the breakaway force; past it the table slides at v.
+struct Spring {
+  double k, x0, f0, breakaway_n;
+  double x_m(double force_n) const { return x0 + (force_n - f0) / k; }
+};
+
+// The elastic push on the spring: each sample the push sees the table where the last force put it, and its
+// velocity over the sample. The compensator's value is the force the table rested with (f0).
+struct ElasticRun {
+  std::vector<double> force_n, position_m;
+};
+ElasticRun run_elastic(StandstillPush& push, const FrictionEstimator& e, const Spring& spring, double setpoint_m,
+                       int samples) {
+  ElasticRun r;
+  double x = spring.x0, v = 0.0;
+  for (int k = 0; k < samples; ++k) {
+    Compensation c{spring.f0, spring.f0};
+    push.apply(e, x, v, setpoint_m, c);
+    r.force_n.push_back(c.compensation_n);
+    r.position_m.push_back(x);
+    const double next = spring.x_m(c.compensation_n);
+    v = (next - x) / 1e-3;
+    x = next;
+  }
+  return r;
+}
+
+StandstillConfig elastic_config(double elastic_m) {
+  StandstillConfig sc;
+  sc.enabled = true;
+  sc.speed_mps = 0.0;
+  sc.wait_cycles = 2;
+  sc.ramp_cycles = 10;
+  sc.elastic_m = elastic_m;
+  sc.rest_speed_mps = 1e-4;
+  return sc;
+}
+
+}  // namespace
+
+// The table came to rest 0.5 mm past the setpoint against a contact of 10^5 N/m that still holds it with +45 N
+// (the compensation of the way it came). The elastic push takes it back inside the spring: from +45 N down, the
+// error falling without overshoot, to within the tolerance, and then it holds the force the spring needs there
+// (45 - 10^5 x 0.5 mm = -5 N) instead of letting go.
+TEST(StandstillPush, OnAnElasticContactItPositionsInsideTheSpringAndHoldsTheForce) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.0;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  StandstillPush push(elastic_config(4e-3));
+  const Spring spring{1e5, 0.7005, 45.0, 60.0};
+  const ElasticRun r = run_elastic(push, e, spring, 0.7, 600);
+  EXPECT_EQ(r.force_n[0], 45.0) << "the wait: the zero crossing of a reversal is no reason to push";
+  EXPECT_NEAR(r.force_n[2], 45.0 - 60.0 / 10.0 * (0.5e-3 / 4e-3), 1e-9) << "from the resting force, at the ramp's rate scaled "
+                                                                  "by the error over the elastic travel";
+  for (std::size_t k = 1; k < r.position_m.size(); ++k) {
+    EXPECT_LE(r.position_m[k], r.position_m[k - 1] + 1e-12) << "sample " << k << ": no overshoot, no hunting";
+    EXPECT_GE(r.position_m[k], 0.7 - 1e-6) << "sample " << k;
+  }
+  EXPECT_LT(std::fabs(r.position_m.back() - 0.7), 1e-6) << "within the tolerance";
+  EXPECT_NEAR(r.force_n.back(), -5.0, 0.1) << "the spring's force at the setpoint, held";
+  EXPECT_EQ(r.force_n[599], r.force_n[500]) << "settled: the force no longer changes";
+  // The same contact without the elastic travel: the push ramps to the breakaway force (-60 N) and hands back at
+  // the first motion, so the spring takes the table back the next sample (the hunting of docs/presliding.md).
+  StandstillConfig rigid = elastic_config(0.0);
+  StandstillPush rigid_push(rigid);
+  const ElasticRun rr = run_elastic(rigid_push, e, spring, 0.7, 60);
+  int back = 0, within = 0;
+  for (std::size_t k = 30; k < rr.position_m.size(); ++k) {
+    back += rr.position_m[k] == spring.x0 ? 1 : 0;
+    within += std::fabs(rr.position_m[k] - 0.7) <= 1e-6 ? 1 : 0;
+  }
+  EXPECT_GE(back, 3) << "the spring takes the table back where it rested after every push";
+  EXPECT_EQ(within, 0) << "and it never settles";
+  EXPECT_THROW(StandstillPush(elastic_config(-1e-3)), std::invalid_argument);
+}
+
+// Sliding ends the elastic push: the table leaving faster than a contact gives (here a slide at 50 mm/s, beyond a
+// tenth of 4 mm per 10 ms) hands the compensation back to the sliding one's, and so does a new setpoint.
+TEST(StandstillPush, TheElasticPushHandsBackWhenTheTableSlidesOrTheSetpointMoves) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.0;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  StandstillPush push(elastic_config(4e-3));
+  double x = 0.7005;
+  for (int k = 0; k < 5; ++k) {
+    Compensation c{45.0, 45.0};
+    push.apply(e, x, 0.0, 0.7, c);
+  }
+  Compensation pushing{45.0, 45.0};
+  push.apply(e, x, 0.0, 0.7, pushing);
+  EXPECT_LT(pushing.compensation_n, 45.0) << "in charge";
+  Compensation sliding{-40.0, -40.0};
+  push.apply(e, x - 5e-5, -0.05, 0.7, sliding);
+  EXPECT_EQ(sliding.compensation_n, -40.0) << "slid: the compensator's value";
+  // In charge again after a rest; then the setpoint moves away: the hold ends at once.
+  for (int k = 0; k < 5; ++k) {
+    Compensation c{45.0, 45.0};
+    push.apply(e, x, 0.0, 0.7, c);
+  }
+  Compensation moved{12.0, 12.0};
+  push.apply(e, x, 0.01, 0.8, moved);
+  EXPECT_EQ(moved.compensation_n, 12.0);
+}
+
 TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {
   CommandShaper s(ShaperConfig{100.0, 5.0});
   const Shaped high = s.shape(250.0);
@@ -277,6 +385,8 @@ TEST(Pipeline, TheParametersDefaultsAreTheControlCoresDefaults) {
   EXPECT_EQ(fromParams.compensation.learn_bins, core.compensation.learn_bins);
   EXPECT_EQ(fromParams.standstill.enabled, core.standstill.enabled);
   EXPECT_EQ(fromParams.standstill.speed_mps, core.standstill.speed_mps);
+  EXPECT_EQ(fromParams.standstill.elastic_m, core.standstill.elastic_m);
+  EXPECT_EQ(fromParams.standstill.rest_speed_mps, core.standstill.rest_speed_mps);
   EXPECT_EQ(fromParams.output.force_limit_n, core.output.force_limit_n);
   EXPECT_EQ(fromParams.output.bumpless_step_n, core.output.bumpless_step_n);
   EXPECT_EQ(fromParams.presliding.fade_m, core.presliding.fade_m);

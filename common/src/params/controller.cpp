@@ -66,6 +66,16 @@ std::vector<ParamSpec> controller_params() {
       TRIBO_NUMBER(controller, standstill_ramp_s, "s", 0.0, 1.0,
           "standstill=breakaway: the push rises from the compensation the table rested with to the breakaway force "
           "over this time, so a presliding contact deflects and gives instead of the table jumping; 0 = a step"),
+      TRIBO_NUMBER(controller, standstill_elastic_m, "m", 0.0, 1.0,
+          "standstill=breakaway on a contact that yields elastically over this travel before it slides (its "
+          "presliding travel, from tribo calibrate breakaway --steps): once begun at rest, the push integrates the "
+          "error (the ramp's rate at this error, in proportion nearer) so the table moves quasi-statically inside "
+          "the contact's spring, holds its force within the tolerance, and hands back when the setpoint moves or "
+          "the table slides; 0 = off (the push ends as soon as the table moves)"),
+      TRIBO_NUMBER(controller, standstill_rest_speed_mps, "m/s", 0.0, 10.0,
+          "standstill=breakaway: below this speed the table counts as at rest for the push (a table settling "
+          "against a contact's spring without an encoder to quantise its position never reaches exactly 0); "
+          "0 = only at exactly 0 (or within the velocity deadband)"),
       TRIBO_NUMBER(controller, phase_candidates, "1", 0, 4096,
           "phase tracking: K observers on the profile shifted by (j - K/2) period / K, the best by its friction "
           "residual is used; 0 = off"),

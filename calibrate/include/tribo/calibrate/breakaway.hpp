@@ -28,6 +28,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tribo/common/profile.hpp"
@@ -134,17 +135,25 @@ class BreakawayScan {
 // Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 7. The rule of thumb
 // is from the LuGre scenarios (docs/presliding.md): T came out 8 to 12 times the contact's presliding distance
 // d = F / sigma0 on both (the elastic line bends as the force nears breakaway), and the gate of 5 d with a bristle of
-// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. T below rigid_below_m (the motion
-// threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the compensation switches with
-// sgn(v) as the contact does (the preset's bristle cost the rigid ballscrew 5.6 against 2.9 N), and the gate is
-// left as it is.
+// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. The stand-still push positions inside
+// T (standstill_elastic_m = T), counts as at rest what the staircase did (less than the motion threshold over a held
+// step: rest speed = threshold / hold), and does not push while creeping (standstill_speed_mps = 0: against a spring
+// the table creeps at any speed, and a breakaway force in the direction of motion there is a relay). T below
+// rigid_below_m (the motion threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the
+// compensation switches with sgn(v) as the contact does (the preset's bristle cost the rigid ballscrew 5.6 against
+// 2.9 N), no elastic push, and the gate is left as it is.
 struct PreslidingSettings {
   bool rigid = true;
-  double adapt_after_m = 0.0;  // controller.presliding_adapt_after_m (not rigid)
-  double bristle_m = 0.0;      // controller.presliding_bristle_m
+  double adapt_after_m = 0.0;        // controller.presliding_adapt_after_m (not rigid)
+  double bristle_m = 0.0;            // controller.presliding_bristle_m
+  double elastic_m = 0.0;            // controller.standstill_elastic_m
+  double rest_speed_mps = 0.0;       // controller.standstill_rest_speed_mps (not rigid)
+  double standstill_speed_mps = 0.0; // controller.standstill_speed_mps (not rigid)
+  // Non-RT (allocates): the controller.* keys to set, in the order of a presliding.yaml.
+  std::vector<std::pair<std::string, double>> controller_keys() const;
 };
-// Non-RT (after the scan).
-PreslidingSettings presliding_settings(double travel_m, double rigid_below_m);
+// Non-RT (after the scan). step_hold_s: the staircase's hold.
+PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s);
 // Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);
 

@@ -74,6 +74,8 @@ struct ControllerParams {
   double standstill_speed_mps = 0.01;      // below this speed the compensation stays at the breakaway level
   double standstill_wait_s = 0.0;          // the push starts once at rest this long (0: at once)
   double standstill_ramp_s = 0.0;          // the push rises to the breakaway force over this time (0: a step)
+  double standstill_elastic_m = 0.0;       // the contact yields elastically over this travel: position by it (0: off)
+  double standstill_rest_speed_mps = 0.0;  // below this speed the table is at rest for the push (0: exactly 0)
   int phase_candidates = 0;                // phase tracking: observers on shifted profiles, 0 = off
   double phase_memory_s = 0.5;             // their residuals are weighted over this much motion, s
   int learn_bins = 0;                      // online learning of f_s: bins per period and direction, 0 = off

@@ -221,12 +221,28 @@ struct StandstillConfig {
   // samples (0: at once, as before); ramp_cycles: it rises from the compensation the table rested with to the
   // breakaway force over this many samples, so the contact deflects elastically and the table creeps off where
   // it gives, instead of jumping (0: a step, as before).
+  // A contact that yields elastically before it slides (presliding) is a spring under the push: a ramp to the
+  // breakaway force throws the table through it, and a push that ends as soon as the table moves lets the spring
+  // take it back (docs/presliding.md). elastic_m > 0, the contact's presliding travel (tribo calibrate breakaway
+  // --steps): once begun at rest, the push stays in charge of the compensation through the dwell and integrates
+  // the error, from the force the table rested with: at an error of elastic_m or more its force changes at the
+  // ramp's rate (the breakaway force over ramp_cycles), nearer the setpoint in proportion, never past the breakaway
+  // force (which grows while the table does not give, as the rigid push's does). Against a contact of stiffness k
+  // the error falls as exp(-t / tau), tau = ramp time x elastic_m k / breakaway, slowly beside the contact's own
+  // resonance, so the table moves quasi-statically: the spring neither throws it nor lets it slide. Within the
+  // tolerance it holds the force (released, the spring would take the table off again). It hands back, as the
+  // rigid push does, when the setpoint moves or the table slides: farther than elastic_m from where the push began,
+  // or faster than kElasticSpeedShare x elastic_m per ramp time.
+  // rest_speed_mps: below it the table counts as at rest (0: exactly 0, after the velocity deadband).
   bool enabled = false;
   double tolerance_m = 1e-6;
   double scale = 1.0;
   double speed_mps = 0.01;
   int wait_cycles = 0;
   int ramp_cycles = 0;
+  double elastic_m = 0.0;
+  double rest_speed_mps = 0.0;
+  double period_s = 0.001;  // the sample period (the ramp's time)
 };
 
 class StandstillPush {
@@ -240,16 +256,26 @@ class StandstillPush {
  private:
   // The breakaway force at x for a push in `direction`: scale f_s(x) (scale c^ for the constant observer).
   double breakaway_n(const FrictionEstimator& estimator, double x_m, double direction) const noexcept;
+  // RT-safe. The elastic push's sample (StandstillConfig::elastic_m), once begun.
+  void hold_elastic(const FrictionEstimator& estimator, double x_m, double v_mps, double setpoint_m,
+                    Compensation& c) noexcept;
 
   // A push that has not moved the table in kStuckCycles grows by kStuckGrowth per cycle, up to kStuckMaxGrowth.
   static constexpr int kStuckCycles = 20;
   static constexpr double kStuckGrowth = 0.002;
   static constexpr double kStuckMaxGrowth = 1.5;
+  // The elastic push's slide speed, as a share of elastic_m per ramp time: under the integral the contact gives at
+  // most its presliding distance d per ramp time, and the staircase's travel is 8-12 d (docs/presliding.md).
+  static constexpr double kElasticSpeedShare = 0.1;
   StandstillConfig config_;
   int stuck_cycles_ = 0;
   int rest_cycles_ = 0;   // consecutive samples at rest, off the setpoint
   double push_n_ = 0.0;   // the ramped push's magnitude so far (towards the setpoint), N
   bool settled_ = false;
+  // The elastic push: in charge of the compensation; its force (signed), N; where it began, m.
+  bool holding_ = false;
+  double elastic_n_ = 0.0;
+  double elastic_from_m_ = 0.0;
   double last_setpoint_m_ = 0.0;
 };
 
