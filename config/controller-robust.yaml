@@ -14,6 +14,9 @@ controller:
                                 # while the contact's friction swings through zero, and a push there is a kick
                                 # (it drove a limit cycle of +-100 um on the ballscrew with presliding)
   standstill_ramp_s: 0.01       # ... rising to the breakaway force over 10 ms, so the contact gives elastically
-  presliding_bristle_m: 2.5e-6  # the compensation carries a bristle of 2.5 um presliding (at the profile's mean
-                                # level) instead of switching with sgn(v): a little above the 1-2 um of a typical
-                                # ballscrew, as an overestimate only softens it while an underestimate hunts
+  phase_candidates: 200         # track where the measured profile lies: a scan's profile is never aligned to the
+                                # micrometre, and one segment off cost the paper's scheme 12.7 N of friction error
+                                # (0.42 N with the tracking; docs/presliding.md)
+# No bristle and no elastic push: they need the contact's presliding travel, which `tribo calibrate breakaway
+# --steps` measures; its presliding.yaml sets them (--config presliding.yaml after this file). On a rigid contact a
+# bristle only lags the friction's switch (5.6 against 3.3 N on the rigid ballscrew).

@@ -181,7 +181,7 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
       y << "# Below the motion threshold: a rigid contact, whose friction switches with sgn(v): no bristle, no "
            "elastic push.\n";
     } else {
-      y << "# The gate is the travel / 1.7, the bristle the travel / 7; the stand-still push positions inside the "
+      y << "# The gate is the travel / 1.7, the bristle the travel / 4; the stand-still push positions inside the "
            "travel,\n# at rest below the motion threshold per held step, and does not push while creeping.\n";
     }
     y << "controller:\n";

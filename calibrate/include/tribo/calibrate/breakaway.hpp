@@ -132,16 +132,17 @@ class BreakawayScan {
 };
 
 // The controller's presliding settings from the staircase's presliding travel T (the median of
-// Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 7. The rule of thumb
-// is from the LuGre scenarios (docs/presliding.md): T came out 8 to 12 times the contact's presliding distance
-// d = F / sigma0 on both (the elastic line bends as the force nears breakaway), and the gate of 5 d with a bristle of
-// 1.25 d is the pair that ended the hunting and kept c^ on the paper's table. The stand-still push positions inside
-// T (standstill_elastic_m = T), counts as at rest what the staircase did (less than the motion threshold over a held
-// step: rest speed = threshold / hold), and does not push while creeping (standstill_speed_mps = 0: against a spring
-// the table creeps at any speed, and a breakaway force in the direction of motion there is a relay). T below
-// rigid_below_m (the motion threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the
-// compensation switches with sgn(v) as the contact does (the preset's bristle cost the rigid ballscrew 5.6 against
-// 2.9 N), no elastic push, and the gate is left as it is.
+// Breakaway::presliding_m): the observer gated T / 1.7 past each reversal and a bristle of T / 4. The rule of thumb
+// is from the LuGre scenarios (docs/presliding.md): T came out 6 to 12 times the contact's presliding distance
+// d = F / sigma0 (the elastic line bends as the force nears breakaway), the gate of 5 d is what kept c^ on the
+// paper's table, and the bristle must not be shorter than d (0.46 and 0.55 mm hunted there with d = 0.55 mm, 0.65
+// to 1.4 mm did not): T / 4 is at least 1.5 d. The stand-still push positions inside T (standstill_elastic_m = T),
+// counts as at rest what the staircase did (less than the motion threshold over a held step: rest speed =
+// threshold / hold), and does not push while creeping (standstill_speed_mps = 0: against a spring the table
+// creeps at any speed, and a breakaway force in the direction of motion there is a relay). T below rigid_below_m
+// (the motion threshold: nothing the scan can tell from noise) is a rigid contact: no bristle, so the compensation
+// switches with sgn(v) as the contact does (a 2.5 um bristle cost the rigid ballscrew 5.6 against 3.3 N), no
+// elastic push, and the gate is left as it is.
 struct PreslidingSettings {
   bool rigid = true;
   double adapt_after_m = 0.0;        // controller.presliding_adapt_after_m (not rigid)
