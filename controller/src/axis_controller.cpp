@@ -64,6 +64,7 @@ void AxisController::start(bool reset_observer, double applied_force_n) noexcept
   reversals_.reset();
   estimator_.start(reset_observer);
   compensator_.start();
+  standstill_.start();
   shaper_.blend_from(applied_force_n);
 }
 

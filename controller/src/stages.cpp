@@ -228,6 +228,9 @@ StandstillPush::StandstillPush(const StandstillConfig& config) : config_(config)
         std::isfinite(config.rest_speed_mps))) {
     throw std::invalid_argument("controller: standstill elastic travel and rest speed must be finite and >= 0");
   }
+  if (!(config.period_s > 0.0 && std::isfinite(config.period_s))) {
+    throw std::invalid_argument("controller: the standstill push needs a positive sample period");
+  }
 }
 
 // RT-safe.

@@ -213,7 +213,9 @@ TEST(PlantEmulator, AnOverspeedLatchesZeroForceUntilCleared) {
     } else {
       EXPECT_TRUE(s.fault_flags & kFaultLatched) << k;
       EXPECT_DOUBLE_EQ(emu.force_n(), 0.0) << k;
-      if (k > tripped_at) EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0) << "a whole period after the trip, " << k;
+      if (k > tripped_at) {
+        EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0) << "a whole period after the trip, " << k;
+      }
     }
   }
   ASSERT_GT(tripped_at, 0) << "never tripped";

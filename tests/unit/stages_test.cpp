@@ -287,11 +287,14 @@ TEST(StandstillPush, OnAnElasticContactItPositionsInsideTheSpringAndHoldsTheForc
   EXPECT_GE(back, 3) << "the spring takes the table back where it rested after every push";
   EXPECT_EQ(within, 0) << "and it never settles";
   EXPECT_THROW(StandstillPush(elastic_config(-1e-3)), std::invalid_argument);
+  StandstillConfig no_period = elastic_config(4e-3);
+  no_period.period_s = 0.0;
+  EXPECT_THROW(StandstillPush{no_period}, std::invalid_argument) << "the elastic rate needs the sample period";
 }
 
 // Sliding ends the elastic push: the table leaving faster than a contact gives (here a slide at 50 mm/s, beyond a
-// tenth of 4 mm per 10 ms) hands the compensation back to the sliding one's, and so does a new setpoint.
-TEST(StandstillPush, TheElasticPushHandsBackWhenTheTableSlidesOrTheSetpointMoves) {
+// tenth of 4 mm per 10 ms) hands the compensation back to the sliding one's, and so do a new setpoint and a restart.
+TEST(StandstillPush, TheElasticPushHandsBackWhenTheTableSlidesTheSetpointMovesOrTheLoopRestarts) {
   EstimatorConfig ec;
   ec.observer.c_hat_initial = 1.0;
   const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
@@ -315,6 +318,15 @@ TEST(StandstillPush, TheElasticPushHandsBackWhenTheTableSlidesOrTheSetpointMoves
   Compensation moved{12.0, 12.0};
   push.apply(e, x, 0.01, 0.8, moved);
   EXPECT_EQ(moved.compensation_n, 12.0);
+  // And a restart (after the plant was lost, say): the contact has relaxed, the held force is stale.
+  for (int k = 0; k < 5; ++k) {
+    Compensation c{45.0, 45.0};
+    push.apply(e, x, 0.0, 0.8, c);
+  }
+  push.start();
+  Compensation restarted{45.0, 45.0};
+  push.apply(e, x, 0.0, 0.8, restarted);
+  EXPECT_EQ(restarted.compensation_n, 45.0) << "waiting again, as at a new rest";
 }
 
 TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {

@@ -247,11 +247,19 @@ struct StandstillConfig {
 
 class StandstillPush {
  public:
-  // Setup. Throws std::invalid_argument on a negative or non-finite tolerance or scale.
+  // Setup. Throws std::invalid_argument on a negative or non-finite tolerance, scale, wait, ramp, elastic travel or
+  // rest speed, or a period that is not positive.
   explicit StandstillPush(const StandstillConfig& config);
   // RT-safe. Replaces the compensation by the push where it applies (nothing without an observer or disabled).
   void apply(const FrictionEstimator& estimator, double x_m, double v_mps, double setpoint_m,
              Compensation& c) noexcept;
+  // RT-safe. A (re)start: no push under way, none held (the contact has relaxed since).
+  void start() noexcept {
+    holding_ = false;
+    settled_ = false;
+    rest_cycles_ = 0;
+    stuck_cycles_ = 0;
+  }
 
  private:
   // The breakaway force at x for a push in `direction`: scale f_s(x) (scale c^ for the constant observer).
@@ -265,7 +273,7 @@ class StandstillPush {
   static constexpr double kStuckGrowth = 0.002;
   static constexpr double kStuckMaxGrowth = 1.5;
   // The elastic push's slide speed, as a share of elastic_m per ramp time: under the integral the contact gives at
-  // most its presliding distance d per ramp time, and the staircase's travel is 8-12 d (docs/presliding.md).
+  // most its presliding distance d per ramp time, and the staircase's travel is 6-12 d (docs/presliding.md).
   static constexpr double kElasticSpeedShare = 0.1;
   StandstillConfig config_;
   int stuck_cycles_ = 0;
