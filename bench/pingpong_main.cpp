@@ -74,6 +74,7 @@ class PingInbox : public fdds::DataReaderListener {
 }  // namespace
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-pingpong: bare Fast DDS round trip with tribo's types and QoS (the bench's middleware floor)"};
   std::string role = "ping", out_file, qos_file;
   double duration_s = 10.0, period_s = 0.001;
@@ -91,7 +92,6 @@ int main(int argc, char** argv) {
   try {
     const RtRequest rt{priority, cpu, true};
     tribo::dds::log_realtime_outcome(apply_realtime(rt), rt);
-    install_stop_handlers();
     // The listeners outlive the participant: its readers may call them until the participant is gone.
     std::optional<Pong> pong;
     PingInbox inbox;

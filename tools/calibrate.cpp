@@ -213,9 +213,11 @@ int run_breakaway(const Options& o) {
   csv.precision(9);
   std::size_t written = 0;
   const auto wall0 = std::chrono::steady_clock::now();
-  if (!o.offline) install_stop_handlers();
+  if (o.offline) restore_default_stop_handlers();  // offline polls no stop; live, main()'s handlers stay
   CalibrationPlant plant(params, o);
-  calibrate::BreakawayScan scan(breakaway_config(params, o, o.start_m ? *o.start_m : position_now(plant.plant())));
+  // The first state, within 5 s, with or without --start: the scan's own reads allow a period or two.
+  const double x_now = position_now(plant.plant());
+  calibrate::BreakawayScan scan(breakaway_config(params, o, o.start_m.value_or(x_now)));
   spdlog::info("breakaway scan: {} positions over {} mm from {} mm, {} ramps each way; Ctrl-C stops at zero force",
                o.positions, scan.config().period_m * 1e3, scan.config().start_m * 1e3, o.repeats);
   const double table_s = run_with_progress(scan, plant, 1e5, [&](auto& p) {
@@ -269,7 +271,7 @@ int run_pitch(const Options& o) {
   std::ofstream csv(fs::path(o.out_dir) / "pitch_runs.csv");
   csv << "run,direction,t_s,x_m,v_mps,force_n\n";
   csv.precision(9);
-  if (!o.offline) install_stop_handlers();
+  if (o.offline) restore_default_stop_handlers();  // offline polls no stop; live, main()'s handlers stay
   CalibrationPlant plant(params, o);
   const double x0 = position_now(plant.plant());
   if (o.start_m) spdlog::warn("--start has no effect on the pitch runs: they start where the table is");

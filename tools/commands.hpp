@@ -10,7 +10,7 @@ namespace tribo::commands {
 struct UpOptions {
   std::vector<std::string> configs;  // YAML files, in order
   std::vector<std::string> sets;     // section.key=value overrides
-  double duration_s = -1.0;          // < 0: run.duration_s; 0: until Ctrl-C
+  std::optional<double> duration_s;  // unset: run.duration_s; 0: until Ctrl-C; never negative (the parser checks)
   std::string out;                   // empty: run.out_dir
   bool monitor = true;
   bool raw_topics = false;

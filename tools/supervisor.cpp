@@ -15,6 +15,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "tribo/common/signals.hpp"
+
 extern char** environ;
 
 namespace tribo::up {
@@ -79,7 +81,8 @@ Child& Supervisor::start(const std::string& name, const std::vector<std::string>
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
-  if (posix_spawn(&c->pid, exe.c_str(), nullptr, nullptr, argv.data(), envp.data()) != 0) {
+  const StopSafeSpawn attributes;
+  if (posix_spawn(&c->pid, exe.c_str(), nullptr, attributes.get(), argv.data(), envp.data()) != 0) {
     close(c->notify_fd);
     throw std::runtime_error("cannot start " + exe);
   }
@@ -92,7 +95,7 @@ bool Supervisor::wait_ready(Child& c, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   char buf[4096];
   while (!c.ready) {
-    if (reap(c, false)) return false;
+    if (reap(c, false) || stop_requested()) return false;
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return false;
     pollfd p{c.notify_fd, POLLIN, 0};

@@ -5,6 +5,7 @@
 // measures the table (calibrate.cpp). This file is the command line.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -14,10 +15,12 @@
 #include "tools/calibrate.hpp"
 #include "tools/commands.hpp"
 #include "tribo/common/params.hpp"
+#include "tribo/common/signals.hpp"
 #include "tribo/dds/security.hpp"
 #include "tribo/monitor/report.hpp"
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo: position-dependent friction compensation for ballscrew tables, over DDS"};
   app.require_subcommand(1);
 
@@ -27,7 +30,17 @@ int main(int argc, char** argv) {
   up_cmd->add_option("--config", up.configs, "YAML parameter file; repeatable, later files override earlier ones")
       ->check(CLI::ExistingFile);
   up_cmd->add_option("--set", up.sets, "override one parameter: section.key=value (repeatable)");
-  up_cmd->add_option("--duration", up.duration_s, "run this many seconds, then stop (default: run.duration_s; 0: forever)");
+  up_cmd->add_option_function<double>("--duration", [&up](double s) { up.duration_s = s; },
+                                      "run this many seconds, then stop (default: run.duration_s; 0: forever)")
+      ->check(CLI::Validator(
+          [](const std::string& text) {
+            double s = 0.0;
+            if (!CLI::detail::lexical_cast(text, s) || !(s >= 0.0) || !std::isfinite(s)) {
+              return "'" + text + "' is not a duration: give seconds >= 0 (0: until Ctrl-C)";
+            }
+            return std::string();
+          },
+          "SECONDS >= 0"));
   up_cmd->add_option("--out", up.out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
   up_cmd->add_flag("--standby", up.standby, "also start a hot standby controller (controller.role=standby)");
@@ -158,6 +171,8 @@ int main(int argc, char** argv) {
   keys_check->add_option("role", keys_role, "the role")->required();
 
   CLI11_PARSE(app, argc, argv);
+  // Only up, calibrate and soak poll for a stop; every other command takes SIGINT and SIGTERM as a program does.
+  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd) tribo::restore_default_stop_handlers();
   try {
     if (*keys_init) {
       tribo::dds::init_keys(keys_dir, keys_days, keys_protection);

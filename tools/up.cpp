@@ -39,9 +39,8 @@ int up(const UpOptions& o) {
   if (!o.qos.empty()) common.insert(common.end(), {"--qos", o.qos});
   if (!o.secure_dir.empty()) common.insert(common.end(), {"--secure", o.secure_dir});
   const std::string out_dir = o.out.empty() ? params.run.out_dir : o.out;
-  const double duration_s = o.duration_s < 0 ? params.run.duration_s : o.duration_s;
+  const double duration_s = o.duration_s.value_or(params.run.duration_s);
 
-  install_stop_handlers();
   up::Supervisor processes;
   std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
                "run directory %s\n",
@@ -61,7 +60,9 @@ int up(const UpOptions& o) {
     processes.start("tribo-controller", args);
   }
   if (monitor != nullptr) wait_ready(processes, *monitor, "it matched the controller's status");
-  if (o.plant == "sim") {
+  if (stop_requested()) {
+    // A stop during the start: nothing more is started, and what runs is stopped below.
+  } else if (o.plant == "sim") {
     processes.start("tribo-plant-sim", common);
   } else {
     auto args = common;

@@ -4,6 +4,7 @@
 
 #include "params/param_spec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -33,13 +34,49 @@ const std::vector<ParamSpec>& specs() {
   return table;
 }
 
+// The edit distance (Levenshtein) between two keys, for the nearest ones.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// The three keys nearest to `key`: by edit distance, and a key of the same section or with the same name in
+// another section first among equals.
+std::string nearest_keys(const std::string& key) {
+  const std::string section = key.substr(0, key.find('.'));
+  const std::string name = key.find('.') == std::string::npos ? key : key.substr(key.find('.') + 1);
+  std::vector<std::pair<std::size_t, std::string>> ranked;
+  for (const auto& s : specs()) {
+    const std::string k = s.key;
+    const std::string k_section = k.substr(0, k.find('.'));
+    const std::string k_name = k.substr(k.find('.') + 1);
+    std::size_t d = std::min(edit_distance(key, k), edit_distance(name, k_name) + (k_section == section ? 0 : 2));
+    ranked.emplace_back(d, k);
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::string out;
+  for (std::size_t i = 0; i < ranked.size() && i < 3; ++i) {
+    out += (i == 0 ? "" : i + 1 == std::min<std::size_t>(3, ranked.size()) ? " or " : ", ") + ranked[i].second;
+  }
+  return out;
+}
+
 const ParamSpec& find_spec(const std::string& key) {
   for (const auto& s : specs()) {
     if (key == s.key) return s;
   }
-  std::string known;
-  for (const auto& s : specs()) known += std::string(known.empty() ? "" : ", ") + s.key;
-  throw std::invalid_argument("unknown parameter '" + key + "' (known: " + known + ")");
+  throw std::invalid_argument("unknown parameter '" + key + "': did you mean " + nearest_keys(key) +
+                              "? (`tribo params` lists them all)");
 }
 
 void assign(const ParamSpec& spec, const std::string& text, Params& params, const std::string& where) {

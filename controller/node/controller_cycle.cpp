@@ -52,9 +52,14 @@ void ControllerNode::on_silence(std::int64_t now) {
     lost = true;
   }
   if (!lost) return;
-  safe_command_.seq(command_seq_.fetch_add(1, std::memory_order_relaxed) + 1);
+  // The cycle may have come back since the silence was measured: whoever claims the writer numbers and writes its
+  // command whole, so the plant never sees this writer's sequence regress. The cycle holding it means the plant
+  // is answering again, and its command replaces this one.
+  if (!claim_writer()) return;
+  safe_command_.seq(++command_seq_);
   safe_command_.answers_seq(last_state_seq_.load(std::memory_order_relaxed));
   command_writer_->write(&safe_command_);  // every axis: zero force, disabled
+  release_writer();
 }
 
 // RT-safe (controller_node.hpp says how).
@@ -81,10 +86,18 @@ void ControllerNode::tick(std::int64_t start_ns, std::uint64_t source) {
     const std::uint64_t bit = 1ULL << i;  // i < TRIBO_MAX_AXES = 64
     record |= step_axis(i, start_ns, source, (disable & bit) != 0, (enable & bit) != 0);
   }
-  command_.seq(command_seq_.fetch_add(1, std::memory_order_relaxed) + 1);
-  command_.answers_seq(state_.seq());
-  command_.state_sample_time_ns(state_.sample_time_ns());
-  command_writer_->write(&command_);
+  // The plant watchdog is writing its safe command (it measured a silence just before this state came): this
+  // tick's command is not sent, and counted; waiting for the watchdog could spin forever on a shared CPU. The plant
+  // sees one period without an answer.
+  if (claim_writer()) {
+    command_.seq(++command_seq_);
+    command_.answers_seq(state_.seq());
+    command_.state_sample_time_ns(state_.sample_time_ns());
+    command_writer_->write(&command_);
+    release_writer();
+  } else {
+    commands_deferred_.fetch_add(1, std::memory_order_relaxed);
+  }
   const std::int64_t end_ns = tribo::now_ns();
   cycles_.fetch_add(1, std::memory_order_relaxed);
   if (!record) return;

@@ -52,6 +52,7 @@ class ActiveConfigReader : public fdds::DataReaderListener {
 }  // namespace
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS"};
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
@@ -66,7 +67,6 @@ int main(int argc, char** argv) {
     const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true,
                        params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
-    install_stop_handlers();
 
     tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
     ConfigInbox configs;

@@ -300,7 +300,14 @@ class ControllerNode : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
   msg::MachineCommand command_;       // written by the cycle, one entry per axis
   msg::MachineCommand safe_command_;  // written by the plant watchdog: every axis zero force, disabled
-  std::atomic<std::uint64_t> command_seq_{0};  // +1 per command, from the cycle or the plant watchdog
+  // RT-safe, never waits. The command writer belongs to whoever claims it (the cycle or the plant watchdog): a
+  // command is numbered and written under the claim, so the commands reach the writer in their sequence. acquire
+  // and release order command_seq_ and the sample with the claim.
+  bool claim_writer() noexcept { return !writing_.exchange(true, std::memory_order_acquire); }
+  void release_writer() noexcept { writing_.store(false, std::memory_order_release); }
+  std::atomic<bool> writing_{false};
+  std::uint64_t command_seq_ = 0;                 // +1 per command; only under the writer's claim
+  std::atomic<std::uint64_t> commands_deferred_{0};  // ticks whose command was not sent: the watchdog held the writer
   std::atomic<std::uint64_t> last_state_seq_{0};
   std::atomic<std::int64_t> last_arrival_ns_{0};  // when the newest state of this machine arrived
   std::int64_t deadline_counted_ns_ = 0;          // plant watchdog only: the last deadline counted as missed

@@ -31,6 +31,7 @@
 #include "tribo/drive/drive_master.hpp"
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-drive-bridge: a CiA 402 servo drive (CANopen over UDP or SocketCAN) as a tribo plant"};
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
@@ -68,7 +69,6 @@ int main(int argc, char** argv) {
     // SCHED_FIFO from the start, as the plant-sim (plant_main.cpp says why); the teardown is demoted.
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
-    install_stop_handlers();
 
     auto transport = params.drive.transport == "socketcan" ? drive::open_socketcan(params.drive.can_interface)
                                                           : drive::open_udp(params.drive.local_port, params.drive.peer);

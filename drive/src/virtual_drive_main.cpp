@@ -22,6 +22,7 @@
 #include "tribo/plant/config.hpp"
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model"};
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
@@ -46,7 +47,6 @@ int main(int argc, char** argv) {
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
-    install_stop_handlers();
     auto transport = drive::open_udp(params.drive.virtual_port, "");
     std::vector<drive::VirtualDrive> drives;  // sized once here
     drives.reserve(axes);

@@ -17,6 +17,7 @@ std::string host_name() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-monitor: records every controller cycle, shows live status, writes the report"};
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
@@ -45,7 +46,6 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(out_dir);
     const RtRequest rt{0, params.rt.monitor_cpu, false};
     tribo::dds::log_realtime_outcome(apply_realtime(rt), rt);
-    install_stop_handlers();
     std::ofstream(std::filesystem::path(out_dir) / "params.yaml") << params_to_yaml(params);
 
     const std::filesystem::path out_path(out_dir);

@@ -37,6 +37,7 @@ static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && pla
 }  // namespace
 
 int main(int argc, char** argv) {
+  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
   CLI::App app{"tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS"};
   tribo::dds::CommonOptions common;
   tribo::dds::add_common_options(app, common);
@@ -51,7 +52,6 @@ int main(int argc, char** argv) {
     // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
     const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
     RtOutcome outcome = apply_realtime(rt);
-    install_stop_handlers();
 
     const auto axes = static_cast<unsigned>(params.run.axes);
     const auto machine = static_cast<std::uint32_t>(params.run.machine);

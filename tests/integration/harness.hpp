@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "tribo/common/signals.hpp"
+
 extern char** environ;
 
 namespace tribo::test {
@@ -43,7 +45,8 @@ inline pid_t spawn(const std::vector<std::string>& args, const std::string& log)
   posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   pid_t pid = -1;
-  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0) << args[0];
+  const tribo::StopSafeSpawn attributes;  // a SIGINT the test sends early is kept until the child handles it
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, attributes.get(), argv.data(), environ), 0) << args[0];
   posix_spawn_file_actions_destroy(&actions);
   return pid;
 }

@@ -47,6 +47,10 @@ TEST(Params, UnknownKeysAndOutOfRangeValuesAreRefusedByName) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("unknown parameter 'plant.mas_kg'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(":2:"), std::string::npos) << "names the line: " << e.what();
+    EXPECT_NE(std::string(e.what()).find("did you mean plant.mass_kg"), std::string::npos)
+        << "the nearest key first: " << e.what();
+    EXPECT_EQ(std::string(e.what()).find("controller.kp_n_per_m"), std::string::npos)
+        << "a few nearest keys, not all of them: " << e.what();
   }
   std::remove(path.c_str());
   EXPECT_THROW(tribo::set_param("controller.mu=0.5", p), std::invalid_argument);
