@@ -18,6 +18,8 @@ struct UpOptions {
   std::string secure_dir;            // DDS-Security key directory, empty = off
   bool standby = false;
   std::string plant = "sim";         // sim | bridge | virtual-drive
+  bool lockstep = false;             // plant.clock = lockstep; the duration is the plant's time
+  bool realtime_pace = false;        // lockstep no faster than the period (plant.lockstep_pace = on)
 };
 // Starts monitor, controller(s) and plant, each when the one before is ready; stops them in reverse. 0 on success.
 int up(const UpOptions& options);

@@ -50,6 +50,9 @@ int main(int argc, char** argv) {
   up_cmd->add_option("--qos", up.qos, "Fast DDS QoS file for all three (default: qos.xml in tribo's share directory)")->check(CLI::ExistingFile);
   up_cmd->add_option("--secure", up.secure_dir, "DDS-Security for every process: the key directory of `tribo keys init`");
   up_cmd->add_flag("--raw-topics", up.raw_topics, "the monitor also logs MachineState and MachineCommand (costs latency)");
+  up_cmd->add_flag("--lockstep", up.lockstep, "plant.clock=lockstep: a tick as soon as its command came, as fast as the "
+                   "loop goes; --duration is the plant's time, and the run ends when the plant has run it");
+  up_cmd->add_flag("--realtime-pace", up.realtime_pace, "with --lockstep: no faster than one tick per period");
 
   std::string report_dir;
   auto* report_cmd = app.add_subcommand("report", "rebuild summary.json and plots of a run directory");

@@ -2,6 +2,7 @@
 // reports ready (it matched a controller's status), so the record starts at the first cycle; against the virtual
 // drive, the bridge once the drive's port is bound. Readiness is the notify protocol (supervisor.hpp), not a sleep.
 #include <chrono>
+#include <stdexcept>
 #include <cstdio>
 #include <thread>
 
@@ -40,6 +41,14 @@ int up(const UpOptions& o) {
   if (!o.secure_dir.empty()) common.insert(common.end(), {"--secure", o.secure_dir});
   const std::string out_dir = o.out.empty() ? params.run.out_dir : o.out;
   const double duration_s = o.duration_s.value_or(params.run.duration_s);
+  if (o.realtime_pace && !o.lockstep) throw std::invalid_argument("--realtime-pace paces a lockstep run: add --lockstep");
+  // Lockstep: the plant runs the duration on its own clock and ends the run; the others run until it has.
+  const bool lockstep = o.lockstep || params.plant.clock == "lockstep";
+  if (lockstep && o.plant != "sim") {
+    throw std::invalid_argument("--lockstep needs --plant sim: a drive runs on its own clock");
+  }
+  if (o.lockstep) common.insert(common.end(), {"--set", "plant.clock=lockstep"});
+  if (o.realtime_pace) common.insert(common.end(), {"--set", "plant.lockstep_pace=on"});
 
   up::Supervisor processes;
   std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
@@ -47,6 +56,7 @@ int up(const UpOptions& o) {
                params.rt.monitor_cpu, params.rt.controller_priority, params.rt.controller_cpu,
                params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
   up::Child* monitor = nullptr;
+  const up::Child* plant = nullptr;
   if (o.monitor) {
     auto args = common;
     args.insert(args.end(), {"--out", out_dir});
@@ -63,7 +73,9 @@ int up(const UpOptions& o) {
   if (stop_requested()) {
     // A stop during the start: nothing more is started, and what runs is stopped below.
   } else if (o.plant == "sim") {
-    processes.start("tribo-plant-sim", common);
+    auto args = common;
+    if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
+    plant = &processes.start("tribo-plant-sim", args);
   } else {
     auto args = common;
     if (o.plant == "virtual-drive") {
@@ -79,12 +91,17 @@ int up(const UpOptions& o) {
   while (!stop_requested()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     if (const up::Child* c = processes.exited()) {
+      if (lockstep && c == plant && c->ok()) {
+        std::fprintf(stderr, "[tribo] the lockstep plant ran its %.3f s\n", duration_s);
+        break;
+      }
       std::fprintf(stderr, "[tribo] %s exited unexpectedly (status %d): stopping the others\n", c->name.c_str(),
                    c->status);
       failed = true;
       break;
     }
-    if (duration_s > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) {
+    if (!lockstep && duration_s > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) {
       break;
     }
   }

@@ -248,6 +248,9 @@ void validate(const Params& p) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
   }
   if (p.reference.period_s < 4.0 * p.rt.period_s) problems.push_back("reference.period_s must span >= 4 periods");
+  if (!(p.plant.lockstep_delay_s < p.rt.period_s)) {
+    problems.push_back("plant.lockstep_delay_s must be below rt.period_s: a command takes effect before the next sample");
+  }
   if (!problems.empty()) {
     std::string msg = "invalid parameters:";
     for (const auto& s : problems) msg += "\n  " + s;

@@ -26,13 +26,17 @@ void ControllerNode::watchdog_loop() {
   pthread_setname_np(pthread_self(), "tribo-watchdog");
   while (!stop_requested()) {
     liveness_.beat();
-    std::int64_t due = tribo::now_ns() + deadline_ns_;
+    // At most a period's sleep at a time: a lockstep plant's first state can lengthen the deadline a hundredfold.
+    const std::int64_t deadline_ns = deadline_ns_.load(std::memory_order_relaxed);
+    std::int64_t due = tribo::now_ns() + std::min<std::int64_t>(deadline_ns, 100'000'000);
     const std::int64_t last = last_arrival_ns_.load(std::memory_order_relaxed);
-    if (last != 0) due = std::min(due, std::max(last, deadline_counted_ns_) + deadline_ns_);
+    if (last != 0) due = std::min(due, std::max(last, deadline_counted_ns_) + deadline_ns);
     sleep_until_ns(due);
     const std::int64_t now = tribo::now_ns();
     const std::int64_t newest = last_arrival_ns_.load(std::memory_order_relaxed);
-    if (newest == 0 || now - std::max(newest, deadline_counted_ns_) < deadline_ns_) continue;
+    if (newest == 0 || now - std::max(newest, deadline_counted_ns_) < deadline_ns_.load(std::memory_order_relaxed)) {
+      continue;
+    }
     deadline_counted_ns_ = now;
     deadline_misses_.fetch_add(1, std::memory_order_relaxed);
     on_silence(now);
@@ -42,7 +46,7 @@ void ControllerNode::watchdog_loop() {
 // RT-safe (controller_node.hpp says how).
 void ControllerNode::on_silence(std::int64_t now) {
   const std::int64_t silent_ns = now - last_arrival_ns_.load(std::memory_order_relaxed);
-  if (silent_ns <= loss_ns_) return;
+  if (silent_ns <= loss_ns_.load(std::memory_order_relaxed)) return;
   bool lost = false;
   for (auto& a : axes_) {
     if (!a->driving.load(std::memory_order_relaxed)) continue;
@@ -62,6 +66,14 @@ void ControllerNode::on_silence(std::int64_t now) {
   release_writer();
 }
 
+// Lockstep only: sleeps 100 us at a time, until `give_up_ns` at most.
+void ControllerNode::wait_for_status_room(std::int64_t give_up_ns) {
+  const std::size_t low = ticks_.capacity() / 2;
+  while ((ticks_.free_slots() < low || rows_.free_slots() < rows_.capacity() / 2) && tribo::now_ns() < give_up_ns) {
+    sleep_until_ns(tribo::now_ns() + 100'000);
+  }
+}
+
 // RT-safe (controller_node.hpp says how).
 void ControllerNode::tick(std::int64_t start_ns, std::uint64_t source) {
   if (state_.machine() != machine_) {
@@ -75,6 +87,16 @@ void ControllerNode::tick(std::int64_t start_ns, std::uint64_t source) {
     return;
   }
   last_arrival_ns_.store(start_ns, std::memory_order_relaxed);
+  // The plant's clock sets the watchdog's tick (idl/tribo.idl, PlantClock); a state without one counts a period.
+  const std::int64_t tick_ns = state_.tick_timeout_ns() > 0 ? state_.tick_timeout_ns() : period_ns_;
+  if (tick_ns != loss_ns_.load(std::memory_order_relaxed)) {
+    loss_ns_.store(tick_ns, std::memory_order_relaxed);
+    deadline_ns_.store(kDeadlinePeriods * tick_ns, std::memory_order_relaxed);
+  }
+  // Lockstep: the plant's clock is the only clock of the loop, so the supervisor's arrival gaps are counted in it
+  // (a host's stall between two ticks is no gap of the plant's).
+  lockstep_ = state_.clock() == msg::PLANT_CLOCK_LOCKSTEP;
+  if (lockstep_) wait_for_status_room(start_ns + tick_ns / 4);
   const std::uint64_t last_seq = last_state_seq_.load(std::memory_order_relaxed);
   if (last_seq != 0 && state_.seq() > last_seq + 1) states_skipped_ += state_.seq() - last_seq - 1;
   last_state_seq_.store(state_.seq(), std::memory_order_relaxed);
@@ -151,7 +173,7 @@ bool ControllerNode::step_axis(std::uint32_t i, std::int64_t start_ns, std::uint
   sample.source = source;
   sample.seq = state_.seq();
   sample.sample_time_ns = state_.sample_time_ns();
-  sample.arrival_ns = start_ns;
+  sample.arrival_ns = lockstep_ ? state_.sample_time_ns() : start_ns;
   sample.position_m = in_state.position_m();
   sample.velocity_mps = in_state.velocity_mps();
   sample.applied_force_n = in_state.applied_force_n();

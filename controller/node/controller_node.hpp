@@ -164,7 +164,7 @@ class ControllerNode : public fdds::DataReaderListener {
       : params_(params), base_config_(control::axis_config_from(params)), requests_(requests),
         standby_(params.controller.role == "standby"),
         machine_(static_cast<std::uint32_t>(params.run.machine)),
-        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_) {
+        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_.load()) {
     const control::AxisConfig& config = base_config_;
     const control::SupervisorConfig supervision = control::supervisor_config_from(params);
     const control::EnvelopeLimits limits = control::envelope_from(params);
@@ -281,6 +281,12 @@ class ControllerNode : public fdds::DataReaderListener {
   // take the safe action. Both are counted and logged by the helper.
   void tick(std::int64_t start_ns, std::uint64_t source);
 
+  // Lockstep only, in the cycle: waits while the queues to the status helper are more than half full (a lockstep
+  // loop outruns the helper and the monitor several times over), never past give_up_ns (a quarter of the plant's
+  // lockstep timeout after the state came). In lockstep the plant's clock waits for the answer, so this costs wall
+  // time only, and no status row is dropped. Not RT-safe: it sleeps; a realtime plant never makes it wait.
+  void wait_for_status_room(std::int64_t give_up_ns);
+
   // RT-safe. Axis i of this tick's state: its session steps, its command entry and status row are filled.
   // Returns whether the plant applied this controller's commands on it.
   bool step_axis(std::uint32_t i, std::int64_t start_ns, std::uint64_t source, bool disable, bool enable);
@@ -292,8 +298,12 @@ class ControllerNode : public fdds::DataReaderListener {
   const bool standby_;
   const std::uint32_t machine_;     // run.machine: the only machine whose states this controller answers
   static constexpr std::int64_t kDeadlinePeriods = kWatchdogPeriods;
-  const std::int64_t loss_ns_;      // a driven axis silent this long when a deadline passes is lost
-  const std::int64_t deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods periods without a MachineState
+  // The plant watchdog counts in the plant's ticks (MachineState.tick_timeout_ns: a period in realtime, the lockstep
+  // timeout in lockstep), set by the cycle from each state.
+  std::atomic<std::int64_t> loss_ns_;      // a driven axis silent this long when a deadline passes is lost
+  std::atomic<std::int64_t> deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods ticks without a state
+  const std::int64_t period_ns_ = loss_ns_.load();  // rt.period_s: the tick of a plant that does not say its own
+  bool lockstep_ = false;                            // the cycle's: the newest state's plant runs in lockstep
   std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;
   msg::MachineState state_;

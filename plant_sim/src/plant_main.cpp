@@ -1,5 +1,6 @@
 // tribo-plant-sim: the table model on its own clock, over DDS. The clock thread (SCHED_FIFO) samples every axis
-// and publishes them in one MachineState every period; commands are stamped on arrival in the Fast DDS receive thread and handed
+// and publishes them in one MachineState every period (plant.clock = realtime) or as soon as the command answering
+// the last state came (lockstep, idl/tribo.idl's PlantClock); commands are stamped on arrival in the Fast DDS receive thread and handed
 // over through a lock-free queue, then take effect at their arrival instant in model time.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -71,6 +72,11 @@ int main(int argc, char** argv) {
     msg::MachineState state;  // every axis of a tick, one sample: sized once here
     state.machine(machine);
     state.source(msg::SOURCE_SIM);
+    const bool lockstep = params.plant.clock == "lockstep";
+    const std::int64_t lockstep_timeout_ns = std::llround(params.plant.lockstep_timeout_s * 1e9);
+    const std::int64_t lockstep_delay_ns = std::llround(params.plant.lockstep_delay_s * 1e9);
+    state.clock(lockstep ? msg::PLANT_CLOCK_LOCKSTEP : msg::PLANT_CLOCK_REALTIME);
+    state.tick_timeout_ns(lockstep ? lockstep_timeout_ns : std::llround(params.rt.period_s * 1e9));
     state.axes().resize(axes);
     for (unsigned a = 0; a < axes; ++a) {
       const ProfileSet truth = plant_profile(params.plant, a);
@@ -80,9 +86,13 @@ int main(int argc, char** argv) {
     }
     state_writer->register_instance(&state);
     const FrictionProfile& p0 = emus.front().table().profile().forward;
-    spdlog::info("{} axes; table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms", axes,
+    spdlog::info("{} axes; table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms; {} clock", axes,
                  params.plant.mass_kg, params.plant.c, params.plant.profile, p0.values_n().size(), p0.period_m(),
-                 params.rt.period_s * 1e3);
+                 params.rt.period_s * 1e3,
+                 lockstep ? fmt::format("lockstep (a tick waits up to {} s for its command{})",
+                                        params.plant.lockstep_timeout_s,
+                                        params.plant.lockstep_pace == "on" ? ", paced at the period" : "")
+                          : std::string("realtime"));
     std::uint64_t skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
@@ -124,7 +134,8 @@ int main(int argc, char** argv) {
       state.commands_refused(inbox.refusals().total());
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
-      for (auto& emu : emus) emu.note_published(state.seq(), publish_ns);
+      // The command latency is counted on the plant's clock: wall time in realtime, the modelled delay in lockstep.
+      for (auto& emu : emus) emu.note_published(state.seq(), lockstep ? at_ns : publish_ns);
       state_writer->write(&state);
     };
     // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot
@@ -139,13 +150,45 @@ int main(int argc, char** argv) {
         clock, [&clock] { return clock.beats() > 0; }, "starting the table's clock",
         "publishing the table's state every period");
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
+    // Lockstep (idl/tribo.idl, PlantClock): the model's time of a command is its state's sample time plus the
+    // modelled delay, never before the model's present. RT-safe.
+    std::uint64_t lockstep_timeouts = 0;
+    auto apply_lockstep = [&](plant::CommandEvent& ev) {
+      ev.arrival_ns = t0_ns + static_cast<std::int64_t>(ev.answers_seq) * period_ns + lockstep_delay_ns;
+      emus[ev.axis].command(ev);
+    };
+    // RT-safe. Lockstep: applies the commands that came, until the one answering state `seq` (on its last axis) is
+    // among them or the timeout passed; false on a timeout. Polls every 20 us: a futex would be C++20's.
+    auto wait_for_answer = [&](std::uint64_t seq) {
+      const std::int64_t give_up_ns = tribo::now_ns() + lockstep_timeout_ns;
+      for (;;) {
+        plant::CommandEvent ev;
+        bool answered = false;
+        while (inbox.queue().pop(ev)) {
+          apply_lockstep(ev);
+          answered |= ev.answers_seq == seq && ev.axis + 1 == axes;
+        }
+        if (answered) return true;
+        const std::int64_t now = tribo::now_ns();
+        if (now >= give_up_ns || stop_requested()) return false;
+        sleep_until_ns(std::min(give_up_ns, now + 20'000));
+      }
+    };
+    const std::int64_t pace_t0_ns = tribo::now_ns();
+    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
-      tick_ns += period_ns;
-      sleep_until_ns(tick_ns);
+      if (lockstep) {
+        if (!wait_for_answer(state.seq())) ++lockstep_timeouts;
+        tick_ns += period_ns;
+        if (params.plant.lockstep_pace == "on") sleep_until_ns(pace_t0_ns + (tick_ns - t0_ns));
+      } else {
+        tick_ns += period_ns;
+        sleep_until_ns(tick_ns);
+      }
       const CycleAllocationScope count_allocations;
       clock.beat();
       const std::int64_t woke_ns = tribo::now_ns();
-      wake_latency_ns = woke_ns - tick_ns;
+      wake_latency_ns = lockstep ? 0 : woke_ns - tick_ns;
       if (wake_latency_ns > period_ns) {
         // Overran by more than a period: sample now at the latest tick, counting the ticks skipped.
         const std::int64_t behind = wake_latency_ns / period_ns;
@@ -160,17 +203,25 @@ int main(int argc, char** argv) {
         if (enable & (1ULL << a)) emus[a].clear_fault(tick_ns - period_ns);
       }
       plant::CommandEvent ev;
-      while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
+      while (!lockstep && inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
         emus[ev.axis].command(ev);
         inbox.queue().drop_front();
       }
+      while (lockstep && inbox.queue().pop(ev)) apply_lockstep(ev);  // late answers, or another writer's
       publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
-    spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
-                 "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks, inbox.overflow(),
-                 tribo::cycle_allocations());
+    if (lockstep) {
+      spdlog::info("stopped at x = {:.6f} m after {} lockstep ticks ({} s of plant time), {} of them without their "
+                   "command within {} s; {} command queue overflows; {} heap allocations inside cycles",
+                   emus.front().table().position_m(), state.seq(), static_cast<double>(tick_ns - t0_ns) * 1e-9,
+                   lockstep_timeouts, params.plant.lockstep_timeout_s, inbox.overflow(), tribo::cycle_allocations());
+    } else {
+      spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
+                   "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks,
+                   inbox.overflow(), tribo::cycle_allocations());
+    }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -51,6 +51,16 @@ std::vector<ParamSpec> plant_params() {
       TRIBO_NUMBER(plant, force_limit_n, "N", 1e-3, 1e6,
           "the plant refuses commands beyond this force"),
       TRIBO_NUMBER(plant, initial_position_m, "m", -1e3, 1e3, "table position at start"),
+      TRIBO_TEXT(plant, clock, "realtime|lockstep",
+          "realtime: a tick every period of wall time; lockstep: a tick as soon as the command answering the state "
+          "came (or after plant.lockstep_timeout_s), as a simulator's lockstep (idl/tribo.idl, PlantClock)"),
+      TRIBO_NUMBER(plant, lockstep_timeout_s, "s", 1e-4, 60.0,
+          "lockstep: wall time a tick waits for its command before it counts as a period without one"),
+      TRIBO_NUMBER(plant, lockstep_delay_s, "s", 0.0, 0.1,
+          "lockstep: a command takes effect this long after the sample it answers, in the plant's time (below a "
+          "period; tribo-sim --delay-us is the same)"),
+      TRIBO_TEXT(plant, lockstep_pace, "off|on",
+          "lockstep: on = no faster than one tick per period of wall time (tribo up --realtime-pace)"),
       TRIBO_TEXT(plant, latch_faults, "on|off",
           "on: a stale, non-finite, out-of-range or out-of-sequence command latches zero force (off until an "
           "operator enable exists to clear it)"),

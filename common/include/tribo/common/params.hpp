@@ -44,6 +44,10 @@ struct PlantParams {
   double force_limit_n = 1000.0;   // commands beyond this are refused by the plant, N
   double initial_position_m = 0.0; // table position at start, m
   std::string latch_faults = "off"; // on | off: a stale or bad command stream latches zero force
+  std::string clock = "realtime";     // realtime | lockstep (idl/tribo.idl, PlantClock)
+  double lockstep_timeout_s = 0.1;    // lockstep: a tick without its command lasts at most this wall time, s
+  double lockstep_delay_s = 0.0;      // lockstep: command takes effect this long after its sample (plant time), s
+  std::string lockstep_pace = "off";  // lockstep: on = no faster than the period
 };
 
 struct ControllerParams {

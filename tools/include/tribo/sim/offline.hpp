@@ -2,6 +2,7 @@
 // The offline twin's loop: the control core and the table model on a virtual clock (plant::VirtualPlant, behind
 // the plant interface), axis by axis each tick, in one process: tribo-sim, and every test that needs the whole
 // loop. Deterministic and much faster than real time; its rows are the live record's (monitor/record.hpp).
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -42,7 +43,7 @@ class OfflineLoop {
       : axis_(control::axis_config_from(params)),
         reference_(control::reference_from(params)),
         cycles_(static_cast<std::uint64_t>(std::llround(params.run.duration_s / params.rt.period_s))),
-        period_s_(params.rt.period_s) {
+        period_ns_(std::llround(params.rt.period_s * 1e9)) {
     const auto axes = static_cast<unsigned>(params.run.axes);
     controllers_.reserve(axes);
     plants_.reserve(axes);
@@ -63,7 +64,8 @@ class OfflineLoop {
     control::CycleInput in;
     control::CycleOutput out;
     for (std::uint64_t k = 1; k <= cycles_; ++k) {
-      const double t_ref_s = static_cast<double>(k - 1) * period_s_;
+      // The reference's time as the live session reckons it: the sample times' difference in ns, in s.
+      const double t_ref_s = static_cast<double>(static_cast<std::int64_t>(k - 1) * period_ns_) * 1e-9;
       for (unsigned a = 0; a < plants_.size(); ++a) {
         cycle(plants_[a], controllers_[a], reference_.at(t_ref_s, a), s, in, out);
         row.time_s = t_ref_s;
@@ -98,7 +100,7 @@ class OfflineLoop {
   control::AxisConfig axis_;
   control::Trajectory reference_;
   std::uint64_t cycles_;
-  double period_s_;
+  std::int64_t period_ns_;
   std::vector<control::AxisController> controllers_;
   std::vector<plant::VirtualPlant> plants_;
 };

@@ -1,0 +1,119 @@
+// Lockstep time (issue 25, items 1 and 2), with real processes over DDS: `tribo up --lockstep` runs its duration on
+// the plant's clock, so the record holds exactly one row per tick and axis however busy the host is, and once the
+// controller drives, every row is the offline twin's (tribo-sim) row for row: the same positions, forces and c^ to
+// the last bit. The live run starts driving after the supervisor's consistent samples (its first
+// k0 rows, the table at rest with zero force), so live row k0 + j is the twin's row j; the columns that differ are
+// the timing, the counters and the sequence numbers (docs/testing.md). The sensor's noise is off on the circle: the
+// live run draws it for k0 samples more.
+#include <cmath>
+#include <iostream>
+
+#include "harness.hpp"
+#include "tribo/monitor/record.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+using tribo::monitor::RecordRow;
+
+namespace {
+
+struct Scenario {
+  const char* name;
+  std::vector<std::string> args;  // --config and --set for both runs
+  unsigned axes;
+};
+void PrintTo(const Scenario& s, std::ostream* os) { *os << s.name; }
+
+class LockstepTwin : public ::testing::TestWithParam<Scenario> {};
+
+}  // namespace
+
+TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowForRow) {
+  const Scenario sc = GetParam();
+  const fs::path dir = fs::temp_directory_path() / ("tribo_lockstep_" + std::string(sc.name) + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const double duration_s = 6.0;
+  std::vector<std::string> args = sc.args;
+  for (auto& a : args) {
+    if (a.rfind("config/", 0) == 0) a = std::string(TRIBO_SOURCE_DIR) + "/" + a;
+  }
+  std::vector<std::string> live{bin + "/tribo", "up", "--lockstep", "--duration", "6", "--out", (dir / "live").string(),
+                                "--set", "run.domain_id=" + std::to_string(100 + ::getpid() % 40)};
+  live.insert(live.end(), args.begin(), args.end());
+  ASSERT_EQ(wait_for(spawn(live, log)), 0) << "see " << log;
+  std::vector<std::string> twin{bin + "/tribo-sim", "--no-report", "--out", (dir / "twin").string(), "--set",
+                                "run.duration_s=6"};
+  twin.insert(twin.end(), args.begin(), args.end());
+  ASSERT_EQ(wait_for(spawn(twin, log)), 0) << "see " << log;
+
+  const auto rows = tribo::monitor::read_record((dir / "live" / "record.csv").string());
+  const auto twin_rows = tribo::monitor::read_record((dir / "twin" / "record.csv").string());
+  // Every tick of the plant's 6 s (states 0 .. 6000), every axis, no row lost, none twice: the count is the
+  // duration's on the plant's clock, not what the host's wall time yielded.
+  const std::size_t ticks = static_cast<std::size_t>(std::llround(duration_s / 1e-3)) + 1;
+  ASSERT_EQ(rows.size(), ticks * sc.axes) << "see " << log;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i].state_seq, i / sc.axes) << "row " << i;
+    ASSERT_EQ(rows[i].axis, i % sc.axes) << "row " << i;
+    ASSERT_EQ(rows[i].status_seq, i / sc.axes + 1) << "row " << i;
+  }
+  EXPECT_TRUE(log_has(log, "after 6000 lockstep ticks (6 s of plant time)")) << log;
+
+  std::size_t k0 = 0;
+  while (k0 < rows.size() && rows[k0].controller_state != "active") ++k0;
+  ASSERT_LT(k0, rows.size()) << "the controller never drove";
+  ASSERT_EQ(k0 % sc.axes, 0u) << "every axis starts on one tick";
+  for (std::size_t i = 0; i < k0; ++i) {
+    ASSERT_EQ(rows[i].command_n, 0.0) << "row " << i << ": no force before the controller drives";
+  }
+  std::cout << "[figure] the controller drove from state " << rows[k0].state_seq << "\n";
+  const std::size_t n = std::min(rows.size() - k0, twin_rows.size());
+  ASSERT_GT(n, (ticks - 100) * sc.axes) << "the twin's rows cover the live run's driven ones";
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  std::size_t compared = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const RecordRow& l = rows[k0 + j];
+    const RecordRow& t = twin_rows[j];
+    ASSERT_EQ(l.axis, t.axis) << "row " << j;
+    ASSERT_EQ(l.controller_state, "active") << "live row " << k0 + j << ": nothing latched or lost in lockstep";
+    const std::pair<const char*, std::pair<double, double>> columns[] = {
+        {"setpoint_m", {l.setpoint_m, t.setpoint_m}},
+        {"position_m", {l.position_m, t.position_m}},
+        {"velocity_mps", {l.velocity_mps, t.velocity_mps}},
+        {"error_m", {l.error_m, t.error_m}},
+        {"pd_force_n", {l.pd_force_n, t.pd_force_n}},
+        {"friction_estimate_n", {l.friction_estimate_n, t.friction_estimate_n}},
+        {"command_n", {l.command_n, t.command_n}},
+        {"c_hat", {l.c_hat, t.c_hat}},
+        {"applied_force_n", {l.applied_force_n, t.applied_force_n}},
+        {"true_friction_n", {l.true_friction_n, t.true_friction_n}},
+        {"saturated", {l.saturated, t.saturated}},
+        {"input_valid", {l.input_valid, t.input_valid}},
+        {"plant_fault_flags", {static_cast<double>(l.plant_fault_flags), static_cast<double>(t.plant_fault_flags)}},
+    };
+    for (const auto& [name, v] : columns) {
+      // The first driven sample's fault bits say what came before it: live, the waiting controller's disabled
+      // commands (PLANT_FAULT_DISABLED); offline, no command yet (stale).
+      if (j < sc.axes && std::string(name) == "plant_fault_flags") continue;
+      ASSERT_TRUE(same(v.first, v.second)) << name << " of live row " << k0 + j << " (axis " << l.axis << ", state "
+                                           << l.state_seq << ") is " << v.first << ", the twin's row " << j << " "
+                                           << v.second;
+    }
+    ++compared;
+  }
+  std::cout << "[figure] " << compared << " rows equal to the twin's, bit for bit, in 13 columns\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scenarios, LockstepTwin,
+    ::testing::Values(Scenario{"paper", {}, 1},
+                      // Without the sensor's noise: its generator draws once per sample from the start, and the
+                      // live run samples k0 times before it drives (the twin does not run the session's start yet).
+                      Scenario{"circle",
+                               {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml", "--set",
+                                "plant.position_noise_m=0"},
+                               2}),
+    [](const ::testing::TestParamInfo<Scenario>& i) { return std::string(i.param.name); });
