@@ -81,8 +81,10 @@ int main(int argc, char** argv) {
     auto* config_writer =
         active ? participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile) : nullptr;
     auto* status_writer = participant.writer(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordWriterProfile);
-    fdds::DataWriter* command_writer =
-        participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile);
+    // Announced as this machine's controller (active or standby alike): a plant obeys no other writer.
+    fdds::DataWriter* command_writer = participant.writer(
+        tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile, nullptr,
+        tribo::dds::controller_announcement(static_cast<std::uint32_t>(params.run.machine)));
     node.attach(command_writer);
     if (active) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);

@@ -134,6 +134,14 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
       const std::lock_guard<std::mutex> lock(mutex_);
       writers_[writer_id(fdds::InstanceHandle_t(guid))] = guid;
     }
+    // Who a command writer says it is, before its first command can be applied (and again if its QoS changes).
+    if ((info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER ||
+         info.status == rtps::WriterDiscoveryInfo::CHANGED_QOS_WRITER) &&
+        info.info.topicName() == kMachineCommandTopic) {
+      const std::vector<rtps::octet>& data = info.info.m_qos.m_userData.data_vec();
+      announced.note(writer_id(fdds::InstanceHandle_t(info.info.guid())),
+                     announced_machine(std::string(data.begin(), data.end())));
+    }
     if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {
       check("writer", info.info.topicName().c_str(), info.info.typeName().c_str(), info.info.guid());
     }
@@ -145,6 +153,7 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
     }
   }
 
+  AnnouncedWriters announced;                  // the command writers' announcements
   std::atomic<std::uint64_t> participants{0};  // distinct ones
   std::atomic<std::uint64_t> endpoints{0};
 
@@ -304,9 +313,21 @@ fdds::Topic* Participant::topic(const char* name) {
   return it->second;
 }
 
+const AnnouncedWriters& Participant::announced_writers() const { return watcher_->announced; }
+
 fdds::DataWriter* Participant::writer(const char* topic_name, const char* profile,
-                                      fdds::DataWriterListener* listener) {
-  fdds::DataWriter* w = publisher_->create_datawriter_with_profile(topic(topic_name), profile, listener);
+                                      fdds::DataWriterListener* listener, const std::string& user_data) {
+  fdds::DataWriter* w = nullptr;
+  if (user_data.empty()) {
+    w = publisher_->create_datawriter_with_profile(topic(topic_name), profile, listener);
+  } else {
+    // The profile's QoS with the announcement in it, so that discovery carries it from the first announcement.
+    fdds::DataWriterQos qos;
+    if (publisher_->get_datawriter_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
+      qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(user_data.begin(), user_data.end()));
+      w = publisher_->create_datawriter(topic(topic_name), qos, listener);
+    }
+  }
   if (w == nullptr) {
     throw std::runtime_error(std::string("cannot create a writer on ") + topic_name + " with QoS profile '" + profile +
                              "' (is it in the QoS file?)");

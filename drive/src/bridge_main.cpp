@@ -103,6 +103,7 @@ int main(int argc, char** argv) {
         profile_writer->write(&prof);
       }
     }
+    inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
     participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     std::vector<plant::CommandGuard> guards(
@@ -250,6 +251,14 @@ int main(int argc, char** argv) {
       for (auto& guard : guards) guard.note_published(seq, publish_ns);
       state_writer->write(&state);
       faults.flags.store(all_flags, std::memory_order_relaxed);
+      std::uint64_t refused = 0, unannounced = 0;
+      for (const auto& guard : guards) {
+        refused += guard.commands_rejected();
+        unannounced += guard.commands_unannounced();
+        if (guard.refused_source() != 0) faults.refused_source.store(guard.refused_source(), std::memory_order_relaxed);
+      }
+      faults.refused.store(refused, std::memory_order_relaxed);
+      faults.unannounced.store(unannounced, std::memory_order_relaxed);
       ++seq;
     }
     // Leave the drives safe: disable voltage.

@@ -14,13 +14,29 @@ CommandGuard::CommandGuard(const GuardConfig& config) : config_(config) {
 // RT-safe.
 void CommandGuard::clear_fault(std::uint64_t next_seq) noexcept {
   flags_ &= ~(kFaultLatched | kFaultNonFinite | kFaultOutOfRange | kFaultSequence | kFaultCommandRejected |
-              kFaultCommandStale | kFaultDrive | kFaultOverspeed);
+              kFaultCommandStale | kFaultDrive | kFaultOverspeed | kFaultStranger);
   // Fresh again from the next sample: a stream that does not resume within the watchdog latches anew.
   fresh_from_seq_ = next_seq;
 }
 
 // RT-safe.
 void CommandGuard::command(const CommandEvent& ev, std::uint64_t next_seq) noexcept {
+  // A writer discovery has not described yet: as if its command had not come (the watchdog counts on). A
+  // controller's first commands can come a moment before its discovery has been read.
+  if (ev.trust == WriterTrust::unknown) {
+    ++unannounced_;
+    return;
+  }
+  // A stranger (no controller of this machine announced itself on this writer): never obeyed, and the plant
+  // holds zero force until an operator's enable, whoever writes next (a stranger that outranks the controller's
+  // ownership strength keeps the controller's commands from arriving at all).
+  if (ev.trust == WriterTrust::stranger) {
+    force_n_ = 0.0;
+    flags_ |= kFaultCommandRejected | kFaultStranger | kFaultLatched;
+    ++rejected_;
+    refused_source_ = ev.source;
+    return;
+  }
   // A new writer (a restarted or replacement controller) starts its own sequence.
   const bool in_sequence = !ever_commanded_ || ev.source != last_source_ || ev.seq > last_command_seq_;
   const bool answers_known_state = ev.answers_seq < next_seq;
@@ -33,6 +49,7 @@ void CommandGuard::command(const CommandEvent& ev, std::uint64_t next_seq) noexc
     flags_ |= kFaultCommandRejected | reason;
     if (config_.latch_faults) flags_ |= kFaultLatched;
     ++rejected_;
+    refused_source_ = ev.source;
     return;
   }
   ever_commanded_ = true;

@@ -32,7 +32,8 @@ static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && pla
               msg::PLANT_FAULT_COMMAND_REJECTED && plant::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
               plant::kFaultLatched == msg::PLANT_FAULT_LATCHED && plant::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
               plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE &&
-              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE && plant::kFaultOverspeed == msg::PLANT_FAULT_OVERSPEED,
+              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE && plant::kFaultOverspeed == msg::PLANT_FAULT_OVERSPEED &&
+              plant::kFaultStranger == msg::PLANT_FAULT_STRANGER,
               "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
 
 }  // namespace
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
                                         "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
+    inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
     participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
@@ -210,6 +212,14 @@ int main(int argc, char** argv) {
       while (lockstep && inbox.queue().pop(ev)) apply_lockstep(ev);  // late answers, or another writer's
       publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
+      std::uint64_t refused = 0, unannounced = 0;
+      for (const auto& emu : emus) {
+        refused += emu.guard().commands_rejected();
+        unannounced += emu.guard().commands_unannounced();
+        if (emu.guard().refused_source() != 0) faults.refused_source.store(emu.guard().refused_source(), std::memory_order_relaxed);
+      }
+      faults.refused.store(refused, std::memory_order_relaxed);
+      faults.unannounced.store(unannounced, std::memory_order_relaxed);
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
     if (lockstep) {

@@ -122,7 +122,11 @@ int main(int argc, char** argv) {
     std::optional<Commander> commander;
     tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander",
                                         security);
-    fdds::DataWriter* writer = participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile);
+    // A misbehaving controller announces itself as machine 0's controller (so the plant checks its values); a
+    // stranger and a blind intruder announce nothing (so the plant refuses them as strangers).
+    const bool announce = mode != "stranger" && mode != "blind";
+    fdds::DataWriter* writer = participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile,
+                                                  nullptr, announce ? tribo::dds::controller_announcement(0) : "");
     if (strength >= 0) {
       fdds::DataWriterQos wq;
       writer->get_qos(wq);

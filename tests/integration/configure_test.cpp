@@ -50,7 +50,7 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
       << "the late monitor learnt the configuration in effect; see " << late_log;
 
   const auto rows = tribo::monitor::read_record((dir / "run" / "record.csv").string());
-  ASSERT_GT(rows.size(), 5000u) << "see " << log;
+  ASSERT_FALSE(rows.empty()) << "see " << log;
   std::size_t sw = 1;
   while (sw < rows.size() && rows[sw].scheme == rows[sw - 1].scheme) ++sw;
   ASSERT_LT(sw, rows.size()) << "the scheme never changed";

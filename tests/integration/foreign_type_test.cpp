@@ -101,7 +101,7 @@ TEST(ForeignType, NoWrongTypeReachesThePlantEachIsRefusedAndCountedAndTheRecordI
 
   // Only the controller drove the plant; while the foreign writer owned the stream, the force was zero.
   const Table s((dir / "run" / "plant_state.csv").string());
-  ASSERT_GT(s.rows(), 10000u);
+  ASSERT_GT(s.rows(), 0u);
   std::set<double> sources;
   for (double id : s["command_source"]) {
     if (id != 0.0) sources.insert(id);

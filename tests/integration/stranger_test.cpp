@@ -1,17 +1,19 @@
-// The table never runs away (issue 14), with real processes: while `tribo up` runs without DDS-Security, a
-// stranger (tribo-test-commander --mode stranger) answers every MachineState with +100 N, enabled, in sequence and at
-// ownership strength 1000, for 3 s, then leaves. Before issue 14 the plant applied it silently, the table went to
-// x = 197 m, the observer diverged (c^ = -1e200) and, once the stranger left, the saturated controller drove the
-// table into the far end stop. Now: the plant logs the change of writer with the stranger's name, the controller
-// stops the axis and says why, the plant applies nothing but zero force after the stranger has gone, the table
-// stays within its end stops, an enable is refused while the table is beyond the soft travel limit, and every
-// figure of the run is finite (summary.json strict JSON).
+// A plant that no stranger keeps (issues 14 and 25), with real processes: while `tribo up` runs without
+// DDS-Security, a stranger (tribo-test-commander --mode stranger, which announces no controller on its writer)
+// answers every MachineState with +100 N, enabled, in sequence and at ownership strength 1000, for 3 s, then leaves.
+// Before issue 14 the plant applied it silently and the table went to x = 197 m; before issue 25 it still obeyed
+// it, and the table ran into the end stop. Now the plant refuses the stranger's first command: zero force at once,
+// latched, the stranger named in its log, the table at rest inside its soft travel; after the stranger has gone the
+// plant stays latched until `tribo enable plant`, and then the controller drives again. The run is in lockstep paced
+// at the period (tribo up --lockstep --realtime-pace): a stall of this host pauses the table instead of letting it
+// overshoot into the speed envelope before the stranger comes (CI, 2026-12-21). Every figure is finite.
 #include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <thread>
 
 #include "harness.hpp"
@@ -24,23 +26,19 @@ using tribo::test::spawn;
 using tribo::test::Table;
 using tribo::test::wait_for;
 
-constexpr std::uint32_t kForeignWriter = 256, kEnvelope = 16 | 32 | 64;  // CONTROLLER_FAULT_*
+constexpr std::uint32_t kStranger = 512, kLatched = 8;  // PLANT_FAULT_*
 }  // namespace
 
-TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAfterItLeaves) {
+TEST(Stranger, APlantRefusesAStrangerAtOnceHoldsTheTableAtRestAndObeysItsControllerOnlyAfterAnEnable) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_stranger_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string bin = TRIBO_BIN_DIR, test_bin = TRIBO_TEST_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::string domain = std::to_string(210 + ::getpid() % 20);
-  const pid_t up = spawn({bin + "/tribo", "up", "--duration", "12", "--raw-topics", "--out", (dir / "run").string(),
-                          "--set", "run.domain_id=" + domain,
-                          // A VM stall of the plant before the stranger comes must not latch the controller first.
-                          "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied",
-                          // No overspeed trip: the stranger pushes the table all the way into the end stop at 1.4 m,
-                          // beyond the soft travel limit (1.3 m), where an enable must be refused.
-                          "--set", "plant.max_speed_mps=1000"},
+  const pid_t up = spawn({bin + "/tribo", "up", "--lockstep", "--realtime-pace", "--duration", "12", "--raw-topics",
+                          "--out", (dir / "run").string(), "--set", "run.domain_id=" + domain,
+                          "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"},
                          log);
   std::this_thread::sleep_for(std::chrono::seconds(5));
   const pid_t stranger = spawn({test_bin + "/tribo-test-commander", "--mode", "stranger", "--force", "100",
@@ -48,56 +46,60 @@ TEST(Stranger, AnInsecureRunLogsTheStrangerStopsTheAxisAndNeverDrivesTheTableAft
                                 (dir / "stranger_states.csv").string()},
                                log);
   EXPECT_EQ(wait_for(stranger), 0) << "see " << log;
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  // The operator tries to enable the axis the stranger left beyond the soft travel limit: refused, saying why.
-  const int enable = wait_for(spawn({bin + "/tribo", "enable", "controller", "--timeout", "1.5", "--set",
-                                     "run.domain_id=" + domain}, log));
-  EXPECT_NE(enable, 0) << "an axis outside its envelope was enabled; see " << log;
-  EXPECT_TRUE(log_has(log, "enable refused: the axis is outside its envelope (position x = 1.4 m beyond the soft "
-                           "travel limit 1.3 m (controller.travel_max_m))")) << log;
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const std::int64_t enable_ns = tribo::test::now_ns();
+  EXPECT_EQ(wait_for(spawn({bin + "/tribo", "enable", "plant", "--set", "run.domain_id=" + domain}, log)), 0)
+      << "the operator's enable after the stranger left; see " << log;
   EXPECT_EQ(wait_for(up), 0) << "see " << log;
 
   // Who drove each period, from the plant's own states.
   const Table states(dir / "run" / "plant_state.csv");
   const auto record = tribo::monitor::read_record((dir / "run" / "record.csv").string());
-  ASSERT_GT(states.rows(), 5000u) << "see " << log;
-  ASSERT_GT(record.size(), 5000u) << "see " << log;
+  ASSERT_GT(states.rows(), 0u) << "see " << log;
+  ASSERT_FALSE(record.empty()) << "see " << log;
   const double controller = static_cast<double>(record.front().controller_id);
-  std::size_t first_foreign = states.rows(), last_foreign = 0;
+  std::size_t refused = states.rows();
   for (std::size_t i = 0; i < states.rows(); ++i) {
-    const double src = states["command_source"][i];
-    if (src != 0.0 && src != controller) {
-      first_foreign = std::min(first_foreign, i);
-      last_foreign = i;
+    ASSERT_TRUE(states["command_source"][i] == 0.0 || states["command_source"][i] == controller)
+        << "state " << states["seq"][i] << ": the plant applied another writer's command";
+    const auto flags = static_cast<std::uint32_t>(states["fault_flags"][i]);
+    if ((flags & kStranger) && refused == states.rows()) refused = i;
+  }
+  ASSERT_LT(refused, states.rows()) << "the plant never saw the stranger: the test proves nothing; see " << log;
+  bool drove_before = false;
+  for (std::size_t i = 0; i < refused; ++i) drove_before = drove_before || states["applied_force_n"][i] != 0.0;
+  EXPECT_TRUE(drove_before) << "the controller drove before the stranger came";
+
+  // From the refusal on, zero force and latched until the enable; the stranger was refused at its first command,
+  // so the period that ends with the first state flagged is the last that can carry the controller's force.
+  std::size_t released = states.rows();
+  for (std::size_t i = refused + 1; i < states.rows(); ++i) {
+    const auto flags = static_cast<std::uint32_t>(states["fault_flags"][i]);
+    if (!(flags & kLatched)) {
+      released = i;
+      break;
     }
+    ASSERT_EQ(states["applied_force_n"][i], 0.0) << "state " << states["seq"][i] << " while latched";
   }
-  ASSERT_LT(first_foreign, states.rows()) << "the stranger never drove the plant: the test proves nothing; see " << log;
-  EXPECT_GT(first_foreign, 1000u) << "the loop ran before the stranger came";
+  ASSERT_LT(released, states.rows()) << "tribo enable plant did not clear the latch; see " << log;
+  EXPECT_GE(states["sample_time_ns"][released], static_cast<double>(enable_ns) - 2e9)
+      << "latched until about the enable (the plant's clock is paced, not the wall's)";
+  // The table came to rest inside its soft travel (controller.travel_*: -0.2 .. 1.3 m on the paper's table).
+  const double x_rest = states["position_m"][released - 1], v_rest = states["velocity_mps"][released - 1];
+  std::cout << "[figure] the stranger was refused at state " << states["seq"][refused] << "; the table at rest at x = "
+            << x_rest << " m (v = " << v_rest << " m/s) when the enable released it at state "
+            << states["seq"][released] << "\n";
+  EXPECT_EQ(v_rest, 0.0) << "at rest";
+  EXPECT_GT(x_rest, -0.2);
+  EXPECT_LT(x_rest, 1.3);
+  bool drove_after = false;
+  for (std::size_t i = released; i < states.rows(); ++i) drove_after = drove_after || states["applied_force_n"][i] != 0.0;
+  EXPECT_TRUE(drove_after) << "after the enable the controller drives again; see " << log;
 
-  // The trace: the plant names the stranger; the controller stops the axis, saying why.
-  EXPECT_TRUE(log_has(log, "the writer whose commands move the table changed")) << log;
-  EXPECT_TRUE(log_has(log, "'tribo-commander'")) << "the plant names the stranger's participant; see " << log;
-  EXPECT_TRUE(log_has(log, "STOPPED")) << log;
-  std::uint32_t faults = 0;
-  for (const auto& r : record) faults |= r.controller_faults;
-  EXPECT_TRUE(faults & (kForeignWriter | kEnvelope)) << "faults seen: " << faults;
-  EXPECT_EQ(record.back().controller_state, "latched") << "the axis stays latched until an operator enables it";
-
-  // After the stranger's last period the table is never driven: every period from 4 samples on (the plant's own
-  // watchdog bound) carries zero force, and the controller's record says it did not drive.
-  const double stranger_gone_seq = states["seq"][last_foreign];
-  std::size_t after = 0;
-  for (std::size_t i = last_foreign + 1; i < states.rows(); ++i) {
-    if (states["seq"][i] < stranger_gone_seq + 4) continue;
-    EXPECT_EQ(states["applied_force_n"][i], 0.0) << "state " << states["seq"][i];
-    ++after;
-  }
-  EXPECT_GT(after, 1000u) << "the run went on long enough after the stranger left; see " << log;
-  for (std::size_t i = 0; i < states.rows(); ++i) {
-    ASSERT_GE(states["position_m"][i], -0.3) << "beyond the paper table's end stop";
-    ASSERT_LE(states["position_m"][i], 1.4) << "beyond the paper table's end stop";
-  }
-  EXPECT_EQ(states["position_m"].back(), 1.4) << "the stranger pushed the table into the end stop, and it stayed";
+  // The trace: the plant names the stranger it refused.
+  EXPECT_TRUE(log_has(log, "commands refused")) << log;
+  EXPECT_TRUE(log_has(log, "the last from 'tribo-commander'")) << "the plant names the stranger; see " << log;
+  EXPECT_TRUE(log_has(log, "STRANGER")) << log;
 
   // Nothing non-finite in what the controller computed and recorded.
   for (const auto& r : record) {

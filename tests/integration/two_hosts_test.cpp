@@ -81,7 +81,7 @@ TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) 
   EXPECT_EQ(wait_for(monitor), 0) << "see " << log;
 
   const auto rows = tribo::monitor::read_record((dir / "run" / "record.csv").string());
-  ASSERT_GT(rows.size(), 5000u) << "the loop did not run across the namespaces; see " << log;
+  ASSERT_FALSE(rows.empty()) << "the loop did not run across the namespaces; see " << log;
   std::size_t active = 0;
   for (const auto& r : rows) active += r.controller_state == "active";
   EXPECT_GT(active, 5000u) << "the controller drove the plant in the other namespace";

@@ -137,6 +137,49 @@ TEST(PlantEmulator, ANewWriterStartsItsOwnSequence) {
   EXPECT_EQ(s.commands_rejected, 1u);
 }
 
+// Issue 25: a plant that no stranger keeps. A writer that announced no controller of this machine is refused at its
+// first command, whoever drove before: zero force at once, latched with its reason, its id kept for the log, until
+// an operator's enable; a writer discovery has not described yet is not obeyed (nor latched).
+TEST(PlantEmulator, AStrangersFirstCommandLatchesZeroForceAndTheControllersNextIsHeldUntilAnEnable) {
+  PlantEmulator emu = make(1000.0, /*latch=*/false);  // the stranger latches even where bad values would not
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 50.0, true, /*source=*/7});
+  s = emu.sample(2 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 50.0, 1e-9);
+  CommandEvent stranger{2 * kMs, 1, s.seq, 100.0, true, /*source=*/9};
+  stranger.trust = WriterTrust::stranger;
+  emu.command(stranger);
+  s = emu.sample(3 * kMs);
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0) << "refused at the instant it arrived";
+  EXPECT_TRUE(s.fault_flags & kFaultStranger);
+  EXPECT_TRUE(s.fault_flags & kFaultLatched);
+  EXPECT_EQ(emu.guard().refused_source(), 9u);
+  EXPECT_EQ(emu.command_source(), 7u) << "the stranger's command was never applied";
+  emu.command({3 * kMs, 2, s.seq, 50.0, true, /*source=*/7});  // the controller again: held off
+  s = emu.sample(4 * kMs);
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  emu.clear_fault(4 * kMs);
+  emu.command({4 * kMs, 3, s.seq, 50.0, true, /*source=*/7});
+  s = emu.sample(5 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 50.0, 1e-9) << "after the enable the controller drives";
+  EXPECT_FALSE(s.fault_flags & kFaultStranger);
+}
+
+TEST(PlantEmulator, AWriterDiscoveryHasNotDescribedIsNotObeyedNorLatched) {
+  PlantEmulator emu = make();
+  PlantSample s = emu.sample(1 * kMs);
+  CommandEvent early{1 * kMs, 1, s.seq, 50.0, true, /*source=*/7};
+  early.trust = WriterTrust::unknown;
+  emu.command(early);
+  s = emu.sample(2 * kMs);
+  EXPECT_DOUBLE_EQ(s.applied_force_n, 0.0);
+  EXPECT_FALSE(s.fault_flags & kFaultLatched);
+  EXPECT_EQ(emu.guard().commands_unannounced(), 1u);
+  emu.command({2 * kMs, 2, s.seq, 50.0, true, /*source=*/7});  // described now
+  s = emu.sample(3 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 50.0, 1e-9);
+}
+
 TEST(PlantEmulator, DisabledCommandsApplyZeroForce) {
   PlantEmulator emu = make();
   PlantSample s = emu.sample(1 * kMs);

@@ -3,6 +3,7 @@
 // counted, even one the generated deserializer accepts, and so is a sequence longer than its bound.
 #include <gtest/gtest.h>
 
+#include "tribo/dds/announced.hpp"
 #include "tribo/dds/guarded_type.hpp"
 #include "triboPubSubTypes.h"
 
@@ -144,4 +145,28 @@ TEST(GuardedType, AMachineOfAnyAxisCountUpToTheBoundPasses) {
     EXPECT_EQ(out.axes().size(), axes);
   }
   EXPECT_EQ(guarded.refused(), 0u);
+}
+
+// Issue 25: what a command writer announced, as a plant's inbox reads it.
+TEST(AnnouncedWriters, AControllerOfThisMachineIsTrustedAnyOtherWriterIsAStrangerAndAnUndescribedOneUnknown) {
+  EXPECT_EQ(tribo::dds::announced_machine(tribo::dds::controller_announcement(3)), 3);
+  EXPECT_EQ(tribo::dds::announced_machine(""), -1);
+  EXPECT_EQ(tribo::dds::announced_machine("tribo-controller machine="), -1);
+  EXPECT_EQ(tribo::dds::announced_machine("tribo-controller machine=3x"), -1);
+  EXPECT_EQ(tribo::dds::announced_machine("tribo-controller machine=99999999999"), -1);
+  tribo::dds::AnnouncedWriters w;
+  w.note(11, 0);
+  w.note(12, -1);
+  w.note(13, 1);
+  EXPECT_EQ(w.trust(11, 0), tribo::WriterTrust::controller);
+  EXPECT_EQ(w.trust(12, 0), tribo::WriterTrust::stranger) << "no announcement";
+  EXPECT_EQ(w.trust(13, 0), tribo::WriterTrust::stranger) << "another machine's controller";
+  EXPECT_EQ(w.trust(13, 1), tribo::WriterTrust::controller);
+  EXPECT_EQ(w.trust(14, 0), tribo::WriterTrust::unknown) << "not described by discovery yet";
+  w.note(12, 0);  // its QoS changed: now it announces machine 0
+  EXPECT_EQ(w.trust(12, 0), tribo::WriterTrust::controller);
+  for (std::uint64_t id = 100; id < 100 + tribo::dds::AnnouncedWriters::kSlots; ++id) w.note(id, 0);
+  EXPECT_EQ(w.trust(11, 0), tribo::WriterTrust::controller) << "a full table keeps what it has";
+  EXPECT_EQ(w.trust(100 + tribo::dds::AnnouncedWriters::kSlots - 1, 0), tribo::WriterTrust::unknown)
+      << "a writer it cannot hold stays unknown: never obeyed";
 }

@@ -19,6 +19,7 @@
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/spsc_queue.hpp"
+#include "tribo/dds/announced.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/requests.hpp"
 #include "tribo/plant/command_guard.hpp"
@@ -43,9 +44,14 @@ struct CommandRefusals {
 // takes the safe action as if it never came.
 class CommandInbox : public fdds::DataReaderListener {
  public:
-  CommandInbox(std::uint32_t machine, unsigned axes) : machine_(machine), axes_(axes) {
+  // announced: what each command writer announced (Participant::announced_writers()); without it every writer
+  // counts as a controller of this machine (a test's inbox).
+  CommandInbox(std::uint32_t machine, unsigned axes, const AnnouncedWriters* announced = nullptr)
+      : machine_(machine), axes_(axes), announced_(announced) {
     command_.axes().reserve(TRIBO_MAX_AXES);  // deserializing never allocates
   }
+  // Setup, before the reader exists: the participant is made after the inbox it listens with.
+  void trust(const AnnouncedWriters& announced) { announced_ = &announced; }
 
   // RT: Fast DDS receive thread. RT-safe: stamps, copies into the lock-free queue; never blocks.
   void on_data_available(fdds::DataReader* reader) override {
@@ -67,6 +73,7 @@ class CommandInbox : public fdds::DataReaderListener {
       ev.seq = command_.seq();
       ev.answers_seq = command_.answers_seq();
       ev.source = writer_id(info_.publication_handle);
+      ev.trust = announced_ == nullptr ? WriterTrust::controller : announced_->trust(ev.source, machine_);
       for (std::uint32_t a = 0; a < axes_; ++a) {
         ev.axis = a;
         ev.force_n = command_.axes()[a].force_n();
@@ -84,6 +91,7 @@ class CommandInbox : public fdds::DataReaderListener {
  private:
   std::uint32_t machine_;
   unsigned axes_;
+  const AnnouncedWriters* announced_;
   msg::MachineCommand command_;
   fdds::SampleInfo info_;
   SpscQueue<plant::CommandEvent, 4096> queue_;
@@ -105,6 +113,8 @@ inline std::string describe_faults(std::uint32_t f) {
   add(plant::kFaultDisabled, "commands say disabled");
   add(plant::kFaultDrive, "the drive is not in operation enabled (fault, quick stop or lost): see the bridge's log");
   add(plant::kFaultOverspeed, "OVERSPEED: the table moved faster than plant.max_speed_mps");
+  add(plant::kFaultStranger, "STRANGER: a writer that announced no controller of this machine sent commands (refused; "
+                             "`tribo enable plant` once it is gone)");
   return out.empty() ? "none" : out;
 }
 
@@ -129,6 +139,7 @@ class FaultReporter {
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
             report_sources();
             report_refusals();
+            report_refused_commands();
             const std::uint32_t now = flags.load(std::memory_order_relaxed);
             if (now != shown && now != kNever) {
               if (now & plant::kFaultLatched) {
@@ -156,6 +167,11 @@ class FaultReporter {
 
   static constexpr std::uint32_t kNever = ~0U;
   std::atomic<std::uint32_t> flags{kNever};  // OR of all axes' flags, written by the cycle
+  // Written by the cycle: commands refused so far (every axis), the writer of the newest refused one, and
+  // commands not applied because discovery had not described their writer yet.
+  std::atomic<std::uint64_t> refused{0};
+  std::atomic<std::uint64_t> refused_source{0};
+  std::atomic<std::uint64_t> unannounced{0};
 
  private:
   struct SourceChange {
@@ -199,6 +215,27 @@ class FaultReporter {
     }
   }
 
+  // Every refused command names its sender: at most a line a second, with the count, the writer and the reasons.
+  void report_refused_commands() {
+    const std::int64_t now = tribo::now_ns();
+    if (now - commands_shown_ns_ < 1'000'000'000) return;
+    const std::uint64_t n = refused.load(std::memory_order_relaxed);
+    const std::uint64_t u = unannounced.load(std::memory_order_relaxed);
+    if (n != refused_shown_) {
+      const std::uint32_t f = flags.load(std::memory_order_relaxed);
+      spdlog::warn("{} commands refused ({} so far), the last from {}: {}", n - refused_shown_, n,
+                   name(refused_source.load(std::memory_order_relaxed)), describe_faults(f == kNever ? 0 : f));
+      refused_shown_ = n;
+      commands_shown_ns_ = now;
+    }
+    if (u != unannounced_shown_) {
+      spdlog::info("{} commands not applied: their writer was not yet described by discovery ({} so far)",
+                   u - unannounced_shown_, u);
+      unannounced_shown_ = u;
+      commands_shown_ns_ = now;
+    }
+  }
+
   // At most once a second, with the counts.
   void report_refusals() {
     if (refusals_ == nullptr) return;
@@ -224,7 +261,8 @@ class FaultReporter {
   const CommandRefusals* refusals_;
   unsigned axes_;
   std::uint32_t machine_;
-  std::uint64_t other_shown_ = 0, count_shown_ = 0;
+  std::uint64_t other_shown_ = 0, count_shown_ = 0, refused_shown_ = 0, unannounced_shown_ = 0;
+  std::int64_t commands_shown_ns_ = 0;
   std::int64_t refusals_shown_ns_ = 0;
   SpscQueue<SourceChange, 256> changes_;
   std::atomic<std::uint64_t> lost_{0};

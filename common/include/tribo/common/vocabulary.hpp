@@ -29,6 +29,11 @@ inline constexpr std::uint32_t kFaultForeignWriter = 256;  // the plant applied 
                                                            // this controller drove it
 inline constexpr std::uint32_t kEnvelopeFaults = kFaultFollowingError | kFaultTravel | kFaultSpeed;
 
+// What a command's writer is to a plant (dds/announced.hpp decides, plant/command_guard.hpp acts): a controller
+// that announced itself for the plant's machine, a writer discovery has not described yet (its commands are not
+// applied until it has), or a stranger (refused, and the plant latches zero force).
+enum class WriterTrust : std::uint8_t { controller, unknown, stranger };
+
 // The loop's watchdog, one definition: a party silent for this many periods is lost and the safe action is taken
 // (the plant's command guard: no fresh command; the controller's plant watchdog and supervisor: no plant state;
 // the virtual drive's default for a missing SYNC or RPDO, drive.watchdog_periods).

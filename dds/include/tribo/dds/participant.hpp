@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "tribo.h"
+#include "tribo/dds/announced.hpp"
 #include "tribo/dds/security.hpp"
 
 namespace tribo::dds {
@@ -46,14 +47,18 @@ class Participant {
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
 
+  // user_data: the writer's USER_DATA QoS, sent with its discovery (a controller's announcement, announced.hpp).
   eprosima::fastdds::dds::DataWriter* writer(const char* topic, const char* profile,
-                                             eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
+                                             eprosima::fastdds::dds::DataWriterListener* listener = nullptr,
+                                             const std::string& user_data = "");
   eprosima::fastdds::dds::DataReader* reader(
       const char* topic, const char* profile, eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
   // Thread-safe.
   Refusals refusals() const;
+  // RT-safe reads: what each remote command writer announced (a plant's inbox asks it about every command).
+  const AnnouncedWriters& announced_writers() const;
   // Non-RT, thread-safe. Who a DDS writer is, for the log: "'tribo-controller' (writer GUID 01.0f...)" from
   // discovery, or its id alone if discovery has not named it (yet).
   std::string describe_writer(std::uint64_t writer_id) const;

@@ -1,7 +1,7 @@
 #pragma once
 // What stands between the command stream and the motor, for every plant (tribo-plant-sim, tribo-drive-bridge):
-// each command is validated (finite, within the force limit, in sequence per writer, answering a state already
-// sampled) and a watchdog zeroes the force when no fresh valid command has arrived for `watchdog_periods`
+// each command is validated (from a writer that announced itself as a controller of this machine, finite, within
+// the force limit, in sequence per writer, answering a state already sampled) and a watchdog zeroes the force when no fresh valid command has arrived for `watchdog_periods`
 // samples. With latch_faults, a stale or bad stream latches zero force until clear_fault(). Reasons are kept in
 // the fault bits (mirrored in the IDL as PLANT_FAULT_*).
 //
@@ -23,6 +23,7 @@ inline constexpr std::uint32_t kFaultOutOfRange = 32;    // reason: a command ex
 inline constexpr std::uint32_t kFaultSequence = 64;      // reason: a command's sequence regressed or answered the future
 inline constexpr std::uint32_t kFaultDrive = 128;        // reason: the drive faulted or left operation enabled (bridge)
 inline constexpr std::uint32_t kFaultOverspeed = 256;    // reason: the table moved faster than its overspeed trip
+inline constexpr std::uint32_t kFaultStranger = 512;     // reason: a writer that is no controller of this machine
 
 struct GuardConfig {
   double force_limit_n = 1000.0;  // commands beyond this are refused
@@ -38,6 +39,7 @@ struct CommandEvent {
   bool enable = false;
   std::uint64_t source = 0;  // identifies the writer: sequence numbers are checked per writer
   std::uint32_t axis = 0;    // which axis it is for (the node routes it)
+  WriterTrust trust = WriterTrust::controller;  // what the writer announced (dds/announced.hpp); offline: ours
 };
 
 class CommandGuard {
@@ -74,6 +76,10 @@ class CommandGuard {
   std::uint64_t commands_rejected() const noexcept { return rejected_; }
   // The writer of the last command applied, 0 before the first.
   std::uint64_t command_source() const noexcept { return ever_commanded_ ? last_source_ : 0; }
+  // The writer of the last command refused (bad or a stranger's), 0 before the first: the log names it.
+  std::uint64_t refused_source() const noexcept { return refused_source_; }
+  // Commands not applied because discovery had not described their writer yet.
+  std::uint64_t commands_unannounced() const noexcept { return unannounced_; }
 
  private:
   struct Published {
@@ -92,6 +98,8 @@ class CommandGuard {
   std::int64_t latency_ns_ = -1;
   std::uint64_t missed_ = 0;
   std::uint64_t rejected_ = 0;
+  std::uint64_t refused_source_ = 0;
+  std::uint64_t unannounced_ = 0;
   std::array<Published, 16> published_ns_{};
 };
 

@@ -72,6 +72,7 @@ class PlantEmulator {
   double force_n() const noexcept { return guard_.force_n(); }
   // The writer of the last command applied, 0 before the first.
   std::uint64_t command_source() const noexcept { return guard_.command_source(); }
+  const CommandGuard& guard() const noexcept { return guard_; }
   const TableModel& table() const noexcept { return table_; }
   // Model time, ns.
   std::int64_t time_ns() const noexcept { return t_ns_; }
