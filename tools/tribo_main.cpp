@@ -2,7 +2,8 @@
 // their real-time settings and stops them cleanly (up.cpp); `tribo report` rebuilds a run's report; `tribo params`
 // prints every parameter with its default, unit and range; `tribo enable|disable plant|controller` and
 // `tribo configure` act on running processes (requests.cpp); `tribo bench` measures (bench.cpp); `tribo calibrate`
-// measures the table (calibrate.cpp). This file is the command line.
+// measures the table (calibrate.cpp); `tribo chaos --stall` makes a quiet host a busy one (chaos.cpp). This file is
+// the command line.
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -13,6 +14,7 @@
 
 #include "tools/bench.hpp"
 #include "tools/calibrate.hpp"
+#include "tools/chaos.hpp"
 #include "tools/commands.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
@@ -173,9 +175,23 @@ int main(int argc, char** argv) {
   keys_check->add_option("dir", keys_dir, "the key directory")->required();
   keys_check->add_option("role", keys_role, "the role")->required();
 
+  tribo::chaos::StallOptions chaos;
+  bool chaos_stall = false;
+  auto* chaos_cmd = app.add_subcommand("chaos", "a busy host on a quiet one: stall tribo's real-time processes "
+                                                "(SIGSTOP / SIGCONT) at random, until Ctrl-C or --duration");
+  chaos_cmd->add_flag("--stall", chaos_stall, "stall the plant, controller, drive bridge and virtual drive processes")
+      ->required();
+  chaos_cmd->add_option("--duration", chaos.duration_s, "seconds to run (default 0: until Ctrl-C)");
+  chaos_cmd->add_option("--min-ms", chaos.min_stall_ms, "shortest stall, ms (default 1)");
+  chaos_cmd->add_option("--max-ms", chaos.max_stall_ms, "longest stall, ms (default 40)");
+  chaos_cmd->add_option("--min-gap-ms", chaos.min_gap_ms, "shortest time between stalls, ms (default 50)");
+  chaos_cmd->add_option("--max-gap-ms", chaos.max_gap_ms, "longest time between stalls, ms (default 500)");
+  chaos_cmd->add_option("--seed", chaos.seed, "seed of the random stalls (default 1)");
+  chaos_cmd->add_flag("--all", chaos.all_at_once, "stall every process found at once (default: one at a time)");
+
   CLI11_PARSE(app, argc, argv);
   // Only up, calibrate and soak poll for a stop; every other command takes SIGINT and SIGTERM as a program does.
-  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd) tribo::restore_default_stop_handlers();
+  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*chaos_cmd) tribo::restore_default_stop_handlers();
   try {
     if (*keys_init) {
       tribo::dds::init_keys(keys_dir, keys_days, keys_protection);
@@ -207,6 +223,10 @@ int main(int argc, char** argv) {
       return tribo::commands::request(req);
     }
     if (*configure_cmd) return tribo::commands::configure(configure_opts);
+    if (*chaos_cmd) {
+      tribo::chaos::run_stalls(chaos);
+      return 0;
+    }
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
     if (*params_cmd) {

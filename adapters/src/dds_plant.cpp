@@ -20,7 +20,9 @@ DdsPlant::DdsPlant(const DdsPlantConfig& config)
     : config_(config),
       participant_(config.domain_id, config.qos_file.empty() ? dds::default_qos_file() : config.qos_file, config.name,
                    config.security) {
-  writer_ = participant_.writer(dds::kMachineCommandTopic, dds::kCommandWriterProfile);
+  // Announced as a controller of its machine (dds/announced.hpp): tribo calibrate commands the plant as one does.
+  writer_ = participant_.writer(dds::kMachineCommandTopic, dds::kCommandWriterProfile, nullptr,
+                                dds::controller_announcement(config.machine));
   fdds::DataWriterQos qos;
   writer_->get_qos(qos);
   qos.ownership_strength().value = config.ownership_strength;
