@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -360,6 +361,49 @@ int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
   std::ofstream(out / "axes.json") << json{{"runs", result}, {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)
                                    << "\n";
   std::printf("%s\n%s", table.str().c_str(), verdict.str().c_str());
+  return 0;
+}
+
+int run_lockstep_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+  json result = json::array();
+  std::ostringstream table;
+  table << "| axes | ticks | wall s | ticks per second | times real time | ticks without their command | status rows "
+           "lost |\n|---:|---:|---:|---:|---:|---:|---:|\n";
+  const std::regex line("after ([0-9]+) lockstep ticks .* in ([0-9.]+) s of wall time .*, ([0-9]+) of them without");
+  for (int n : axes) {
+    const fs::path dir = out / ("lockstep_" + std::to_string(n));
+    std::ostringstream cmd;
+    cmd << quote((bin_dir() / "tribo").string()) << " up --lockstep --duration " << o.duration_s << " --out "
+        << quote(dir.string()) << " --set run.axes=" << n;
+    for (const auto& s : o.sets) cmd << " --set " << quote(s);
+    if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
+    cmd << " > " << quote(dir.string() + ".log") << " 2>&1";
+    std::fprintf(stderr, "[bench] tribo up --lockstep, %d axes, %.0f s of plant time\n", n, o.duration_s);
+    capture(cmd.str());
+    std::ifstream log(dir.string() + ".log");
+    std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+    std::smatch m;
+    json s;
+    std::ifstream(dir / "summary.json") >> s;
+    const json lost = get(s, {"record", "samples_lost"});
+    if (!std::regex_search(text, m, line)) {
+      table << "| " << n << " | – | – | – | – | – | " << lost.dump() << " |\n";
+      result.push_back({{"axes", n}, {"error", "no lockstep summary in " + dir.string() + ".log"}});
+      continue;
+    }
+    const double ticks = std::stod(m[1]), wall_s = std::stod(m[2]), timeouts = std::stod(m[3]);
+    const double rate = ticks / wall_s, period_s = Params{}.rt.period_s;
+    char row[256];
+    std::snprintf(row, sizeof row, "| %d | %.0f | %.2f | %.0f | %.1f | %.0f | %s |\n", n, ticks, wall_s, rate,
+                  rate * period_s, timeouts, lost.dump().c_str());
+    table << row;
+    result.push_back({{"axes", n}, {"ticks", ticks}, {"wall_s", wall_s}, {"ticks_per_s", rate},
+                      {"timeouts", timeouts}, {"rows_lost", lost}});
+  }
+  std::ofstream(out / "lockstep.json") << json{{"runs", result}, {"table", table.str()}}.dump(2) << "\n";
+  std::printf("%s", table.str().c_str());
   return 0;
 }
 

@@ -30,4 +30,8 @@ int run_latency_bench(const LatencyBenchOptions& options);
 // Prints the table and the largest N whose round p99.9 stays under half a period.
 int run_axes_bench(const LatencyBenchOptions& options, const std::vector<int>& axes);
 
+// `tribo bench lockstep`: the whole loop (plant, controller, monitor) in lockstep with N axes, for each N: plant
+// ticks per second of wall time, how many ticks timed out without their command, status rows lost.
+int run_lockstep_bench(const LatencyBenchOptions& options, const std::vector<int>& axes);
+
 }  // namespace tribo::bench

@@ -117,6 +117,13 @@ int main(int argc, char** argv) {
   axes_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
   axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
   axes_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+  std::vector<int> lockstep_axes{1, 64};
+  auto* lockstep_cmd = bench_cmd->add_subcommand("lockstep", "the loop in lockstep: plant ticks per second of wall time");
+  lockstep_cmd->add_option("--axes", lockstep_axes, "axis counts to run (default 1 64)")->delimiter(',');
+  lockstep_cmd->add_option("--duration", bench.duration_s, "plant seconds per run (default 30)");
+  lockstep_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
+  lockstep_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
+  lockstep_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
 
   tribo::calibrate_tool::Options cal;
   auto* calibrate_cmd = app.add_subcommand("calibrate", "measure the friction profile and the screw pitch (paper, section 2)");
@@ -229,6 +236,7 @@ int main(int argc, char** argv) {
     }
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
+    if (*lockstep_cmd) return tribo::bench::run_lockstep_bench(bench, lockstep_axes);
     if (*params_cmd) {
       tribo::print_param_table(std::cout);
       return 0;

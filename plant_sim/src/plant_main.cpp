@@ -223,9 +223,11 @@ int main(int argc, char** argv) {
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
     if (lockstep) {
-      spdlog::info("stopped at x = {:.6f} m after {} lockstep ticks ({} s of plant time), {} of them without their "
-                   "command within {} s; {} command queue overflows; {} heap allocations inside cycles",
-                   emus.front().table().position_m(), state.seq(), static_cast<double>(tick_ns - t0_ns) * 1e-9,
+      const double wall_s = static_cast<double>(tribo::now_ns() - pace_t0_ns) * 1e-9;
+      spdlog::info("stopped at x = {:.6f} m after {} lockstep ticks ({} s of plant time) in {:.3f} s of wall time "
+                   "({:.0f} ticks/s), {} of them without their command within {} s; {} command queue overflows; {} "
+                   "heap allocations inside cycles", emus.front().table().position_m(), state.seq(),
+                   static_cast<double>(tick_ns - t0_ns) * 1e-9, wall_s, static_cast<double>(state.seq()) / wall_s,
                    lockstep_timeouts, params.plant.lockstep_timeout_s, inbox.overflow(), tribo::cycle_allocations());
     } else {
       spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
