@@ -74,7 +74,8 @@ add_executable(tribo_integration_tests integration/live_loop_test.cpp integratio
   integration/monitor_test.cpp integration/two_hosts_test.cpp
   integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
   integration/foreign_type_test.cpp integration/stranger_test.cpp integration/service_test.cpp
-  integration/machine_test.cpp integration/cyclone_test.cpp integration/lockstep_test.cpp)
+  integration/machine_test.cpp integration/cyclone_test.cpp integration/lockstep_test.cpp
+  integration/stop_test.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common GTest::gtest_main)
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"
   TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

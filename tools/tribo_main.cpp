@@ -110,20 +110,24 @@ int main(int argc, char** argv) {
   latency_cmd->add_option("--secure", bench.secure_dirs,
                           "also run tribo with DDS-Security from this key directory (tribo keys init), side by side "
                           "(repeatable: one run per directory, in the order given)");
+  // The benches that run tribo once per axis count.
+  auto per_axis_count = [&bench, bench_cmd](const char* name, const char* what, std::vector<int>& counts,
+                                            const char* counts_default, const char* duration_what) {
+    auto* cmd = bench_cmd->add_subcommand(name, what);
+    cmd->add_option("--axes", counts, std::string("axis counts to run (default ") + counts_default + ")")
+        ->delimiter(',');
+    cmd->add_option("--duration", bench.duration_s, std::string(duration_what) + " per run (default 30)");
+    cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
+    cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
+    cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+    return cmd;
+  };
   std::vector<int> bench_axes{1, 2, 8, 32, 64};
-  auto* axes_cmd = bench_cmd->add_subcommand("axes", "the live system with N axes in one controller, for each N");
-  axes_cmd->add_option("--axes", bench_axes, "axis counts to run (default 1 2 8 32 64)")->delimiter(',');
-  axes_cmd->add_option("--duration", bench.duration_s, "seconds per run (default 30)");
-  axes_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
-  axes_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
-  axes_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+  auto* axes_cmd = per_axis_count("axes", "the live system with N axes in one controller, for each N", bench_axes,
+                                  "1 2 8 32 64", "seconds");
   std::vector<int> lockstep_axes{1, 64};
-  auto* lockstep_cmd = bench_cmd->add_subcommand("lockstep", "the loop in lockstep: plant ticks per second of wall time");
-  lockstep_cmd->add_option("--axes", lockstep_axes, "axis counts to run (default 1 64)")->delimiter(',');
-  lockstep_cmd->add_option("--duration", bench.duration_s, "plant seconds per run (default 30)");
-  lockstep_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
-  lockstep_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
-  lockstep_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+  auto* lockstep_cmd = per_axis_count("lockstep", "the loop in lockstep: plant ticks per second of wall time",
+                                      lockstep_axes, "1 64", "plant seconds");
 
   tribo::calibrate_tool::Options cal;
   auto* calibrate_cmd = app.add_subcommand("calibrate", "measure the friction profile and the screw pitch (paper, section 2)");

@@ -68,6 +68,17 @@ class FastDdsLog : public fdds::LogConsumer {
       g_oversized.fetch_add(1, std::memory_order_relaxed);
     }
     const std::string category = entry.context.category != nullptr ? entry.context.category : "";
+    // A participant without DDS-Security leaving a secure domain: its departure (a key-only DATA(p) dispose of 28
+    // bytes) is not a message this participant's discovery reads, and Fast DDS warns twice about each. Nothing is
+    // wrong; the refused participant was never admitted. Said once, in words, then counted silently.
+    if (entry.message.find("too large key-only data") != std::string::npos ||
+        entry.message.find("Problem getting the key of the change") != std::string::npos) {
+      if (departures_++ == 0) {
+        spdlog::info("Fast DDS {}: {} (a participant without DDS-Security left this domain; its departure notice is "
+                     "not readable here and is ignored: harmless, logged once)", category, entry.message);
+      }
+      return;
+    }
     if (seen_.size() > 256) seen_.clear();
     const std::uint64_t n = ++seen_[category + ' ' + entry.message];
     std::uint64_t shown = 1;
@@ -85,6 +96,7 @@ class FastDdsLog : public fdds::LogConsumer {
 
  private:
   std::map<std::string, std::uint64_t> seen_;
+  std::uint64_t departures_ = 0;  // warnings about departing participants without security
 };
 
 template <class T>

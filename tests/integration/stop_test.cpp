@@ -1,0 +1,43 @@
+// A stop is never lost (issue 25, item 6): a SIGINT sent while a process still loads its libraries (before main()
+// runs, 5-10 ms for the DDS processes) used to be lost when the starter ignored SIGINT, or to kill the process
+// without its teardown. Each process now installs its handlers first thing, and its starter (tribo up, this
+// harness) spawns it with SIGINT and SIGTERM blocked until it has, so the stop waits and is honoured: the process
+// runs its teardown and exits 0. Each runs with no duration, so a lost stop hangs the test until ctest's timeout.
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <thread>
+
+#include "harness.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+
+TEST(Stop, ASigintSentWhileEachProcessStartsIsHonouredWithItsTeardown) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_stop_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string domain = "run.domain_id=" + std::to_string(30 + ::getpid() % 10);
+  const std::vector<std::pair<std::string, std::vector<std::string>>> processes{
+      {"plant-sim", {bin + "/tribo-plant-sim", "--set", domain}},
+      {"controller", {bin + "/tribo-controller", "--set", domain}},
+      {"monitor", {bin + "/tribo-monitor", "--no-report", "--out", (dir / "run").string(), "--set", domain}},
+  };
+  for (const auto& [name, args] : processes) {
+    for (int delay_us : {0, 2000, 8000}) {
+      const std::string log = (dir / (name + std::to_string(delay_us) + ".log")).string();
+      const pid_t pid = spawn(args, log);
+      std::this_thread::sleep_for(std::chrono::microseconds(delay_us));
+      ASSERT_EQ(::kill(pid, SIGINT), 0);
+      const int status = wait_for(pid);
+      EXPECT_FALSE(WIFSIGNALED(status)) << name << " after " << delay_us << " us: killed by signal "
+                                        << WTERMSIG(status) << " instead of stopping; see " << log;
+      // The monitor exits 2 when it recorded nothing, which it cannot have here; the others 0.
+      EXPECT_TRUE(WIFEXITED(status) && (WEXITSTATUS(status) == 0 || (name == "monitor" && WEXITSTATUS(status) == 2)))
+          << name << " after " << delay_us << " us; see " << log;
+    }
+  }
+  if (!HasFailure()) fs::remove_all(dir);
+}
