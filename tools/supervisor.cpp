@@ -1,5 +1,6 @@
 #include "tools/supervisor.hpp"
 
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
@@ -82,7 +83,15 @@ Child& Supervisor::start(const std::string& name, const std::vector<std::string>
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   const StopSafeSpawn attributes;
-  if (posix_spawn(&c->pid, exe.c_str(), nullptr, attributes.get(), argv.data(), envp.data()) != 0) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (!log_path_.empty()) {
+    posix_spawn_file_actions_addopen(&actions, 1, log_path_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  }
+  const int spawned = posix_spawn(&c->pid, exe.c_str(), &actions, attributes.get(), argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) {
     close(c->notify_fd);
     throw std::runtime_error("cannot start " + exe);
   }
@@ -121,23 +130,29 @@ Child* Supervisor::exited() {
   return nullptr;
 }
 
+void Supervisor::wait_exit(Child& c) { reap(c, true); }
+
+bool Supervisor::stop(Child& c, double timeout_s) {
+  if (c.running) {
+    kill(c.pid, SIGTERM);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!reap(c, false) && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (c.running) {
+      std::fprintf(stderr, "[tribo] %s did not stop within %.0f s: killing it\n", c.name.c_str(), timeout_s);
+      kill(c.pid, SIGKILL);
+      reap(c, true);
+    }
+  }
+  return c.ok();
+}
+
 bool Supervisor::stop_all(double timeout_s, double monitor_timeout_s) {
   bool all_ok = true;
   for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
     Child& c = **it;
-    if (c.running) {
-      kill(c.pid, SIGTERM);
-      const double limit_s = c.name == "tribo-monitor" ? monitor_timeout_s : timeout_s;
-      const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
-      while (!reap(c, false) && std::chrono::steady_clock::now() < deadline) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      if (c.running) {
-        std::fprintf(stderr, "[tribo] %s did not stop within %.0f s: killing it\n", c.name.c_str(), limit_s);
-        kill(c.pid, SIGKILL);
-        reap(c, true);
-      }
-    }
+    stop(c, c.name == "tribo-monitor" ? monitor_timeout_s : timeout_s);
   }
   for (const auto& c : children_) {
     if (!c->ok()) {

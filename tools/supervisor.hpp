@@ -28,8 +28,14 @@ class Supervisor {
   Supervisor(const Supervisor&) = delete;
   Supervisor& operator=(const Supervisor&) = delete;
 
+  // Every child started from now on writes its stdout and stderr to `path` (appending) instead of ours.
+  void log_to(const std::string& path) { log_path_ = path; }
   // Starts the executable `name` beside this one with args. Throws std::runtime_error with what to fix.
   Child& start(const std::string& name, const std::vector<std::string>& args);
+  // Stops one child: SIGTERM, then SIGKILL after timeout_s. Returns whether it ended with status 0.
+  bool stop(Child& child, double timeout_s);
+  // Waits for a child that was sent a signal that ends it (SIGKILL).
+  void wait_exit(Child& child);
   // Waits until the child says READY=1, up to timeout_s; false if it exited first or the time ran out.
   bool wait_ready(Child& child, double timeout_s);
   // The first child that has exited since the last call, or nullptr. Non-blocking.
@@ -40,6 +46,7 @@ class Supervisor {
 
  private:
   std::vector<std::unique_ptr<Child>> children_;
+  std::string log_path_;
 };
 
 }  // namespace tribo::up

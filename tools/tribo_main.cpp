@@ -16,6 +16,7 @@
 #include "tools/calibrate.hpp"
 #include "tools/chaos.hpp"
 #include "tools/commands.hpp"
+#include "tools/soak.hpp"
 #include "tribo/common/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/security.hpp"
@@ -200,9 +201,21 @@ int main(int argc, char** argv) {
   chaos_cmd->add_option("--seed", chaos.seed, "seed of the random stalls (default 1)");
   chaos_cmd->add_flag("--all", chaos.all_at_once, "stall every process found at once (default: one at a time)");
 
+  tribo::soak::SoakOptions soak;
+  auto* soak_cmd = app.add_subcommand("soak", "a chaos soak: monitor, controller, standby and plant, one fault every "
+                                              "20-60 s (kill -9, SIGSTOP, restart), the operator's enables, a report");
+  soak_cmd->add_option("--duration", soak.duration_s, "seconds to run (default 3600)");
+  soak_cmd->add_option("--min-gap", soak.min_gap_s, "shortest time between faults, s (default 20)");
+  soak_cmd->add_option("--max-gap", soak.max_gap_s, "longest time between faults, s (default 60)");
+  soak_cmd->add_option("--seed", soak.seed, "seed of the faults (default 1)");
+  soak_cmd->add_option("--out", soak.out_dir, "output directory (default runs/soak)");
+  soak_cmd->add_option("--config", soak.configs, "YAML parameter file for every process (repeatable)")
+      ->check(CLI::ExistingFile);
+  soak_cmd->add_option("--set", soak.sets, "parameter override for every process (repeatable)");
+
   CLI11_PARSE(app, argc, argv);
   // Only up, calibrate and soak poll for a stop; every other command takes SIGINT and SIGTERM as a program does.
-  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*chaos_cmd) tribo::restore_default_stop_handlers();
+  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*chaos_cmd && !*soak_cmd) tribo::restore_default_stop_handlers();
   try {
     if (*keys_init) {
       tribo::dds::init_keys(keys_dir, keys_days, keys_protection);
@@ -234,6 +247,7 @@ int main(int argc, char** argv) {
       return tribo::commands::request(req);
     }
     if (*configure_cmd) return tribo::commands::configure(configure_opts);
+    if (*soak_cmd) return tribo::soak::run_soak(soak);
     if (*chaos_cmd) {
       tribo::chaos::run_stalls(chaos);
       return 0;

@@ -22,6 +22,8 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
   TickSample t{};
   AxisRow r{};
   bool more = true;
+  int rounds_after_stop = 0;
+  constexpr int kStopDrainRounds = 20;
   while (more) {
     const bool stopping = stop_requested();
     std::size_t drained = 0;
@@ -65,7 +67,11 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
       }
     }
     validate_requests(configs);
-    more = !stopping || drained > 0;
+    // After a stop, what the cycle queued is written, but the cycle goes on answering a running plant until the
+    // participant is deleted: a stop waits for the queue to empty or kStopDrainRounds rounds (0.3 s), never for
+    // the plant to stop (a SIGTERM to a controller whose plant runs on hung here for good, 2026-12-22).
+    if (stopping) ++rounds_after_stop;
+    more = !stopping || (drained > 0 && rounds_after_stop < kStopDrainRounds);
     if (more) std::this_thread::sleep_for(std::chrono::milliseconds(kStatusPeriodMs));
   }
 }

@@ -75,6 +75,12 @@ void PlantEmulator::hold(std::int64_t t_ns) noexcept {
 }
 
 // RT-safe.
+void PlantEmulator::expire_watchdog() noexcept {
+  advance_to(std::max(watchdog_end_ns(), t_ns_));
+  guard_.expire();
+}
+
+// RT-safe.
 void PlantEmulator::command(const CommandEvent& ev) noexcept {
   advance_to(std::max(ev.arrival_ns, t_ns_));
   guard_.command(ev, next_seq_);

@@ -197,6 +197,17 @@ int main(int argc, char** argv) {
         skipped_ticks += static_cast<std::uint64_t>(behind);
         tick_ns += behind * period_ns;
         ++ticks_late;
+        // A stall past the watchdog: the commands that came before it ran out take effect, then the force is zero
+        // from that instant (PlantEmulator::expire_watchdog).
+        for (unsigned a = 0; a < axes; ++a) {
+          if (emus[a].watchdog_end_ns() >= tick_ns) continue;
+          plant::CommandEvent ev;
+          while (inbox.queue().peek(ev) && ev.arrival_ns <= emus[a].watchdog_end_ns()) {
+            emus[ev.axis].command(ev);
+            inbox.queue().drop_front();
+          }
+          emus[a].expire_watchdog();
+        }
       }
       const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
       const std::uint64_t enable = requests.enable.exchange(0, std::memory_order_relaxed);

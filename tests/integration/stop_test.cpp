@@ -41,3 +41,37 @@ TEST(Stop, ASigintSentWhileEachProcessStartsIsHonouredWithItsTeardown) {
   }
   if (!HasFailure()) fs::remove_all(dir);
 }
+
+// A controller (or a monitor) stopped while its plant runs on: the cycle goes on answering states until the
+// participant is deleted, and its status helper used to drain that endless stream for good, so a SIGTERM (a
+// service manager's stop, a restart in `tribo soak`) never ended the process (found by the soak, 2026-12-22). Now
+// each stops, with status 0, while the plant keeps publishing; a hang fails at ctest's timeout.
+TEST(Stop, AControllerAndAMonitorStopWhileTheirPlantRunsOn) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_stop_running_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const std::string domain = "run.domain_id=" + std::to_string(20 + ::getpid() % 10);
+  const pid_t monitor = spawn({bin + "/tribo-monitor", "--no-report", "--out", (dir / "run").string(), "--set", domain},
+                              log);
+  const pid_t controller = spawn({bin + "/tribo-controller", "--set", domain}, log);
+  const pid_t plant = spawn({bin + "/tribo-plant-sim", "--set", domain}, log);
+  // Until the controller drives (a condition, with a generous bound for a busy host).
+  for (int i = 0; i < 600 && !log_has(log, "[controller] [info] axis 0: driving the plant"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(log_has(log, "[controller] [info] axis 0: driving the plant")) << "see " << log;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_EQ(::kill(controller, SIGTERM), 0);
+  const int c = wait_for(controller);
+  EXPECT_TRUE(WIFEXITED(c) && WEXITSTATUS(c) == 0) << "the controller stopped cleanly; see " << log;
+  ASSERT_EQ(::kill(monitor, SIGTERM), 0);
+  const int m = wait_for(monitor);
+  EXPECT_TRUE(WIFEXITED(m) && WEXITSTATUS(m) == 0) << "the monitor stopped cleanly; see " << log;
+  ASSERT_EQ(::kill(plant, SIGTERM), 0);
+  const int p = wait_for(plant);
+  EXPECT_TRUE(WIFEXITED(p) && WEXITSTATUS(p) == 0) << "see " << log;
+  EXPECT_TRUE(log_has(log, "[controller] [info] stopped after")) << "its teardown ran; see " << log;
+  if (!HasFailure()) fs::remove_all(dir);
+}

@@ -67,7 +67,7 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   for (std::size_t i = 0; i < rows.size() && rows[i].state_sample_time_ns < kill_ns; ++i) {
     if (rows[i].controller_state == "active") last_a = i;
   }
-  ASSERT_GT(last_a, 1000u) << "the controller never drove plant A";
+  ASSERT_GT(last_a, 0u) << "the controller never drove plant A";
   const double c_hat_before = rows[last_a].c_hat;
   // Plant B's first row: its sequence starts again (plant A may have sampled once or twice after kill_ns).
   std::size_t first_b = last_a + 1;

@@ -180,6 +180,27 @@ TEST(PlantEmulator, AWriterDiscoveryHasNotDescribedIsNotObeyedNorLatched) {
   EXPECT_NEAR(s.applied_force_n, 50.0, 1e-9);
 }
 
+// The emulator's own stall (its clock thread woke 9 periods late) does not stop the table: the force in effect acts
+// until the watchdog would have run out, 3 periods after the last sample, and is zero from then on, as a drive's
+// would be; the next fresh command drives again.
+TEST(PlantEmulator, AStallOfThePlantsClockCutsTheForceWhereTheWatchdogWouldHave) {
+  PlantEmulator emu = make(1000.0, /*latch=*/false);
+  PlantSample s = emu.sample(1 * kMs);
+  emu.command({1 * kMs, 1, s.seq, 90.0, true});
+  s = emu.sample(2 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 90.0, 1e-9);
+  EXPECT_EQ(emu.watchdog_end_ns(), 5 * kMs);
+  emu.expire_watchdog();  // the clock thread wakes at 11 ms
+  s = emu.sample(11 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 90.0 * 3.0 / 9.0, 1e-9) << "90 N for 3 of the 9 ms, then none";
+  EXPECT_TRUE(s.fault_flags & kFaultCommandStale);
+  EXPECT_FALSE(s.fault_flags & kFaultLatched);
+  emu.command({11 * kMs + kMs / 10, 2, s.seq, 90.0, true});
+  s = emu.sample(12 * kMs);
+  EXPECT_NEAR(s.applied_force_n, 81.0, 1e-9) << "a fresh command drives again";
+  EXPECT_FALSE(s.fault_flags & kFaultCommandStale);
+}
+
 TEST(PlantEmulator, DisabledCommandsApplyZeroForce) {
   PlantEmulator emu = make();
   PlantSample s = emu.sample(1 * kMs);

@@ -62,6 +62,14 @@ class CommandGuard {
   }
   // RT-safe. An operator's disable.
   void hold() noexcept { latch(kFaultDisabled); }
+  // RT-safe. The watchdog ran out while the plant could not sample (its own stall): zero force and stale, as the
+  // drive's watchdog would have made it (latched with latch_faults). The next fresh command drives again.
+  void expire() noexcept {
+    force_n_ = 0.0;
+    flags_ |= kFaultCommandStale;
+    if (config_.latch_faults) flags_ |= kFaultLatched;
+  }
+  int watchdog_periods() const noexcept { return config_.watchdog_periods; }
   // RT-safe. When state `seq` was published, for the command latency.
   void note_published(std::uint64_t seq, std::int64_t publish_ns) noexcept {
     published_ns_[seq % published_ns_.size()] = {seq, publish_ns};

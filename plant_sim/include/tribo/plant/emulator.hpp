@@ -7,6 +7,7 @@
 // Time is in ns on one clock; command() and sample() must be called in nondecreasing time order. The watchdog
 // counts the plant's own samples: no valid command answering one of the last watchdog_periods states means
 // zero force from the next sample on.
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
@@ -63,6 +64,17 @@ class PlantEmulator {
   void clear_fault(std::int64_t t_ns) noexcept;
   // RT-safe. An operator's disable: zero force from t_ns, latched until clear_fault().
   void hold(std::int64_t t_ns) noexcept;
+  // RT-safe. The clock thread woke late and skips to the sample at next_sample_ns: the table moved all along, but
+  // no state went out, so no command could answer one. The force in effect acts until the watchdog would have run
+  // out (watchdog_periods after the last sample), zero from then on, as on a real drive, whose cycle does not stall
+  // with the host. Commands that arrived before that instant are applied first (apply_until). Before 2026-12-22 the
+  // last force acted over the whole stall, and a 200 ms stall at a reversal drove the paper's table into its end
+  // stop (tribo soak) or past the speed envelope (CI, 2026-12-21).
+  std::int64_t watchdog_end_ns() const noexcept {
+    return last_sample_ns_ + static_cast<std::int64_t>(guard_.watchdog_periods()) *
+                                 static_cast<std::int64_t>(std::llround(config_.period_s * 1e9));
+  }
+  void expire_watchdog() noexcept;
   bool latched() const noexcept { return guard_.latched(); }
   std::uint32_t fault_flags() const noexcept { return guard_.fault_flags(); }
 
