@@ -21,6 +21,7 @@
 #include "tribo/common/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/monitor/record.hpp"
 
 namespace tribo::soak {
@@ -234,16 +235,23 @@ int run_soak(const SoakOptions& o) {
     return a.state_sample_time_ns < b.state_sample_time_ns;
   });
 
-  // The envelope: the largest excursion beyond any limit (negative: the smallest margin), and anything non-finite.
+  // The envelope: the largest excursion beyond any limit while a controller drove (negative: the smallest margin),
+  // the envelope trips (the sample beyond a limit, where the controller stopped the axis), and anything non-finite.
   const auto& c = params.controller;
   double excursion = -std::numeric_limits<double>::infinity();
   std::string excursion_what = "none";
-  std::uint64_t non_finite = 0;
+  std::uint64_t non_finite = 0, trips = 0;
+  std::map<std::uint64_t, std::uint32_t> faults_before;  // per controller: its rows interleave with another's
   for (const auto& r : rows) {
     for (double v : {r.setpoint_m, r.position_m, r.velocity_mps, r.error_m, r.pd_force_n, r.friction_estimate_n,
                      r.command_n, r.c_hat, r.applied_force_n}) {
       non_finite += std::isfinite(v) ? 0 : 1;
     }
+    const std::uint32_t envelope = r.controller_faults & (kFaultFollowingError | kFaultTravel | kFaultSpeed);
+    std::uint32_t& before = faults_before[r.controller_id];
+    if (envelope != 0 && (before & envelope) == 0) ++trips;
+    before = r.controller_faults;
+    if (r.controller_state != "active" || !r.in_control) continue;
     const std::pair<double, const char*> beyond[] = {
         {std::fabs(r.error_m) - c.following_error_m, "following error"},
         {r.position_m - c.travel_max_m, "travel (high)"},
@@ -315,9 +323,10 @@ int run_soak(const SoakOptions& o) {
   }
   std::ostringstream summary;
   summary << faults.size() << " faults, " << unplanned << " unplanned exits; " << recorded << " rows recorded, "
-          << lost << " lost while a monitor ran; largest excursion beyond the envelope " << excursion * 1e3
-          << " mm or mm/s (" << excursion_what << "; negative: the smallest margin inside); " << non_finite
-          << " non-finite values; " << (all_ok ? "every check held" : "A CHECK FAILED") << "\n";
+          << lost << " lost while a monitor ran; largest excursion beyond the envelope while driven "
+          << excursion * 1e3 << " mm or mm/s (" << excursion_what << "; negative: the smallest margin inside); "
+          << trips << " envelope trips (the axis stopped); " << non_finite << " non-finite values; "
+          << (all_ok ? "every check held" : "A CHECK FAILED") << "\n";
   std::ofstream(out / "soak.json") << json{{"faults", report},
                                            {"records", records},
                                            {"rows_recorded", recorded},
@@ -325,6 +334,7 @@ int run_soak(const SoakOptions& o) {
                                            {"unplanned_exits", unplanned},
                                            {"largest_excursion", excursion},
                                            {"largest_excursion_limit", excursion_what},
+                                           {"envelope_trips", trips},
                                            {"non_finite_values", non_finite},
                                            {"ok", all_ok}}
                                           .dump(2)

@@ -26,7 +26,8 @@ void ControllerNode::watchdog_loop() {
   pthread_setname_np(pthread_self(), "tribo-watchdog");
   while (!stop_requested()) {
     liveness_.beat();
-    // At most a period's sleep at a time: a lockstep plant's first state can lengthen the deadline a hundredfold.
+    // At most 100 ms of sleep at a time: the first state of a lockstep plant can lengthen the deadline a hundredfold,
+    // and a sleep begun under the old one should not outlast it.
     const std::int64_t deadline_ns = deadline_ns_.load(std::memory_order_relaxed);
     std::int64_t due = tribo::now_ns() + std::min<std::int64_t>(deadline_ns, 100'000'000);
     const std::int64_t last = last_arrival_ns_.load(std::memory_order_relaxed);

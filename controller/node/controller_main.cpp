@@ -71,6 +71,11 @@ int main(int argc, char** argv) {
     tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
     ConfigInbox configs;
     ControllerNode node(params, requests);
+    // A standby's listeners, before the participant: Fast DDS may call them until the participant is gone, so they
+    // must outlive it (declared after it, they were destroyed first, and a standby's stop corrupted the heap:
+    // "free(): corrupted unsorted chunks", found by tribo soak, 2026-12-22).
+    ActiveConfigReader active_config(node);
+    ActiveStatusReader active_status(node);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller",
@@ -95,8 +100,6 @@ int main(int argc, char** argv) {
         profile_writer->write(&prof);
       }
     }
-    ActiveConfigReader active_config(node);
-    ActiveStatusReader active_status(node);
     if (!active) {
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
       participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &active_status);
@@ -160,8 +163,9 @@ int main(int argc, char** argv) {
     watchdog_thread.join();
     if (waitset_thread.joinable()) waitset_thread.join();
     demote_threads();  // the teardown runs below the loops still running on this CPU
-    spdlog::info("stopped after {} cycles; {} deadline misses on MachineState; {} status ticks dropped; {} heap "
-                 "allocations inside cycles", node.cycles(), node.deadline_misses(), node.status_dropped(),
+    spdlog::info("stopped after {} cycles; {} deadline misses on MachineState; {} status ticks dropped; {} commands "
+                 "not sent while the plant watchdog wrote its safe command; {} heap allocations inside cycles",
+                 node.cycles(), node.deadline_misses(), node.status_dropped(), node.commands_deferred(),
                  tribo::cycle_allocations());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

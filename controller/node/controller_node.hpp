@@ -254,6 +254,7 @@ class ControllerNode : public fdds::DataReaderListener {
   CycleLiveness& liveness() { return liveness_; }
   std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
   std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
+  std::uint64_t commands_deferred() const { return commands_deferred_.load(std::memory_order_relaxed); }
   std::size_t axes() const { return axes_.size(); }
 
  private:

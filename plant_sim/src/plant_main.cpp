@@ -57,7 +57,9 @@ int main(int argc, char** argv) {
 
     const auto axes = static_cast<unsigned>(params.run.axes);
     const auto machine = static_cast<std::uint32_t>(params.run.machine);
+    // The listeners before the participant: Fast DDS may call them until it is gone, so they must outlive it.
     tribo::dds::CommandInbox inbox(machine, axes);
+    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
@@ -65,7 +67,6 @@ int main(int argc, char** argv) {
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
     participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
-    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
@@ -151,7 +152,6 @@ int main(int argc, char** argv) {
     const tribo::dds::ServiceNotifier service(
         clock, [&clock] { return clock.beats() > 0; }, "starting the table's clock",
         "publishing the table's state every period");
-    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     // Lockstep (idl/tribo.idl, PlantClock): the model's time of a command is its state's sample time plus the
     // modelled delay, never before the model's present. RT-safe.
     std::uint64_t lockstep_timeouts = 0;

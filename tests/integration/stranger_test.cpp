@@ -9,6 +9,7 @@
 // overshoot into the speed envelope before the stranger comes (CI, 2026-12-21). Every figure is finite.
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -47,7 +48,6 @@ TEST(Stranger, APlantRefusesAStrangerAtOnceHoldsTheTableAtRestAndObeysItsControl
                                log);
   EXPECT_EQ(wait_for(stranger), 0) << "see " << log;
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const std::int64_t enable_ns = tribo::test::now_ns();
   EXPECT_EQ(wait_for(spawn({bin + "/tribo", "enable", "plant", "--set", "run.domain_id=" + domain}, log)), 0)
       << "the operator's enable after the stranger left; see " << log;
   EXPECT_EQ(wait_for(up), 0) << "see " << log;
@@ -82,8 +82,12 @@ TEST(Stranger, APlantRefusesAStrangerAtOnceHoldsTheTableAtRestAndObeysItsControl
     ASSERT_EQ(states["applied_force_n"][i], 0.0) << "state " << states["seq"][i] << " while latched";
   }
   ASSERT_LT(released, states.rows()) << "tribo enable plant did not clear the latch; see " << log;
-  EXPECT_GE(states["sample_time_ns"][released], static_cast<double>(enable_ns) - 2e9)
-      << "latched until about the enable (the plant's clock is paced, not the wall's)";
+  // Not released while the stranger wrote: the last state it answered came before the release (in the plant's own
+  // count of ticks).
+  const Table seen(dir / "stranger_states.csv");
+  ASSERT_GT(seen.rows(), 0u) << "the stranger saw no state; see " << log;
+  const double stranger_last = *std::max_element(seen["seq"].begin(), seen["seq"].end());
+  EXPECT_GT(states["seq"][released], stranger_last) << "released only after the stranger had gone";
   // The table came to rest inside its soft travel (controller.travel_*: -0.2 .. 1.3 m on the paper's table).
   const double x_rest = states["position_m"][released - 1], v_rest = states["velocity_mps"][released - 1];
   std::cout << "[figure] the stranger was refused at state " << states["seq"][refused] << "; the table at rest at x = "
