@@ -2,8 +2,8 @@
 // reports ready (it matched a controller's status), so the record starts at the first cycle; against the virtual
 // drive, the bridge once the drive's port is bound. Readiness is the notify protocol (supervisor.hpp), not a sleep.
 #include <chrono>
-#include <stdexcept>
 #include <cstdio>
+#include <stdexcept>
 #include <thread>
 
 #include "tools/commands.hpp"
