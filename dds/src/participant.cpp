@@ -154,6 +154,9 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
       announced.note(writer_id(fdds::InstanceHandle_t(info.info.guid())),
                      announced_machine(std::string(data.begin(), data.end())));
     }
+    if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER && info.info.topicName() == kMachineCommandTopic) {
+      announced.forget(writer_id(fdds::InstanceHandle_t(info.info.guid())));
+    }
     if (info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) {
       check("writer", info.info.topicName().c_str(), info.info.typeName().c_str(), info.info.guid());
     }

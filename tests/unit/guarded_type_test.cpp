@@ -169,4 +169,11 @@ TEST(AnnouncedWriters, AControllerOfThisMachineIsTrustedAnyOtherWriterIsAStrange
   EXPECT_EQ(w.trust(11, 0), tribo::WriterTrust::controller) << "a full table keeps what it has";
   EXPECT_EQ(w.trust(100 + tribo::dds::AnnouncedWriters::kSlots - 1, 0), tribo::WriterTrust::unknown)
       << "a writer it cannot hold stays unknown: never obeyed";
+  // A writer that left frees its slot for the next (restarted controllers never fill the table).
+  w.forget(12);
+  EXPECT_EQ(w.trust(12, 0), tribo::WriterTrust::unknown) << "gone";
+  w.note(999, 0);
+  EXPECT_EQ(w.trust(999, 0), tribo::WriterTrust::controller) << "in the slot the gone writer left";
+  EXPECT_EQ(w.trust(11, 0), tribo::WriterTrust::controller);
+  EXPECT_EQ(w.trust(13, 1), tribo::WriterTrust::controller);
 }

@@ -40,8 +40,9 @@ class AnnouncedWriters {
  public:
   static constexpr std::size_t kSlots = 256;
 
-  // Non-RT (discovery): writer `id` (writer_id()) announced `machine` (-1: nothing, or not a controller's). A full
-  // table keeps what it has: a writer it cannot hold stays unknown, and a plant never obeys an unknown writer.
+  // Non-RT (discovery): writer `id` (writer_id()) announced `machine` (-1: nothing, or not a controller's). The slot
+  // of a writer that left is used again, so restarted controllers never fill the table; a table full of live
+  // writers keeps what it has: a writer it cannot hold stays unknown, and a plant never obeys an unknown writer.
   void note(std::uint64_t id, std::int64_t machine) noexcept {
     if (id == 0) return;
     for (Slot& s : slots_) {
@@ -52,6 +53,23 @@ class AnnouncedWriters {
         return;
       }
     }
+    for (Slot& s : slots_) {
+      if (s.machine.load(std::memory_order_acquire) != kGone) continue;
+      std::uint64_t gone = s.id.load(std::memory_order_acquire);
+      if (s.id.compare_exchange_strong(gone, id, std::memory_order_acq_rel)) {
+        s.machine.store(machine, std::memory_order_release);
+        return;
+      }
+    }
+  }
+
+  // Non-RT (discovery): writer `id` left; its slot may be used again.
+  void forget(std::uint64_t id) noexcept {
+    for (Slot& s : slots_) {
+      const std::uint64_t slot_id = s.id.load(std::memory_order_acquire);
+      if (slot_id == 0) return;
+      if (slot_id == id) s.machine.store(kGone, std::memory_order_release);
+    }
   }
 
   // RT-safe: a scan of kSlots atomics. What writer `id` is to a plant of `machine`.
@@ -61,7 +79,7 @@ class AnnouncedWriters {
       if (slot_id == 0) break;  // slots are claimed in order: the rest are empty
       if (slot_id != id) continue;
       const std::int64_t m = s.machine.load(std::memory_order_acquire);
-      if (m == kNotYet) return WriterTrust::unknown;
+      if (m == kNotYet || m == kGone) return WriterTrust::unknown;
       return m == static_cast<std::int64_t>(machine) ? WriterTrust::controller : WriterTrust::stranger;
     }
     return WriterTrust::unknown;
@@ -69,6 +87,7 @@ class AnnouncedWriters {
 
  private:
   static constexpr std::int64_t kNotYet = -2;  // claimed, its announcement not stored yet
+  static constexpr std::int64_t kGone = -3;    // its writer left: the slot may be used again
   struct Slot {
     std::atomic<std::uint64_t> id{0};
     std::atomic<std::int64_t> machine{kNotYet};
