@@ -59,15 +59,6 @@ struct Fault {
   int enable_controller = -1, enable_plant = -1;  // their exit codes
 };
 
-double time_of_day_s() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t t = std::chrono::system_clock::to_time_t(now);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  const double frac = std::chrono::duration<double>(now.time_since_epoch()).count() - static_cast<double>(t);
-  return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
-}
-
 void sleep_s(double s) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
   while (!stop_requested() && std::chrono::steady_clock::now() < end) {

@@ -251,14 +251,7 @@ int main(int argc, char** argv) {
       for (auto& guard : guards) guard.note_published(seq, publish_ns);
       state_writer->write(&state);
       faults.flags.store(all_flags, std::memory_order_relaxed);
-      std::uint64_t refused = 0, unannounced = 0;
-      for (const auto& guard : guards) {
-        refused += guard.commands_rejected();
-        unannounced += guard.commands_unannounced();
-        if (guard.refused_source() != 0) faults.refused_source.store(guard.refused_source(), std::memory_order_relaxed);
-      }
-      faults.refused.store(refused, std::memory_order_relaxed);
-      faults.unannounced.store(unannounced, std::memory_order_relaxed);
+      faults.note_guards(guards, [](const plant::CommandGuard& g) -> const plant::CommandGuard& { return g; });
       ++seq;
     }
     // Leave the drives safe: disable voltage.

@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
     state.machine(machine);
     state.source(msg::SOURCE_SIM);
     const bool lockstep = params.plant.clock == "lockstep";
+    const bool paced = lockstep && params.plant.lockstep_pace == "on";
     const std::int64_t lockstep_timeout_ns = std::llround(params.plant.lockstep_timeout_s * 1e9);
     const std::int64_t lockstep_delay_ns = std::llround(params.plant.lockstep_delay_s * 1e9);
     state.clock(lockstep ? msg::PLANT_CLOCK_LOCKSTEP : msg::PLANT_CLOCK_REALTIME);
@@ -182,7 +183,7 @@ int main(int argc, char** argv) {
       if (lockstep) {
         if (!wait_for_answer(state.seq())) ++lockstep_timeouts;
         tick_ns += period_ns;
-        if (params.plant.lockstep_pace == "on") sleep_until_ns(pace_t0_ns + (tick_ns - t0_ns));
+        if (paced) sleep_until_ns(pace_t0_ns + (tick_ns - t0_ns));
       } else {
         tick_ns += period_ns;
         sleep_until_ns(tick_ns);
@@ -197,16 +198,16 @@ int main(int argc, char** argv) {
         skipped_ticks += static_cast<std::uint64_t>(behind);
         tick_ns += behind * period_ns;
         ++ticks_late;
-        // A stall past the watchdog: the commands that came before it ran out take effect, then the force is zero
-        // from that instant (PlantEmulator::expire_watchdog).
-        for (unsigned a = 0; a < axes; ++a) {
-          if (emus[a].watchdog_end_ns() >= tick_ns) continue;
+        // A stall past the watchdog (every axis was sampled at the same instant): the commands that came before it
+        // ran out take effect, then the force is zero from that instant (PlantEmulator::expire_watchdog).
+        const std::int64_t cut_ns = emus.front().watchdog_end_ns();
+        if (cut_ns < tick_ns) {
           plant::CommandEvent ev;
-          while (inbox.queue().peek(ev) && ev.arrival_ns <= emus[a].watchdog_end_ns()) {
+          while (inbox.queue().peek(ev) && ev.arrival_ns <= cut_ns) {
             emus[ev.axis].command(ev);
             inbox.queue().drop_front();
           }
-          emus[a].expire_watchdog();
+          for (auto& emu : emus) emu.expire_watchdog();
         }
       }
       const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
@@ -223,14 +224,7 @@ int main(int argc, char** argv) {
       while (lockstep && inbox.queue().pop(ev)) apply_lockstep(ev);  // late answers, or another writer's
       publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
-      std::uint64_t refused = 0, unannounced = 0;
-      for (const auto& emu : emus) {
-        refused += emu.guard().commands_rejected();
-        unannounced += emu.guard().commands_unannounced();
-        if (emu.guard().refused_source() != 0) faults.refused_source.store(emu.guard().refused_source(), std::memory_order_relaxed);
-      }
-      faults.refused.store(refused, std::memory_order_relaxed);
-      faults.unannounced.store(unannounced, std::memory_order_relaxed);
+      faults.note_guards(emus, [](const plant::PlantEmulator& e) -> const plant::CommandGuard& { return e.guard(); });
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
     if (lockstep) {

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
 
 extern char** environ;
@@ -108,14 +109,7 @@ inline bool log_has(const std::string& log, const std::string& text) {
 }
 
 // Local time of day, s, as spdlog stamps the log lines.
-inline double time_of_day_s() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t t = std::chrono::system_clock::to_time_t(now);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  const double frac = std::chrono::duration<double>(now.time_since_epoch()).count() - static_cast<double>(t);
-  return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
-}
+using tribo::time_of_day_s;
 
 // The messages (after "[process] [level] ") of `process` logged in [from_s, until_s) (time of day), in order.
 inline std::vector<std::string> logged_messages(const std::string& log, const std::string& process, double from_s,

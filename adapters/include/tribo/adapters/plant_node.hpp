@@ -165,9 +165,24 @@ class FaultReporter {
     if (!changes_.push(SourceChange{axis, before, now, seq})) lost_.fetch_add(1, std::memory_order_relaxed);
   }
 
+  // RT-safe (the plant's cycle, once a period): the command guards' refusals, for the log: the totals over every
+  // axis and the writer of the newest refused command. guard_of(item) is the CommandGuard of one axis.
+  template <class Axes, class GuardOf>
+  void note_guards(const Axes& axes, GuardOf guard_of) noexcept {
+    std::uint64_t refused_total = 0, unannounced_total = 0;
+    for (const auto& item : axes) {
+      const plant::CommandGuard& guard = guard_of(item);
+      refused_total += guard.commands_rejected();
+      unannounced_total += guard.commands_unannounced();
+      if (guard.refused_source() != 0) refused_source.store(guard.refused_source(), std::memory_order_relaxed);
+    }
+    refused.store(refused_total, std::memory_order_relaxed);
+    unannounced.store(unannounced_total, std::memory_order_relaxed);
+  }
+
   static constexpr std::uint32_t kNever = ~0U;
   std::atomic<std::uint32_t> flags{kNever};  // OR of all axes' flags, written by the cycle
-  // Written by the cycle: commands refused so far (every axis), the writer of the newest refused one, and
+  // Through note_guards(): commands refused so far (every axis), the writer of the newest refused one, and
   // commands not applied because discovery had not described their writer yet.
   std::atomic<std::uint64_t> refused{0};
   std::atomic<std::uint64_t> refused_source{0};

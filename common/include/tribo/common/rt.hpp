@@ -7,6 +7,7 @@
 // promote_threads() gives every thread of the process SCHED_FIFO (but those that made themselves normal); every
 // node calls demote_threads() before its teardown. (The plant-sim deferred, a waiting controller matched it after
 // 0.6 s instead of 50 ms; it still sets SCHED_FIFO first.)
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <ctime>
@@ -59,6 +60,16 @@ inline std::int64_t now_ns() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// Not RT: local time of day, s, as the processes' log lines are stamped (spdlog's [%H:%M:%S.%e]).
+inline double time_of_day_s() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  const double frac = std::chrono::duration<double>(now.time_since_epoch()).count() - static_cast<double>(t);
+  return tm.tm_hour * 3600.0 + tm.tm_min * 60.0 + tm.tm_sec + frac;
 }
 
 // RT-safe: sleeps until an absolute CLOCK_MONOTONIC time, ns.
