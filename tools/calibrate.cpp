@@ -269,7 +269,7 @@ int run_pitch(const Options& o) {
   fs::create_directories(o.out_dir);
   const double pitch_cfg = o.period_m > 0.0 ? o.period_m : params.drive.pitch_m;
   std::ofstream csv(fs::path(o.out_dir) / "pitch_runs.csv");
-  csv << "run,direction,t_s,x_m,v_mps,force_n\n";
+  csv << "run,direction,t_s,x_m,v_mps,force_n,disturbed\n";
   csv.precision(9);
   if (o.offline) restore_default_stop_handlers();  // offline polls no stop; live, main()'s handlers stay
   CalibrationPlant plant(params, o);
@@ -299,7 +299,8 @@ int run_pitch(const Options& o) {
       if (plant.live()) progress_bar((run_index + p.fraction.load()) / 2.0, dir > 0 ? "forward run" : "backward run");
     });
     for (const auto& s : run.samples()) {
-      csv << run_index << ',' << dir << ',' << s.t_s << ',' << s.x_m << ',' << s.v_mps << ',' << s.force_n << '\n';
+      csv << run_index << ',' << dir << ',' << s.t_s << ',' << s.x_m << ',' << s.v_mps << ',' << s.force_n << ','
+          << (s.disturbed ? 1 : 0) << '\n';
     }
     csv.flush();
     recorded += run.samples().size();
@@ -318,10 +319,13 @@ int run_pitch(const Options& o) {
         r["peak_correlation"] = e.peak_correlation;
         r["peaks"] = e.peaks;
         r["length_m"] = e.length_m;
+        r["disturbances"] = e.disturbances;
+        r["left_out_m"] = e.left_out_m;
         estimates.push_back(e);
-        std::printf("%s run: period %.4f mm +- %.4f mm (autocorrelation peak %.2f, %d peaks over %.1f mm)\n",
+        std::printf("%s run: period %.4f mm +- %.4f mm (autocorrelation peak %.2f, %d peaks over %.1f mm; %d "
+                    "disturbances left out %.1f mm)\n",
                     dir > 0 ? "forward" : "backward", e.period_m * 1e3, e.stderr_m * 1e3, e.peak_correlation, e.peaks,
-                    e.length_m * 1e3);
+                    e.length_m * 1e3, e.disturbances, e.left_out_m * 1e3);
       } catch (const std::invalid_argument& e) {
         r["failure"] = e.what();
         spdlog::error("{} pitch run: {}", dir > 0 ? "forward" : "backward", e.what());

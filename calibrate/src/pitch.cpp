@@ -92,13 +92,44 @@ double PitchRun::step(double t_s, double x_m, double v_mps, double applied_n) no
       return dir * f;
     }
   }
-  // Constant voltage.
-  if (samples_.size() < samples_.capacity()) samples_.push_back(PitchSample{t_s - t0_, x_m, v_mps, applied_n});
+  // Constant voltage. A disturbance: an interval over 1.5 of the shortest, or a force applied 2 % of the drive
+  // force away from the one commanded (a command that came late or not at all).
+  const double dt = t_s - last_t_;
+  if (dt > 0.0 && (period_s_ == 0.0 || dt < period_s_)) period_s_ = dt;
+  const bool disturbed = !samples_.empty() && (dt > 1.5 * period_s_ ||
+                                               std::fabs(applied_n - last_command_n_) > 0.02 * drive_n_);
+  if (samples_.size() < samples_.capacity()) {
+    samples_.push_back(PitchSample{t_s - t0_, x_m, v_mps, applied_n, disturbed});
+  }
   if (std::fabs(x_m - samples_.front().x_m) >= config_.distance_m || samples_.size() == samples_.capacity()) {
     phase_ = Phase::done;
     return 0.0;
   }
-  return dir * std::clamp(drive_n_ - damping_ * std::fabs(v_mps), 0.0, config_.force_limit_n);
+  last_t_ = t_s;
+  last_command_n_ = dir * std::clamp(drive_n_ - damping_ * std::fabs(v_mps), 0.0, config_.force_limit_n);
+  return last_command_n_;
+}
+
+double recovery_time_s(const std::vector<PitchSample>& run) {
+  if (run.size() < 3) return 0.0;
+  std::vector<double> speeds;
+  speeds.reserve(run.size());
+  for (const PitchSample& p : run) speeds.push_back(std::fabs(p.v_mps));
+  std::nth_element(speeds.begin(), speeds.begin() + static_cast<std::ptrdiff_t>(speeds.size() / 2), speeds.end());
+  const double median = speeds[speeds.size() / 2];
+  // The rise from the start (or, when a disturbance came before, from the last one before) to 63 % of the median.
+  double rise_s = run.back().t_s - run.front().t_s;
+  double from_s = run.front().t_s;
+  for (const PitchSample& p : run) {
+    if (p.disturbed) {
+      from_s = p.t_s;
+    } else if (std::fabs(p.v_mps) >= 0.63 * median) {
+      rise_s = p.t_s - from_s;
+      break;
+    }
+  }
+  const double period_s = (run.back().t_s - run.front().t_s) / static_cast<double>(run.size() - 1);
+  return 5.0 * std::max(rise_s, period_s);
 }
 
 std::vector<std::pair<double, double>> velocity_by_position(const std::vector<PitchSample>& run, double grid_m,
@@ -107,23 +138,37 @@ std::vector<std::pair<double, double>> velocity_by_position(const std::vector<Pi
   std::vector<std::pair<double, double>> out;
   if (run.size() < 2) return out;
   const double dir = run.back().x_m >= run.front().x_m ? 1.0 : -1.0;
-  // Along the direction of travel, s = dir (x - x_first); keep the samples where s grows.
-  std::vector<std::pair<double, double>> pts;  // (s, |v|)
-  double s_max = -1e300;
+  // Along the direction of travel, s = dir (x - x_first); keep the samples where s grows, and none within the
+  // recovery time after a disturbance (the next kept one starts a new stretch: no grid point between them).
+  struct Point {
+    double s, speed;
+    bool after_gap;
+  };
+  std::vector<Point> pts;
+  const double recovery_s = recovery_time_s(run);
+  double s_max = -1e300, left_out_until = -1e300;
+  bool gap = false;
   for (const PitchSample& p : run) {
+    if (p.disturbed) left_out_until = p.t_s + recovery_s;
+    if (p.t_s <= left_out_until) {
+      gap = true;
+      continue;
+    }
     const double s = dir * (p.x_m - run.front().x_m);
     if (s <= s_max) continue;
     s_max = s;
-    pts.emplace_back(s, std::fabs(p.v_mps));
+    pts.push_back(Point{s, std::fabs(p.v_mps), gap});
+    gap = false;
   }
   std::size_t j = 0;
-  for (double s = skip_m; pts.size() >= 2 && s <= pts.back().first; s += grid_m) {
-    while (j + 1 < pts.size() && pts[j + 1].first < s) ++j;
+  for (double s = skip_m; pts.size() >= 2 && s <= pts.back().s; s += grid_m) {
+    while (j + 1 < pts.size() && pts[j + 1].s < s) ++j;
     if (j + 1 >= pts.size()) break;
-    const auto& a = pts[j];
-    const auto& b = pts[j + 1];
-    const double w = (s - a.first) / (b.first - a.first);
-    out.emplace_back(run.front().x_m + dir * s, a.second + w * (b.second - a.second));
+    const Point& a = pts[j];
+    const Point& b = pts[j + 1];
+    const double w = (s - a.s) / (b.s - a.s);
+    const bool kept = s >= a.s && !b.after_gap;
+    out.emplace_back(run.front().x_m + dir * s, kept ? a.speed + w * (b.speed - a.speed) : std::nan(""));
   }
   return out;
 }
@@ -136,30 +181,44 @@ PitchEstimate estimate_pitch(const std::vector<PitchSample>& run, double grid_m,
     throw std::invalid_argument("pitch: the run covered too little distance at speed for the period searched (need "
                                 "three periods; raise --distance)");
   }
-  // Detrend: least-squares line through v(x).
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  // Detrend: least-squares line through v(x), over the points kept.
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, kept = 0;
   for (std::size_t i = 0; i < n; ++i) {
+    if (std::isnan(vx[i].second)) continue;
     const double x = static_cast<double>(i);
+    kept += 1;
     sx += x;
     sy += vx[i].second;
     sxx += x * x;
     sxy += x * vx[i].second;
   }
-  const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-  const double icpt = (sy - slope * sx) / n;
+  if (kept < 0.5 * static_cast<double>(n)) {
+    throw std::invalid_argument("pitch: disturbances (stalls of the plant or the host, late commands) left out " +
+                                std::to_string(static_cast<int>(100.0 * (1.0 - kept / static_cast<double>(n)))) +
+                                " % of the run: run it again on a quieter host, or the plant in lockstep "
+                                "(plant.clock=lockstep)");
+  }
+  const double slope = (kept * sxy - sx * sy) / (kept * sxx - sx * sx);
+  const double icpt = (sy - slope * sx) / kept;
   std::vector<double> r(n);
   for (std::size_t i = 0; i < n; ++i) r[i] = vx[i].second - (icpt + slope * static_cast<double>(i));
-  // Autocorrelation (biased normalisation would favour short lags; use the unbiased one over the overlap).
+  // Autocorrelation (biased normalisation would favour short lags; use the unbiased one over the pairs kept).
   const std::size_t lags = std::min(n / 2, 3 * max_lag + 1);
   std::vector<double> ac(lags + 1, 0.0);
   double r0 = 0.0;
-  for (double v : r) r0 += v * v;
-  r0 /= static_cast<double>(n);
+  for (double v : r) {
+    if (!std::isnan(v)) r0 += v * v;
+  }
+  r0 /= kept;
   if (!(r0 > 0.0)) throw std::invalid_argument("pitch: the velocity has no variation to analyse");
   for (std::size_t L = 0; L <= lags; ++L) {
-    double s = 0.0;
-    for (std::size_t i = 0; i + L < n; ++i) s += r[i] * r[i + L];
-    ac[L] = s / static_cast<double>(n - L) / r0;
+    double s = 0.0, pairs = 0.0;
+    for (std::size_t i = 0; i + L < n; ++i) {
+      if (std::isnan(r[i]) || std::isnan(r[i + L])) continue;
+      s += r[i] * r[i + L];
+      pairs += 1;
+    }
+    ac[L] = pairs > 0 ? s / pairs / r0 : 0.0;
   }
   // First peak: the largest value after the first zero crossing, up to max_period.
   std::size_t z = 1;
@@ -183,6 +242,12 @@ PitchEstimate estimate_pitch(const std::vector<PitchSample>& run, double grid_m,
   PitchEstimate e;
   e.peak_correlation = ac[best];
   e.length_m = static_cast<double>(n) * grid_m;
+  e.left_out_m = (static_cast<double>(n) - kept) * grid_m;
+  bool before = false;
+  for (const PitchSample& p : run) {
+    e.disturbances += p.disturbed && !before ? 1 : 0;
+    before = p.disturbed;
+  }
   // Peaks near k * first, refined; the period is the least-squares slope through the origin.
   std::vector<double> ks, lags_k;
   const double first = refine(best);

@@ -123,8 +123,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   out.compensation_n = c.compensation_n;
   out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps, in.setpoint_velocity_mps) +
                    config_.estimator.observer.mass_kg * in.setpoint_acceleration_mps2;
-  // 5. Saturate and slew.
-  const Shaped u = shaper_.shape(out.pd_force_n + out.compensation_n);
+  // 5. Saturate, slew, and limit the speed.
+  const Shaped u = shaper_.shape(out.pd_force_n + out.compensation_n, in.velocity_mps);
   out.command_n = u.command_n;
   out.saturated = u.saturated;
   out.blending = u.blending;

@@ -39,6 +39,8 @@ AxisConfig axis_config_from(const Params& p) {
   c.standstill.period_s = p.rt.period_s;
   c.output.force_limit_n = p.controller.force_limit_n;
   c.output.bumpless_step_n = p.controller.bumpless_step_n;
+  c.output.max_speed_mps = p.controller.max_speed_mps;
+  c.output.speed_limit_mps = p.controller.speed_limit_fraction * p.controller.max_speed_mps;
   c.presliding.fade_m = p.controller.presliding_fade_m;
   c.presliding.adapt_after_m = p.controller.presliding_adapt_after_m;
   c.presliding.bristle_m = p.controller.presliding_bristle_m;

@@ -347,10 +347,15 @@ CommandShaper::CommandShaper(const ShaperConfig& config) : config_(config) {
   if (!(config.bumpless_step_n > 0.0 && std::isfinite(config.bumpless_step_n))) {
     throw std::invalid_argument("controller: bumpless step must be > 0 N");
   }
+  if (!(config.speed_limit_mps > 0.0 && config.speed_limit_mps < config.max_speed_mps) &&
+      !(std::isinf(config.speed_limit_mps) && std::isinf(config.max_speed_mps))) {
+    throw std::invalid_argument("controller: the speed limit must be > 0 and below the envelope's maximum speed "
+                                "(controller.speed_limit_fraction < 1)");
+  }
 }
 
 // RT-safe.
-Shaped CommandShaper::shape(double u_n) noexcept {
+Shaped CommandShaper::shape(double u_n, double v_mps) noexcept {
   Shaped s;
   s.command_n = std::clamp(u_n, -config_.force_limit_n, config_.force_limit_n);
   s.saturated = s.command_n != u_n;
@@ -369,6 +374,13 @@ Shaped CommandShaper::shape(double u_n) noexcept {
     } else {
       blending_ = false;
     }
+  }
+  const double speed = std::fabs(v_mps);
+  if (speed > config_.speed_limit_mps && s.command_n * v_mps > 0.0) {
+    const double keep = std::clamp((config_.max_speed_mps - speed) / (config_.max_speed_mps - config_.speed_limit_mps),
+                                   0.0, 1.0);
+    s.command_n *= keep;
+    s.saturated = true;
   }
   last_command_n_ = s.command_n;
   return s;

@@ -63,8 +63,11 @@ TEST(CalibrateLive, BreakawayScanOverDdsMeasuresTheTrueProfileWithinThreePercent
 }
 
 TEST(CalibrateLive, PitchRunsOverDdsFindTheScrewLeadWithinOnePercent) {
+  // In lockstep (issue 25): the figure is the calibration's, not this host's stalls (the analysis leaves out the
+  // stretches a stall disturbed, but a busy enough host leaves too little: unit test PitchRun.Stretches…).
   const Scenario s("pitch", 160);
-  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "30"}), s.log);
+  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "30", "--set", "plant.clock=lockstep"}),
+                            s.log);
   const int rc = wait_for(spawn(s.with({s.bin + "/tribo", "calibrate", "pitch", "--distance", "0.04", "--out",
                                         (s.dir / "pitch").string()}), s.log));
   ::kill(plant, SIGINT);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <sstream>
 #include <vector>
 
@@ -301,6 +302,71 @@ TEST(PitchRun, FindsTheScrewPitchWithinOnePercentInEachDirection) {
                 e.period_m * 1e3, e.stderr_m * 1e3, e.peak_correlation, e.peaks, e.length_m * 1e3);
     EXPECT_NEAR(e.period_m, 0.005, 0.01 * 0.005);
     EXPECT_GT(e.peak_correlation, 0.5);
+  }
+}
+
+// A plant whose commands are lost now and then, as the stall injector does it (tribo chaos --stall): for 1-40
+// samples at random, 50-500 samples apart; the plant's watchdog applies zero force over those and the table slows.
+class LosingPlant : public PlantInterface {
+ public:
+  LosingPlant(PlantInterface& plant, unsigned seed) : plant_(plant), random_(seed) { schedule(); }
+  bool read(PlantReading& sample, double timeout_s) override {
+    ++n_;
+    return plant_.read(sample, timeout_s);
+  }
+  void write(double force_n, bool enable) override {
+    const bool lose = n_ >= next_ && n_ < next_ + length_;
+    if (n_ + 1 == next_ + length_) schedule();
+    plant_.write(lose ? 0.0 : force_n, enable && !lose);
+  }
+  const char* why_not() const noexcept override { return plant_.why_not(); }
+  std::optional<std::pair<ProfileSet, double>> truth() override { return plant_.truth(); }
+  void publish_measured(const ProfileSet& profile) override { plant_.publish_measured(profile); }
+  int losses = 0;
+
+ private:
+  void schedule() {
+    next_ = n_ + std::uniform_int_distribution<long>(50, 500)(random_);
+    length_ = std::uniform_int_distribution<long>(1, 40)(random_);
+    ++losses;
+  }
+  PlantInterface& plant_;
+  std::mt19937 random_;
+  long n_ = 0, next_ = 0, length_ = 0;
+};
+
+// Issue 25: on a busy host the run is disturbed, and the disturbed stretches are left out of the analysis. Seven
+// runs of random losses: each finds the pitch within 1 % and no less periodic than the whole run's velocity
+// (measured: peaks 0.96-1.08 with the stretches left out, 0.62-0.83 without).
+TEST(PitchRun, StretchesAfterLostCommandsAreLeftOutAndThePitchIsStillFound) {
+  const Params p = ballscrew();
+  for (unsigned seed = 1; seed <= 7; ++seed) {
+    plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 100e-6);
+    LosingPlant losing(emu, seed);
+    PitchRunConfig c;
+    c.distance_m = 0.1;
+    c.travel_min_m = p.plant.travel_min_m;
+    c.travel_max_m = p.plant.travel_max_m;
+    PitchRun run(c);
+    run_scan(run, losing, RunLimits{30.0});
+    ASSERT_FALSE(run.failed()) << run.failure();
+    const PitchEstimate e = estimate_pitch(run.samples(), 5e-6, 0.005, 1.5 * 0.005);
+    std::vector<PitchSample> unmarked = run.samples();
+    for (PitchSample& q : unmarked) q.disturbed = false;
+    double whole_peak = 0.0;
+    try {
+      whole_peak = estimate_pitch(unmarked, 5e-6, 0.005, 1.5 * 0.005).peak_correlation;
+    } catch (const std::invalid_argument&) {
+      // no periodic part left in the whole run: peak 0
+    }
+    std::printf("[figure] seed %u: %d losses, %d disturbances left out %.1f of %.1f mm (recovery %.0f ms): %.4f mm, "
+                "peak %.2f (the whole run's %.2f)\n",
+                seed, losing.losses, e.disturbances, e.left_out_m * 1e3, e.length_m * 1e3,
+                1e3 * recovery_time_s(run.samples()), e.period_m * 1e3, e.peak_correlation, whole_peak);
+    EXPECT_GE(e.disturbances, 3);
+    EXPECT_LT(e.left_out_m, 0.5 * e.length_m);
+    EXPECT_NEAR(e.period_m, 0.005, 0.01 * 0.005);
+    EXPECT_GE(e.peak_correlation, whole_peak);
   }
 }
 

@@ -331,10 +331,10 @@ TEST(StandstillPush, TheElasticPushHandsBackWhenTheTableSlidesTheSetpointMovesOr
 
 TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {
   CommandShaper s(ShaperConfig{100.0, 5.0});
-  const Shaped high = s.shape(250.0);
+  const Shaped high = s.shape(250.0, 0.0);
   EXPECT_EQ(high.command_n, 100.0);
   EXPECT_TRUE(high.saturated);
-  const Shaped bad = s.shape(std::nan(""));
+  const Shaped bad = s.shape(std::nan(""), 0.0);
   EXPECT_EQ(bad.command_n, 0.0);
   EXPECT_FALSE(bad.finite);
   EXPECT_EQ(s.last_command_n(), 0.0);
@@ -344,12 +344,31 @@ TEST(CommandShaper, SaturatesAndReplacesANonFiniteLawBySafeZero) {
 TEST(CommandShaper, AfterABlendItSlewsByAtMostTheStep) {
   CommandShaper s(ShaperConfig{400.0, 5.0});
   s.blend_from(10.0);
-  EXPECT_DOUBLE_EQ(s.shape(100.0).command_n, 15.0);
-  EXPECT_TRUE(s.shape(100.0).blending);
-  for (int k = 0; k < 20; ++k) s.shape(100.0);
-  const Shaped done = s.shape(100.0);
+  EXPECT_DOUBLE_EQ(s.shape(100.0, 0.0).command_n, 15.0);
+  EXPECT_TRUE(s.shape(100.0, 0.0).blending);
+  for (int k = 0; k < 20; ++k) s.shape(100.0, 0.0);
+  const Shaped done = s.shape(100.0, 0.0);
   EXPECT_EQ(done.command_n, 100.0);
   EXPECT_FALSE(done.blending);
+}
+
+// Issue 25: a torque-mode drive's speed limit. Above 9 m/s the force along the motion tapers to zero at the
+// envelope's 10 m/s; a braking force passes, and below the limit nothing changes.
+TEST(CommandShaper, NearTheEnvelopesSpeedTheForceAlongTheMotionTapersAndBrakingPasses) {
+  ShaperConfig c{400.0, 5.0};
+  c.speed_limit_mps = 9.0;
+  c.max_speed_mps = 10.0;
+  CommandShaper s(c);
+  EXPECT_EQ(s.shape(100.0, 8.9).command_n, 100.0);
+  EXPECT_FALSE(s.shape(100.0, 8.9).saturated);
+  EXPECT_NEAR(s.shape(100.0, 9.5).command_n, 50.0, 1e-9);
+  EXPECT_TRUE(s.shape(100.0, 9.5).saturated);
+  EXPECT_NEAR(s.shape(-100.0, -9.75).command_n, -25.0, 1e-9) << "moving backwards, pushing backwards";
+  EXPECT_EQ(s.shape(100.0, 10.5).command_n, 0.0) << "beyond the envelope's speed no push along the motion";
+  EXPECT_EQ(s.shape(-100.0, 9.9).command_n, -100.0) << "braking is never cut";
+  EXPECT_EQ(s.last_command_n(), -100.0);
+  c.speed_limit_mps = 10.0;
+  EXPECT_THROW(CommandShaper{c}, std::invalid_argument) << "a limit at the trip would never act before it";
 }
 
 // The pipeline with every default against the paper written out: u = -Kp (x - x_d) - Kd v + c^ sgn(v) f_s(x),

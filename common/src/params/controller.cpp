@@ -32,6 +32,9 @@ std::vector<ParamSpec> controller_params() {
           "envelope: soft travel limit at the high end"),
       TRIBO_NUMBER(controller, max_speed_mps, "m/s", 1e-6, 1e4,
           "envelope: |v| beyond this latches zero force"),
+      TRIBO_NUMBER(controller, speed_limit_fraction, "1", 0.1, 0.999,
+          "a torque-mode drive's speed limit, below the envelope's: above this fraction of max_speed_mps the "
+          "force along the motion tapers linearly to zero at max_speed_mps (a braking force is never cut)"),
       TRIBO_TEXT(controller, profile, "",
           "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"),
       TRIBO_NUMBER(controller, velocity_deadband_mps, "m/s", 0.0, 10.0,

@@ -28,6 +28,10 @@ struct PitchRunConfig {
 
 struct PitchSample {
   double t_s, x_m, v_mps, force_n;
+  // The run was disturbed over the interval that ends here: a gap in the sample times (the plant, or the host,
+  // stalled) or a force applied other than the one commanded (a command late or lost, the plant's watchdog). The
+  // analysis leaves out what follows until the table has recovered its constant-voltage speed.
+  bool disturbed = false;
 };
 
 class PitchRun {
@@ -53,26 +57,33 @@ class PitchRun {
   const char* failure_ = "";
   bool have_t0_ = false;
   double t0_ = 0.0, x0_ = 0.0, settle_since_ = 0.0, ramp_t0_ = 0.0, breakaway_n_ = 0.0, drive_n_ = 0.0, damping_ = 0.0;
+  double last_t_ = 0.0, last_command_n_ = 0.0, period_s_ = 0.0;  // the previous sample's, the shortest interval
   std::vector<PitchSample> samples_;
 };
 
 // The period of the position-dependent part of v(x) in one or more runs: each run's moving stretch (after
 // `skip_m`, so the acceleration is left out) resampled onto a grid of `grid_m` in position, detrended, then its
 // autocorrelation; the period is fitted through the autocorrelation's peaks near multiples of the first one.
+// After a disturbed sample the run is left out for five of its time constants (the time the start took to reach
+// 63 % of the run's median speed), the autocorrelation taken over the pairs both kept.
 struct PitchEstimate {
   double period_m = 0.0;        // the estimate
   double stderr_m = 0.0;        // standard error of the fit through the peaks (0 with one peak)
   double peak_correlation = 0.0;  // the autocorrelation at the first peak: 1 = perfectly periodic, ~0 = none
   int peaks = 0;
   double length_m = 0.0;        // position span analysed
+  int disturbances = 0;         // disturbances (runs of disturbed samples; each leaves out a stretch)
+  double left_out_m = 0.0;      // the part of length_m left out after them
 };
 constexpr double kMinPeakCorrelation = 0.3;
 // Setup/non-RT. Throws std::invalid_argument when the record is too short (less than three periods of
 // `max_period_m`) or has no periodic part (first peak below kMinPeakCorrelation).
 PitchEstimate estimate_pitch(const std::vector<PitchSample>& run, double grid_m, double skip_m, double max_period_m);
 
-// v(x) of a run on a uniform grid (what the estimate analyses, also for the Figure 3 plot). Setup/non-RT.
+// v(x) of a run on a uniform grid (what the estimate analyses), NaN where a disturbance left it out. Setup/non-RT.
 std::vector<std::pair<double, double>> velocity_by_position(const std::vector<PitchSample>& run, double grid_m,
                                                             double skip_m);
+// The time after a disturbed sample that the analysis leaves out, s (see estimate_pitch). Setup/non-RT.
+double recovery_time_s(const std::vector<PitchSample>& run);
 
 }  // namespace tribo::calibrate

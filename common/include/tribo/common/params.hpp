@@ -66,6 +66,7 @@ struct ControllerParams {
   double travel_min_m = -0.2;                // soft travel limits, m
   double travel_max_m = 1.3;
   double max_speed_mps = 10.0;               // |v| limit, m/s
+  double speed_limit_fraction = 0.9;         // above this x max_speed_mps the force along the motion tapers off
   std::string profile = "plant";   // "plant" (the plant's own, as if measured exactly) or a profile CSV path
   double velocity_deadband_mps = 0.0;  // |v| <= this is rest for observer and compensation (encoder noise)
   std::string observer_update = "euler";   // euler (the paper's) | exact (issue 8)

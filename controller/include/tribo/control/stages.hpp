@@ -14,7 +14,8 @@
 // 3. Compensator: F^ = c^ sgn(v) f_s(x) from the estimator, or the learnt table where its bin has a sample, or the
 //    bristle state; faded in after a reversal.
 // 4. StandstillPush: at rest off the setpoint, the breakaway force towards it; creeping, the breakaway level.
-// 5. CommandShaper: u = PD + compensation, saturated to the force limit and, after a start or a retune, slewed.
+// 5. CommandShaper: u = PD + compensation, saturated to the force limit and, after a start or a retune, slewed;
+//    near the envelope's speed the force along the motion tapers off (a torque-mode drive's speed limit).
 //
 // Each stage is built once at configuration (setup: may allocate, throws with what to fix) and runs in the cycle
 // allocation-free, without locks, exceptions or virtual calls. With every option at its default the pipeline is
@@ -292,11 +293,16 @@ class StandstillPush {
 struct ShaperConfig {
   double force_limit_n = 400.0;
   double bumpless_step_n = 5.0;  // after start() or a retune the command slews at most this per cycle, N
+  // The speed limit of a drive in torque mode (the envelope's trip stays behind it): above speed_limit_mps the
+  // force along the motion tapers linearly to zero at max_speed_mps, so the law never pushes the axis into its
+  // overspeed trip; a force against the motion (braking) is never cut. Infinite: no limit.
+  double speed_limit_mps = std::numeric_limits<double>::infinity();
+  double max_speed_mps = std::numeric_limits<double>::infinity();
 };
 
 struct Shaped {
   double command_n = 0.0;  // finite, |u| <= force_limit_n
-  bool saturated = false;
+  bool saturated = false;  // the force limit or the speed limit cut the law's value
   bool blending = false;   // slewing towards the law's value
   bool finite = true;      // false: the law's value was not finite; the command is the safe zero force
 };
@@ -305,8 +311,8 @@ class CommandShaper {
  public:
   // Setup. Throws std::invalid_argument on a limit or step that is not positive and finite.
   explicit CommandShaper(const ShaperConfig& config);
-  // RT-safe. The command for the law's force u_n.
-  Shaped shape(double u_n) noexcept;
+  // RT-safe. The command for the law's force u_n at the measured speed v_mps.
+  Shaped shape(double u_n, double v_mps) noexcept;
   // RT-safe. Slew from `from_n` (the force applied now) until the law's value is within one step.
   void blend_from(double from_n) noexcept {
     last_command_n_ = std::isfinite(from_n) ? from_n : 0.0;
