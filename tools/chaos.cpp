@@ -17,7 +17,16 @@
 namespace tribo::chaos {
 namespace {
 
-// The pids whose /proc/PID/comm is one of `names`, never this process.
+// The process is stopped (state T in /proc/PID/stat, after the parenthesised name).
+bool stopped(const std::filesystem::path& proc) {
+  std::ifstream stat(proc / "stat");
+  std::string line;
+  if (!std::getline(stat, line)) return false;
+  const auto close = line.rfind(')');
+  return close != std::string::npos && close + 2 < line.size() && line[close + 2] == 'T';
+}
+
+// The pids whose /proc/PID/comm is one of `names` and that are not stopped, never this process.
 std::vector<pid_t> find(const std::vector<std::string>& names) {
   std::vector<pid_t> pids;
   std::error_code ec;
@@ -28,6 +37,7 @@ std::vector<pid_t> find(const std::vector<std::string>& names) {
     std::string name;
     if (!std::getline(comm, name)) continue;
     if (std::find(names.begin(), names.end(), name) == names.end()) continue;
+    if (stopped(entry.path())) continue;  // stopped by someone else (a test's own SIGSTOP): theirs to resume
     const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
     if (pid != ::getpid()) pids.push_back(pid);
   }

@@ -44,8 +44,8 @@ int up(const UpOptions& o) {
   if (o.realtime_pace && !o.lockstep) throw std::invalid_argument("--realtime-pace paces a lockstep run: add --lockstep");
   // Lockstep: the plant runs the duration on its own clock and ends the run; the others run until it has.
   const bool lockstep = o.lockstep || params.plant.clock == "lockstep";
-  if (lockstep && o.plant != "sim") {
-    throw std::invalid_argument("--lockstep needs --plant sim: a drive runs on its own clock");
+  if (lockstep && o.plant != "sim" && o.plant != "virtual-drive") {
+    throw std::invalid_argument("--lockstep needs --plant sim or virtual-drive: a real drive runs on its own clock");
   }
   if (o.lockstep) common.insert(common.end(), {"--set", "plant.clock=lockstep"});
   if (o.realtime_pace) common.insert(common.end(), {"--set", "plant.lockstep_pace=on"});
@@ -83,7 +83,8 @@ int up(const UpOptions& o) {
       // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
       args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
     }
-    processes.start("tribo-drive-bridge", args);
+    if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
+    plant = &processes.start("tribo-drive-bridge", args);
   }
 
   const auto start = std::chrono::steady_clock::now();

@@ -1,5 +1,8 @@
 #include "controller_node.hpp"
 
+#include <chrono>
+#include <optional>
+
 namespace tribo::controller_node {
 
 // Non-RT (controller_node.hpp says where it runs).
@@ -24,10 +27,24 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
   bool more = true;
   int rounds_after_stop = 0;
   constexpr int kStopDrainRounds = 20;
+  // A monitor started first (tribo up) has matched the status on its side; on a busy host the writer's side can
+  // follow some ms later, and what is written before is lost to it (the topic is volatile: the record began at the
+  // controller's fifth tick, 2026-12-22). So the first ticks wait in the queue (4 s of them fit) until a reader has
+  // matched, at most kHoldFirst after the first one came.
+  constexpr auto kHoldFirst = std::chrono::milliseconds(250);
+  bool holding = true;
+  std::optional<std::chrono::steady_clock::time_point> first_tick;
   while (more) {
     const bool stopping = stop_requested();
+    if (holding) {
+      fdds::PublicationMatchedStatus matched;
+      writer->get_publication_matched_status(matched);
+      const auto now = std::chrono::steady_clock::now();
+      if (!first_tick && ticks_.peek(t)) first_tick = now;
+      holding = !stopping && matched.current_count == 0 && (!first_tick || now - *first_tick < kHoldFirst);
+    }
     std::size_t drained = 0;
-    while (ticks_.pop(t)) {
+    while (!holding && ticks_.pop(t)) {
       if (batch.ticks().size() == TRIBO_STATUS_BATCH || batch.axes().size() + t.axis_count > TRIBO_STATUS_BATCH_AXES) {
         send();
       }

@@ -25,6 +25,7 @@
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
+#include "tribo/adapters/lockstep.hpp"
 #include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
@@ -104,7 +105,8 @@ int main(int argc, char** argv) {
       }
     }
     inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
-    participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+    auto* command_reader =
+        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     std::vector<plant::CommandGuard> guards(
         axes, plant::CommandGuard(plant::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
@@ -153,6 +155,12 @@ int main(int argc, char** argv) {
     const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);
     std::int64_t tick_ns = tribo::now_ns() + 20 * period_ns;
     const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
+    // Lockstep (adapters/lockstep.hpp; tribo-virtual-drive keeps the same clock, counting SYNCs): state 0 is
+    // sampled a period after the start.
+    tribo::dds::PlantClock plant_clock(params, tick_ns + period_ns);
+    const bool lockstep = plant_clock.lockstep();
+    plant_clock.describe(state);
+    spdlog::info("{} clock", plant_clock.name(params.plant.lockstep_timeout_s));
     std::uint64_t seq = 0;
     std::uint64_t ticks_late = 0;
     // Per axis, sized here: the drive reached operation enabled since the last operator enable; this period's
@@ -168,16 +176,25 @@ int main(int argc, char** argv) {
     const tribo::dds::ServiceNotifier service(
         clock, [&clock] { return clock.beats() > 0; }, "starting the drives' clock",
         "sending SYNC every period and publishing the drives' state");
+    // RT-safe: a command, into its axis's guard (before state `seq` is sampled).
+    auto apply = [&](const plant::CommandEvent& ev) { guards[ev.axis].command(ev, seq); };
+    plant_clock.start(state_writer, command_reader);  // lockstep: once a controller and a state reader are there
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
-      tick_ns += period_ns;
-      sleep_until_ns(tick_ns);
+      if (lockstep) {
+        if (seq > 0) plant_clock.wait_for_answer(inbox, seq - 1, axes, apply);
+        tick_ns += period_ns;
+        plant_clock.pace(tick_ns);
+      } else {
+        tick_ns += period_ns;
+        sleep_until_ns(tick_ns);
+      }
       clock.beat();
       // The first state published allocates its history slot inside Fast DDS: counted from the second on.
       std::optional<CycleAllocationScope> count_allocations;
       if (seq > 0) count_allocations.emplace();
-      const std::int64_t wake_latency_ns = tribo::now_ns() - tick_ns;
+      const std::int64_t wake_latency_ns = lockstep ? 0 : tribo::now_ns() - tick_ns;
       if (wake_latency_ns > period_ns) {
         tick_ns += (wake_latency_ns / period_ns) * period_ns;
         ++ticks_late;
@@ -192,10 +209,11 @@ int main(int argc, char** argv) {
         }
       }
       plant::CommandEvent ev;
-      while (inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
-        guards[ev.axis].command(ev, seq);
+      while (!lockstep && inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
+        apply(ev);
         inbox.queue().drop_front();
       }
+      if (lockstep) plant_clock.drain(inbox, apply);  // late answers, or another writer's
       for (unsigned a = 0; a < axes; ++a) {
         forces[a] = guards[a].force_n();
         enables[a] = !guards[a].latched();
@@ -248,7 +266,8 @@ int main(int argc, char** argv) {
       state.minor_faults(resources.minor_faults());
       const std::int64_t publish_ns = tribo::now_ns();
       state.publish_time_ns(publish_ns);
-      for (auto& guard : guards) guard.note_published(seq, publish_ns);
+      // The command latency is counted on the plant's clock: wall time in realtime, the modelled delay in lockstep.
+      for (auto& guard : guards) guard.note_published(seq, lockstep ? tick_ns : publish_ns);
       state_writer->write(&state);
       faults.flags.store(all_flags, std::memory_order_relaxed);
       faults.note_guards(guards, [](const plant::CommandGuard& g) -> const plant::CommandGuard& { return g; });
@@ -273,6 +292,11 @@ int main(int argc, char** argv) {
                  "{} malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq,
                  ticks_late, late, unexpected, transport->malformed(), emergencies, last_emcy,
                  tribo::cycle_allocations());
+    if (lockstep) {
+      spdlog::info("{} lockstep ticks in {:.3f} s of wall time ({:.0f} ticks/s), {} of them without their command "
+                   "within {} s", seq, plant_clock.wall_s(), static_cast<double>(seq) / plant_clock.wall_s(),
+                   plant_clock.timeouts(), params.plant.lockstep_timeout_s);
+    }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

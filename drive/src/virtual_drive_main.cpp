@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -48,18 +49,30 @@ int main(int argc, char** argv) {
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     auto transport = drive::open_udp(params.drive.virtual_port, "");
+    // plant.clock = lockstep (the bridge's, idl/tribo.idl's PlantClock): the drives' time is their SYNCs', one
+    // period each, so the table moves a period per SYNC however long the bridge waited for its command; their
+    // silence watchdog then counts SYNCs only (the RPDO watchdog, drive.watchdog_periods).
+    const bool lockstep = params.plant.clock == "lockstep";
+    const std::int64_t period_ns = std::llround(params.rt.period_s * 1e9);
+    std::int64_t model_ns = now_ns();
+    auto clock_ns = [&](bool sync) {  // RT-safe
+      if (!lockstep) return now_ns();
+      if (sync) model_ns += period_ns;
+      return model_ns;
+    };
     std::vector<drive::VirtualDrive> drives;  // sized once here
     drives.reserve(axes);
     for (unsigned a = 0; a < axes; ++a) {
       config.node = static_cast<std::uint8_t>(params.drive.node_id + static_cast<int>(a));
-      drives.emplace_back(config, plant_profile(params.plant, a), params.plant.initial_position_m, now_ns());
+      drives.emplace_back(config, plant_profile(params.plant, a), params.plant.initial_position_m, model_ns);
     }
     spdlog::info("{} listening on UDP port {}; {} counts/rev, pitch {} m, gear {}, rated torque {} N m "
-                 "({:.4f} N per mille)", axes == 1 ? fmt::format("node {}", params.drive.node_id)
+                 "({:.4f} N per mille); {} clock", axes == 1 ? fmt::format("node {}", params.drive.node_id)
                                                    : fmt::format("nodes {}-{}", params.drive.node_id,
                                                                  params.drive.node_id + params.run.axes - 1),
                  params.drive.virtual_port, params.drive.counts_per_rev, params.drive.pitch_m,
-                 params.drive.gear_ratio, params.drive.rated_torque_nm, config.scaling.newton_per_permille());
+                 params.drive.gear_ratio, params.drive.rated_torque_nm, config.scaling.newton_per_permille(),
+                 lockstep ? "lockstep (a period per SYNC)" : "realtime");
 
     // Non-RT: logs state changes and watchdog trips; the loop only stores them.
     struct Shown {
@@ -111,20 +124,22 @@ int main(int argc, char** argv) {
         const unsigned node = frame.id & 0x7F;
         const bool everyone = frame.id == drive::kCobNmt || frame.id == drive::kCobSync;
         const int a = static_cast<int>(node) - params.drive.node_id;
+        const std::int64_t at_ns = clock_ns(frame.id == drive::kCobSync && frame.dlc == 0);
         if (everyone) {
           for (auto& d : drives) {
-            d.on_frame(frame, now_ns(), out);
+            d.on_frame(frame, at_ns, out);
             for (int i = 0; i < out.count; ++i) transport->send(out.frames[static_cast<std::size_t>(i)]);
             out.count = 0;
           }
         } else if (a >= 0 && a < static_cast<int>(axes)) {
-          drives[static_cast<std::size_t>(a)].on_frame(frame, now_ns(), out);
+          drives[static_cast<std::size_t>(a)].on_frame(frame, at_ns, out);
         } else {
           ++unrouted;
         }
       } else {
+        const std::int64_t at_ns = clock_ns(false);
         for (auto& d : drives) {
-          d.on_idle(now_ns(), out);
+          d.on_idle(at_ns, out);
           for (int i = 0; i < out.count; ++i) transport->send(out.frames[static_cast<std::size_t>(i)]);
           out.count = 0;
         }

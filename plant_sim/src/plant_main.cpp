@@ -18,6 +18,7 @@
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
+#include "tribo/adapters/lockstep.hpp"
 #include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
@@ -66,7 +67,8 @@ int main(int argc, char** argv) {
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
-    participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+    auto* command_reader =
+        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
@@ -75,12 +77,9 @@ int main(int argc, char** argv) {
     msg::MachineState state;  // every axis of a tick, one sample: sized once here
     state.machine(machine);
     state.source(msg::SOURCE_SIM);
-    const bool lockstep = params.plant.clock == "lockstep";
-    const bool paced = lockstep && params.plant.lockstep_pace == "on";
-    const std::int64_t lockstep_timeout_ns = std::llround(params.plant.lockstep_timeout_s * 1e9);
-    const std::int64_t lockstep_delay_ns = std::llround(params.plant.lockstep_delay_s * 1e9);
-    state.clock(lockstep ? msg::PLANT_CLOCK_LOCKSTEP : msg::PLANT_CLOCK_REALTIME);
-    state.tick_timeout_ns(lockstep ? lockstep_timeout_ns : std::llround(params.rt.period_s * 1e9));
+    tribo::dds::PlantClock plant_clock(params, t0_ns);
+    const bool lockstep = plant_clock.lockstep();
+    plant_clock.describe(state);
     state.axes().resize(axes);
     for (unsigned a = 0; a < axes; ++a) {
       const ProfileSet truth = plant_profile(params.plant, a);
@@ -92,11 +91,7 @@ int main(int argc, char** argv) {
     const FrictionProfile& p0 = emus.front().table().profile().forward;
     spdlog::info("{} axes; table: m {} kg, c {}, profile '{}' ({} segments over {} m), period {} ms; {} clock", axes,
                  params.plant.mass_kg, params.plant.c, params.plant.profile, p0.values_n().size(), p0.period_m(),
-                 params.rt.period_s * 1e3,
-                 lockstep ? fmt::format("lockstep (a tick waits up to {} s for its command{})",
-                                        params.plant.lockstep_timeout_s,
-                                        params.plant.lockstep_pace == "on" ? ", paced at the period" : "")
-                          : std::string("realtime"));
+                 params.rt.period_s * 1e3, plant_clock.name(params.plant.lockstep_timeout_s));
     std::uint64_t skipped_ticks = 0;
     const std::int64_t end_ns = t0_ns + static_cast<std::int64_t>(duration_s * 1e9);
     std::int64_t tick_ns = t0_ns;
@@ -143,7 +138,8 @@ int main(int argc, char** argv) {
       state_writer->write(&state);
     };
     // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot
-    // inside Fast DDS.
+    // inside Fast DDS. In lockstep, once a controller and a reader of the states are there.
+    plant_clock.start(state_writer, command_reader);
     sleep_until_ns(tick_ns);
     publish(tick_ns);
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the fault reporter and resource sampler
@@ -153,37 +149,14 @@ int main(int argc, char** argv) {
     const tribo::dds::ServiceNotifier service(
         clock, [&clock] { return clock.beats() > 0; }, "starting the table's clock",
         "publishing the table's state every period");
-    // Lockstep (idl/tribo.idl, PlantClock): the model's time of a command is its state's sample time plus the
-    // modelled delay, never before the model's present. RT-safe.
-    std::uint64_t lockstep_timeouts = 0;
-    auto apply_lockstep = [&](plant::CommandEvent& ev) {
-      ev.arrival_ns = t0_ns + static_cast<std::int64_t>(ev.answers_seq) * period_ns + lockstep_delay_ns;
-      emus[ev.axis].command(ev);
-    };
-    // RT-safe. Lockstep: applies the commands that came, until the one answering state `seq` (on its last axis) is
-    // among them or the timeout passed; false on a timeout. Polls every 20 us: a futex would be C++20's.
-    auto wait_for_answer = [&](std::uint64_t seq) {
-      const std::int64_t give_up_ns = tribo::now_ns() + lockstep_timeout_ns;
-      for (;;) {
-        plant::CommandEvent ev;
-        bool answered = false;
-        while (inbox.queue().pop(ev)) {
-          apply_lockstep(ev);
-          answered |= ev.answers_seq == seq && ev.axis + 1 == axes;
-        }
-        if (answered) return true;
-        const std::int64_t now = tribo::now_ns();
-        if (now >= give_up_ns || stop_requested()) return false;
-        sleep_until_ns(std::min(give_up_ns, now + 20'000));
-      }
-    };
-    const std::int64_t pace_t0_ns = tribo::now_ns();
+    // Lockstep (adapters/lockstep.hpp): a command acts at its state's sample time plus the modelled delay. RT-safe.
+    auto apply_lockstep = [&](const plant::CommandEvent& ev) { emus[ev.axis].command(ev); };
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       if (lockstep) {
-        if (!wait_for_answer(state.seq())) ++lockstep_timeouts;
+        plant_clock.wait_for_answer(inbox, state.seq(), axes, apply_lockstep);
         tick_ns += period_ns;
-        if (paced) sleep_until_ns(pace_t0_ns + (tick_ns - t0_ns));
+        plant_clock.pace(tick_ns);
       } else {
         tick_ns += period_ns;
         sleep_until_ns(tick_ns);
@@ -221,19 +194,19 @@ int main(int argc, char** argv) {
         emus[ev.axis].command(ev);
         inbox.queue().drop_front();
       }
-      while (lockstep && inbox.queue().pop(ev)) apply_lockstep(ev);  // late answers, or another writer's
+      if (lockstep) plant_clock.drain(inbox, apply_lockstep);  // late answers, or another writer's
       publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
       faults.note_guards(emus, [](const plant::PlantEmulator& e) -> const plant::CommandGuard& { return e.guard(); });
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
     if (lockstep) {
-      const double wall_s = static_cast<double>(tribo::now_ns() - pace_t0_ns) * 1e-9;
+      const double wall_s = plant_clock.wall_s();
       spdlog::info("stopped at x = {:.6f} m after {} lockstep ticks ({} s of plant time) in {:.3f} s of wall time "
                    "({:.0f} ticks/s), {} of them without their command within {} s; {} command queue overflows; {} "
                    "heap allocations inside cycles", emus.front().table().position_m(), state.seq(),
                    static_cast<double>(tick_ns - t0_ns) * 1e-9, wall_s, static_cast<double>(state.seq()) / wall_s,
-                   lockstep_timeouts, params.plant.lockstep_timeout_s, inbox.overflow(), tribo::cycle_allocations());
+                   plant_clock.timeouts(), params.plant.lockstep_timeout_s, inbox.overflow(), tribo::cycle_allocations());
     } else {
       spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
                    "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks,

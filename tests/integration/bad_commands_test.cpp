@@ -36,13 +36,17 @@ std::uint64_t first_bad_state(const std::string& log) {
 
 // A latching plant and a commander that turns bad (--mode) after 1.5 s of good commands, 4 s in all, in `dir`
 // (processes.log, states.csv). Returns the state whose answer was the first bad command, 0 if it never turned.
+// The plant runs in lockstep, paced at the period (issue 25): its watchdog counts ticks, and a tick waits up to
+// 0.1 s for its answer, so a stall of this host in the good stretch is no stale command (beside a chaos soak, a
+// realtime plant latched stale at its third state). It is stopped once the commander has finished.
 std::uint64_t run_bad_commander(const fs::path& dir, const std::string& mode) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string log = (dir / "processes.log").string();
   const std::string domain = std::to_string(60 + ::getpid() % 40);
-  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "4.5", "--set",
-                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on"}, log);
+  const pid_t plant = spawn({std::string(TRIBO_BIN_DIR) + "/tribo-plant-sim", "--duration", "60", "--set",
+                             "run.domain_id=" + domain, "--set", "plant.latch_faults=on", "--set",
+                             "plant.clock=lockstep", "--set", "plant.lockstep_pace=on"}, log);
   // The commander runs SCHED_FIFO as a controller does (chrt; its DDS threads inherit it): a commander stalled by the
   // VM for 3 periods in its good stretch would latch the plant as stale before its bad commands, and the test
   // would check nothing.
@@ -50,6 +54,7 @@ std::uint64_t run_bad_commander(const fs::path& dir, const std::string& mode) {
                                  "1.5", "--duration", "4", "--domain", domain, "--out", (dir / "states.csv").string()},
                                 log);
   EXPECT_EQ(wait_for(commander), 0);
+  ::kill(plant, SIGINT);
   EXPECT_EQ(wait_for(plant), 0);
   return first_bad_state(log);
 }
@@ -139,7 +144,9 @@ TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForc
                      << (latched_early >= 0 ? " (it latched at state " + std::to_string(latched_early) + ")" : "");
   EXPECT_EQ(refused_before, 0.0) << "no good command was refused";
   EXPECT_GT(after, 0u) << "the plant sampled on after the foreign stream began";
-  EXPECT_GT(refused_last, 1000.0) << mode << ": the plant counts what it refused";
+  // One command per state after the switch (the commander answers each; in lockstep none of them is an answer,
+  // so each tick waits its timeout): all of them counted, the last state's own answer not yet.
+  EXPECT_GE(refused_last - refused_before, static_cast<double>(after)) << mode << ": the plant counts what it refused";
   EXPECT_TRUE(log_has(log, mode == "other-machine" ? "commands for machine 7 refused" : "commands with 2 axes refused"))
       << "the plant's log says which; see " << log;
   if (!HasFailure()) fs::remove_all(dir);

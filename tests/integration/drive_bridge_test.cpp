@@ -63,6 +63,56 @@ TEST(DriveBridge, TheLoopThroughTheBridgeAndAVirtualDriveConvergesLikeThePlantSi
   if (!HasFailure()) fs::remove_all(dir);
 }
 
+// Issue 25: the drive path in lockstep. The bridge sends the next SYNC only when the command answering its last
+// state came (or its timeout passed), and tribo-virtual-drive moves its table one period per SYNC, so every tick is
+// sampled, answered and recorded however busy the host is: the control quality is asserted here, where the
+// realtime run above only prints it.
+TEST(DriveBridge, InLockstepEveryTickIsAnsweredAndTheLoopConvergesLikeThePlantSims) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_bridge_lockstep_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string log = (dir / "processes.log").string();
+  const std::string domain = std::to_string(222 + ::getpid() % 10);
+  auto run = [&](const std::string& plant) {
+    const std::string cmd = std::string(TRIBO_BIN_DIR) + "/tribo up --lockstep --duration 8 --plant " + plant +
+                            " --out " + (dir / plant).string() + " --set run.domain_id=" + domain + kAppliedInput +
+                            " >> " + log + " 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << "see " << log;
+    std::ifstream in(dir / plant / "summary.json");
+    return nlohmann::json::parse(in);
+  };
+  const auto sim = run("sim");
+  const auto drv = run("virtual-drive");
+  EXPECT_TRUE(log_has(log, "8000 lockstep ticks in")) << "the bridge ran its 8 s on its own clock; see " << log;
+  const auto rows = tribo::monitor::read_record((dir / "virtual-drive" / "record.csv").string());
+  ASSERT_EQ(rows.size(), 8000u) << "one row per tick: states 0 .. 7999; see " << log;
+  std::size_t k0 = rows.size();
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i].state_seq, i) << "row " << i;
+    ASSERT_EQ(rows[i].state_sample_time_ns - rows[0].state_sample_time_ns, static_cast<std::int64_t>(i) * 1000000)
+        << "row " << i << ": the plant's clock, a period per tick";
+    if (k0 == rows.size() && rows[i].controller_state == "active") k0 = i;
+  }
+  ASSERT_LT(k0, 1000u) << "the controller drove within the first second";
+  std::size_t missed = 0;
+  for (std::size_t i = k0 + 1; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].controller_state, "active") << "row " << i << ": nothing latched or lost in lockstep";
+    missed += rows[i].plant_commands_missed - rows[i - 1].plant_commands_missed;
+  }
+  EXPECT_EQ(missed, 0u) << "every driven tick's command came before the next SYNC";
+  const double e_sim = sim["runs"][0]["friction_error_moving_n"]["mean"];
+  const double e_drv = drv["runs"][0]["friction_error_moving_n"]["mean"];
+  const double c_sim = sim["runs"][0]["c_hat_final"], c_drv = drv["runs"][0]["c_hat_final"];
+  std::cout << "[figure] lockstep, 8 s: mean |F^-F| moving " << e_sim << " N (plant-sim) vs " << e_drv
+            << " N (bridge + virtual drive); c^ at end " << c_sim << " vs " << c_drv << "; controller drove from state "
+            << k0 << "\n";
+  // The drive path quantises (encoder counts, torque in per mille) and applies each command a SYNC later: close
+  // to the plant-sim's, not equal.
+  EXPECT_NEAR(c_drv, c_sim, 0.1 * c_sim);
+  EXPECT_LT(e_drv, 1.25 * e_sim);
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
 // Issue 15: several drives per bridge. Two virtual drives on one bus (nodes 1 and 2) behind one bridge are one
 // machine of two axes: one SYNC and one MachineState a period, both axes driven and converging, nothing lost. The
 // paper's scheme ends near the true c = 1 with about 1.6 N of friction error per axis here (one run, 10 s,
