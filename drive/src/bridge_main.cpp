@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
         "sending SYNC every period and publishing the drives' state");
     // RT-safe: a command, into its axis's guard (before state `seq` is sampled).
     auto apply = [&](const plant::CommandEvent& ev) { guards[ev.axis].command(ev, seq); };
-    plant_clock.start(state_writer, command_reader);  // lockstep: once a controller and a state reader are there
+    plant_clock.start(state_writer, command_reader, inbox);  // lockstep: once a controller and a state reader are there
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {

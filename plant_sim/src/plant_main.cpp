@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     };
     // Publish the first sample before the cycle starts: the first write of an instance allocates its history slot
     // inside Fast DDS. In lockstep, once a controller and a reader of the states are there.
-    plant_clock.start(state_writer, command_reader);
+    plant_clock.start(state_writer, command_reader, inbox);
     sleep_until_ns(tick_ns);
     publish(tick_ns);
     promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the fault reporter and resource sampler
@@ -206,7 +206,8 @@ int main(int argc, char** argv) {
                    "({:.0f} ticks/s), {} of them without their command within {} s; {} command queue overflows; {} "
                    "heap allocations inside cycles", emus.front().table().position_m(), state.seq(),
                    static_cast<double>(tick_ns - t0_ns) * 1e-9, wall_s, static_cast<double>(state.seq()) / wall_s,
-                   plant_clock.timeouts(), params.plant.lockstep_timeout_s, inbox.overflow(), tribo::cycle_allocations());
+                   plant_clock.timeouts(), params.plant.lockstep_timeout_s, inbox.overflow(),
+                   tribo::cycle_allocations());
     } else {
       spdlog::info("stopped at x = {:.6f} m; {} late wake-ups, {} ticks skipped, {} command queue overflows; {} heap "
                    "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks,

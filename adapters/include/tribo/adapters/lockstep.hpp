@@ -44,10 +44,13 @@ class PlantClock {
     return "lockstep (a tick waits up to " + std::to_string(timeout_s) + " s for its command" +
            (paced_ ? ", paced at the period)" : ")");
   }
-  // Setup. Lockstep: waits (at most `limit_s`, or until a stop) until a command writer and a state reader have
+  // Setup. Lockstep: the inbox wakes the clock on every command, and this waits (at most `limit_s`, or until a
+  // stop) until a command writer and a state reader have
   // matched, so that state 0 is not lost to discovery (the state topic is best effort): a lockstep plant's time
   // waits for its loop anyway. Then the wall time the run starts (pacing, ticks per second). Realtime: only that.
-  void start(fdds::DataWriter* states, fdds::DataReader* commands, double limit_s = 5.0) noexcept {
+  void start(fdds::DataWriter* states, fdds::DataReader* commands, CommandInbox& inbox,
+             double limit_s = 5.0) noexcept {
+    if (lockstep_) inbox.wake_on_arrival();
     const std::int64_t give_up_ns = now_ns() + std::llround(limit_s * 1e9);
     fdds::PublicationMatchedStatus readers;
     fdds::SubscriptionMatchedStatus writers;
@@ -66,8 +69,9 @@ class PlantClock {
   }
 
   // RT-safe. Lockstep: hands every command that comes to apply(ev), its arrival set to its model time, until the
-  // one answering state `seq` on the last of `axes` axes is among them or the timeout passed (counted). Polls every
-  // 20 us: a futex would be C++20's.
+  // one answering state `seq` on the last of `axes` axes is among them or the timeout passed (counted). Sleeps on
+  // the inbox's semaphore between arrivals (it polled every 20 us before, and at the plant's SCHED_FIFO priority
+  // that starved the normal threads on its CPU).
   template <typename Apply>
   void wait_for_answer(CommandInbox& inbox, std::uint64_t seq, unsigned axes, Apply&& apply) noexcept {
     const std::int64_t give_up_ns = now_ns() + timeout_ns_;
@@ -85,7 +89,7 @@ class PlantClock {
         ++timeouts_;
         return;
       }
-      sleep_until_ns(std::min(give_up_ns, now + 20'000));
+      inbox.wait_for_arrival(give_up_ns);
     }
   }
   // RT-safe. Lockstep: the commands that came since (late answers, another writer's), applied as wait_for_answer does.

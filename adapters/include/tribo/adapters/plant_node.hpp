@@ -7,6 +7,9 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
+#include <semaphore.h>
+#include <time.h>
+
 #include <array>
 #include <atomic>
 #include <functional>
@@ -49,7 +52,11 @@ class CommandInbox : public fdds::DataReaderListener {
   CommandInbox(std::uint32_t machine, unsigned axes, const AnnouncedWriters* announced = nullptr)
       : machine_(machine), axes_(axes), announced_(announced) {
     command_.axes().reserve(TRIBO_MAX_AXES);  // deserializing never allocates
+    sem_init(&arrived_, 0, 0);
   }
+  ~CommandInbox() override { sem_destroy(&arrived_); }
+  CommandInbox(const CommandInbox&) = delete;
+  CommandInbox& operator=(const CommandInbox&) = delete;
   // Setup, before the reader exists: the participant is made after the inbox it listens with.
   void trust(const AnnouncedWriters& announced) { announced_ = &announced; }
 
@@ -80,7 +87,19 @@ class CommandInbox : public fdds::DataReaderListener {
         ev.enable = command_.axes()[a].enable();
         if (!queue_.push(ev)) overflow_.fetch_add(1, std::memory_order_relaxed);
       }
+      if (wake_on_arrival_.load(std::memory_order_relaxed)) sem_post(&arrived_);
     }
+  }
+
+  // Setup: the clock thread will wait for commands (lockstep) instead of reading the queue on its own ticks.
+  void wake_on_arrival() noexcept { wake_on_arrival_.store(true, std::memory_order_relaxed); }
+  // RT: the clock thread, lockstep only. Blocks until a command came since the last wake-up (or one is left from
+  // an earlier one: the caller re-checks the queue), the deadline on CLOCK_MONOTONIC passed, or a signal came.
+  void wait_for_arrival(std::int64_t deadline_ns) noexcept {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(deadline_ns / 1'000'000'000);
+    ts.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
+    sem_clockwait(&arrived_, CLOCK_MONOTONIC, &ts);
   }
 
   // 64 ticks of 64 axes: the clock thread drains it every period.
@@ -96,6 +115,8 @@ class CommandInbox : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
   SpscQueue<plant::CommandEvent, 4096> queue_;
   std::atomic<std::uint64_t> overflow_{0};
+  std::atomic<bool> wake_on_arrival_{false};
+  sem_t arrived_;  // posted per command once wake_on_arrival(): the lockstep clock sleeps on it
   CommandRefusals refusals_;
 };
 
