@@ -159,6 +159,10 @@ int main(int argc, char** argv) {
     // sampled a period after the start.
     tribo::dds::PlantClock plant_clock(params, tick_ns + period_ns);
     const bool lockstep = plant_clock.lockstep();
+    // How long a SYNC waits for the drives' TPDOs: 0.6 of the period, or in lockstep the tick's timeout (a drive's
+    // answer is part of the loop then: a virtual drive stalled for 2 ms lost its tick, 2 of 8000 beside the stall
+    // injector).
+    const int tpdo_wait_us = lockstep ? static_cast<int>(plant_clock.tick_timeout_ns() / 1000) : wait_us;
     plant_clock.describe(state);
     spdlog::info("{} clock", plant_clock.name(params.plant.lockstep_timeout_s));
     std::uint64_t seq = 0;
@@ -218,7 +222,7 @@ int main(int argc, char** argv) {
         forces[a] = guards[a].force_n();
         enables[a] = !guards[a].latched();
       }
-      bus.cycle(forces.data(), enables.get(), wait_us, samples.data());
+      bus.cycle(forces.data(), enables.get(), tpdo_wait_us, samples.data());
       bool fresh = true;
       for (unsigned a = 0; a < axes; ++a) {
         const drive::DriveSample& s = samples[a];

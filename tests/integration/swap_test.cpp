@@ -75,9 +75,12 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   ASSERT_LT(first_b, rows.size()) << "no cycle on plant B";
   std::size_t driven_b = first_b;
   for (; driven_b < rows.size() && rows[driven_b].controller_state != "active"; ++driven_b) {
+    ASSERT_EQ(rows[driven_b].command_n, 0.0) << "plant B is not driven before the enable";
+    // Once the enable may have come, the supervisor may wait for its consistent samples first (a stall just
+    // before it broke their run: the stall injector's run of 2026-12-22); before, the axis is latched, and why.
+    if (rows[driven_b].state_sample_time_ns >= enable_ns && rows[driven_b].controller_state == "waiting") continue;
     ASSERT_EQ(rows[driven_b].controller_state, "latched") << "row " << driven_b;
     ASSERT_EQ(rows[driven_b].controller_faults & 3u, 3u) << "the reasons: plant lost, another plant";
-    ASSERT_EQ(rows[driven_b].command_n, 0.0) << "plant B is not driven before the enable";
   }
   ASSERT_LT(driven_b, rows.size()) << "the enable never took plant B";
   EXPECT_GE(rows[driven_b].state_sample_time_ns, enable_ns) << "latched until the enable";

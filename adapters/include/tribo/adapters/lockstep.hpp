@@ -33,10 +33,12 @@ class PlantClock {
 
   bool lockstep() const noexcept { return lockstep_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }
+  // The longest wall time a tick may last: the period (realtime) or the lockstep timeout.
+  std::int64_t tick_timeout_ns() const noexcept { return lockstep_ ? timeout_ns_ : period_ns_; }
   // What MachineState says of the clock (clock, tick_timeout_ns). RT-safe.
   void describe(msg::MachineState& state) const noexcept {
     state.clock(lockstep_ ? msg::PLANT_CLOCK_LOCKSTEP : msg::PLANT_CLOCK_REALTIME);
-    state.tick_timeout_ns(lockstep_ ? timeout_ns_ : period_ns_);
+    state.tick_timeout_ns(tick_timeout_ns());
   }
   // For the start-up log.
   std::string name(double timeout_s) const {
@@ -45,9 +47,9 @@ class PlantClock {
            (paced_ ? ", paced at the period)" : ")");
   }
   // Setup. Lockstep: the inbox wakes the clock on every command, and this waits (at most `limit_s`, or until a
-  // stop) until a command writer and a state reader have
-  // matched, so that state 0 is not lost to discovery (the state topic is best effort): a lockstep plant's time
-  // waits for its loop anyway. Then the wall time the run starts (pacing, ticks per second). Realtime: only that.
+  // stop) until a command writer and a state reader have matched, so that state 0 is not lost to discovery (the
+  // state topic is best effort): a lockstep plant's time waits for its loop anyway. Then the wall time the run
+  // starts (pacing, ticks per second). Realtime: only that.
   void start(fdds::DataWriter* states, fdds::DataReader* commands, CommandInbox& inbox,
              double limit_s = 5.0) noexcept {
     if (lockstep_) inbox.wake_on_arrival();
@@ -68,10 +70,10 @@ class PlantClock {
     return t0_ns_ + static_cast<std::int64_t>(answers_seq) * period_ns_ + delay_ns_;
   }
 
-  // RT-safe. Lockstep: hands every command that comes to apply(ev), its arrival set to its model time, until the
-  // one answering state `seq` on the last of `axes` axes is among them or the timeout passed (counted). Sleeps on
-  // the inbox's semaphore between arrivals (it polled every 20 us before, and at the plant's SCHED_FIFO priority
-  // that starved the normal threads on its CPU).
+  // RT-safe (no allocation, no lock; it blocks on purpose: lockstep's wait). Lockstep: hands every command that
+  // comes to apply(ev), its arrival set to its model time, until the one answering state `seq` on the last of
+  // `axes` axes is among them or the timeout passed (counted). Sleeps on the inbox's semaphore between arrivals (it
+  // polled every 20 us before, and at the plant's SCHED_FIFO priority that starved the normal threads on its CPU).
   template <typename Apply>
   void wait_for_answer(CommandInbox& inbox, std::uint64_t seq, unsigned axes, Apply&& apply) noexcept {
     const std::int64_t give_up_ns = now_ns() + timeout_ns_;
