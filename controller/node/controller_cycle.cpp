@@ -179,6 +179,8 @@ bool ControllerNode::step_axis(std::uint32_t i, std::int64_t start_ns, std::uint
   sample.velocity_mps = in_state.velocity_mps();
   sample.applied_force_n = in_state.applied_force_n();
   sample.command_source = in_state.command_source();
+  sample.command_source_is_peer = announced_ != nullptr && sample.command_source != 0 &&
+                                  announced_->trust(sample.command_source, machine_) == WriterTrust::controller;
   sample.followed_origin_ns = axis.origin_in_ns.load(std::memory_order_relaxed);
   sample.followed_c_hat = axis.c_hat_in.load(std::memory_order_relaxed);
   const control::SessionStep r = axis.session.step(sample);

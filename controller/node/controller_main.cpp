@@ -81,6 +81,7 @@ int main(int argc, char** argv) {
                                         "tribo-controller",
                                         tribo::dds::security_for(common, params.controller.role == "standby" ? "standby" : "controller"));
     node.set_writer_names([&participant](std::uint64_t id) { return participant.describe_writer(id); });
+    node.trust(participant.announced_writers());
     const bool active = params.controller.role == "active";
     // The standby publishes neither configuration nor model profile: the active controller owns those topics.
     auto* config_writer =

@@ -26,6 +26,7 @@
 #include "tribo/control/axis_session.hpp"
 #include "tribo/control/config.hpp"
 #include "tribo/control/envelope.hpp"
+#include "tribo/dds/announced.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/requests.hpp"
@@ -248,6 +249,9 @@ class ControllerNode : public fdds::DataReaderListener {
   bool standby() const { return standby_; }
   // Setup: how the helper names a writer in the log (Participant::describe_writer).
   void set_writer_names(std::function<std::string(std::uint64_t)> describe) { describe_writer_ = std::move(describe); }
+  // Setup: what each command writer announced (Participant::announced_writers()), to tell our peers (this machine's
+  // other controller) from foreign writers.
+  void trust(const tribo::dds::AnnouncedWriters& announced) { announced_ = &announced; }
 
   std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
   // The plant watchdog beats it, the cycle marks when it is inside: what systemd's watchdog is fed on.
@@ -342,6 +346,7 @@ class ControllerNode : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> events_dropped_{0};
   std::vector<control::Tuning> published_tuning_;  // the helper's copy of each axis's tuning in effect
   std::function<std::string(std::uint64_t)> describe_writer_;
+  const tribo::dds::AnnouncedWriters* announced_ = nullptr;  // set before the first sample (trust())
   ResourceSampler resources_;
   std::atomic<std::uint64_t> cycles_{0};
   CycleLiveness liveness_;

@@ -49,9 +49,13 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
   last_check_ = r.envelope;
   const bool finite = std::isfinite(in.position_m) && std::isfinite(in.velocity_mps);
   std::uint32_t trip = d.drive && finite ? r.envelope.fault : 0;
-  // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. (A
-  // standby's commands are applied only when the active controller is silent, so the standby never counts.)
-  foreign_run_ = d.drive && !config_.standby && s.command_source != 0 && s.command_source != own_id_ ? foreign_run_ + 1 : 0;
+  // Someone else's commands move the table while we believe we drive it: stop, do not fight for the plant. A
+  // peer (a controller of this machine: our hot standby) is applied only while we are silent, and when we write
+  // again the plant takes ours (its ownership strength is below ours), so the standby never counts; nor, for the
+  // active one, does the standby that covered a stall of ours (tripping on it left the table undriven: the active
+  // latched, the standby held off by the active's zero commands; the stall injector's run of 2026-12-22).
+  const bool foreign = s.command_source != 0 && s.command_source != own_id_ && !s.command_source_is_peer;
+  foreign_run_ = d.drive && !config_.standby && foreign ? foreign_run_ + 1 : 0;
   if (foreign_run_ >= kForeignSamples) trip |= kFaultForeignWriter;
   if (d.drive && trip == 0) {
     r.out = core_.step(in);

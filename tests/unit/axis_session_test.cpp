@@ -184,6 +184,27 @@ TEST(AxisSession, AnotherWritersCommandsAppliedForFiveDrivenSamplesStopTheAxis) 
   EXPECT_FALSE(s.step(p.next()).enable) << "latched until an enable";
 }
 
+// A stall of the active controller lets the plant apply its hot standby's commands (DDS ownership: the standby's
+// are applied while the active one is silent); the active one keeps driving and takes the plant back when its
+// commands come again, instead of tripping on "another writer" and leaving the table undriven.
+TEST(AxisSession, TheStandbyCoveringAStallOfTheActiveOneIsAPeerNotAForeignWriter) {
+  AxisSession s = make({});
+  Plant p{kPlantA, 0};
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(s.step(p.next()).trip, 0u);
+  p.applying = kOther;
+  for (std::uint32_t k = 0; k < 3 * kForeignSamples; ++k) {
+    SessionSample in = p.next();
+    in.command_source_is_peer = true;
+    const SessionStep r = s.step(in);
+    ASSERT_EQ(r.trip, 0u) << k;
+    EXPECT_FALSE(r.in_control);
+    EXPECT_TRUE(r.enable) << "it goes on computing and sending: the plant takes its commands when they come";
+  }
+  p.applying = kOwn;
+  EXPECT_TRUE(s.step(p.next()).in_control);
+  EXPECT_EQ(s.supervisor().state(), LinkState::active);
+}
+
 TEST(AxisSession, LeavingTheTravelStopsTheAxisAndAnEnableWaitsUntilItIsBackInside) {
   AxisSession s = make({});
   Plant p{kPlantA, 0};

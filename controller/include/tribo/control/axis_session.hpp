@@ -44,6 +44,9 @@ struct SessionSample {
   double velocity_mps = 0.0;
   double applied_force_n = 0.0;
   std::uint64_t command_source = 0;  // whose commands the plant applied over the interval (0: none)
+  // command_source announced itself as a controller of this machine (dds/announced.hpp): a hot standby that took
+  // the plant while this one stalled, not a foreign writer; this one takes it back when its commands come again.
+  bool command_source_is_peer = false;
   // A standby's view of the active controller (its published origin and status; 0 and NaN: not known).
   std::int64_t followed_origin_ns = 0;
   double followed_c_hat = std::numeric_limits<double>::quiet_NaN();
