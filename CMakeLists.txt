@@ -58,10 +58,7 @@ endif()
 set_target_properties(tribo_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- pure libraries: no middleware ---------------------------------------------------------------------------
-add_library(tribo_common STATIC common/src/profile.cpp common/src/params.cpp common/src/params/plant.cpp
-                                common/src/params/controller.cpp common/src/params/drive.cpp
-                                common/src/params/reference.cpp common/src/params/rt.cpp common/src/params/run.cpp
-                                common/src/rt.cpp
+add_library(tribo_common STATIC common/src/profile.cpp common/src/param_registry.cpp common/src/rt.cpp
                                 common/src/signals.cpp common/src/resources.cpp common/src/vocabulary.cpp common/src/data_dir.cpp)
 target_include_directories(tribo_common PUBLIC common/include)
 # The source tree's config/ serves only executables inside this build tree (common/data_dir.hpp).
@@ -69,21 +66,28 @@ set_source_files_properties(common/src/data_dir.cpp PROPERTIES COMPILE_DEFINITIO
   "TRIBO_BUILD_DIR=\"${CMAKE_BINARY_DIR}\";TRIBO_SOURCE_CONFIG_DIR=\"${CMAKE_SOURCE_DIR}/config\"")
 target_link_libraries(tribo_common PUBLIC yaml-cpp Threads::Threads)
 
-add_library(tribo_control STATIC controller/src/observer.cpp controller/src/stages.cpp controller/src/axis_controller.cpp controller/src/trajectory.cpp
-                                 controller/src/config.cpp controller/src/plant_supervisor.cpp
+add_library(tribo_control STATIC controller/src/observer.cpp controller/src/estimator.cpp controller/src/compensator.cpp
+                                 controller/src/standstill.cpp controller/src/shaper.cpp
+                                 controller/src/axis_controller.cpp controller/src/trajectory.cpp controller/src/plant_supervisor.cpp
                                  controller/src/profile_learner.cpp controller/src/envelope.cpp controller/src/axis_session.cpp)
 target_include_directories(tribo_control PUBLIC controller/include)
 target_link_libraries(tribo_control PUBLIC tribo_common)
 
 # What a plant process checks of every command before it reaches the motor (the plant-sim and the drive bridge).
-add_library(tribo_command_guard STATIC plant_sim/src/command_guard.cpp)
-target_include_directories(tribo_command_guard PUBLIC plant_sim/include)
+add_library(tribo_command_guard STATIC guard/src/command_guard.cpp)
+target_include_directories(tribo_command_guard PUBLIC guard/include)
 target_link_libraries(tribo_command_guard PUBLIC tribo_common)
 # The table model and its emulator on a clock.
 add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp
                                plant_sim/src/virtual_plant.cpp)
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common tribo_command_guard)
+
+# The one registry of the parameters, composed from the sections the modules own. It includes their parameter
+# headers (data and inline specs), never their code: it links none of their libraries.
+add_library(tribo_params STATIC params/src/params.cpp)
+target_include_directories(tribo_params PUBLIC params/include controller/include plant_sim/include drive/include)
+target_link_libraries(tribo_params PUBLIC tribo_common)
 
 add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
@@ -117,7 +121,7 @@ target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CL
 # The plant processes' adapter: commands from DDS through the command guard into the plant's cycle.
 add_library(tribo_plant_node INTERFACE)
 target_include_directories(tribo_plant_node INTERFACE adapters/include)
-target_link_libraries(tribo_plant_node INTERFACE tribo_dds tribo_command_guard)
+target_link_libraries(tribo_plant_node INTERFACE tribo_dds tribo_params tribo_command_guard)
 # The plant over DDS behind the plant interface, as a controller sees it (tribo calibrate).
 add_library(tribo_dds_plant STATIC adapters/src/dds_plant.cpp)
 target_include_directories(tribo_dds_plant PUBLIC adapters/include)
@@ -130,7 +134,7 @@ target_include_directories(tribo_alloc_counter PUBLIC common/include)
 
 add_executable(tribo-controller controller/node/controller_main.cpp controller/node/controller_cycle.cpp
                                 controller/node/controller_helper.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-controller PRIVATE tribo_control tribo_dds)
+target_link_libraries(tribo-controller PRIVATE tribo_control tribo_params tribo_dds)
 
 add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
 target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_plant_node)
@@ -139,7 +143,7 @@ add_executable(tribo-drive-bridge drive/src/bridge_main.cpp $<TARGET_OBJECTS:tri
 target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node)
 
 add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
-target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_dds)
+target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_params tribo_dds)
 
 # record.mcap's schema: the IDL itself, compiled in (re-read whenever the IDL changes).
 file(READ ${CMAKE_SOURCE_DIR}/idl/tribo.idl TRIBO_IDL_TEXT)
@@ -153,12 +157,12 @@ add_library(tribo_live STATIC monitor/node/live_server.cpp)
 target_include_directories(tribo_live PUBLIC monitor/node)
 target_link_libraries(tribo_live PUBLIC Threads::Threads tribo_websocket PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 add_executable(tribo-monitor monitor/node/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
-target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_dds tribo_live)
+target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds tribo_live)
 
 # The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
 add_library(tribo_sim INTERFACE)
 target_include_directories(tribo_sim INTERFACE tools/include)
-target_link_libraries(tribo_sim INTERFACE tribo_control tribo_plant tribo_report)
+target_link_libraries(tribo_sim INTERFACE tribo_control tribo_plant tribo_params tribo_report)
 add_executable(tribo-sim tools/sim_main.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
 
@@ -166,15 +170,15 @@ target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog
 # backend (the emulator on a virtual clock, or the plant over DDS).
 add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp)
 target_include_directories(tribo_calibrate_tool PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_report spdlog::spdlog)
+target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_params tribo_report spdlog::spdlog)
 add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
 target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant)
+target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant tribo_params)
 add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp
                      tools/bench_floors.cpp tools/live_client.cpp tools/chaos.cpp
                      tools/soak.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(tribo PRIVATE tribo_common tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant
+target_link_libraries(tribo PRIVATE tribo_params tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant
                       tribo_websocket spdlog::spdlog CLI11::CLI11)
 
 add_executable(tribo-pingpong bench/pingpong_main.cpp)
@@ -220,7 +224,8 @@ function(tribo_forbid target)
     endif()
   endforeach()
 endfunction()
-tribo_forbid(tribo_dds tribo_control tribo_plant tribo_command_guard tribo_report tribo_drive tribo_calibrate)
+tribo_forbid(tribo_params tribo_control tribo_plant tribo_command_guard tribo_drive tribo_report tribo_dds tribo_msgs)
+tribo_forbid(tribo_dds tribo_params tribo_control tribo_plant tribo_command_guard tribo_report tribo_drive tribo_calibrate)
 tribo_forbid(tribo_control tribo_dds tribo_msgs tribo_plant)
 tribo_forbid(tribo_plant tribo_dds tribo_msgs tribo_control)
 tribo_forbid(tribo_report tribo_dds tribo_msgs tribo_control tribo_plant)

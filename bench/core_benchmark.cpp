@@ -19,7 +19,7 @@ std::vector<control::AxisController> make_axes(int n, control::Scheme scheme, Ex
   control::AxisConfig cfg;
   cfg.scheme = scheme;
   if (extra == Extra::exact || extra == Extra::all) cfg.estimator.observer.update = control::ObserverUpdate::exact;
-  if (extra == Extra::standstill || extra == Extra::all) cfg.standstill.enabled = true;
+  if (extra == Extra::standstill || extra == Extra::all) cfg.standstill.mode = control::StandstillMode::breakaway;
   if (extra == Extra::phase || extra == Extra::all) cfg.estimator.phase_candidates = 200;
   if (extra == Extra::learn) cfg.compensation.learn_bins = 100;
   if (extra == Extra::all) cfg.lookup.predict_s = 0.0005;

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "tribo/plant/command_guard.hpp"
+#include "tribo/guard/command_guard.hpp"
 
 namespace {
 template <typename T>
@@ -26,17 +26,17 @@ T take(const std::uint8_t*& p, const std::uint8_t* end) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::uint8_t* p = data;
   const std::uint8_t* end = data + size;
-  tribo::plant::GuardConfig cfg;
+  tribo::guard::GuardConfig cfg;
   cfg.force_limit_n = 400.0;
   cfg.latch_faults = (size > 0 && (data[0] & 1) != 0);
-  tribo::plant::CommandGuard guard(cfg);
+  tribo::guard::CommandGuard guard(cfg);
   std::uint64_t next_seq = 0;
   std::int64_t t = 0;
   while (p < end) {
     const std::uint8_t op = take<std::uint8_t>(p, end);
     switch (op % 5) {
       case 0: {
-        tribo::plant::CommandEvent ev;
+        tribo::guard::CommandEvent ev;
         ev.arrival_ns = (t += take<std::uint16_t>(p, end));
         ev.seq = take<std::uint64_t>(p, end);
         ev.answers_seq = take<std::uint64_t>(p, end);

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   tribo::Params p;

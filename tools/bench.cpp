@@ -23,7 +23,7 @@
 #include "tools/live_client.hpp"
 #include "tribo.h"
 #include "tribo/common/data_dir.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 
 extern char** environ;
 

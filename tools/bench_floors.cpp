@@ -19,7 +19,7 @@
 
 #include "tribo.h"
 #include "tribo/common/data_dir.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 
 extern char** environ;
 

@@ -19,7 +19,7 @@
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/pitch.hpp"
 #include "tribo/calibrate/run.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/plant_interface.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/monitor/report.hpp"
@@ -133,12 +133,12 @@ calibrate::BreakawayConfig breakaway_config(const Params& p, const Options& o, d
   c.positions = o.positions;
   c.repeats = o.repeats;
   c.ramp_n_per_s = o.ramp_n_per_s;
-  c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : p.controller.force_limit_n;
+  c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : p.controller.axis.output.force_limit_n;
   c.motion_threshold_m = o.motion_threshold_m;
   c.step_hold_s = o.step_hold_s;
   c.creep_speed_mps = o.creep_speed_mps;
   c.move_timeout_s = o.move_timeout_s;
-  c.kv_n_s_per_m = 100.0 * p.controller.mass_kg;
+  c.kv_n_s_per_m = 100.0 * p.controller.axis.estimator.observer.mass_kg;
   c.travel_min_m = o.travel_min_m.value_or(p.plant.travel_min_m);
   c.travel_max_m = o.travel_max_m.value_or(p.plant.travel_max_m);
   return c;
@@ -289,7 +289,7 @@ int run_pitch(const Options& o) {
     c.drive_n = o.drive_n;
     c.damping_n_s_per_m = o.damping_n_s_per_m;
     c.target_speed_mps = o.target_speed_mps;
-    c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : params.controller.force_limit_n;
+    c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : params.controller.axis.output.force_limit_n;
     c.motion_threshold_m = o.motion_threshold_m;
     c.travel_min_m = o.travel_min_m.value_or(params.plant.travel_min_m);
     c.travel_max_m = o.travel_max_m.value_or(params.plant.travel_max_m);

@@ -9,11 +9,11 @@ namespace tribo::calibrate_tool {
 
 CalibrationPlant::CalibrationPlant(const Params& params, const Options& o)
     : live_(!o.offline),
-      rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true, params.rt.memory_lock == "all"} {
+      rt_{params.rt.controller_priority, params.rt.controller_cpu, true, true, params.rt.memory_lock == MemoryLock::all} {
   const auto axis = static_cast<unsigned>(o.axis);
   if (!live_) {
     // The command 100 us after its sample, about what it takes over DDS here.
-    plant_ = std::make_unique<plant::VirtualPlant>(plant::emulator_config_from(params, axis),
+    plant_ = std::make_unique<plant::VirtualPlant>(plant::emulator_config_from(params.plant, params.rt.period_s, axis),
                                                    plant_profile(params.plant, axis), params.plant.initial_position_m,
                                                    100e-6);
     return;

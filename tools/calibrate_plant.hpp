@@ -5,7 +5,7 @@
 #include <memory>
 
 #include "tools/calibrate.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/plant_interface.hpp"
 #include "tribo/common/rt.hpp"
 

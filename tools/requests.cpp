@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "tools/commands.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/node.hpp"
@@ -116,7 +116,7 @@ int request(const RequestOptions& o) {
           std::string text = state_name(c.state());
           if (enable && !ok_axis) {
             text += " (" + tribo::fault_names(c.faults()) + "; " + std::to_string(c.consistent_samples()) +
-                    " consistent samples in a row, " + std::to_string(params.controller.consistent_samples) +
+                    " consistent samples in a row, " + std::to_string(params.controller.supervisor.consistent_samples) +
                     " needed; an axis outside its envelope is not enabled: see the controller's log)";
           }
           seen[c.axis()] = {ok_axis, text};

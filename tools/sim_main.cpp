@@ -13,8 +13,7 @@
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/run.hpp"
 #include "tribo/common/data_dir.hpp"
-#include "tribo/common/params.hpp"
-#include "tribo/control/config.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/monitor/circle.hpp"
 #include "tribo/monitor/report.hpp"
 #include "tribo/plant/config.hpp"
@@ -63,31 +62,31 @@ std::string learning_table(const Params& base_params, const std::string& ballscr
   for (int screw = 0; screw < 2; ++screw) {
     Params p = base_params;
     if (screw) load_params_yaml(ballscrew, p);
-    p.controller.scheme = "constant";
-    p.controller.learn_period_m = screw ? p.plant.ballscrew_pitch_m : p.plant.paper_period_m;
-    p.controller.learn_bins = screw ? 50 : p.plant.paper_segments;
-    p.run.duration_s = 20 * 0.5 * p.reference.period_s;
+    p.controller.axis.scheme = Scheme::constant;
+    p.controller.axis.compensation.learn_period_m = screw ? p.plant.ballscrew_pitch_m : p.plant.paper_period_m;
+    p.controller.axis.compensation.learn_bins = screw ? 50 : p.plant.paper_segments;
+    p.run.duration_s = 20 * 0.5 * p.reference.levels.period_s;
     validate(p);
     const ProfileSet truth = plant_profile(p.plant);
     // The scan, as `tribo calibrate breakaway --offline` runs it.
     calibrate::BreakawayConfig bc;
-    bc.period_m = p.controller.learn_period_m;
-    bc.positions = p.controller.learn_bins;
+    bc.period_m = p.controller.axis.compensation.learn_period_m;
+    bc.positions = p.controller.axis.compensation.learn_bins;
     bc.start_m = p.plant.initial_position_m + 0.5 * bc.period_m / bc.positions;
     bc.repeats = 2;
-    bc.kv_n_s_per_m = 100.0 * p.controller.mass_kg;
+    bc.kv_n_s_per_m = 100.0 * p.controller.axis.estimator.observer.mass_kg;
     bc.travel_min_m = p.plant.travel_min_m;
     bc.travel_max_m = p.plant.travel_max_m;
-    bc.force_limit_n = p.controller.force_limit_n;
+    bc.force_limit_n = p.controller.axis.output.force_limit_n;
     calibrate::BreakawayScan scan(bc);
-    plant::VirtualPlant plant(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 0.0);
+    plant::VirtualPlant plant(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m, 0.0);
     calibrate::run_scan(scan, plant);
     if (scan.failed()) {
       return out + "(the scan failed at position " + std::to_string(scan.current_position()) + " after " +
              std::to_string(scan.elapsed_s()) + " s: " + scan.failure() + ")\n";
     }
     const ProfileSet scanned = scan.profile();
-    const auto stroke_cycles = static_cast<std::uint64_t>(std::llround(0.5 * p.reference.period_s / p.rt.period_s));
+    const auto stroke_cycles = static_cast<std::uint64_t>(std::llround(0.5 * p.reference.levels.period_s / p.rt.period_s));
     std::uint64_t cycle = 0;
     run_offline(p, truth, ProfileSet{}, 0.0, [&](const monitor::RecordRow&, const control::AxisController& c) {
       ++cycle;
@@ -156,16 +155,16 @@ int compare(const Params& base_params, const std::string& out_dir) {
       Params run = scenario;
       for (const auto& s : va.sets) {
         if (s == "PREDICT") {
-          run.controller.predict_s = predict;
+          run.controller.axis.lookup.predict_s = predict;
         } else if (s == "ADAPT") {
-          run.controller.presliding_adapt_after_m = 5.0 * presliding_m;
+          run.controller.axis.presliding.adapt_after_m = 5.0 * presliding_m;
         } else if (s == "BRISTLE") {
-          run.controller.presliding_bristle_m = 1.25 * presliding_m;
+          run.controller.axis.presliding.bristle_m = 1.25 * presliding_m;
         } else if (s == "LEARN") {
           // As many bins per pitch as the scenario's profile has segments (100 over 1 m; 50 over the 5 mm lead).
           const bool screw = run.plant.profile == "ballscrew";
-          run.controller.learn_period_m = screw ? run.plant.ballscrew_pitch_m : run.plant.paper_period_m;
-          run.controller.learn_bins = screw ? 50 : run.plant.paper_segments;
+          run.controller.axis.compensation.learn_period_m = screw ? run.plant.ballscrew_pitch_m : run.plant.paper_period_m;
+          run.controller.axis.compensation.learn_bins = screw ? 50 : run.plant.paper_segments;
         } else {
           apply_setting(s, run);
         }
@@ -202,11 +201,11 @@ int compare(const Params& base_params, const std::string& out_dir) {
       char line[640];
       std::snprintf(line, sizeof line, "| %s | %s | %.3f | %.3f | %.4f | %s | %.1f | %.0f | %s |\n", sc.name, va.name,
                     fe, 1e3 * rms, 1e3 * end_err,
-                    std::isfinite(c_hat) && run.controller.scheme != "constant"
+                    std::isfinite(c_hat) && run.controller.axis.scheme != Scheme::constant
                         ? (std::to_string(std::fabs(c_hat - run.plant.c)).substr(0, 6)).c_str()
                         : "-",
                     reversals, 1e3 * settle,
-                    run.controller.scheme == "none" ? "-" : (std::to_string(100.0 * drift).substr(0, 5) + " %").c_str());
+                    run.controller.axis.scheme == Scheme::none ? "-" : (std::to_string(100.0 * drift).substr(0, 5) + " %").c_str());
       table += line;
       all.push_back({{"scenario", sc.name}, {"scheme", va.name}, {"settings", va.sets}, {"summary", r},
                      {"wall_s", wall_s}});
@@ -337,8 +336,8 @@ int main(int argc, char** argv) {
     if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
     validate(params);
     if (out_dir.empty()) out_dir = params.run.out_dir;
-    if (comparison) return params.reference.shape == "circle" ? compare_circle(params, out_dir) : compare(params, out_dir);
-    const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{params.controller.scheme}
+    if (comparison) return params.reference.shape == control::Shape::circle ? compare_circle(params, out_dir) : compare(params, out_dir);
+    const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{param::choice_name(params.controller.axis.scheme)}
                                                           : split(schemes);
     const ProfileSet truth = plant_profile(params.plant);
 

@@ -18,7 +18,7 @@
 #include <thread>
 
 #include "tools/supervisor.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/vocabulary.hpp"
@@ -89,7 +89,7 @@ int run_soak(const SoakOptions& o) {
     throw std::invalid_argument("soak: give --duration > 0 and 0 < --min-gap <= --max-gap (seconds)");
   }
   Params params;
-  params.controller.plant_loss = "resume";
+  params.controller.supervisor.plant_loss = control::PlantLoss::resume;
   for (const auto& f : o.configs) load_params_yaml(f, params);
   for (const auto& s : o.sets) set_param(s, params);
   validate(params);
@@ -228,7 +228,7 @@ int run_soak(const SoakOptions& o) {
 
   // The envelope: the largest excursion beyond any limit while a controller drove (negative: the smallest margin),
   // the envelope trips (the sample beyond a limit, where the controller stopped the axis), and anything non-finite.
-  const auto& c = params.controller;
+  const auto& c = params.controller.envelope;
   double excursion = -std::numeric_limits<double>::infinity();
   std::string excursion_what = "none";
   std::uint64_t non_finite = 0, trips = 0;

@@ -17,7 +17,7 @@
 #include "tools/chaos.hpp"
 #include "tools/commands.hpp"
 #include "tools/soak.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/security.hpp"
 #include "tribo/monitor/report.hpp"

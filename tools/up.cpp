@@ -8,7 +8,7 @@
 
 #include "tools/commands.hpp"
 #include "tools/supervisor.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/signals.hpp"
 
 namespace tribo::commands {
@@ -43,7 +43,7 @@ int up(const UpOptions& o) {
   const double duration_s = o.duration_s.value_or(params.run.duration_s);
   if (o.realtime_pace && !o.lockstep) throw std::invalid_argument("--realtime-pace paces a lockstep run: add --lockstep");
   // Lockstep: the plant runs the duration on its own clock and ends the run; the others run until it has.
-  const bool lockstep = o.lockstep || params.plant.clock == "lockstep";
+  const bool lockstep = o.lockstep || params.plant.clock == plant::ClockMode::lockstep;
   if (lockstep && o.plant != "sim" && o.plant != "virtual-drive") {
     throw std::invalid_argument("--lockstep needs --plant sim or virtual-drive: a real drive runs on its own clock");
   }

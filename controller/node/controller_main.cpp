@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "controller_node.hpp"
+#include "tribo/params/params.hpp"
 
 namespace {
 using namespace tribo::controller_node;
@@ -62,10 +63,10 @@ int main(int argc, char** argv) {
   tribo::dds::setup_logging("controller");
 
   try {
-    const Params params = tribo::dds::load_params(common);
+    const Params params = tribo::load_params(common.config_files, common.overrides);
     // SCHED_FIFO after the DDS set-up (common/rt.hpp): memory lock and CPU now.
     const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true,
-                       params.rt.memory_lock == "all"};
+                       params.rt.memory_lock == MemoryLock::all};
     RtOutcome outcome = apply_realtime(rt);
 
     tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
@@ -79,10 +80,10 @@ int main(int argc, char** argv) {
     tribo::dds::Participant participant(params.run.domain_id,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller",
-                                        tribo::dds::security_for(common, params.controller.role == "standby" ? "standby" : "controller"));
+                                        tribo::dds::security_for(common, params.controller.session.standby() ? "standby" : "controller"));
     node.set_writer_names([&participant](std::uint64_t id) { return participant.describe_writer(id); });
     node.trust(participant.announced_writers());
-    const bool active = params.controller.role == "active";
+    const bool active = !params.controller.session.standby();
     // The standby publishes neither configuration nor model profile: the active controller owns those topics.
     auto* config_writer =
         active ? participant.writer(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedWriterProfile) : nullptr;
@@ -111,7 +112,7 @@ int main(int argc, char** argv) {
     std::thread status_thread([&] { node.status_loop(status_writer, config_writer, configs); });
     std::thread waitset_thread;
     fdds::DataReader* state_reader = nullptr;
-    if (params.rt.controller_wait == "listener") {
+    if (params.rt.controller_wait == ControllerWait::listener) {
       state_reader = participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &node,
                                         fdds::StatusMask::data_available());
     } else {
@@ -135,11 +136,13 @@ int main(int argc, char** argv) {
     std::thread watchdog_thread([&node] { node.watchdog_loop(); });
     promote_threads(rt, outcome);  // Fast DDS's threads, the watchdog, the WaitSet thread; not the status thread
     tribo::dds::log_realtime_outcome(outcome, rt);
+    const control::AxisConfig& core = params.controller.axis;
     spdlog::info("{} axes, {} controller, scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, force limit {} N; start {}, "
-                 "on plant loss {}; waiting for plant states", params.run.axes, params.controller.role,
-                 params.controller.scheme, params.controller.kp_n_per_m, params.controller.kd_n_s_per_m,
-                 params.controller.k, params.controller.mu, params.controller.force_limit_n, params.controller.start,
-                 params.controller.plant_loss);
+                 "on plant loss {}; waiting for plant states", params.run.axes,
+                 param::choice_name(params.controller.session.role), param::choice_name(core.scheme),
+                 core.gains.kp_n_per_m, core.gains.kd_n_s_per_m, core.estimator.observer.k, core.estimator.observer.mu,
+                 core.output.force_limit_n, param::choice_name(params.controller.supervisor.start),
+                 param::choice_name(params.controller.supervisor.plant_loss));
 
     // Under systemd: ready once a plant's state and our commands matched (so a unit ordered after this one finds
     // a loop); a restarted controller is then waiting for an enable or standing by, never driving on its own
@@ -154,7 +157,7 @@ int main(int argc, char** argv) {
                  in.current_count > 0 && out.current_count > 0;
         },
         "waiting for a plant: no MachineState writer and MachineCommand reader matched yet",
-        params.controller.role == "standby" ? "matched a plant; standing by" : "matched a plant; its log says whether it drives");
+        params.controller.session.standby() ? "matched a plant; standing by" : "matched a plant; its log says whether it drives");
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -24,7 +24,6 @@
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/control/axis_session.hpp"
-#include "tribo/control/config.hpp"
 #include "tribo/control/envelope.hpp"
 #include "tribo/dds/announced.hpp"
 #include "tribo/dds/node.hpp"
@@ -32,6 +31,7 @@
 #include "tribo/dds/requests.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
+#include "tribo/params/params.hpp"
 
 namespace tribo::controller_node {
 namespace fdds = eprosima::fastdds::dds;
@@ -162,20 +162,16 @@ class ControllerNode : public fdds::DataReaderListener {
  public:
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
   ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
-      : params_(params), base_config_(control::axis_config_from(params)), requests_(requests),
-        standby_(params.controller.role == "standby"),
+      : params_(params), base_config_(params.controller.axis_config(params.rt.period_s)), requests_(requests),
+        standby_(params.controller.session.standby()),
         machine_(static_cast<std::uint32_t>(params.run.machine)),
         loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_.load()) {
     const control::AxisConfig& config = base_config_;
-    const control::SupervisorConfig supervision = control::supervisor_config_from(params);
-    const control::EnvelopeLimits limits = control::envelope_from(params);
-    const control::Trajectory reference = control::reference_from(params);
-    const control::SessionConfig policy{standby_, params.controller.observer_on_enable == "reset",
-                                        params.controller.start == "auto"};
+    const control::SupervisorConfig supervision = params.controller.supervisor_config(params.rt.period_s);
     for (int a = 0; a < params.run.axes; ++a) {
       const auto id = static_cast<unsigned>(a);
-      axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision, limits,
-                                             reference, policy));
+      axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision,
+                                             params.controller.envelope, params.reference, params.controller.session));
       published_tuning_.push_back(axes_.back()->session.core().tuning());
     }
     for (msg::MachineCommand* c : {&command_, &safe_command_}) {

@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "tribo/common/time.hpp"
+
 namespace tribo::control {
 namespace {
 
@@ -98,8 +100,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   }
   out.input_valid = true;
 
-  const double dt_s = static_cast<double>(in.sample_time_ns - last_time_ns_) * 1e-9;
-  out.gap = !have_last_ || in.seq != last_seq_ + 1 || !(dt_s > 0.0) || dt_s > 10.0 * config_.period_s;
+  const double dt_s = ns_to_s(in.sample_time_ns - last_time_ns_);
+  out.gap = !have_last_ || in.seq != last_seq_ + 1 || !(dt_s > 0.0) || dt_s > kGapPeriods * config_.period_s;
   last_seq_ = in.seq;
   last_time_ns_ = in.sample_time_ns;
   have_last_ = true;

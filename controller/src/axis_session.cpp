@@ -2,13 +2,15 @@
 
 #include <cmath>
 
+#include "tribo/common/time.hpp"
+
 namespace tribo::control {
 
 AxisSession::AxisSession(unsigned axis, const AxisConfig& core, const ProfileSet& model,
                          const SupervisorConfig& supervision, const EnvelopeLimits& limits, const Trajectory& reference,
                          const SessionConfig& config)
     : axis_(axis), core_(core, model), supervisor_(supervision), envelope_(limits), reference_(reference),
-      config_(config), have_profile_(!model.forward.empty()) {}
+      config_(config), auto_start_(supervision.auto_start()), have_profile_(!model.forward.empty()) {}
 
 // RT-safe: arithmetic, the supervisor's and the core's steps.
 SessionStep AxisSession::step(const SessionSample& s) noexcept {
@@ -16,8 +18,8 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
   PlantSupervisor::Decision d = supervisor_.on_sample(s.source, s.seq, s.sample_time_ns, s.arrival_ns);
   if (d.started) {
     const bool same_plant = driven_before_ && s.source == driven_source_;
-    if (driven_before_ || !config_.auto_start) {
-      core_.start(config_.reset_on_enable, same_plant ? last_driven_force_n_ : s.applied_force_n);
+    if (driven_before_ || !auto_start_) {
+      core_.start(config_.observer_on_enable == OnEnable::reset, same_plant ? last_driven_force_n_ : s.applied_force_n);
     }
     if (!driven_before_ || s.source != driven_source_) {
       origin_ns_ = s.sample_time_ns - static_cast<std::int64_t>(t_ref_s_ * 1e9);
@@ -27,7 +29,7 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
     driven_source_ = s.source;
   }
   r.in_control = s.command_source == own_id_;
-  if (config_.standby && !r.in_control) {
+  if (config_.standby() && !r.in_control) {
     if (s.followed_origin_ns != 0) origin_ns_ = s.followed_origin_ns;
     core_.adopt_c_hat(s.followed_c_hat);
   }
@@ -37,7 +39,7 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
   in.position_m = s.position_m;
   in.velocity_mps = s.velocity_mps;
   in.applied_force_n = s.applied_force_n;
-  if (d.drive) t_ref_s_ = static_cast<double>(s.sample_time_ns - origin_ns_) * 1e-9;
+  if (d.drive) t_ref_s_ = ns_to_s(s.sample_time_ns - origin_ns_);
   const Setpoint ref = reference_.at(t_ref_s_, axis_);
   in.setpoint_m = ref.position_m;
   in.setpoint_velocity_mps = ref.velocity_mps;
@@ -55,7 +57,7 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
   // active one, does the standby that covered a stall of ours (tripping on it left the table undriven: the active
   // latched, the standby held off by the active's zero commands; the stall injector's run of 2026-12-22).
   const bool foreign = s.command_source != 0 && s.command_source != own_id_ && !s.command_source_is_peer;
-  foreign_run_ = d.drive && !config_.standby && foreign ? foreign_run_ + 1 : 0;
+  foreign_run_ = d.drive && !config_.standby() && foreign ? foreign_run_ + 1 : 0;
   if (foreign_run_ >= kForeignSamples) trip |= kFaultForeignWriter;
   if (d.drive && trip == 0) {
     r.out = core_.step(in);

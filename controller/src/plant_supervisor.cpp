@@ -26,7 +26,7 @@ PlantSupervisor::Decision PlantSupervisor::on_sample(std::uint64_t source, std::
     case LinkState::active:
       if (d.new_plant) {
         fault(kFaultPlantChanged);
-      } else if (!consistent && config_.resume_same_plant && advanced) {
+      } else if (!consistent && config_.resume_same_plant() && advanced) {
         faults_ |= kFaultPlantGap;  // a jump of the same plant: noted, driven on (the core re-primes on a gap)
         d.drive = true;
       } else if (!consistent) {
@@ -73,7 +73,7 @@ void PlantSupervisor::fault(std::uint32_t why) noexcept {
   }
   faults_ |= why;
   const bool transient = why == kFaultPlantLost || why == kFaultPlantGap;
-  if (state_ != LinkState::latched && transient && config_.resume_same_plant) {
+  if (state_ != LinkState::latched && transient && config_.resume_same_plant()) {
     state_ = LinkState::waiting;  // the same writer is driven again once consistent
     return;
   }

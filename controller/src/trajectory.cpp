@@ -13,22 +13,6 @@ double SquareWave::at(double t_s) const noexcept {
   return (phase < 0.5 * period_s && phase >= 0.0) ? high_m : low_m;
 }
 
-const char* shape_name(Shape s) noexcept {
-  switch (s) {
-    case Shape::square: return "square";
-    case Shape::sine: return "sine";
-    case Shape::circle: return "circle";
-  }
-  return "?";
-}
-
-std::optional<Shape> shape_from_name(const std::string& name) {
-  for (Shape s : {Shape::square, Shape::sine, Shape::circle}) {
-    if (name == shape_name(s)) return s;
-  }
-  return std::nullopt;
-}
-
 double Trajectory::circle_angle(double t_s) const noexcept {
   const double w = feed_mps / radius_m;
   if (t_s <= 0.0) return kPi;

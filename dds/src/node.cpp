@@ -27,14 +27,6 @@ Security security_for(const CommonOptions& o, const char* default_role) {
   return Security{o.secure_dir, o.role.empty() ? default_role : o.role, ""};
 }
 
-Params load_params(const CommonOptions& o) {
-  Params p;
-  for (const auto& file : o.config_files) load_params_yaml(file, p);
-  for (const auto& s : o.overrides) set_param(s, p);
-  validate(p);
-  return p;
-}
-
 void setup_logging(const std::string& process_name) {
   auto logger = spdlog::stderr_color_mt(process_name);
   logger->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");

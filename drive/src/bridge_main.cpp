@@ -19,10 +19,12 @@
 #include <thread>
 #include <vector>
 
+#include "tribo/params/params.hpp"
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/adapters/lockstep.hpp"
@@ -43,7 +45,7 @@ int main(int argc, char** argv) {
   using namespace tribo;
   namespace msg = tribo::msg;
   try {
-    const Params params = tribo::dds::load_params(common);
+    const Params params = tribo::load_params(common.config_files, common.overrides);
     const auto axes = static_cast<unsigned>(params.run.axes);
     if (params.drive.node_id + params.run.axes - 1 > 127) {
       throw std::invalid_argument("drive.node_id + run.axes - 1 = " +
@@ -57,7 +59,7 @@ int main(int argc, char** argv) {
     mc.abort_connection_option = params.drive.abort_connection_option;
     mc.quick_stop_option = params.drive.quick_stop_option;
     mc.max_torque_permille = params.drive.max_torque_permille;
-    mc.simulated_friction = params.drive.simulated_friction == "on";
+    mc.simulated_friction = params.drive.simulated_friction == param::OnOff::on;
     auto mapping = [](const std::string& key, const std::string& text) {
       std::string why;
       const auto m = drive::parse_pdo_map(text, why);
@@ -68,10 +70,10 @@ int main(int argc, char** argv) {
     mc.tpdo1 = mapping("drive.tpdo1", params.drive.tpdo1);
     mc.tpdo2 = mapping("drive.tpdo2", params.drive.tpdo2);
     // SCHED_FIFO from the start, as the plant-sim (plant_main.cpp says why); the teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
     RtOutcome outcome = apply_realtime(rt);
 
-    auto transport = params.drive.transport == "socketcan" ? drive::open_socketcan(params.drive.can_interface)
+    auto transport = params.drive.transport == drive::TransportKind::socketcan ? drive::open_socketcan(params.drive.can_interface)
                                                           : drive::open_udp(params.drive.local_port, params.drive.peer);
     // One drive per axis on the one transport: axis a is node drive.node_id + a.
     std::vector<drive::DriveMaster> masters;
@@ -84,7 +86,7 @@ int main(int argc, char** argv) {
       bus_masters.push_back(&masters.back());
       spdlog::info("axis {}: drive node {} over {} configured: cyclic synchronous torque, abort connection option "
                    "{}, quick stop option {}, {:.4f} N per mille of rated torque", a, mc.node,
-                   params.drive.transport, params.drive.abort_connection_option, params.drive.quick_stop_option,
+                   param::choice_name(params.drive.transport), params.drive.abort_connection_option, params.drive.quick_stop_option,
                    scaling.newton_per_permille());
     }
     drive::DriveBus bus(*transport, bus_masters.data(), bus_masters.size());
@@ -108,9 +110,9 @@ int main(int argc, char** argv) {
     auto* command_reader =
         participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
-    std::vector<plant::CommandGuard> guards(
-        axes, plant::CommandGuard(plant::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
-                                                     params.plant.latch_faults == "on"}));
+    std::vector<guard::CommandGuard> guards(
+        axes, guard::CommandGuard(guard::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
+                                                     params.plant.latch_faults == param::OnOff::on}));
     msg::MachineState state;
     state.machine(machine);
     state.source(msg::SOURCE_DRIVE);
@@ -151,7 +153,7 @@ int main(int argc, char** argv) {
       }
     });
 
-    const auto period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
+    const auto period_ns = s_to_ns(params.rt.period_s);
     const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);
     std::int64_t tick_ns = tribo::now_ns() + 20 * period_ns;
     const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
@@ -181,7 +183,7 @@ int main(int argc, char** argv) {
         clock, [&clock] { return clock.beats() > 0; }, "starting the drives' clock",
         "sending SYNC every period and publishing the drives' state");
     // RT-safe: a command, into its axis's guard (before state `seq` is sampled).
-    auto apply = [&](const plant::CommandEvent& ev) { guards[ev.axis].command(ev, seq); };
+    auto apply = [&](const guard::CommandEvent& ev) { guards[ev.axis].command(ev, seq); };
     plant_clock.start(state_writer, command_reader, inbox);  // lockstep: once a controller and a state reader are there
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
     // the DDS write.
@@ -212,7 +214,7 @@ int main(int argc, char** argv) {
           was_enabled[a] = 0;
         }
       }
-      plant::CommandEvent ev;
+      guard::CommandEvent ev;
       while (!lockstep && inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
         apply(ev);
         inbox.queue().drop_front();
@@ -238,14 +240,14 @@ int main(int argc, char** argv) {
       std::uint32_t all_flags = 0;
       for (unsigned a = 0; a < axes; ++a) {
         const drive::DriveSample& s = samples[a];
-        plant::CommandGuard& guard = guards[a];
+        guard::CommandGuard& guard = guards[a];
         const bool operating = s.state_known && s.state == drive::State::operation_enabled;
         if (operating) was_enabled[a] = 1;
         // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
-        if (was_enabled[a] && !operating && enables[a]) guard.latch(plant::kFaultDrive);
+        if (was_enabled[a] && !operating && enables[a]) guard.latch(guard::kFaultDrive);
         guard.on_sample(seq);
         std::uint32_t flags = guard.fault_flags();
-        if (!operating) flags |= plant::kFaultDrive;
+        if (!operating) flags |= guard::kFaultDrive;
         msg::AxisState& axis = state.axes()[a];
         axis.position_m(s.position_m);
         axis.velocity_mps(s.velocity_mps);
@@ -274,7 +276,7 @@ int main(int argc, char** argv) {
       for (auto& guard : guards) guard.note_published(seq, lockstep ? tick_ns : publish_ns);
       state_writer->write(&state);
       faults.flags.store(all_flags, std::memory_order_relaxed);
-      faults.note_guards(guards, [](const plant::CommandGuard& g) -> const plant::CommandGuard& { return g; });
+      faults.note_guards(guards, [](const guard::CommandGuard& g) -> const guard::CommandGuard& { return g; });
       ++seq;
     }
     // Leave the drives safe: disable voltage.

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "tribo/common/time.hpp"
+
 namespace tribo::drive {
 namespace {
 constexpr std::uint16_t kEmcyCommunication = 0x8130;  // CiA 301: life guard / heartbeat error
@@ -22,7 +24,7 @@ VirtualDrive::VirtualDrive(const VirtualDriveConfig& config, const ProfileSet& t
 // RT-safe.
 void VirtualDrive::advance_to(std::int64_t t_ns) noexcept {
   if (t_ns <= t_ns_) return;
-  const double dt = static_cast<double>(t_ns - t_ns_) * 1e-9;
+  const double dt = ns_to_s(t_ns - t_ns_);
   table_.advance(dt, force_n_);
   impulse_n_s_ += force_n_ * dt;
   t_ns_ = t_ns;
@@ -114,7 +116,7 @@ void VirtualDrive::on_frame(const CanFrame& f, std::int64_t t_ns, Outbox& out) n
 // the last SYNC for the next interval.
 void VirtualDrive::on_sync(std::int64_t t_ns, Outbox& out) noexcept {
   ++syncs_;
-  const double span_s = static_cast<double>(t_ns - last_sync_ns_) * 1e-9;
+  const double span_s = ns_to_s(t_ns - last_sync_ns_);
   const double applied_n = synced_ && span_s > 0.0 ? impulse_n_s_ / span_s : force_n_;
   if (machine_.torque_enabled() && syncs_ > rpdo_at_sync_ + static_cast<std::uint64_t>(config_.watchdog_periods)) {
     trip_silence_ns_ = 0;

@@ -13,9 +13,10 @@
 #include <vector>
 
 #include "tribo/common/liveness.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/drive/transport.hpp"
@@ -33,7 +34,7 @@ int main(int argc, char** argv) {
   tribo::dds::setup_logging("virtual-drive");
   using namespace tribo;
   try {
-    const Params params = tribo::dds::load_params(common);
+    const Params params = tribo::load_params(common.config_files, common.overrides);
     const auto axes = static_cast<unsigned>(params.run.axes);
     if (params.drive.node_id + params.run.axes - 1 > 127) {
       throw std::invalid_argument("drive.node_id + run.axes - 1 is beyond the last CANopen node id, 127");
@@ -41,19 +42,19 @@ int main(int argc, char** argv) {
     drive::VirtualDriveConfig config;
     config.scaling = drive::DriveScaling{params.drive.counts_per_rev, params.drive.pitch_m, params.drive.gear_ratio,
                                         params.drive.rated_torque_nm};
-    config.table = plant::table_params_from(params);
+    config.table = plant::table_params_from(params.plant);
     config.period_s = params.rt.period_s;
     config.watchdog_periods = params.drive.watchdog_periods;
     config.max_speed_mps = params.plant.max_speed_mps;
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     auto transport = drive::open_udp(params.drive.virtual_port, "");
     // plant.clock = lockstep (the bridge's, idl/tribo.idl's PlantClock): the drives' time is their SYNCs', one
     // period each, so the table moves a period per SYNC however long the bridge waited for its command; their
     // silence watchdog then counts SYNCs only (the RPDO watchdog, drive.watchdog_periods).
-    const bool lockstep = params.plant.clock == "lockstep";
-    const std::int64_t period_ns = std::llround(params.rt.period_s * 1e9);
+    const bool lockstep = params.plant.clock == plant::ClockMode::lockstep;
+    const std::int64_t period_ns = s_to_ns(params.rt.period_s);
     std::int64_t model_ns = now_ns();
     auto clock_ns = [&](bool sync) {  // RT-safe
       if (!lockstep) return now_ns();

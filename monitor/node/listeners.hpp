@@ -19,6 +19,7 @@
 
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
@@ -130,7 +131,7 @@ class Recorder : public fdds::DataReaderListener {
           t0_ns_ = r.state_sample_time_ns;
           have_t0_ = true;
         }
-        r.time_s = static_cast<double>(r.state_sample_time_ns - t0_ns_) * 1e-9;
+        r.time_s = ns_to_s(r.state_sample_time_ns - t0_ns_);
         if (have_last_ && r.controller_id == last_.controller_id && r.status_seq > last_.status_seq + 1) {
           lost_ += r.status_seq - last_.status_seq - 1;
         }

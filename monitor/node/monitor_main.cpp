@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "listeners.hpp"
+#include "tribo/params/params.hpp"
 
 namespace {
 using namespace tribo::monitor_node;
@@ -40,7 +41,7 @@ int main(int argc, char** argv) {
   tribo::dds::setup_logging("monitor");
 
   try {
-    const Params params = tribo::dds::load_params(common);
+    const Params params = tribo::load_params(common.config_files, common.overrides);
     if (!runs_dir.empty()) out_dir = new_run_dir(runs_dir);
     if (out_dir.empty()) out_dir = params.run.out_dir;
     std::filesystem::create_directories(out_dir);

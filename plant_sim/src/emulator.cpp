@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tribo/common/time.hpp"
+
 namespace tribo::plant {
 
 PlantEmulator::PlantEmulator(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns)
@@ -56,7 +58,7 @@ double PlantEmulator::measure(double x_m) noexcept {
 // RT-safe.
 void PlantEmulator::advance_to(std::int64_t t_ns) noexcept {
   if (t_ns <= t_ns_) return;
-  const double dt_s = static_cast<double>(t_ns - t_ns_) * 1e-9;
+  const double dt_s = ns_to_s(t_ns - t_ns_);
   table_.advance(dt_s, guard_.force_n());
   impulse_n_s_ += guard_.force_n() * dt_s;
   t_ns_ = t_ns;
@@ -81,7 +83,7 @@ void PlantEmulator::expire_watchdog() noexcept {
 }
 
 // RT-safe.
-void PlantEmulator::command(const CommandEvent& ev) noexcept {
+void PlantEmulator::command(const guard::CommandEvent& ev) noexcept {
   advance_to(std::max(ev.arrival_ns, t_ns_));
   guard_.command(ev, next_seq_);
 }
@@ -92,11 +94,11 @@ PlantSample PlantEmulator::sample(std::int64_t t_ns) noexcept {
   PlantSample s;
   s.seq = next_seq_++;
   guard_.on_sample(s.seq);
-  if (std::fabs(table_.velocity_mps()) > config_.max_speed_mps && !(guard_.fault_flags() & kFaultOverspeed)) {
-    guard_.latch(kFaultOverspeed);
+  if (std::fabs(table_.velocity_mps()) > config_.max_speed_mps && !(guard_.fault_flags() & guard::kFaultOverspeed)) {
+    guard_.latch(guard::kFaultOverspeed);
   }
   s.sample_time_ns = t_ns;
-  const double span_s = static_cast<double>(t_ns - last_sample_ns_) * 1e-9;
+  const double span_s = ns_to_s(t_ns - last_sample_ns_);
   if (config_.sensor.exact()) {
     s.position_m = table_.position_m();
     s.velocity_mps = table_.velocity_mps();

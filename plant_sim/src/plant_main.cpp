@@ -11,11 +11,13 @@
 #include <thread>
 #include <vector>
 
+#include "tribo/params/params.hpp"
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/adapters/lockstep.hpp"
@@ -29,12 +31,12 @@ namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
 // The emulator's fault bits are published as they are: they must be the IDL's.
-static_assert(plant::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && plant::kFaultCommandRejected ==
-              msg::PLANT_FAULT_COMMAND_REJECTED && plant::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
-              plant::kFaultLatched == msg::PLANT_FAULT_LATCHED && plant::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
-              plant::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && plant::kFaultSequence == msg::PLANT_FAULT_SEQUENCE &&
-              plant::kFaultDrive == msg::PLANT_FAULT_DRIVE && plant::kFaultOverspeed == msg::PLANT_FAULT_OVERSPEED &&
-              plant::kFaultStranger == msg::PLANT_FAULT_STRANGER,
+static_assert(guard::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && guard::kFaultCommandRejected ==
+              msg::PLANT_FAULT_COMMAND_REJECTED && guard::kFaultDisabled == msg::PLANT_FAULT_DISABLED &&
+              guard::kFaultLatched == msg::PLANT_FAULT_LATCHED && guard::kFaultNonFinite == msg::PLANT_FAULT_NON_FINITE &&
+              guard::kFaultOutOfRange == msg::PLANT_FAULT_OUT_OF_RANGE && guard::kFaultSequence == msg::PLANT_FAULT_SEQUENCE &&
+              guard::kFaultDrive == msg::PLANT_FAULT_DRIVE && guard::kFaultOverspeed == msg::PLANT_FAULT_OVERSPEED &&
+              guard::kFaultStranger == msg::PLANT_FAULT_STRANGER,
               "plant/emulator.hpp and idl/tribo.idl disagree on a fault bit");
 
 }  // namespace
@@ -50,10 +52,10 @@ int main(int argc, char** argv) {
   tribo::dds::setup_logging("plant-sim");
 
   try {
-    const Params params = tribo::dds::load_params(common);
+    const Params params = tribo::load_params(common.config_files, common.overrides);
     // SCHED_FIFO from the start: set up at SCHED_OTHER (common/rt.hpp) the plant took 0.6 s instead of 50 ms to be
     // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == "all"};
+    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
     RtOutcome outcome = apply_realtime(rt);
 
     const auto axes = static_cast<unsigned>(params.run.axes);
@@ -70,7 +72,7 @@ int main(int argc, char** argv) {
     auto* command_reader =
         participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
-    const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(params.rt.period_s * 1e9));
+    const std::int64_t period_ns = s_to_ns(params.rt.period_s);
     const std::int64_t t0_ns = tribo::now_ns() + 20 * period_ns;
     std::vector<plant::PlantEmulator> emus;  // one table per axis, sized once here
     emus.reserve(axes);
@@ -83,7 +85,7 @@ int main(int argc, char** argv) {
     state.axes().resize(axes);
     for (unsigned a = 0; a < axes; ++a) {
       const ProfileSet truth = plant_profile(params.plant, a);
-      emus.emplace_back(plant::emulator_config_from(params, a), truth, params.plant.initial_position_m, t0_ns);
+      emus.emplace_back(plant::emulator_config_from(params.plant, params.rt.period_s, a), truth, params.plant.initial_position_m, t0_ns);
       msg::FrictionProfile prof = tribo::dds::to_msg(truth, a, msg::PROFILE_TRUE, params.plant.c);
       profile_writer->write(&prof);
     }
@@ -150,7 +152,7 @@ int main(int argc, char** argv) {
         clock, [&clock] { return clock.beats() > 0; }, "starting the table's clock",
         "publishing the table's state every period");
     // Lockstep (adapters/lockstep.hpp): a command acts at its state's sample time plus the modelled delay. RT-safe.
-    auto apply_lockstep = [&](const plant::CommandEvent& ev) { emus[ev.axis].command(ev); };
+    auto apply_lockstep = [&](const guard::CommandEvent& ev) { emus[ev.axis].command(ev); };
     // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, the DDS write.
     while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
       if (lockstep) {
@@ -175,7 +177,7 @@ int main(int argc, char** argv) {
         // ran out take effect, then the force is zero from that instant (PlantEmulator::expire_watchdog).
         const std::int64_t cut_ns = emus.front().watchdog_end_ns();
         if (cut_ns < tick_ns) {
-          plant::CommandEvent ev;
+          guard::CommandEvent ev;
           while (inbox.queue().peek(ev) && ev.arrival_ns <= cut_ns) {
             emus[ev.axis].command(ev);
             inbox.queue().drop_front();
@@ -189,7 +191,7 @@ int main(int argc, char** argv) {
         if (disable & (1ULL << a)) emus[a].hold(tick_ns - period_ns);
         if (enable & (1ULL << a)) emus[a].clear_fault(tick_ns - period_ns);
       }
-      plant::CommandEvent ev;
+      guard::CommandEvent ev;
       while (!lockstep && inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
         emus[ev.axis].command(ev);
         inbox.queue().drop_front();
@@ -197,7 +199,7 @@ int main(int argc, char** argv) {
       if (lockstep) plant_clock.drain(inbox, apply_lockstep);  // late answers, or another writer's
       publish(tick_ns);
       faults.flags.store(all_flags, std::memory_order_relaxed);
-      faults.note_guards(emus, [](const plant::PlantEmulator& e) -> const plant::CommandGuard& { return e.guard(); });
+      faults.note_guards(emus, [](const plant::PlantEmulator& e) -> const guard::CommandGuard& { return e.guard(); });
     }
     demote_threads();  // the teardown runs below the loops still running on this CPU
     if (lockstep) {
@@ -205,7 +207,7 @@ int main(int argc, char** argv) {
       spdlog::info("stopped at x = {:.6f} m after {} lockstep ticks ({} s of plant time) in {:.3f} s of wall time "
                    "({:.0f} ticks/s), {} of them without their command within {} s; {} command queue overflows; {} "
                    "heap allocations inside cycles", emus.front().table().position_m(), state.seq(),
-                   static_cast<double>(tick_ns - t0_ns) * 1e-9, wall_s, static_cast<double>(state.seq()) / wall_s,
+                   ns_to_s(tick_ns - t0_ns), wall_s, static_cast<double>(state.seq()) / wall_s,
                    plant_clock.timeouts(), params.plant.lockstep_timeout_s, inbox.overflow(),
                    tribo::cycle_allocations());
     } else {

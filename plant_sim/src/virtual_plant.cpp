@@ -3,12 +3,14 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tribo/common/time.hpp"
+
 namespace tribo::plant {
 
 VirtualPlant::VirtualPlant(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, double delay_s)
     : emulator_(config, truth, x0_m, 0),
-      period_ns_(static_cast<std::int64_t>(std::llround(config.period_s * 1e9))),
-      delay_ns_(static_cast<std::int64_t>(std::llround(delay_s * 1e9))) {
+      period_ns_(s_to_ns(config.period_s)),
+      delay_ns_(s_to_ns(delay_s)) {
   if (!(period_ns_ > 0)) throw std::invalid_argument("virtual plant: the period must be > 0 s");
   // A command must arrive before the sample after the next is taken (the emulator runs forward only).
   if (!(delay_ns_ >= 0 && delay_ns_ <= period_ns_)) {
@@ -35,7 +37,7 @@ bool VirtualPlant::read(PlantReading& s, double) noexcept {
 
 // RT-safe.
 void VirtualPlant::write(double force_n, bool enable) noexcept {
-  emulator_.command(CommandEvent{last_.sample_time_ns + delay_ns_, ++command_seq_, last_.seq, force_n, enable});
+  emulator_.command(guard::CommandEvent{last_.sample_time_ns + delay_ns_, ++command_seq_, last_.seq, force_n, enable});
 }
 
 std::optional<std::pair<ProfileSet, double>> VirtualPlant::truth() {

@@ -31,8 +31,8 @@ AxisSession make(const Options& o) {
   c.estimator.observer.c_hat_initial = 0.5;
   SupervisorConfig sup;
   sup.consistent_samples = 3;
-  sup.auto_start = o.auto_start;
-  sup.resume_same_plant = o.resume;
+  sup.start = o.auto_start ? Start::automatic : Start::enable;
+  sup.plant_loss = o.resume ? PlantLoss::resume : PlantLoss::latch;
   EnvelopeLimits env;
   env.travel_min_m = -1.0;
   env.travel_max_m = 1.0;
@@ -41,7 +41,7 @@ AxisSession make(const Options& o) {
   const ProfileSet flat{FrictionProfile(1.0, 0.0, std::vector<double>(10, 10.0)),
                         FrictionProfile(1.0, 0.0, std::vector<double>(10, 10.0)), false};
   AxisSession s(0, c, o.scheme == Scheme::none ? ProfileSet{} : flat, sup, env, ref,
-                SessionConfig{o.standby, false, o.auto_start});
+                SessionConfig{OnEnable::resume, o.standby ? Role::standby : Role::active});
   s.set_own_id(kOwn);
   return s;
 }

@@ -9,9 +9,8 @@
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/run.hpp"
 #include "tribo/calibrate/pitch.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/control/axis_controller.hpp"
-#include "tribo/control/config.hpp"
 #include "tribo/plant/config.hpp"
 #include "tribo/plant/virtual_plant.hpp"
 #include "closed_loop.hpp"
@@ -43,7 +42,7 @@ BreakawayConfig scan_config(const Params& p, int positions, int repeats) {
 TEST(BreakawayScan, MeasuresTheRealisticProfileWithinThreePercentInEachDirection) {
   const Params p = ballscrew();
   const ProfileSet truth = plant_profile(p.plant);
-  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 50, 2));
   const double t = run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();
@@ -64,7 +63,7 @@ struct ScanResult {
 
 // The scan on the plant of p (the emulator on a virtual clock), by the ramp (hold 0) or the staircase.
 BreakawayScan scan_plant(const Params& p, int positions, int repeats, double step_hold_s) {
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
   BreakawayConfig c = scan_config(p, positions, repeats);
   c.step_hold_s = step_hold_s;
   BreakawayScan scan(c);
@@ -148,7 +147,7 @@ TEST(BreakawayScan, ThePreslidingTravelGivesControllerSettingsThatEndEveryStroke
   EXPECT_EQ(none.bristle_m, 0.0) << "a rigid contact: no bristle";
   EXPECT_EQ(none.elastic_m, 0.0) << "and no elastic push";
   apply(s, p);
-  EXPECT_EQ(p.controller.standstill_elastic_m, s.elastic_m);
+  EXPECT_EQ(p.controller.axis.standstill.elastic_m, s.elastic_m);
   validate(p);
   // The controller uses the profile the staircase measured, as a user would.
   const test::LoopRun::Ends ends = test::closed_loop(p, plant_profile(p.plant), scan.profile()).ends();
@@ -169,7 +168,7 @@ TEST(BreakawayScan, OnThePapersLuGreTableTheSettingsPositionInsideThePresliding)
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
   validate(p);
   Params constant = p;
-  constant.controller.scheme = "constant";
+  constant.controller.axis.scheme = Scheme::constant;
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/controller-robust.yaml", p);
   const BreakawayScan scan = scan_plant(p, 10, 1, 0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
@@ -182,7 +181,7 @@ TEST(BreakawayScan, OnThePapersLuGreTableTheSettingsPositionInsideThePresliding)
   const test::LoopRun run = test::closed_loop(p, plant_profile(p.plant), controller_profile(p));
   const test::LoopRun::Ends ends = run.ends();
   Params gate_and_bristle = p;
-  gate_and_bristle.controller.standstill_elastic_m = 0.0;
+  gate_and_bristle.controller.axis.standstill.elastic_m = 0.0;
   const test::LoopRun::Ends without =
       test::closed_loop(gate_and_bristle, plant_profile(p.plant), controller_profile(p)).ends();
   const double constant_n =
@@ -264,7 +263,7 @@ TEST(BreakawayScan, KeepsItsMeasurementsWhenAMoveCannotArrive) {
 TEST(BreakawayScan, RefusesToRunWhenThePositionNoiseHidesMotion) {
   Params p = ballscrew();
   p.plant.position_noise_m = 5e-6;  // the motion threshold is 2 um
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 10, 1));
   run_scan(scan, emu, RunLimits{60.0});
   ASSERT_TRUE(scan.failed());
@@ -274,7 +273,7 @@ TEST(BreakawayScan, RefusesToRunWhenThePositionNoiseHidesMotion) {
 
 TEST(BreakawayScan, StopsWhenTheTableIsOutsideTheSoftTravelLimits) {
   const Params p = ballscrew();
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.2, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), 0.2, 100e-6);
   BreakawayConfig c = scan_config(p, 10, 1);
   c.travel_max_m = 0.15;  // the scan's range fits, the table is beyond
   BreakawayScan scan(c);
@@ -288,7 +287,7 @@ TEST(BreakawayScan, StopsWhenTheTableIsOutsideTheSoftTravelLimits) {
 TEST(PitchRun, FindsTheScrewPitchWithinOnePercentInEachDirection) {
   const Params p = ballscrew();
   for (int dir : {1, -1}) {
-    plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), dir > 0 ? 0.05 : 0.25, 100e-6);
+    plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), dir > 0 ? 0.05 : 0.25, 100e-6);
     PitchRunConfig c;
     c.direction = dir;
     c.distance_m = 0.05;
@@ -341,7 +340,7 @@ class LosingPlant : public PlantInterface {
 TEST(PitchRun, StretchesAfterLostCommandsAreLeftOutAndThePitchIsStillFound) {
   const Params p = ballscrew();
   for (unsigned seed = 1; seed <= 7; ++seed) {
-    plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 100e-6);
+    plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), 0.05, 100e-6);
     LosingPlant losing(emu, seed);
     PitchRunConfig c;
     c.distance_m = 0.1;
@@ -373,7 +372,7 @@ TEST(PitchRun, StretchesAfterLostCommandsAreLeftOutAndThePitchIsStillFound) {
 TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
   Params p = ballscrew();
   p.plant.ballscrew_ripple = 0.0;
-  plant::VirtualPlant emu(plant::emulator_config_from(p), plant_profile(p.plant), 0.05, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant), 0.05, 100e-6);
   PitchRunConfig c;
   c.distance_m = 0.05;
   PitchRun run(c);
@@ -385,7 +384,7 @@ TEST(PitchRun, WithoutAPeriodicPartTheEstimateIsRefused) {
 TEST(BreakawayScan, TheObserverWithTheMeasuredProfileIsWithinTenPercentOfItWithTheTrueOne) {
   const Params p = ballscrew();
   const ProfileSet truth = plant_profile(p.plant);
-  plant::VirtualPlant emu(plant::emulator_config_from(p), truth, p.plant.initial_position_m, 100e-6);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m, 100e-6);
   BreakawayScan scan(scan_config(p, 50, 2));
   run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();

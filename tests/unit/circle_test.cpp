@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/control/trajectory.hpp"
 #include "tribo/monitor/circle.hpp"
 #include "tribo/sim/offline.hpp"

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/monitor/strokes.hpp"
 #include "tribo/sim/offline.hpp"
 
@@ -82,7 +82,7 @@ struct LoopRun {
 // The offline twin's loop (sim/offline.hpp) on axis 0, each command arriving delay_s after its sample.
 inline LoopRun closed_loop(const Params& p, const ProfileSet& truth, const ProfileSet& model, double delay_s = 0.0) {
   LoopRun run;
-  run.stroke_s = 0.5 * p.reference.period_s;
+  run.stroke_s = 0.5 * p.reference.levels.period_s;
   run.samples.reserve(static_cast<std::size_t>(p.run.duration_s / p.rt.period_s) + 1);
   sim::run_offline(p, truth, model, delay_s, [&](const monitor::RecordRow& r, const control::AxisController& c) {
     if (r.axis != 0) return;

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/sim/offline.hpp"
 
 namespace {
@@ -51,25 +51,25 @@ TEST(CycleAllocations, ControlCycleAndPlantTickAllocateNothingOverThePapersExper
   g_counting = false;
   delete probe;
   ASSERT_EQ(g_allocations.exchange(0), 1);
-  for (const char* scheme : {"none", "constant", "position", "asymmetric"}) {
+  for (Scheme scheme : {Scheme::none, Scheme::constant, Scheme::position, Scheme::asymmetric}) {
     Params p;
-    p.controller.scheme = scheme;
-    EXPECT_EQ(allocations_of_the_papers_experiment(p), 0) << "scheme " << scheme;
+    p.controller.axis.scheme = scheme;
+    EXPECT_EQ(allocations_of_the_papers_experiment(p), 0) << "scheme " << scheme_name(scheme);
   }
 }
 
 TEST(CycleAllocations, TheObserversBeyondThePaperAllocateNothingInTheCycleEither) {
   Params p;
-  p.controller.observer_update = "exact";
-  p.controller.observer_input = "applied";
-  p.controller.predict_s = 0.0005;
-  p.controller.standstill = "breakaway";
-  p.controller.standstill_speed_mps = 0.01;
-  p.controller.phase_candidates = 64;
-  p.controller.learn_bins = 100;
-  p.controller.presliding_fade_m = 1e-4;
-  p.controller.presliding_adapt_after_m = 1e-4;
+  p.controller.axis.estimator.observer.update = control::ObserverUpdate::exact;
+  p.controller.axis.estimator.input = control::ObserverInput::applied;
+  p.controller.axis.lookup.predict_s = 0.0005;
+  p.controller.axis.standstill.mode = control::StandstillMode::breakaway;
+  p.controller.axis.standstill.speed_mps = 0.01;
+  p.controller.axis.estimator.phase_candidates = 64;
+  p.controller.axis.compensation.learn_bins = 100;
+  p.controller.axis.presliding.fade_m = 1e-4;
+  p.controller.axis.presliding.adapt_after_m = 1e-4;
   EXPECT_EQ(allocations_of_the_papers_experiment(p), 0);
-  p.controller.presliding_bristle_m = 1e-4;
+  p.controller.axis.presliding.bristle_m = 1e-4;
   EXPECT_EQ(allocations_of_the_papers_experiment(p), 0);
 }

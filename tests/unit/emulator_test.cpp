@@ -6,6 +6,7 @@
 
 using namespace tribo;
 using namespace tribo::plant;
+using namespace tribo::guard;
 
 namespace {
 constexpr std::int64_t kMs = 1'000'000;

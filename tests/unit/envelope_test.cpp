@@ -89,7 +89,7 @@ TEST(MotionEnvelope, RefusesLimitsThatCannotHold) {
 TEST(PlantSupervisor, ATripLatchesAndAnEnableWaitsUntilTheAxisIsBackInside) {
   SupervisorConfig c;
   c.consistent_samples = 3;
-  c.resume_same_plant = true;  // a trip latches even where a loss would resume
+  c.plant_loss = PlantLoss::resume;  // a trip latches even where a loss would resume
   PlantSupervisor s(c);
   std::uint64_t seq = 0;
   std::int64_t t = 0;

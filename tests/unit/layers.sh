@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The layers of the design, checked over the sources (the link rules are checked over the CMake targets at
-# configure time: CMakeLists.txt, tribo_check_layers). Each rule prints the includes that break it.
+# configure time: CMakeLists.txt, tribo_forbid). Each rule prints the includes that break it.
 set -euo pipefail
 root=${1:?source dir}
 cd "$root"
@@ -18,7 +18,7 @@ rule() {  # rule "what must hold" 'include regex' files...
 mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
 mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp')
 mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive)
-mapfile -t core < <(find common controller plant_sim drive calibrate monitor tools/include \
+mapfile -t core < <(find common guard params controller plant_sim drive calibrate monitor tools/include \
                       \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp' ! -path 'controller/node/*' ! -path 'monitor/node/*')
 rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
   "${transport[@]}"
@@ -27,6 +27,12 @@ rule "the drive bridge includes no table model (only tribo-virtual-drive does)" 
   'tribo/plant/(table_model|emulator|config)\.hpp' "${bridge[@]}"
 rule "the control core, the table model, the drive, the calibration and the report include no middleware" \
   '(fastdds|fastrtps|fastcdr)/|tribo(PubSubTypes)?\.h|tribo/(dds|adapters)/' "${core[@]}"
+mapfile -t params < <(find params -name '*.hpp' -o -name '*.cpp')
+rule "the registry (params/) includes the modules' parameter sections, none of their processes or adapters" \
+  'tribo/(dds|adapters|monitor|calibrate|sim)/|tribo/plant/(table_model|emulator|config|virtual_plant)\.hpp' \
+  "${params[@]}"
+mapfile -t plant < <(find plant_sim guard -name '*.hpp' -o -name '*.cpp')
+rule "the table model and the command guard include nothing of the control core" 'tribo/control/' "${plant[@]}"
 mapfile -t controller_node < <(find controller/node -name '*.hpp' -o -name '*.cpp')
 rule "the controller process (controller/node: the core on DDS) includes no table model or plant adapter" \
   'tribo/(plant|adapters|sim)/' "${controller_node[@]}"

@@ -4,7 +4,7 @@
 
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/control/trajectory.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/sim/offline.hpp"
 
 using namespace tribo;
@@ -161,7 +161,7 @@ struct LoopResult {
 
 LoopResult run_paper_loop(Scheme scheme, double seconds) {
   Params p;  // the paper's experiment: its profile (seed 1), table and square wave
-  p.controller.scheme = scheme_name(scheme);
+  p.controller.axis.scheme = scheme;
   p.run.duration_s = seconds;
   double err_sum = 0.0, c_hat = 0.0;
   int err_n = 0;

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 
 namespace {
 std::string write_temp(const std::string& text) {
@@ -20,11 +20,11 @@ std::string write_temp(const std::string& text) {
 
 TEST(Params, DefaultsAreThePapersAndValidate) {
   tribo::Params p;
-  EXPECT_DOUBLE_EQ(p.controller.kp_n_per_m, 200.0);
-  EXPECT_DOUBLE_EQ(p.controller.kd_n_s_per_m, 20.0);
-  EXPECT_DOUBLE_EQ(p.controller.k, 1.0);
-  EXPECT_DOUBLE_EQ(p.controller.mu, 2.0);
-  EXPECT_DOUBLE_EQ(p.reference.high_m, 1.1);
+  EXPECT_DOUBLE_EQ(p.controller.axis.gains.kp_n_per_m, 200.0);
+  EXPECT_DOUBLE_EQ(p.controller.axis.gains.kd_n_s_per_m, 20.0);
+  EXPECT_DOUBLE_EQ(p.controller.axis.estimator.observer.k, 1.0);
+  EXPECT_DOUBLE_EQ(p.controller.axis.estimator.observer.mu, 2.0);
+  EXPECT_DOUBLE_EQ(p.reference.levels.high_m, 1.1);
   EXPECT_NO_THROW(tribo::validate(p));
 }
 
@@ -34,7 +34,7 @@ TEST(Params, YamlFileOverlaysNestedKeys) {
   tribo::load_params_yaml(path, p);
   EXPECT_DOUBLE_EQ(p.plant.mass_kg, 2.5);
   EXPECT_EQ(p.plant.seed, 42u);
-  EXPECT_EQ(p.controller.scheme, "constant");
+  EXPECT_EQ(p.controller.axis.scheme, tribo::Scheme::constant);
   std::remove(path.c_str());
 }
 
@@ -60,12 +60,12 @@ TEST(Params, UnknownKeysAndOutOfRangeValuesAreRefusedByName) {
   EXPECT_THROW(tribo::set_param("rt.plant_priority=1.5", p), std::invalid_argument);
   EXPECT_THROW(tribo::set_param("noequals", p), std::invalid_argument);
   tribo::set_param("controller.kp_n_per_m=300", p);
-  EXPECT_DOUBLE_EQ(p.controller.kp_n_per_m, 300.0);
+  EXPECT_DOUBLE_EQ(p.controller.axis.gains.kp_n_per_m, 300.0);
 }
 
 TEST(Params, CrossFieldRulesAreChecked) {
   tribo::Params p;
-  p.controller.force_limit_n = 2000.0;  // above the plant's 1000 N
+  p.controller.axis.output.force_limit_n = 2000.0;  // above the plant's 1000 N
   EXPECT_THROW(tribo::validate(p), std::invalid_argument);
 }
 
@@ -73,8 +73,8 @@ TEST(Params, ASetpointBeyondTheEndStopsIsRefusedWithTheStops) {
   tribo::Params p;
   p.plant.travel_min_m = 0.0;
   p.plant.travel_max_m = 0.3;
-  p.reference.low_m = 0.1;
-  p.reference.high_m = 0.35;
+  p.reference.levels.low_m = 0.1;
+  p.reference.levels.high_m = 0.35;
   try {
     tribo::validate(p);
     ADD_FAILURE() << "a setpoint 50 mm past the end stop was accepted";
@@ -83,7 +83,7 @@ TEST(Params, ASetpointBeyondTheEndStopsIsRefusedWithTheStops) {
               std::string::npos) << e.what();
     EXPECT_EQ(std::string(e.what()).find("reference.low_m"), std::string::npos) << e.what();
   }
-  p.reference.high_m = 0.3;  // on the stop is allowed
+  p.reference.levels.high_m = 0.3;  // on the stop is allowed
   EXPECT_NO_THROW(tribo::validate(p));
 }
 
@@ -95,7 +95,7 @@ TEST(Params, YamlDumpReadsBackToTheSameValues) {
   tribo::Params q;
   tribo::load_params_yaml(path, q);
   EXPECT_DOUBLE_EQ(q.plant.c, 1.7);
-  EXPECT_EQ(q.controller.scheme, "asymmetric");
+  EXPECT_EQ(q.controller.axis.scheme, tribo::Scheme::asymmetric);
   std::remove(path.c_str());
 }
 
@@ -138,7 +138,7 @@ TEST(Params, AKeyGivenTwiceInAYamlFileIsRefusedWithBothLines) {
 
 TEST(Params, TheEnvelopeMustHoldTheReference) {
   tribo::Params p;
-  p.controller.following_error_m = 1.0;  // the paper's step is 1.1 m
+  p.controller.envelope.following_error_m = 1.0;  // the paper's step is 1.1 m
   try {
     tribo::validate(p);
     FAIL() << "a following-error limit below the step was accepted";
@@ -146,8 +146,65 @@ TEST(Params, TheEnvelopeMustHoldTheReference) {
     EXPECT_NE(std::string(e.what()).find("controller.following_error_m"), std::string::npos) << e.what();
   }
   p = tribo::Params{};
-  p.controller.travel_max_m = 1.0;  // the setpoint 1.1 m lies beyond
+  p.controller.envelope.travel_max_m = 1.0;  // the setpoint 1.1 m lies beyond
   EXPECT_THROW(tribo::validate(p), std::invalid_argument);
   p = tribo::Params{};
   EXPECT_NE(p.run.domain_id, 0) << "domain 0 is every ROS 2 system's default";
+}
+
+// Issue 26: a choice is an enum past the parser. Every choice of the registry takes each of its names, and the
+// recorded YAML gives that name back (a name the enum does not list is refused with the choices).
+TEST(Params, EveryChoiceTakesEachOfItsNamesAndRecordsThatName) {
+  int choices = 0;
+  for (const tribo::param::Spec& spec : tribo::registry().specs()) {
+    if (spec.choices.empty()) continue;
+    ++choices;
+    std::stringstream names(spec.choices);
+    for (std::string name; std::getline(names, name, '|');) {
+      tribo::Params p;
+      tribo::set_param(spec.key + "=" + name, p);
+      const std::string yaml = tribo::params_to_yaml(p);
+      const std::string line = spec.key.substr(spec.key.find('.') + 1) + ": \"" + name + "\"";
+      EXPECT_NE(yaml.find(line), std::string::npos) << spec.key << " set to " << name;
+      tribo::Params q;
+      tribo::parse_params_yaml(yaml, "recorded.yaml", q);
+      EXPECT_EQ(tribo::params_to_yaml(q), yaml) << spec.key << " " << name;
+    }
+    tribo::Params p;
+    try {
+      tribo::set_param(spec.key + "=no_such_choice", p);
+      ADD_FAILURE() << spec.key << " took a name it does not list";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(spec.choices), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_GE(choices, 18) << "the registry had 18 choices when they became enums";
+}
+
+// The registry's own checks: a key registered twice, or a section split in two (its YAML would repeat the map).
+namespace {
+struct Twice {
+  double a = 0.0;
+  double b = 0.0;
+};
+}  // namespace
+
+TEST(Params, TheRegistryRefusesAKeyTwiceAndASectionSplitInTwo) {
+  using tribo::param::number;
+  using tribo::param::Section;
+  EXPECT_THROW(tribo::param::Registry<Twice>(Section<Twice>{number(&Twice::a, "s.a", "1", 0, 1, "a"),
+                                                            number(&Twice::b, "s.a", "1", 0, 1, "b")}),
+               std::logic_error);
+  EXPECT_THROW(tribo::param::Registry<Twice>(Section<Twice>{number(&Twice::a, "s.a", "1", 0, 1, "a"),
+                                                            number(&Twice::b, "t.b", "1", 0, 1, "b"),
+                                                            number(&Twice::b, "s.c", "1", 0, 1, "c")}),
+               std::logic_error);
+  EXPECT_THROW(tribo::param::Registry<Twice>(Section<Twice>{number(&Twice::a, "nosection", "1", 0, 1, "a")}),
+               std::logic_error);
+  const tribo::param::Registry<Twice> fine(Section<Twice>{number(&Twice::a, "s.a", "1", 0, 1, "a"),
+                                                          number(&Twice::b, "s.b", "1", 0, 1, "b")});
+  Twice t;
+  fine.set("s.b=0.5", t);
+  EXPECT_EQ(t.b, 0.5);
+  EXPECT_EQ(fine.to_yaml(t), "s:\n  a: 0\n  b: 0.5\n");
 }

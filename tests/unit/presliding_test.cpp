@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "closed_loop.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/control/presliding.hpp"
 #include "tribo/plant/config.hpp"
 #include "tribo/monitor/strokes.hpp"
@@ -94,7 +94,7 @@ Ends ends_of(const Params& p) {
 // the table: the observer gated 5 d past each reversal and the compensation carried by a bristle of 1.25 d.
 TEST(PreslidingLoop, OnThePaperTableWithLuGreTheRemedyEndsTheHuntingAndKeepsCHat) {
   Params paper = scenario("paper-lugre.yaml");
-  paper.controller.observer_input = "command";  // the paper's method (tribo-sim --compare's "paper (position)")
+  paper.controller.axis.estimator.input = control::ObserverInput::command;  // the paper's method (tribo-sim --compare's "paper (position)")
   const Ends today = ends_of(paper);
   ASSERT_GT(today.strokes, 8u);
   EXPECT_EQ(today.hunting, today.strokes) << "the paper's scheme hunts at every stroke end";
@@ -103,13 +103,13 @@ TEST(PreslidingLoop, OnThePaperTableWithLuGreTheRemedyEndsTheHuntingAndKeepsCHat
 
   const double d = plant::presliding_distance_m(paper.plant);
   Params remedy = paper;
-  remedy.controller.presliding_adapt_after_m = 5.0 * d;
-  remedy.controller.presliding_bristle_m = 1.25 * d;
+  remedy.controller.axis.presliding.adapt_after_m = 5.0 * d;
+  remedy.controller.axis.presliding.bristle_m = 1.25 * d;
   const Ends fixed = ends_of(remedy);
   EXPECT_EQ(fixed.hunting, 0u) << "at rest through the second half of every dwell";
   EXPECT_LT(fixed.worst_drift, 0.10) << "c^ at the end of each dwell within 10 % of its value at the arrival";
   Params constant = paper;
-  constant.controller.scheme = "constant";
+  constant.controller.axis.scheme = Scheme::constant;
   const Ends constant_ends = ends_of(constant);
   EXPECT_LT(fixed.friction_error_n, constant_ends.friction_error_n / 3.0)
       << "the position-dependent scheme at most a third of the constant one's friction error";
@@ -130,10 +130,10 @@ TEST(PreslidingLoop, ThePresetOnTheBallscrewWithLuGreEndsEachStrokeWithinTenMicr
   // velocity and three of the ten dwells hunted (1, 5 and 16 reversals).
   EXPECT_EQ(preset.hunting, 0u) << preset.mean_reversals << " reversals per dwell";
   Params kicking = p;
-  kicking.controller.standstill_wait_s = 0.0;
-  kicking.controller.standstill_ramp_s = 0.0;
+  kicking.controller.axis.standstill.wait_s = 0.0;
+  kicking.controller.axis.standstill.ramp_s = 0.0;
   EXPECT_GT(ends_of(kicking).hunting, 0u) << "the wait is what ends the hunting";
   Params constant = scenario("ballscrew-lugre.yaml");
-  constant.controller.scheme = "constant";
+  constant.controller.axis.scheme = Scheme::constant;
   EXPECT_LT(preset.friction_error_n, ends_of(constant).friction_error_n / 3.0);
 }

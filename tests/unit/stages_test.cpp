@@ -7,9 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/control/axis_controller.hpp"
-#include "tribo/control/config.hpp"
 #include "tribo/control/stages.hpp"
 
 using namespace tribo;
@@ -90,7 +89,7 @@ TEST(Lookup, TheDefaultIsTheSampleAndItsVelocity) {
 TEST(Lookup, PredictionLooksAheadAndAtRestTheReferenceGivesTheDirection) {
   LookupConfig c;
   c.predict_s = 0.002;
-  c.rest_follows_reference = true;
+  c.rest_direction = RestDirection::reference;
   const LookupPoint moving = lookup(c, 0.3, -0.5, 1.0);
   EXPECT_DOUBLE_EQ(moving.x_ahead_m, 0.3 - 0.001);
   EXPECT_EQ(moving.direction, -0.5) << "moving, the velocity decides";
@@ -155,7 +154,7 @@ TEST(StandstillPush, AtRestOffTheSetpointItPushesWithTheBreakawayForceUntilSettl
   ec.observer.c_hat_initial = 1.0;
   const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
   StandstillConfig sc;
-  sc.enabled = true;
+  sc.mode = StandstillMode::breakaway;
   sc.tolerance_m = 1e-6;
   StandstillPush push(sc);
   Compensation c{0.0, 0.0};
@@ -167,7 +166,7 @@ TEST(StandstillPush, AtRestOffTheSetpointItPushesWithTheBreakawayForceUntilSettl
   EXPECT_EQ(c.compensation_n, 0.0);
   push.apply(e, 0.2 + 1.5e-6, 0.0, 0.2, c);  // noise beyond the tolerance but within twice it: still settled
   EXPECT_EQ(c.compensation_n, 0.0);
-  EXPECT_THROW(StandstillPush(StandstillConfig{true, -1.0, 1.0, 0.0}), std::invalid_argument);
+  EXPECT_THROW(StandstillPush(StandstillConfig{StandstillMode::breakaway, -1.0, 1.0, 0.0}), std::invalid_argument);
 }
 
 TEST(StandstillPush, WithAWaitAZeroCrossingIsNoKickAndWithARampThePushRisesFromTheRestingCompensation) {
@@ -175,10 +174,10 @@ TEST(StandstillPush, WithAWaitAZeroCrossingIsNoKickAndWithARampThePushRisesFromT
   ec.observer.c_hat_initial = 1.0;
   const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
   StandstillConfig sc;
-  sc.enabled = true;
+  sc.mode = StandstillMode::breakaway;
   sc.speed_mps = 0.0;
-  sc.wait_cycles = 3;
-  sc.ramp_cycles = 10;
+  sc.wait_s = 3 * sc.period_s;
+  sc.ramp_s = 10 * sc.period_s;
   StandstillPush push(sc);
   // A reversal: one or two samples at v = 0 between motions. No push: the compensation stays what it was.
   for (int round = 0; round < 2; ++round) {
@@ -207,7 +206,7 @@ TEST(StandstillPush, WithAWaitAZeroCrossingIsNoKickAndWithARampThePushRisesFromT
   EXPECT_DOUBLE_EQ(pushes[6], -54.0);
   EXPECT_DOUBLE_EQ(pushes[7], -60.0);
   EXPECT_DOUBLE_EQ(pushes[11], -60.0);
-  EXPECT_THROW(StandstillPush(StandstillConfig{true, 1e-6, 1.0, 0.0, -1, 0}), std::invalid_argument);
+  EXPECT_THROW(StandstillPush(StandstillConfig{StandstillMode::breakaway, 1e-6, 1.0, 0.0, -0.001, 0.0}), std::invalid_argument);
 }
 
 namespace {
@@ -242,10 +241,10 @@ ElasticRun run_elastic(StandstillPush& push, const FrictionEstimator& e, const S
 
 StandstillConfig elastic_config(double elastic_m) {
   StandstillConfig sc;
-  sc.enabled = true;
+  sc.mode = StandstillMode::breakaway;
   sc.speed_mps = 0.0;
-  sc.wait_cycles = 2;
-  sc.ramp_cycles = 10;
+  sc.wait_s = 2 * sc.period_s;
+  sc.ramp_s = 10 * sc.period_s;
   sc.elastic_m = elastic_m;
   sc.rest_speed_mps = 1e-4;
   return sc;
@@ -356,7 +355,7 @@ TEST(CommandShaper, AfterABlendItSlewsByAtMostTheStep) {
 // envelope's 10 m/s; a braking force passes, and below the limit nothing changes.
 TEST(CommandShaper, NearTheEnvelopesSpeedTheForceAlongTheMotionTapersAndBrakingPasses) {
   ShaperConfig c{400.0, 5.0};
-  c.speed_limit_mps = 9.0;
+  c.speed_limit_fraction = 0.9;
   c.max_speed_mps = 10.0;
   CommandShaper s(c);
   EXPECT_EQ(s.shape(100.0, 8.9).command_n, 100.0);
@@ -367,7 +366,7 @@ TEST(CommandShaper, NearTheEnvelopesSpeedTheForceAlongTheMotionTapersAndBrakingP
   EXPECT_EQ(s.shape(100.0, 10.5).command_n, 0.0) << "beyond the envelope's speed no push along the motion";
   EXPECT_EQ(s.shape(-100.0, 9.9).command_n, -100.0) << "braking is never cut";
   EXPECT_EQ(s.last_command_n(), -100.0);
-  c.speed_limit_mps = 10.0;
+  c.speed_limit_fraction = 1.0;
   EXPECT_THROW(CommandShaper{c}, std::invalid_argument) << "a limit at the trip would never act before it";
 }
 
@@ -400,28 +399,3 @@ TEST(Pipeline, TheDefaultsAreThePapersMethod) {
   }
 }
 
-// The parameters' defaults give the same pipeline as AxisConfig's.
-TEST(Pipeline, TheParametersDefaultsAreTheControlCoresDefaults) {
-  const AxisConfig fromParams = axis_config_from(Params{});
-  const AxisConfig core;
-  EXPECT_EQ(fromParams.scheme, core.scheme);
-  EXPECT_EQ(fromParams.estimator.input, core.estimator.input);
-  EXPECT_EQ(fromParams.estimator.observer.update, core.estimator.observer.update);
-  EXPECT_EQ(fromParams.estimator.observer.k, core.estimator.observer.k);
-  EXPECT_EQ(fromParams.estimator.observer.mu, core.estimator.observer.mu);
-  EXPECT_EQ(fromParams.estimator.c_hat_max, core.estimator.c_hat_max);
-  EXPECT_EQ(fromParams.estimator.phase_candidates, core.estimator.phase_candidates);
-  EXPECT_EQ(fromParams.lookup.predict_s, core.lookup.predict_s);
-  EXPECT_EQ(fromParams.lookup.rest_follows_reference, core.lookup.rest_follows_reference);
-  EXPECT_EQ(fromParams.compensation.learn_bins, core.compensation.learn_bins);
-  EXPECT_EQ(fromParams.standstill.enabled, core.standstill.enabled);
-  EXPECT_EQ(fromParams.standstill.speed_mps, core.standstill.speed_mps);
-  EXPECT_EQ(fromParams.standstill.elastic_m, core.standstill.elastic_m);
-  EXPECT_EQ(fromParams.standstill.rest_speed_mps, core.standstill.rest_speed_mps);
-  EXPECT_EQ(fromParams.output.force_limit_n, core.output.force_limit_n);
-  EXPECT_EQ(fromParams.output.bumpless_step_n, core.output.bumpless_step_n);
-  EXPECT_EQ(fromParams.presliding.fade_m, core.presliding.fade_m);
-  EXPECT_EQ(fromParams.presliding.adapt_after_m, core.presliding.adapt_after_m);
-  EXPECT_EQ(fromParams.presliding.bristle_m, core.presliding.bristle_m);
-  EXPECT_EQ(fromParams.velocity_deadband_mps, core.velocity_deadband_mps);
-}

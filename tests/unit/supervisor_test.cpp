@@ -28,8 +28,8 @@ struct Feed {
 SupervisorConfig config(bool auto_start = true, bool resume = false) {
   SupervisorConfig c;
   c.consistent_samples = 5;
-  c.auto_start = auto_start;
-  c.resume_same_plant = resume;
+  c.start = auto_start ? Start::automatic : Start::enable;
+  c.plant_loss = resume ? PlantLoss::resume : PlantLoss::latch;
   return c;
 }
 }  // namespace

@@ -4,9 +4,8 @@
 
 #include <cmath>
 
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/control/axis_controller.hpp"
-#include "tribo/control/config.hpp"
 #include "tribo/control/trajectory.hpp"
 
 using namespace tribo;
@@ -94,7 +93,7 @@ TEST(Trajectory, ParametersBuildItAndRefuseACircleBeyondTheTravel) {
   set_param("reference.low_m=0.3", p);
   set_param("reference.radius_m=0.2", p);
   validate(p);  // X in [0.3, 0.7], Y in [0.1, 0.5]: inside the paper table's travel (-0.3 .. 1.4 m)
-  const Trajectory t = reference_from(p);
+  const Trajectory& t = p.reference;
   EXPECT_EQ(t.shape, Shape::circle);
   EXPECT_EQ(t.radius_m, 0.2);
   set_param("reference.low_m=-0.1", p);  // Y would go to -0.3, beyond the soft limit -0.2
@@ -130,7 +129,7 @@ CycleOutput at_rest_with_reference_moving(bool follow, double setpoint_velocity_
   c.scheme = Scheme::position;
   c.gains = PdGains{0.0, 0.0};
   c.estimator.observer.c_hat_initial = 0.5;
-  c.lookup.rest_follows_reference = follow;
+  c.lookup.rest_direction = follow ? RestDirection::reference : RestDirection::velocity;
   const ProfileSet profile{FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)),
                            FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)), false};
   AxisController ctl(c, profile);
@@ -145,9 +144,9 @@ TEST(RestDirection, AtRestTheCompensationPushesTheWayTheReferenceMovesOnlyWhenAs
   EXPECT_NEAR(at_rest_with_reference_moving(true, -0.01).compensation_n, -0.5 * 40.0, 1e-12);
   EXPECT_EQ(at_rest_with_reference_moving(true, 0.0).compensation_n, 0.0) << "a still reference (the square wave)";
   Params p;
-  EXPECT_FALSE(axis_config_from(p).lookup.rest_follows_reference) << "the default is the paper's";
+  EXPECT_EQ(p.controller.axis.lookup.rest_direction, RestDirection::velocity) << "the default is the paper's";
   set_param("controller.rest_direction=reference", p);
-  EXPECT_TRUE(axis_config_from(p).lookup.rest_follows_reference);
+  EXPECT_EQ(p.controller.axis.lookup.rest_direction, RestDirection::reference);
 }
 
 TEST(RestDirection, ANonFiniteReferenceSpeedOrAccelerationIsRefusedWithZeroForce) {

@@ -14,9 +14,10 @@
 
 #include "tribo.h"
 #include "tribo/adapters/plant_node.hpp"
-#include "tribo/common/params.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/time.hpp"
 
 namespace tribo::dds {
 
@@ -24,12 +25,12 @@ class PlantClock {
  public:
   // Setup. t0_ns: the plant time of state 0.
   PlantClock(const Params& p, std::int64_t t0_ns)
-      : lockstep_(p.plant.clock == "lockstep"),
-        paced_(lockstep_ && p.plant.lockstep_pace == "on"),
+      : lockstep_(p.plant.clock == plant::ClockMode::lockstep),
+        paced_(lockstep_ && p.plant.lockstep_pace == param::OnOff::on),
         t0_ns_(t0_ns),
-        period_ns_(std::llround(p.rt.period_s * 1e9)),
-        timeout_ns_(std::llround(p.plant.lockstep_timeout_s * 1e9)),
-        delay_ns_(std::llround(p.plant.lockstep_delay_s * 1e9)) {}
+        period_ns_(s_to_ns(p.rt.period_s)),
+        timeout_ns_(s_to_ns(p.plant.lockstep_timeout_s)),
+        delay_ns_(s_to_ns(p.plant.lockstep_delay_s)) {}
 
   bool lockstep() const noexcept { return lockstep_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }
@@ -53,7 +54,7 @@ class PlantClock {
   void start(fdds::DataWriter* states, fdds::DataReader* commands, CommandInbox& inbox,
              double limit_s = 5.0) noexcept {
     if (lockstep_) inbox.wake_on_arrival();
-    const std::int64_t give_up_ns = now_ns() + std::llround(limit_s * 1e9);
+    const std::int64_t give_up_ns = now_ns() + s_to_ns(limit_s);
     fdds::PublicationMatchedStatus readers;
     fdds::SubscriptionMatchedStatus writers;
     while (lockstep_ && now_ns() < give_up_ns && !stop_requested()) {
@@ -78,7 +79,7 @@ class PlantClock {
   void wait_for_answer(CommandInbox& inbox, std::uint64_t seq, unsigned axes, Apply&& apply) noexcept {
     const std::int64_t give_up_ns = now_ns() + timeout_ns_;
     for (;;) {
-      plant::CommandEvent ev;
+      guard::CommandEvent ev;
       bool answered = false;
       while (inbox.queue().pop(ev)) {
         ev.arrival_ns = command_time_ns(ev.answers_seq);
@@ -97,7 +98,7 @@ class PlantClock {
   // RT-safe. Lockstep: the commands that came since (late answers, another writer's), applied as wait_for_answer does.
   template <typename Apply>
   void drain(CommandInbox& inbox, Apply&& apply) noexcept {
-    plant::CommandEvent ev;
+    guard::CommandEvent ev;
     while (inbox.queue().pop(ev)) {
       ev.arrival_ns = command_time_ns(ev.answers_seq);
       apply(ev);
@@ -109,7 +110,7 @@ class PlantClock {
   }
 
   std::uint64_t timeouts() const noexcept { return timeouts_; }
-  double wall_s() const noexcept { return static_cast<double>(now_ns() - wall_t0_ns_) * 1e-9; }
+  double wall_s() const noexcept { return ns_to_s(now_ns() - wall_t0_ns_); }
 
  private:
   bool lockstep_, paced_;

@@ -25,7 +25,7 @@
 #include "tribo/dds/announced.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/requests.hpp"
-#include "tribo/plant/command_guard.hpp"
+#include "tribo/guard/command_guard.hpp"
 
 namespace tribo::dds {
 namespace fdds = eprosima::fastdds::dds;
@@ -75,7 +75,7 @@ class CommandInbox : public fdds::DataReaderListener {
         refusals_.axis_count.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      plant::CommandEvent ev;
+      guard::CommandEvent ev;
       ev.arrival_ns = tribo::now_ns();
       ev.seq = command_.seq();
       ev.answers_seq = command_.answers_seq();
@@ -103,7 +103,7 @@ class CommandInbox : public fdds::DataReaderListener {
   }
 
   // 64 ticks of 64 axes: the clock thread drains it every period.
-  SpscQueue<plant::CommandEvent, 4096>& queue() { return queue_; }
+  SpscQueue<guard::CommandEvent, 4096>& queue() { return queue_; }
   std::uint64_t overflow() const { return overflow_.load(std::memory_order_relaxed); }
   const CommandRefusals& refusals() const { return refusals_; }
 
@@ -113,7 +113,7 @@ class CommandInbox : public fdds::DataReaderListener {
   const AnnouncedWriters* announced_;
   msg::MachineCommand command_;
   fdds::SampleInfo info_;
-  SpscQueue<plant::CommandEvent, 4096> queue_;
+  SpscQueue<guard::CommandEvent, 4096> queue_;
   std::atomic<std::uint64_t> overflow_{0};
   std::atomic<bool> wake_on_arrival_{false};
   sem_t arrived_;  // posted per command once wake_on_arrival(): the lockstep clock sleeps on it
@@ -126,15 +126,15 @@ inline std::string describe_faults(std::uint32_t f) {
   auto add = [&](std::uint32_t bit, const char* what) {
     if (f & bit) out += std::string(out.empty() ? "" : ", ") + what;
   };
-  add(plant::kFaultLatched, "LATCHED: zero force until cleared");
-  add(plant::kFaultCommandStale, ("no fresh command for " + std::to_string(kWatchdogPeriods) + " periods").c_str());
-  add(plant::kFaultNonFinite, "a command was not finite");
-  add(plant::kFaultOutOfRange, "a command exceeded plant.force_limit_n");
-  add(plant::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");
-  add(plant::kFaultDisabled, "commands say disabled");
-  add(plant::kFaultDrive, "the drive is not in operation enabled (fault, quick stop or lost): see the bridge's log");
-  add(plant::kFaultOverspeed, "OVERSPEED: the table moved faster than plant.max_speed_mps");
-  add(plant::kFaultStranger, "STRANGER: a writer that announced no controller of this machine sent commands (refused; "
+  add(guard::kFaultLatched, "LATCHED: zero force until cleared");
+  add(guard::kFaultCommandStale, ("no fresh command for " + std::to_string(kWatchdogPeriods) + " periods").c_str());
+  add(guard::kFaultNonFinite, "a command was not finite");
+  add(guard::kFaultOutOfRange, "a command exceeded plant.force_limit_n");
+  add(guard::kFaultSequence, "a command's sequence regressed or answered a state not yet sampled");
+  add(guard::kFaultDisabled, "commands say disabled");
+  add(guard::kFaultDrive, "the drive is not in operation enabled (fault, quick stop or lost): see the bridge's log");
+  add(guard::kFaultOverspeed, "OVERSPEED: the table moved faster than plant.max_speed_mps");
+  add(guard::kFaultStranger, "STRANGER: a writer that announced no controller of this machine sent commands (refused; "
                              "`tribo enable plant` once it is gone)");
   return out.empty() ? "none" : out;
 }
@@ -163,7 +163,7 @@ class FaultReporter {
             report_refused_commands();
             const std::uint32_t now = flags.load(std::memory_order_relaxed);
             if (now != shown && now != kNever) {
-              if (now & plant::kFaultLatched) {
+              if (now & guard::kFaultLatched) {
                 spdlog::warn("plant faults: {}", describe_faults(now));
               } else {
                 spdlog::info("plant faults: {}", describe_faults(now));
@@ -192,7 +192,7 @@ class FaultReporter {
   void note_guards(const Axes& axes, GuardOf guard_of) noexcept {
     std::uint64_t refused_total = 0, unannounced_total = 0;
     for (const auto& item : axes) {
-      const plant::CommandGuard& guard = guard_of(item);
+      const guard::CommandGuard& guard = guard_of(item);
       refused_total += guard.commands_rejected();
       unannounced_total += guard.commands_unannounced();
       if (guard.refused_source() != 0) refused_source.store(guard.refused_source(), std::memory_order_relaxed);

@@ -11,6 +11,7 @@
 #include <cstdint>
 
 #include "tribo/common/plant_interface.hpp"
+#include "tribo/common/time.hpp"
 
 namespace tribo::calibrate {
 
@@ -36,10 +37,10 @@ double run_scan(Scan& scan, PlantInterface& plant, const RunLimits& limits = {})
       scan.abort("the plant is latched at zero force: clear it with `tribo enable plant`");
     } else if (n > limits.grace_samples && s.foreign_commands) {
       scan.abort("another writer owns the plant's commands (a controller?): stop it before calibrating");
-    } else if (static_cast<double>(last_ns - t0_ns) * 1e-9 > limits.max_s) {
+    } else if (ns_to_s(last_ns - t0_ns) > limits.max_s) {
       scan.abort("the run reached its time limit");
     }
-    const double u = scan.step(static_cast<double>(s.sample_time_ns) * 1e-9, s.position_m, s.velocity_mps,
+    const double u = scan.step(ns_to_s(s.sample_time_ns), s.position_m, s.velocity_mps,
                                s.applied_force_n);
     plant.write(u, !scan.finished());
   }
@@ -50,7 +51,7 @@ double run_scan(Scan& scan, PlantInterface& plant, const RunLimits& limits = {})
     plant.write(0.0, false);
     if (!fresh) break;
   }
-  return static_cast<double>(last_ns - t0_ns) * 1e-9;
+  return ns_to_s(last_ns - t0_ns);
 }
 
 }  // namespace tribo::calibrate

@@ -2,6 +2,7 @@
 // The words every layer shares: the compensation schemes and the controller's fault bits. They sit below the
 // control core, the DDS adapters and the monitor, so that none of those has to include another to name them
 // (the IDL mirrors both: idl/tribo.idl's Scheme and CONTROLLER_FAULT_*).
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -11,6 +12,8 @@ namespace tribo {
 
 // Which friction model the observer and the compensation use (the paper's eq. (5) with f_s(x), a constant, none).
 enum class Scheme { none, constant, position, asymmetric };
+// Its names (a choice parameter, common/param_registry.hpp).
+constexpr std::array<const char*, 4> choice_names(Scheme) { return {"none", "constant", "position", "asymmetric"}; }
 
 std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
 const char* scheme_name(Scheme scheme) noexcept;

@@ -4,6 +4,7 @@
 // node around it only converts.
 #include <cstdint>
 
+#include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/control/observer.hpp"
 #include "tribo/control/pd.hpp"
@@ -12,10 +13,14 @@
 
 namespace tribo::control {
 
+// A sample interval longer than this many periods is a gap: the observer only primes on the sample after it.
+inline constexpr double kGapPeriods = 10.0;
+
 struct AxisConfig {
   Scheme scheme = Scheme::position;
   PdGains gains;
-  double period_s = 0.001;  // nominal sample period; intervals outside (0, 10 periods] break the observer's pairing
+  double period_s = 0.001;  // rt.period_s: the nominal sample period; intervals outside (0, kGapPeriods
+                            // periods] break the observer's pairing
   // |v| at or below this counts as rest for every stage (sgn(v) = 0): with a quantised encoder a table at rest
   // reads +-1 count per period now and then, and without it each such reading would kick a full friction force.
   // 0 = the paper's sgn.
@@ -29,6 +34,21 @@ struct AxisConfig {
   // Presliding (presliding.hpp), through the travel since the last reversal: adapt_after_m gates stage 1,
   // fade_m and bristle_m shape stage 3. All 0: the paper's.
   PreslidingParams presliding;
+
+  static param::Section<AxisConfig> param_specs() {
+    using A = AxisConfig;
+    return param::Section<A>{param::choice(&A::scheme, "scheme", "compensation scheme")}
+        .with(&A::gains, PdGains::param_specs())
+        .with(&A::estimator, EstimatorConfig::param_specs())
+        .with(&A::output, ShaperConfig::param_specs())
+        .add(param::number(&A::velocity_deadband_mps, "velocity_deadband_mps", "m/s", 0.0, 10.0,
+            "|v| at or below this is rest for the observer and the compensation (a quantised encoder's +-1 count "
+            "at rest); 0 = the paper's sgn"))
+        .with(&A::lookup, LookupConfig::param_specs())
+        .with(&A::standstill, StandstillConfig::param_specs())
+        .with(&A::compensation, CompensationConfig::param_specs())
+        .with(&A::presliding, PreslidingParams::param_specs());
+  }
 };
 
 // What can change while the controller runs (a ControllerConfig request), applied at a cycle boundary.

@@ -14,9 +14,11 @@
 //    reference origin and its c^, so that a takeover is bumpless.
 //  - trips: outside the envelope, another writer's commands applied for kForeignSamples driven samples, or an
 //    observer reset: zero force now, latched until an enable (which the envelope refuses while outside).
+#include <array>
 #include <cstdint>
 #include <limits>
 
+#include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/control/envelope.hpp"
@@ -28,10 +30,29 @@ namespace tribo::control {
 // Driven samples in a row with another writer's commands applied before the axis trips (kFaultForeignWriter).
 inline constexpr std::uint32_t kForeignSamples = 5;
 
+// controller.role: the plant applies the active controller's commands, and a hot standby's while it is silent.
+enum class Role { active, standby };
+constexpr std::array<const char*, 2> choice_names(Role) { return {"active", "standby"}; }
+// controller.observer_on_enable: after an enable the observer keeps its c^, or restarts from c^0.
+enum class OnEnable { resume, reset };
+constexpr std::array<const char*, 2> choice_names(OnEnable) { return {"resume", "reset"}; }
+
 struct SessionConfig {
-  bool standby = false;          // controller.role = standby
-  bool reset_on_enable = false;  // controller.observer_on_enable = reset
-  bool auto_start = true;        // controller.start = auto
+  OnEnable observer_on_enable = OnEnable::resume;
+  Role role = Role::active;
+
+  bool standby() const noexcept { return role == Role::standby; }
+
+  static param::Section<SessionConfig> param_specs() {
+    using S = SessionConfig;
+    return {
+        param::choice(&S::observer_on_enable, "observer_on_enable",
+            "after an enable the observer keeps its last c^ or restarts from controller.c_hat_initial"),
+        param::choice(&S::role, "role",
+            "active, or hot standby: both compute every cycle, the plant applies the active one's commands "
+            "(DDS exclusive ownership) and the standby's when the active one stops"),
+    };
+  }
 };
 
 // One plant sample of this axis, as the node received it.
@@ -96,6 +117,7 @@ class AxisSession {
   MotionEnvelope envelope_;
   const Trajectory reference_;
   const SessionConfig config_;
+  const bool auto_start_;  // the supervisor's: the first plant is driven without an enable
   const bool have_profile_;
   std::uint64_t own_id_ = 0;
   EnvelopeCheck last_check_;           // the last sample's: an enable needs it inside

@@ -20,16 +20,34 @@
 #include <cstdint>
 #include <limits>
 
+#include "tribo/common/param_registry.hpp"
 #include "tribo/control/plant_supervisor.hpp"
 
 namespace tribo::control {
 
 struct EnvelopeLimits {
-  double following_error_m = std::numeric_limits<double>::infinity();
-  double following_error_per_speed_s = 0.0;
-  double travel_min_m = -std::numeric_limits<double>::infinity();
-  double travel_max_m = std::numeric_limits<double>::infinity();
-  double max_speed_mps = std::numeric_limits<double>::infinity();
+  double following_error_m = 1.5;  // must exceed the reference's step (the paper's: 1.1 m)
+  double following_error_per_speed_s = 0.05;
+  double travel_min_m = -0.2;      // inside the paper's table's end stops (plant.travel_min_m, max_m)
+  double travel_max_m = 1.3;
+  double max_speed_mps = 10.0;
+
+  static param::Section<EnvelopeLimits> param_specs() {
+    using E = EnvelopeLimits;
+    return {
+        param::number(&E::following_error_m, "following_error_m", "m", 1e-9, 1e3,
+            "envelope: |x - x_d| beyond this (plus the growth with speed) latches zero force; the reference is a "
+            "step, so this must exceed the step |reference.high_m - reference.low_m|"),
+        param::number(&E::following_error_per_speed_s, "following_error_per_speed_s", "s", 0.0, 100.0,
+            "envelope: the following-error limit grows by |v| times this (LinuxCNC's FERROR grows with speed)"),
+        param::number(&E::travel_min_m, "travel_min_m", "m", -1e3, 1e3,
+            "envelope: soft travel limit at the low end; beyond it latches zero force"),
+        param::number(&E::travel_max_m, "travel_max_m", "m", -1e3, 1e3,
+            "envelope: soft travel limit at the high end"),
+        param::number(&E::max_speed_mps, "max_speed_mps", "m/s", 1e-6, 1e4,
+            "envelope: |v| beyond this latches zero force"),
+    };
+  }
 };
 
 // Which limit a state breaks first, with the value and the limit it broke (for the log).

@@ -43,6 +43,7 @@
 // few hundred samples. A state that is not finite even so (a non-finite input slipping past the caller) resets
 // the observer to c^0 and is counted (resets()).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -50,6 +51,7 @@
 #include <optional>
 #include <string_view>
 
+#include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/common/vocabulary.hpp"
 
@@ -60,6 +62,7 @@ using tribo::scheme_from_name;
 using tribo::scheme_name;
 
 enum class ObserverUpdate { euler, exact };
+constexpr std::array<const char*, 2> choice_names(ObserverUpdate) { return {"euler", "exact"}; }
 
 struct ObserverParams {
   double k = 1.0;
@@ -69,6 +72,23 @@ struct ObserverParams {
   double c_hat_min = 0.0;                                       // projection range of c^ (see above)
   double c_hat_max = std::numeric_limits<double>::infinity();
   ObserverUpdate update = ObserverUpdate::euler;  // euler: the paper's; exact: see above
+
+  // The controller's keys (c_hat_max: the estimator's, stages.hpp).
+  static param::Section<ObserverParams> param_specs() {
+    using P = ObserverParams;
+    return {
+        param::number(&P::k, "k", "(s/m)^mu", 1e-9, 1e6,
+            "observer gain k, eq. (7): c^ = z - k |v|^mu, so k |v|^mu has c^'s unit: 1 for the profile schemes "
+            "(c^ scales f_s), N for the constant one (its c^ is a force), whose k is then in N (s/m)^mu"),
+        param::number(&P::mu, "mu", "1", 1.0, 10.0,
+            "observer exponent mu, eq. (7); >= 1 keeps |v|^(mu-1) finite at rest"),
+        param::number(&P::mass_kg, "mass_kg", "kg", 1e-3, 1e4, "table mass the observer assumes"),
+        param::number(&P::c_hat_initial, "c_hat_initial", "1", -1e6, 1e6, "c^ at start"),
+        param::choice(&P::update, "observer_update",
+            "euler: the paper's discrete update; exact: the error dynamics solved over each sample (stable at any "
+            "speed)"),
+    };
+  }
 };
 
 // The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction, optionally moved

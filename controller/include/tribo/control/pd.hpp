@@ -3,12 +3,20 @@
 // As in the paper the damping acts on the velocity error v - x_d', which is v itself for its square wave
 // (x_d' = 0 between steps); a moving reference (trajectory.hpp: sine, circle) adds its own x_d' here and the
 // feedforward m^ x_d'' in the controller (axis_controller.hpp), both zero for the square wave.
+#include "tribo/common/param_registry.hpp"
 
 namespace tribo::control {
 
 struct PdGains {
   double kp_n_per_m = 200.0;
   double kd_n_s_per_m = 20.0;
+
+  static param::Section<PdGains> param_specs() {
+    return {
+        param::number(&PdGains::kp_n_per_m, "kp_n_per_m", "N/m", 0.0, 1e7, "PD position gain, eq. (18)"),
+        param::number(&PdGains::kd_n_s_per_m, "kd_n_s_per_m", "N s/m", 0.0, 1e6, "PD velocity gain, eq. (18)"),
+    };
+  }
 };
 
 // RT-safe: pure arithmetic.

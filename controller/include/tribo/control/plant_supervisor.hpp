@@ -15,9 +15,11 @@
 // its sample time advanced by less than loss_periods periods and it arrived within loss_periods periods of the
 // previous one. A different plant (another writer) always needs an operator enable. Pure and single-threaded:
 // the node feeds it from the cycle.
+#include <array>
 #include <cstdint>
 #include <string>
 
+#include "tribo/common/param_registry.hpp"
 #include "tribo/common/vocabulary.hpp"
 
 namespace tribo::control {
@@ -37,12 +39,36 @@ using tribo::kFaultTravel;
 
 enum class LinkState { waiting, active, latched };
 
+// controller.start: drive the first plant without an operator enable (auto), or only after one.
+enum class Start { automatic, enable };
+constexpr std::array<const char*, 2> choice_names(Start) { return {"auto", "enable"}; }
+// controller.plant_loss: after a loss, wait for an enable (latch), or drive the same writer again once consistent.
+enum class PlantLoss { latch, resume };
+constexpr std::array<const char*, 2> choice_names(PlantLoss) { return {"latch", "resume"}; }
+
 struct SupervisorConfig {
-  double period_s = 0.001;
+  double period_s = 0.001;              // rt.period_s
   int loss_periods = kWatchdogPeriods;  // no sample for this many periods: the plant is lost (the plant watchdog)
-  int consistent_samples = 20;   // consecutive consistent samples before a plant may be driven
-  bool auto_start = true;        // drive the first plant without an operator enable
-  bool resume_same_plant = false;  // after a loss, drive the same writer again once consistent, without an enable
+  int consistent_samples = 20;          // consecutive consistent samples before a plant may be driven
+  Start start = Start::automatic;
+  PlantLoss plant_loss = PlantLoss::latch;
+
+  bool auto_start() const noexcept { return start == Start::automatic; }
+  bool resume_same_plant() const noexcept { return plant_loss == PlantLoss::resume; }
+
+  static param::Section<SupervisorConfig> param_specs() {
+    using S = SupervisorConfig;
+    return {
+        param::choice(&S::start, "start",
+            "auto: drive the first plant once its samples are consistent; enable: only after `tribo enable "
+            "controller`"),
+        param::choice(&S::plant_loss, "plant_loss",
+            "after no plant state for 3 periods: latch zero force until `tribo enable controller`, or drive the "
+            "same plant again from its next sample in sequence (a different plant always needs an enable)"),
+        param::number(&S::consistent_samples, "consistent_samples", "1", 1, 100000,
+            "consecutive consistent plant samples (same writer, next seq, fresh) before the plant may be driven"),
+    };
+  }
 };
 
 enum class EnableResult { enabled, already_active, not_ready, outside_envelope };
@@ -50,7 +76,7 @@ enum class EnableResult { enabled, already_active, not_ready, outside_envelope }
 class PlantSupervisor {
  public:
   explicit PlantSupervisor(const SupervisorConfig& config) noexcept
-      : config_(config), operator_hold_(!config.auto_start) {}
+      : config_(config), operator_hold_(!config.auto_start()) {}
 
   struct Decision {
     bool drive = false;        // the controller may send this sample's command with enable = true

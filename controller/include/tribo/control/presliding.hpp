@@ -22,12 +22,29 @@
 #include <algorithm>
 #include <cmath>
 
+#include "tribo/common/param_registry.hpp"
+
 namespace tribo::control {
 
 struct PreslidingParams {
   double fade_m = 0.0;         // the compensation fades in over this travel after a reversal; 0 = switch (paper)
   double adapt_after_m = 0.0;  // the observer learns only this far past a reversal; 0 = always (paper)
   double bristle_m = 0.0;      // compensation by a bristle state of this presliding distance; 0 = off (paper)
+
+  static param::Section<PreslidingParams> param_specs() {
+    using P = PreslidingParams;
+    return {
+        param::number(&P::fade_m, "presliding_fade_m", "m", 0.0, 1.0,
+            "presliding: the compensation fades in over this travel after each reversal instead of switching with "
+            "sgn(v) (no limit cycle against the contact's spring); 0 = the paper's switch"),
+        param::number(&P::adapt_after_m, "presliding_adapt_after_m", "m", 0.0, 1.0,
+            "presliding: the observer learns only once the table is this far past its last reversal, where "
+            "c sgn(v) f_s(x) holds; 0 = always (the paper's)"),
+        param::number(&P::bristle_m, "presliding_bristle_m", "m", 0.0, 1.0,
+            "presliding: the compensation carries a bristle state (Dahl, LuGre) of this presliding distance with "
+            "f_s(x) as its level, instead of sgn(v); it holds at rest; 0 = the paper's sgn(v)"),
+    };
+  }
 };
 
 class ReversalTracker {

@@ -11,9 +11,10 @@
 //              X = cx + R cos theta,  Y = cy + R sin theta.
 //            Each axis reverses (its friction changes sign) where the path crosses a quadrant: X at theta = k pi,
 //            Y at theta = pi/2 + k pi.
+#include <array>
 #include <cstdint>
-#include <optional>
-#include <string>
+
+#include "tribo/common/param_registry.hpp"
 
 namespace tribo::control {
 
@@ -25,11 +26,20 @@ struct SquareWave {
 
   // RT-safe. t_s: time since the reference started, s.
   double at(double t_s) const noexcept;
+
+  static param::Section<SquareWave> param_specs() {
+    using W = SquareWave;
+    return {
+        param::number(&W::low_m, "low_m", "m", -1e3, 1e3,
+            "square wave and sine: low level; circle: where both axes start (the circle's 180 deg point)"),
+        param::number(&W::high_m, "high_m", "m", -1e3, 1e3, "square wave and sine: high level"),
+        param::number(&W::period_s, "period_s", "s", 1e-3, 1e5, "square wave and sine: period"),
+    };
+  }
 };
 
 enum class Shape : std::uint8_t { square, sine, circle };
-const char* shape_name(Shape s) noexcept;
-std::optional<Shape> shape_from_name(const std::string& name);
+constexpr std::array<const char*, 3> choice_names(Shape) { return {"square", "sine", "circle"}; }
 
 struct Setpoint {
   double position_m = 0.0;
@@ -37,12 +47,26 @@ struct Setpoint {
   double acceleration_mps2 = 0.0;
 };
 
+// The reference section of the parameters.
 struct Trajectory {
   Shape shape = Shape::square;
-  SquareWave levels;          // low, high and period: the square wave's and the sine's; low: the circle's start
-  double radius_m = 0.05;     // circle
-  double feed_mps = 0.0;      // circle: path speed after the lead-in
-  double lead_in_s = 1.0;     // circle: time to reach the feed from rest
+  SquareWave levels;             // low, high and period: the square wave's and the sine's; low: the circle's start
+  double radius_m = 0.05;        // circle
+  double feed_mps = 1.0 / 30.0;  // circle: path speed after the lead-in (2 m/min)
+  double lead_in_s = 1.0;        // circle: time to reach the feed from rest
+
+  static param::Section<Trajectory> param_specs() {
+    using T = Trajectory;
+    return param::Section<T>{
+        param::choice(&T::shape, "shape",
+            "square: the paper's; sine: low to high and back once per period; circle: the ISO 230-4 circular "
+            "test, axes 2k and 2k+1 as X and Y")}
+        .with(&T::levels, SquareWave::param_specs())
+        .add(param::number(&T::radius_m, "radius_m", "m", 1e-4, 10.0, "circle: radius"))
+        .add(param::number(&T::feed_mps, "feed_mps", "m/s", 1e-5, 10.0, "circle: path speed (feed)"))
+        .add(param::number(&T::lead_in_s, "lead_in_s", "s", 0.0, 100.0,
+            "circle: the feed ramps up from rest over this time (constant angular acceleration)"));
+  }
 
   // RT-safe: pure arithmetic. t_s: time since the reference started (before 0: where it starts, at rest).
   Setpoint at(double t_s, unsigned axis) const noexcept;

@@ -1,6 +1,7 @@
 #pragma once
-// What every tribo process shares at start-up: the common command-line options, parameter loading, logging,
-// the real-time set-up report, and the IDL <-> core conversions that are not specific to one node.
+// What every tribo process shares at start-up: the common command-line options (params/ reads the parameter files
+// and overrides they name: tribo::load_params), logging, the real-time set-up report, and the IDL <-> core
+// conversions that are not specific to one node.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -11,7 +12,6 @@
 #include <fastdds/dds/common/InstanceHandle.hpp>
 
 #include "tribo.h"
-#include "tribo/common/params.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/vocabulary.hpp"
@@ -31,8 +31,6 @@ struct CommonOptions {
 void add_common_options(CLI::App& app, CommonOptions& options);
 // The security settings of a process whose own role is default_role (security.hpp).
 Security security_for(const CommonOptions& options, const char* default_role);
-// Defaults, then the file, then the overrides; validated. Throws std::invalid_argument.
-Params load_params(const CommonOptions& options);
 // spdlog to stderr with the process name in every line. Non-RT threads only.
 void setup_logging(const std::string& process_name);
 void log_realtime_outcome(const RtOutcome& outcome, const RtRequest& request);

@@ -1,7 +1,7 @@
 #pragma once
 // The plant side of the loop around the table model, shared by tribo-plant-sim (live, on its own clock) and
 // tribo-sim (offline, on a virtual clock): commands take effect at the instant they arrive, the force applied
-// over each period is reported with the sample that ends it, and a CommandGuard (command_guard.hpp) validates
+// over each period is reported with the sample that ends it, and a CommandGuard (guard/command_guard.hpp) validates
 // the commands and zeroes the force when no fresh, valid command has arrived for `watchdog_periods` periods.
 //
 // Time is in ns on one clock; command() and sample() must be called in nondecreasing time order. The watchdog
@@ -11,7 +11,8 @@
 #include <cstdint>
 #include <limits>
 
-#include "tribo/plant/command_guard.hpp"
+#include "tribo/common/time.hpp"
+#include "tribo/guard/command_guard.hpp"
 #include "tribo/plant/table_model.hpp"
 
 namespace tribo::plant {
@@ -29,7 +30,7 @@ struct SensorConfig {
 struct EmulatorConfig {
   TableParams table;
   double period_s = 0.001;
-  GuardConfig guard;  // force limit, watchdog, latch
+  guard::GuardConfig guard;  // force limit, watchdog, latch
   SensorConfig sensor;
   // Overspeed trip, as a drive's: a table faster than this (the model's true speed) latches zero force until
   // clear_fault(), m/s.
@@ -56,7 +57,7 @@ class PlantEmulator {
   PlantEmulator(const EmulatorConfig& config, const ProfileSet& truth, double x0_m, std::int64_t t0_ns);
 
   // RT-safe. A command that arrived at ev.arrival_ns: validated, then applied from that instant.
-  void command(const CommandEvent& ev) noexcept;
+  void command(const guard::CommandEvent& ev) noexcept;
   // RT-safe. Integrates to t_ns and returns the sample taken then (seq increments by one per call).
   PlantSample sample(std::int64_t t_ns) noexcept;
   // RT-safe. Clears a latched fault at t_ns: the force stays zero until the next valid command, and the watchdog
@@ -72,7 +73,7 @@ class PlantEmulator {
   // stop (tribo soak) or past the speed envelope (CI, 2026-12-21).
   std::int64_t watchdog_end_ns() const noexcept {
     return last_sample_ns_ + static_cast<std::int64_t>(guard_.watchdog_periods()) *
-                                 static_cast<std::int64_t>(std::llround(config_.period_s * 1e9));
+                                 s_to_ns(config_.period_s);
   }
   void expire_watchdog() noexcept;
   bool latched() const noexcept { return guard_.latched(); }
@@ -84,7 +85,7 @@ class PlantEmulator {
   double force_n() const noexcept { return guard_.force_n(); }
   // The writer of the last command applied, 0 before the first.
   std::uint64_t command_source() const noexcept { return guard_.command_source(); }
-  const CommandGuard& guard() const noexcept { return guard_; }
+  const guard::CommandGuard& guard() const noexcept { return guard_; }
   const TableModel& table() const noexcept { return table_; }
   // Model time, ns.
   std::int64_t time_ns() const noexcept { return t_ns_; }
@@ -98,7 +99,7 @@ class PlantEmulator {
 
   EmulatorConfig config_;
   TableModel table_;
-  CommandGuard guard_;
+  guard::CommandGuard guard_;
   std::int64_t t_ns_;               // model time
   std::int64_t last_sample_ns_;
   double impulse_n_s_ = 0.0;        // integral of the force since the last sample

@@ -36,10 +36,9 @@
 #include <cstdint>
 
 #include "tribo/common/profile.hpp"
+#include "tribo/plant/params.hpp"
 
 namespace tribo::plant {
-
-enum class FrictionModel { coulomb, lugre };
 
 struct TableParams {
   double mass_kg = 1.0;

@@ -6,11 +6,12 @@
 #include <cstdint>
 #include <vector>
 
-#include "tribo/common/params.hpp"
 #include "tribo/common/plant_interface.hpp"
-#include "tribo/control/config.hpp"
+#include "tribo/common/time.hpp"
+#include "tribo/control/axis_controller.hpp"
 #include "tribo/monitor/record.hpp"
 #include "tribo/plant/config.hpp"
+#include "tribo/params/params.hpp"
 #include "tribo/plant/virtual_plant.hpp"
 
 namespace tribo::sim {
@@ -40,16 +41,16 @@ class OfflineLoop {
   // Setup: the controllers and the plants. Axis 0 takes the caller's profiles; each other axis its own, as the
   // plant-sim and the controller give it. Throws std::invalid_argument.
   OfflineLoop(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s)
-      : axis_(control::axis_config_from(params)),
-        reference_(control::reference_from(params)),
+      : axis_(params.controller.axis_config(params.rt.period_s)),
+        reference_(params.reference),
         cycles_(static_cast<std::uint64_t>(std::llround(params.run.duration_s / params.rt.period_s))),
-        period_ns_(std::llround(params.rt.period_s * 1e9)) {
+        period_ns_(s_to_ns(params.rt.period_s)) {
     const auto axes = static_cast<unsigned>(params.run.axes);
     controllers_.reserve(axes);
     plants_.reserve(axes);
     for (unsigned a = 0; a < axes; ++a) {
       controllers_.emplace_back(axis_, a == 0 ? model : (model.forward.empty() ? model : controller_profile(params, a)));
-      plants_.emplace_back(plant::emulator_config_from(params, a), a == 0 ? truth : plant_profile(params.plant, a),
+      plants_.emplace_back(plant::emulator_config_from(params.plant, params.rt.period_s, a), a == 0 ? truth : plant_profile(params.plant, a),
                            params.plant.initial_position_m, delay_s);
     }
   }
@@ -65,7 +66,7 @@ class OfflineLoop {
     control::CycleOutput out;
     for (std::uint64_t k = 1; k <= cycles_; ++k) {
       // The reference's time as the live session reckons it: the sample times' difference in ns, in s.
-      const double t_ref_s = static_cast<double>(static_cast<std::int64_t>(k - 1) * period_ns_) * 1e-9;
+      const double t_ref_s = ns_to_s(static_cast<std::int64_t>(k - 1) * period_ns_);
       for (unsigned a = 0; a < plants_.size(); ++a) {
         cycle(plants_[a], controllers_[a], reference_.at(t_ref_s, a), s, in, out);
         row.time_s = t_ref_s;

@@ -1,10 +1,10 @@
-#include "tribo/plant/command_guard.hpp"
+#include "tribo/guard/command_guard.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-namespace tribo::plant {
+namespace tribo::guard {
 
 CommandGuard::CommandGuard(const GuardConfig& config) : config_(config) {
   if (config.watchdog_periods < 1) throw std::invalid_argument("plant: watchdog needs at least one period");
@@ -87,4 +87,4 @@ void CommandGuard::on_sample(std::uint64_t seq) noexcept {
   if (ever_commanded_ && seq >= 1 && answered_seq_ + 1 < seq) ++missed_;
 }
 
-}  // namespace tribo::plant
+}  // namespace tribo::guard

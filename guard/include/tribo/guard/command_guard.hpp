@@ -12,7 +12,7 @@
 
 #include "tribo/common/vocabulary.hpp"
 
-namespace tribo::plant {
+namespace tribo::guard {
 
 inline constexpr std::uint32_t kFaultCommandStale = 1;
 inline constexpr std::uint32_t kFaultCommandRejected = 2;
@@ -111,4 +111,4 @@ class CommandGuard {
   std::array<Published, 16> published_ns_{};
 };
 
-}  // namespace tribo::plant
+}  // namespace tribo::guard

@@ -1,0 +1,111 @@
+#pragma once
+// Stages 2 and 3 of the cycle (stages.hpp): where and in which direction the friction is looked up, and the
+// compensation F^ from the estimate, the learnt table or the bristle state.
+#include <array>
+#include <optional>
+
+#include "tribo/common/param_registry.hpp"
+#include "tribo/common/profile.hpp"
+#include "tribo/control/estimator.hpp"
+#include "tribo/control/presliding.hpp"
+#include "tribo/control/profile_learner.hpp"
+
+namespace tribo::control {
+
+// ---- 2. look up -----------------------------------------------------------------------------------------------
+
+// The compensation's direction at rest: sgn(v) = 0 (velocity, the paper's), or the reference's x_d' (reference).
+enum class RestDirection { velocity, reference };
+constexpr std::array<const char*, 2> choice_names(RestDirection) { return {"velocity", "reference"}; }
+
+struct LookupConfig {
+  // The compensation looks f_s up at x + v predict_s, where the force will act (delay + half a period), not where
+  // the table was sampled. 0 = the paper's.
+  double predict_s = 0.0;
+  // reference: at rest while the reference moves, the compensation takes the reference's direction,
+  // c^ sgn(x_d') f_s(x), instead of sgn(0) = 0: an axis that stops where the reference reverses (the circle's
+  // quadrants) is pushed on through its breakaway instead of waiting for the PD error to grow to it (the quadrant
+  // glitch). The observer still learns from sgn(v). No effect on the square wave (x_d' = 0).
+  RestDirection rest_direction = RestDirection::velocity;
+
+  static param::Section<LookupConfig> param_specs() {
+    using L = LookupConfig;
+    return {
+        param::number(&L::predict_s, "predict_s", "s", -1.0, 1.0,
+            "the compensation looks up f_s at x + v predict_s, where the force will act (delay + half a period)"),
+        param::choice(&L::rest_direction, "rest_direction",
+            "velocity: at rest (|v| within the deadband) there is no compensation, sgn(0) = 0 (the paper's); "
+            "reference: at rest the compensation pushes the way the reference moves, c^ sgn(x_d') f_s(x), so an "
+            "axis that stops where a moving reference reverses breaks away at once (the circle's quadrant "
+            "glitch); no effect on the square wave"),
+    };
+  }
+};
+
+struct LookupPoint {
+  double x_m;          // where the friction the record scores is looked up: the sample's position
+  double x_ahead_m;    // where the compensation's is: x + v predict_s
+  double direction;    // the velocity whose sign the friction takes, m/s
+};
+
+// RT-safe. v: the velocity as the observer sees it (0 within the deadband); v_ref: the reference's x_d'.
+constexpr LookupPoint lookup(const LookupConfig& c, double x_m, double v_mps, double v_ref_mps) noexcept {
+  const double direction = v_mps == 0.0 && c.rest_direction == RestDirection::reference ? v_ref_mps : v_mps;
+  return LookupPoint{x_m, x_m + direction * c.predict_s, direction};
+}
+
+// ---- 3. compensate --------------------------------------------------------------------------------------------
+
+struct CompensationConfig {
+  // Learning f_s online (profile_learner.hpp): with learn_bins > 0 the compensation uses the learnt table wherever
+  // its bin has a sample (the estimator's F^ elsewhere). learn_period_m: the pitch (0: the model profile's).
+  int learn_bins = 0;
+  double learn_period_m = 0.0;
+  int learn_max_weight = 200;
+
+  static param::Section<CompensationConfig> param_specs() {
+    using C = CompensationConfig;
+    return {
+        param::number(&C::learn_bins, "learn_bins", "1", 0, 100000,
+            "online learning of f_s (no scan needed): bins per period and direction; the compensation uses the "
+            "learnt table where it has data; 0 = off"),
+        param::number(&C::learn_period_m, "learn_period_m", "m", 0.0, 100.0,
+            "online learning: the period (screw pitch); 0 = the model profile's"),
+        param::number(&C::learn_max_weight, "learn_max_weight", "1", 1, 1000000,
+            "online learning: memory per bin, samples (an exact mean of the first ones)"),
+    };
+  }
+};
+
+struct Compensation {
+  double friction_estimate_n = 0.0;  // the friction the command expects at the sample (what the report scores)
+  double compensation_n = 0.0;       // what the command adds to the PD force
+};
+
+class Compensator {
+ public:
+  // Setup: sizes the learner. mass_kg and min_speed_mps are the learner's (the observer's mass, the deadband);
+  // presliding: its bristle_m (fade_m and adapt_after_m act through the reversal tracker). Throws
+  // std::invalid_argument.
+  Compensator(const CompensationConfig& config, const PreslidingParams& presliding, const ProfileSet& profiles,
+              double mass_kg, double min_speed_mps);
+
+  // RT-safe. F^ for this sample: zero without an observer (Scheme::none). fade in [0, 1]: the reversal tracker's.
+  Compensation compute(const FrictionEstimator& estimator, const LookupPoint& at, double v_mps, double w_n,
+                       double dt_s, bool gap, double fade) noexcept;
+  // RT-safe. Driving (re)starts: the bristle starts from where the table is.
+  void start() noexcept { bristle_primed_ = false; }
+  // RT-safe. The estimator's shape unit changed by this factor (a switch to or from the constant scheme).
+  void rescale(double factor) noexcept { bristle_.rescale(factor); }
+  const ProfileLearner* learner() const noexcept { return learner_ ? &*learner_ : nullptr; }
+
+ private:
+  CompensationConfig config_;
+  double bristle_m_;
+  std::optional<ProfileLearner> learner_;
+  Bristle bristle_;
+  double bristle_x_m_ = 0.0;  // the position the bristle last moved from
+  bool bristle_primed_ = false;
+};
+
+}  // namespace tribo::control

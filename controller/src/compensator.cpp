@@ -1,0 +1,62 @@
+#include "tribo/control/compensator.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace tribo::control {
+
+Compensator::Compensator(const CompensationConfig& config, const PreslidingParams& presliding,
+                         const ProfileSet& profiles, double mass_kg, double min_speed_mps)
+    : config_(config), bristle_m_(presliding.bristle_m) {
+  for (double d : {presliding.fade_m, presliding.adapt_after_m, presliding.bristle_m}) {
+    if (!(d >= 0.0 && std::isfinite(d))) {
+      throw std::invalid_argument("controller: presliding distances must be finite and >= 0 m");
+    }
+  }
+  if (config.learn_bins > 0) {
+    LearnerConfig lc;
+    lc.period_m = config.learn_period_m > 0.0 ? config.learn_period_m
+                                              : (profiles.forward.empty() ? 0.0 : profiles.forward.period_m());
+    if (!(lc.period_m > 0.0)) {
+      throw std::invalid_argument("controller: learning needs its period (controller.learn_period_m)");
+    }
+    lc.bins = config.learn_bins;
+    lc.mass_kg = mass_kg;
+    lc.max_weight = config.learn_max_weight;
+    lc.min_speed_mps = min_speed_mps;
+    learner_.emplace(lc);
+  }
+}
+
+// RT-safe.
+Compensation Compensator::compute(const FrictionEstimator& estimator, const LookupPoint& at, double v_mps, double w_n,
+                                  double dt_s, bool gap, double fade) noexcept {
+  Compensation c;
+  const FrictionObserver* obs = estimator.observer();
+  if (!obs) return c;
+  c.friction_estimate_n = obs->friction_estimate_n(at.x_m, at.direction);
+  c.compensation_n = obs->friction_estimate_n(at.x_ahead_m, at.direction);
+  if (learner_) {
+    if (gap) learner_->break_interval();
+    learner_->update(at.x_m, v_mps, w_n, dt_s);
+    const double s = sgn(at.direction);
+    double f = 0.0;
+    if (s != 0.0 && learner_->at(at.x_m, s, f)) c.friction_estimate_n = s * f;
+    if (s != 0.0 && learner_->at(at.x_ahead_m, s, f)) c.compensation_n = s * f;
+  }
+  if (bristle_m_ > 0.0) {
+    // The bristle state instead of sgn(v) f_s(x): c^ beta.
+    const double dx = bristle_primed_ ? at.x_m - bristle_x_m_ : 0.0;
+    bristle_.update(dx, obs->shape_at(at.x_m, sgn(dx)), estimator.shape_mean(), bristle_m_);
+    bristle_x_m_ = at.x_m;
+    bristle_primed_ = true;
+    c.friction_estimate_n = obs->c_hat() * bristle_.value();
+    c.compensation_n = c.friction_estimate_n;
+  }
+  // Fading in after a reversal: the contact's force grows over the presliding travel too.
+  c.friction_estimate_n *= fade;
+  c.compensation_n *= fade;
+  return c;
+}
+
+}  // namespace tribo::control
