@@ -132,18 +132,24 @@ target_link_libraries(tribo_dds_plant PUBLIC tribo_dds)
 add_library(tribo_alloc_counter OBJECT common/src/alloc_counter.cpp)
 target_include_directories(tribo_alloc_counter PUBLIC common/include)
 
-add_executable(tribo-controller controller/node/controller_main.cpp controller/node/controller_cycle.cpp
+# The processes: each main() (apps/) reads the one registry (params/) and runs its module's node on DDS; the
+# prologue they share is apps/process.cpp.
+add_library(tribo_process STATIC apps/process.cpp)
+target_include_directories(tribo_process PUBLIC apps)
+target_link_libraries(tribo_process PUBLIC tribo_params tribo_dds)
+add_executable(tribo-controller apps/controller_main.cpp controller/node/controller_cycle.cpp
                                 controller/node/controller_helper.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-controller PRIVATE tribo_control tribo_params tribo_dds)
+target_include_directories(tribo-controller PRIVATE controller/node)
+target_link_libraries(tribo-controller PRIVATE tribo_control tribo_params tribo_dds tribo_process)
 
-add_executable(tribo-plant-sim plant_sim/src/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_plant_node)
+add_executable(tribo-plant-sim apps/plant_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
+target_link_libraries(tribo-plant-sim PRIVATE tribo_plant tribo_plant_node tribo_process)
 
-add_executable(tribo-drive-bridge drive/src/bridge_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
-target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node)
+add_executable(tribo-drive-bridge apps/bridge_main.cpp $<TARGET_OBJECTS:tribo_alloc_counter>)
+target_link_libraries(tribo-drive-bridge PRIVATE tribo_drive tribo_plant_node tribo_process)
 
-add_executable(tribo-virtual-drive drive/src/virtual_drive_main.cpp)
-target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_params tribo_dds)
+add_executable(tribo-virtual-drive apps/virtual_drive_main.cpp)
+target_link_libraries(tribo-virtual-drive PRIVATE tribo_virtual_drive tribo_params tribo_dds tribo_process)
 
 # record.mcap's schema: the IDL itself, compiled in (re-read whenever the IDL changes).
 file(READ ${CMAKE_SOURCE_DIR}/idl/tribo.idl TRIBO_IDL_TEXT)
@@ -156,8 +162,8 @@ target_link_libraries(tribo_websocket PRIVATE OpenSSL::Crypto)
 add_library(tribo_live STATIC monitor/node/live_server.cpp)
 target_include_directories(tribo_live PUBLIC monitor/node)
 target_link_libraries(tribo_live PUBLIC Threads::Threads tribo_websocket PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
-add_executable(tribo-monitor monitor/node/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
-target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds tribo_live)
+add_executable(tribo-monitor apps/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
+target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds tribo_live tribo_process)
 
 # The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
 add_library(tribo_sim INTERFACE)

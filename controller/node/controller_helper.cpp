@@ -108,9 +108,9 @@ void ControllerNode::publish_config(fdds::DataWriter* writer, unsigned axis, std
   m.mass_kg(c.estimator.observer.mass_kg);
   m.c_hat_initial(c.estimator.observer.c_hat_initial);
   m.force_limit_n(c.output.force_limit_n);
-  m.reference_low_m(params_.reference.levels.low_m);
-  m.reference_high_m(params_.reference.levels.high_m);
-  m.reference_period_s(params_.reference.levels.period_s);
+  m.reference_low_m(config_.reference.levels.low_m);
+  m.reference_high_m(config_.reference.levels.high_m);
+  m.reference_period_s(config_.reference.levels.period_s);
   m.bumpless_step_n(c.output.bumpless_step_n);
   m.reference_origin_ns(axes_[axis]->origin_out_ns.load(std::memory_order_relaxed));
   writer->write(&m);
@@ -146,7 +146,7 @@ void ControllerNode::report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
   const std::int32_t enabled = a.enable_result.exchange(-1, std::memory_order_relaxed);
   if (enabled == static_cast<std::int32_t>(control::EnableResult::not_ready)) {
     spdlog::warn("axis {}: enable refused: the plant's samples are not consistent yet (need {} in a row)", i,
-                 params_.controller.supervisor.consistent_samples);
+                 config_.controller.supervisor.consistent_samples);
   } else if (enabled == static_cast<std::int32_t>(control::EnableResult::outside_envelope)) {
     spdlog::warn("axis {}: enable refused: the axis is outside its envelope ({}); move it back inside first", i,
                  describe_outside(a.refused_fault.load(std::memory_order_relaxed),

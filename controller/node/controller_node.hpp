@@ -1,5 +1,5 @@
 #pragma once
-// tribo-controller's node: the control core on DDS (controller_main.cpp has the whole picture). The cycle's half
+// tribo-controller's node: the control core on DDS (apps/controller_main.cpp has the whole picture). The cycle's half
 // is controller_cycle.cpp (RT), the helper thread's controller_helper.cpp (non-RT).
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
@@ -25,13 +25,14 @@
 #include "tribo/common/spsc_queue.hpp"
 #include "tribo/control/axis_session.hpp"
 #include "tribo/control/envelope.hpp"
+#include "tribo/control/params.hpp"
+#include "tribo/control/trajectory.hpp"
 #include "tribo/dds/announced.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/requests.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
-#include "tribo/params/params.hpp"
 
 namespace tribo::controller_node {
 namespace fdds = eprosima::fastdds::dds;
@@ -158,20 +159,27 @@ class ConfigInbox : public fdds::DataReaderListener {
   fdds::SampleInfo info_;
 };
 
+// What the node takes of the run's parameters (apps/controller_main.cpp reads them from the registry).
+struct NodeConfig {
+  control::ControllerParams controller;
+  control::Trajectory reference;
+  double period_s = 0.001;         // rt.period_s
+  std::uint32_t machine = 0;       // run.machine
+  std::vector<ProfileSet> models;  // each axis's model profile (run.axes of them)
+};
+
 class ControllerNode : public fdds::DataReaderListener {
  public:
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
-  ControllerNode(const Params& params, tribo::dds::RequestInbox& requests)
-      : params_(params), base_config_(params.controller.axis_config(params.rt.period_s)), requests_(requests),
-        standby_(params.controller.session.standby()),
-        machine_(static_cast<std::uint32_t>(params.run.machine)),
-        loss_ns_(static_cast<std::int64_t>(params.rt.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_.load()) {
-    const control::AxisConfig& config = base_config_;
-    const control::SupervisorConfig supervision = params.controller.supervisor_config(params.rt.period_s);
-    for (int a = 0; a < params.run.axes; ++a) {
+  ControllerNode(const NodeConfig& config, tribo::dds::RequestInbox& requests)
+      : config_(config), base_config_(config.controller.axis_config(config.period_s)), requests_(requests),
+        standby_(config.controller.session.standby()), machine_(config.machine),
+        loss_ns_(static_cast<std::int64_t>(config.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_.load()) {
+    const control::SupervisorConfig supervision = config.controller.supervisor_config(config.period_s);
+    for (std::size_t a = 0; a < config.models.size(); ++a) {
       const auto id = static_cast<unsigned>(a);
-      axes_.push_back(std::make_unique<Axis>(id, config, controller_profile(params, id), supervision,
-                                             params.controller.envelope, params.reference, params.controller.session));
+      axes_.push_back(std::make_unique<Axis>(id, base_config_, config.models[a], supervision,
+                                             config.controller.envelope, config.reference, config.controller.session));
       published_tuning_.push_back(axes_.back()->session.core().tuning());
     }
     for (msg::MachineCommand* c : {&command_, &safe_command_}) {
@@ -292,7 +300,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // Returns whether the plant applied this controller's commands on it.
   bool step_axis(std::uint32_t i, std::int64_t start_ns, std::uint64_t source, bool disable, bool enable);
 
-  const Params params_;
+  const NodeConfig config_;
   const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
   tribo::dds::RequestInbox& requests_;

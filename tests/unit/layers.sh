@@ -16,10 +16,10 @@ rule() {  # rule "what must hold" 'include regex' files...
   fi
 }
 mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
-mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp')
-mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive)
+mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp'; echo apps/monitor_main.cpp)
+mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive; echo apps/bridge_main.cpp)
 mapfile -t core < <(find common guard params controller plant_sim drive calibrate monitor tools/include \
-                      \( -name '*.hpp' -o -name '*.cpp' \) ! -name '*_main.cpp' ! -path 'controller/node/*' ! -path 'monitor/node/*')
+                      \( -name '*.hpp' -o -name '*.cpp' \) ! -path 'controller/node/*' ! -path 'monitor/node/*')
 rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
   "${transport[@]}"
 rule "the monitor includes nothing of the control loop or the plant" 'tribo/(control|plant|adapters)/' "${monitor[@]}"
@@ -33,7 +33,7 @@ rule "the registry (params/) includes the modules' parameter sections, none of t
   "${params[@]}"
 mapfile -t plant < <(find plant_sim guard -name '*.hpp' -o -name '*.cpp')
 rule "the table model and the command guard include nothing of the control core" 'tribo/control/' "${plant[@]}"
-mapfile -t controller_node < <(find controller/node -name '*.hpp' -o -name '*.cpp')
+mapfile -t controller_node < <(find controller/node -name '*.hpp' -o -name '*.cpp'; echo apps/controller_main.cpp)
 rule "the controller process (controller/node: the core on DDS) includes no table model or plant adapter" \
   'tribo/(plant|adapters|sim)/' "${controller_node[@]}"
 rule "tribo calibrate's procedure sees only the plant interface (tools/calibrate_plant.cpp picks the backend)" \

@@ -14,23 +14,23 @@
 
 #include "tribo.h"
 #include "tribo/adapters/plant_node.hpp"
-#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/time.hpp"
+#include "tribo/plant/params.hpp"
 
 namespace tribo::dds {
 
 class PlantClock {
  public:
-  // Setup. t0_ns: the plant time of state 0.
-  PlantClock(const Params& p, std::int64_t t0_ns)
-      : lockstep_(p.plant.clock == plant::ClockMode::lockstep),
-        paced_(lockstep_ && p.plant.lockstep_pace == param::OnOff::on),
+  // Setup. The plant section's clock, a tick of period_s (rt.period_s); t0_ns: the plant time of state 0.
+  PlantClock(const plant::PlantParams& p, double period_s, std::int64_t t0_ns)
+      : lockstep_(p.clock == plant::ClockMode::lockstep),
+        paced_(lockstep_ && p.lockstep_pace == param::OnOff::on),
         t0_ns_(t0_ns),
-        period_ns_(s_to_ns(p.rt.period_s)),
-        timeout_ns_(s_to_ns(p.plant.lockstep_timeout_s)),
-        delay_ns_(s_to_ns(p.plant.lockstep_delay_s)) {}
+        period_ns_(s_to_ns(period_s)),
+        timeout_ns_(s_to_ns(p.lockstep_timeout_s)),
+        delay_ns_(s_to_ns(p.lockstep_delay_s)) {}
 
   bool lockstep() const noexcept { return lockstep_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }

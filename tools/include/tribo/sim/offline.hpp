@@ -10,8 +10,8 @@
 #include "tribo/common/time.hpp"
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/monitor/record.hpp"
-#include "tribo/plant/config.hpp"
 #include "tribo/params/params.hpp"
+#include "tribo/plant/config.hpp"
 #include "tribo/plant/virtual_plant.hpp"
 
 namespace tribo::sim {

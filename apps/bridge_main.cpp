@@ -19,7 +19,9 @@
 #include <thread>
 #include <vector>
 
-#include "tribo/params/params.hpp"
+#include "process.hpp"
+#include "tribo/adapters/lockstep.hpp"
+#include "tribo/adapters/plant_node.hpp"
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
@@ -27,25 +29,19 @@
 #include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
-#include "tribo/adapters/lockstep.hpp"
-#include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/drive/drive_master.hpp"
 
 int main(int argc, char** argv) {
-  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
-  CLI::App app{"tribo-drive-bridge: a CiA 402 servo drive (CANopen over UDP or SocketCAN) as a tribo plant"};
-  tribo::dds::CommonOptions common;
-  tribo::dds::add_common_options(app, common);
+  tribo::apps::Process process("drive-bridge", "tribo-drive-bridge: a CiA 402 servo drive (CANopen over UDP or SocketCAN) as a tribo plant");
+  CLI::App& app = process.app();
+  const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  CLI11_PARSE(app, argc, argv);
-  tribo::dds::setup_logging("drive-bridge");
   using namespace tribo;
   namespace msg = tribo::msg;
-  try {
-    const Params params = tribo::load_params(common.config_files, common.overrides);
+  return process.run(argc, argv, [&](const Params& params) {
     const auto axes = static_cast<unsigned>(params.run.axes);
     if (params.drive.node_id + params.run.axes - 1 > 127) {
       throw std::invalid_argument("drive.node_id + run.axes - 1 = " +
@@ -70,7 +66,7 @@ int main(int argc, char** argv) {
     mc.tpdo1 = mapping("drive.tpdo1", params.drive.tpdo1);
     mc.tpdo2 = mapping("drive.tpdo2", params.drive.tpdo2);
     // SCHED_FIFO from the start, as the plant-sim (plant_main.cpp says why); the teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
+    const RtRequest rt = tribo::apps::plant_realtime(params.rt);
     RtOutcome outcome = apply_realtime(rt);
 
     auto transport = params.drive.transport == drive::TransportKind::socketcan ? drive::open_socketcan(params.drive.can_interface)
@@ -159,7 +155,7 @@ int main(int argc, char** argv) {
     const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
     // Lockstep (adapters/lockstep.hpp; tribo-virtual-drive keeps the same clock, counting SYNCs): state 0 is
     // sampled a period after the start.
-    tribo::dds::PlantClock plant_clock(params, tick_ns + period_ns);
+    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, tick_ns + period_ns);
     const bool lockstep = plant_clock.lockstep();
     // How long a SYNC waits for the drives' TPDOs: 0.6 of the period, or in lockstep the tick's timeout (a drive's
     // answer is part of the loop then: a virtual drive stalled for 2 ms lost its tick, 2 of 8000 beside the stall
@@ -303,9 +299,6 @@ int main(int argc, char** argv) {
                    "within {} s", seq, plant_clock.wall_s(), static_cast<double>(seq) / plant_clock.wall_s(),
                    plant_clock.timeouts(), params.plant.lockstep_timeout_s);
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -12,8 +12,8 @@
 
 #include <thread>
 
+#include "process.hpp"
 #include "controller_node.hpp"
-#include "tribo/params/params.hpp"
 
 namespace {
 using namespace tribo::controller_node;
@@ -53,25 +53,24 @@ class ActiveConfigReader : public fdds::DataReaderListener {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
-  CLI::App app{"tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS"};
-  tribo::dds::CommonOptions common;
-  tribo::dds::add_common_options(app, common);
+  tribo::apps::Process process("controller", "tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS");
+  CLI::App& app = process.app();
+  const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  CLI11_PARSE(app, argc, argv);
-  tribo::dds::setup_logging("controller");
-
-  try {
-    const Params params = tribo::load_params(common.config_files, common.overrides);
+  return process.run(argc, argv, [&](const Params& params) {
     // SCHED_FIFO after the DDS set-up (common/rt.hpp): memory lock and CPU now.
-    const RtRequest rt{params.rt.controller_priority, params.rt.controller_cpu, true, true,
-                       params.rt.memory_lock == MemoryLock::all};
+    const RtRequest rt = tribo::apps::controller_realtime(params.rt);
     RtOutcome outcome = apply_realtime(rt);
 
     tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
     ConfigInbox configs;
-    ControllerNode node(params, requests);
+    NodeConfig node_config{params.controller, params.reference, params.rt.period_s,
+                           static_cast<std::uint32_t>(params.run.machine), {}};
+    for (int a = 0; a < params.run.axes; ++a) {
+      node_config.models.push_back(controller_profile(params, static_cast<unsigned>(a)));
+    }
+    ControllerNode node(node_config, requests);
     // A standby's listeners, before the participant: Fast DDS may call them until the participant is gone, so they
     // must outlive it (declared after it, they were destroyed first, and a standby's stop corrupted the heap:
     // "free(): corrupted unsorted chunks", found by tribo soak, 2026-12-22).
@@ -97,7 +96,7 @@ int main(int argc, char** argv) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       for (int a = 0; a < params.run.axes; ++a) {
         node.publish_config(config_writer, static_cast<unsigned>(a), 0);
-        msg::FrictionProfile prof = tribo::dds::to_msg(controller_profile(params, static_cast<unsigned>(a)),
+        msg::FrictionProfile prof = tribo::dds::to_msg(node_config.models[static_cast<std::size_t>(a)],
                                                        static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
         profile_writer->write(&prof);
       }
@@ -171,9 +170,6 @@ int main(int argc, char** argv) {
                  "not sent while the plant watchdog wrote its safe command; {} heap allocations inside cycles",
                  node.cycles(), node.deadline_misses(), node.status_dropped(), node.commands_deferred(),
                  tribo::cycle_allocations());
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -11,7 +11,9 @@
 #include <thread>
 #include <vector>
 
-#include "tribo/params/params.hpp"
+#include "process.hpp"
+#include "tribo/adapters/lockstep.hpp"
+#include "tribo/adapters/plant_node.hpp"
 #include "tribo/common/alloc_counter.hpp"
 #include "tribo/common/liveness.hpp"
 #include "tribo/common/resources.hpp"
@@ -20,8 +22,6 @@
 #include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
-#include "tribo/adapters/lockstep.hpp"
-#include "tribo/adapters/plant_node.hpp"
 #include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/plant/config.hpp"
@@ -42,20 +42,15 @@ static_assert(guard::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && gua
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
-  CLI::App app{"tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS"};
-  tribo::dds::CommonOptions common;
-  tribo::dds::add_common_options(app, common);
+  tribo::apps::Process process("plant-sim", "tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS");
+  CLI::App& app = process.app();
+  const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  CLI11_PARSE(app, argc, argv);
-  tribo::dds::setup_logging("plant-sim");
-
-  try {
-    const Params params = tribo::load_params(common.config_files, common.overrides);
+  return process.run(argc, argv, [&](const Params& params) {
     // SCHED_FIFO from the start: set up at SCHED_OTHER (common/rt.hpp) the plant took 0.6 s instead of 50 ms to be
     // matched by a waiting controller (three runs each; not understood yet). The teardown is demoted.
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
+    const RtRequest rt = tribo::apps::plant_realtime(params.rt);
     RtOutcome outcome = apply_realtime(rt);
 
     const auto axes = static_cast<unsigned>(params.run.axes);
@@ -79,7 +74,7 @@ int main(int argc, char** argv) {
     msg::MachineState state;  // every axis of a tick, one sample: sized once here
     state.machine(machine);
     state.source(msg::SOURCE_SIM);
-    tribo::dds::PlantClock plant_clock(params, t0_ns);
+    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, t0_ns);
     const bool lockstep = plant_clock.lockstep();
     plant_clock.describe(state);
     state.axes().resize(axes);
@@ -215,9 +210,6 @@ int main(int argc, char** argv) {
                    "allocations inside cycles", emus.front().table().position_m(), ticks_late, skipped_ticks,
                    inbox.overflow(), tribo::cycle_allocations());
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

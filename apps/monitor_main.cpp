@@ -4,8 +4,8 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "process.hpp"
 #include "listeners.hpp"
-#include "tribo/params/params.hpp"
 
 namespace {
 using namespace tribo::monitor_node;
@@ -18,10 +18,9 @@ std::string host_name() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
-  CLI::App app{"tribo-monitor: records every controller cycle, shows live status, writes the report"};
-  tribo::dds::CommonOptions common;
-  tribo::dds::add_common_options(app, common);
+  tribo::apps::Process process("monitor", "tribo-monitor: records every controller cycle, shows live status, writes the report");
+  CLI::App& app = process.app();
+  const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;
   std::string out_dir;
   bool no_report = false;
@@ -37,15 +36,11 @@ int main(int argc, char** argv) {
   app.add_flag("--raw-topics", raw_topics,
                "also log the 1 kHz MachineState and MachineCommand streams (plant_state.csv, command.csv); each "
                "extra reader makes the plant and the controller send every sample twice");
-  CLI11_PARSE(app, argc, argv);
-  tribo::dds::setup_logging("monitor");
-
-  try {
-    const Params params = tribo::load_params(common.config_files, common.overrides);
+  return process.run(argc, argv, [&](const Params& params) {
     if (!runs_dir.empty()) out_dir = new_run_dir(runs_dir);
     if (out_dir.empty()) out_dir = params.run.out_dir;
     std::filesystem::create_directories(out_dir);
-    const RtRequest rt{0, params.rt.monitor_cpu, false};
+    const RtRequest rt = tribo::apps::monitor_realtime(params.rt);
     tribo::dds::log_realtime_outcome(apply_realtime(rt), rt);
     std::ofstream(std::filesystem::path(out_dir) / "params.yaml") << params_to_yaml(params);
 
@@ -176,9 +171,6 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(summary["record"]["samples_lost"].get<std::uint64_t>()),
                   out_dir.c_str());
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -12,8 +12,8 @@
 #include <thread>
 #include <vector>
 
+#include "process.hpp"
 #include "tribo/common/liveness.hpp"
-#include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/time.hpp"
@@ -24,17 +24,12 @@
 #include "tribo/plant/config.hpp"
 
 int main(int argc, char** argv) {
-  tribo::install_stop_handlers();  // first: a stop during the set-up is kept (common/signals.hpp)
-  CLI::App app{"tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model"};
-  tribo::dds::CommonOptions common;
-  tribo::dds::add_common_options(app, common);
+  tribo::apps::Process process("virtual-drive", "tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model");
+  CLI::App& app = process.app();
   double duration_s = 0.0;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");
-  CLI11_PARSE(app, argc, argv);
-  tribo::dds::setup_logging("virtual-drive");
   using namespace tribo;
-  try {
-    const Params params = tribo::load_params(common.config_files, common.overrides);
+  return process.run(argc, argv, [&](const Params& params) {
     const auto axes = static_cast<unsigned>(params.run.axes);
     if (params.drive.node_id + params.run.axes - 1 > 127) {
       throw std::invalid_argument("drive.node_id + run.axes - 1 is beyond the last CANopen node id, 127");
@@ -46,7 +41,7 @@ int main(int argc, char** argv) {
     config.period_s = params.rt.period_s;
     config.watchdog_periods = params.drive.watchdog_periods;
     config.max_speed_mps = params.plant.max_speed_mps;
-    const RtRequest rt{params.rt.plant_priority, params.rt.plant_cpu, true, false, params.rt.memory_lock == MemoryLock::all};
+    const RtRequest rt = tribo::apps::plant_realtime(params.rt);
     const RtOutcome outcome = apply_realtime(rt);
     tribo::dds::log_realtime_outcome(outcome, rt);
     auto transport = drive::open_udp(params.drive.virtual_port, "");
@@ -161,9 +156,6 @@ int main(int argc, char** argv) {
                    vd.watchdog_trips(), vd.unexpected_frames() + (a == 0 ? unrouted : 0), transport->malformed(),
                    vd.table().position_m());
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }
