@@ -34,7 +34,8 @@
 #include "tribo/drive/drive_master.hpp"
 
 int main(int argc, char** argv) {
-  tribo::apps::Process process("drive-bridge", "tribo-drive-bridge: a CiA 402 servo drive (CANopen over UDP or SocketCAN) as a tribo plant");
+  tribo::apps::Process process("drive-bridge",
+      "tribo-drive-bridge: a CiA 402 servo drive (CANopen over UDP or SocketCAN) as a tribo plant");
   CLI::App& app = process.app();
   const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;

@@ -53,7 +53,8 @@ class ActiveConfigReader : public fdds::DataReaderListener {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::apps::Process process("controller", "tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS");
+  tribo::apps::Process process("controller",
+      "tribo-controller: PD + friction observer + compensation at the plant's rate, over DDS");
   CLI::App& app = process.app();
   const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;

@@ -18,7 +18,8 @@ std::string host_name() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::apps::Process process("monitor", "tribo-monitor: records every controller cycle, shows live status, writes the report");
+  tribo::apps::Process process("monitor",
+      "tribo-monitor: records every controller cycle, shows live status, writes the report");
   CLI::App& app = process.app();
   const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;

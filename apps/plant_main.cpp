@@ -42,7 +42,8 @@ static_assert(guard::kFaultCommandStale == msg::PLANT_FAULT_COMMAND_STALE && gua
 }  // namespace
 
 int main(int argc, char** argv) {
-  tribo::apps::Process process("plant-sim", "tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS");
+  tribo::apps::Process process("plant-sim",
+      "tribo-plant-sim: the ballscrew table emulator, its own 1 kHz clock, over DDS");
   CLI::App& app = process.app();
   const tribo::dds::CommonOptions& common = process.common();
   double duration_s = 0.0;

@@ -24,7 +24,8 @@
 #include "tribo/plant/config.hpp"
 
 int main(int argc, char** argv) {
-  tribo::apps::Process process("virtual-drive", "tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model");
+  tribo::apps::Process process("virtual-drive",
+      "tribo-virtual-drive: a CiA 402 drive in cyclic synchronous torque mode, its motor the table model");
   CLI::App& app = process.app();
   double duration_s = 0.0;
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)");

@@ -109,17 +109,19 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   const double v = std::fabs(in.velocity_mps) <= config_.velocity_deadband_mps ? 0.0 : in.velocity_mps;
   if (out.gap) reversals_.reset();
   reversals_.update(in.position_m, v);
-  const double w = observer_input_n(config_.estimator.input, in.applied_force_n, shaper_.last_command_n());
+  const StageSample sample{in.position_m, v, observer_input_n(config_.estimator.input, in.applied_force_n,
+                                                            shaper_.last_command_n()),
+                           dt_s, out.gap};
 
   // 1. Estimate: within the presliding travel the model does not hold, and the observer neither learns nor
   // forgets.
   const std::uint64_t resets_before = estimator_.resets();
-  estimator_.update(in.position_m, v, w, dt_s, out.gap, reversals_.may_adapt(config_.presliding));
+  estimator_.update(sample, reversals_.may_adapt(config_.presliding));
   out.c_hat = estimator_.c_hat();
   out.observer_reset = estimator_.resets() != resets_before;
   // 2. Look up, 3. compensate, 4. push at rest.
   const LookupPoint at = lookup(config_.lookup, in.position_m, v, in.setpoint_velocity_mps);
-  Compensation c = compensator_.compute(estimator_, at, v, w, dt_s, out.gap, reversals_.fade(config_.presliding));
+  Compensation c = compensator_.compute(estimator_, at, sample, reversals_.fade(config_.presliding));
   standstill_.apply(estimator_, in.position_m, v, in.setpoint_m, c);
   out.friction_estimate_n = c.friction_estimate_n;
   out.compensation_n = c.compensation_n;

@@ -29,20 +29,20 @@ Compensator::Compensator(const CompensationConfig& config, const PreslidingParam
 }
 
 // RT-safe.
-Compensation Compensator::compute(const FrictionEstimator& estimator, const LookupPoint& at, double v_mps, double w_n,
-                                  double dt_s, bool gap, double fade) noexcept {
+Compensation Compensator::compute(const FrictionEstimator& estimator, const LookupPoint& at, const StageSample& s,
+                                  double fade) noexcept {
   Compensation c;
   const FrictionObserver* obs = estimator.observer();
   if (!obs) return c;
   c.friction_estimate_n = obs->friction_estimate_n(at.x_m, at.direction);
   c.compensation_n = obs->friction_estimate_n(at.x_ahead_m, at.direction);
   if (learner_) {
-    if (gap) learner_->break_interval();
-    learner_->update(at.x_m, v_mps, w_n, dt_s);
-    const double s = sgn(at.direction);
+    if (s.gap) learner_->break_interval();
+    learner_->update(at.x_m, s.v_mps, s.w_n, s.dt_s);
+    const double sign = sgn(at.direction);
     double f = 0.0;
-    if (s != 0.0 && learner_->at(at.x_m, s, f)) c.friction_estimate_n = s * f;
-    if (s != 0.0 && learner_->at(at.x_ahead_m, s, f)) c.compensation_n = s * f;
+    if (sign != 0.0 && learner_->at(at.x_m, sign, f)) c.friction_estimate_n = sign * f;
+    if (sign != 0.0 && learner_->at(at.x_ahead_m, sign, f)) c.compensation_n = sign * f;
   }
   if (bristle_m_ > 0.0) {
     // The bristle state instead of sgn(v) f_s(x): c^ beta.

@@ -91,17 +91,17 @@ void FrictionEstimator::track_phase(Track& t, double x_m, double v_mps, double w
 }
 
 // RT-safe.
-void FrictionEstimator::update(double x_m, double v_mps, double w_n, double dt_s, bool gap, bool learn) noexcept {
+void FrictionEstimator::update(const StageSample& s, bool learn) noexcept {
   Track& t = track();
-  if (gap || !learn) {
+  if (s.gap || !learn) {
     if (t.single) t.single->break_interval();
     for (auto& o : t.candidates) o.break_interval();
   }
   if (!learn) return;
   if (!t.candidates.empty()) {
-    track_phase(t, x_m, v_mps, w_n, dt_s);
+    track_phase(t, s.x_m, s.v_mps, s.w_n, s.dt_s);
   } else if (t.single) {
-    t.single->update(x_m, v_mps, w_n, dt_s);
+    t.single->update(s.x_m, s.v_mps, s.w_n, s.dt_s);
   }
 }
 

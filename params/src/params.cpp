@@ -9,13 +9,14 @@
 namespace tribo {
 
 const param::Registry<Params>& registry() {
-  static const param::Registry<Params> r(param::Section<Params>()
-                                              .with(&Params::plant, PlantParams::param_specs(), "plant.")
-                                              .with(&Params::controller, ControllerParams::param_specs(), "controller.")
-                                              .with(&Params::drive, DriveParams::param_specs(), "drive.")
-                                              .with(&Params::reference, control::Trajectory::param_specs(), "reference.")
-                                              .with(&Params::rt, RtParams::param_specs(), "rt.")
-                                              .with(&Params::run, RunParams::param_specs(), "run."));
+  static const param::Registry<Params> r(
+      param::Section<Params>()
+          .with(&Params::plant, PlantParams::param_specs(), "plant.")
+          .with(&Params::controller, ControllerParams::param_specs(), "controller.")
+          .with(&Params::drive, DriveParams::param_specs(), "drive.")
+          .with(&Params::reference, control::Trajectory::param_specs(), "reference.")
+          .with(&Params::rt, RtParams::param_specs(), "rt.")
+          .with(&Params::run, RunParams::param_specs(), "run."));
   return r;
 }
 

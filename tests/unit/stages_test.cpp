@@ -23,7 +23,7 @@ ProfileSet two_segments() { return ProfileSet::symmetric(FrictionProfile(1.0, 0.
 void slide(FrictionEstimator& e, const ProfileSet& truth, double c, double v, int n, double& x) {
   for (int k = 0; k < n; ++k) {
     x += v * 1e-3;
-    e.update(x, v, c * sgn(v) * truth.at(x, sgn(v)), 1e-3, k == 0, true);
+    e.update(StageSample{x, v, c * sgn(v) * truth.at(x, sgn(v)), 1e-3, k == 0}, true);
   }
 }
 
@@ -56,7 +56,7 @@ TEST(FrictionEstimator, WithTheGateClosedItNeitherLearnsNorForgets) {
   const double learnt = e.c_hat();
   for (int k = 0; k < 500; ++k) {  // data that say c = 0 (no force), while the gate is closed
     x += 0.5e-3;
-    e.update(x, 0.5, 0.0, 1e-3, false, false);
+    e.update(StageSample{x, 0.5, 0.0, 1e-3, false}, false);
   }
   EXPECT_EQ(e.c_hat(), learnt);
 }
@@ -103,17 +103,20 @@ TEST(Compensator, ThePapersCompensationIsTheEstimateAtTheSample) {
   ec.observer.c_hat_initial = 1.5;
   const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
   Compensator comp(CompensationConfig{}, PreslidingParams{}, two_segments(), 1.0, 0.0);
-  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), -0.1, 0.0, 1e-3, false, 1.0);
+  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0),
+                                      StageSample{0.7, -0.1, 0.0, 1e-3, false}, 1.0);
   EXPECT_DOUBLE_EQ(c.friction_estimate_n, -1.5 * 60.0);
   EXPECT_DOUBLE_EQ(c.compensation_n, c.friction_estimate_n);
-  const Compensation half = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), -0.1, 0.0, 1e-3, false, 0.5);
+  const Compensation half = comp.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0),
+                                         StageSample{0.7, -0.1, 0.0, 1e-3, false}, 0.5);
   EXPECT_DOUBLE_EQ(half.compensation_n, -0.5 * 1.5 * 60.0) << "faded in after a reversal";
 }
 
 TEST(Compensator, WithoutAnObserverItAddsNothing) {
   const FrictionEstimator e(EstimatorConfig{}, Scheme::none, two_segments(), 400.0);
   Compensator comp(CompensationConfig{}, PreslidingParams{}, two_segments(), 1.0, 0.0);
-  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.2, 1.0, 0.0), 1.0, 50.0, 1e-3, false, 1.0);
+  const Compensation c = comp.compute(e, lookup(LookupConfig{}, 0.2, 1.0, 0.0),
+                                      StageSample{0.2, 1.0, 50.0, 1e-3, false}, 1.0);
   EXPECT_EQ(c.compensation_n, 0.0);
   EXPECT_EQ(c.friction_estimate_n, 0.0);
 }
@@ -128,11 +131,12 @@ TEST(Compensator, TheLearntTableTakesOverWhereItsBinHasASample) {
   Compensation c;
   for (int k = 0; k < 450; ++k) {  // 0.45 m at 1 m/s against 30 N, w = 30 N
     x += 1e-3;
-    comp.compute(e, lookup(LookupConfig{}, x, 1.0, 0.0), 1.0, 30.0, 1e-3, k == 0, 1.0);
+    comp.compute(e, lookup(LookupConfig{}, x, 1.0, 0.0), StageSample{x, 1.0, 30.0, 1e-3, k == 0}, 1.0);
   }
-  c = comp.compute(e, lookup(LookupConfig{}, 0.25, 1.0, 0.0), 1.0, 30.0, 1e-3, true, 1.0);
+  c = comp.compute(e, lookup(LookupConfig{}, 0.25, 1.0, 0.0), StageSample{0.25, 1.0, 30.0, 1e-3, true}, 1.0);
   EXPECT_NEAR(c.compensation_n, 30.0, 1e-6);
-  const Compensation unlearnt = comp.compute(e, lookup(LookupConfig{}, 0.9, 1.0, 0.0), 1.0, 30.0, 1e-3, true, 1.0);
+  const Compensation unlearnt = comp.compute(e, lookup(LookupConfig{}, 0.9, 1.0, 0.0),
+                                             StageSample{0.9, 1.0, 30.0, 1e-3, true}, 1.0);
   EXPECT_EQ(unlearnt.compensation_n, 0.0) << "a bin without a sample keeps the estimator's F^";
   EXPECT_THROW(Compensator(CompensationConfig{10, 0.0, 200}, PreslidingParams{}, ProfileSet{}, 1.0, 0.0),
                std::invalid_argument)

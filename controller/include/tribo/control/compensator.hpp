@@ -91,8 +91,8 @@ class Compensator {
               double mass_kg, double min_speed_mps);
 
   // RT-safe. F^ for this sample: zero without an observer (Scheme::none). fade in [0, 1]: the reversal tracker's.
-  Compensation compute(const FrictionEstimator& estimator, const LookupPoint& at, double v_mps, double w_n,
-                       double dt_s, bool gap, double fade) noexcept;
+  Compensation compute(const FrictionEstimator& estimator, const LookupPoint& at, const StageSample& s,
+                       double fade) noexcept;
   // RT-safe. Driving (re)starts: the bristle starts from where the table is.
   void start() noexcept { bristle_primed_ = false; }
   // RT-safe. The estimator's shape unit changed by this factor (a switch to or from the constant scheme).

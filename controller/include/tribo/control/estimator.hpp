@@ -20,6 +20,17 @@ enum class ObserverInput {
 };
 constexpr std::array<const char*, 2> choice_names(ObserverInput) { return {"command", "applied"}; }
 
+// What the stages learn from, of one sample: the sample's position, its velocity as the stages see it (0 within
+// the velocity deadband), the force w applied over the interval that ends at it (observer_input_n) and that
+// interval; gap: the sample does not follow the previous one (the observers and the learner only prime on it).
+struct StageSample {
+  double x_m = 0.0;
+  double v_mps = 0.0;
+  double w_n = 0.0;
+  double dt_s = 0.0;
+  bool gap = false;
+};
+
 // RT-safe. w for the observer and the learner.
 constexpr double observer_input_n(ObserverInput input, double applied_n, double last_command_n) noexcept {
   return input == ObserverInput::applied ? applied_n : last_command_n;
@@ -64,10 +75,9 @@ class FrictionEstimator {
   // profile) and the phase candidates. Throws std::invalid_argument with what to fix.
   FrictionEstimator(const EstimatorConfig& config, Scheme scheme, const ProfileSet& profiles, double force_limit_n);
 
-  // RT-safe. The sample at the end of an interval of dt_s over which w_n was applied. gap: the sample does not
-  // follow the previous one, so it only primes. learn false (the presliding gate closed): the observer neither
-  // learns nor forgets, and the next sample that may learn starts a fresh interval.
-  void update(double x_m, double v_mps, double w_n, double dt_s, bool gap, bool learn) noexcept;
+  // RT-safe. The sample at the end of an interval (StageSample). learn false (the presliding gate closed): the
+  // observer neither learns nor forgets, and the next sample that may learn starts a fresh interval.
+  void update(const StageSample& s, bool learn) noexcept;
 
   // RT-safe. The observer in use (the scheme's, or the best phase candidate); nullptr for Scheme::none.
   const FrictionObserver* observer() const noexcept;

@@ -36,8 +36,10 @@ struct DriveParams {
   static param::Section<DriveParams> param_specs() {
     using D = DriveParams;
     return {
-        param::number(&D::node_id, "node_id", "1", 1, 127, "CANopen node id of axis 0's drive (axis a: node_id + a, on one bus)"),
-        param::choice(&D::transport, "transport", "udp: CAN frames in UDP datagrams (gateways, tribo-virtual-drive); socketcan: a CAN interface"),
+        param::number(&D::node_id, "node_id", "1", 1, 127, "CANopen node id of axis 0's drive (axis a: node_id + a, "
+            "on one bus)"),
+        param::choice(&D::transport, "transport", "udp: CAN frames in UDP datagrams (gateways, "
+            "tribo-virtual-drive); socketcan: a CAN interface"),
         param::text(&D::peer, "peer", "udp: host:port of the drive or gateway"),
         param::number(&D::local_port, "local_port", "1", 1, 65535, "udp: the bridge's own port"),
         param::number(&D::virtual_port, "virtual_port", "1", 1, 65535, "udp: where tribo-virtual-drive listens"),
@@ -54,7 +56,8 @@ struct DriveParams {
         param::number(&D::quick_stop_option, "quick_stop_option", "1", 0, 8, "0x605A"),
         param::number(&D::watchdog_periods, "watchdog_periods", "1", 1, 1000,
             "tribo-virtual-drive: SYNC or RPDO missing this many periods trips 0x6007"),
-        param::choice(&D::simulated_friction, "simulated_friction", "on: the bridge also maps tribo-virtual-drive's true friction (0x2001, TPDO3) into the state, so the "
+        param::choice(&D::simulated_friction, "simulated_friction", "on: the bridge also maps tribo-virtual-drive's "
+            "true friction (0x2001, TPDO3) into the state, so the "
             "report can score the observer; a real drive has no such object"),
         param::text(&D::rpdo1, "rpdo1", "RPDO1 mapping, index:sub:bits, comma-separated; must hold 6040, 6071"),
         param::text(&D::tpdo1, "tpdo1", "TPDO1 mapping; TPDO1 and TPDO2 together must hold 6041, 6064, 606C, 6077"),

@@ -43,14 +43,16 @@ struct RtParams {
         param::number(&R::plant_priority, "plant_priority", "1", 0, 99, "SCHED_FIFO priority of the plant, 0 = none"),
         param::number(&R::controller_priority, "controller_priority", "1", 0, 99,
             "SCHED_FIFO priority of the controller, 0 = none"),
-        param::choice(&R::memory_lock, "memory_lock", "the real-time processes' locked memory: touched = each page from its first use on (mlockall "
+        param::choice(&R::memory_lock, "memory_lock", "the real-time processes' locked memory: touched = each page "
+            "from its first use on (mlockall "
             "MCL_ONFAULT; what set-up and warm-up touch stays resident, about 25 MB for the controller); all = "
             "every mapped page resident from the start (about 40 MB), so that not even a path first taken late "
             "faults"),
         param::number(&R::plant_cpu, "plant_cpu", "1", -1, 1023, "CPU of the plant, -1 = any"),
         param::number(&R::controller_cpu, "controller_cpu", "1", -1, 1023, "CPU of the controller, -1 = any"),
         param::number(&R::monitor_cpu, "monitor_cpu", "1", -1, 1023, "CPU of the monitor, -1 = any"),
-        param::choice(&R::controller_wait, "controller_wait", "controller cycle runs in the Fast DDS receive thread (listener) or a thread of ours on a WaitSet")
+        param::choice(&R::controller_wait, "controller_wait", "controller cycle runs in the Fast DDS receive thread "
+            "(listener) or a thread of ours on a WaitSet")
     };
   }
 };

@@ -62,14 +62,16 @@ struct PlantParams {
         param::number(&P::c, "c", "1", 0.0, 100.0, "true friction scale c, eq. (5)"),
         param::number(&P::static_ratio, "static_ratio", "1", 1.0, 10.0,
             "breakaway friction / sliding friction at a position (>= 1)"),
-        param::text(&P::profile, "profile", "'paper', 'ballscrew' (the realistic scenario) or a profile CSV path: the plant's true f_s(x)"),
+        param::text(&P::profile, "profile", "'paper', 'ballscrew' (the realistic scenario) or a profile CSV path: "
+            "the plant's true f_s(x)"),
         param::number(&P::seed, "seed", "1", 0, 1.8e19, "seed of the paper profile"),
         param::number(&P::paper_segments, "paper_segments", "1", 1, 1024, "segments of the paper profile"),
         param::number(&P::paper_period_m, "paper_period_m", "m", 1e-4, 100.0, "period of the paper profile"),
         param::number(&P::paper_min_n, "paper_min_n", "N", 1e-6, 1e6, "lowest paper segment value"),
         param::number(&P::paper_max_n, "paper_max_n", "N", 1e-6, 1e6, "highest paper segment value"),
         param::number(&P::ballscrew_pitch_m, "ballscrew_pitch_m", "m", 1e-4, 1.0, "ballscrew profile: period (lead)"),
-        param::number(&P::ballscrew_segments, "ballscrew_segments", "1", 1, 1024, "ballscrew profile: segments per pitch"),
+        param::number(&P::ballscrew_segments, "ballscrew_segments", "1", 1, 1024, "ballscrew profile: segments per "
+            "pitch"),
         param::number(&P::ballscrew_forward_n, "ballscrew_forward_n", "N", 1e-3, 1e6,
             "ballscrew profile: mean breakaway friction moving +x"),
         param::number(&P::ballscrew_backward_n, "ballscrew_backward_n", "N", 1e-3, 1e6,
@@ -80,7 +82,8 @@ struct PlantParams {
             "Stribeck: Coulomb friction at speed / breakaway friction at rest (1 = no Stribeck effect)"),
         param::number(&P::stribeck_velocity_mps, "stribeck_velocity_mps", "m/s", 1e-6, 10.0, "Stribeck velocity"),
         param::number(&P::viscous_n_s_per_m, "viscous_n_s_per_m", "N s/m", 0.0, 1e6, "viscous friction"),
-        param::choice(&P::friction_model, "friction_model", "coulomb: the table sticks below breakaway and slides at the Stribeck curve; lugre: Canudas de Wit's "
+        param::choice(&P::friction_model, "friction_model", "coulomb: the table sticks below breakaway and slides "
+            "at the Stribeck curve; lugre: Canudas de Wit's "
             "bristle model on the same curve, with presliding (an elastic contact below breakaway)"),
         param::number(&P::lugre_sigma0_n_per_m, "lugre_sigma0_n_per_m", "N/m", 1.0, 1e10,
             "LuGre bristle stiffness sigma_0: presliding displacement = friction / sigma_0"),
@@ -88,7 +91,8 @@ struct PlantParams {
             "LuGre bristle damping sigma_1 at rest"),
         param::number(&P::lugre_damping_speed_mps, "lugre_damping_speed_mps", "m/s", 1e-9, 10.0,
             "LuGre: sigma_1 fades as exp(-(v / this)^2), which keeps the model passive"),
-        param::number(&P::travel_min_m, "travel_min_m", "m", -1e3, 1e3, "end stop at the low end (hard: the table stops dead)"),
+        param::number(&P::travel_min_m, "travel_min_m", "m", -1e3, 1e3, "end stop at the low end (hard: the table "
+            "stops dead)"),
         param::number(&P::travel_max_m, "travel_max_m", "m", -1e3, 1e3, "end stop at the high end"),
         param::number(&P::max_speed_mps, "max_speed_mps", "m/s", 1e-6, 1e4,
             "overspeed trip, as a drive's: a faster table latches zero force until `tribo enable plant`"),
@@ -102,15 +106,18 @@ struct PlantParams {
         param::number(&P::force_limit_n, "force_limit_n", "N", 1e-3, 1e6,
             "the plant refuses commands beyond this force"),
         param::number(&P::initial_position_m, "initial_position_m", "m", -1e3, 1e3, "table position at start"),
-        param::choice(&P::clock, "clock", "realtime: a tick every period of wall time; lockstep: a tick as soon as the command answering the state "
+        param::choice(&P::clock, "clock", "realtime: a tick every period of wall time; lockstep: a tick as soon as "
+            "the command answering the state "
             "came (or after plant.lockstep_timeout_s), as a simulator's lockstep (idl/tribo.idl, PlantClock)"),
         param::number(&P::lockstep_timeout_s, "lockstep_timeout_s", "s", 1e-4, 60.0,
             "lockstep: wall time a tick waits for its command before it counts as a period without one"),
         param::number(&P::lockstep_delay_s, "lockstep_delay_s", "s", 0.0, 0.1,
             "lockstep: a command takes effect this long after the sample it answers, in the plant's time (below a "
             "period; tribo-sim --delay-us is the same)"),
-        param::choice(&P::lockstep_pace, "lockstep_pace", "lockstep: on = no faster than one tick per period of wall time (tribo up --realtime-pace)"),
-        param::choice(&P::latch_faults, "latch_faults", "on: a stale, non-finite, out-of-range or out-of-sequence command latches zero force (off until an "
+        param::choice(&P::lockstep_pace, "lockstep_pace", "lockstep: on = no faster than one tick per period of "
+            "wall time (tribo up --realtime-pace)"),
+        param::choice(&P::latch_faults, "latch_faults", "on: a stale, non-finite, out-of-range or out-of-sequence "
+            "command latches zero force (off until an "
             "operator enable exists to clear it)")
     };
   }
