@@ -85,6 +85,14 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   const std::int64_t enable_ns = tribo::test::now_ns();
   const pid_t enable = spawn(with({bin + "/tribo", "enable", "plant"}), log);
   EXPECT_EQ(wait_for(enable), 0) << "tribo enable plant failed; see " << log;
+  // As an operator would: enable again twice, 300 ms apart. A stall of this VM's controller (3 periods) at the
+  // enable latches the plant anew before any command came (the watchdog counts from the clear; seen under the
+  // stall injector and beside a soak), and then nothing after "the enable" could drive; an enable of a plant that
+  // is not latched changes nothing.
+  for (int again = 0; again < 2; ++again) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant"}), log)), 0) << "see " << log;
+  }
   EXPECT_EQ(wait_for(plant), 0);
   EXPECT_EQ(wait_for(second), 0);
   EXPECT_EQ(wait_for(monitor), 0);
@@ -135,8 +143,8 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   }
   ASSERT_LT(released, rows.size()) << "tribo enable plant did not clear the latch";
   EXPECT_GE(rows[released].sample_time_ns, enable_ns) << "held until the enable";
-  // After the enable the second controller drives the table again. (A stall of the controller of 3 periods
-  // would latch the plant anew, as it should; this test does not count on the VM never stalling.)
+  // After the enables the second controller drives the table again. (A stall of the controller of 3 periods
+  // latches the plant anew, as it should; this test does not count on the VM never stalling.)
   bool driven = false;
   for (std::size_t i = released; i < rows.size() && !driven; ++i) driven = rows[i].applied_force_n != 0.0;
   EXPECT_TRUE(driven) << "no force after the enable";
