@@ -33,13 +33,7 @@ std::vector<control::AxisController> make_axes(int n, control::Scheme scheme, Ex
 void run(benchmark::State& state, control::Scheme scheme, Extra extra = Extra::none, bool with_envelope = false) {
   const int n = static_cast<int>(state.range(0));
   auto axes = make_axes(n, scheme, extra);
-  control::EnvelopeLimits limits;
-  limits.following_error_m = 1.5;
-  limits.following_error_per_speed_s = 0.05;
-  limits.travel_min_m = -0.2;
-  limits.travel_max_m = 1.3;
-  limits.max_speed_mps = 10.0;
-  const control::MotionEnvelope envelope(limits);
+  const control::MotionEnvelope envelope(control::EnvelopeLimits{});  // the controller's defaults
   std::uint64_t k = 0;
   for (auto _ : state) {
     ++k;
