@@ -6,6 +6,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -237,13 +238,23 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     fdds::Log::SetCategoryFilter(std::regex("^(?!SECURITY_CRYPTO).*"));
   }
   // The types first: the watcher, which is the participant's listener from its creation on, needs their names.
-  std::vector<fdds::TypeSupport> types;
+  // One type object per type, kept for the participant's life (its guard counts refusals): two topics of one type
+  // (ControllerConfig: the configuration and its requests) share it. (A second object of the same name was never
+  // registered, died with the constructor, and the reporter read its freed counter: "refused 94519119236512 times
+  // on tribo/controller_config_request", found in a soak's log, 2026-12-22.)
   std::map<std::string, std::string> topic_types;
   for (const auto& t : kTopicTypes) {
     fdds::TopicDataType* made = t.make();
-    types.emplace_back(made);
-    guarded_.push_back({t.topic, made->getName(), t.guard(made)});
-    topic_types[t.topic] = made->getName();
+    const std::string name = made->getName();
+    topic_types[t.topic] = name;
+    auto same = std::find_if(guarded_.begin(), guarded_.end(), [&](const Guarded& g) { return g.type_name == name; });
+    if (same != guarded_.end()) {
+      same->topics += std::string(" and ") + t.topic;
+      delete made;
+      continue;
+    }
+    types_.emplace_back(made);
+    guarded_.push_back({t.topic, name, t.guard(made)});
   }
   watcher_ = std::make_unique<Watcher>(security.enabled(), topic_types);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos, watcher_.get(),
@@ -254,12 +265,15 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
                                                        security.dir + "): see Fast DDS's messages above"
                                                  : std::string()));
   }
-  for (std::size_t i = 0; i < types.size(); ++i) {
-    const char* name = kTopicTypes[i].topic;
-    types[i].register_type(participant_);
-    fdds::Topic* topic = participant_->create_topic(name, types[i].get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-    if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + name);
-    topics_[name] = topic;
+  for (fdds::TypeSupport& type : types_) {
+    if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot register the type " + type.get_type_name());
+    }
+  }
+  for (const auto& t : kTopicTypes) {
+    fdds::Topic* topic = participant_->create_topic(t.topic, topic_types[t.topic], fdds::TOPIC_QOS_DEFAULT);
+    if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + t.topic);
+    topics_[t.topic] = topic;
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -279,7 +293,7 @@ void Participant::report_refused_samples() {
     if (n == g.reported) continue;
     spdlog::warn("refused {} times on {} ({} in all): a sample that is not a {} (not the length its contents "
                  "serialize to, a sequence beyond its bound, or not deserializable); dropped",
-                 n - g.reported, g.topic, n, g.type_name);
+                 n - g.reported, g.topics, n, g.type_name);
     g.reported = n;
   }
 }

@@ -7,6 +7,7 @@
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <atomic>
 #include <cstdint>
@@ -66,15 +67,16 @@ class Participant {
  private:
   class Watcher;
   struct Guarded {
-    const char* topic;
+    std::string topics;  // the topics of the type ("a and b")
     std::string type_name;
-    const SampleGuard* guard;  // owned by the participant's registered type
+    const SampleGuard* guard;  // part of the type object in types_
     std::uint64_t reported = 0;  // refusals already logged
   };
 
   eprosima::fastdds::dds::Topic* topic(const char* name);
   void report_refused_samples();  // non-RT: logs the samples refused since the last call
 
+  std::vector<eprosima::fastdds::dds::TypeSupport> types_;  // one per type, alive as long as the participant
   std::unique_ptr<Watcher> watcher_;
   std::vector<Guarded> guarded_;
   std::atomic<bool> done_{false};
