@@ -1,24 +1,22 @@
 #include "tribo/common/vocabulary.hpp"
 
+#include <cstddef>
 #include <utility>
 
 namespace tribo {
 
 std::optional<Scheme> scheme_from_name(std::string_view name) noexcept {
-  for (Scheme s : {Scheme::none, Scheme::constant, Scheme::position, Scheme::asymmetric}) {
-    if (name == scheme_name(s)) return s;
+  const auto names = choice_names(Scheme{});
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (name == names[i]) return static_cast<Scheme>(i);
   }
   return std::nullopt;
 }
 
 const char* scheme_name(Scheme scheme) noexcept {
-  switch (scheme) {
-    case Scheme::none: return "none";
-    case Scheme::constant: return "constant";
-    case Scheme::position: return "position";
-    case Scheme::asymmetric: return "asymmetric";
-  }
-  return "unknown";
+  const auto names = choice_names(Scheme{});
+  const auto i = static_cast<std::size_t>(scheme);
+  return i < names.size() ? names[i] : "unknown";
 }
 
 std::string fault_names(std::uint32_t f) {

@@ -17,24 +17,13 @@
 #include <functional>
 #include <initializer_list>
 #include <iosfwd>
-#include <optional>
 #include <string>
-#include <string_view>
 #include <type_traits>
 #include <utility>
 #include <variant>
 #include <vector>
 
 namespace tribo::param {
-
-template <typename E>
-std::optional<E> choice_from_name(std::string_view name) noexcept {
-  const auto names = choice_names(E{});
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    if (name == names[i]) return static_cast<E>(i);
-  }
-  return std::nullopt;
-}
 
 // RT-safe.
 template <typename E>
