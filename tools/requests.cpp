@@ -24,16 +24,33 @@ tribo::Params request_params(const std::vector<std::string>& sets) {
   return params;
 }
 
-// Waits until `writer` has matched a reader; false after timeout_s.
-bool wait_matched(fdds::DataWriter* writer, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+// Waits until `writer` has matched a reader, then until no other has matched for settle_s (the readers of the
+// processes already running come in one burst of discovery, some ms apart, and a volatile request reaches only
+// those matched when it is written); false if none matched within timeout_s.
+bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
+  const auto now = [] { return std::chrono::steady_clock::now(); };
+  const auto deadline = now() + std::chrono::duration<double>(timeout_s);
   fdds::PublicationMatchedStatus matched;
-  while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && matched.current_count == 0 &&
-         std::chrono::steady_clock::now() < deadline) {
+  int count = 0;
+  auto last_change = now();
+  while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && now() < deadline) {
+    if (matched.current_count != count) {
+      count = matched.current_count;
+      last_change = now();
+    }
+    if (count > 0 && now() - last_change >= std::chrono::duration<double>(settle_s)) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  return matched.current_count > 0;
+  return count > 0;
 }
+
+// A controller's request is sent again for at least this long, even once answered: a hot standby publishes no
+// status until it drives, so nothing says it got the request, and one that matched after the first write would
+// otherwise never get it (the soak of 2026-12-22: a standby restarted before an enable stayed waiting, and did not
+// cover the next kill -9 of the active, 3 times in 12). Enabling an enabled controller does nothing.
+constexpr auto kControllerResend = std::chrono::milliseconds(1000);
+// How long the matched request readers must stay the same before the first write.
+constexpr double kMatchSettleS = 0.3;
 
 const char* state_name(tribo::msg::ControllerState s) {
   switch (s) {
@@ -66,7 +83,7 @@ int request(const RequestOptions& o) {
       to_plant ? participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile)
                : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
-  if (!wait_matched(writer, 3.0)) {
+  if (!wait_matched(writer, 3.0, kMatchSettleS)) {
     std::fprintf(stderr, "tribo: nothing listens for requests on DDS domain %d: is the %s running?\n",
                  params.run.domain_id, target.c_str());
     return 1;
@@ -77,6 +94,7 @@ int request(const RequestOptions& o) {
   r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
   r.axis(axis);
   const std::int64_t sent_ns = tribo::now_ns();
+  const auto first_sent = std::chrono::steady_clock::now();
   writer->write(&r);
 
   // Per addressed axis: whether it is in the asked-for state, and what to say about it.
@@ -133,10 +151,11 @@ int request(const RequestOptions& o) {
   };
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   auto next_send = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
-  while (!done() && std::chrono::steady_clock::now() < deadline) {
+  auto resending = [&] { return !to_plant && std::chrono::steady_clock::now() - first_sent < kControllerResend; };
+  while ((!done() || resending()) && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     read_answers();
-    if (std::chrono::steady_clock::now() >= next_send && !done()) {
+    if (std::chrono::steady_clock::now() >= next_send && (!done() || resending())) {
       r.seq(r.seq() + 1);
       writer->write(&r);
       next_send += std::chrono::milliseconds(200);
@@ -190,7 +209,7 @@ int configure(const ConfigureOptions& o) {
                  o.axis < 0 ? "" : (" for axis " + std::to_string(o.axis)).c_str(), params.run.domain_id);
     return 1;
   }
-  if (!wait_matched(writer, 3.0)) {
+  if (!wait_matched(writer, 3.0, kMatchSettleS)) {
     std::fprintf(stderr, "tribo: the controller does not listen for configuration requests\n");
     return 1;
   }
