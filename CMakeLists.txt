@@ -114,7 +114,8 @@ target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_j
 # --- DDS ------------------------------------------------------------------------------------------------------
 # The transport: participant, security, guarded types, QoS, discovery, service notification, the conversions of
 # the shared vocabulary. It includes nothing of the control core, the plant or the monitor.
-add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp)
+add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp
+            dds/src/status.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
 target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11
                       PRIVATE PkgConfig::SYSTEMD)
@@ -165,10 +166,11 @@ target_link_libraries(tribo_live PUBLIC Threads::Threads tribo_websocket PRIVATE
 add_executable(tribo-monitor apps/monitor_main.cpp ${CMAKE_BINARY_DIR}/gen/tribo_idl.cpp)
 target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds tribo_live tribo_process)
 
-# The offline twin's loop (header only): tribo-sim and the tests that pin what it shows.
-add_library(tribo_sim INTERFACE)
-target_include_directories(tribo_sim INTERFACE tools/include)
-target_link_libraries(tribo_sim INTERFACE tribo_control tribo_plant tribo_params tribo_report)
+# The offline twin's loop (sim/): the controller's sessions on the virtual plant; tribo-sim and the tests that pin
+# what it shows.
+add_library(tribo_sim STATIC sim/src/offline.cpp)
+target_include_directories(tribo_sim PUBLIC sim/include)
+target_link_libraries(tribo_sim PUBLIC tribo_control tribo_plant tribo_params tribo_report)
 add_executable(tribo-sim tools/sim_main.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
 
@@ -180,7 +182,7 @@ target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_params t
 add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
 target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant tribo_params)
-add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp
+add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp tools/bench_sweeps.cpp
                      tools/bench_floors.cpp tools/live_client.cpp tools/chaos.cpp
                      tools/soak.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
@@ -235,6 +237,7 @@ tribo_forbid(tribo_dds tribo_params tribo_control tribo_plant tribo_command_guar
 tribo_forbid(tribo_control tribo_dds tribo_msgs tribo_plant)
 tribo_forbid(tribo_plant tribo_dds tribo_msgs tribo_control)
 tribo_forbid(tribo_report tribo_dds tribo_msgs tribo_control tribo_plant)
+tribo_forbid(tribo_sim tribo_dds tribo_msgs)
 tribo_forbid(tribo-monitor tribo_control tribo_plant tribo_command_guard)
 tribo_forbid(tribo-drive-bridge tribo_plant tribo_virtual_drive tribo_control)
 tribo_forbid(tribo-plant-sim tribo_control)

@@ -20,18 +20,106 @@
 #include <vector>
 
 #include "process.hpp"
-#include "tribo/adapters/lockstep.hpp"
-#include "tribo/adapters/plant_node.hpp"
+#include "tribo/adapters/plant_server.hpp"
 #include "tribo/common/alloc_counter.hpp"
-#include "tribo/common/liveness.hpp"
-#include "tribo/common/resources.hpp"
-#include "tribo/common/signals.hpp"
 #include "tribo/common/time.hpp"
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
-#include "tribo/dds/service.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/drive/drive_master.hpp"
+
+namespace {
+using namespace tribo;
+
+// The plant server's backend: the drives on their bus, one command guard per axis. What the clock thread knows of
+// the drives' states and silences it leaves in atomics for the bridge's reporter thread.
+class Drives {
+ public:
+  // Setup. checks: each axis's command guard's configuration; tpdo_wait_us: how long a SYNC waits for the TPDOs.
+  Drives(drive::DriveBus& bus, const std::vector<drive::DriveMaster>& masters, const guard::GuardConfig& checks,
+         int tpdo_wait_us)
+      : bus_(bus), masters_(masters), tpdo_wait_us_(tpdo_wait_us), guards_(masters.size(), guard::CommandGuard(checks)),
+        was_enabled_(masters.size(), 0), forces_(masters.size(), 0.0), enables_(new bool[masters.size()]()),
+        samples_(masters.size()), drive_state_(masters.size()) {
+    for (auto& d : drive_state_) d.store(-1);
+  }
+
+  // RT-safe, all (adapters/plant_server.hpp says when each runs).
+  void command(const guard::CommandEvent& ev, std::uint64_t next_seq) noexcept { guards_[ev.axis].command(ev, next_seq); }
+  void hold(unsigned axis, std::int64_t, std::uint64_t) noexcept { guards_[axis].hold(); }
+  void clear(unsigned axis, std::int64_t, std::uint64_t next_seq) noexcept {
+    guards_[axis].clear_fault(next_seq);
+    was_enabled_[axis] = 0;
+  }
+  void overrun(std::int64_t, tribo::dds::CommandInbox&) noexcept {}  // the drives' own watchdogs act
+  // One SYNC: every drive's command out, every drive's TPDOs in. false if a drive did not answer: no whole machine
+  // to publish, and the controller's watchdog notices a silent plant.
+  bool sample(std::int64_t, std::uint64_t seq, tribo::dds::AxisReport* out) noexcept {
+    const std::size_t axes = masters_.size();
+    for (std::size_t a = 0; a < axes; ++a) {
+      forces_[a] = guards_[a].force_n();
+      enables_[a] = !guards_[a].latched();
+    }
+    bus_.cycle(forces_.data(), enables_.get(), tpdo_wait_us_, samples_.data());
+    bool fresh = true;
+    for (std::size_t a = 0; a < axes; ++a) {
+      const drive::DriveSample& s = samples_[a];
+      drive_state_[a].store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
+      if (!s.fresh && fresh) silent_node.store(masters_[a].node(), std::memory_order_relaxed);
+      fresh = fresh && s.fresh;
+    }
+    if (!fresh) {
+      silent_periods.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    silent_periods.store(0, std::memory_order_relaxed);
+    for (std::size_t a = 0; a < axes; ++a) {
+      const drive::DriveSample& s = samples_[a];
+      guard::CommandGuard& guard = guards_[a];
+      const bool operating = s.state_known && s.state == drive::State::operation_enabled;
+      if (operating) was_enabled_[a] = 1;
+      // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
+      if (was_enabled_[a] && !operating && enables_[a]) guard.latch(guard::kFaultDrive);
+      guard.on_sample(seq);
+      std::uint32_t flags = guard.fault_flags();
+      if (!operating) flags |= guard::kFaultDrive;
+      out[a] = tribo::dds::AxisReport{s.position_m, s.velocity_mps, s.applied_force_n, s.true_friction_n, flags,
+                                      guard.answered_seq(), guard.command_latency_ns(), guard.commands_missed(),
+                                      guard.commands_rejected(), guard.command_source()};
+    }
+    return true;
+  }
+  void note_published(std::uint64_t seq, std::int64_t at_ns) noexcept {
+    for (auto& guard : guards_) guard.note_published(seq, at_ns);
+  }
+  const guard::CommandGuard& guard(unsigned axis) const noexcept { return guards_[axis]; }
+
+  // Non-RT, after the server stopped: disable voltage on every drive.
+  void leave_safe(int wait_us) noexcept {
+    for (std::size_t a = 0; a < masters_.size(); ++a) enables_[a] = false;
+    std::fill(forces_.begin(), forces_.end(), 0.0);
+    bus_.cycle(forces_.data(), enables_.get(), wait_us, samples_.data());
+  }
+  // For the reporter: the CiA 402 state of axis a (-1: not one), and the drives' silence.
+  int drive_state(unsigned axis) const noexcept { return drive_state_[axis].load(std::memory_order_relaxed); }
+  std::atomic<std::uint64_t> silent_periods{0};
+  std::atomic<int> silent_node{-1};
+
+ private:
+  drive::DriveBus& bus_;
+  const std::vector<drive::DriveMaster>& masters_;
+  const int tpdo_wait_us_;
+  std::vector<guard::CommandGuard> guards_;
+  // Per axis, sized here: the drive reached operation enabled since the last operator enable; this period's
+  // forces, enables and samples; the state for the log.
+  std::vector<char> was_enabled_;
+  std::vector<double> forces_;
+  std::unique_ptr<bool[]> enables_;
+  std::vector<drive::DriveSample> samples_;
+  std::vector<std::atomic<int>> drive_state_;
+};
+
+}  // namespace
 
 int main(int argc, char** argv) {
   tribo::apps::Process process("drive-bridge",
@@ -107,24 +195,22 @@ int main(int argc, char** argv) {
     auto* command_reader =
         participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
-    std::vector<guard::CommandGuard> guards(
-        axes, guard::CommandGuard(guard::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
-                                                     params.plant.latch_faults == param::OnOff::on}));
-    msg::MachineState state;
-    state.machine(machine);
-    state.source(msg::SOURCE_DRIVE);
-    state.axes().resize(axes);
-    for (auto& a : state.axes()) a.true_friction_n(std::numeric_limits<double>::quiet_NaN());
-    state_writer->register_instance(&state);
-
-    ResourceSampler resources;
+    const auto period_ns = s_to_ns(params.rt.period_s);
+    const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);
+    // Lockstep (adapters/lockstep.hpp; tribo-virtual-drive keeps the same clock, counting SYNCs): state 0 is
+    // sampled a period after the start.
+    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, tribo::now_ns() + 21 * period_ns);
+    // How long a SYNC waits for the drives' TPDOs: 0.6 of the period, or in lockstep the tick's timeout (a drive's
+    // answer is part of the loop then: a virtual drive stalled for 2 ms lost its tick, 2 of 8000 beside the stall
+    // injector).
+    const int tpdo_wait_us = plant_clock.lockstep() ? static_cast<int>(plant_clock.tick_timeout_ns() / 1000) : wait_us;
+    spdlog::info("{} clock", plant_clock.name(params.plant.lockstep_timeout_s));
+    Drives drives(bus, masters,
+                  guard::GuardConfig{params.plant.force_limit_n, kWatchdogPeriods,
+                                     params.plant.latch_faults == param::OnOff::on},
+                  tpdo_wait_us);
     tribo::dds::FaultReporter faults([&participant](std::uint64_t id) { return participant.describe_writer(id); },
                                      &inbox.refusals(), axes, machine);
-    tribo::dds::SourceTracker sources;
-    std::vector<std::atomic<int>> drive_state(axes);
-    for (auto& d : drive_state) d.store(-1);
-    std::atomic<std::uint64_t> silent_periods{0};
-    std::atomic<int> silent_node{-1};
     std::atomic<bool> done{false};
     std::thread reporter([&] {  // non-RT: the drives' state changes and silences
       make_thread_normal();
@@ -133,154 +219,27 @@ int main(int argc, char** argv) {
       while (!done.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         for (unsigned a = 0; a < axes; ++a) {
-          const int s = drive_state[a].load();
+          const int s = drives.drive_state(a);
           if (s != shown[a]) {
             spdlog::info("drive{}: {}", axes > 1 ? fmt::format(" of axis {}", a) : std::string(),
                          s < 0 ? "statusword not a CiA 402 state" : drive::state_name(static_cast<drive::State>(s)));
           }
           shown[a] = s;
         }
-        const bool silent = silent_periods.load() > 0;
+        const bool silent = drives.silent_periods.load() > 0;
         if (silent && !silent_shown) {
-          spdlog::warn("drive node {}: no TPDO for {} periods: no machine state published", silent_node.load(),
-                       silent_periods.load());
+          spdlog::warn("drive node {}: no TPDO for {} periods: no machine state published", drives.silent_node.load(),
+                       drives.silent_periods.load());
         }
         if (!silent && silent_shown) spdlog::info("drives: answering again");
         silent_shown = silent;
       }
     });
-
-    const auto period_ns = s_to_ns(params.rt.period_s);
-    const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);
-    std::int64_t tick_ns = tribo::now_ns() + 20 * period_ns;
-    const std::int64_t end_ns = tick_ns + static_cast<std::int64_t>(duration_s * 1e9);
-    // Lockstep (adapters/lockstep.hpp; tribo-virtual-drive keeps the same clock, counting SYNCs): state 0 is
-    // sampled a period after the start.
-    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, tick_ns + period_ns);
-    const bool lockstep = plant_clock.lockstep();
-    // How long a SYNC waits for the drives' TPDOs: 0.6 of the period, or in lockstep the tick's timeout (a drive's
-    // answer is part of the loop then: a virtual drive stalled for 2 ms lost its tick, 2 of 8000 beside the stall
-    // injector).
-    const int tpdo_wait_us = lockstep ? static_cast<int>(plant_clock.tick_timeout_ns() / 1000) : wait_us;
-    plant_clock.describe(state);
-    spdlog::info("{} clock", plant_clock.name(params.plant.lockstep_timeout_s));
-    std::uint64_t seq = 0;
-    std::uint64_t ticks_late = 0;
-    // Per axis, sized here: the drive reached operation enabled since the last operator enable; this period's
-    // forces, enables and samples.
-    std::vector<char> was_enabled(axes, 0);
-    std::vector<double> forces(axes, 0.0);
-    std::unique_ptr<bool[]> enables(new bool[axes]());
-    std::vector<drive::DriveSample> samples(axes);
-    promote_threads(rt, outcome);  // this clock thread and Fast DDS's; not the reporters and resource sampler
-    tribo::dds::log_realtime_outcome(outcome, rt);
+    tribo::dds::PlantServer<Drives> server(drives, {inbox, requests, state_writer, command_reader, faults},
+                                           plant_clock, machine, axes, msg::SOURCE_DRIVE, duration_s);
     // Under systemd: ready once the clock runs (the drives' state follows), fed while it runs.
-    CycleLiveness clock;
-    const tribo::dds::ServiceNotifier service(
-        clock, [&clock] { return clock.beats() > 0; }, "starting the drives' clock",
-        "sending SYNC every period and publishing the drives' state");
-    // RT-safe: a command, into its axis's guard (before state `seq` is sampled).
-    auto apply = [&](const guard::CommandEvent& ev) { guards[ev.axis].command(ev, seq); };
-    plant_clock.start(state_writer, command_reader, inbox);  // lockstep: once a controller and a state reader are there
-    // The cycle. RT-safe: no allocation, no locks; syscalls: clock reads, clock_nanosleep, sendto/ppoll/recvfrom,
-    // the DDS write.
-    while (!stop_requested() && (duration_s <= 0.0 || tick_ns < end_ns)) {
-      if (lockstep) {
-        if (seq > 0) plant_clock.wait_for_answer(inbox, seq - 1, axes, apply);
-        tick_ns += period_ns;
-        plant_clock.pace(tick_ns);
-      } else {
-        tick_ns += period_ns;
-        sleep_until_ns(tick_ns);
-      }
-      clock.beat();
-      // The first state published allocates its history slot inside Fast DDS: counted from the second on.
-      std::optional<CycleAllocationScope> count_allocations;
-      if (seq > 0) count_allocations.emplace();
-      const std::int64_t wake_latency_ns = lockstep ? 0 : tribo::now_ns() - tick_ns;
-      if (wake_latency_ns > period_ns) {
-        tick_ns += (wake_latency_ns / period_ns) * period_ns;
-        ++ticks_late;
-      }
-      const std::uint64_t disable = requests.disable.exchange(0, std::memory_order_relaxed);
-      const std::uint64_t enable = requests.enable.exchange(0, std::memory_order_relaxed);
-      for (unsigned a = 0; a < axes; ++a) {
-        if (disable & (1ULL << a)) guards[a].hold();
-        if (enable & (1ULL << a)) {
-          guards[a].clear_fault(seq);
-          was_enabled[a] = 0;
-        }
-      }
-      guard::CommandEvent ev;
-      while (!lockstep && inbox.queue().peek(ev) && ev.arrival_ns <= tick_ns) {
-        apply(ev);
-        inbox.queue().drop_front();
-      }
-      if (lockstep) plant_clock.drain(inbox, apply);  // late answers, or another writer's
-      for (unsigned a = 0; a < axes; ++a) {
-        forces[a] = guards[a].force_n();
-        enables[a] = !guards[a].latched();
-      }
-      bus.cycle(forces.data(), enables.get(), tpdo_wait_us, samples.data());
-      bool fresh = true;
-      for (unsigned a = 0; a < axes; ++a) {
-        const drive::DriveSample& s = samples[a];
-        drive_state[a].store(s.state_known ? static_cast<int>(s.state) : -1, std::memory_order_relaxed);
-        if (!s.fresh && fresh) silent_node.store(masters[a].node(), std::memory_order_relaxed);
-        fresh = fresh && s.fresh;
-      }
-      if (!fresh) {
-        silent_periods.fetch_add(1, std::memory_order_relaxed);
-        continue;  // no whole machine to publish: the controller's watchdog notices a silent drive
-      }
-      silent_periods.store(0, std::memory_order_relaxed);
-      std::uint32_t all_flags = 0;
-      for (unsigned a = 0; a < axes; ++a) {
-        const drive::DriveSample& s = samples[a];
-        guard::CommandGuard& guard = guards[a];
-        const bool operating = s.state_known && s.state == drive::State::operation_enabled;
-        if (operating) was_enabled[a] = 1;
-        // It left operation enabled on its own (fault, quick stop): zero torque, latched until an operator enable.
-        if (was_enabled[a] && !operating && enables[a]) guard.latch(guard::kFaultDrive);
-        guard.on_sample(seq);
-        std::uint32_t flags = guard.fault_flags();
-        if (!operating) flags |= guard::kFaultDrive;
-        msg::AxisState& axis = state.axes()[a];
-        axis.position_m(s.position_m);
-        axis.velocity_mps(s.velocity_mps);
-        axis.applied_force_n(s.applied_force_n);
-        axis.true_friction_n(s.true_friction_n);
-        axis.fault_flags(flags);
-        axis.answered_seq(guard.answered_seq());
-        axis.command_latency_ns(guard.command_latency_ns());
-        axis.commands_missed(guard.commands_missed());
-        axis.commands_rejected(guard.commands_rejected());
-        axis.command_source(guard.command_source());
-        sources.update(faults, a, guard.command_source(), seq);
-        all_flags |= flags;
-      }
-      state.seq(seq);
-      state.sample_time_ns(tick_ns);
-      state.commands_refused(inbox.refusals().total());
-      state.wake_latency_ns(wake_latency_ns);
-      state.ticks_late(ticks_late);
-      state.cpu_time_ms(resources.cpu_time_ms());
-      state.rss_kib(resources.rss_kib());
-      state.minor_faults(resources.minor_faults());
-      const std::int64_t publish_ns = tribo::now_ns();
-      state.publish_time_ns(publish_ns);
-      // The command latency is counted on the plant's clock: wall time in realtime, the modelled delay in lockstep.
-      for (auto& guard : guards) guard.note_published(seq, lockstep ? tick_ns : publish_ns);
-      state_writer->write(&state);
-      faults.flags.store(all_flags, std::memory_order_relaxed);
-      faults.note_guards(guards, [](const guard::CommandGuard& g) -> const guard::CommandGuard& { return g; });
-      ++seq;
-    }
-    // Leave the drives safe: disable voltage.
-    for (unsigned a = 0; a < axes; ++a) enables[a] = false;
-    std::fill(forces.begin(), forces.end(), 0.0);
-    bus.cycle(forces.data(), enables.get(), wait_us, samples.data());
-    demote_threads();  // the teardown runs below the loops still running on this CPU
+    server.run(rt, outcome, "starting the drives' clock", "sending SYNC every period and publishing the drives' state");
+    drives.leave_safe(wait_us);  // disable voltage
     done.store(true);
     reporter.join();
     std::uint64_t late = 0, unexpected = bus.unexpected_frames(), emergencies = 0;
@@ -291,14 +250,15 @@ int main(int argc, char** argv) {
       emergencies += m.emergencies();
       if (m.emergencies() > 0) last_emcy = m.last_emergency_code();
     }
-    spdlog::info("stopped after {} states; {} late wake-ups; drives: {} late frames dropped, {} unexpected frames, "
-                 "{} malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside cycles", seq,
-                 ticks_late, late, unexpected, transport->malformed(), emergencies, last_emcy,
-                 tribo::cycle_allocations());
-    if (lockstep) {
+    spdlog::info("stopped after {} states; {} late wake-ups, {} ticks skipped; drives: {} late frames dropped, {} "
+                 "unexpected frames, {} malformed datagrams, {} EMCY (last 0x{:04X}); {} heap allocations inside "
+                 "cycles", server.states(), server.ticks_late(), server.ticks_skipped(), late, unexpected,
+                 transport->malformed(), emergencies, last_emcy, tribo::cycle_allocations());
+    if (plant_clock.lockstep()) {
       spdlog::info("{} lockstep ticks in {:.3f} s of wall time ({:.0f} ticks/s), {} of them without their command "
-                   "within {} s", seq, plant_clock.wall_s(), static_cast<double>(seq) / plant_clock.wall_s(),
-                   plant_clock.timeouts(), params.plant.lockstep_timeout_s);
+                   "within {} s", server.ticks(), plant_clock.wall_s(),
+                   static_cast<double>(server.ticks()) / plant_clock.wall_s(), plant_clock.timeouts(),
+                   params.plant.lockstep_timeout_s);
     }
     return 0;
   });

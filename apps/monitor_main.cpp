@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
         if (!recorder.last(r, lost)) continue;
         std::fprintf(stderr, "%st=%7.2f s  scheme=%-10s c^=%9.4f  error=%+9.5f m  F^=%+8.2f N  misses=%llu  "
                      "recorded=%llu lost=%llu%s",
-                     tty ? "\r" : "", r.time_s, r.scheme.c_str(), r.c_hat, r.error_m, r.friction_estimate_n,
+                     tty ? "\r" : "", r.time_s, tribo::scheme_name(r.scheme), r.c_hat, r.error_m, r.friction_estimate_n,
                      static_cast<unsigned long long>(r.plant_commands_missed),
                      static_cast<unsigned long long>(recorder.rows()), static_cast<unsigned long long>(lost),
                      tty ? "" : "\n");

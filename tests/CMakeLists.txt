@@ -21,7 +21,8 @@ add_executable(tribo_unit_tests
   unit/axis_session_test.cpp
   unit/stages_test.cpp
   unit/mcap_test.cpp
-  unit/live_server_test.cpp)
+  unit/live_server_test.cpp
+  unit/offline_session_test.cpp)
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim tribo_live
   GTest::gtest_main)
 target_compile_definitions(tribo_unit_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -32,9 +33,10 @@ add_executable(tribo_alloc_tests unit/cycle_allocation_test.cpp)
 target_link_libraries(tribo_alloc_tests PRIVATE tribo_sim GTest::gtest_main)
 gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
 
-# The DDS glue that needs no network: the guarded topic types.
-add_executable(tribo_dds_tests unit/guarded_type_test.cpp)
+# The DDS glue that needs no network: the guarded topic types, the status row's fill and read.
+add_executable(tribo_dds_tests unit/guarded_type_test.cpp unit/status_row_test.cpp)
 target_link_libraries(tribo_dds_tests PRIVATE tribo_dds GTest::gtest_main)
+target_compile_definitions(tribo_dds_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_dds_tests DISCOVERY_TIMEOUT 30)
 
 # The layers of the design (STYLE.md, point 1; issue 16): the include rules here, the link rules at configure time.

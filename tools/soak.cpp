@@ -214,8 +214,8 @@ int run_soak(const SoakOptions& o) {
     std::uint64_t gaps = 0;
     for (const auto& row : r) {
       auto& l = last[{row.controller_id, row.axis}];
-      if (l != 0 && row.status_seq > l + 1) gaps += row.status_seq - l - 1;
-      l = row.status_seq;
+      if (l != 0 && row.seq > l + 1) gaps += row.seq - l - 1;
+      l = row.seq;
     }
     recorded += r.size();
     lost += gaps;
@@ -238,11 +238,11 @@ int run_soak(const SoakOptions& o) {
                      r.command_n, r.c_hat, r.applied_force_n}) {
       non_finite += std::isfinite(v) ? 0 : 1;
     }
-    const std::uint32_t envelope = r.controller_faults & (kFaultFollowingError | kFaultTravel | kFaultSpeed);
+    const std::uint32_t envelope = r.faults & (kFaultFollowingError | kFaultTravel | kFaultSpeed);
     std::uint32_t& before = faults_before[r.controller_id];
     if (envelope != 0 && (before & envelope) == 0) ++trips;
-    before = r.controller_faults;
-    if (r.controller_state != "active" || !r.in_control) continue;
+    before = r.faults;
+    if (r.state != ControllerState::active || !r.in_control) continue;
     const std::pair<double, const char*> beyond[] = {
         {std::fabs(r.error_m) - c.following_error_m, "following error"},
         {r.position_m - c.travel_max_m, "travel (high)"},
@@ -283,7 +283,7 @@ int run_soak(const SoakOptions& o) {
     } else if (f.victim == Victim::active && f.kind != Kind::restart) {
       // The plant applies the standby's commands: its first row in control after the fault.
       for (const auto& r : rows) {
-        if (r.state_sample_time_ns > f.at_ns && r.controller_state == "active" && r.in_control) {
+        if (r.state_sample_time_ns > f.at_ns && r.state == ControllerState::active && r.in_control) {
           detect_periods = static_cast<double>(r.state_sample_time_ns - f.at_ns) * 1e-6 / period_ms;
           std::ostringstream d;
           d << "a controller drove again " << detect_periods << " periods later";
@@ -297,7 +297,7 @@ int run_soak(const SoakOptions& o) {
     // Recovery: the first active row after the operator's enables returned.
     std::string recovered = "NEVER";
     for (const auto& r : rows) {
-      if (r.state_sample_time_ns > f.enabled_ns && r.controller_state == "active") {
+      if (r.state_sample_time_ns > f.enabled_ns && r.state == ControllerState::active) {
         std::ostringstream d;
         d << static_cast<double>(r.state_sample_time_ns - f.enabled_ns) * 1e-6 << " ms after";
         recovered = d.str();

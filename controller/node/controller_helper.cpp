@@ -15,14 +15,14 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
   std::vector<std::uint64_t> published_revision(axes_.size(), 0);
   std::vector<std::uint64_t> applied_revision(axes_.size(), 0);  // the newest the cycle applied
   std::vector<std::int64_t> published_origin(axes_.size(), 0);
-  std::vector<std::uint32_t> shown_link(axes_.size(), msg::CONTROLLER_WAITING);
+  std::vector<ControllerState> shown_link(axes_.size(), ControllerState::waiting);
   auto send = [&] {
     if (batch.ticks().empty()) return;
     writer->write(&batch);
     batch.ticks().clear();
     batch.axes().clear();
   };
-  TickSample t{};
+  TickRow t{};
   AxisRow r{};
   bool more = true;
   int rounds_after_stop = 0;
@@ -40,19 +40,29 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
       fdds::PublicationMatchedStatus matched;
       writer->get_publication_matched_status(matched);
       const auto now = std::chrono::steady_clock::now();
-      if (!first_tick && ticks_.peek(t)) first_tick = now;
+      if (!first_tick && link_.ticks.peek(t)) first_tick = now;
       holding = !stopping && matched.current_count == 0 && (!first_tick || now - *first_tick < kHoldFirst);
     }
     std::size_t drained = 0;
-    while (!holding && ticks_.pop(t)) {
-      if (batch.ticks().size() == TRIBO_STATUS_BATCH || batch.axes().size() + t.axis_count > TRIBO_STATUS_BATCH_AXES) {
+    while (!holding && link_.ticks.pop(t)) {
+      const std::uint32_t axis_count = static_cast<std::uint32_t>(axes_.size());
+      if (batch.ticks().size() == TRIBO_STATUS_BATCH || batch.axes().size() + axis_count > TRIBO_STATUS_BATCH_AXES) {
         send();
       }
+      // What this thread knows of the tick: the process's counters and resources as of now.
+      t.status_dropped = link_.status_dropped.load(std::memory_order_relaxed);
+      t.cycle_allocations = tribo::cycle_allocations();
+      t.deadline_misses = link_.deadline_misses.load(std::memory_order_relaxed);
+      t.cpu_time_ms = helper_.resources.cpu_time_ms();
+      t.rss_kib = helper_.resources.rss_kib();
+      t.minor_faults = helper_.resources.minor_faults();
+      t.controller_id = own_id_;
       batch.ticks().emplace_back();
-      fill(batch.ticks().back(), t);
-      for (std::uint32_t i = 0; i < t.axis_count && rows_.pop(r); ++i) {
+      tribo::dds::fill(batch.ticks().back(), t);
+      batch.ticks().back().axis_count(axis_count);
+      for (std::uint32_t i = 0; i < axis_count && link_.rows.pop(r); ++i) {
         batch.axes().emplace_back();
-        fill(batch.axes().back(), r);
+        tribo::dds::fill(batch.axes().back(), r);
       }
       ++drained;
     }
@@ -60,11 +70,11 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
     report_trips();
     report_refused_states();
     TuningChange applied;
-    while (applied_.pop(applied)) {
-      published_tuning_[applied.axis] = applied.tuning;
+    while (link_.applied.pop(applied)) {
+      helper_.published_tuning[applied.axis] = applied.tuning;
       applied_revision[applied.axis] = applied.revision;
     }
-    if (const std::uint64_t lost = events_dropped_.exchange(0, std::memory_order_relaxed)) {
+    if (const std::uint64_t lost = link_.events_dropped.exchange(0, std::memory_order_relaxed)) {
       spdlog::error("{} events of the cycle (tunings applied, axes stopped) did not fit the queue to this thread",
                     lost);
     }
@@ -77,7 +87,7 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
         publish_config(config_writer, static_cast<unsigned>(i), rev);
         if (rev != published_revision[i]) {
           spdlog::info("axis {}: configuration revision {} in effect: scheme {}", i, rev,
-                       control::scheme_name(published_tuning_[i].scheme));
+                       control::scheme_name(helper_.published_tuning[i].scheme));
         }
         published_revision[i] = rev;
         published_origin[i] = origin;
@@ -95,7 +105,7 @@ void ControllerNode::status_loop(fdds::DataWriter* writer, fdds::DataWriter* con
 
 // Non-RT (controller_node.hpp says where it runs).
 void ControllerNode::publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision) {
-  const control::Tuning t = published_tuning_[axis];
+  const control::Tuning t = helper_.published_tuning[axis];
   const control::AxisConfig& c = base_config_;
   msg::ControllerConfig m;
   m.axis(axis);
@@ -133,12 +143,12 @@ void ControllerNode::validate_requests(ConfigInbox& configs) {
       spdlog::error("configuration request for axis {} refused: {}", c.axis, problem);
       continue;
     }
-    if (!tunings_.push(c)) spdlog::error("configuration request for axis {} dropped: queue full", c.axis);
+    if (!link_.tunings.push(c)) spdlog::error("configuration request for axis {} dropped: queue full", c.axis);
   }
 }
 
 // Non-RT (controller_node.hpp says where it runs).
-void ControllerNode::report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
+void ControllerNode::report_link(std::size_t i, Axis& a, ControllerState& shown) {
   const std::int64_t silent = a.loss_silence_ns.exchange(-1, std::memory_order_relaxed);
   if (silent >= 0) {
     spdlog::warn("axis {}: plant lost: no state for {:.2f} ms (watchdog); output zero", i, silent * 1e-6);
@@ -155,20 +165,20 @@ void ControllerNode::report_link(std::size_t i, Axis& a, std::uint32_t& shown) {
   } else if (enabled == static_cast<std::int32_t>(control::EnableResult::enabled)) {
     spdlog::info("axis {}: enabled by the operator", i);
   }
-  const std::uint32_t link = a.link.load(std::memory_order_relaxed);
+  const ControllerState link = a.link.load(std::memory_order_relaxed);
   if (link == shown) return;
   const std::uint32_t f = a.faults.load(std::memory_order_relaxed);
   switch (link) {
-    case msg::CONTROLLER_ACTIVE:
-      if (standby_ && shown == msg::CONTROLLER_STANDBY) {
+    case ControllerState::active:
+      if (standby_ && shown == ControllerState::standby) {
         spdlog::warn("axis {}: failover: the plant applies this standby's commands now (the active controller "
                      "stopped writing); an expected takeover, driving the plant", i);
       } else {
         spdlog::info("axis {}: driving the plant", i);
       }
       break;
-    case msg::CONTROLLER_STANDBY: spdlog::info("axis {}: hot standby, observer warm", i); break;
-    case msg::CONTROLLER_LATCHED:
+    case ControllerState::standby: spdlog::info("axis {}: hot standby, observer warm", i); break;
+    case ControllerState::latched:
       spdlog::warn("axis {}: LATCHED, zero force ({}); `tribo enable controller` takes the plant that is writing "
                    "now", i, control::fault_names(f));
       break;
@@ -195,30 +205,30 @@ std::string ControllerNode::describe_outside(std::uint32_t fault, double value, 
 // Non-RT (controller_node.hpp says where it runs).
 void ControllerNode::report_refused_states() {
   const std::int64_t now = tribo::now_ns();
-  if (now - refusals_shown_ns_ < 1'000'000'000) return;
-  const std::uint64_t other = other_machine_.load(std::memory_order_relaxed);
-  if (other != other_shown_ || states_refused_.load(std::memory_order_relaxed) != refused_shown_) {
-    refusals_shown_ns_ = now;
+  if (now - helper_.refusals_shown_ns < 1'000'000'000) return;
+  const std::uint64_t other = link_.other_machine.load(std::memory_order_relaxed);
+  if (other != helper_.other_shown || link_.states_refused.load(std::memory_order_relaxed) != helper_.refused_shown) {
+    helper_.refusals_shown_ns = now;
   }
-  if (other != other_shown_) {
+  if (other != helper_.other_shown) {
     spdlog::error("{} states of machine {} ignored ({} so far): this controller serves machine {} (run.machine)",
-                  other - other_shown_, last_other_machine_.load(std::memory_order_relaxed), other, machine_);
-    other_shown_ = other;
+                  other - helper_.other_shown, link_.last_other_machine.load(std::memory_order_relaxed), other, machine_);
+    helper_.other_shown = other;
   }
-  const std::uint64_t refused = states_refused_.load(std::memory_order_relaxed);
-  if (refused != refused_shown_) {
+  const std::uint64_t refused = link_.states_refused.load(std::memory_order_relaxed);
+  if (refused != helper_.refused_shown) {
     spdlog::error("{} states of machine {} with {} axes refused ({} so far): this controller serves {} axes "
                   "(run.axes); no command answers them, so the plant's watchdog zeroes its force and this "
-                  "controller's latches every driven axis", refused - refused_shown_, machine_,
-                  last_refused_axes_.load(std::memory_order_relaxed), refused, axes_.size());
-    refused_shown_ = refused;
+                  "controller's latches every driven axis", refused - helper_.refused_shown, machine_,
+                  link_.last_refused_axes.load(std::memory_order_relaxed), refused, axes_.size());
+    helper_.refused_shown = refused;
   }
 }
 
 // Non-RT (controller_node.hpp says where it runs).
 void ControllerNode::report_trips() {
   TripEvent t{};
-  while (trips_.pop(t)) {
+  while (link_.trips.pop(t)) {
     if (t.fault & control::kEnvelopeFaults) {
       spdlog::error("axis {}: STOPPED at state {}: {}; x = {:.6g} m, v = {:.6g} m/s, x_d = {:.6g} m; zero force, "
                     "latched until `tribo enable controller` (refused while the axis is outside)",
@@ -233,59 +243,9 @@ void ControllerNode::report_trips() {
       spdlog::error("axis {}: STOPPED at state {}: for {} samples the plant applied the commands of {}, not this "
                     "controller's, while it drove the plant; zero force and not fighting for the plant, latched "
                     "until `tribo enable controller`", t.axis, t.state_seq, kForeignSamples,
-                    describe_writer_ ? describe_writer_(t.writer) : fmt::format("writer {:016x}", t.writer));
+                    helper_.describe_writer ? helper_.describe_writer(t.writer) : fmt::format("writer {:016x}", t.writer));
     }
   }
-}
-
-void ControllerNode::fill(msg::ControllerTick& out, const TickSample& t) const {
-  out.seq(t.seq);
-  out.state_seq(t.state_seq);
-  out.state_sample_time_ns(t.state_sample_time_ns);
-  out.cycle_start_ns(t.cycle_start_ns);
-  out.sample_age_ns(t.sample_age_ns);
-  out.compute_ns(t.compute_ns);
-  out.wake_latency_ns(t.wake_latency_ns);
-  out.plant_wake_latency_ns(t.plant_wake_latency_ns);
-  out.states_skipped(t.states_skipped);
-  out.states_refused(t.states_refused);
-  out.status_dropped(status_dropped_.load(std::memory_order_relaxed));
-  out.cycle_allocations(tribo::cycle_allocations());
-  out.deadline_misses(deadline_misses_.load(std::memory_order_relaxed));
-  out.cpu_time_ms(resources_.cpu_time_ms());
-  out.rss_kib(resources_.rss_kib());
-  out.minor_faults(resources_.minor_faults());
-  out.plant_cpu_time_ms(t.plant_cpu_time_ms);
-  out.plant_rss_kib(t.plant_rss_kib);
-  out.plant_minor_faults(t.plant_minor_faults);
-  out.controller_id(own_id_);
-  out.axis_count(t.axis_count);
-}
-
-void ControllerNode::fill(msg::AxisStatus& out, const AxisRow& r) {
-  out.axis(r.axis);
-  out.scheme(r.scheme);
-  out.setpoint_m(r.setpoint_m);
-  out.position_m(r.position_m);
-  out.velocity_mps(r.velocity_mps);
-  out.error_m(r.position_m - r.setpoint_m);
-  out.pd_force_n(r.pd_force_n);
-  out.friction_estimate_n(r.friction_estimate_n);
-  out.command_n(r.command_n);
-  out.c_hat(r.c_hat);
-  out.applied_force_n(r.applied_force_n);
-  out.true_friction_n(r.true_friction_n);
-  out.saturated(r.saturated);
-  out.input_valid(r.input_valid);
-  out.plant_command_latency_ns(r.plant_command_latency_ns);
-  out.plant_commands_missed(r.plant_commands_missed);
-  out.plant_fault_flags(r.plant_fault_flags);
-  out.state(r.state);
-  out.faults(r.faults);
-  out.consistent_samples(r.consistent_samples);
-  out.in_control(r.in_control);
-  out.config_revision(r.config_revision);
-  out.blending(r.blending);
 }
 
 }  // namespace tribo::controller_node

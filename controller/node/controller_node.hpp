@@ -1,6 +1,8 @@
 #pragma once
 // tribo-controller's node: the control core on DDS (apps/controller_main.cpp has the whole picture). The cycle's half
-// is controller_cycle.cpp (RT), the helper thread's controller_helper.cpp (non-RT).
+// is controller_cycle.cpp (RT), the helper thread's controller_helper.cpp (non-RT). Every member past setup
+// belongs to one thread's side (CycleSide, WatchdogSide, HelperSide) or to the Link between them: the real-time
+// boundary is a type boundary.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -23,6 +25,8 @@
 #include "tribo/common/resources.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/common/spsc_queue.hpp"
+#include "tribo/common/status_row.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/control/axis_session.hpp"
 #include "tribo/control/envelope.hpp"
 #include "tribo/control/params.hpp"
@@ -32,12 +36,10 @@
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/requests.hpp"
 #include "tribo/dds/service.hpp"
+#include "tribo/dds/status.hpp"
 #include "tribo/dds/topics.hpp"
 
 namespace tribo::controller_node {
-namespace fdds = eprosima::fastdds::dds;
-using namespace tribo;
-
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
@@ -80,37 +82,6 @@ struct TripEvent {
   std::uint64_t state_seq;
 };
 
-// One tick's status and one axis's, plain data so they can cross the lock-free queues (the IDL classes are not
-// trivially copyable). The cycle pushes a tick's axis rows, then the tick: the helper reads the tick and takes
-// exactly its rows.
-struct TickSample {
-  std::uint64_t seq, state_seq, states_skipped, states_refused;
-  std::int64_t state_sample_time_ns, cycle_start_ns, sample_age_ns, compute_ns, wake_latency_ns,
-      plant_wake_latency_ns;
-  double plant_cpu_time_ms, plant_rss_kib, plant_minor_faults;
-  std::uint32_t axis_count;
-};
-struct AxisRow {
-  std::uint32_t axis;
-  double setpoint_m, position_m, velocity_mps, pd_force_n, friction_estimate_n, command_n, c_hat, applied_force_n,
-      true_friction_n;
-  bool saturated, input_valid, in_control, blending;
-  std::int64_t plant_command_latency_ns;
-  std::uint64_t plant_commands_missed, config_revision;
-  std::uint32_t plant_fault_flags, faults, consistent_samples;
-  msg::Scheme scheme;
-  msg::ControllerState state;
-};
-
-inline msg::ControllerState to_msg(control::LinkState s, bool standby) noexcept {
-  switch (s) {
-    case control::LinkState::active: return standby ? msg::CONTROLLER_STANDBY : msg::CONTROLLER_ACTIVE;
-    case control::LinkState::latched: return msg::CONTROLLER_LATCHED;
-    case control::LinkState::waiting: break;
-  }
-  return msg::CONTROLLER_WAITING;
-}
-
 // Everything one axis keeps between cycles. The atomics are shared with the plant watchdog and the helper
 // thread; the rest belongs to the cycle.
 struct Axis {
@@ -119,14 +90,13 @@ struct Axis {
        const control::Trajectory& reference, const control::SessionConfig& policy)
       : session(id, config, model, supervision, limits, reference, policy) {}
   control::AxisSession session;       // supervisor, envelope, core and the policy between them
-  std::uint64_t config_revision = 0;
   std::atomic<bool> driving{false};
   std::atomic<bool> loss_pending{false};
   std::atomic<std::int64_t> loss_silence_ns{-1};   // for the log: how long the plant was silent when detected
   std::atomic<std::int64_t> origin_out_ns{0};      // origin_ns, for the published configuration
   std::atomic<std::int64_t> origin_in_ns{0};       // the active controller's origin, for a standby
   std::atomic<double> c_hat_in{std::numeric_limits<double>::quiet_NaN()};  // the active controller's c^, for a standby
-  std::atomic<std::uint32_t> link{0};              // for the log: msg::ControllerState of the last cycle
+  std::atomic<ControllerState> link{ControllerState::waiting};  // for the log: the state of the last cycle
   std::atomic<std::uint32_t> faults{0};
   std::atomic<std::int32_t> enable_result{-1};     // for the log: control::EnableResult of the last enable
   std::atomic<std::uint32_t> refused_fault{0};     // for the log: why the last enable was refused (an envelope bit)
@@ -173,20 +143,20 @@ class ControllerNode : public fdds::DataReaderListener {
   // Setup: one control core and supervisor per axis, each with its axis's model profile.
   ControllerNode(const NodeConfig& config, tribo::dds::RequestInbox& requests)
       : config_(config), base_config_(config.controller.axis_config(config.period_s)), requests_(requests),
-        standby_(config.controller.session.standby()), machine_(config.machine),
-        loss_ns_(static_cast<std::int64_t>(config.period_s * 1e9)), deadline_ns_(kDeadlinePeriods * loss_ns_.load()) {
+        standby_(config.controller.session.standby()), machine_(config.machine), period_ns_(s_to_ns(config.period_s)),
+        link_(period_ns_) {
     const control::SupervisorConfig supervision = config.controller.supervisor_config(config.period_s);
     for (std::size_t a = 0; a < config.models.size(); ++a) {
       const auto id = static_cast<unsigned>(a);
       axes_.push_back(std::make_unique<Axis>(id, base_config_, config.models[a], supervision,
                                              config.controller.envelope, config.reference, config.controller.session));
-      published_tuning_.push_back(axes_.back()->session.core().tuning());
+      helper_.published_tuning.push_back(axes_.back()->session.core().tuning());
     }
-    for (msg::MachineCommand* c : {&command_, &safe_command_}) {
+    for (msg::MachineCommand* c : {&cycle_.command, &watchdog_.safe_command}) {
       c->machine(machine_);
       c->axes().resize(axes_.size());  // zero force, disabled
     }
-    state_.axes().reserve(TRIBO_MAX_AXES);  // deserializing a state never allocates
+    cycle_.state.axes().reserve(TRIBO_MAX_AXES);  // deserializing a state never allocates
   }
 
   // Setup: sets the command writer's ownership strength, registers the machine's instance and announces every axis
@@ -202,8 +172,8 @@ class ControllerNode : public fdds::DataReaderListener {
     }
     own_id_ = tribo::dds::writer_id(command_writer_->get_instance_handle());
     for (auto& a : axes_) a->session.set_own_id(own_id_);
-    command_writer_->register_instance(&command_);
-    command_writer_->write(&command_);
+    command_writer_->register_instance(&cycle_.command);
+    command_writer_->write(&cycle_.command);
   }
 
   // RT: runs in the Fast DDS receive thread for every MachineState.
@@ -213,7 +183,7 @@ class ControllerNode : public fdds::DataReaderListener {
 
   // RT: the plant watchdog thread (SCHED_FIFO, promoted with the cycle's threads). RT-safe: no allocation, no
   // lock; syscalls: clock reads, clock_nanosleep, the DDS write of a safe command. It sleeps until the newest
-  // MachineState is deadline_ns_ (3 periods) old, so with samples arriving it wakes about every 2 periods. It
+  // MachineState is link_.deadline_ns (3 periods) old, so with samples arriving it wakes about every 2 periods. It
   // replaces the MachineState deadline QoS, whose timer Fast DDS restarts at every sample by waking its
   // event thread on the cycle's CPU (docs/timing.md: a quarter of the loop's median latency).
   void watchdog_loop();
@@ -229,7 +199,7 @@ class ControllerNode : public fdds::DataReaderListener {
   void status_loop(fdds::DataWriter* writer, fdds::DataWriter* config_writer, ConfigInbox& configs);
 
   // Setup, or the helper thread: the configuration of an axis as published (latched, so a late monitor learns it).
-  // The tuning is the copy the cycle handed over (published_tuning_); the rest of the configuration never changes
+  // The tuning is the copy the cycle handed over (helper_.published_tuning); the rest of the configuration never changes
   // after setup.
   void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision);
 
@@ -252,17 +222,17 @@ class ControllerNode : public fdds::DataReaderListener {
   }
   bool standby() const { return standby_; }
   // Setup: how the helper names a writer in the log (Participant::describe_writer).
-  void set_writer_names(std::function<std::string(std::uint64_t)> describe) { describe_writer_ = std::move(describe); }
+  void set_writer_names(std::function<std::string(std::uint64_t)> describe) { helper_.describe_writer = std::move(describe); }
   // Setup: what each command writer announced (Participant::announced_writers()), to tell our peers (this machine's
   // other controller) from foreign writers.
   void trust(const tribo::dds::AnnouncedWriters& announced) { announced_ = &announced; }
 
-  std::uint64_t cycles() const { return cycles_.load(std::memory_order_relaxed); }
+  std::uint64_t cycles() const { return link_.cycles.load(std::memory_order_relaxed); }
   // The plant watchdog beats it, the cycle marks when it is inside: what systemd's watchdog is fed on.
   CycleLiveness& liveness() { return liveness_; }
-  std::uint64_t deadline_misses() const { return deadline_misses_.load(std::memory_order_relaxed); }
-  std::uint64_t status_dropped() const { return status_dropped_.load(std::memory_order_relaxed); }
-  std::uint64_t commands_deferred() const { return commands_deferred_.load(std::memory_order_relaxed); }
+  std::uint64_t deadline_misses() const { return link_.deadline_misses.load(std::memory_order_relaxed); }
+  std::uint64_t status_dropped() const { return link_.status_dropped.load(std::memory_order_relaxed); }
+  std::uint64_t commands_deferred() const { return link_.commands_deferred.load(std::memory_order_relaxed); }
   std::size_t axes() const { return axes_.size(); }
 
  private:
@@ -270,7 +240,7 @@ class ControllerNode : public fdds::DataReaderListener {
   void validate_requests(ConfigInbox& configs);
 
   // Non-RT. Logs each change of an axis's link state, with the reason.
-  void report_link(std::size_t i, Axis& a, std::uint32_t& shown);
+  void report_link(std::size_t i, Axis& a, ControllerState& shown);
 
   // Non-RT. What an envelope check found, in words with the parameter to change.
   static std::string describe_outside(std::uint32_t fault, double value, double limit);
@@ -281,8 +251,6 @@ class ControllerNode : public fdds::DataReaderListener {
   // Non-RT. Logs why the cycle stopped an axis.
   void report_trips();
 
-  void fill(msg::ControllerTick& out, const TickSample& t) const;
-  static void fill(msg::AxisStatus& out, const AxisRow& r);
 
   // RT-safe. One MachineState: every axis's cycle, one command for all of them, one status tick. source: the
   // id of the DDS writer of this sample. A state of another machine is ignored; one with another number of axes
@@ -300,6 +268,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // Returns whether the plant applied this controller's commands on it.
   bool step_axis(std::uint32_t i, std::int64_t start_ns, std::uint64_t source, bool disable, bool enable);
 
+  // Set up once, read by every thread.
   const NodeConfig config_;
   const control::AxisConfig base_config_;  // the configuration at setup: all but the tuning stays so
   std::vector<std::unique_ptr<Axis>> axes_;  // sized once at setup
@@ -307,55 +276,74 @@ class ControllerNode : public fdds::DataReaderListener {
   const bool standby_;
   const std::uint32_t machine_;     // run.machine: the only machine whose states this controller answers
   static constexpr std::int64_t kDeadlinePeriods = kWatchdogPeriods;
-  // The plant watchdog counts in the plant's ticks (MachineState.tick_timeout_ns: a period in realtime, the lockstep
-  // timeout in lockstep), set by the cycle from each state.
-  std::atomic<std::int64_t> loss_ns_;      // a driven axis silent this long when a deadline passes is lost
-  std::atomic<std::int64_t> deadline_ns_;  // the plant watchdog's deadline: kDeadlinePeriods ticks without a state
-  const std::int64_t period_ns_ = loss_ns_.load();  // rt.period_s: the tick of a plant that does not say its own
-  bool lockstep_ = false;                            // the cycle's: the newest state's plant runs in lockstep
+  const std::int64_t period_ns_;    // rt.period_s: the tick of a plant that does not say its own
   std::uint64_t own_id_ = 0;
   fdds::DataWriter* command_writer_ = nullptr;
-  msg::MachineState state_;
-  fdds::SampleInfo info_;
-  msg::MachineCommand command_;       // written by the cycle, one entry per axis
-  msg::MachineCommand safe_command_;  // written by the plant watchdog: every axis zero force, disabled
-  // RT-safe, never waits. The command writer belongs to whoever claims it (the cycle or the plant watchdog): a
-  // command is numbered and written under the claim, so the commands reach the writer in their sequence. acquire
-  // and release order command_seq_ and the sample with the claim.
+  const tribo::dds::AnnouncedWriters* announced_ = nullptr;  // set before the first sample (trust())
+  CycleLiveness liveness_;
+
+  // The cycle's own (the Fast DDS receive thread that runs on_data_available()): nothing else touches it.
+  struct CycleSide {
+    msg::MachineState state;
+    fdds::SampleInfo info;
+    msg::MachineCommand command;       // one entry per axis
+    bool lockstep = false;             // the newest state's plant runs in lockstep
+    std::uint64_t states_skipped = 0;
+    std::uint64_t tick_seq = 0;        // +1 per tick recorded: the monitor's loss check
+    std::array<AxisRow, TRIBO_MAX_AXES> rows_out{};  // this tick's rows, filled axis by axis
+  } cycle_;
+
+  // The plant watchdog's own (watchdog_loop()).
+  struct WatchdogSide {
+    msg::MachineCommand safe_command;  // every axis zero force, disabled
+    std::int64_t deadline_counted_ns = 0;  // the last deadline counted as missed
+  } watchdog_;
+
+  // The helper thread's own (status_loop()).
+  struct HelperSide {
+    std::vector<control::Tuning> published_tuning;  // each axis's tuning in effect, as the cycle handed it over
+    std::function<std::string(std::uint64_t)> describe_writer;
+    std::uint64_t other_shown = 0, refused_shown = 0;
+    std::int64_t refusals_shown_ns = 0;
+    ResourceSampler resources;
+  } helper_;
+
+  // Between the threads: lock-free queues (each with one producer and one consumer, named below) and atomics.
+  struct Link {
+    explicit Link(std::int64_t tick_ns) : loss_ns(tick_ns), deadline_ns(kDeadlinePeriods * tick_ns) {}
+    // The cycle -> the helper: about 4 s of ticks at 1 axis, 0.5 s at 64 axes (the helper drains them every 15 ms).
+    SpscQueue<TickRow, 4096> ticks;
+    SpscQueue<AxisRow, 32768> rows;
+    // The helper -> the cycle: validated configuration requests.
+    SpscQueue<TuningChange, 64> tunings;
+    // The cycle -> the helper: tunings in effect (at most the 64 the helper validated since its last pass, so 128
+    // cannot overflow while the helper runs), and why an axis stopped (one per latch, until an enable).
+    SpscQueue<TuningChange, 128> applied;
+    SpscQueue<TripEvent, 64> trips;
+    std::atomic<std::uint64_t> events_dropped{0};
+    // The plant watchdog counts in the plant's ticks (MachineState.tick_timeout_ns: a period in realtime, the
+    // lockstep timeout in lockstep), set by the cycle from each state.
+    std::atomic<std::int64_t> loss_ns;      // a driven axis silent this long when a deadline passes is lost
+    std::atomic<std::int64_t> deadline_ns;  // the plant watchdog's deadline: kDeadlinePeriods ticks without a state
+    std::atomic<std::uint64_t> last_state_seq{0};
+    std::atomic<std::int64_t> last_arrival_ns{0};  // when the newest state of this machine arrived
+    std::atomic<std::uint64_t> commands_deferred{0};  // ticks whose command was not sent: the watchdog held the writer
+    std::atomic<std::uint64_t> other_machine{0};   // states of another machine, ignored
+    std::atomic<std::uint32_t> last_other_machine{0};
+    std::atomic<std::uint64_t> states_refused{0};  // states with another axis count, refused
+    std::atomic<std::uint32_t> last_refused_axes{0};
+    std::atomic<std::uint64_t> cycles{0};
+    std::atomic<std::uint64_t> deadline_misses{0};
+    std::atomic<std::uint64_t> status_dropped{0};
+  } link_;
+
+  // The command writer belongs to whoever claims it (the cycle or the plant watchdog): a command is numbered and
+  // written under the claim, so the commands reach the writer in their sequence. RT-safe, never waits; acquire and
+  // release order command_seq_ and the sample with the claim.
   bool claim_writer() noexcept { return !writing_.exchange(true, std::memory_order_acquire); }
   void release_writer() noexcept { writing_.store(false, std::memory_order_release); }
   std::atomic<bool> writing_{false};
-  std::uint64_t command_seq_ = 0;                 // +1 per command; only under the writer's claim
-  std::atomic<std::uint64_t> commands_deferred_{0};  // ticks whose command was not sent: the watchdog held the writer
-  std::atomic<std::uint64_t> last_state_seq_{0};
-  std::atomic<std::int64_t> last_arrival_ns_{0};  // when the newest state of this machine arrived
-  std::int64_t deadline_counted_ns_ = 0;          // plant watchdog only: the last deadline counted as missed
-  std::uint64_t states_skipped_ = 0;
-  std::uint64_t tick_seq_ = 0;                    // +1 per tick recorded: the monitor's loss check
-  std::atomic<std::uint64_t> other_machine_{0};   // states of another machine, ignored
-  std::atomic<std::uint32_t> last_other_machine_{0};
-  std::atomic<std::uint64_t> states_refused_{0};  // states with another axis count, refused
-  std::atomic<std::uint32_t> last_refused_axes_{0};
-  std::uint64_t other_shown_ = 0, refused_shown_ = 0;  // the helper's
-  std::int64_t refusals_shown_ns_ = 0;
-  std::array<AxisRow, TRIBO_MAX_AXES> rows_out_{};     // this tick's rows, filled axis by axis
-  // About 4 s of ticks at 1 axis, 0.5 s at 64 axes: the helper drains them every 15 ms.
-  SpscQueue<TickSample, 4096> ticks_;
-  SpscQueue<AxisRow, 32768> rows_;
-  SpscQueue<TuningChange, 64> tunings_;
-  // The cycle -> the helper: tunings in effect (at most the 64 the helper validated since its last pass, so 128
-  // cannot overflow while the helper runs), and why an axis stopped (one per latch, until an enable).
-  SpscQueue<TuningChange, 128> applied_;
-  SpscQueue<TripEvent, 64> trips_;
-  std::atomic<std::uint64_t> events_dropped_{0};
-  std::vector<control::Tuning> published_tuning_;  // the helper's copy of each axis's tuning in effect
-  std::function<std::string(std::uint64_t)> describe_writer_;
-  const tribo::dds::AnnouncedWriters* announced_ = nullptr;  // set before the first sample (trust())
-  ResourceSampler resources_;
-  std::atomic<std::uint64_t> cycles_{0};
-  CycleLiveness liveness_;
-  std::atomic<std::uint64_t> deadline_misses_{0};
-  std::atomic<std::uint64_t> status_dropped_{0};
+  std::uint64_t command_seq_ = 0;  // +1 per command; only under the writer's claim
 };
 
 }  // namespace tribo::controller_node

@@ -74,7 +74,42 @@ SessionStep AxisSession::step(const SessionSample& s) noexcept {
   r.drive = d.drive;
   r.enable = d.drive && r.out.input_valid;
   if (d.drive) last_driven_force_n_ = r.out.command_n;
+  fill_row(r, s);
   return r;
+}
+
+// RT-safe.
+void AxisSession::fill_row(SessionStep& r, const SessionSample& s) const noexcept {
+  AxisRow& row = r.row;
+  row.axis = axis_;
+  row.scheme = core_.config().scheme;
+  row.setpoint_m = r.in.setpoint_m;
+  row.position_m = r.in.position_m;
+  row.velocity_mps = r.in.velocity_mps;
+  row.error_m = r.in.position_m - r.in.setpoint_m;
+  row.pd_force_n = r.out.pd_force_n;
+  row.friction_estimate_n = r.out.friction_estimate_n;
+  row.command_n = r.out.command_n;
+  row.c_hat = r.out.c_hat;
+  row.applied_force_n = r.in.applied_force_n;
+  row.true_friction_n = s.true_friction_n;
+  row.saturated = r.out.saturated;
+  row.input_valid = r.out.input_valid;
+  row.plant_command_latency_ns = s.command_latency_ns;
+  row.plant_commands_missed = s.commands_missed;
+  row.plant_fault_flags = s.plant_fault_flags;
+  switch (supervisor_.state()) {
+    case LinkState::waiting: row.state = ControllerState::waiting; break;
+    case LinkState::active:
+      row.state = config_.standby() && !r.in_control ? ControllerState::standby : ControllerState::active;
+      break;
+    case LinkState::latched: row.state = ControllerState::latched; break;
+  }
+  row.faults = supervisor_.faults();
+  row.consistent_samples = supervisor_.consistent_run();
+  row.in_control = r.in_control;
+  row.config_revision = config_revision_;
+  row.blending = r.out.blending;
 }
 
 }  // namespace tribo::control

@@ -24,6 +24,7 @@
 #include "tribo/dds/node.hpp"
 #include "tribo/dds/participant.hpp"
 #include "tribo/dds/service.hpp"
+#include "tribo/dds/status.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/monitor/report.hpp"
 
@@ -33,57 +34,11 @@ namespace tribo::monitor_node {
 namespace fdds = eprosima::fastdds::dds;
 using namespace tribo;
 
-const char* scheme_name(msg::Scheme s) { return tribo::scheme_name(tribo::dds::from_msg(s)); }
-
 // One record row: one axis of one tick.
 inline monitor::RecordRow to_row(const msg::ControllerTick& t, const msg::AxisStatus& s) {
   monitor::RecordRow r;
-  r.state_sample_time_ns = t.state_sample_time_ns();
-  r.status_seq = t.seq();
-  r.state_seq = t.state_seq();
-  r.scheme = scheme_name(s.scheme());
-  r.setpoint_m = s.setpoint_m();
-  r.position_m = s.position_m();
-  r.velocity_mps = s.velocity_mps();
-  r.error_m = s.error_m();
-  r.pd_force_n = s.pd_force_n();
-  r.friction_estimate_n = s.friction_estimate_n();
-  r.command_n = s.command_n();
-  r.c_hat = s.c_hat();
-  r.applied_force_n = s.applied_force_n();
-  r.true_friction_n = s.true_friction_n();
-  r.saturated = s.saturated() ? 1 : 0;
-  r.input_valid = s.input_valid() ? 1 : 0;
-  r.sample_age_us = static_cast<double>(t.sample_age_ns()) * 1e-3;
-  r.compute_us = static_cast<double>(t.compute_ns()) * 1e-3;
-  r.plant_command_latency_us =
-      s.plant_command_latency_ns() >= 0 ? static_cast<double>(s.plant_command_latency_ns()) * 1e-3 : -1.0;
-  r.states_skipped = t.states_skipped();
-  r.status_dropped = t.status_dropped();
-  r.cycle_allocations = t.cycle_allocations();
-  r.plant_commands_missed = s.plant_commands_missed();
-  r.plant_fault_flags = s.plant_fault_flags();
-  r.axis = s.axis();
-  r.wake_latency_us = static_cast<double>(t.wake_latency_ns()) * 1e-3;
-  r.plant_wake_latency_us = static_cast<double>(t.plant_wake_latency_ns()) * 1e-3;
-  r.deadline_misses = t.deadline_misses();
-  r.cpu_time_ms = t.cpu_time_ms();
-  r.rss_kib = t.rss_kib();
-  r.minor_faults = t.minor_faults();
-  r.plant_cpu_time_ms = t.plant_cpu_time_ms();
-  r.plant_rss_kib = t.plant_rss_kib();
-  r.plant_minor_faults = t.plant_minor_faults();
-  switch (s.state()) {
-    case msg::CONTROLLER_WAITING: r.controller_state = "waiting"; break;
-    case msg::CONTROLLER_ACTIVE: r.controller_state = "active"; break;
-    case msg::CONTROLLER_LATCHED: r.controller_state = "latched"; break;
-    case msg::CONTROLLER_STANDBY: r.controller_state = "standby"; break;
-  }
-  r.controller_faults = s.faults();
-  r.in_control = s.in_control() ? 1 : 0;
-  r.config_revision = s.config_revision();
-  r.blending = s.blending() ? 1 : 0;
-  r.controller_id = t.controller_id();
+  static_cast<TickRow&>(r) = tribo::dds::from_msg(t);
+  static_cast<AxisRow&>(r) = tribo::dds::from_msg(s);
   return r;
 }
 
@@ -132,8 +87,8 @@ class Recorder : public fdds::DataReaderListener {
           have_t0_ = true;
         }
         r.time_s = ns_to_s(r.state_sample_time_ns - t0_ns_);
-        if (have_last_ && r.controller_id == last_.controller_id && r.status_seq > last_.status_seq + 1) {
-          lost_ += r.status_seq - last_.status_seq - 1;
+        if (have_last_ && r.controller_id == last_.controller_id && r.seq > last_.seq + 1) {
+          lost_ += r.seq - last_.seq - 1;
         }
         last_ = r;
         have_last_ = true;
@@ -301,7 +256,7 @@ class LatchedState : public fdds::DataReaderListener {
         if (!fresh && it->second == c.revision()) continue;
         it->second = c.revision();
         spdlog::info("controller configuration (axis {}, revision {}): scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, "
-                     "limit {} N", c.axis(), c.revision(), scheme_name(c.scheme()), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                     "limit {} N", c.axis(), c.revision(), tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
                      c.observer_k(), c.observer_mu(), c.force_limit_n());
       }
     }

@@ -17,11 +17,11 @@ using nlohmann::json;
 // The per-cycle timings a live record carries, us.
 const std::vector<TimingMeasure>& timing_measures() {
   static const std::vector<TimingMeasure> m = {
-      {"controller_wake_latency", &RecordRow::wake_latency_us, "controller wake-up (state published -> cycle start)"},
-      {"sample_age", &RecordRow::sample_age_us, "sample age (state sampled -> cycle start)"},
-      {"compute", &RecordRow::compute_us, "controller compute (cycle start -> command written)"},
-      {"sensor_to_actuator", &RecordRow::plant_command_latency_us, "sensor to actuator (state published -> command in)"},
-      {"plant_wake_latency", &RecordRow::plant_wake_latency_us, "plant clock wake-up (due tick -> awake)"},
+      {"controller_wake_latency", static_cast<std::int64_t RecordRow::*>(&RecordRow::wake_latency_ns), "controller wake-up (state published -> cycle start)"},
+      {"sample_age", static_cast<std::int64_t RecordRow::*>(&RecordRow::sample_age_ns), "sample age (state sampled -> cycle start)"},
+      {"compute", static_cast<std::int64_t RecordRow::*>(&RecordRow::compute_ns), "controller compute (cycle start -> command written)"},
+      {"sensor_to_actuator", static_cast<std::int64_t RecordRow::*>(&RecordRow::plant_command_latency_ns), "sensor to actuator (state published -> command in)"},
+      {"plant_wake_latency", static_cast<std::int64_t RecordRow::*>(&RecordRow::plant_wake_latency_ns), "plant clock wake-up (due tick -> awake)"},
   };
   return m;
 }
@@ -65,15 +65,15 @@ json settling_time(const std::vector<RecordRow>& rows, std::size_t b, std::size_
 
 // A cycle in which the controller computed its law (not waiting for, or latched out of, a plant): only those
 // say anything about the estimate.
-bool driven(const RecordRow& r) { return r.controller_state == "active" || r.controller_state == "standby"; }
+bool driven(const RecordRow& r) { return r.state == ControllerState::active || r.state == ControllerState::standby; }
 
 json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e, const RunInfo& info) {
   json s;
-  s["scheme"] = rows[b].scheme;
+  s["scheme"] = scheme_name(rows[b].scheme);
   s["samples"] = e - b;
   s["start_s"] = rows[b].time_s;
   s["duration_s"] = rows[e - 1].time_s - rows[b].time_s;
-  const bool estimates_c = rows[b].scheme == "position" || rows[b].scheme == "asymmetric";
+  const bool estimates_c = rows[b].scheme == Scheme::position || rows[b].scheme == Scheme::asymmetric;
   s["c_hat_final"] = number_or_null(rows[e - 1].c_hat);
   s["c_true"] = estimates_c ? number_or_null(info.c_true) : json(nullptr);
   s["time_to_5pct_s"] = estimates_c ? reach_time(rows, b, e, info.c_true, 0.05) : json(nullptr);
@@ -208,7 +208,7 @@ MissesByPlantClock misses_by_plant_clock(const std::vector<RecordRow>& all) {
     if (p != nullptr && r.plant_commands_missed > p->plant_commands_missed) {
       // The plant counted, at this state or one between the two rows, a previous state left unanswered.
       const std::uint64_t n = r.plant_commands_missed - p->plant_commands_missed;
-      const bool late = std::max(p->plant_wake_latency_us, r.plant_wake_latency_us) > half_period_us;
+      const bool late = 0.001 * static_cast<double>(std::max(p->plant_wake_latency_ns, r.plant_wake_latency_ns)) > half_period_us;
       (late ? out.plant_late : out.plant_on_time) += n;
     }
     p = &r;
@@ -245,8 +245,8 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
     for (std::size_t i = 1; i < rows.size(); ++i) {
       if (rows[i].controller_id != rows[i - 1].controller_id) {
         ++controller_changes;
-      } else if (rows[i].status_seq > rows[i - 1].status_seq) {
-        lost += rows[i].status_seq - rows[i - 1].status_seq - 1;
+      } else if (rows[i].seq > rows[i - 1].seq) {
+        lost += rows[i].seq - rows[i - 1].seq - 1;
       } else {
         ++duplicates;
       }
@@ -261,8 +261,8 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
            {"plant_states_not_answered", state_gaps},
            {"controller_changes", controller_changes}};
   if (!all.empty()) {
-    rec["first_status_seq"] = all.front().status_seq;
-    rec["last_status_seq"] = all.back().status_seq;
+    rec["first_status_seq"] = all.front().seq;
+    rec["last_status_seq"] = all.back().seq;
   }
   out["record"] = rec;
   if (!info.streams.is_null()) out["streams"] = info.streams;
@@ -273,7 +273,7 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
     for (const auto& m : timing_measures()) {
       std::vector<double> v;
       v.reserve(all.size());
-      for (const auto& r : all) v.push_back(r.*(m.field));
+      for (const auto& r : all) v.push_back(m.us(r));
       timing[m.name] = percentiles(v);
     }
     const RecordRow& first = all.front();
@@ -282,9 +282,9 @@ json summarize_record(const std::vector<RecordRow>& all, const RunInfo& info) {
       // The whole round of one tick: the latest command of all axes answering the same plant tick.
       std::map<std::uint64_t, double> round;
       for (const auto& r : all) {
-        if (r.plant_command_latency_us < 0) continue;
+        if (r.plant_command_latency_ns < 0) continue;
         double& worst = round[r.state_seq];
-        worst = std::max(worst, r.plant_command_latency_us);
+        worst = std::max(worst, 0.001 * static_cast<double>(r.plant_command_latency_ns));
       }
       std::vector<double> v;
       v.reserve(round.size());

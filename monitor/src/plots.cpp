@@ -80,7 +80,7 @@ std::string timing_histogram(const fs::path& dir, const std::vector<RecordRow>& 
   std::vector<std::vector<std::uint64_t>> counts(measures.size(), std::vector<std::uint64_t>(kBins, 0));
   for (const auto& r : rows) {
     for (std::size_t m = 0; m < measures.size(); ++m) {
-      const double v = r.*(measures[m].field);
+      const double v = measures[m].us(r);
       if (!(v >= 0.0)) continue;
       ++counts[m][std::min(kBins - 1, static_cast<std::size_t>(v / kBinUs))];
     }

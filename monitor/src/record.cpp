@@ -1,6 +1,7 @@
 #include "tribo/monitor/record.hpp"
 
 #include <cinttypes>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -11,70 +12,84 @@ namespace tribo::monitor {
 namespace {
 
 using Member = std::variant<double RecordRow::*, std::int64_t RecordRow::*, std::uint64_t RecordRow::*,
-                            std::uint32_t RecordRow::*, int RecordRow::*, std::string RecordRow::*>;
+                            std::uint32_t RecordRow::*, bool RecordRow::*, Scheme RecordRow::*,
+                            ControllerState RecordRow::*>;
+enum class Unit { same, us };  // us: an integer of ns, written as us
 struct Column {
   const char* name;
   Member member;
+  Unit unit;
 };
 
-#define TRIBO_COLUMN(field) Column{#field, &RecordRow::field}
+#define TRIBO_COLUMN(type, field, column, unit, init) \
+  Column{#column, Member{static_cast<type RecordRow::*>(&RecordRow::field)}, Unit::unit},
 const Column kColumns[] = {
-    TRIBO_COLUMN(time_s),          TRIBO_COLUMN(state_sample_time_ns), TRIBO_COLUMN(axis),
-    TRIBO_COLUMN(status_seq),      TRIBO_COLUMN(state_seq),            TRIBO_COLUMN(scheme),
-    TRIBO_COLUMN(setpoint_m),      TRIBO_COLUMN(position_m),           TRIBO_COLUMN(velocity_mps),
-    TRIBO_COLUMN(error_m),         TRIBO_COLUMN(pd_force_n),           TRIBO_COLUMN(friction_estimate_n),
-    TRIBO_COLUMN(command_n),       TRIBO_COLUMN(c_hat),                TRIBO_COLUMN(applied_force_n),
-    TRIBO_COLUMN(true_friction_n), TRIBO_COLUMN(saturated),            TRIBO_COLUMN(input_valid),
-    TRIBO_COLUMN(wake_latency_us), TRIBO_COLUMN(sample_age_us),        TRIBO_COLUMN(compute_us),
-    TRIBO_COLUMN(plant_command_latency_us), TRIBO_COLUMN(plant_wake_latency_us), TRIBO_COLUMN(states_skipped),
-    TRIBO_COLUMN(status_dropped),  TRIBO_COLUMN(deadline_misses),      TRIBO_COLUMN(cycle_allocations),
-    TRIBO_COLUMN(plant_commands_missed), TRIBO_COLUMN(plant_fault_flags), TRIBO_COLUMN(cpu_time_ms),
-    TRIBO_COLUMN(rss_kib),         TRIBO_COLUMN(minor_faults),         TRIBO_COLUMN(plant_cpu_time_ms),
-    TRIBO_COLUMN(plant_rss_kib),   TRIBO_COLUMN(plant_minor_faults),   TRIBO_COLUMN(controller_state),
-    TRIBO_COLUMN(controller_faults), TRIBO_COLUMN(in_control),         TRIBO_COLUMN(config_revision),
-    TRIBO_COLUMN(blending),        TRIBO_COLUMN(controller_id),
+    Column{"time_s", Member{&RecordRow::time_s}, Unit::same},
+    TRIBO_TICK_FIELDS(TRIBO_COLUMN)
+    TRIBO_AXIS_FIELDS(TRIBO_COLUMN)
 };
 #undef TRIBO_COLUMN
 constexpr std::size_t kColumnCount = sizeof(kColumns) / sizeof(kColumns[0]);
 
-void format(const RecordRow& r, const Member& m, std::string& out) {
+void format(const RecordRow& r, const Column& c, std::string& out) {
   char buf[64];
   std::visit(
       [&](auto member) {
         using T = std::decay_t<decltype(r.*member)>;
-        if constexpr (std::is_same_v<T, double>) {
-          std::snprintf(buf, sizeof buf, "%.12g", r.*member);
-        } else if constexpr (std::is_same_v<T, std::string>) {
-          out += r.*member;
+        const T& v = r.*member;
+        if constexpr (std::is_enum_v<T>) {
+          out += choice_names(T{})[static_cast<std::size_t>(v)];
           return;
+        } else if constexpr (std::is_same_v<T, double>) {
+          std::snprintf(buf, sizeof buf, "%.12g", v);
+        } else if constexpr (std::is_same_v<T, bool>) {
+          std::snprintf(buf, sizeof buf, "%d", v ? 1 : 0);
         } else if constexpr (std::is_signed_v<T>) {
-          std::snprintf(buf, sizeof buf, "%" PRId64, static_cast<std::int64_t>(r.*member));
+          if (c.unit == Unit::us && v != kNotMeasuredNs) {
+            std::snprintf(buf, sizeof buf, "%.12g", static_cast<double>(v) * 1e-3);
+          } else {
+            std::snprintf(buf, sizeof buf, "%" PRId64, static_cast<std::int64_t>(v));
+          }
         } else {
-          std::snprintf(buf, sizeof buf, "%" PRIu64, static_cast<std::uint64_t>(r.*member));
+          std::snprintf(buf, sizeof buf, "%" PRIu64, static_cast<std::uint64_t>(v));
         }
         out += buf;
       },
-      m);
+      c.member);
 }
 
-void parse(RecordRow& r, const Member& m, const std::string& cell) {
+void parse(RecordRow& r, const Column& c, const std::string& cell) {
   std::visit(
       [&](auto member) {
         using T = std::decay_t<decltype(r.*member)>;
+        T& v = r.*member;
         std::size_t used = 0;
-        if constexpr (std::is_same_v<T, double>) {
-          r.*member = std::stod(cell, &used);
-        } else if constexpr (std::is_same_v<T, std::string>) {
-          r.*member = cell;
+        if constexpr (std::is_enum_v<T>) {
+          const auto names = choice_names(T{});
+          std::size_t i = 0;
+          while (i < names.size() && cell != names[i]) ++i;
+          if (i == names.size()) throw std::invalid_argument(cell);
+          v = static_cast<T>(i);
+          used = cell.size();
+        } else if constexpr (std::is_same_v<T, double>) {
+          v = std::stod(cell, &used);
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (cell != "0" && cell != "1") throw std::invalid_argument(cell);
+          v = cell == "1";
           used = cell.size();
         } else if constexpr (std::is_signed_v<T>) {
-          r.*member = static_cast<T>(std::stoll(cell, &used));
+          if (c.unit == Unit::us) {
+            const double us = std::stod(cell, &used);
+            v = us == -1.0 ? kNotMeasuredNs : static_cast<T>(std::llround(us * 1e3));
+          } else {
+            v = static_cast<T>(std::stoll(cell, &used));
+          }
         } else {
-          r.*member = static_cast<T>(std::stoull(cell, &used));
+          v = static_cast<T>(std::stoull(cell, &used));
         }
         if (used != cell.size()) throw std::invalid_argument(cell);
       },
-      m);
+      c.member);
 }
 
 }  // namespace
@@ -106,7 +121,7 @@ void RecordWriter::write(const RecordRow& r) {
   line.reserve(512);
   for (std::size_t i = 0; i < kColumnCount; ++i) {
     if (i) line += ',';
-    format(r, kColumns[i].member, line);
+    format(r, kColumns[i], line);
   }
   line += '\n';
   std::fwrite(line.data(), 1, line.size(), file_);
@@ -139,7 +154,7 @@ std::vector<RecordRow> read_record(const std::string& path) {
     RecordRow r;
     for (std::size_t i = 0; i < kColumnCount; ++i) {
       try {
-        parse(r, kColumns[i].member, cells[i]);
+        parse(r, kColumns[i], cells[i]);
       } catch (const std::exception&) {
         if (in.eof()) return rows;
         throw std::runtime_error(path + ":" + std::to_string(line_no) + ": column " + kColumns[i].name +

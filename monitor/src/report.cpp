@@ -95,7 +95,7 @@ json write_report(const std::string& dir_str) {
       std::size_t next = i + 1;
       while (next < rows.size() && rows[next].axis != 0) ++next;
       if (next == rows.size() || rows[next].scheme != rows[b].scheme) {
-        run_gnuplot(dir.string(), "plots.gp", response_plot(rows[b].scheme, b, i, index++), warnings);
+        run_gnuplot(dir.string(), "plots.gp", response_plot(scheme_name(rows[b].scheme), b, i, index++), warnings);
         b = rows.size();
       }
     }
@@ -103,7 +103,7 @@ json write_report(const std::string& dir_str) {
     if (circle) {
       // The ballbar plot: the radial error, its scale the largest error rounded up.
       const double worst_um = 1e6 * std::max(std::fabs(circle->radial_error_min_m), std::fabs(circle->radial_error_max_m));
-      const std::string title = "Circular test, " + rows.front().scheme + ": R " +
+      const std::string title = std::string("Circular test, ") + scheme_name(rows.front().scheme) + ": R " +
                                 std::to_string(std::lround(1e3 * circle->reference.r_m)) + " mm";
       run_gnuplot(dir.string(), "plots.gp",
                   polar_plot("circle.png", title, {{"circle.csv", "path"}}, polar_scale_um(worst_um)), warnings);

@@ -19,8 +19,13 @@ inline nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohm
 
 struct TimingMeasure {
   const char* name;
-  double RecordRow::*field;
+  std::int64_t RecordRow::*field;  // ns
   const char* title;
+  // us, or -1 if the row did not measure it.
+  double us(const RecordRow& r) const noexcept {
+    const std::int64_t ns = r.*field;
+    return ns == kNotMeasuredNs ? -1.0 : static_cast<double>(ns) * 1e-3;
+  }
 };
 // The per-cycle timings a live record carries, us.
 const std::vector<TimingMeasure>& timing_measures();

@@ -36,6 +36,14 @@ bool VirtualPlant::read(PlantReading& s, double) noexcept {
 }
 
 // RT-safe.
+void VirtualPlant::skip(std::uint32_t periods) noexcept {
+  for (std::uint32_t i = 0; i < periods; ++i) {
+    clock_ns_ += period_ns_;
+    last_ = emulator_.sample(clock_ns_);
+  }
+}
+
+// RT-safe.
 void VirtualPlant::write(double force_n, bool enable) noexcept {
   emulator_.command(guard::CommandEvent{last_.sample_time_ns + delay_ns_, ++command_seq_, last_.seq, force_n, enable});
 }

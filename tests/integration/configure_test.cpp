@@ -54,13 +54,13 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
   std::size_t sw = 1;
   while (sw < rows.size() && rows[sw].scheme == rows[sw - 1].scheme) ++sw;
   ASSERT_LT(sw, rows.size()) << "the scheme never changed";
-  EXPECT_EQ(rows[sw - 1].scheme, "position");
-  EXPECT_EQ(rows[sw].scheme, "constant");
+  EXPECT_EQ(rows[sw - 1].scheme, tribo::Scheme::position);
+  EXPECT_EQ(rows[sw].scheme, tribo::Scheme::constant);
   // At a cycle boundary: scheme and revision change in the same cycle, and no cycle is missing around it.
   EXPECT_EQ(rows[sw - 1].config_revision, 0u);
   EXPECT_EQ(rows[sw].config_revision, 1u);
-  EXPECT_EQ(rows[sw].status_seq, rows[sw - 1].status_seq + 1);
-  for (std::size_t i = sw; i < rows.size(); ++i) ASSERT_EQ(rows[i].scheme, "constant") << "row " << i;
+  EXPECT_EQ(rows[sw].seq, rows[sw - 1].seq + 1);
+  for (std::size_t i = sw; i < rows.size(); ++i) ASSERT_EQ(rows[i].scheme, tribo::Scheme::constant) << "row " << i;
   // Bumpless: from the last command on, at most step_n per cycle while blending.
   std::size_t i = sw;
   do {

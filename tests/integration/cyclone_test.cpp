@@ -37,7 +37,7 @@ TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheVal
   for (const auto& r : rows) {
     if (r.axis != 0) continue;
     position_by_state[r.state_seq] = r.position_m;
-    c_hat_by_tick[r.status_seq] = r.c_hat;
+    c_hat_by_tick[r.seq] = r.c_hat;
   }
   std::ifstream log(dir / "cyclone.log");
   std::string kind, line;

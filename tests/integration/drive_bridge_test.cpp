@@ -15,6 +15,7 @@
 #include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 using namespace tribo::test;
 
 namespace {
@@ -85,18 +86,18 @@ TEST(DriveBridge, InLockstepEveryTickIsAnsweredAndTheLoopConvergesLikeThePlantSi
   const auto drv = run("virtual-drive");
   EXPECT_TRUE(log_has(log, "8000 lockstep ticks in")) << "the bridge ran its 8 s on its own clock; see " << log;
   const auto rows = tribo::monitor::read_record((dir / "virtual-drive" / "record.csv").string());
-  ASSERT_EQ(rows.size(), 8000u) << "one row per tick: states 0 .. 7999; see " << log;
+  ASSERT_EQ(rows.size(), 8001u) << "one row per tick: states 0 .. 8000; see " << log;
   std::size_t k0 = rows.size();
   for (std::size_t i = 0; i < rows.size(); ++i) {
     ASSERT_EQ(rows[i].state_seq, i) << "row " << i;
     ASSERT_EQ(rows[i].state_sample_time_ns - rows[0].state_sample_time_ns, static_cast<std::int64_t>(i) * 1000000)
         << "row " << i << ": the plant's clock, a period per tick";
-    if (k0 == rows.size() && rows[i].controller_state == "active") k0 = i;
+    if (k0 == rows.size() && rows[i].state == ControllerState::active) k0 = i;
   }
   ASSERT_LT(k0, 1000u) << "the controller drove within the first second";
   std::size_t missed = 0;
   for (std::size_t i = k0 + 1; i < rows.size(); ++i) {
-    EXPECT_EQ(rows[i].controller_state, "active") << "row " << i << ": nothing latched or lost in lockstep";
+    EXPECT_EQ(rows[i].state, ControllerState::active) << "row " << i << ": nothing latched or lost in lockstep";
     missed += rows[i].plant_commands_missed - rows[i - 1].plant_commands_missed;
   }
   EXPECT_EQ(missed, 0u) << "every driven tick's command came before the next SYNC";
@@ -318,7 +319,7 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   std::vector<std::size_t> driven_per_plant{0};
   for (std::size_t i = 1; i < rows.size(); ++i) {
     if (rows[i].state_seq < rows[i - 1].state_seq) driven_per_plant.push_back(0);
-    if (rows[i].controller_state == "active") ++driven_per_plant.back();
+    if (rows[i].state == ControllerState::active) ++driven_per_plant.back();
   }
   ASSERT_EQ(driven_per_plant.size(), 4u) << "plant-sim, bridge, bridge, plant-sim";
   for (std::size_t p = 0; p < 4; ++p) EXPECT_GT(driven_per_plant[p], 0u) << "plant " << p << " was driven";

@@ -64,10 +64,10 @@ TEST(LiveLoop, ThreeProcessesOverDdsRecordALosslessConvergingRunThatMatchesTheOf
   ASSERT_FALSE(rows.empty()) << "see " << dir.string() << ".log";
   EXPECT_EQ(s_live["record"]["samples_lost"], 0);
   EXPECT_EQ(s_live["record"]["out_of_order_or_duplicate"], 0);
-  for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].status_seq, rows[i - 1].status_seq + 1) << i;
+  for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].seq, rows[i - 1].seq + 1) << i;
   // tribo up started the plant once the monitor said it was ready (it matched the controller's status): the record
   // starts at the controller's first tick.
-  EXPECT_EQ(rows.front().status_seq, 1u);
+  EXPECT_EQ(rows.front().seq, 1u);
   std::ifstream log(dir.string() + ".log");
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("[tribo] tribo-monitor ready after"), std::string::npos) << "see " << dir.string() << ".log";

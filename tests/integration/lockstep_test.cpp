@@ -1,10 +1,8 @@
 // Lockstep time (issue 25, items 1 and 2), with real processes over DDS: `tribo up --lockstep` runs its duration on
-// the plant's clock, so the record holds exactly one row per tick and axis however busy the host is, and once the
-// controller drives, every row is the offline twin's (tribo-sim) row for row: the same positions, forces and c^ to
-// the last bit. The live run starts driving after the supervisor's consistent samples (its first
-// k0 rows, the table at rest with zero force), so live row k0 + j is the twin's row j; the columns that differ are
-// the timing, the counters and the sequence numbers (docs/testing.md). The sensor's noise is off on the circle: the
-// live run draws it for k0 samples more.
+// the plant's clock, so the record holds exactly one row per tick and axis however busy the host is, and every row
+// is the offline twin's (tribo-sim, which runs the same session) row for row: the start after the supervisor's
+// consistent samples, the states, the positions, forces and c^ to the last bit. The columns that differ are the
+// timing, the resources, the writer ids and the plant's sequence numbers and clock (docs/lockstep.md).
 #include <cmath>
 #include <iostream>
 
@@ -12,6 +10,7 @@
 #include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 using namespace tribo::test;
 using tribo::monitor::RecordRow;
 
@@ -58,27 +57,28 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
   for (std::size_t i = 0; i < rows.size(); ++i) {
     ASSERT_EQ(rows[i].state_seq, i / sc.axes) << "row " << i;
     ASSERT_EQ(rows[i].axis, i % sc.axes) << "row " << i;
-    ASSERT_EQ(rows[i].status_seq, i / sc.axes + 1) << "row " << i;
+    ASSERT_EQ(rows[i].seq, i / sc.axes + 1) << "row " << i;
   }
   EXPECT_TRUE(log_has(log, "after 6000 lockstep ticks (6 s of plant time)")) << log;
 
   std::size_t k0 = 0;
-  while (k0 < rows.size() && rows[k0].controller_state != "active") ++k0;
+  while (k0 < rows.size() && rows[k0].state != ControllerState::active) ++k0;
   ASSERT_LT(k0, rows.size()) << "the controller never drove";
   ASSERT_EQ(k0 % sc.axes, 0u) << "every axis starts on one tick";
   for (std::size_t i = 0; i < k0; ++i) {
     ASSERT_EQ(rows[i].command_n, 0.0) << "row " << i << ": no force before the controller drives";
   }
   std::cout << "[figure] the controller drove from state " << rows[k0].state_seq << "\n";
-  const std::size_t n = std::min(rows.size() - k0, twin_rows.size());
-  ASSERT_GT(n, (ticks - 100) * sc.axes) << "the twin's rows cover the live run's driven ones";
+  const std::size_t n = std::min(rows.size(), twin_rows.size());
+  ASSERT_GE(n, ticks * sc.axes) << "the twin's rows cover the live run's";
   auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  auto num = [](auto v) { return static_cast<double>(v); };
   std::size_t compared = 0;
   for (std::size_t j = 0; j < n; ++j) {
-    const RecordRow& l = rows[k0 + j];
+    const RecordRow& l = rows[j];
     const RecordRow& t = twin_rows[j];
     ASSERT_EQ(l.axis, t.axis) << "row " << j;
-    ASSERT_EQ(l.controller_state, "active") << "live row " << k0 + j << ": nothing latched or lost in lockstep";
+    if (j >= k0) ASSERT_EQ(l.state, ControllerState::active) << "live row " << j << ": nothing latched or lost in lockstep";
     const std::pair<const char*, std::pair<double, double>> columns[] = {
         {"setpoint_m", {l.setpoint_m, t.setpoint_m}},
         {"position_m", {l.position_m, t.position_m}},
@@ -90,30 +90,30 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
         {"c_hat", {l.c_hat, t.c_hat}},
         {"applied_force_n", {l.applied_force_n, t.applied_force_n}},
         {"true_friction_n", {l.true_friction_n, t.true_friction_n}},
-        {"saturated", {l.saturated, t.saturated}},
-        {"input_valid", {l.input_valid, t.input_valid}},
-        {"plant_fault_flags", {static_cast<double>(l.plant_fault_flags), static_cast<double>(t.plant_fault_flags)}},
+        {"saturated", {num(l.saturated), num(t.saturated)}},
+        {"input_valid", {num(l.input_valid), num(t.input_valid)}},
+        {"plant_fault_flags", {num(l.plant_fault_flags), num(t.plant_fault_flags)}},
+        {"scheme", {num(l.scheme), num(t.scheme)}},
+        {"controller_state", {num(l.state), num(t.state)}},
+        {"controller_faults", {num(l.faults), num(t.faults)}},
+        {"consistent_samples", {num(l.consistent_samples), num(t.consistent_samples)}},
+        {"in_control", {num(l.in_control), num(t.in_control)}},
+        {"config_revision", {num(l.config_revision), num(t.config_revision)}},
+        {"blending", {num(l.blending), num(t.blending)}},
     };
     for (const auto& [name, v] : columns) {
-      // The first driven sample's fault bits say what came before it: live, the waiting controller's disabled
-      // commands (PLANT_FAULT_DISABLED); offline, no command yet (stale).
-      if (j < sc.axes && std::string(name) == "plant_fault_flags") continue;
-      ASSERT_TRUE(same(v.first, v.second)) << name << " of live row " << k0 + j << " (axis " << l.axis << ", state "
-                                           << l.state_seq << ") is " << v.first << ", the twin's row " << j << " "
-                                           << v.second;
+      ASSERT_TRUE(same(v.first, v.second)) << name << " of row " << j << " (axis " << l.axis << ", state "
+                                           << l.state_seq << ") is " << v.first << " live, " << v.second
+                                           << " in the twin";
     }
     ++compared;
   }
-  std::cout << "[figure] " << compared << " rows equal to the twin's, bit for bit, in 13 columns\n";
+  std::cout << "[figure] " << compared << " rows equal to the twin's, bit for bit, in 20 columns\n";
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Scenarios, LockstepTwin,
     ::testing::Values(Scenario{"paper", {}, 1},
-                      // Without the sensor's noise: its generator draws once per sample from the start, and the
-                      // live run samples k0 times before it drives (the twin does not run the session's start yet).
-                      Scenario{"circle",
-                               {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml", "--set",
-                                "plant.position_noise_m=0"},
-                               2}),
+                      // With the sensor's noise: its generator draws once per sample from the start, in both.
+                      Scenario{"circle", {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml"}, 2}),
     [](const ::testing::TestParamInfo<Scenario>& i) { return std::string(i.param.name); });

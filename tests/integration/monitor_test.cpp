@@ -46,7 +46,7 @@ TEST(MonitorOptional, KillingAndRestartingTheMonitorLeavesTheLoopAloneAndItsReco
   std::vector<tribo::monitor::RecordRow> a;
   ASSERT_NO_THROW(a = tribo::monitor::read_record((first / "record.csv").string()));
   ASSERT_FALSE(a.empty()) << "see " << log;
-  for (std::size_t i = 1; i < a.size(); ++i) ASSERT_EQ(a[i].status_seq, a[i - 1].status_seq + 1) << "row " << i;
+  for (std::size_t i = 1; i < a.size(); ++i) ASSERT_EQ(a[i].seq, a[i - 1].seq + 1) << "row " << i;
   // What reached the file before the kill (the controller sends status every 15 ms, the monitor flushes every
   // 10 ms).
   std::int64_t newest = 0;
@@ -61,9 +61,9 @@ TEST(MonitorOptional, KillingAndRestartingTheMonitorLeavesTheLoopAloneAndItsReco
   const auto b = tribo::monitor::read_record((second / "record.csv").string());
   ASSERT_FALSE(b.empty());
   EXPECT_EQ(b.front().controller_id, a.back().controller_id) << "the same controller, not a restarted one";
-  EXPECT_GT(b.front().status_seq, a.back().status_seq + 500) << "the controller kept cycling while no monitor ran";
+  EXPECT_GT(b.front().seq, a.back().seq + 500) << "the controller kept cycling while no monitor ran";
   EXPECT_EQ(b.back().status_dropped, 0u) << "the controller's status queue never overflowed";
-  for (std::size_t i = 1; i < b.size(); ++i) ASSERT_EQ(b[i].status_seq, b[i - 1].status_seq + 1) << "row " << i;
+  for (std::size_t i = 1; i < b.size(); ++i) ASSERT_EQ(b[i].seq, b[i - 1].seq + 1) << "row " << i;
   // The loop itself: commands kept arriving at the plant, deadline misses at the usual rate.
   const auto& last_a = a.back();
   const auto& first_b = b.front();

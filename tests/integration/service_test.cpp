@@ -24,6 +24,7 @@
 #include "harness.hpp"
 #include "tribo/monitor/record.hpp"
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 
 namespace {
 using tribo::test::log_has;
@@ -273,12 +274,12 @@ TEST(Service, AControllerStartedOrRestartedByItsUnitWaitsForAnEnableBeforeItDriv
   ASSERT_FALSE(rows.empty()) << log;
   std::size_t controllers = 1, waiting[2] = {0, 0}, driven_early[2] = {0, 0}, driven[2] = {0, 0};
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (i > 0 && rows[i].status_seq < rows[i - 1].status_seq) ++controllers;
+    if (i > 0 && rows[i].seq < rows[i - 1].seq) ++controllers;
     if (controllers > 2) break;
     const std::size_t c = controllers - 1;
     const std::int64_t enabled_ns = c == 0 ? first_enable_ns : second_enable_ns;
-    if (rows[i].controller_state == "waiting") ++waiting[c];
-    if (rows[i].controller_state == "active") {
+    if (rows[i].state == ControllerState::waiting) ++waiting[c];
+    if (rows[i].state == ControllerState::active) {
       ++driven[c];
       if (rows[i].state_sample_time_ns < enabled_ns) ++driven_early[c];
     }

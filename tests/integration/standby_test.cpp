@@ -15,6 +15,7 @@
 #include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 using namespace tribo::test;
 
 TEST(HotStandby, WhenTheActiveControllerIsKilledTheStandbyDrivesThePlantWithinFivePeriodsWithoutABump) {
@@ -124,7 +125,7 @@ TEST(HotStandby, WhenTheActiveControllerIsKilledTheStandbyDrivesThePlantWithinFi
       if (rows[i].setpoint_m != rows[i - 1].setpoint_m) return rows[i].time_s;
     }
     for (std::size_t i = 0; i < end; ++i) {
-      if (rows[i].controller_state == "active") return rows[i].time_s;
+      if (rows[i].state == ControllerState::active) return rows[i].time_s;
     }
     return -1.0;
   };

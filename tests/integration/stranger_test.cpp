@@ -108,10 +108,10 @@ TEST(Stranger, APlantRefusesAStrangerAtOnceHoldsTheTableAtRestAndObeysItsControl
   // Nothing non-finite in what the controller computed and recorded.
   for (const auto& r : record) {
     for (double v : {r.c_hat, r.friction_estimate_n, r.command_n, r.pd_force_n, r.error_m}) {
-      ASSERT_TRUE(std::isfinite(v)) << "status row " << r.status_seq;
+      ASSERT_TRUE(std::isfinite(v)) << "status row " << r.seq;
     }
-    ASSERT_GE(r.c_hat, 0.0) << "status row " << r.status_seq;
-    ASSERT_LE(r.c_hat, 4.0) << "controller.c_hat_max; status row " << r.status_seq;
+    ASSERT_GE(r.c_hat, 0.0) << "status row " << r.seq;
+    ASSERT_LE(r.c_hat, 4.0) << "controller.c_hat_max; status row " << r.seq;
   }
   // summary.json is strict JSON (nlohmann refuses NaN and Infinity tokens).
   std::ifstream summary(dir / "run" / "summary.json");

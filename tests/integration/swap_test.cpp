@@ -16,6 +16,7 @@
 #include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 using namespace tribo::test;
 
 
@@ -65,7 +66,7 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   // Plant A's rows end at the kill; plant B's start after it. The last driven row on A before the kill:
   std::size_t last_a = 0;
   for (std::size_t i = 0; i < rows.size() && rows[i].state_sample_time_ns < kill_ns; ++i) {
-    if (rows[i].controller_state == "active") last_a = i;
+    if (rows[i].state == ControllerState::active) last_a = i;
   }
   ASSERT_GT(last_a, 0u) << "the controller never drove plant A";
   const double c_hat_before = rows[last_a].c_hat;
@@ -74,13 +75,13 @@ TEST(PlantSwap, TheControllerLatchesOnALostPlantAndTakesTheNextOnlyAfterAnEnable
   while (first_b < rows.size() && rows[first_b].state_seq > rows[first_b - 1].state_seq) ++first_b;
   ASSERT_LT(first_b, rows.size()) << "no cycle on plant B";
   std::size_t driven_b = first_b;
-  for (; driven_b < rows.size() && rows[driven_b].controller_state != "active"; ++driven_b) {
+  for (; driven_b < rows.size() && rows[driven_b].state != ControllerState::active; ++driven_b) {
     ASSERT_EQ(rows[driven_b].command_n, 0.0) << "plant B is not driven before the enable";
     // Once the enable may have come, the supervisor may wait for its consistent samples first (a stall just
     // before it broke their run: the stall injector's run of 2026-12-22); before, the axis is latched, and why.
-    if (rows[driven_b].state_sample_time_ns >= enable_ns && rows[driven_b].controller_state == "waiting") continue;
-    ASSERT_EQ(rows[driven_b].controller_state, "latched") << "row " << driven_b;
-    ASSERT_EQ(rows[driven_b].controller_faults & 3u, 3u) << "the reasons: plant lost, another plant";
+    if (rows[driven_b].state_sample_time_ns >= enable_ns && rows[driven_b].state == ControllerState::waiting) continue;
+    ASSERT_EQ(rows[driven_b].state, ControllerState::latched) << "row " << driven_b;
+    ASSERT_EQ(rows[driven_b].faults & 3u, 3u) << "the reasons: plant lost, another plant";
   }
   ASSERT_LT(driven_b, rows.size()) << "the enable never took plant B";
   EXPECT_GE(rows[driven_b].state_sample_time_ns, enable_ns) << "latched until the enable";

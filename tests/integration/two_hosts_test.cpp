@@ -13,6 +13,7 @@
 #include "tribo/monitor/record.hpp"
 
 namespace fs = std::filesystem;
+using tribo::ControllerState;
 
 namespace {
 int sh(const std::string& cmd) { return std::system(cmd.c_str()); }
@@ -83,7 +84,7 @@ TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) 
   const auto rows = tribo::monitor::read_record((dir / "run" / "record.csv").string());
   ASSERT_FALSE(rows.empty()) << "the loop did not run across the namespaces; see " << log;
   std::size_t active = 0;
-  for (const auto& r : rows) active += r.controller_state == "active";
+  for (const auto& r : rows) active += r.state == ControllerState::active;
   EXPECT_GT(active, 0u) << "the controller drove the plant in the other namespace";
   std::ifstream in(dir / "run" / "summary.json");
   const auto s = nlohmann::json::parse(in);

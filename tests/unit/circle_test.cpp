@@ -34,7 +34,7 @@ std::vector<monitor::RecordRow> record(const control::Trajectory& t, double dura
       row.time_s = s;
       row.state_sample_time_ns = 1'000'000LL * k;
       row.axis = a;
-      row.status_seq = static_cast<std::uint64_t>(k) + 1;
+      row.seq = static_cast<std::uint64_t>(k) + 1;
       row.setpoint_m = t.at(s, a).position_m;
       row.position_m = pos[a];
       rows.push_back(row);

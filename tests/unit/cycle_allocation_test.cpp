@@ -1,5 +1,5 @@
 // The 1 kHz cycle must not allocate. This binary replaces the global allocation functions with counting ones
-// and runs the offline twin's loop (the control core and the plant emulator) through the paper's experiment.
+// and runs the offline twin's loop (the controller's sessions and the plant emulator) through the paper's experiment.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -31,14 +31,15 @@ using namespace tribo;
 
 namespace {
 // The paper's experiment, 20 s, as tribo-sim runs it (sim/offline.hpp): the plant emulator on a virtual clock and
-// the control core, the command 50 us after each sample. Counts the allocations of the loop alone.
+// the controller's session, the command 50 us after each sample. Counts the allocations of the loop alone.
 long allocations_of_the_papers_experiment(const Params& p) {
   sim::OfflineLoop loop(p, plant_profile(p.plant), controller_profile(p), 50e-6);
   g_allocations = 0;
   g_counting = true;
   const std::uint64_t cycles = loop.run([](const monitor::RecordRow&, const control::AxisController&) {});
   g_counting = false;
-  EXPECT_EQ(cycles, 20000u);
+  // 20 s driven, after the session's start-up (the supervisor's consistent samples at rest).
+  EXPECT_EQ(cycles, 20000u + static_cast<std::uint64_t>(p.controller.supervisor.consistent_samples - 1));
   return g_allocations.load();
 }
 }  // namespace

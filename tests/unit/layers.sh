@@ -18,7 +18,7 @@ rule() {  # rule "what must hold" 'include regex' files...
 mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
 mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp'; echo apps/monitor_main.cpp)
 mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive; echo apps/bridge_main.cpp)
-mapfile -t core < <(find common guard params controller plant_sim drive calibrate monitor tools/include \
+mapfile -t core < <(find common guard params controller plant_sim drive calibrate monitor sim \
                       \( -name '*.hpp' -o -name '*.cpp' \) ! -path 'controller/node/*' ! -path 'monitor/node/*')
 rule "the transport (dds/) includes no domain code" 'tribo/(control|plant|monitor|calibrate|drive|adapters|sim)/' \
   "${transport[@]}"

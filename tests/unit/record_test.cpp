@@ -13,10 +13,10 @@ using namespace tribo::monitor;
 namespace fs = std::filesystem;
 
 namespace {
-RecordRow row(std::uint64_t seq, double t, double c_hat, const char* scheme = "position") {
+RecordRow row(std::uint64_t seq, double t, double c_hat, tribo::Scheme scheme = tribo::Scheme::position) {
   RecordRow r;
   r.time_s = t;
-  r.status_seq = seq;
+  r.seq = seq;
   r.state_seq = seq;
   r.scheme = scheme;
   r.c_hat = c_hat;
@@ -25,6 +25,8 @@ RecordRow row(std::uint64_t seq, double t, double c_hat, const char* scheme = "p
   r.true_friction_n = 12.0;
   r.setpoint_m = t < 1.0 ? 1.0 : 0.0;
   r.error_m = 0.01;
+  r.state = tribo::ControllerState::active;
+  r.in_control = true;
   return r;
 }
 fs::path temp_dir() {
@@ -39,18 +41,18 @@ TEST(Record, RoundTripsEveryColumn) {
   RecordRow r = row(7, 0.25, 0.987654321);
   r.true_friction_n = NAN;
   r.plant_fault_flags = 3;
-  r.sample_age_us = 42.5;
+  r.sample_age_ns = 42500;
   {
     RecordWriter w((d / "record.csv").string());
     w.write(r);
   }
   const auto rows = read_record((d / "record.csv").string());
   ASSERT_EQ(rows.size(), 1u);
-  EXPECT_EQ(rows[0].status_seq, 7u);
+  EXPECT_EQ(rows[0].seq, 7u);
   EXPECT_NEAR(rows[0].c_hat, 0.987654321, 1e-9);
   EXPECT_TRUE(std::isnan(rows[0].true_friction_n));
   EXPECT_EQ(rows[0].plant_fault_flags, 3u);
-  EXPECT_DOUBLE_EQ(rows[0].sample_age_us, 42.5);
+  EXPECT_EQ(rows[0].sample_age_ns, 42500);
   fs::remove_all(d);
 }
 
@@ -79,11 +81,11 @@ TEST(Summary, MissesAreSplitByWhetherThePlantsOwnClockWasLate) {
   for (std::uint64_t k = 1; k <= 30; ++k) {
     RecordRow r = row(k, static_cast<double>(k) * 1e-3, 0.5);
     r.state_sample_time_ns = static_cast<std::int64_t>(k) * 1000000;
-    r.plant_wake_latency_us = 40.0;
+    r.plant_wake_latency_ns = 40000;
     r.plant_commands_missed = k >= 10 ? (k >= 20 ? 3 : 1) : 0;
     rows.push_back(r);
   }
-  rows[8].plant_wake_latency_us = 800.0;  // state 9 sampled 0.8 ms late: the miss found at state 10
+  rows[8].plant_wake_latency_ns = 800000;  // state 9 sampled 0.8 ms late: the miss found at state 10
   const MissesByPlantClock m = misses_by_plant_clock(rows);
   EXPECT_EQ(m.plant_late, 1u);
   EXPECT_EQ(m.plant_on_time, 2u) << "the two found at state 20, with the plant on time";
@@ -117,8 +119,8 @@ TEST(Summary, ConvergenceTimesAreFirstReachAndStayingWithinTheBand) {
 }
 
 TEST(Summary, SplitsARecordIntoOneRunPerScheme) {
-  std::vector<RecordRow> rows{row(1, 0.0, 1.0, "constant"), row(2, 0.001, 1.0, "constant"),
-                              row(3, 0.002, 1.0, "position")};
+  std::vector<RecordRow> rows{row(1, 0.0, 1.0, tribo::Scheme::constant), row(2, 0.001, 1.0, tribo::Scheme::constant),
+                              row(3, 0.002, 1.0, tribo::Scheme::position)};
   const auto s = summarize_record(rows, RunInfo{});
   ASSERT_EQ(s["runs"].size(), 2u);
   EXPECT_EQ(s["runs"][0]["scheme"], "constant");

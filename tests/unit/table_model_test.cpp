@@ -120,6 +120,18 @@ class FineStepTable {
 };
 }  // namespace
 
+// One cycle of the control core alone on the plant interface: read -> step -> write.
+static bool cycle(PlantInterface& plant, control::AxisController& controller, const control::Setpoint& setpoint,
+                  PlantReading& sample, control::CycleInput& in, control::CycleOutput& out) {
+  if (!plant.read(sample, 0.0)) return false;
+  in = control::CycleInput{sample.seq, sample.sample_time_ns, sample.position_m, sample.velocity_mps,
+                           sample.applied_force_n, setpoint.position_m, setpoint.velocity_mps,
+                           setpoint.acceleration_mps2};
+  out = controller.step(in);
+  plant.write(out.command_n, out.input_valid);
+  return true;
+}
+
 TEST(TableModelCrossCheck, ExactEventDrivenAgreesWithFineFixedStepOverThePapersExperiment) {
   const ProfileSet truth = paper_profile(1);
   control::AxisConfig cfg;  // position-dependent observer, the paper's gains
@@ -133,7 +145,7 @@ TEST(TableModelCrossCheck, ExactEventDrivenAgreesWithFineFixedStepOverThePapersE
   control::CycleOutput out;
   for (int k = 1; k <= 20000; ++k) {
     const double xd = ref.at((k - 1) * 1e-3);
-    ASSERT_TRUE(sim::cycle(exact, ctl_exact, control::Setpoint{xd, 0.0, 0.0}, s, in, out));
+    ASSERT_TRUE(cycle(exact, ctl_exact, control::Setpoint{xd, 0.0, 0.0}, s, in, out));
 
     fine.advance(1e-3, u_fine);
     const double applied = u_fine;

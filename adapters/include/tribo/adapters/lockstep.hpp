@@ -34,6 +34,7 @@ class PlantClock {
 
   bool lockstep() const noexcept { return lockstep_; }
   std::int64_t period_ns() const noexcept { return period_ns_; }
+  std::int64_t t0_ns() const noexcept { return t0_ns_; }  // the plant time of state 0
   // The longest wall time a tick may last: the period (realtime) or the lockstep timeout.
   std::int64_t tick_timeout_ns() const noexcept { return lockstep_ ? timeout_ns_ : period_ns_; }
   // What MachineState says of the clock (clock, tick_timeout_ns). RT-safe.

@@ -1,7 +1,8 @@
 #pragma once
-// What every plant node shares (tribo-plant-sim, tribo-drive-bridge): the command inbox (machine commands stamped on
-// arrival in the Fast DDS receive thread and handed to the clock thread through a lock-free queue) and the non-RT
-// reporter that logs each change of the fault bits; the operator requests are in requests.hpp.
+// What every plant node shares (tribo-plant-sim, tribo-drive-bridge; their loop is plant_server.hpp): the command
+// inbox (machine commands stamped on arrival in the Fast DDS receive thread and handed to the clock thread through
+// a lock-free queue) and the non-RT reporter that logs each change of the fault bits; the operator requests are in
+// dds/requests.hpp.
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -187,12 +188,12 @@ class FaultReporter {
   }
 
   // RT-safe (the plant's cycle, once a period): the command guards' refusals, for the log: the totals over every
-  // axis and the writer of the newest refused command. guard_of(item) is the CommandGuard of one axis.
-  template <class Axes, class GuardOf>
-  void note_guards(const Axes& axes, GuardOf guard_of) noexcept {
+  // axis and the writer of the newest refused command. guard_of(a) is the CommandGuard of axis a.
+  template <class GuardOf>
+  void note_guards(unsigned axes, GuardOf guard_of) noexcept {
     std::uint64_t refused_total = 0, unannounced_total = 0;
-    for (const auto& item : axes) {
-      const guard::CommandGuard& guard = guard_of(item);
+    for (unsigned a = 0; a < axes; ++a) {
+      const guard::CommandGuard& guard = guard_of(a);
       refused_total += guard.commands_rejected();
       unannounced_total += guard.commands_unannounced();
       if (guard.refused_source() != 0) refused_source.store(guard.refused_source(), std::memory_order_relaxed);

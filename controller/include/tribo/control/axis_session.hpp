@@ -20,6 +20,7 @@
 
 #include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
+#include "tribo/common/status_row.hpp"
 #include "tribo/control/axis_controller.hpp"
 #include "tribo/control/envelope.hpp"
 #include "tribo/control/plant_supervisor.hpp"
@@ -71,6 +72,11 @@ struct SessionSample {
   // A standby's view of the active controller (its published origin and status; 0 and NaN: not known).
   std::int64_t followed_origin_ns = 0;
   double followed_c_hat = std::numeric_limits<double>::quiet_NaN();
+  // What the plant reports of this axis, passed on into the status row.
+  double true_friction_n = kNotKnown;
+  std::int64_t command_latency_ns = kNotMeasuredNs;
+  std::uint64_t commands_missed = 0;
+  std::uint32_t plant_fault_flags = 0;
 };
 
 struct SessionStep {
@@ -82,6 +88,7 @@ struct SessionStep {
   bool origin_changed = false;  // the driving started on a new plant: the reference origin moved (publish it)
   std::uint32_t trip = 0;     // the reason this sample stopped the axis, 0: none
   EnvelopeCheck envelope;     // this sample's check
+  AxisRow row;                // the axis's status row of this sample (common/status_row.hpp)
 };
 
 class AxisSession {
@@ -100,6 +107,11 @@ class AxisSession {
   // RT-safe. An operator's disable / enable (refused while the last sample was outside the envelope).
   void disable() noexcept { supervisor_.disable(); }
   EnableResult enable() noexcept { return supervisor_.enable(last_check_.inside()); }
+  // RT-safe. A new scheme or gains from the next sample on; returns the configuration's new revision.
+  std::uint64_t retune(const Tuning& tuning) noexcept {
+    core_.retune(tuning);
+    return ++config_revision_;
+  }
 
   AxisController& core() noexcept { return core_; }
   const AxisController& core() const noexcept { return core_; }
@@ -111,6 +123,8 @@ class AxisSession {
   double last_driven_force_n() const noexcept { return last_driven_force_n_; }
 
  private:
+  void fill_row(SessionStep& r, const SessionSample& s) const noexcept;
+
   const unsigned axis_;
   AxisController core_;
   PlantSupervisor supervisor_;
@@ -127,6 +141,7 @@ class AxisSession {
   bool driven_before_ = false;
   double last_driven_force_n_ = 0.0;
   std::uint64_t driven_source_ = 0;    // the writer of the plant driven last
+  std::uint64_t config_revision_ = 0;  // +1 per retune()
 };
 
 }  // namespace tribo::control

@@ -20,6 +20,9 @@ class VirtualPlant final : public PlantInterface {
   bool read(PlantReading& sample, double timeout_s = 0.0) noexcept override;
   // RT-safe.
   void write(double force_n, bool enable) noexcept override;
+  // RT-safe. A gap: the table runs on for `periods` periods whose samples never reach the controller (no command
+  // answers them; the plant's watchdog zeroes the force after 3), as when a live plant's states are lost.
+  void skip(std::uint32_t periods) noexcept;
   const char* why_not() const noexcept override { return ""; }
   std::optional<std::pair<ProfileSet, double>> truth() override;
   void publish_measured(const ProfileSet& profile) override { measured_ = profile; }

@@ -1,109 +1,92 @@
 #pragma once
-// The offline twin's loop: the control core and the table model on a virtual clock (plant::VirtualPlant, behind
-// the plant interface), axis by axis each tick, in one process: tribo-sim, and every test that needs the whole
-// loop. Deterministic and much faster than real time; its rows are the live record's (monitor/record.hpp).
-#include <cmath>
+// The offline twin's loop: the controller's sessions (control/axis_session.hpp: the supervisor, the envelope, the
+// core) and the table model on a virtual clock (plant::VirtualPlant, behind the plant interface), axis by axis each
+// tick, in one process: tribo-sim, and every test that needs the whole loop. Deterministic and much faster than
+// real time. Its rows are the live record's: the session's status row of each axis under the tick's, the timing
+// and resources "not measured". As live, the session starts after the supervisor's consistent samples, trips on
+// the envelope, latches when the plant's samples jump (plant_gap) and drives again after an operator's enable.
 #include <cstdint>
 #include <vector>
 
 #include "tribo/common/plant_interface.hpp"
+#include "tribo/common/status_row.hpp"
 #include "tribo/common/time.hpp"
-#include "tribo/control/axis_controller.hpp"
+#include "tribo/control/axis_session.hpp"
 #include "tribo/monitor/record.hpp"
 #include "tribo/params/params.hpp"
-#include "tribo/plant/config.hpp"
 #include "tribo/plant/virtual_plant.hpp"
 
 namespace tribo::sim {
 
-// RT-safe if the plant's read() and write() are: one cycle of one axis, read -> step -> write. false: the plant
-// gave no sample (nothing was written).
-inline bool cycle(PlantInterface& plant, control::AxisController& controller, const control::Setpoint& setpoint,
-                  PlantReading& sample, control::CycleInput& in, control::CycleOutput& out) noexcept {
-  if (!plant.read(sample, 0.0)) return false;
-  in.seq = sample.seq;
-  in.sample_time_ns = sample.sample_time_ns;
-  in.position_m = sample.position_m;
-  in.velocity_mps = sample.velocity_mps;
-  in.applied_force_n = sample.applied_force_n;
-  in.setpoint_m = setpoint.position_m;
-  in.setpoint_velocity_mps = setpoint.velocity_mps;
-  in.setpoint_acceleration_mps2 = setpoint.acceleration_mps2;
-  out = controller.step(in);
-  plant.write(out.command_n, out.input_valid);
-  return true;
-}
+// The writer ids of the twin (live: hashes of the DDS writers' GUIDs).
+inline constexpr std::uint64_t kTwinPlantId = 1;
+inline constexpr std::uint64_t kTwinControllerId = 2;
+
+// What happens to the loop before a tick's samples are read, besides the cycle.
+struct OfflineEvent {
+  enum class Kind {
+    enable,     // tribo enable controller (every axis)
+    disable,    // tribo disable controller
+    plant_gap,  // the plant's next `periods` samples are lost (live: a stalled plant or network)
+  };
+  std::uint64_t tick = 0;
+  Kind kind = Kind::enable;
+  std::uint32_t periods = 0;  // plant_gap
+};
 
 // One run of one scheme on run.axes axes (one table each; the trajectory gives each axis its own reference: the
-// circle's X and Y), each command arriving delay_s after its sample.
+// circle's X and Y), each command arriving delay_s after its sample. Offline, run.duration_s is the time the loop
+// may drive: the run lasts the session's start-up (controller.consistent_samples - 1 samples at rest) longer.
 class OfflineLoop {
  public:
-  // Setup: the controllers and the plants. Axis 0 takes the caller's profiles; each other axis its own, as the
+  // Setup: the sessions and the plants. Axis 0 takes the caller's profiles; each other axis its own, as the
   // plant-sim and the controller give it. Throws std::invalid_argument.
-  OfflineLoop(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s)
-      : axis_(params.controller.axis_config(params.rt.period_s)),
-        reference_(params.reference),
-        cycles_(static_cast<std::uint64_t>(std::llround(params.run.duration_s / params.rt.period_s))),
-        period_ns_(s_to_ns(params.rt.period_s)) {
-    const auto axes = static_cast<unsigned>(params.run.axes);
-    controllers_.reserve(axes);
-    plants_.reserve(axes);
-    for (unsigned a = 0; a < axes; ++a) {
-      controllers_.emplace_back(axis_, a == 0 ? model : (model.forward.empty() ? model : controller_profile(params, a)));
-      plants_.emplace_back(plant::emulator_config_from(params.plant, params.rt.period_s, a), a == 0 ? truth : plant_profile(params.plant, a),
-                           params.plant.initial_position_m, delay_s);
-    }
-  }
+  OfflineLoop(const Params& params, const ProfileSet& truth, const ProfileSet& model, double delay_s,
+              std::vector<OfflineEvent> events = {});
 
-  // Runs every cycle of run.duration_s; each row goes to sink(row, controller of its axis). With a sink that does
-  // not allocate, allocation-free. Returns the number of cycles.
+  // Runs every tick; each row goes to sink(row, core of its axis). With a sink that does not allocate,
+  // allocation-free. Returns the number of ticks.
   template <typename Sink>
   std::uint64_t run(Sink&& sink) {
     monitor::RecordRow row;
-    row.scheme = control::scheme_name(axis_.scheme);
-    PlantReading s;
-    control::CycleInput in;
-    control::CycleOutput out;
-    for (std::uint64_t k = 1; k <= cycles_; ++k) {
-      // The reference's time as the live session reckons it: the sample times' difference in ns, in s.
-      const double t_ref_s = ns_to_s(static_cast<std::int64_t>(k - 1) * period_ns_);
+    row.controller_id = kTwinControllerId;
+    std::size_t next_event = 0;
+    for (std::uint64_t k = 1; k <= ticks_; ++k) {
+      for (; next_event < events_.size() && events_[next_event].tick <= k; ++next_event) apply(events_[next_event]);
+      row.seq = k;
       for (unsigned a = 0; a < plants_.size(); ++a) {
-        cycle(plants_[a], controllers_[a], reference_.at(t_ref_s, a), s, in, out);
-        row.time_s = t_ref_s;
-        row.state_sample_time_ns = s.sample_time_ns;
-        row.axis = a;
-        row.status_seq = k;
-        row.state_seq = s.seq;
-        row.setpoint_m = in.setpoint_m;
-        row.position_m = s.position_m;
-        row.velocity_mps = s.velocity_mps;
-        row.error_m = s.position_m - in.setpoint_m;
-        row.pd_force_n = out.pd_force_n;
-        row.friction_estimate_n = out.friction_estimate_n;
-        row.command_n = out.command_n;
-        row.c_hat = out.c_hat;
-        row.applied_force_n = s.applied_force_n;
-        row.true_friction_n = s.true_friction_n;
-        row.saturated = out.saturated;
-        row.input_valid = out.input_valid;
-        row.plant_commands_missed = s.commands_missed;
-        row.plant_fault_flags = s.fault_flags;
-        sink(row, controllers_[a]);
+        const control::SessionStep& r = cycle(a);
+        row.state_seq = r.in.seq;
+        row.state_sample_time_ns = r.in.sample_time_ns;
+        if (k == 1 && a == 0) t0_ns_ = r.in.sample_time_ns;
+        static_cast<AxisRow&>(row) = r.row;
+        row.time_s = ns_to_s(row.state_sample_time_ns - t0_ns_);
+        sink(static_cast<const monitor::RecordRow&>(row), sessions_[a].core());
       }
     }
-    return cycles_;
+    return ticks_;
   }
 
-  control::AxisController& controller(unsigned axis) { return controllers_.at(axis); }
+  control::AxisSession& session(unsigned axis) { return sessions_.at(axis); }
+  control::AxisController& controller(unsigned axis) { return sessions_.at(axis).core(); }
   plant::VirtualPlant& plant(unsigned axis) { return plants_.at(axis); }
 
  private:
-  control::AxisConfig axis_;
-  control::Trajectory reference_;
-  std::uint64_t cycles_;
-  std::int64_t period_ns_;
-  std::vector<control::AxisController> controllers_;
+  // RT-safe: one cycle of one axis, read -> session -> write.
+  const control::SessionStep& cycle(unsigned axis) noexcept;
+  // RT-safe.
+  void apply(const OfflineEvent& e) noexcept;
+
+  std::uint64_t ticks_;
+  std::uint32_t loss_periods_;
+  std::vector<OfflineEvent> events_;  // by tick
+  std::vector<control::AxisSession> sessions_;
   std::vector<plant::VirtualPlant> plants_;
+  std::vector<std::uint8_t> lost_;     // the controller's watchdog saw the plant of this axis silent
+  std::vector<std::uint8_t> written_;  // the plant has a command of this controller
+  PlantReading sample_;
+  control::SessionStep step_;
+  std::int64_t t0_ns_ = 0;
 };
 
 // One run, set up and run at once (tribo-sim's comparison, the tests).

@@ -1,0 +1,113 @@
+// `tribo bench axes` and `tribo bench lockstep`: the live system run once per axis count (tools/bench.hpp).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tools/bench.hpp"
+#include "tools/bench_floors.hpp"
+#include "tools/bench_parts.hpp"
+#include "tribo/params/params.hpp"
+
+namespace tribo::bench {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+int run_axes_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
+  Params params;
+  for (const auto& s : o.sets) set_param(s, params);
+  validate(params);
+  const double half_period_us = 0.5 * params.rt.period_s * 1e6;
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+  json result = json::array();
+  std::ostringstream table;
+  table << "| axes | tick compute p50 / p99.9 us | tick round p50 us | p99 us | p99.9 us | max us | controller CPU % "
+           "| plant CPU % | controller / plant resident MB | minor faults after warm-up | "
+           "plant periods without command | status rows lost |\n"
+           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  int largest_ok = 0;
+  bool passing = true;
+  for (int n : axes) {
+    LatencyBenchOptions run = o;
+    run.sets.push_back("run.axes=" + std::to_string(n));
+    std::fprintf(stderr, "[bench] tribo up, %d axes, %.0f s\n", n, o.duration_s);
+    const json s = run_tribo(run, out / ("axes_" + std::to_string(n)));
+    // With one axis the round is the axis's own sensor-to-actuator latency.
+    const json round = get(s, {"timing_us", n > 1 ? "sensor_to_actuator_all_axes" : "sensor_to_actuator"});
+    const json lost = get(s, {"record", "samples_lost"});
+    table << "| " << n << " | " << cell(get(s, {"timing_us", "compute", "p50"})) << " / "
+          << cell(get(s, {"timing_us", "compute", "p99_9"})) << " | " << cell(get(round, {"p50"})) << " | "
+          << cell(get(round, {"p99"})) << " | " << cell(get(round, {"p99_9"})) << " | " << cell(get(round, {"max"}))
+          << " | " << cell(get(s, {"resources", "controller", "cpu_percent_of_one_core"})) << " | "
+          << cell(get(s, {"resources", "plant", "cpu_percent_of_one_core"})) << " | "
+          << mib(get(s, {"resources", "controller", "rss_kib_max_after_warmup"})) << " / "
+          << mib(get(s, {"resources", "plant", "rss_kib_max_after_warmup"})) << " | "
+          << get(s, {"resources", "controller", "minor_faults_after_warmup"}).dump() << " / "
+          << get(s, {"resources", "plant", "minor_faults_after_warmup"}).dump() << " | "
+          << get(s, {"timing_us", "plant_commands_missed"}).dump() << " | " << lost.dump() << " |\n";
+    const json p999 = get(round, {"p99_9"});
+    const bool ok = p999.is_number() && p999.get<double>() < half_period_us && lost.is_number() && lost == 0;
+    if (ok && passing) largest_ok = n;  // counts are run in the order given, smallest first
+    passing = passing && ok;
+    result.push_back({{"axes", n}, {"timing_us", get(s, {"timing_us"})}, {"resources", get(s, {"resources"})},
+                      {"record", get(s, {"record"})}});
+  }
+  std::ostringstream verdict;
+  verdict << "largest N measured with the tick round's p99.9 under half a period (" << half_period_us
+          << " us) and no status row lost: " << (largest_ok ? std::to_string(largest_ok) : std::string("none")) << "\n";
+  std::ofstream(out / "axes.json") << json{{"runs", result}, {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)
+                                   << "\n";
+  std::printf("%s\n%s", table.str().c_str(), verdict.str().c_str());
+  return 0;
+}
+
+int run_lockstep_bench(const LatencyBenchOptions& o, const std::vector<int>& axes) {
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+  json result = json::array();
+  std::ostringstream table;
+  table << "| axes | ticks | wall s | ticks per second | times real time | ticks without their command | status rows "
+           "lost |\n|---:|---:|---:|---:|---:|---:|---:|\n";
+  const std::regex line("after ([0-9]+) lockstep ticks .* in ([0-9.]+) s of wall time .*, ([0-9]+) of them without");
+  for (int n : axes) {
+    const fs::path dir = out / ("lockstep_" + std::to_string(n));
+    std::ostringstream cmd;
+    cmd << quote((bin_dir() / "tribo").string()) << " up --lockstep --duration " << o.duration_s << " --out "
+        << quote(dir.string()) << " --set run.axes=" << n;
+    for (const auto& s : o.sets) cmd << " --set " << quote(s);
+    if (!o.qos_file.empty()) cmd << " --qos " << quote(o.qos_file);
+    cmd << " > " << quote(dir.string() + ".log") << " 2>&1";
+    std::fprintf(stderr, "[bench] tribo up --lockstep, %d axes, %.0f s of plant time\n", n, o.duration_s);
+    capture(cmd.str());
+    std::ifstream log(dir.string() + ".log");
+    std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+    std::smatch m;
+    json s;
+    std::ifstream(dir / "summary.json") >> s;
+    const json lost = get(s, {"record", "samples_lost"});
+    if (!std::regex_search(text, m, line)) {
+      table << "| " << n << " | – | – | – | – | – | " << lost.dump() << " |\n";
+      result.push_back({{"axes", n}, {"error", "no lockstep summary in " + dir.string() + ".log"}});
+      continue;
+    }
+    const double ticks = std::stod(m[1]), wall_s = std::stod(m[2]), timeouts = std::stod(m[3]);
+    const double rate = ticks / wall_s, period_s = Params{}.rt.period_s;
+    char row[256];
+    std::snprintf(row, sizeof row, "| %d | %.0f | %.2f | %.0f | %.1f | %.0f | %s |\n", n, ticks, wall_s, rate,
+                  rate * period_s, timeouts, lost.dump().c_str());
+    table << row;
+    result.push_back({{"axes", n}, {"ticks", ticks}, {"wall_s", wall_s}, {"ticks_per_s", rate},
+                      {"timeouts", timeouts}, {"rows_lost", lost}});
+  }
+  std::ofstream(out / "lockstep.json") << json{{"runs", result}, {"table", table.str()}}.dump(2) << "\n";
+  std::printf("%s", table.str().c_str());
+  return 0;
+}
+
+}  // namespace tribo::bench
