@@ -89,6 +89,7 @@ void AxisSession::fill_row(SessionStep& r, const SessionSample& s) const noexcep
   row.error_m = r.in.position_m - r.in.setpoint_m;
   row.pd_force_n = r.out.pd_force_n;
   row.friction_estimate_n = r.out.friction_estimate_n;
+  row.compensation_n = r.out.compensation_n;
   row.command_n = r.out.command_n;
   row.c_hat = r.out.c_hat;
   row.applied_force_n = r.in.applied_force_n;

@@ -61,6 +61,7 @@ inline constexpr double kNotKnown = std::numeric_limits<double>::quiet_NaN();
   X(double, error_m, error_m, same, 0.0)  /* position - setpoint */                                          \
   X(double, pd_force_n, pd_force_n, same, 0.0)                                                               \
   X(double, friction_estimate_n, friction_estimate_n, same, 0.0)                                             \
+  X(double, compensation_n, compensation_n, same, 0.0)  /* what the command adds to the PD force */          \
   X(double, command_n, command_n, same, 0.0)                                                                 \
   X(double, c_hat, c_hat, same, 0.0)                                                                         \
   X(double, applied_force_n, applied_force_n, same, 0.0)                                                     \
