@@ -1,7 +1,7 @@
 #pragma once
 // One axis of the controller: PD (eq. (18)) + friction observer + compensation u = u_pd + F^, saturated.
 // The whole cycle is step(): the stages of stages.hpp in their order; pure, allocation-free, no middleware. The
-// node around it only converts.
+// session around it (axis_session.hpp) decides when it runs and reports it; the node and the twin only convert.
 #include <cstdint>
 
 #include "tribo/common/param_registry.hpp"
