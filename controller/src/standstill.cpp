@@ -47,62 +47,66 @@ void StandstillPush::apply(const FrictionEstimator& estimator, double x_m, doubl
   // switch the push on and off every cycle.
   const double off_by = std::fabs(x_m - setpoint_m);
   const bool at_rest = std::fabs(v_mps) <= config_.rest_speed_mps;
-  if (setpoint_m != last_setpoint_m_) holding_ = false;
-  if (setpoint_m != last_setpoint_m_ || off_by > 2.0 * config_.tolerance_m) settled_ = false;
+  const bool setpoint_moved = setpoint_m != last_setpoint_m_;
+  if (setpoint_moved || off_by > 2.0 * config_.tolerance_m) settled_ = false;
   if (at_rest && off_by <= config_.tolerance_m) settled_ = true;
   last_setpoint_m_ = setpoint_m;
-  if (!(config_.mode == StandstillMode::breakaway) || !estimator.observer()) holding_ = false;
-  if (holding_) {
-    hold_elastic(estimator, x_m, v_mps, setpoint_m, c);
-    if (holding_) return;
+  const bool enabled = config_.mode == StandstillMode::breakaway && estimator.observer() != nullptr;
+  if (phase_ == Phase::holding && (setpoint_moved || !enabled)) {
+    phase_ = Phase::waiting;  // let go; the table has waited its wait already
+    rest_cycles_ = wait_cycles_;
   }
-  if (!(config_.mode == StandstillMode::breakaway) || settled_ || !estimator.observer()) {
+  if (phase_ == Phase::holding) {
+    hold_elastic(estimator, x_m, v_mps, setpoint_m, c);
+    if (phase_ == Phase::holding) return;
+  }
+  if (!enabled || settled_ || !at_rest) {
     stuck_cycles_ = 0;
-    rest_cycles_ = 0;
+    phase_ = Phase::moving;
+    if (enabled && !settled_ && std::fabs(v_mps) < config_.speed_mps) {
+      // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
+      c.compensation_n = sgn(v_mps) * breakaway_n(estimator, x_m, sgn(v_mps));
+      c.friction_estimate_n = c.compensation_n;
+    }
     return;
   }
-  if (at_rest && rest_cycles_ < wait_cycles_) {
+  // At rest and off the setpoint.
+  if (phase_ == Phase::moving) {
+    phase_ = Phase::waiting;
+    rest_cycles_ = 0;
+  }
+  if (phase_ == Phase::waiting && rest_cycles_ < wait_cycles_) {
     ++rest_cycles_;  // a zero crossing at a reversal, or the start of a stop: not stuck yet
     return;
   }
-  if (at_rest && config_.elastic_m > 0.0) {
+  if (config_.elastic_m > 0.0) {
     // On an elastic contact: from the force the table rested with, in charge until the setpoint moves or it slides.
-    holding_ = true;
+    phase_ = Phase::holding;
     elastic_n_ = c.compensation_n;
     elastic_from_m_ = x_m;
     stuck_cycles_ = 0;
     hold_elastic(estimator, x_m, v_mps, setpoint_m, c);
     return;
   }
-  if (at_rest) {
-    // Towards the setpoint (the PD force's sign would follow the velocity noise of a table at rest), with f_s of
-    // the segment the push moves into (a table stopped on a boundary breaks away into the one ahead). A profile is
-    // never exact (the phase tracker's candidate fits the sliding friction, which need not lie where the breakaway
-    // profile does): a push that has not moved the table in kStuckCycles grows until it does.
-    const double s = sgn(setpoint_m - x_m);
-    const double growth =
-        std::min(kStuckMaxGrowth, 1.0 + kStuckGrowth * static_cast<double>(std::max(0, stuck_cycles_ - kStuckCycles)));
-    if (growth < kStuckMaxGrowth) ++stuck_cycles_;
-    const double breakaway = growth * breakaway_n(estimator, x_m + s * kAheadM, s);
-    if (ramp_cycles_ > 0) {
-      // From what the table rested with (its component towards the setpoint), up by breakaway / ramp per sample.
-      if (rest_cycles_ == wait_cycles_) push_n_ = std::max(0.0, s * c.compensation_n);
-      push_n_ = std::min(breakaway, push_n_ + breakaway / static_cast<double>(ramp_cycles_));
-    } else {
-      push_n_ = breakaway;
-    }
-    rest_cycles_ = wait_cycles_ + 1;  // pushing: the ramp goes on from push_n_
-    c.compensation_n = s * push_n_;
-    c.friction_estimate_n = c.compensation_n;  // the friction the command expects to meet
-    return;
+  // Towards the setpoint (the PD force's sign would follow the velocity noise of a table at rest), with f_s of
+  // the segment the push moves into (a table stopped on a boundary breaks away into the one ahead). A profile is
+  // never exact (the phase tracker's candidate fits the sliding friction, which need not lie where the breakaway
+  // profile does): a push that has not moved the table in kStuckCycles grows until it does.
+  const double s = sgn(setpoint_m - x_m);
+  const double growth =
+      std::min(kStuckMaxGrowth, 1.0 + kStuckGrowth * static_cast<double>(std::max(0, stuck_cycles_ - kStuckCycles)));
+  if (growth < kStuckMaxGrowth) ++stuck_cycles_;
+  const double breakaway = growth * breakaway_n(estimator, x_m + s * kAheadM, s);
+  if (ramp_cycles_ > 0) {
+    // From what the table rested with (its component towards the setpoint), up by breakaway / ramp per sample.
+    if (phase_ == Phase::waiting) push_n_ = std::max(0.0, s * c.compensation_n);
+    push_n_ = std::min(breakaway, push_n_ + breakaway / static_cast<double>(ramp_cycles_));
+  } else {
+    push_n_ = breakaway;
   }
-  stuck_cycles_ = 0;
-  rest_cycles_ = 0;
-  if (std::fabs(v_mps) < config_.speed_mps) {
-    // Creeping towards the setpoint: friction is still the breakaway level (Stribeck), not c^ f_s.
-    c.compensation_n = sgn(v_mps) * breakaway_n(estimator, x_m, sgn(v_mps));
-    c.friction_estimate_n = c.compensation_n;
-  }
+  phase_ = Phase::pushing;
+  c.compensation_n = s * push_n_;
+  c.friction_estimate_n = c.compensation_n;  // the friction the command expects to meet
 }
 
 // RT-safe.
@@ -113,8 +117,7 @@ void StandstillPush::hold_elastic(const FrictionEstimator& estimator, double x_m
   const double ramp_s = static_cast<double>(std::max(1, ramp_cycles_)) * config_.period_s;
   if (std::fabs(x_m - elastic_from_m_) > config_.elastic_m ||
       std::fabs(v_mps) > kElasticSpeedShare * config_.elastic_m / ramp_s) {
-    holding_ = false;
-    rest_cycles_ = 0;
+    phase_ = Phase::moving;
     stuck_cycles_ = 0;
     return;
   }

@@ -95,13 +95,20 @@ class StandstillPush {
              Compensation& c) noexcept;
   // RT-safe. A (re)start: no push under way, none held (the contact has relaxed since).
   void start() noexcept {
-    holding_ = false;
+    phase_ = Phase::moving;
     settled_ = false;
-    rest_cycles_ = 0;
     stuck_cycles_ = 0;
   }
 
  private:
+  // Where the push stands. Off the setpoint and not settled:
+  //   moving --at rest--> waiting (wait_s in samples) --waited--> pushing (the rigid push), or
+  //                                                             holding (the elastic push, elastic_m > 0);
+  //   moving <--moving again, settled or disabled-- waiting, pushing;
+  //   holding --slid--> moving; holding --setpoint moved or disabled--> waiting, already waited.
+  // Settling (the hysteresis above) stops any push but a holding one, which holds its force.
+  enum class Phase { moving, waiting, pushing, holding };
+
   // The breakaway force at x for a push in `direction`: scale f_s(x) (scale c^ for the constant observer).
   double breakaway_n(const FrictionEstimator& estimator, double x_m, double direction) const noexcept;
   // RT-safe. The elastic push's sample (StandstillConfig::elastic_m), once begun.
@@ -122,11 +129,11 @@ class StandstillPush {
   int wait_cycles_;       // wait_s and ramp_s in samples
   int ramp_cycles_;
   int stuck_cycles_ = 0;
-  int rest_cycles_ = 0;   // consecutive samples at rest, off the setpoint
-  double push_n_ = 0.0;   // the ramped push's magnitude so far (towards the setpoint), N
+  Phase phase_ = Phase::moving;
+  int rest_cycles_ = 0;   // waiting: consecutive samples at rest, off the setpoint
+  double push_n_ = 0.0;   // pushing: the ramped push's magnitude so far (towards the setpoint), N
   bool settled_ = false;
-  // The elastic push: in charge of the compensation; its force (signed), N; where it began, m.
-  bool holding_ = false;
+  // holding: the elastic push's force (signed), N; where it began, m.
   double elastic_n_ = 0.0;
   double elastic_from_m_ = 0.0;
   double last_setpoint_m_ = 0.0;
