@@ -86,7 +86,8 @@ target_link_libraries(tribo_plant PUBLIC tribo_common tribo_command_guard)
 # The one registry of the parameters, composed from the sections the modules own. It includes their parameter
 # headers (data and inline specs), never their code: it links none of their libraries.
 add_library(tribo_params STATIC params/src/params.cpp)
-target_include_directories(tribo_params PUBLIC params/include controller/include plant_sim/include drive/include)
+target_include_directories(tribo_params PUBLIC params/include controller/include plant_sim/include drive/include
+                                                monitor/include)
 target_link_libraries(tribo_params PUBLIC tribo_common)
 
 add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)

@@ -51,9 +51,9 @@ int main(int argc, char** argv) {
     // the domain protects.
     std::optional<LiveServer> live;
     const bool secure = tribo::dds::security_for(common, "monitor").enabled();
-    if (params.run.foxglove_port > 0) {
+    if (params.run.live.foxglove_port > 0) {
       try {
-        live.emplace(params.run.foxglove_port, secure,
+        live.emplace(params.run.live.foxglove_port, secure,
                      std::vector<LiveChannel>{live_channel<msg::ControllerStatusBatch>(tribo::dds::kControllerStatusTopic),
                                               live_channel<msg::MachineState>(tribo::dds::kMachineStateTopic),
                                               live_channel<msg::MachineCommand>(tribo::dds::kMachineCommandTopic),
@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
                      kTriboIdl);
         spdlog::info("live view: open ws://{}:{} in Foxglove (Open connection, Foxglove WebSocket){}",
                      secure ? std::string("127.0.0.1") : host_name(),
-                     params.run.foxglove_port,
+                     params.run.live.foxglove_port,
                      raw_topics ? "" : "; the plant's state and the commands only with --raw-topics");
       } catch (const std::exception& e) {
         spdlog::warn("{}: recording without it", e.what());

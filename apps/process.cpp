@@ -37,6 +37,6 @@ RtRequest controller_realtime(const RtParams& rt) {
   return RtRequest{rt.controller_priority, rt.controller_cpu, true, true, rt.memory_lock == MemoryLock::all};
 }
 
-RtRequest monitor_realtime(const RtParams& rt) { return RtRequest{0, rt.monitor_cpu, false}; }
+RtRequest monitor_realtime(const RtParams& rt) { return RtRequest{0, rt.monitor.cpu, false}; }
 
 }  // namespace tribo::apps

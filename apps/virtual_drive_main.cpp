@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
     drive::VirtualDriveConfig config;
     config.scaling = drive::DriveScaling{params.drive.counts_per_rev, params.drive.pitch_m, params.drive.gear_ratio,
                                         params.drive.rated_torque_nm};
-    config.table = plant::table_params_from(params.plant);
+    config.table = params.plant;  // its table part
     config.period_s = params.rt.period_s;
     config.watchdog_periods = params.drive.watchdog_periods;
     config.max_speed_mps = params.plant.max_speed_mps;

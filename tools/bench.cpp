@@ -211,8 +211,8 @@ int run_latency_bench(const LatencyBenchOptions& o) {
         without = run_tribo(o, out / ("tribo-" + n));
       }
       std::fprintf(stderr, "[bench] round %s: tribo up %.0f s with a live-view client on port %d\n", n.c_str(),
-                   o.duration_s, params.run.foxglove_port);
-      LiveClient client(params.run.foxglove_port);
+                   o.duration_s, params.run.live.foxglove_port);
+      LiveClient client(params.run.live.foxglove_port);
       const json with = run_tribo(o, out / ("tribo-live-client-" + n));
       client.stop();
       result["live_client_rounds"].push_back(

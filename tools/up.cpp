@@ -53,7 +53,7 @@ int up(const UpOptions& o) {
   up::Supervisor processes;
   std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
                "run directory %s\n",
-               params.rt.monitor_cpu, params.rt.controller_priority, params.rt.controller_cpu,
+               params.rt.monitor.cpu, params.rt.controller_priority, params.rt.controller_cpu,
                params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
   up::Child* monitor = nullptr;
   const up::Child* plant = nullptr;

@@ -46,6 +46,8 @@ class Loopback : public FrameTransport {
 VirtualDriveConfig drive_config() {
   VirtualDriveConfig c;
   c.node = 2;
+  c.table.travel_min_m = -1e3;  // no end stop in the way of these tests
+  c.table.travel_max_m = 1e3;
   return c;
 }
 ProfileSet flat(double f_n) { return ProfileSet::symmetric(FrictionProfile(0.005, 0.0, {f_n, f_n})); }

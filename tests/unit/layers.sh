@@ -15,6 +15,16 @@ rule() {  # rule "what must hold" 'include regex' files...
     echo "holds: $what"
   fi
 }
+only() {  # only "what must hold" 'the tribo includes allowed, regex' files...
+  local what=$1 allowed=$2
+  shift 2
+  if grep -nE '#include *[<"]tribo/' "$@" | grep -vE "#include *[<\"]($allowed)"; then
+    echo "broken: $what (above)" >&2
+    failed=1
+  else
+    echo "holds: $what"
+  fi
+}
 mapfile -t transport < <(find dds -name '*.hpp' -o -name '*.cpp')
 mapfile -t monitor < <(find monitor -name '*.hpp' -o -name '*.cpp'; echo apps/monitor_main.cpp)
 mapfile -t bridge < <(find drive -name '*.hpp' -o -name '*.cpp' | grep -v virtual_drive; echo apps/bridge_main.cpp)
@@ -28,9 +38,8 @@ rule "the drive bridge includes no table model (only tribo-virtual-drive does)" 
 rule "the control core, the table model, the drive, the calibration and the report include no middleware" \
   '(fastdds|fastrtps|fastcdr)/|tribo(PubSubTypes)?\.h|tribo/(dds|adapters)/' "${core[@]}"
 mapfile -t params < <(find params -name '*.hpp' -o -name '*.cpp')
-rule "the registry (params/) includes the modules' parameter sections, none of their processes or adapters" \
-  'tribo/(dds|adapters|monitor|calibrate|sim)/|tribo/plant/(table_model|emulator|config|virtual_plant)\.hpp' \
-  "${params[@]}"
+only "the registry (params/) includes the modules' parameter sections, none of their processes or adapters" \
+  'tribo/(common|params)/|tribo/[a-z]+/params\.hpp|tribo/control/trajectory\.hpp' "${params[@]}"
 mapfile -t plant < <(find plant_sim guard -name '*.hpp' -o -name '*.cpp')
 rule "the table model and the command guard include nothing of the control core" 'tribo/control/' "${plant[@]}"
 mapfile -t controller_node < <(find controller/node -name '*.hpp' -o -name '*.cpp'; echo apps/controller_main.cpp)

@@ -48,7 +48,9 @@ TEST(TableModel, CrossesASegmentBoundaryIntoItsFriction) {
 }
 
 TEST(TableModel, CoastsToAStopAndSticks) {
-  TableModel t(TableParams{1.0, 1.0, 1.0}, flat(50.0), 0.0);
+  TableParams p{1.0, 1.0, 1.0};
+  p.travel_max_m = 10.0;  // the coast ends at 2 m, short of the end stop
+  TableModel t(p, flat(50.0), 0.0);
   t.advance(0.2, 100.0);  // accelerate at 50 m/s^2 to 10 m/s
   const double x1 = t.position_m(), v1 = t.velocity_mps();
   t.advance(1.0, 0.0);  // decelerate at 50 m/s^2: stops after v1 / 50 s, v1^2 / 100 m further

@@ -83,6 +83,14 @@ struct Section {
   }
 };
 
+// A member of S's base B as S's own, for a section that lists its base's parameters among its own:
+//   param::number(param::inherited<P>(&P::mass_kg), "mass_kg", ...)
+template <typename S, typename B, typename T>
+constexpr T S::*inherited(T B::*member) noexcept {
+  static_assert(std::is_base_of_v<B, S>, "inherited: S derives from the member's struct");
+  return member;
+}
+
 // A number: a double, int or std::uint64_t member.
 template <typename S, typename T>
 Spec number(T S::*member, const char* name, const char* unit, double min, double max, const char* meaning) {

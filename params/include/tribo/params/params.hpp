@@ -15,6 +15,7 @@
 #include "tribo/control/params.hpp"
 #include "tribo/control/trajectory.hpp"
 #include "tribo/drive/params.hpp"
+#include "tribo/monitor/params.hpp"
 #include "tribo/plant/params.hpp"
 
 namespace tribo {
@@ -33,12 +34,12 @@ struct RtParams {
   MemoryLock memory_lock = MemoryLock::touched;
   int plant_cpu = 1;               // CPU of the plant, -1 = any
   int controller_cpu = 1;          // CPU of the controller, -1 = any
-  int monitor_cpu = 0;             // CPU of the monitor, -1 = any
+  monitor::MonitorRt monitor;      // the monitor's CPU
   ControllerWait controller_wait = ControllerWait::listener;
 
   static param::Section<RtParams> param_specs() {
     using R = RtParams;
-    return {
+    return param::Section<R>{
         param::number(&R::period_s, "period_s", "s", 1e-4, 0.1, "plant clock period (1 kHz = 0.001)"),
         param::number(&R::plant_priority, "plant_priority", "1", 0, 99, "SCHED_FIFO priority of the plant, 0 = none"),
         param::number(&R::controller_priority, "controller_priority", "1", 0, 99,
@@ -50,10 +51,10 @@ struct RtParams {
             "faults"),
         param::number(&R::plant_cpu, "plant_cpu", "1", -1, 1023, "CPU of the plant, -1 = any"),
         param::number(&R::controller_cpu, "controller_cpu", "1", -1, 1023, "CPU of the controller, -1 = any"),
-        param::number(&R::monitor_cpu, "monitor_cpu", "1", -1, 1023, "CPU of the monitor, -1 = any"),
-        param::choice(&R::controller_wait, "controller_wait", "controller cycle runs in the Fast DDS receive thread "
-            "(listener) or a thread of ours on a WaitSet")
-    };
+    }
+        .with(&R::monitor, monitor::MonitorRt::param_specs())
+        .add(param::choice(&R::controller_wait, "controller_wait", "controller cycle runs in the Fast DDS receive "
+            "thread (listener) or a thread of ours on a WaitSet"));
   }
 };
 
@@ -62,12 +63,12 @@ struct RunParams {
   int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   int machine = 0;                 // the machine's id: the key of its state and command samples
-  int foxglove_port = 8765;        // the monitor's live view (Foxglove WebSocket protocol), 0 = off
+  monitor::LiveView live;          // the monitor's live view (Foxglove WebSocket protocol)
   std::string out_dir = "runs/latest"; // where records and reports go
 
   static param::Section<RunParams> param_specs() {
     using R = RunParams;
-    return {
+    return param::Section<R>{
         param::number(&R::duration_s, "duration_s", "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
         param::number(&R::domain_id, "domain_id", "1", 0, 232,
             "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
@@ -75,11 +76,9 @@ struct RunParams {
         param::number(&R::machine, "machine", "1", 0, 1000000,
             "the machine's id: its plant publishes every axis of a tick in one sample keyed by it, and a "
             "controller or plant refuses another machine's samples"),
-        param::number(&R::foxglove_port, "foxglove_port", "1", 0, 65535,
-            "the monitor serves the Foxglove WebSocket protocol on this TCP port (Foxglove's own 8765): the live view; "
-            "0 = off"),
-        param::text(&R::out_dir, "out_dir", "directory for records and reports")
-    };
+    }
+        .with(&R::live, monitor::LiveView::param_specs())
+        .add(param::text(&R::out_dir, "out_dir", "directory for records and reports"));
   }
 };
 

@@ -6,7 +6,6 @@
 
 namespace tribo::plant {
 
-TableParams table_params_from(const PlantParams& plant);
 // The emulator of one axis on a clock of period_s (its sensor noise is seeded per axis).
 EmulatorConfig emulator_config_from(const PlantParams& plant, double period_s, unsigned axis = 0);
 // The table's presliding distance at its mean friction level, c mean(f_s) / sigma_0, m (LuGre's bristle deflection

@@ -19,10 +19,26 @@ constexpr std::array<const char*, 2> choice_names(FrictionModel) { return {"coul
 enum class ClockMode { realtime, lockstep };
 constexpr std::array<const char*, 2> choice_names(ClockMode) { return {"realtime", "lockstep"}; }
 
-struct PlantParams {
+// The table model's own parameters (plant/table_model.hpp), each initialiser the plant section's default.
+struct TableParams {
   double mass_kg = 1.0;            // table mass m
   double c = 1.0;                  // true friction scale c of eq. (5)
-  double static_ratio = 1.0;       // breakaway friction / sliding friction at the same position
+  double static_ratio = 1.0;       // >= 1: breakaway friction / sliding friction at the same position
+  double coulomb_ratio = 1.0;      // (0, 1]: Coulomb level at speed / breakaway level (Stribeck), 1 = none
+  double stribeck_velocity_mps = 0.002;  // Stribeck velocity, m/s
+  double viscous_n_s_per_m = 0.0;  // viscous friction b >= 0, N s/m
+  double travel_min_m = -0.3;      // end stops, m: the paper's table is about a metre long
+  double travel_max_m = 1.4;
+  FrictionModel friction_model = FrictionModel::coulomb;  // sticks, slides at the Stribeck curve | presliding
+  double lugre_sigma0_n_per_m = 1e6;       // LuGre bristle stiffness sigma_0, N/m
+  double lugre_sigma1_n_s_per_m = 2e3;     // LuGre bristle damping sigma_1 at rest, N s/m
+  double lugre_damping_speed_mps = 1e-3;   // sigma_1(v) = sigma_1 exp(-(v / this)^2), m/s
+  double lugre_max_step_s = 0.0;  // > 0: a sub-step no longer than this (the convergence test; no parameter)
+};
+
+// The table's parameters (its keys listed here, in the table's order of `tribo params`), then the profile's, the
+// sensor's, the guard's and the clock's.
+struct PlantParams : TableParams {
   std::string profile = "paper";   // "paper", "ballscrew" (the realistic scenario) or a profile CSV path
   std::uint64_t seed = 1;          // seed of the paper profile
   int paper_segments = 100;        // segments of the paper profile
@@ -34,15 +50,6 @@ struct PlantParams {
   double ballscrew_forward_n = 60.0;   // mean breakaway friction moving +x, N
   double ballscrew_backward_n = 52.0;  // mean breakaway friction moving -x, N
   double ballscrew_ripple = 0.15;      // relative amplitude of the first harmonic (each next one halves)
-  double coulomb_ratio = 1.0;          // Coulomb level at speed / breakaway level (Stribeck), 1 = none
-  double stribeck_velocity_mps = 0.002;  // Stribeck velocity, m/s
-  double viscous_n_s_per_m = 0.0;      // viscous friction, N s/m
-  FrictionModel friction_model = FrictionModel::coulomb;  // sticks, slides at the Stribeck curve | presliding
-  double lugre_sigma0_n_per_m = 1e6;       // LuGre bristle stiffness sigma_0, N/m
-  double lugre_sigma1_n_s_per_m = 2e3;     // LuGre bristle damping sigma_1 at rest, N s/m
-  double lugre_damping_speed_mps = 1e-3;   // sigma_1(v) = sigma_1 exp(-(v / this)^2), m/s
-  double travel_min_m = -0.3;          // end stops, m: the paper's table is about a metre long
-  double travel_max_m = 1.4;
   double max_speed_mps = 12.0;         // overspeed trip: faster than this latches zero force, m/s
   double encoder_resolution_m = 0.0;   // position quantum, m (0: exact); velocity then from position differences
   double position_noise_m = 0.0;       // standard deviation of measurement noise added before quantisation, m
@@ -57,10 +64,11 @@ struct PlantParams {
 
   static param::Section<PlantParams> param_specs() {
     using P = PlantParams;
+    using param::inherited;
     return {
-        param::number(&P::mass_kg, "mass_kg", "kg", 1e-3, 1e4, "table mass m"),
-        param::number(&P::c, "c", "1", 0.0, 100.0, "true friction scale c, eq. (5)"),
-        param::number(&P::static_ratio, "static_ratio", "1", 1.0, 10.0,
+        param::number(inherited<P>(&P::mass_kg), "mass_kg", "kg", 1e-3, 1e4, "table mass m"),
+        param::number(inherited<P>(&P::c), "c", "1", 0.0, 100.0, "true friction scale c, eq. (5)"),
+        param::number(inherited<P>(&P::static_ratio), "static_ratio", "1", 1.0, 10.0,
             "breakaway friction / sliding friction at a position (>= 1)"),
         param::text(&P::profile, "profile", "'paper', 'ballscrew' (the realistic scenario) or a profile CSV path: "
             "the plant's true f_s(x)"),
@@ -78,22 +86,22 @@ struct PlantParams {
             "ballscrew profile: mean breakaway friction moving -x"),
         param::number(&P::ballscrew_ripple, "ballscrew_ripple", "1", 0.0, 0.49,
             "ballscrew profile: relative amplitude of the first harmonic (each next one halves, 4 harmonics)"),
-        param::number(&P::coulomb_ratio, "coulomb_ratio", "1", 0.01, 1.0,
+        param::number(inherited<P>(&P::coulomb_ratio), "coulomb_ratio", "1", 0.01, 1.0,
             "Stribeck: Coulomb friction at speed / breakaway friction at rest (1 = no Stribeck effect)"),
-        param::number(&P::stribeck_velocity_mps, "stribeck_velocity_mps", "m/s", 1e-6, 10.0, "Stribeck velocity"),
-        param::number(&P::viscous_n_s_per_m, "viscous_n_s_per_m", "N s/m", 0.0, 1e6, "viscous friction"),
-        param::choice(&P::friction_model, "friction_model", "coulomb: the table sticks below breakaway and slides "
+        param::number(inherited<P>(&P::stribeck_velocity_mps), "stribeck_velocity_mps", "m/s", 1e-6, 10.0, "Stribeck velocity"),
+        param::number(inherited<P>(&P::viscous_n_s_per_m), "viscous_n_s_per_m", "N s/m", 0.0, 1e6, "viscous friction"),
+        param::choice(inherited<P>(&P::friction_model), "friction_model", "coulomb: the table sticks below breakaway and slides "
             "at the Stribeck curve; lugre: Canudas de Wit's "
             "bristle model on the same curve, with presliding (an elastic contact below breakaway)"),
-        param::number(&P::lugre_sigma0_n_per_m, "lugre_sigma0_n_per_m", "N/m", 1.0, 1e10,
+        param::number(inherited<P>(&P::lugre_sigma0_n_per_m), "lugre_sigma0_n_per_m", "N/m", 1.0, 1e10,
             "LuGre bristle stiffness sigma_0: presliding displacement = friction / sigma_0"),
-        param::number(&P::lugre_sigma1_n_s_per_m, "lugre_sigma1_n_s_per_m", "N s/m", 0.0, 1e8,
+        param::number(inherited<P>(&P::lugre_sigma1_n_s_per_m), "lugre_sigma1_n_s_per_m", "N s/m", 0.0, 1e8,
             "LuGre bristle damping sigma_1 at rest"),
-        param::number(&P::lugre_damping_speed_mps, "lugre_damping_speed_mps", "m/s", 1e-9, 10.0,
+        param::number(inherited<P>(&P::lugre_damping_speed_mps), "lugre_damping_speed_mps", "m/s", 1e-9, 10.0,
             "LuGre: sigma_1 fades as exp(-(v / this)^2), which keeps the model passive"),
-        param::number(&P::travel_min_m, "travel_min_m", "m", -1e3, 1e3, "end stop at the low end (hard: the table "
+        param::number(inherited<P>(&P::travel_min_m), "travel_min_m", "m", -1e3, 1e3, "end stop at the low end (hard: the table "
             "stops dead)"),
-        param::number(&P::travel_max_m, "travel_max_m", "m", -1e3, 1e3, "end stop at the high end"),
+        param::number(inherited<P>(&P::travel_max_m), "travel_max_m", "m", -1e3, 1e3, "end stop at the high end"),
         param::number(&P::max_speed_mps, "max_speed_mps", "m/s", 1e-6, 1e4,
             "overspeed trip, as a drive's: a faster table latches zero force until `tribo enable plant`"),
         param::number(&P::encoder_resolution_m, "encoder_resolution_m", "m", 0.0, 1e-2,

@@ -40,22 +40,6 @@
 
 namespace tribo::plant {
 
-struct TableParams {
-  double mass_kg = 1.0;
-  double c = 1.0;
-  double static_ratio = 1.0;  // >= 1: breakaway at least the sliding friction
-  double coulomb_ratio = 1.0;          // (0, 1]: Coulomb level at speed / level at rest (Stribeck); 1 = none
-  double stribeck_velocity_mps = 0.002;  // v_s of the Stribeck curve, m/s
-  double viscous_n_s_per_m = 0.0;      // b >= 0
-  double travel_min_m = -1e3;          // end stops, m
-  double travel_max_m = 1e3;
-  FrictionModel friction_model = FrictionModel::coulomb;
-  double lugre_sigma0_n_per_m = 1e6;      // bristle stiffness, N/m
-  double lugre_sigma1_n_s_per_m = 2e3;    // bristle damping at rest, N s/m
-  double lugre_damping_speed_mps = 1e-3;  // v_d, m/s
-  double lugre_max_step_s = 0.0;          // > 0: a sub-step no longer than this (the convergence test); 0: the bound above
-};
-
 class TableModel {
  public:
   // Setup: validates and copies the profile. Throws std::invalid_argument.
