@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
     }
     if (!active) {
       participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
-      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &active_status);
+      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile, &active_status);
     }
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);

@@ -4,7 +4,8 @@
      3 ms deadline (the plant's ownership passes to a standby controller on it); MachineState has none: Fast DDS
      restarts a deadline's timer at every sample by waking its event thread, which cost the loop a quarter of
      its median latency, and the controller's own watchdog thread detects a silent plant (docs/timing.md).
-     ControllerStatusBatch: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle.
+     ControllerStatusBatch: reliable, keep all, deep enough that the monitor loses nothing; written outside the cycle;
+     a standby controller and `tribo enable` read only the newest, best effort.
      FrictionProfile, ControllerConfig: reliable, transient local, so a late monitor learns them. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -157,6 +158,21 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- ControllerStatusBatch as a standby controller and `tribo enable` read it: the newest only, best effort. A
+         reliable reader in a controller (its receive thread runs at SCHED_FIFO on the loop's CPU) takes part in the
+         status writer's repairs: in the one-hour soaks a controller's status went on costing both directions of the
+         loop several ms in every 100 (the status writer's heartbeat), longer each time, until the writer's process
+         ended (docs/testing.md). -->
+    <data_reader profile_name="tribo_sampled_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
     <data_writer profile_name="tribo_latched_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>

@@ -81,7 +81,7 @@ int request(const RequestOptions& o) {
                                       "tribo-request", tribo::dds::Security{o.secure_dir, "operator", ""});
   fdds::DataReader* answers =
       to_plant ? participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile)
-               : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile);
+               : participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestWriterProfile);
   if (!wait_matched(writer, 3.0, kMatchSettleS)) {
     std::fprintf(stderr, "tribo: nothing listens for requests on DDS domain %d: is the %s running?\n",

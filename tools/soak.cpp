@@ -21,6 +21,7 @@
 #include "tribo/params/params.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/common/signals.hpp"
+#include "tribo/common/time.hpp"
 #include "tribo/common/vocabulary.hpp"
 #include "tribo/monitor/record.hpp"
 
@@ -226,6 +227,32 @@ int run_soak(const SoakOptions& o) {
     return a.state_sample_time_ns < b.state_sample_time_ns;
   });
 
+  // The plant's clock as the records saw it (a figure, not a check: a busy host starves it too): the ticks with a
+  // recorded state against the ticks of the recorded span, in all and in the worst minute (the faults' own outages
+  // count as missing).
+  std::uint64_t ticks_seen = 0, ticks_spanned = 0;
+  double worst_minute_missing = 0.0;
+  if (!rows.empty()) {
+    const std::int64_t period_ns = tribo::s_to_ns(params.rt.period_s);
+    const std::int64_t first_ns = rows.front().state_sample_time_ns;
+    std::map<std::int64_t, std::uint64_t> per_minute;  // distinct ticks seen per minute of plant time
+    std::int64_t previous = std::numeric_limits<std::int64_t>::min();
+    for (const auto& r : rows) {
+      if (r.state_sample_time_ns == previous) continue;
+      previous = r.state_sample_time_ns;
+      ++ticks_seen;
+      ++per_minute[(r.state_sample_time_ns - first_ns) / 60'000'000'000];
+    }
+    ticks_spanned = static_cast<std::uint64_t>((rows.back().state_sample_time_ns - first_ns) / period_ns) + 1;
+    const std::uint64_t per_full_minute = static_cast<std::uint64_t>(60'000'000'000 / period_ns);
+    const std::int64_t last_minute = (rows.back().state_sample_time_ns - first_ns) / 60'000'000'000;
+    for (const auto& [minute, seen] : per_minute) {
+      if (minute == last_minute) continue;  // a part of a minute
+      worst_minute_missing = std::max(worst_minute_missing, 1.0 - static_cast<double>(seen) / per_full_minute);
+    }
+  }
+  const double ticks_missing = ticks_spanned == 0 ? 0.0 : 1.0 - static_cast<double>(ticks_seen) / ticks_spanned;
+
   // The envelope: the largest excursion beyond any limit while a controller drove (negative: the smallest margin),
   // the envelope trips (the sample beyond a limit, where the controller stopped the axis), and anything non-finite.
   const auto& c = params.controller.envelope;
@@ -316,7 +343,9 @@ int run_soak(const SoakOptions& o) {
   summary << faults.size() << " faults, " << unplanned << " unplanned exits; " << recorded << " rows recorded, "
           << lost << " lost while a monitor ran; largest excursion beyond the envelope while driven "
           << excursion * 1e3 << " mm or mm/s (" << excursion_what << "; negative: the smallest margin inside); "
-          << trips << " envelope trips (the axis stopped); " << non_finite << " non-finite values; "
+          << trips << " envelope trips (the axis stopped); " << non_finite << " non-finite values; plant ticks "
+          << "without a recorded state " << ticks_missing * 100.0 << " % (worst minute " << worst_minute_missing * 100.0
+          << " %; faults included); "
           << (all_ok ? "every check held" : "A CHECK FAILED") << "\n";
   std::ofstream(out / "soak.json") << json{{"faults", report},
                                            {"records", records},
@@ -327,6 +356,9 @@ int run_soak(const SoakOptions& o) {
                                            {"largest_excursion_limit", excursion_what},
                                            {"envelope_trips", trips},
                                            {"non_finite_values", non_finite},
+                                           {"plant_ticks_spanned", ticks_spanned},
+                                           {"plant_ticks_recorded", ticks_seen},
+                                           {"plant_ticks_missing_worst_minute", worst_minute_missing},
                                            {"ok", all_ok}}
                                           .dump(2)
                                    << "\n";

@@ -25,6 +25,7 @@ inline constexpr const char* kCommandWriterProfile = "tribo_command_writer";  //
 inline constexpr const char* kCommandReaderProfile = "tribo_command_reader";  // ownership (hot standby)
 inline constexpr const char* kRecordWriterProfile = "tribo_record_writer";    // ControllerStatusBatch
 inline constexpr const char* kRecordReaderProfile = "tribo_record_reader";
+inline constexpr const char* kSampledReaderProfile = "tribo_sampled_reader";  // ControllerStatusBatch, newest only
 inline constexpr const char* kLatchedWriterProfile = "tribo_latched_writer";  // FrictionProfile, ControllerConfig
 inline constexpr const char* kLatchedReaderProfile = "tribo_latched_reader";
 inline constexpr const char* kRequestWriterProfile = "tribo_request_writer";  // OperatorRequest, config requests
