@@ -15,6 +15,29 @@ if(TRIBO_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# Built as Debian builds its own (dpkg-buildflags with every hardening feature: fortified functions, the stack
+# protector, read-only relocations bound at start), unless TRIBO_DPKG_BUILDFLAGS=OFF or the fuzz tree.
+option(TRIBO_DPKG_BUILDFLAGS "compile and link with dpkg-buildflags' hardening flags (DEB_BUILD_MAINT_OPTIONS=hardening=+all)" ON)
+find_program(DPKG_BUILDFLAGS dpkg-buildflags)
+if(TRIBO_DPKG_BUILDFLAGS AND DPKG_BUILDFLAGS AND NOT TRIBO_FUZZ)
+  foreach(kind CPPFLAGS CXXFLAGS LDFLAGS)
+    execute_process(COMMAND ${CMAKE_COMMAND} -E env DEB_BUILD_MAINT_OPTIONS=hardening=+all ${DPKG_BUILDFLAGS} --get ${kind}
+                    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE
+                    COMMAND_ERROR_IS_FATAL ANY)
+    separate_arguments(flags UNIX_COMMAND "${flags}")
+    list(REMOVE_ITEM flags -g -O2)  # the build type's (RelWithDebInfo: -O2 -g)
+    if(kind STREQUAL LDFLAGS)
+      add_link_options(${flags})
+    else()
+      add_compile_options(${flags})
+    endif()
+    set(TRIBO_${kind} "${flags}")
+  endforeach()
+  message(STATUS "dpkg-buildflags: ${TRIBO_CPPFLAGS} ${TRIBO_CXXFLAGS} | ${TRIBO_LDFLAGS}")
+elseif(TRIBO_DPKG_BUILDFLAGS AND NOT TRIBO_FUZZ)
+  message(WARNING "dpkg-buildflags not found (package dpkg-dev): built without Debian's hardening flags, which the "
+                  "package check (tests/package/check.sh) will report")
+endif()
 
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
@@ -116,7 +139,7 @@ target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_j
 # The transport: participant, security, guarded types, QoS, discovery, service notification, the conversions of
 # the shared vocabulary. It includes nothing of the control core, the plant or the monitor.
 add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp
-            dds/src/status.cpp)
+            dds/src/status.cpp dds/src/host_only.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
 target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11
                       PRIVATE PkgConfig::SYSTEMD)

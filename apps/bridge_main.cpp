@@ -179,7 +179,7 @@ int main(int argc, char** argv) {
     const auto machine = static_cast<std::uint32_t>(params.run.machine);
     tribo::dds::CommandInbox inbox(machine, axes);
     tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
-    tribo::dds::Participant participant(params.run.domain_id,
+    tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge", tribo::dds::security_for(common, "bridge"));
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);

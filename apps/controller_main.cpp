@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
     // "free(): corrupted unsorted chunks", found by tribo soak, 2026-12-22).
     ActiveConfigReader active_config(node);
     ActiveStatusReader active_status(node);
-    tribo::dds::Participant participant(params.run.domain_id,
+    tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-controller",
                                         tribo::dds::security_for(common, params.controller.session.standby() ? "standby" : "controller"));

@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
       }
     } finish_recording{recorder, writer_thread};
     {
-      tribo::dds::Participant participant(params.run.domain_id,
+      tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                           common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                           "tribo-monitor", tribo::dds::security_for(common, "monitor"));
       participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);

@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
     // The listeners before the participant: Fast DDS may call them until it is gone, so they must outlive it.
     tribo::dds::CommandInbox inbox(machine, axes);
     tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
-    tribo::dds::Participant participant(params.run.domain_id,
+    tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
     auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);

@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
     // The listeners outlive the participant: its readers may call them until the participant is gone.
     std::optional<Pong> pong;
     PingInbox inbox;
-    tribo::dds::Participant participant(domain, qos_file.empty() ? tribo::dds::default_qos_file() : qos_file,
+    tribo::dds::Participant participant(domain, tribo::Network::subnet, qos_file.empty() ? tribo::dds::default_qos_file() : qos_file,
                                         "tribo-pingpong-" + role);
     if (role == "pong") {
       pong.emplace(participant.writer(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandWriterProfile));

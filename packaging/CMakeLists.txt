@@ -3,9 +3,20 @@
 # (common/data_dir.hpp), so an extracted package runs from wherever it lies.
 include(GNUInstallDirs)
 
-install(TARGETS tribo tribo-controller tribo-plant-sim tribo-drive-bridge tribo-virtual-drive tribo-monitor
-                tribo-sim tribo-pingpong
-        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(TRIBO_PROGRAMS tribo tribo-controller tribo-plant-sim tribo-drive-bridge tribo-virtual-drive tribo-monitor tribo-sim
+                   tribo-pingpong)
+install(TARGETS ${TRIBO_PROGRAMS} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Installed stripped as Debian strips its release binaries (dh_strip): no debug information and no .comment or
+# .note section (CPack's own strip keeps both).
+install(CODE "
+  foreach(program ${TRIBO_PROGRAMS})
+    set(file \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/\${program}\")
+    execute_process(COMMAND \"${CMAKE_STRIP}\" --remove-section=.comment --remove-section=.note --strip-unneeded
+                            \"\${file}\" RESULT_VARIABLE rc)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR \"strip of \${file} failed\")
+    endif()
+  endforeach()")
 install(FILES ${CMAKE_SOURCE_DIR}/config/qos.xml ${CMAKE_SOURCE_DIR}/config/qos-shm.xml
               ${CMAKE_SOURCE_DIR}/config/qos-datasharing.xml ${CMAKE_SOURCE_DIR}/config/paper.yaml
               ${CMAKE_SOURCE_DIR}/config/ballscrew.yaml ${CMAKE_SOURCE_DIR}/config/drive.yaml
@@ -38,8 +49,7 @@ set(TRIBO_MAN_tribo-monitor "record every controller cycle and report how the ob
 set(TRIBO_MAN_tribo-sim "the offline twin: control core and table model on a virtual clock")
 set(TRIBO_MAN_tribo-pingpong "bare Fast DDS round trip, the reference of tribo bench latency")
 set(TRIBO_MANPAGES)
-foreach(program tribo tribo-controller tribo-plant-sim tribo-drive-bridge tribo-virtual-drive tribo-monitor tribo-sim
-                tribo-pingpong)
+foreach(program ${TRIBO_PROGRAMS})
   set(page ${CMAKE_CURRENT_BINARY_DIR}/man/${program}.1.gz)
   add_custom_command(OUTPUT ${page}
                      COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/man
@@ -74,7 +84,6 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "gnuplot-nox, openssl")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "rt-tests, cyclonedds-tools, stress-ng")
-set(CPACK_STRIP_FILES ON)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/debian/conffiles
     ${CMAKE_CURRENT_SOURCE_DIR}/debian/postinst
     ${CMAKE_CURRENT_SOURCE_DIR}/debian/prerm ${CMAKE_CURRENT_SOURCE_DIR}/debian/postrm)

@@ -22,6 +22,7 @@ CalibrationPlant::CalibrationPlant(const Params& params, const Options& o)
   make_thread_normal();  // this thread prints and writes files
   adapters::DdsPlantConfig c;
   c.domain_id = params.run.domain_id;
+  c.network = params.run.network;
   c.qos_file = o.qos;
   c.name = "tribo-calibrate";
   c.security = dds::Security{o.secure_dir, "calibrate", ""};

@@ -77,7 +77,7 @@ int request(const RequestOptions& o) {
   const double timeout_s = o.timeout_s;
   const tribo::Params params = request_params(o.sets);
   const bool to_plant = target == "plant";
-  tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
+  tribo::dds::Participant participant(params.run.domain_id, params.run.network, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
                                       "tribo-request", tribo::dds::Security{o.secure_dir, "operator", ""});
   fdds::DataReader* answers =
       to_plant ? participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile)
@@ -180,7 +180,7 @@ int configure(const ConfigureOptions& o) {
     std::fprintf(stderr, "tribo: scheme '%s' is not one of none|constant|position|asymmetric\n", o.scheme.c_str());
     return 1;
   }
-  tribo::dds::Participant participant(params.run.domain_id, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
+  tribo::dds::Participant participant(params.run.domain_id, params.run.network, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
                                       "tribo-configure", tribo::dds::Security{o.secure_dir, "operator", ""});
   fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);

@@ -18,7 +18,7 @@ namespace fdds = eprosima::fastdds::dds;
 
 DdsPlant::DdsPlant(const DdsPlantConfig& config)
     : config_(config),
-      participant_(config.domain_id, config.qos_file.empty() ? dds::default_qos_file() : config.qos_file, config.name,
+      participant_(config.domain_id, config.network, config.qos_file.empty() ? dds::default_qos_file() : config.qos_file, config.name,
                    config.security) {
   // Announced as a controller of its machine (dds/announced.hpp): tribo calibrate commands the plant as one does.
   writer_ = participant_.writer(dds::kMachineCommandTopic, dds::kCommandWriterProfile, nullptr,

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
 #include <regex>
@@ -20,6 +21,7 @@
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/rt.hpp"
 #include "tribo/dds/guarded_type.hpp"
+#include "host_only.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/dds/writer_id.hpp"
 #include "triboPubSubTypes.h"
@@ -106,20 +108,29 @@ std::string text(const T& value) {
   out << value;
   return out.str();
 }
+
 }  // namespace
 
 // Non-RT: Fast DDS's discovery threads. Says who was refused and why: DDS itself drops a participant without
 // security, and never matches an endpoint of another type, without a word.
 class Participant::Watcher : public fdds::DomainParticipantListener {
  public:
-  Watcher(bool secure, std::map<std::string, std::string> topic_types)
-      : secure_(secure), topic_types_(std::move(topic_types)) {}
+  Watcher(bool secure, Network network, std::map<std::string, std::string> topic_types)
+      : secure_(secure), network_(network), topic_types_(std::move(topic_types)) {
+    if (network_ == Network::host) host_addresses_ = host_addresses();
+  }
 
   void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
     if (info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       names_[info.info.m_guid.guidPrefix] = info.info.m_participantName.to_string();
+    }
+    if (network_ == Network::host && !on_this_host(info.info, host_addresses_)) {
+      spdlog::warn("participant '{}' ({}) of another host ({}) is on this DDS domain; run.network = host keeps this "
+                   "process to this host, so it is not reached (set run.network = subnet on every process of a "
+                   "loop that spans hosts)",
+                   info.info.m_participantName.c_str(), text(info.info.m_guid.guidPrefix), unicast_addresses(info.info));
     }
 #if HAVE_SECURITY  // Fast DDS built with security (Debian's is); the identity token exists only then
     if (secure_ && info.info.identity_token_.class_id().empty() && first_refusal(info.info.m_guid)) {
@@ -201,6 +212,8 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   }
 
   bool secure_;
+  Network network_;
+  std::set<std::uint32_t> host_addresses_;  // network = host: this host's IPv4 addresses (network byte order)
   std::map<std::string, std::string> topic_types_;  // tribo's topics and their type names
   std::mutex mutex_;
   std::set<rtps::GuidPrefix_t> refused_;
@@ -208,7 +221,8 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   std::map<std::uint64_t, rtps::GUID_t> writers_;     // remote writers by writer_id()
 };
 
-Participant::Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security) {
+Participant::Participant(int domain_id, Network network, const std::string& qos_file, const std::string& name,
+                         const Security& security) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   if (!std::filesystem::exists(qos_file)) {
     throw std::runtime_error("QoS file '" + qos_file + "' not found: pass --qos FILE or set TRIBO_QOS_FILE");
@@ -221,8 +235,11 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     throw std::runtime_error("QoS file '" + qos_file + "' has no participant profile '" +
                              std::string(kParticipantProfile) + "'");
   }
-  spdlog::info("DDS domain {}, QoS profiles from {}", domain_id, qos_file);
+  spdlog::info("DDS domain {} on {}, QoS profiles from {}", domain_id,
+               network == Network::host ? "this host only (run.network = host)" : "the network (run.network = subnet)",
+               qos_file);
   qos.name(name);
+  if (network == Network::host) keep_on_host(qos);
   static std::once_flag log_installed;
   std::call_once(log_installed, [] {
     fdds::Log::ClearConsumers();
@@ -256,7 +273,7 @@ Participant::Participant(int domain_id, const std::string& qos_file, const std::
     types_.emplace_back(made);
     guarded_.push_back({t.topic, name, t.guard(made)});
   }
-  watcher_ = std::make_unique<Watcher>(security.enabled(), topic_types);
+  watcher_ = std::make_unique<Watcher>(security.enabled(), network, topic_types);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos, watcher_.get(),
                                              fdds::StatusMask::none());
   if (participant_ == nullptr) {

@@ -3,6 +3,7 @@
 # show them with their reasons. Unset keys keep their defaults: the paper's table and controller.
 run:
   domain_id: 17         # every process of one machine on one DDS domain
+  network: subnet       # host: DDS on this host only (every process and tool of the machine alike)
   out_dir: /var/lib/tribo/runs/manual   # for a monitor started by hand; the tribo-monitor service makes a new
                                         # directory per start under /var/lib/tribo/runs
 rt:

@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
     if (security.enabled() && security.role.empty()) security.role = "controller";
     // The listener outlives the participant: its reader may call it until the participant is gone.
     std::optional<Commander> commander;
-    tribo::dds::Participant participant(domain, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander",
+    tribo::dds::Participant participant(domain, tribo::Network::subnet, qos.empty() ? tribo::dds::default_qos_file() : qos, "tribo-commander",
                                         security);
     // A misbehaving controller announces itself as machine 0's controller (so the plant checks its values); a
     // stranger and a blind intruder announce nothing (so the plant refuses them as strangers).

@@ -18,17 +18,22 @@
 namespace fs = std::filesystem;
 using namespace tribo::test;
 
-TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheValuesRecorded) {
-  const fs::path dir = fs::temp_directory_path() / ("tribo_cyclone_" + std::to_string(::getpid()));
+namespace {
+// A live run read by tribo-test-cyclone: `network` is tribo's run.network, `cyclone_env` Cyclone DDS's
+// configuration (empty: its defaults).
+void read_by_cyclone(const std::string& network, const std::string& cyclone_env) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_cyclone_" + network + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string domain = std::to_string(185 + ::getpid() % 10);
   const pid_t up = spawn({std::string(TRIBO_BIN_DIR) + "/tribo", "up", "--duration", "8", "--out", (dir / "run").string(),
-                          "--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied"},
+                          "--set", "run.domain_id=" + domain, "--set", "controller.plant_loss=resume", "--set", "controller.observer_input=applied",
+                          "--set", "run.network=" + network},
                          (dir / "up.log").string());
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  const pid_t reader = spawn({std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-cyclone", domain, "5"},
-                             (dir / "cyclone.log").string());
+  std::vector<std::string> reader_args{std::string(TRIBO_TEST_BIN_DIR) + "/tribo-test-cyclone", domain, "5"};
+  if (!cyclone_env.empty()) reader_args.insert(reader_args.begin(), {"/usr/bin/env", "CYCLONEDDS_URI=" + cyclone_env});
+  const pid_t reader = spawn(reader_args, (dir / "cyclone.log").string());
   EXPECT_EQ(wait_for(reader), 0) << "see " << dir / "cyclone.log";
   ASSERT_EQ(wait_for(up), 0) << "see " << dir / "up.log";
 
@@ -69,5 +74,19 @@ TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheVal
   EXPECT_GT(states, 0) << "the plant's states, read by another vendor's DDS";
   EXPECT_GT(ticks, 0);
   EXPECT_EQ(mismatches, 0);
-  if (!HasFailure()) fs::remove_all(dir);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+}  // namespace
+
+TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheValuesRecorded) {
+  read_by_cyclone("subnet", "");
+}
+
+// run.network = host (the loopback only, unicast discovery at the RTPS ports of participant indices 0, 1, ...):
+// Cyclone DDS joins there when it is told to, as docs/usage.md says a foreign program does.
+TEST(AnotherVendor, OnNetworkHostCycloneDdsOnTheLoopbackReadsTheSameValues) {
+  read_by_cyclone("host",
+                  "<General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false"
+                  "</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers>"
+                  "<Peer Address=\"127.0.0.1\"/></Peers></Discovery>");
 }

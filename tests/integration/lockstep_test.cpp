@@ -78,7 +78,9 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
     const RecordRow& l = rows[j];
     const RecordRow& t = twin_rows[j];
     ASSERT_EQ(l.axis, t.axis) << "row " << j;
-    if (j >= k0) ASSERT_EQ(l.state, ControllerState::active) << "live row " << j << ": nothing latched or lost in lockstep";
+    if (j >= k0) {
+      ASSERT_EQ(l.state, ControllerState::active) << "live row " << j << ": nothing latched or lost in lockstep";
+    }
     const std::pair<const char*, std::pair<double, double>> columns[] = {
         {"setpoint_m", {l.setpoint_m, t.setpoint_m}},
         {"position_m", {l.position_m, t.position_m}},

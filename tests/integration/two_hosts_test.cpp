@@ -1,6 +1,8 @@
 // Two hosts (issue 4, item 6): the plant in one network namespace, controller and monitor in another, joined by
-// a veth pair, over the same UDP transport and QoS as on one host, as on two machines. Needs root (network
-// namespaces); skipped, saying why, without it.
+// a veth pair, over the same UDP transport and QoS as on one host, as on two machines (run.network = subnet, the
+// default); and with run.network = host, the two stay apart (issue 29). Needs root (network namespaces);
+// skipped, saying why, without it.
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -51,6 +53,20 @@ class Hosts {
   std::string a_, b_, va_, vb_;
   bool ok_ = false;
 };
+
+// A fresh run directory for a test's records and its processes' log.
+fs::path fresh_dir(const std::string& tag) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_hosts_" + tag);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// The arguments with the parameters every process of a test gets appended.
+std::vector<std::string> with(std::vector<std::string> args, const std::vector<std::string>& common) {
+  args.insert(args.end(), common.begin(), common.end());
+  return args;
+}
 }  // namespace
 
 TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) {
@@ -58,25 +74,20 @@ TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) 
   const std::string tag = std::to_string(::getpid() % 100000);
   Hosts hosts(tag);
   if (!hosts.ok()) GTEST_SKIP() << "cannot create network namespaces and a veth pair here (ip netns, ip link)";
-  const fs::path dir = fs::temp_directory_path() / ("tribo_hosts_" + tag);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = fresh_dir(tag);
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(::getpid() % 50 + 180), "--set",
-                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied"};
-  auto with = [&](std::vector<std::string> args) {
-    args.insert(args.end(), common.begin(), common.end());
-    return args;
-  };
+                                        "controller.plant_loss=resume", "--set", "controller.observer_input=applied",
+                                        "--set", "run.network=subnet"};
   using tribo::test::spawn;
   using tribo::test::wait_for;
   const pid_t monitor =
-      spawn(hosts.in_b(with({bin + "/tribo-monitor", "--duration", "9", "--out", (dir / "run").string()})), log);
+      spawn(hosts.in_b(with({bin + "/tribo-monitor", "--duration", "9", "--out", (dir / "run").string()}, common)), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t controller = spawn(hosts.in_b(with({bin + "/tribo-controller", "--duration", "8"})), log);
+  const pid_t controller = spawn(hosts.in_b(with({bin + "/tribo-controller", "--duration", "8"}, common)), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const pid_t plant = spawn(hosts.in_a(with({bin + "/tribo-plant-sim", "--duration", "6"})), log);
+  const pid_t plant = spawn(hosts.in_a(with({bin + "/tribo-plant-sim", "--duration", "6"}, common)), log);
   EXPECT_EQ(wait_for(plant), 0) << "see " << log;
   EXPECT_EQ(wait_for(controller), 0) << "see " << log;
   EXPECT_EQ(wait_for(monitor), 0) << "see " << log;
@@ -94,5 +105,45 @@ TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) 
   const auto& s2a = s["timing_us"]["sensor_to_actuator"];
   std::cout << "[figure] two namespaces over veth: sensor-to-actuator p50 " << s2a["p50"] << " us, p99 " << s2a["p99"]
             << " us; friction error while moving " << run["friction_error_moving_n"]["mean"] << " N\n";
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// run.network = host: the same three processes, the same domain, the same two "hosts" of one subnet,
+// and neither side reaches the other: the controller never matches a plant, the plant never applies a command, the
+// monitor records nothing driven. (What the processes say of the network is in their log: "on this host only".)
+TEST(TwoHosts, OnNetworkHostTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet) {
+  if (::geteuid() != 0) GTEST_SKIP() << "network namespaces need root";
+  const std::string tag = std::to_string(::getpid() % 100000) + "h";
+  Hosts hosts(tag);
+  if (!hosts.ok()) GTEST_SKIP() << "cannot create network namespaces and a veth pair here (ip netns, ip link)";
+  const fs::path dir = fresh_dir(tag);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string();
+  const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(::getpid() % 50 + 130), "--set",
+                                        "controller.plant_loss=resume", "--set", "run.network=host"};
+  using tribo::test::spawn;
+  using tribo::test::wait_for;
+  const pid_t monitor =
+      spawn(hosts.in_b(with({bin + "/tribo-monitor", "--duration", "7", "--out", (dir / "run").string()}, common)), log);
+  const pid_t controller = spawn(hosts.in_b(with({bin + "/tribo-controller", "--duration", "6"}, common)), log);
+  const pid_t plant = spawn(hosts.in_a(with({bin + "/tribo-plant-sim", "--duration", "5"}, common)), log);
+  EXPECT_EQ(wait_for(plant), 0) << "see " << log;
+  EXPECT_EQ(wait_for(controller), 0) << "see " << log;
+  const int monitor_status = wait_for(monitor);
+  EXPECT_TRUE(WIFEXITED(monitor_status) && WEXITSTATUS(monitor_status) == 2)
+      << "the monitor records nothing (its exit 2): no cycle without a plant; see " << log;
+
+  std::ifstream in(log);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("on this host only (run.network = host)"), std::string::npos) << "see " << log;
+  EXPECT_EQ(text.find("matched a plant"), std::string::npos) << "the controller met the other host's plant; see " << log;
+  EXPECT_EQ(text.find("applying the commands of"), std::string::npos) << "the plant obeyed the other host; see " << log;
+  std::size_t driven = 0;
+  if (fs::exists(dir / "run" / "record.csv")) {
+    for (const auto& r : tribo::monitor::read_record((dir / "run" / "record.csv").string())) {
+      driven += r.state == ControllerState::active && r.in_control;
+    }
+  }
+  EXPECT_EQ(driven, 0u) << "the monitor recorded a loop across the two hosts; see " << log;
   if (!HasFailure()) fs::remove_all(dir);
 }

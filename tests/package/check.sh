@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Checks the Debian package built by scripts/package:
-#   1. lintian: no error (warnings are printed; docs/install.md explains any that remain);
+#   1. lintian: no error (warnings are printed; docs/install.md explains any that remain), and, pedantic, no
+#      hardening tag and no unstripped binary or unneeded section (the build's dpkg-buildflags, the install's strip);
 #   2. systemd-analyze verify of its units (it exits 0 on some errors, so any line it prints fails the check);
 #   3. the loop from the package's files alone: extracted into a scratch root (dpkg-deb -x), started from a scratch
 #      working directory with a bare environment and (as root) the checkout hidden under an empty tmpfs; the record
@@ -19,6 +20,9 @@ fail() { echo "package check FAILED: $*" >&2; exit 1; }
 echo "== lintian"
 lintian --fail-on error "$deb" 2>&1 | grep -v "running with root privileges" || true
 lintian --fail-on error "$deb" > /dev/null 2>&1 || fail "lintian reports errors (above)"
+echo "== lintian --pedantic: the binaries hardened and stripped as Debian's own"
+tags=$(lintian --pedantic -I "$deb" 2>&1 | grep -E "hardening-|binary-has-unneeded-section|unstripped-binary" || true)
+[ -z "$tags" ] || fail "lintian: $tags"
 
 echo "== extract into $work/root"
 dpkg-deb -x "$deb" "$work/root"

@@ -23,6 +23,7 @@ namespace tribo::adapters {
 
 struct DdsPlantConfig {
   int domain_id = 17;
+  Network network = Network::host;  // run.network
   std::string qos_file;         // empty: the default QoS file
   std::string name = "tribo-calibrate";
   dds::Security security;

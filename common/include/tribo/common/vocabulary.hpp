@@ -18,6 +18,12 @@ constexpr std::array<const char*, 4> choice_names(Scheme) { return {"none", "con
 std::optional<Scheme> scheme_from_name(std::string_view name) noexcept;
 const char* scheme_name(Scheme scheme) noexcept;
 
+// run.network: where a process's DDS traffic goes. subnet: every interface, with multicast discovery (several
+// hosts, the two-host set-up; the default); host: the loopback interface only (discovery and data stay on this
+// host, as ROS 2's localhost-only range). DDS-Security applies on top of either.
+enum class Network { host, subnet };
+constexpr std::array<const char*, 2> choice_names(Network) { return {"host", "subnet"}; }
+
 // AxisStatus.faults (CONTROLLER_FAULT_* in the IDL).
 inline constexpr std::uint32_t kFaultPlantLost = 1;
 inline constexpr std::uint32_t kFaultPlantChanged = 2;

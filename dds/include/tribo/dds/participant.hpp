@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "tribo.h"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/dds/announced.hpp"
 #include "tribo/dds/security.hpp"
 
@@ -43,7 +44,11 @@ class Participant {
  public:
   // With security enabled the role's artefacts are checked first (check_keys()), so a bad key directory fails
   // with what is wrong rather than Fast DDS's "initialization error".
-  Participant(int domain_id, const std::string& qos_file, const std::string& name, const Security& security = {});
+  // network = host (run.network): the QoS file's UDPv4 transports on the loopback interface only, and discovery
+  // also by unicast to the participants of this host; a participant of another host that is seen all the same (a
+  // process of this host on `subnet` relays its announcements) is logged and never reached.
+  Participant(int domain_id, Network network, const std::string& qos_file, const std::string& name,
+              const Security& security = {});
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

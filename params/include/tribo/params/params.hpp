@@ -12,6 +12,7 @@
 
 #include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
+#include "tribo/common/vocabulary.hpp"
 #include "tribo/control/params.hpp"
 #include "tribo/control/trajectory.hpp"
 #include "tribo/drive/params.hpp"
@@ -61,6 +62,7 @@ struct RtParams {
 struct RunParams {
   double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
   int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
+  Network network = Network::subnet; // DDS on the network (every interface), or on this host only
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   int machine = 0;                 // the machine's id: the key of its state and command samples
   monitor::LiveView live;          // the monitor's live view (Foxglove WebSocket protocol)
@@ -72,6 +74,9 @@ struct RunParams {
         param::number(&R::duration_s, "duration_s", "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
         param::number(&R::domain_id, "domain_id", "1", 0, 232,
             "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
+        param::choice(&R::network, "network", "subnet: DDS on every interface, with multicast discovery (a loop "
+            "over several hosts); host: discovery and data on the loopback interface only, so that no other host "
+            "joins this machine's loop (every process of a machine and its tools must agree)"),
         param::number(&R::axes, "axes", "1", 1, 64, "axes of the machine, served by its plant and its controller"),
         param::number(&R::machine, "machine", "1", 0, 1000000,
             "the machine's id: its plant publishes every axis of a tick in one sample keyed by it, and a "
