@@ -20,8 +20,8 @@
 
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/rt.hpp"
-#include "tribo/dds/guarded_type.hpp"
 #include "host_only.hpp"
+#include "tribo/dds/guarded_type.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/dds/writer_id.hpp"
 #include "triboPubSubTypes.h"
@@ -108,7 +108,6 @@ std::string text(const T& value) {
   out << value;
   return out.str();
 }
-
 }  // namespace
 
 // Non-RT: Fast DDS's discovery threads. Says who was refused and why: DDS itself drops a participant without
