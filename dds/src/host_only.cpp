@@ -13,16 +13,11 @@ namespace tribo::dds {
 namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 
-namespace {
-// run.network = host: the participants of this host are found by unicast on the loopback (Linux's has no
-// multicast) at the ports of participant ids 0 .. kHostPeers - 1: every process of the machines on this host and
-// domain, their tools, and room to spare.
+// The participants of this host are found by unicast on the loopback (Linux's has no multicast) at the ports of
+// participant ids 0 .. kHostPeers - 1: every process of the machines on this host and domain, their tools, and
+// room to spare.
 constexpr std::uint32_t kHostPeers = 48;
 
-}  // namespace
-
-// network = host: every UDPv4 transport of the QoS file on the loopback only (shared memory stays: it is this
-// host's by nature), and this host's participants as initial peers.
 void keep_on_host(fdds::DomainParticipantQos& qos) {
   namespace transport = eprosima::fastdds::rtps;
   auto& transports = qos.transport().user_transports;
