@@ -139,7 +139,8 @@ target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_j
 # The transport: participant, security, guarded types, QoS, discovery, service notification, the conversions of
 # the shared vocabulary. It includes nothing of the control core, the plant or the monitor.
 add_library(tribo_dds STATIC dds/src/participant.cpp dds/src/node.cpp dds/src/security.cpp dds/src/service.cpp
-            dds/src/status.cpp dds/src/host_only.cpp)
+            dds/src/status.cpp dds/src/host_only.cpp dds/src/machine_filter.cpp
+            dds/src/fastdds_log.cpp)
 target_include_directories(tribo_dds PUBLIC dds/include)
 target_link_libraries(tribo_dds PUBLIC tribo_msgs tribo_common spdlog::spdlog CLI11::CLI11
                       PRIVATE PkgConfig::SYSTEMD)

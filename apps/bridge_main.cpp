@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
 
     const auto machine = static_cast<std::uint32_t>(params.run.machine);
     tribo::dds::CommandInbox inbox(machine, axes);
-    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
+    tribo::dds::RequestInbox requests(machine, axes, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-drive-bridge", tribo::dds::security_for(common, "bridge"));
@@ -187,13 +187,14 @@ int main(int argc, char** argv) {
       // tribo-virtual-drive's tables come from the same plant.* parameters: publish their truth for the report.
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       for (unsigned a = 0; a < axes; ++a) {
-        msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), a, msg::PROFILE_TRUE, params.plant.c);
+        msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), machine, a, msg::PROFILE_TRUE,
+                                                       params.plant.c);
         profile_writer->write(&prof);
       }
     }
     inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
     auto* command_reader =
-        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+        participant.reader(machine, tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const auto period_ns = s_to_ns(params.rt.period_s);
     const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);

@@ -40,7 +40,9 @@ class ActiveConfigReader : public fdds::DataReaderListener {
   explicit ActiveConfigReader(ControllerNode& node) : node_(node) {}
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&config_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (info_.valid_data) node_.follow_origin(config_.axis(), config_.reference_origin_ns());
+      if (info_.valid_data && config_.machine() == node_.machine()) {
+        node_.follow_origin(config_.axis(), config_.reference_origin_ns());
+      }
     }
   }
 
@@ -64,10 +66,10 @@ int main(int argc, char** argv) {
     const RtRequest rt = tribo::apps::controller_realtime(params.rt);
     RtOutcome outcome = apply_realtime(rt);
 
-    tribo::dds::RequestInbox requests(static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
-    ConfigInbox configs;
-    NodeConfig node_config{params.controller, params.reference, params.rt.period_s,
-                           static_cast<std::uint32_t>(params.run.machine), {}};
+    const auto machine = static_cast<std::uint32_t>(params.run.machine);
+    tribo::dds::RequestInbox requests(machine, static_cast<unsigned>(params.run.axes), msg::TARGET_CONTROLLER);
+    ConfigInbox configs(machine);
+    NodeConfig node_config{params.controller, params.reference, params.rt.period_s, machine, {}};
     for (int a = 0; a < params.run.axes; ++a) {
       node_config.models.push_back(controller_profile(params, static_cast<unsigned>(a)));
     }
@@ -97,14 +99,14 @@ int main(int argc, char** argv) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       for (int a = 0; a < params.run.axes; ++a) {
         node.publish_config(config_writer, static_cast<unsigned>(a), 0);
-        msg::FrictionProfile prof = tribo::dds::to_msg(node_config.models[static_cast<std::size_t>(a)],
+        msg::FrictionProfile prof = tribo::dds::to_msg(node_config.models[static_cast<std::size_t>(a)], node_config.machine,
                                                        static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
         profile_writer->write(&prof);
       }
     }
     if (!active) {
-      participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
-      participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile, &active_status);
+      participant.reader(machine, tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
+      participant.reader(machine, tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile, &active_status);
     }
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);
@@ -113,11 +115,11 @@ int main(int argc, char** argv) {
     std::thread waitset_thread;
     fdds::DataReader* state_reader = nullptr;
     if (params.rt.controller_wait == ControllerWait::listener) {
-      state_reader = participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &node,
+      state_reader = participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &node,
                                         fdds::StatusMask::data_available());
     } else {
       // No listener: a thread of ours (SCHED_FIFO, inherited) runs the cycle when the WaitSet reports data.
-      fdds::DataReader* reader = participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile,
+      fdds::DataReader* reader = participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile,
                                                     nullptr, fdds::StatusMask::none());
       state_reader = reader;
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
@@ -159,8 +161,23 @@ int main(int argc, char** argv) {
         "waiting for a plant: no MachineState writer and MachineCommand reader matched yet",
         params.controller.session.standby() ? "matched a plant; standing by" : "matched a plant; its log says whether it drives");
     const std::int64_t end_ns = tribo::now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
+    // A plant's state writer matched, but its states never came: this reader takes machine M's only (every reader of
+    // a machine is filtered), so the plant is most likely another machine's. Said once.
+    std::int64_t matched_ns = 0;
+    bool said_silent = false;
     while (!stop_requested() && (duration_s <= 0.0 || tribo::now_ns() < end_ns)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      fdds::SubscriptionMatchedStatus in;
+      if (said_silent || state_reader->get_subscription_matched_status(in) != ReturnCode_t::RETCODE_OK) continue;
+      if (in.current_count == 0 || node.heard_a_plant()) {
+        matched_ns = 0;
+        continue;
+      }
+      if (matched_ns == 0) matched_ns = tribo::now_ns();
+      if (tribo::now_ns() - matched_ns < 1'000'000'000) continue;
+      spdlog::error("a plant's state writer matched 1 s ago, but no state of machine {} came: is the plant another "
+                    "machine's (its run.machine)? This controller serves machine {} (run.machine)", machine, machine);
+      said_silent = true;
     }
     request_stop();
     status_thread.join();

@@ -70,13 +70,16 @@ int main(int argc, char** argv) {
     }
     // Every sample taken goes to record.mcap as well (closed after the last listener, or by its destructor).
     McapRecorder mcap((out_path / "record.mcap").string(), live ? &*live : nullptr);
-    Recorder recorder((out_path / "record.csv").string(), &mcap);
-    LatchedState latched(&mcap);
+    const auto machine = static_cast<std::uint32_t>(params.run.machine);
+    Recorder recorder((out_path / "record.csv").string(), &mcap, machine);
+    LatchedState latched(&mcap, machine);
     std::optional<TopicLog<msg::MachineState>> state_log;
     std::optional<TopicLog<msg::MachineCommand>> command_log;
     if (raw_topics) {
-      state_log.emplace((out_path / "plant_state.csv").string(), kMachineStateHeader, format_state, &mcap, state_time);
-      command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command, &mcap, command_time);
+      state_log.emplace((out_path / "plant_state.csv").string(), kMachineStateHeader, format_state, &mcap, state_time,
+                        machine);
+      command_log.emplace((out_path / "command.csv").string(), kCommandHeader, format_command, &mcap, command_time,
+                          machine);
     }
     std::thread writer_thread([&] { recorder.write_loop(); });
     // Whatever happens below, the rows received so far reach the file.
@@ -92,15 +95,15 @@ int main(int argc, char** argv) {
       tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                           common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                           "tribo-monitor", tribo::dds::security_for(common, "monitor"));
-      participant.reader(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
-      participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
+      participant.reader(machine, tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedReaderProfile, &latched);
+      participant.reader(machine, tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &latched);
       fdds::DataReader* status_reader =
-          participant.reader(tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
+          participant.reader(machine, tribo::dds::kControllerStatusTopic, tribo::dds::kRecordReaderProfile, &recorder);
       if (raw_topics) {
-        participant.reader(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
-        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
+        participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &*state_log);
+        participant.reader(machine, tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &*command_log);
       }
-      spdlog::info("recording into {}", out_dir);
+      spdlog::info("recording machine {} into {}", machine, out_dir);
 
       // Under systemd: ready once a controller's status matched; fed while this loop runs.
       CycleLiveness loop;

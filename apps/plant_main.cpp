@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
     const auto machine = static_cast<std::uint32_t>(params.run.machine);
     // The listeners before the participant: Fast DDS may call them until it is gone, so they must outlive it.
     tribo::dds::CommandInbox inbox(machine, axes);
-    tribo::dds::RequestInbox requests(axes, msg::TARGET_PLANT);
+    tribo::dds::RequestInbox requests(machine, axes, msg::TARGET_PLANT);
     tribo::dds::Participant participant(params.run.domain_id, params.run.network,
                                         common.qos_file.empty() ? tribo::dds::default_qos_file() : common.qos_file,
                                         "tribo-plant-sim", tribo::dds::security_for(common, "plant"));
@@ -108,12 +108,13 @@ int main(int argc, char** argv) {
     auto* state_writer = participant.writer(tribo::dds::kMachineStateTopic, tribo::dds::kCyclicWriterProfile);
     inbox.trust(participant.announced_writers());  // a plant obeys only its machine's controllers
     auto* command_reader =
-        participant.reader(tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
+        participant.reader(machine, tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     const std::int64_t t0_ns = tribo::now_ns() + 20 * s_to_ns(params.rt.period_s);
     Tables tables(params, t0_ns);
     for (unsigned a = 0; a < axes; ++a) {
-      msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), a, msg::PROFILE_TRUE, params.plant.c);
+      msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), machine, a, msg::PROFILE_TRUE,
+                                                       params.plant.c);
       profile_writer->write(&prof);
     }
     tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, t0_ns);

@@ -73,7 +73,7 @@ target_link_libraries(tribo-test-cyclone PRIVATE tribo_cyclone_types CycloneDDS:
 add_executable(tribo_integration_tests integration/live_loop_test.cpp integration/bench_test.cpp
   integration/plant_protection_test.cpp integration/swap_test.cpp
   integration/standby_test.cpp integration/bad_commands_test.cpp
-  integration/monitor_test.cpp integration/two_hosts_test.cpp
+  integration/monitor_test.cpp integration/two_hosts_test.cpp integration/fleet_test.cpp
   integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
   integration/foreign_type_test.cpp integration/stranger_test.cpp integration/service_test.cpp
   integration/machine_test.cpp integration/cyclone_test.cpp integration/lockstep_test.cpp

@@ -20,14 +20,22 @@ struct UpOptions {
   std::string plant = "sim";         // sim | bridge | virtual-drive
   bool lockstep = false;             // plant.clock = lockstep; the duration is the plant's time
   bool realtime_pace = false;        // lockstep no faster than the period (plant.lockstep_pace = on)
+  int machines = 1;                  // machines run.machine .. run.machine + machines - 1, each its own processes
 };
 // Starts monitor, controller(s) and plant, each when the one before is ready; stops them in reverse. 0 on success.
 int up(const UpOptions& options);
+
+// The machines a request addresses: one (its run.machine), every machine on the domain ("all"), or, when the
+// operator names none, the one machine the domain has (with several, the request asks which instead).
+struct MachineChoice {
+  std::string text;  // "" (the only one), "all", or a machine's id
+};
 
 struct RequestOptions {
   std::string target = "plant";  // plant | controller
   bool enable = true;
   int axis = -1;                 // -1: every axis
+  MachineChoice machine;
   std::vector<std::string> sets;
   std::string qos;
   std::string secure_dir;
@@ -39,6 +47,7 @@ int request(const RequestOptions& options);
 
 struct ConfigureOptions {
   int axis = -1;
+  MachineChoice machine;
   std::string scheme;
   std::optional<double> kp, kd, k, mu;
   std::vector<std::string> sets;

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -62,6 +63,51 @@ const char* state_name(tribo::msg::ControllerState s) {
   return "waiting for consistent plant samples";
 }
 
+// The machines a request addresses, of those seen on the domain; empty, with the reason in `problem`, when the
+// choice addresses none.
+std::set<std::uint32_t> addressed_machines(const MachineChoice& choice, const std::set<std::uint32_t>& seen,
+                                           const char* what, int domain, std::string& problem) {
+  auto list = [&seen] {
+    std::string s;
+    for (const std::uint32_t m : seen) s += (s.empty() ? "" : ", ") + std::to_string(m);
+    return s;
+  };
+  if (choice.text == "all" || choice.text.empty()) {
+    if (seen.empty()) {
+      problem = std::string("no ") + what + " on DDS domain " + std::to_string(domain);
+    } else if (seen.size() > 1 && choice.text.empty()) {
+      problem = "machines " + list() + " on DDS domain " + std::to_string(domain) +
+                ": which? Name one with --machine M, or every one with --machine all";
+    } else {
+      return seen;
+    }
+    return {};
+  }
+  char* end = nullptr;
+  const unsigned long m = std::strtoul(choice.text.c_str(), &end, 10);
+  if (end == choice.text.c_str() || *end != '\0' || choice.text[0] == '-' || m > 1'000'000) {
+    problem = "--machine '" + choice.text + "': give a machine's id (its run.machine, 0 .. 1000000) or all";
+    return {};
+  }
+  return {static_cast<std::uint32_t>(m)};
+}
+
+// Reads `take` (which adds the machines of what it read to `seen`) until one machine showed up and then for
+// settle_s more, or until timeout_s.
+template <typename Take>
+void gather_machines(Take take, std::set<std::uint32_t>& seen, double timeout_s, double settle_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  std::chrono::steady_clock::time_point first{};
+  while (std::chrono::steady_clock::now() < deadline) {
+    take();
+    if (!seen.empty() && first == std::chrono::steady_clock::time_point{}) first = std::chrono::steady_clock::now();
+    if (!seen.empty() && std::chrono::steady_clock::now() - first >= std::chrono::duration<double>(settle_s)) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+bool named_one(const MachineChoice& choice) { return !choice.text.empty() && choice.text != "all"; }
+
 }  // namespace
 
 // tribo enable|disable plant|controller: an OperatorRequest, delivered reliably, and the answer read back from
@@ -88,11 +134,33 @@ int request(const RequestOptions& o) {
                  params.run.domain_id, target.c_str());
     return 1;
   }
+  std::set<std::uint32_t> on_domain;
+  if (!named_one(o.machine)) {
+    gather_machines(
+        [&] {
+          fdds::SampleInfo info;
+          tribo::msg::MachineState st;
+          tribo::msg::ControllerStatusBatch batch;
+          while (to_plant ? answers->take_next_sample(&st, &info) == ReturnCode_t::RETCODE_OK
+                          : answers->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
+            if (info.valid_data) on_domain.insert(to_plant ? st.machine() : batch.machine());
+          }
+        },
+        on_domain, timeout_s, kMatchSettleS);
+  }
+  std::string problem;
+  const std::set<std::uint32_t> machines = addressed_machines(
+      o.machine, on_domain, to_plant ? "plant state" : "controller status", params.run.domain_id, problem);
+  if (machines.empty()) {
+    std::fprintf(stderr, "tribo: %s\n", problem.c_str());
+    return 1;
+  }
   tribo::msg::OperatorRequest r;
   r.seq(static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()));
   r.target(to_plant ? tribo::msg::TARGET_PLANT : tribo::msg::TARGET_CONTROLLER);
   r.action(enable ? tribo::msg::ACTION_ENABLE : tribo::msg::ACTION_DISABLE);
   r.axis(axis);
+  r.machine(o.machine.text == "all" ? -1 : static_cast<std::int32_t>(*machines.begin()));
   const std::int64_t sent_ns = tribo::now_ns();
   const auto first_sent = std::chrono::steady_clock::now();
   writer->write(&r);
@@ -102,28 +170,25 @@ int request(const RequestOptions& o) {
     bool ok = false;
     std::string text;
   };
-  std::map<std::uint32_t, Seen> seen;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, Seen> seen;  // by machine and axis
   auto addressed = [&](std::uint32_t a) { return axis < 0 || a == static_cast<std::uint32_t>(axis); };
   auto read_answers = [&] {
     fdds::SampleInfo info;
     if (to_plant) {
       tribo::msg::MachineState st;
       while (answers->take_next_sample(&st, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || st.machine() != static_cast<std::uint32_t>(params.run.machine) ||
-            st.sample_time_ns() <= sent_ns) {
-          continue;
-        }
+        if (!info.valid_data || machines.count(st.machine()) == 0 || st.sample_time_ns() <= sent_ns) continue;
         for (std::uint32_t a = 0; a < st.axes().size(); ++a) {
           if (!addressed(a)) continue;
           const bool latched = (st.axes()[a].fault_flags() & tribo::msg::PLANT_FAULT_LATCHED) != 0;
-          seen[a] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
+          seen[{st.machine(), a}] = {enable ? !latched : latched, latched ? "latched" : "accepting commands"};
         }
       }
       return;
     }
     tribo::msg::ControllerStatusBatch batch;
     while (answers->take_next_sample(&batch, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || batch.machine() != static_cast<std::uint32_t>(params.run.machine)) continue;
+      if (!info.valid_data || machines.count(batch.machine()) == 0) continue;
       std::size_t row = 0;
       for (const auto& t : batch.ticks()) {
         for (std::uint32_t i = 0; i < t.axis_count() && row < batch.axes().size(); ++i) {
@@ -137,13 +202,15 @@ int request(const RequestOptions& o) {
                     " consistent samples in a row, " + std::to_string(params.controller.supervisor.consistent_samples) +
                     " needed; an axis outside its envelope is not enabled: see the controller's log)";
           }
-          seen[c.axis()] = {ok_axis, text};
+          seen[{batch.machine(), c.axis()}] = {ok_axis, text};
         }
       }
     }
   };
   auto done = [&] {
-    if (seen.empty()) return false;
+    std::set<std::uint32_t> answered;
+    for (const auto& [key, v] : seen) answered.insert(key.first);
+    if (seen.empty() || answered != machines) return false;
     for (const auto& [a, v] : seen) {
       if (!v.ok) return false;
     }
@@ -161,13 +228,18 @@ int request(const RequestOptions& o) {
       next_send += std::chrono::milliseconds(200);
     }
   }
-  if (seen.empty()) {
-    std::fprintf(stderr, "tribo: no %s%s within %.0f s: is %s running?\n",
-                 to_plant ? "plant state" : "controller cycle", axis < 0 ? "" : (" of axis " + std::to_string(axis)).c_str(),
-                 timeout_s, to_plant ? "the plant" : "a plant (the controller cycles on its samples)");
-    return 1;
+  std::set<std::uint32_t> answered;
+  for (const auto& [key, v] : seen) {
+    answered.insert(key.first);
+    std::fprintf(stderr, "tribo: %s of machine %u, axis %u: %s\n", target.c_str(), key.first, key.second, v.text.c_str());
   }
-  for (const auto& [a, v] : seen) std::fprintf(stderr, "tribo: %s axis %u: %s\n", target.c_str(), a, v.text.c_str());
+  for (const std::uint32_t m : machines) {
+    if (answered.count(m) != 0) continue;
+    std::fprintf(stderr, "tribo: no %s of machine %u%s within %.0f s on DDS domain %d: is %s running?\n",
+                 to_plant ? "plant state" : "controller cycle", m,
+                 axis < 0 ? "" : (" with axis " + std::to_string(axis)).c_str(), timeout_s, params.run.domain_id,
+                 to_plant ? "its plant" : "its plant (the controller cycles on its samples)");
+  }
   return done() ? 0 : 1;
 }
 
@@ -184,12 +256,15 @@ int configure(const ConfigureOptions& o) {
                                       "tribo-configure", tribo::dds::Security{o.secure_dir, "operator", ""});
   fdds::DataReader* active = participant.reader(tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile);
   fdds::DataWriter* writer = participant.writer(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestWriterProfile);
-  std::map<std::uint32_t, tribo::msg::ControllerConfig> current;
+  using Key = std::pair<std::uint32_t, std::uint32_t>;  // machine, axis
+  std::map<Key, tribo::msg::ControllerConfig> current;
+  std::set<std::uint32_t> machines;  // addressed (empty until chosen: every machine's configuration is read)
   auto read_configs = [&] {
     tribo::msg::ControllerConfig c;
     fdds::SampleInfo info;
     while (active->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data && (o.axis < 0 || c.axis() == static_cast<std::uint32_t>(o.axis))) current[c.axis()] = c;
+      if (!info.valid_data || (o.axis >= 0 && c.axis() != static_cast<std::uint32_t>(o.axis))) continue;
+      if (machines.empty() || machines.count(c.machine()) != 0) current[{c.machine(), c.axis()}] = c;
     }
   };
   auto until = [&](double s, auto pred) {
@@ -200,22 +275,28 @@ int configure(const ConfigureOptions& o) {
     }
     return pred();
   };
-  // Latched samples arrive shortly after matching; give every axis a moment to show up.
+  // Latched samples arrive shortly after matching; give every axis (and every machine) a moment to show up.
   until(o.timeout_s, [&] { return !current.empty(); });
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   read_configs();
-  if (current.empty()) {
-    std::fprintf(stderr, "tribo: no controller configuration%s on DDS domain %d: is tribo-controller running?\n",
-                 o.axis < 0 ? "" : (" for axis " + std::to_string(o.axis)).c_str(), params.run.domain_id);
+  std::set<std::uint32_t> on_domain;
+  for (const auto& [key, c] : current) on_domain.insert(key.first);
+  std::string problem;
+  machines = addressed_machines(o.machine, on_domain, "controller configuration", params.run.domain_id, problem);
+  for (auto it = current.begin(); it != current.end();) it = machines.count(it->first.first) ? std::next(it) : current.erase(it);
+  if (machines.empty() || current.empty()) {
+    std::fprintf(stderr, "tribo: %s\n", !problem.empty() ? problem.c_str() :
+                 ("no controller configuration of machine " + o.machine.text + (o.axis < 0 ? "" : ", axis " + std::to_string(o.axis)) +
+                  " on DDS domain " + std::to_string(params.run.domain_id) + ": is its tribo-controller running?").c_str());
     return 1;
   }
   if (!wait_matched(writer, 3.0, kMatchSettleS)) {
     std::fprintf(stderr, "tribo: the controller does not listen for configuration requests\n");
     return 1;
   }
-  std::map<std::uint32_t, std::uint64_t> before;
-  for (auto [a, c] : current) {
-    before[a] = c.revision();
+  std::map<Key, std::uint64_t> before;
+  for (auto [key, c] : current) {
+    before[key] = c.revision();
     if (!o.scheme.empty()) c.scheme(tribo::dds::to_msg(*tribo::scheme_from_name(o.scheme)));
     if (o.kp) c.kp_n_per_m(*o.kp);
     if (o.kd) c.kd_n_s_per_m(*o.kd);
@@ -225,20 +306,20 @@ int configure(const ConfigureOptions& o) {
   }
   writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(3, 0));
   const bool applied = until(o.timeout_s, [&] {
-    for (const auto& [a, rev] : before) {
-      if (current[a].revision() <= rev) return false;
+    for (const auto& [key, rev] : before) {
+      if (current[key].revision() <= rev) return false;
     }
     return true;
   });
-  for (const auto& [a, c] : current) {
-    if (c.revision() > before[a]) {
-      std::fprintf(stderr, "tribo: axis %u: revision %llu in effect: scheme %s, Kp %g N/m, Kd %g N s/m, k %g, mu %g\n",
-                   a, static_cast<unsigned long long>(c.revision()),
+  for (const auto& [key, c] : current) {
+    if (c.revision() > before[key]) {
+      std::fprintf(stderr, "tribo: machine %u, axis %u: revision %llu in effect: scheme %s, Kp %g N/m, Kd %g N s/m, "
+                   "k %g, mu %g\n", key.first, key.second, static_cast<unsigned long long>(c.revision()),
                    tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
                    c.observer_k(), c.observer_mu());
     } else {
-      std::fprintf(stderr, "tribo: axis %u: not applied within %.0f s: the controller refused it (its log says why) "
-                   "or runs no cycles (no plant)\n", a, o.timeout_s);
+      std::fprintf(stderr, "tribo: machine %u, axis %u: not applied within %.0f s: the controller refused it (its log "
+                   "says why) or runs no cycles (no plant)\n", key.first, key.second, o.timeout_s);
     }
   }
   return applied ? 0 : 1;

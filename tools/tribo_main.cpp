@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
           "SECONDS >= 0"));
   up_cmd->add_option("--out", up.out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
+  up_cmd->add_option("--machines", up.machines, "start N machines (run.machine, +1, ...), each with its own plant, "
+                     "controller and monitor, recorded in RUN_DIR/machine-M (default 1)")
+      ->check(CLI::Range(1, 64));
   up_cmd->add_flag("--standby", up.standby, "also start a hot standby controller (controller.role=standby)");
   up_cmd->add_option("--plant", up.plant, "sim (tribo-plant-sim), bridge (tribo-drive-bridge to the drive in drive.*), "
                      "virtual-drive (the bridge and tribo-virtual-drive)")
@@ -63,6 +66,9 @@ int main(int argc, char** argv) {
 
   auto* params_cmd = app.add_subcommand("params", "print every parameter: key, default, unit, range, meaning");
 
+  constexpr const char* kMachineHelp =
+      "the machine (its run.machine), or all: every machine on the domain (default: the domain's one machine; with "
+      "several it asks which)";
   tribo::commands::RequestOptions req;
   auto* enable_cmd = app.add_subcommand(
       "enable", "clear a latched fault: the plant accepts commands again / the controller takes the plant writing now");
@@ -70,6 +76,7 @@ int main(int argc, char** argv) {
   for (auto* c : {enable_cmd, disable_cmd}) {
     c->add_option("target", req.target, "plant or controller")->check(CLI::IsMember({"plant", "controller"}));
     c->add_option("--axis", req.axis, "one axis (default: all)");
+    c->add_option("--machine", req.machine.text, kMachineHelp);
     c->add_option("--timeout", req.timeout_s, "seconds to wait for the controller's answer (default 3)");
     c->add_option("--set", req.sets, "parameter override, e.g. run.domain_id=3 (repeatable)");
     c->add_option("--qos", req.qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
@@ -80,6 +87,7 @@ int main(int argc, char** argv) {
   auto* configure_cmd = app.add_subcommand(
       "configure", "switch a running controller's scheme and gains (at a cycle boundary, bumpless)");
   configure_cmd->add_option("--axis", configure_opts.axis, "one axis (default: all)");
+  configure_cmd->add_option("--machine", configure_opts.machine.text, kMachineHelp);
   configure_cmd->add_option("--scheme", configure_opts.scheme, "none | constant | position | asymmetric");
   configure_cmd->add_option("--kp", configure_opts.kp, "PD position gain, N/m");
   configure_cmd->add_option("--kd", configure_opts.kd, "PD velocity gain, N s/m");

@@ -1,6 +1,7 @@
 // tribo up: the whole system on this host. The monitor and the controller(s) first; the plant once the monitor
 // reports ready (it matched a controller's status), so the record starts at the first cycle; against the virtual
 // drive, the bridge once the drive's port is bound. Readiness is the notify protocol (supervisor.hpp), not a sleep.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <stdexcept>
@@ -49,51 +50,74 @@ int up(const UpOptions& o) {
   }
   if (o.lockstep) common.insert(common.end(), {"--set", "plant.clock=lockstep"});
   if (o.realtime_pace) common.insert(common.end(), {"--set", "plant.lockstep_pace=on"});
+  if (o.machines < 1 || params.run.machine + o.machines - 1 > 1'000'000) {
+    throw std::invalid_argument("--machines " + std::to_string(o.machines) + ": give 1 or more (machine ids up to "
+                                "1000000 from run.machine on)");
+  }
+  if (o.machines > 1 && o.plant != "sim") {
+    throw std::invalid_argument("--machines " + std::to_string(o.machines) + " needs --plant sim: each drive is its "
+                                "own machine, with its own drive.* file (start each with its run.machine)");
+  }
 
   up::Supervisor processes;
-  std::fprintf(stderr, "[tribo] starting: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant (FIFO %d) on CPU %d; "
-               "run directory %s\n",
+  std::fprintf(stderr, "[tribo] starting %d machine%s: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant "
+               "(FIFO %d) on CPU %d; run directory %s\n", o.machines, o.machines == 1 ? "" : "s",
                params.rt.monitor.cpu, params.rt.controller_priority, params.rt.controller_cpu,
                params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
-  up::Child* monitor = nullptr;
-  const up::Child* plant = nullptr;
-  if (o.monitor) {
-    auto args = common;
-    args.insert(args.end(), {"--out", out_dir});
-    if (o.raw_topics) args.push_back("--raw-topics");
-    monitor = &processes.start("tribo-monitor", args);
-  }
-  processes.start("tribo-controller", common);
-  if (o.standby) {
-    auto args = common;
-    args.insert(args.end(), {"--set", "controller.role=standby"});
-    processes.start("tribo-controller", args);
-  }
-  if (monitor != nullptr) wait_ready(processes, *monitor, "it matched the controller's status");
-  if (stop_requested()) {
-    // A stop during the start: nothing more is started, and what runs is stopped below.
-  } else if (o.plant == "sim") {
-    auto args = common;
-    if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
-    plant = &processes.start("tribo-plant-sim", args);
-  } else {
-    auto args = common;
-    if (o.plant == "virtual-drive") {
-      wait_ready(processes, processes.start("tribo-virtual-drive", common), "its port is open");
-      // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
-      args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
+  std::vector<const up::Child*> plants;
+  for (int i = 0; i < o.machines && !stop_requested(); ++i) {
+    // Several machines: each its run.machine, its record in machine-M/ and its live view on the next port.
+    const int machine = params.run.machine + i;
+    auto mine = common;
+    std::string record_dir = out_dir;
+    if (o.machines > 1) {
+      mine.insert(mine.end(), {"--set", "run.machine=" + std::to_string(machine)});
+      record_dir = out_dir + "/machine-" + std::to_string(machine);
+      if (params.run.live.foxglove_port > 0) {
+        mine.insert(mine.end(), {"--set", "run.foxglove_port=" + std::to_string(params.run.live.foxglove_port + i)});
+      }
     }
-    if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
-    plant = &processes.start("tribo-drive-bridge", args);
+    up::Child* monitor = nullptr;
+    if (o.monitor) {
+      auto args = mine;
+      args.insert(args.end(), {"--out", record_dir});
+      if (o.raw_topics) args.push_back("--raw-topics");
+      monitor = &processes.start("tribo-monitor", args);
+    }
+    processes.start("tribo-controller", mine);
+    if (o.standby) {
+      auto args = mine;
+      args.insert(args.end(), {"--set", "controller.role=standby"});
+      processes.start("tribo-controller", args);
+    }
+    if (monitor != nullptr) wait_ready(processes, *monitor, "it matched the controller's status");
+    if (stop_requested()) {
+      // A stop during the start: nothing more is started, and what runs is stopped below.
+    } else if (o.plant == "sim") {
+      auto args = mine;
+      if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
+      plants.push_back(&processes.start("tribo-plant-sim", args));
+    } else {
+      auto args = mine;
+      if (o.plant == "virtual-drive") {
+        wait_ready(processes, processes.start("tribo-virtual-drive", mine), "its port is open");
+        // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
+        args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
+      }
+      if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
+      plants.push_back(&processes.start("tribo-drive-bridge", args));
+    }
   }
 
   const auto start = std::chrono::steady_clock::now();
   bool failed = false;
+  std::size_t plants_done = 0;
   while (!stop_requested()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     if (const up::Child* c = processes.exited()) {
-      if (lockstep && c == plant && c->ok()) {
-        std::fprintf(stderr, "[tribo] the lockstep plant ran its %.3f s\n", duration_s);
+      if (lockstep && std::find(plants.begin(), plants.end(), c) != plants.end() && c->ok()) {
+        if (++plants_done < plants.size()) continue;
+        std::fprintf(stderr, "[tribo] the lockstep plant%s ran %.3f s\n", plants.size() == 1 ? "" : "s", duration_s);
         break;
       }
       std::fprintf(stderr, "[tribo] %s exited unexpectedly (status %d): stopping the others\n", c->name.c_str(),

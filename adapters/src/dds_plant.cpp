@@ -36,8 +36,8 @@ DdsPlant::DdsPlant(const DdsPlantConfig& config)
   incoming_.axes().reserve(TRIBO_MAX_AXES);
   state_.axes().reserve(TRIBO_MAX_AXES);
   writer_->register_instance(&command_);
-  participant_.reader(dds::kFrictionProfileTopic, dds::kLatchedReaderProfile, &truth_listener_);
-  reader_ = participant_.reader(dds::kMachineStateTopic, dds::kCyclicReaderProfile, nullptr, fdds::StatusMask::none());
+  participant_.reader(config_.machine, dds::kFrictionProfileTopic, dds::kLatchedReaderProfile, &truth_listener_);
+  reader_ = participant_.reader(config_.machine, dds::kMachineStateTopic, dds::kCyclicReaderProfile, nullptr, fdds::StatusMask::none());
   reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
   waitset_.attach_condition(reader_->get_statuscondition());
   triggered_.reserve(4);
@@ -117,7 +117,7 @@ std::optional<std::pair<ProfileSet, double>> DdsPlant::truth() {
 }
 
 void DdsPlant::publish_measured(const ProfileSet& p) {
-  msg::FrictionProfile m = dds::to_msg(p, config_.axis, msg::PROFILE_MEASURED, std::nan(""));
+  msg::FrictionProfile m = dds::to_msg(p, config_.machine, config_.axis, msg::PROFILE_MEASURED, std::nan(""));
   profiles_->write(&m);
 }
 
@@ -125,7 +125,7 @@ void DdsPlant::TruthListener::on_data_available(fdds::DataReader* reader) {
   msg::FrictionProfile p;
   fdds::SampleInfo info;
   while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
-    if (!info.valid_data || p.axis() != axis || p.role() != msg::PROFILE_TRUE) continue;
+    if (!info.valid_data || p.machine() != machine || p.axis() != axis || p.role() != msg::PROFILE_TRUE) continue;
     try {
       auto set = dds::from_msg(p);
       std::lock_guard<std::mutex> lock(mutex);

@@ -108,6 +108,7 @@ void ControllerNode::publish_config(fdds::DataWriter* writer, unsigned axis, std
   const control::Tuning t = helper_.published_tuning[axis];
   const control::AxisConfig& c = base_config_;
   msg::ControllerConfig m;
+  m.machine(machine_);
   m.axis(axis);
   m.revision(revision);
   m.scheme(tribo::dds::to_msg(t.scheme));

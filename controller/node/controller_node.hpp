@@ -108,10 +108,12 @@ struct Axis {
 // the cycle: the listener only copies into a lock-free queue (operator requests: tribo/dds/requests.hpp).
 class ConfigInbox : public fdds::DataReaderListener {
  public:
+  // machine: run.machine; a request for another machine's controller is not for this one.
+  explicit ConfigInbox(std::uint32_t machine) : machine_(machine) {}
   // RT-safe: copies into the queue; the helper thread validates and logs.
   void on_data_available(fdds::DataReader* reader) override {
     while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data) continue;
+      if (!info_.valid_data || request_.machine() != machine_) continue;
       TuningChange c;
       c.axis = request_.axis();
       c.tuning.scheme = tribo::dds::from_msg(request_.scheme());
@@ -125,6 +127,7 @@ class ConfigInbox : public fdds::DataReaderListener {
   std::atomic<std::uint64_t> dropped{0};
 
  private:
+  std::uint32_t machine_;
   msg::ControllerConfig request_;
   fdds::SampleInfo info_;
 };
@@ -203,6 +206,7 @@ class ControllerNode : public fdds::DataReaderListener {
   // after setup.
   void publish_config(fdds::DataWriter* writer, unsigned axis, std::uint64_t revision);
 
+  std::uint32_t machine() const noexcept { return machine_; }
   // Non-RT (the configuration reader's listener): a standby follows the active controller's reference.
   void follow_origin(unsigned axis, std::int64_t origin_ns) {
     if (standby_ && axis < axes_.size() && origin_ns != 0) {
@@ -228,6 +232,11 @@ class ControllerNode : public fdds::DataReaderListener {
   void trust(const tribo::dds::AnnouncedWriters& announced) { announced_ = &announced; }
 
   std::uint64_t cycles() const { return link_.cycles.load(std::memory_order_relaxed); }
+  // Whether any plant state reached the cycle (answered, refused or of another machine).
+  bool heard_a_plant() const {
+    return cycles() > 0 || link_.states_refused.load(std::memory_order_relaxed) > 0 ||
+           link_.other_machine.load(std::memory_order_relaxed) > 0;
+  }
   // The plant watchdog beats it, the cycle marks when it is inside: what systemd's watchdog is fed on.
   CycleLiveness& liveness() { return liveness_; }
   std::uint64_t deadline_misses() const { return link_.deadline_misses.load(std::memory_order_relaxed); }

@@ -61,13 +61,15 @@ Scheme from_msg(msg::Scheme s) noexcept {
   return Scheme::none;
 }
 
-msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c) {
+msg::FrictionProfile to_msg(const ProfileSet& profiles, std::uint32_t machine, unsigned axis, msg::ProfileRole role,
+                            double scale_c) {
   const auto& f = profiles.forward.values_n();
   if (f.size() > TRIBO_MAX_PROFILE_SEGMENTS) {
     throw std::invalid_argument("profile has " + std::to_string(f.size()) + " segments; the topic carries at most " +
                                 std::to_string(TRIBO_MAX_PROFILE_SEGMENTS));
   }
   msg::FrictionProfile m;
+  m.machine(machine);
   m.axis(axis);
   m.role(role);
   m.count(static_cast<uint32_t>(f.size()));

@@ -21,6 +21,8 @@
 #include "tribo/common/data_dir.hpp"
 #include "tribo/common/rt.hpp"
 #include "host_only.hpp"
+#include "fastdds_log.hpp"
+#include "machine_filter.hpp"
 #include "tribo/dds/guarded_type.hpp"
 #include "tribo/dds/topics.hpp"
 #include "tribo/dds/writer_id.hpp"
@@ -55,51 +57,6 @@ const TopicType kTopicTypes[] = {
     guarded<msg::ControllerConfig, msg::ControllerConfigPubSubType>(kControllerConfigTopic),
     guarded<msg::OperatorRequest, msg::OperatorRequestPubSubType>(kOperatorRequestTopic),
     guarded<msg::ControllerConfig, msg::ControllerConfigPubSubType>(kConfigRequestTopic),
-};
-
-// Samples Fast DDS dropped because they were longer than the reader's preallocated payload: counted from its log
-// (the message is all it gives).
-std::atomic<std::uint64_t> g_oversized{0};
-
-// Non-RT: Fast DDS's logging thread. Fast DDS's messages into tribo's log, with its category. A message that
-// repeats (Fast DDS logs one error per dropped sample) is shown at its 1st, 10th, 100th, ... occurrence, with
-// the count, so a flood of bad samples cannot flood the log.
-class FastDdsLog : public fdds::LogConsumer {
- public:
-  void Consume(const fdds::Log::Entry& entry) override {
-    if (entry.message.find("is larger than the history payload size") != std::string::npos) {
-      g_oversized.fetch_add(1, std::memory_order_relaxed);
-    }
-    const std::string category = entry.context.category != nullptr ? entry.context.category : "";
-    // A participant without DDS-Security leaving a secure domain: its departure (a key-only DATA(p) dispose of 28
-    // bytes) is not a message this participant's discovery reads, and Fast DDS warns twice about each. Nothing is
-    // wrong; the refused participant was never admitted. Said once, in words, then counted silently.
-    if (entry.message.find("too large key-only data") != std::string::npos ||
-        entry.message.find("Problem getting the key of the change") != std::string::npos) {
-      if (departures_++ == 0) {
-        spdlog::info("Fast DDS {}: {} (a participant without DDS-Security left this domain; its departure notice is "
-                     "not readable here and is ignored: harmless, logged once)", category, entry.message);
-      }
-      return;
-    }
-    if (seen_.size() > 256) seen_.clear();
-    const std::uint64_t n = ++seen_[category + ' ' + entry.message];
-    std::uint64_t shown = 1;
-    while (shown < n) shown *= 10;
-    if (shown != n) return;
-    const auto level = entry.kind == fdds::Log::Kind::Error     ? spdlog::level::err
-                       : entry.kind == fdds::Log::Kind::Warning ? spdlog::level::warn
-                                                                : spdlog::level::info;
-    if (n == 1) {
-      spdlog::log(level, "Fast DDS {}: {}", category, entry.message);
-    } else {
-      spdlog::log(level, "Fast DDS {}: {} ({} times so far)", category, entry.message, n);
-    }
-  }
-
- private:
-  std::map<std::string, std::uint64_t> seen_;
-  std::uint64_t departures_ = 0;  // warnings about departing participants without security
 };
 
 template <class T>
@@ -286,6 +243,7 @@ Participant::Participant(int domain_id, Network network, const std::string& qos_
       throw std::runtime_error("cannot register the type " + type.get_type_name());
     }
   }
+  machine_topics_ = std::make_unique<MachineTopics>(participant_);
   for (const auto& t : kTopicTypes) {
     fdds::Topic* topic = participant_->create_topic(t.topic, topic_types[t.topic], fdds::TOPIC_QOS_DEFAULT);
     if (topic == nullptr) throw std::runtime_error(std::string("cannot create topic ") + t.topic);
@@ -330,7 +288,7 @@ Refusals Participant::refusals() const {
     r.endpoints = watcher_->endpoints.load(std::memory_order_relaxed);
   }
   for (const auto& g : guarded_) r.samples += g.guard->refused();
-  r.oversized = g_oversized.load(std::memory_order_relaxed);
+  r.oversized = fastdds_oversized_samples();
   return r;
 }
 
@@ -382,9 +340,19 @@ fdds::DataWriter* Participant::writer(const char* topic_name, const char* profil
 
 fdds::DataReader* Participant::reader(const char* topic_name, const char* profile, fdds::DataReaderListener* listener,
                                       const fdds::StatusMask& mask) {
-  fdds::DataReader* r = subscriber_->create_datareader_with_profile(topic(topic_name), profile, listener, mask);
+  return make_reader(topic(topic_name), profile, listener, mask);
+}
+
+fdds::DataReader* Participant::reader(std::uint32_t machine, const char* topic_name, const char* profile,
+                                      fdds::DataReaderListener* listener, const fdds::StatusMask& mask) {
+  return make_reader(machine_topics_->of(topic(topic_name), machine), profile, listener, mask);
+}
+
+fdds::DataReader* Participant::make_reader(fdds::TopicDescription* t, const char* profile,
+                                           fdds::DataReaderListener* listener, const fdds::StatusMask& mask) {
+  fdds::DataReader* r = subscriber_->create_datareader_with_profile(t, profile, listener, mask);
   if (r == nullptr) {
-    throw std::runtime_error(std::string("cannot create a reader on ") + topic_name + " with QoS profile '" + profile +
+    throw std::runtime_error("cannot create a reader on " + t->get_name() + " with QoS profile '" + profile +
                              "' (is it in the QoS file?)");
   }
   return r;

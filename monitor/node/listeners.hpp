@@ -15,6 +15,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "tribo/common/liveness.hpp"
@@ -42,17 +43,37 @@ inline monitor::RecordRow to_row(const msg::ControllerTick& t, const msg::AxisSt
   return r;
 }
 
+// A monitor records one machine (run.machine): the samples of the others on its domain are not its record. Logs
+// the first sample of each other machine it meets, once.
+class MachineFilter {
+ public:
+  explicit MachineFilter(std::uint32_t machine) : machine_(machine) {}
+  bool mine(std::uint32_t machine, const char* what) {
+    if (machine == machine_) return true;
+    if (others_.insert(machine).second) {
+      spdlog::info("{} of machine {} not recorded: this monitor records machine {} (run.machine)", what, machine,
+                   machine_);
+    }
+    return false;
+  }
+
+ private:
+  std::uint32_t machine_;
+  std::set<std::uint32_t> others_;
+};
+
 // Status samples arrive in a Fast DDS thread; a writer thread turns them into CSV rows and flushes every 10 ms.
 class Recorder : public fdds::DataReaderListener {
  public:
-  // mcap: where every batch recorded also goes, as received (nullptr: nowhere).
-  Recorder(const std::string& path, McapRecorder* mcap) : writer_(path), mcap_(mcap) {}
+  // mcap: where every batch recorded also goes, as received (nullptr: nowhere). machine: the one recorded.
+  Recorder(const std::string& path, McapRecorder* mcap, std::uint32_t machine)
+      : writer_(path), mcap_(mcap), machine_(machine) {}
 
   void on_data_available(fdds::DataReader* reader) override {
     fdds::SampleInfo info;
     std::lock_guard<std::mutex> lock(mutex_);
     while (reader->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
+      if (!info.valid_data || !machine_.mine(batch_.machine(), "controller status")) continue;
       std::size_t rows = 0;
       for (const auto& t : batch_.ticks()) rows += t.axis_count();
       if (rows != batch_.axes().size()) {  // its ticks do not own its rows: nothing of it can be trusted
@@ -120,6 +141,7 @@ class Recorder : public fdds::DataReaderListener {
  private:
   monitor::RecordWriter writer_;
   McapRecorder* mcap_;
+  MachineFilter machine_;
   msg::ControllerStatusBatch batch_;
   std::uint64_t refused_batches_ = 0;
   std::mutex mutex_;
@@ -143,8 +165,9 @@ class TopicLog : public fdds::DataReaderListener {
  public:
   using Format = int (*)(const T&, std::size_t axis, char*, std::size_t);
   using Time = std::int64_t (*)(const T&);  // the sample's own time, ns (its log time in record.mcap)
-  TopicLog(const std::string& path, const char* header, Format format, McapRecorder* mcap, Time time)
-      : file_(std::fopen(path.c_str(), "w")), format_(format), mcap_(mcap), time_(time) {
+  TopicLog(const std::string& path, const char* header, Format format, McapRecorder* mcap, Time time,
+           std::uint32_t machine)
+      : file_(std::fopen(path.c_str(), "w")), format_(format), mcap_(mcap), time_(time), machine_(machine) {
     if (file_ == nullptr) throw std::runtime_error("cannot create '" + path + "'");
     std::fprintf(file_, "%s\n", header);
   }
@@ -154,7 +177,9 @@ class TopicLog : public fdds::DataReaderListener {
     std::lock_guard<std::mutex> lock(mutex_);
     char line[512];
     while (reader->take_next_sample(&sample_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data) continue;
+      if (!info_.valid_data || !machine_.mine(sample_.machine(), tribo::dds::topic_name(reader).c_str())) {
+        continue;
+      }
       const std::uint64_t seq = sample_.seq();
       // A new writer (restarted process) starts its own sequence: only a forward jump is a loss.
       if (have_last_ && info_.publication_handle == last_writer_ && seq > last_seq_ + 1) lost_ += seq - last_seq_ - 1;
@@ -165,7 +190,7 @@ class TopicLog : public fdds::DataReaderListener {
         const int n = format_(sample_, a, line, sizeof line);
         if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
       }
-      if (mcap_ != nullptr) mcap_->record(reader->get_topicdescription()->get_name().c_str(), sample_, seq, time_(sample_));
+      if (mcap_ != nullptr) mcap_->record(tribo::dds::topic_name(reader).c_str(), sample_, seq, time_(sample_));
       ++recorded_;
     }
   }
@@ -183,6 +208,7 @@ class TopicLog : public fdds::DataReaderListener {
   Format format_;
   McapRecorder* mcap_;
   Time time_;
+  MachineFilter machine_;
   std::mutex mutex_;
   T sample_;
   fdds::SampleInfo info_;
@@ -221,14 +247,14 @@ inline int format_command(const msg::MachineCommand& c, std::size_t axis, char* 
 class LatchedState : public fdds::DataReaderListener {
  public:
   // mcap: where every profile and configuration also goes, stamped with its arrival (nullptr: nowhere).
-  explicit LatchedState(McapRecorder* mcap) : mcap_(mcap) {}
+  LatchedState(McapRecorder* mcap, std::uint32_t machine) : mcap_(mcap), machine_(machine) {}
   void on_data_available(fdds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (reader->get_topicdescription()->get_name() == tribo::dds::kFrictionProfileTopic) {
+    if (tribo::dds::topic_name(reader) == tribo::dds::kFrictionProfileTopic) {
       msg::FrictionProfile p;
       fdds::SampleInfo info;
       while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || !machine_.mine(p.machine(), "a friction profile")) continue;
         if (mcap_ != nullptr) mcap_->record(tribo::dds::kFrictionProfileTopic, p, 0, now_ns());
         if (p.axis() != 0) continue;  // the report draws axis 0
         try {
@@ -249,7 +275,7 @@ class LatchedState : public fdds::DataReaderListener {
       msg::ControllerConfig c;
       fdds::SampleInfo info;
       while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
+        if (!info.valid_data || !machine_.mine(c.machine(), "a controller configuration")) continue;
         if (mcap_ != nullptr) mcap_->record(tribo::dds::kControllerConfigTopic, c, c.revision(), now_ns());
         // Logged once per revision (the controller republishes it when its reference restarts, too).
         auto [it, fresh] = shown_revision_.try_emplace(c.axis(), c.revision());
@@ -268,6 +294,7 @@ class LatchedState : public fdds::DataReaderListener {
 
  private:
   McapRecorder* mcap_;
+  MachineFilter machine_;
   std::map<std::uint32_t, std::uint64_t> shown_revision_;  // configuration revision logged, per axis
   std::mutex mutex_;
   monitor::RunInfo info_;

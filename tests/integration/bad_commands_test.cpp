@@ -108,11 +108,13 @@ INSTANTIATE_TEST_SUITE_P(Plant, BadCommands,
                                            Case{"huge", kOutOfRange}, Case{"regress", kSequence}),
                          [](const auto& info) { return std::string(info.param.mode); });
 
-// A whole machine command that is not this plant's (another machine, another axis count) is refused whole: none of
-// its forces is applied, the plant counts it and says which, and its watchdog takes the safe action (stale).
+// A whole machine command that is not this plant's is never applied: one with another axis count is refused whole
+// (the plant counts it and says which); one for another machine never reaches the plant at all (its command reader
+// takes its own machine's only: on a domain of several machines the others' commands are not its business). In
+// both its watchdog takes the safe action (stale).
 class ForeignMachineCommands : public ::testing::TestWithParam<const char*> {};
 
-TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForce) {
+TEST_P(ForeignMachineCommands, AreNeverAppliedAndTheWatchdogZeroesTheForce) {
   const std::string mode = GetParam();
   const fs::path dir = fs::temp_directory_path() / ("tribo_machine_" + mode + std::to_string(::getpid()));
   const std::string log = (dir / "processes.log").string();
@@ -144,11 +146,15 @@ TEST_P(ForeignMachineCommands, AreRefusedWholeCountedAndTheWatchdogZeroesTheForc
                      << (latched_early >= 0 ? " (it latched at state " + std::to_string(latched_early) + ")" : "");
   EXPECT_EQ(refused_before, 0.0) << "no good command was refused";
   EXPECT_GT(after, 0u) << "the plant sampled on after the foreign stream began";
-  // One command per state after the switch (the commander answers each; in lockstep none of them is an answer,
-  // so each tick waits its timeout): all of them counted, the last state's own answer not yet.
-  EXPECT_GE(refused_last - refused_before, static_cast<double>(after)) << mode << ": the plant counts what it refused";
-  EXPECT_TRUE(log_has(log, mode == "other-machine" ? "commands for machine 7 refused" : "commands with 2 axes refused"))
-      << "the plant's log says which; see " << log;
+  if (mode == "other-machine") {
+    EXPECT_EQ(refused_last, 0.0) << "another machine's commands never reached the plant";
+    EXPECT_FALSE(log_has(log, "refused")) << "see " << log;
+  } else {
+    // One command per state after the switch (the commander answers each; in lockstep none of them is an answer,
+    // so each tick waits its timeout): all of them counted, the last state's own answer not yet.
+    EXPECT_GE(refused_last - refused_before, static_cast<double>(after)) << mode << ": the plant counts what it refused";
+    EXPECT_TRUE(log_has(log, "commands with 2 axes refused")) << "the plant's log says which; see " << log;
+  }
   if (!HasFailure()) fs::remove_all(dir);
 }
 

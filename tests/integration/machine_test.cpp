@@ -1,7 +1,8 @@
 // One machine per sample (issue 15, item 1), with real processes: a controller and a plant that disagree on what
 // the machine is never move it. A plant with more axes than the controller serves gets its states refused (the
-// controller says how many axes it saw and serves); a plant of another machine gets its states ignored (a plant
-// refusing another machine's commands is tests/integration/bad_commands_test.cpp's). In both the plant applies no
+// controller says how many axes it saw and serves); a plant of another machine never reaches the controller (its
+// reader takes its own machine's states only), and the controller says that a plant matched but sent none of its
+// machine's. In both the plant applies no
 // command, its force stays zero, its fault bits say why (no fresh command), and the controller's log names the
 // mismatch.
 #include <chrono>
@@ -32,14 +33,18 @@ TEST_P(MachineMismatch, NothingMovesTheTableAndBothSidesSayWhy) {
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "controller.log").string(), plant_log = (dir / "plant.log").string();
   const std::string domain = "run.domain_id=" + std::to_string(140 + ::getpid() % 10);
-  const pid_t monitor = spawn({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "4.5", "--out",
-                               dir.string(), "--set", domain}, log);
+  // The monitor watches the plant's machine: it logs that plant's states (a monitor records one machine).
+  std::vector<std::string> monitor_args{bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "4.5",
+                                        "--out", dir.string(), "--set", domain};
   const pid_t controller = spawn({bin + "/tribo-controller", "--duration", "4", "--set", domain}, log);
   std::vector<std::string> plant{bin + "/tribo-plant-sim", "--duration", "3", "--set", domain};
   for (const auto& s : m.plant_sets) {
-    plant.push_back("--set");
-    plant.push_back(s);
+    for (auto* args : {&plant, &monitor_args}) {
+      args->push_back("--set");
+      args->push_back(s);
+    }
   }
+  const pid_t monitor = spawn(monitor_args, log);
   const pid_t p = spawn(plant, plant_log);
   EXPECT_EQ(wait_for(p), 0) << "see " << plant_log;
   EXPECT_EQ(wait_for(controller), 0) << "see " << log;
@@ -62,5 +67,5 @@ TEST_P(MachineMismatch, NothingMovesTheTableAndBothSidesSayWhy) {
 INSTANTIATE_TEST_SUITE_P(
     Controller, MachineMismatch,
     ::testing::Values(Mismatch{"MoreAxesThanTheControllerServes", {"run.axes=2"}, "with 2 axes refused"},
-                      Mismatch{"AnotherMachine", {"run.machine=5"}, "states of machine 5 ignored"}),
+                      Mismatch{"AnotherMachine", {"run.machine=5"}, "but no state of machine 0 came"}),
     [](const auto& info) { return std::string(info.param.name); });

@@ -50,8 +50,9 @@ class DdsPlant final : public PlantInterface {
 
  private:
   struct TruthListener : eprosima::fastdds::dds::DataReaderListener {
-    explicit TruthListener(unsigned axis) : axis(axis) {}
+    TruthListener(std::uint32_t machine, unsigned axis) : machine(machine), axis(axis) {}
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
+    std::uint32_t machine;
     unsigned axis;
     std::mutex mutex;
     std::optional<std::pair<ProfileSet, double>> truth;
@@ -60,7 +61,7 @@ class DdsPlant final : public PlantInterface {
   bool take_newest() noexcept;
 
   DdsPlantConfig config_;
-  TruthListener truth_listener_{config_.axis};
+  TruthListener truth_listener_{config_.machine, config_.axis};
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   eprosima::fastdds::dds::DataWriter* profiles_ = nullptr;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;

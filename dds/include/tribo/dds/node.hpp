@@ -40,7 +40,9 @@ msg::Scheme to_msg(Scheme scheme) noexcept;
 Scheme from_msg(msg::Scheme scheme) noexcept;
 
 // Setup only (the profile message is 16 KiB of arrays).
-msg::FrictionProfile to_msg(const ProfileSet& profiles, unsigned axis, msg::ProfileRole role, double scale_c);
+// machine: run.machine of the publisher (the profile's key is machine, axis and role).
+msg::FrictionProfile to_msg(const ProfileSet& profiles, std::uint32_t machine, unsigned axis, msg::ProfileRole role,
+                            double scale_c);
 // Throws std::invalid_argument if the message does not hold a valid profile.
 ProfileSet from_msg(const msg::FrictionProfile& m);
 

@@ -27,7 +27,11 @@ namespace tribo::dds {
 // The QoS file: --qos, else $TRIBO_QOS_FILE, else qos.xml of tribo's data directory (common/data_dir.hpp).
 std::string default_qos_file();
 
+// The topic a reader reads: for a reader of one machine (Participant::reader(machine, ...)), the topic filtered.
+std::string topic_name(const eprosima::fastdds::dds::DataReader* reader);
+
 class SampleGuard;
+class MachineTopics;
 
 // What a participant refused, so far. Each refusal is also logged, with its reason, when it happens.
 struct Refusals {
@@ -60,6 +64,12 @@ class Participant {
   eprosima::fastdds::dds::DataReader* reader(
       const char* topic, const char* profile, eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
+  // A reader of `machine`'s samples only, on a topic keyed by machine (machine_filter.hpp): another tribo
+  // process's writer does not even send it another machine's.
+  eprosima::fastdds::dds::DataReader* reader(
+      std::uint32_t machine, const char* topic, const char* profile,
+      eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
+      const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
   // Thread-safe.
   Refusals refusals() const;
@@ -71,6 +81,9 @@ class Participant {
 
  private:
   class Watcher;
+  eprosima::fastdds::dds::DataReader* make_reader(eprosima::fastdds::dds::TopicDescription* topic, const char* profile,
+                                                  eprosima::fastdds::dds::DataReaderListener* listener,
+                                                  const eprosima::fastdds::dds::StatusMask& mask);
   struct Guarded {
     std::string topics;  // the topics of the type ("a and b")
     std::string type_name;
@@ -91,6 +104,7 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::unique_ptr<MachineTopics> machine_topics_;
 };
 
 }  // namespace tribo::dds

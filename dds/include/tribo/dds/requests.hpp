@@ -15,12 +15,14 @@ namespace tribo::dds {
 
 class RequestInbox : public eprosima::fastdds::dds::DataReaderListener {
  public:
-  RequestInbox(unsigned axes, msg::RequestTarget target)
-      : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)), target_(target) {}
+  // machine: run.machine of this process; a request for another machine is not for it.
+  RequestInbox(std::uint32_t machine, unsigned axes, msg::RequestTarget target)
+      : all_((axes >= 64) ? ~0ULL : ((1ULL << axes) - 1)), machine_(machine), target_(target) {}
   // RT-safe: copies into members, sets bits.
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
     while (reader->take_next_sample(&request_, &info_) == ReturnCode_t::RETCODE_OK) {
       if (!info_.valid_data || request_.target() != target_) continue;
+      if (request_.machine() >= 0 && static_cast<std::uint32_t>(request_.machine()) != machine_) continue;
       const std::uint64_t mask =
           request_.axis() < 0 ? all_ : (request_.axis() < 64 ? (1ULL << request_.axis()) & all_ : 0);
       (request_.action() == msg::ACTION_ENABLE ? enable : disable).fetch_or(mask, std::memory_order_relaxed);
@@ -31,6 +33,7 @@ class RequestInbox : public eprosima::fastdds::dds::DataReaderListener {
 
  private:
   std::uint64_t all_;
+  std::uint32_t machine_;
   msg::RequestTarget target_;
   msg::OperatorRequest request_;
   eprosima::fastdds::dds::SampleInfo info_;

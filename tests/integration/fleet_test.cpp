@@ -1,0 +1,113 @@
+// Several machines on one domain and one host (issue 29, item 2), with real processes: four machines, each its own
+// plant, controller and monitor, differing in their reference and their table. Each controller drives only its
+// own plant, each record holds only its machine, nothing is refused or latched that should not be, and a request
+// or a configuration change for one machine reaches only that machine; a request that names no machine asks which.
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <thread>
+
+#include "harness.hpp"
+#include "tribo/common/vocabulary.hpp"
+#include "tribo/monitor/record.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+
+namespace {
+constexpr int kMachines = 4;
+double high_m(int m) { return 0.2 + 0.2 * m; }  // each machine's stroke: its records tell it apart
+double c_of(int m) { return 1.0 + 0.25 * m; }   // each table's friction scale: its true profile tells it apart
+}  // namespace
+
+TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_fleet_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string domain = "run.domain_id=" + std::to_string(150 + ::getpid() % 10);
+  const std::string requests_log = (dir / "requests.log").string();
+  auto log_of = [&](int m) { return (dir / ("machine-" + std::to_string(m) + ".log")).string(); };
+  auto sets = [&](int m, std::vector<std::string> args) {
+    // A timer late by a few ms on a busy host is no fault of the machines': the controllers drive on (resume).
+    for (const std::string& s : {domain, "run.machine=" + std::to_string(m), std::string("run.foxglove_port=0"),
+                                 std::string("controller.plant_loss=resume"), "reference.high_m=" + std::to_string(high_m(m)),
+                                 std::string("reference.period_s=2"), "plant.c=" + std::to_string(c_of(m))}) {
+      args.insert(args.end(), {"--set", s});
+    }
+    return args;
+  };
+  std::vector<pid_t> monitors, controllers, plants;
+  for (int m = 0; m < kMachines; ++m) {
+    monitors.push_back(spawn(sets(m, {bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "11",
+                                      "--out", (dir / ("machine-" + std::to_string(m))).string()}), log_of(m)));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  for (int m = 0; m < kMachines; ++m) {
+    controllers.push_back(spawn(sets(m, {bin + "/tribo-controller", "--duration", "10.5"}), log_of(m)));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  for (int m = 0; m < kMachines; ++m) {
+    plants.push_back(spawn(sets(m, {bin + "/tribo-plant-sim", "--duration", "9"}), log_of(m)));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  auto tribo = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), bin + "/tribo");
+    args.insert(args.end(), {"--set", domain});
+    return wait_for(spawn(args, requests_log));
+  };
+  // Without --machine, four machines: the request asks which and changes nothing.
+  EXPECT_NE(tribo({"configure", "--scheme", "constant"}), 0);
+  EXPECT_TRUE(log_has(requests_log, "machines 0, 1, 2, 3 on DDS domain")) << "see " << requests_log;
+  EXPECT_EQ(tribo({"configure", "--machine", "2", "--scheme", "constant"}), 0) << "see " << requests_log;
+  EXPECT_EQ(tribo({"disable", "plant", "--machine", "1"}), 0) << "see " << requests_log;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(tribo({"enable", "plant", "--machine", "1"}), 0) << "see " << requests_log;
+  for (auto* group : {&plants, &controllers, &monitors}) {
+    for (const pid_t p : *group) EXPECT_EQ(wait_for(p), 0);
+  }
+
+  std::set<std::uint64_t> controller_ids;
+  for (int m = 0; m < kMachines; ++m) {
+    const fs::path run = dir / ("machine-" + std::to_string(m));
+    SCOPED_TRACE("machine " + std::to_string(m) + ", see " + log_of(m));
+    // Each record: its machine's controller only, on its machine's stroke, with its machine's table.
+    const auto rows = tribo::monitor::read_record((run / "record.csv").string());
+    ASSERT_GT(rows.size(), 3000u);
+    std::set<std::uint64_t> ids;
+    double top = -1.0;
+    bool switched = false;
+    std::size_t driven = 0;
+    for (const auto& r : rows) {
+      ids.insert(r.controller_id);
+      top = std::max(top, r.setpoint_m);
+      switched = switched || r.scheme == tribo::Scheme::constant;
+      driven += r.in_control ? 1 : 0;
+      ASSERT_EQ(r.faults & (tribo::kFaultPlantChanged | tribo::kFaultForeignWriter), 0u) << "status " << r.seq;
+    }
+    EXPECT_EQ(ids.size(), 1u) << "one controller reported";
+    controller_ids.insert(*ids.begin());
+    EXPECT_NEAR(top, high_m(m), 1e-9) << "the record follows its machine's reference";
+    EXPECT_GT(driven, rows.size() * 9 / 10) << "its plant applied its commands";
+    EXPECT_EQ(switched, m == 2) << "only machine 2 was configured";
+    std::ifstream run_info(run / "run.json");
+    const auto info = nlohmann::json::parse(run_info);
+    EXPECT_NEAR(info["c_true"].get<double>(), c_of(m), 1e-12) << "its own table's profile";
+    // Its plant's states only, and the operator's disable on machine 1's plant alone.
+    const Table s(run / "plant_state.csv");
+    ASSERT_GT(s.rows(), 1000u);
+    bool latched = false;
+    for (std::size_t k = 0; k < s.rows(); ++k) {
+      ASSERT_EQ(s["machine"][k], m) << "row " << k;
+      latched = latched || (static_cast<std::uint32_t>(s["fault_flags"][k]) & kLatched) != 0;
+    }
+    EXPECT_EQ(latched, m == 1) << "only machine 1's plant was disabled";
+    for (const char* word : {"refused", "ignored", "not recorded", "another plant", "stranger"}) {
+      EXPECT_FALSE(log_has(log_of(m), word)) << "'" << word << "' in the log";
+    }
+  }
+  EXPECT_EQ(controller_ids.size(), static_cast<std::size_t>(kMachines)) << "four controllers, one per record";
+  if (!HasFailure()) fs::remove_all(dir);
+}
