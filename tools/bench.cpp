@@ -32,10 +32,11 @@ namespace tribo::bench {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::string& secure_dir) {
+json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::string& secure_dir, int machines) {
   std::ostringstream cmd;
   cmd << quote((bin_dir() / "tribo").string()) << " up --duration " << o.duration_s << " --out "
       << quote(dir.string());
+  if (machines > 1) cmd << " --machines " << machines;
   // A timing run must run to the end: on a shared VM a stall longer than the 3 ms deadline would latch the
   // controller (controller.plant_loss=latch) and end the measurement; --set can override this.
   cmd << " --set controller.plant_loss=resume";
@@ -44,8 +45,9 @@ json run_tribo(const LatencyBenchOptions& o, const fs::path& dir, const std::str
   if (!secure_dir.empty()) cmd << " --secure " << quote(secure_dir);
   cmd << " > " << quote((dir.string() + ".log")) << " 2>&1";
   capture(cmd.str());
-  std::ifstream in(dir / "summary.json");
   json s;
+  if (machines > 1) return s;
+  std::ifstream in(dir / "summary.json");
   in >> s;
   return s;
 }

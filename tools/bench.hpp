@@ -34,4 +34,10 @@ int run_axes_bench(const LatencyBenchOptions& options, const std::vector<int>& a
 // ticks per second of wall time, how many ticks timed out without their command, status rows lost.
 int run_lockstep_bench(const LatencyBenchOptions& options, const std::vector<int>& axes);
 
+// `tribo bench fleet`: N machines of `axes` axes on this host (tribo up --machines N: each its own plant,
+// controller and monitor), for each N, between two runs of one machine alone: each machine's tick round against
+// the alone runs' (their mean p50), its misses and its status rows lost. Prints the table and whether every
+// machine's round p50 stayed within 1.3 times the alone one's with no status row lost.
+int run_fleet_bench(const LatencyBenchOptions& options, const std::vector<int>& machines, int axes);
+
 }  // namespace tribo::bench

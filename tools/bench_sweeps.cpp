@@ -1,4 +1,5 @@
-// `tribo bench axes` and `tribo bench lockstep`: the live system run once per axis count (tools/bench.hpp).
+// `tribo bench axes`, `tribo bench lockstep` and `tribo bench fleet`: the live system run once per axis count or
+// machine count (tools/bench.hpp).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -107,6 +108,86 @@ int run_lockstep_bench(const LatencyBenchOptions& o, const std::vector<int>& axe
   }
   std::ofstream(out / "lockstep.json") << json{{"runs", result}, {"table", table.str()}}.dump(2) << "\n";
   std::printf("%s", table.str().c_str());
+  return 0;
+}
+
+int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machines, int axes) {
+  const fs::path out(o.out_dir);
+  fs::create_directories(out);
+  LatencyBenchOptions run = o;
+  run.sets.push_back("run.axes=" + std::to_string(axes));
+  run.sets.push_back("run.foxglove_port=0");  // N monitors: no live view to share a port
+  const char* round_key = axes > 1 ? "sensor_to_actuator_all_axes" : "sensor_to_actuator";
+  // One machine alone, before and after the fleets: the host drifts, and the ratio is to what it did meanwhile.
+  std::vector<json> alone;
+  auto run_alone = [&](const char* when) {
+    std::fprintf(stderr, "[bench] one machine alone (%s), %d axes, %.0f s\n", when, axes, o.duration_s);
+    alone.push_back(run_tribo(run, out / (std::string("alone_") + when)));
+  };
+  run_alone("before");
+  std::vector<std::pair<int, std::vector<json>>> fleets;
+  for (int n : machines) {
+    std::fprintf(stderr, "[bench] tribo up --machines %d, %d axes each, %.0f s\n", n, axes, o.duration_s);
+    const fs::path dir = out / ("fleet_" + std::to_string(n));
+    std::vector<json> summaries;
+    if (n == 1) {
+      summaries.push_back(run_tribo(run, dir));
+    } else {
+      run_tribo(run, dir, "", n);
+      for (int m = 0; m < n; ++m) {
+        json s;
+        std::ifstream in(dir / ("machine-" + std::to_string(m)) / "summary.json");
+        if (in) in >> s;
+        summaries.push_back(s);
+      }
+    }
+    fleets.emplace_back(n, summaries);
+  }
+  run_alone("after");
+  double alone_sum = 0.0;
+  int alone_n = 0;
+  for (const json& s : alone) {
+    const json p50 = get(s, {"timing_us", round_key, "p50"});
+    if (p50.is_number()) alone_sum += p50.get<double>(), ++alone_n;
+  }
+  const double alone_p50 = alone_n > 0 ? alone_sum / alone_n : 0.0;
+  std::ostringstream table;
+  table << "| machines | machine | tick round p50 us | p99 us | p99.9 us | p50 / alone | plant periods without command "
+           "| status rows lost |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  auto row = [&](const std::string& n, const std::string& m, const json& s) {
+    const json round = get(s, {"timing_us", round_key});
+    const json p50 = get(round, {"p50"});
+    char ratio[16] = "–";
+    if (p50.is_number() && alone_p50 > 0) std::snprintf(ratio, sizeof ratio, "%.2f", p50.get<double>() / alone_p50);
+    table << "| " << n << " | " << m << " | " << cell(get(round, {"p50"})) << " | " << cell(get(round, {"p99"}))
+          << " | " << cell(get(round, {"p99_9"})) << " | "
+          << ratio << " | "
+          << get(s, {"timing_us", "plant_commands_missed"}).dump() << " | " << get(s, {"record", "samples_lost"}).dump()
+          << " |\n";
+  };
+  row("1 alone", "before", alone.front());
+  json result = json::array();
+  bool within = alone_n == 2;
+  for (const auto& [n, summaries] : fleets) {
+    for (std::size_t m = 0; m < summaries.size(); ++m) {
+      const json& s = summaries[m];
+      row(std::to_string(n), std::to_string(m), s);
+      const json p50 = get(s, {"timing_us", round_key, "p50"});
+      const json lost = get(s, {"record", "samples_lost"});
+      within = within && p50.is_number() && p50.get<double>() <= 1.3 * alone_p50 && lost.is_number() && lost == 0;
+      result.push_back({{"machines", n}, {"machine", m}, {"timing_us", get(s, {"timing_us"})},
+                        {"record", get(s, {"record"})}});
+    }
+  }
+  row("1 alone", "after", alone.back());
+  std::ostringstream verdict;
+  verdict << "one machine alone: tick round p50 " << cell(json(alone_p50)) << " us (mean of the runs before and after); "
+          << "every machine of every fleet within 1.3 times that, no status row lost: " << (within ? "yes" : "no")
+          << "\n";
+  std::ofstream(out / "fleet.json") << json{{"axes", axes}, {"alone", alone}, {"runs", result},
+                                            {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)
+                                    << "\n";
+  std::printf("%s\n%s", table.str().c_str(), verdict.str().c_str());
   return 0;
 }
 

@@ -52,6 +52,9 @@ bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
 constexpr auto kControllerResend = std::chrono::milliseconds(1000);
 // How long the matched request readers must stay the same before the first write.
 constexpr double kMatchSettleS = 0.3;
+// Once the request readers are matched, every machine's status (about every 15 ms) or state (every period) is
+// flowing: how long to read them after the first, to know the machines on the domain.
+constexpr double kMachinesSettleS = 0.1;
 
 const char* state_name(tribo::msg::ControllerState s) {
   switch (s) {
@@ -146,7 +149,7 @@ int request(const RequestOptions& o) {
             if (info.valid_data) on_domain.insert(to_plant ? st.machine() : batch.machine());
           }
         },
-        on_domain, timeout_s, kMatchSettleS);
+        on_domain, timeout_s, kMachinesSettleS);
   }
   std::string problem;
   const std::set<std::uint32_t> machines = addressed_machines(

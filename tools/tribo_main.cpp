@@ -138,6 +138,19 @@ int main(int argc, char** argv) {
   auto* lockstep_cmd = per_axis_count("lockstep", "the loop in lockstep: plant ticks per second of wall time",
                                       lockstep_axes, "1 64", "plant seconds");
 
+  std::vector<int> fleet_machines{1, 2, 4};
+  int fleet_axes = 16;
+  auto* fleet_cmd = bench_cmd->add_subcommand(
+      "fleet", "N machines on this host, each its own plant, controller and monitor, against one machine alone");
+  fleet_cmd->add_option("--machines", fleet_machines, "machine counts to run (default 1 2 4)")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 64));
+  fleet_cmd->add_option("--axes", fleet_axes, "axes of each machine (default 16)")->check(CLI::Range(1, 64));
+  fleet_cmd->add_option("--duration", bench.duration_s, "seconds per run (default 30)");
+  fleet_cmd->add_option("--out", bench.out_dir, "output directory (default runs/bench)");
+  fleet_cmd->add_option("--qos", bench.qos_file, "QoS file (default: qos.xml in tribo's share directory)");
+  fleet_cmd->add_option("--set", bench.sets, "parameter override for tribo (repeatable)");
+
   tribo::calibrate_tool::Options cal;
   auto* calibrate_cmd = app.add_subcommand("calibrate", "measure the friction profile and the screw pitch (paper, section 2)");
   calibrate_cmd->require_subcommand(1);
@@ -263,6 +276,7 @@ int main(int argc, char** argv) {
     if (*latency_cmd) return tribo::bench::run_latency_bench(bench);
     if (*axes_cmd) return tribo::bench::run_axes_bench(bench, bench_axes);
     if (*lockstep_cmd) return tribo::bench::run_lockstep_bench(bench, lockstep_axes);
+    if (*fleet_cmd) return tribo::bench::run_fleet_bench(bench, fleet_machines, fleet_axes);
     if (*params_cmd) {
       tribo::print_param_table(std::cout);
       return 0;

@@ -13,12 +13,15 @@ namespace tribo::dds {
 namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 
-// The participants of this host are found by unicast on the loopback (Linux's has no multicast) at the ports of
-// participant ids 0 .. kHostPeers - 1: every process of the machines on this host and domain, their tools, and
-// room to spare.
+// The participants of this host are found by multicast that never leaves it (time to live 0: the kernel loops it
+// back to this host's sockets and sends it out of none of its interfaces) and by unicast on the loopback (Linux's
+// has no multicast) at the ports of participant ids 0 .. kHostPeers - 1: every process of the machines on this
+// host and domain, their tools, and room to spare. A program of this host with Fast DDS's or another vendor's
+// defaults (multicast discovery on its own interface) is found by the first, one that keeps to the loopback by
+// the second.
 constexpr std::uint32_t kHostPeers = 48;
 
-void keep_on_host(fdds::DomainParticipantQos& qos) {
+void keep_on_host(fdds::DomainParticipantQos& qos, int domain_id) {
   namespace transport = eprosima::fastdds::rtps;
   auto& transports = qos.transport().user_transports;
   if (qos.transport().use_builtin_transports) {  // Fast DDS's own: shared memory and UDPv4
@@ -29,7 +32,7 @@ void keep_on_host(fdds::DomainParticipantQos& qos) {
   for (auto& t : transports) {
     if (auto udp = std::dynamic_pointer_cast<transport::UDPv4TransportDescriptor>(t)) {
       auto local = std::make_shared<transport::UDPv4TransportDescriptor>(*udp);  // the profile's own stays as it is
-      local->interfaceWhiteList = {"127.0.0.1"};
+      local->TTL = 0;
       local->maxInitialPeersRange = kHostPeers;
       t = local;
     }
@@ -38,6 +41,25 @@ void keep_on_host(fdds::DomainParticipantQos& qos) {
   peer.kind = LOCATOR_KIND_UDPv4;
   rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);  // no port: the ports of participant ids 0 .. kHostPeers - 1
   qos.wire_protocol().builtin.initialPeersList.push_back(peer);
+  // An initial peer replaces Fast DDS's default one, the discovery multicast group: named again, at its port
+  // (RTPS 2.2, 9.6.1.1: PB + DG * domain + d0).
+  const auto& ports = qos.wire_protocol().port;
+  rtps::Locator_t group;
+  group.kind = LOCATOR_KIND_UDPv4;
+  rtps::IPLocator::setIPv4(group, 239, 255, 0, 1);
+  group.port = ports.portBase + ports.domainIDGain * static_cast<std::uint32_t>(domain_id) + ports.offsetd0;
+  qos.wire_protocol().builtin.initialPeersList.push_back(group);
+  // Reachable at the loopback as well as at this host's other addresses (Fast DDS announces only the latter when
+  // there are any): a program of this host that keeps to the loopback finds a way back. No port: the participant
+  // id's (Fast DDS fills them in).
+  auto& builtin = qos.wire_protocol().builtin;
+  for (const std::uint32_t address : host_addresses()) {
+    rtps::Locator_t at;
+    at.kind = LOCATOR_KIND_UDPv4;
+    std::memcpy(&at.address[12], &address, sizeof address);
+    builtin.metatrafficUnicastLocatorList.push_back(at);
+    qos.wire_protocol().default_unicast_locator_list.push_back(at);
+  }
 }
 
 // The IPv4 addresses of this host's interfaces (getifaddrs), to tell another host's participant by its locators.

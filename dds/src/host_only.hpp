@@ -10,9 +10,11 @@
 
 namespace tribo::dds {
 
-// Every UDPv4 transport of the QoS on the loopback only (shared memory stays: it is this host's by nature), and
-// this host's participants as initial peers, by unicast at the ports of participant ids 0 .. kHostPeers - 1.
-void keep_on_host(eprosima::fastdds::dds::DomainParticipantQos& qos);
+// Every UDPv4 transport of the QoS sends its multicast with a time to live of 0, so that no announcement leaves
+// this host (shared memory stays: it is this host's by nature), and this host's participants are initial peers, by
+// that multicast and by unicast on the loopback at the ports of participant ids 0 .. kHostPeers - 1. Another
+// host's participant is reached only if it announces itself here first (one on `subnet`): Participant logs it.
+void keep_on_host(eprosima::fastdds::dds::DomainParticipantQos& qos, int domain_id);
 // The IPv4 addresses of this host's interfaces (getifaddrs), network byte order.
 std::set<std::uint32_t> host_addresses();
 // Whether a participant's unicast locators name this host: shared memory, the loopback, one of `mine`.

@@ -83,9 +83,15 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
       names_[info.info.m_guid.guidPrefix] = info.info.m_participantName.to_string();
     }
     if (network_ == Network::host && !on_this_host(info.info, host_addresses_)) {
-      spdlog::warn("participant '{}' ({}) of another host ({}) is on this DDS domain; run.network = host keeps this "
-                   "process to this host, so it is not reached (set run.network = subnet on every process of a "
-                   "loop that spans hosts)",
+      // Its announcements reached this host (it is on `subnet`); Fast DDS 2.9 cannot ignore it, so its command
+      // writers count as strangers: a plant never obeys them.
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        other_hosts_.insert(info.info.m_guid.guidPrefix);
+      }
+      spdlog::warn("participant '{}' ({}) of another host ({}) announced itself on this DDS domain; run.network = host "
+                   "keeps this machine to this host, so its commands are a stranger's (set run.network = subnet on "
+                   "every process of a loop that spans hosts)",
                    info.info.m_participantName.c_str(), text(info.info.m_guid.guidPrefix), unicast_addresses(info.info));
     }
 #if HAVE_SECURITY  // Fast DDS built with security (Debian's is); the identity token exists only then
@@ -119,8 +125,13 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
          info.status == rtps::WriterDiscoveryInfo::CHANGED_QOS_WRITER) &&
         info.info.topicName() == kMachineCommandTopic) {
       const std::vector<rtps::octet>& data = info.info.m_qos.m_userData.data_vec();
+      bool other_host = false;
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        other_host = other_hosts_.count(info.info.guid().guidPrefix) != 0;
+      }
       announced.note(writer_id(fdds::InstanceHandle_t(info.info.guid())),
-                     announced_machine(std::string(data.begin(), data.end())));
+                     other_host ? -1 : announced_machine(std::string(data.begin(), data.end())));
     }
     if (info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER && info.info.topicName() == kMachineCommandTopic) {
       announced.forget(writer_id(fdds::InstanceHandle_t(info.info.guid())));
@@ -174,6 +185,7 @@ class Participant::Watcher : public fdds::DomainParticipantListener {
   std::mutex mutex_;
   std::set<rtps::GuidPrefix_t> refused_;
   std::map<rtps::GuidPrefix_t, std::string> names_;  // remote participants' names
+  std::set<rtps::GuidPrefix_t> other_hosts_;          // network = host: the participants of other hosts seen
   std::map<std::uint64_t, rtps::GUID_t> writers_;     // remote writers by writer_id()
 };
 
@@ -195,7 +207,7 @@ Participant::Participant(int domain_id, Network network, const std::string& qos_
                network == Network::host ? "this host only (run.network = host)" : "the network (run.network = subnet)",
                qos_file);
   qos.name(name);
-  if (network == Network::host) keep_on_host(qos);
+  if (network == Network::host) keep_on_host(qos, domain_id);
   static std::once_flag log_installed;
   std::call_once(log_installed, [] {
     fdds::Log::ClearConsumers();

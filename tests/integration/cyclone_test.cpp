@@ -78,12 +78,16 @@ void read_by_cyclone(const std::string& network, const std::string& cyclone_env)
 }
 }  // namespace
 
+// Both with their defaults: tribo on this host only (run.network = host: its multicast never leaves the host),
+// Cyclone DDS with multicast discovery on its own interface, which this host's tribo hears.
 TEST(AnotherVendor, CycloneDdsReadsThePlantStateAndTheControllerStatusWithTheValuesRecorded) {
-  read_by_cyclone("subnet", "");
+  read_by_cyclone("host", "");
 }
 
-// run.network = host (the loopback only, unicast discovery at the RTPS ports of participant indices 0, 1, ...):
-// Cyclone DDS joins there when it is told to, as docs/usage.md says a foreign program does.
+TEST(AnotherVendor, OnNetworkSubnetCycloneDdsWithItsDefaultsReadsTheSameValues) { read_by_cyclone("subnet", ""); }
+
+// run.network = host, and Cyclone DDS kept to the loopback (no multicast, unicast discovery at the RTPS ports of
+// participant indices 0, 1, ...), as a program configured for "this host only" is: each finds the other there.
 TEST(AnotherVendor, OnNetworkHostCycloneDdsOnTheLoopbackReadsTheSameValues) {
   read_by_cyclone("host",
                   "<General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false"

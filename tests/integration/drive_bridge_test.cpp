@@ -241,10 +241,10 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   };
   auto pause = [](int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); };
   auto enable_controller = [&] { return wait_for(spawn(with({bin + "/tribo", "enable", "controller"}), log)); };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--no-report", "--duration", "19", "--out", dir.string()}),
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--no-report", "--duration", "21", "--out", dir.string()}),
                               log);
   pause(500);
-  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "18"}), log);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "20"}), log);
   pause(1000);
   const pid_t sim_a = spawn(with({bin + "/tribo-plant-sim"}), log);
   pause(2500);

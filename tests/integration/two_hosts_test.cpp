@@ -108,10 +108,11 @@ TEST(TwoHosts, PlantAndControllerInTwoNetworkNamespacesOverAVethPairRunTheLoop) 
   if (!HasFailure()) fs::remove_all(dir);
 }
 
-// run.network = host: the same three processes, the same domain, the same two "hosts" of one subnet,
-// and neither side reaches the other: the controller never matches a plant, the plant never applies a command, the
-// monitor records nothing driven. (What the processes say of the network is in their log: "on this host only".)
-TEST(TwoHosts, OnNetworkHostTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet) {
+// By default (run.network = host): the same three processes, the same domain, the same two "hosts" of one subnet,
+// and neither side sees the other's participants: the controller never matches a plant, the plant never applies a
+// command, the monitor records nothing driven, and no process logs a participant of another host. (What the
+// processes say of the network is in their log: "on this host only".)
+TEST(TwoHosts, ByDefaultTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet) {
   if (::geteuid() != 0) GTEST_SKIP() << "network namespaces need root";
   const std::string tag = std::to_string(::getpid() % 100000) + "h";
   Hosts hosts(tag);
@@ -120,7 +121,7 @@ TEST(TwoHosts, OnNetworkHostTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet
   const std::string bin = TRIBO_BIN_DIR;
   const std::string log = (dir / "processes.log").string();
   const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(::getpid() % 50 + 130), "--set",
-                                        "controller.plant_loss=resume", "--set", "run.network=host"};
+                                        "controller.plant_loss=resume"};
   using tribo::test::spawn;
   using tribo::test::wait_for;
   const pid_t monitor =
@@ -138,6 +139,7 @@ TEST(TwoHosts, OnNetworkHostTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet
   EXPECT_NE(text.find("on this host only (run.network = host)"), std::string::npos) << "see " << log;
   EXPECT_EQ(text.find("matched a plant"), std::string::npos) << "the controller met the other host's plant; see " << log;
   EXPECT_EQ(text.find("applying the commands of"), std::string::npos) << "the plant obeyed the other host; see " << log;
+  EXPECT_EQ(text.find("of another host"), std::string::npos) << "a participant of the other host was seen; see " << log;
   std::size_t driven = 0;
   if (fs::exists(dir / "run" / "record.csv")) {
     for (const auto& r : tribo::monitor::read_record((dir / "run" / "record.csv").string())) {
@@ -145,5 +147,29 @@ TEST(TwoHosts, OnNetworkHostTheLoopStaysOnItsHostAndTwoHostsOnOneDomainDoNotMeet
     }
   }
   EXPECT_EQ(driven, 0u) << "the monitor recorded a loop across the two hosts; see " << log;
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// A process of another host on `subnet` announces itself to a plant on `host` (its multicast crosses the subnet,
+// the plant's does not): the plant logs it, and the commands of its controller are a stranger's, never applied.
+TEST(TwoHosts, APlantOnItsHostRefusesTheControllerOfAnotherHostOnSubnet) {
+  if (::geteuid() != 0) GTEST_SKIP() << "network namespaces need root";
+  const std::string tag = std::to_string(::getpid() % 100000) + "m";
+  Hosts hosts(tag);
+  if (!hosts.ok()) GTEST_SKIP() << "cannot create network namespaces and a veth pair here (ip netns, ip link)";
+  const fs::path dir = fresh_dir(tag);
+  const std::string bin = TRIBO_BIN_DIR;
+  const std::string log = (dir / "processes.log").string(), plant_log = (dir / "plant.log").string();
+  const std::vector<std::string> common{"--set", "run.domain_id=" + std::to_string(::getpid() % 50 + 130)};
+  using tribo::test::spawn;
+  using tribo::test::wait_for;
+  const pid_t controller = spawn(
+      hosts.in_b(with({bin + "/tribo-controller", "--duration", "4", "--set", "run.network=subnet"}, common)), log);
+  const pid_t plant = spawn(hosts.in_a(with({bin + "/tribo-plant-sim", "--duration", "3"}, common)), plant_log);
+  EXPECT_EQ(wait_for(plant), 0) << "see " << plant_log;
+  EXPECT_EQ(wait_for(controller), 0) << "see " << log;
+  EXPECT_TRUE(tribo::test::log_has(plant_log, "of another host")) << "see " << plant_log;
+  EXPECT_TRUE(tribo::test::log_has(plant_log, "STRANGER")) << "see " << plant_log;
+  EXPECT_FALSE(tribo::test::log_has(plant_log, "applying the commands of")) << "see " << plant_log;
   if (!HasFailure()) fs::remove_all(dir);
 }

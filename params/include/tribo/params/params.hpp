@@ -62,7 +62,7 @@ struct RtParams {
 struct RunParams {
   double duration_s = 20.0;        // length of a timed run, s (0 = until Ctrl-C for live runs)
   int domain_id = 17;              // DDS domain (not 0: ROS 2's default)
-  Network network = Network::subnet; // DDS on the network (every interface), or on this host only
+  Network network = Network::host; // DDS on this host only, or on the network (every interface)
   int axes = 1;                    // axes served by the plant and the controller (ids 0 .. axes-1)
   int machine = 0;                 // the machine's id: the key of its state and command samples
   monitor::LiveView live;          // the monitor's live view (Foxglove WebSocket protocol)
@@ -74,13 +74,14 @@ struct RunParams {
         param::number(&R::duration_s, "duration_s", "s", 0.0, 1e6, "length of a timed run, 0 = until Ctrl-C"),
         param::number(&R::domain_id, "domain_id", "1", 0, 232,
             "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
-        param::choice(&R::network, "network", "subnet: DDS on every interface, with multicast discovery (a loop "
-            "over several hosts); host: discovery and data on the loopback interface only, so that no other host "
-            "joins this machine's loop (every process of a machine and its tools must agree)"),
+        param::choice(&R::network, "network", "host: discovery never leaves this host (multicast with a time to "
+            "live of 0, unicast on the loopback), so that no other tribo on the network joins this machine's loop, "
+            "and a participant of another host that announces itself is logged; subnet: DDS on every interface "
+            "with multicast discovery (a loop over several hosts)"),
         param::number(&R::axes, "axes", "1", 1, 64, "axes of the machine, served by its plant and its controller"),
         param::number(&R::machine, "machine", "1", 0, 1000000,
             "the machine's id: its plant publishes every axis of a tick in one sample keyed by it, and a "
-            "controller or plant refuses another machine's samples"),
+            "controller, plant or monitor reads only its machine's samples of every topic"),
     }
         .with(&R::live, monitor::LiveView::param_specs())
         .add(param::text(&R::out_dir, "out_dir", "directory for records and reports"));
