@@ -25,8 +25,9 @@ struct UpOptions {
 // Starts monitor, controller(s) and plant, each when the one before is ready; stops them in reverse. 0 on success.
 int up(const UpOptions& options);
 
-// The machines a request addresses: one (its run.machine), every machine on the domain ("all"), or, when the
-// operator names none, the one machine the domain has (with several, the request asks which instead).
+// The machines a request addresses: one (its run.machine: --machine M, or a --set run.machine=M), every machine on
+// the domain ("all"), or, when the operator names none, the one machine the domain has (with several, the request
+// asks which instead).
 struct MachineChoice {
   std::string text;  // "" (the only one), "all", or a machine's id
 };

@@ -18,6 +18,7 @@
 namespace tribo::commands {
 namespace {
 namespace fdds = eprosima::fastdds::dds;
+using tribo::Params;
 tribo::Params request_params(const std::vector<std::string>& sets) {
   tribo::Params params;
   for (const auto& s : sets) tribo::set_param(s, params);
@@ -45,6 +46,24 @@ bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
   return count > 0;
 }
 
+// Waits until `reader` has matched a writer and no other has matched for settle_s, as wait_matched() does for a
+// writer: every machine's processes on the domain are then known to it.
+void wait_reader_settled(fdds::DataReader* reader, double timeout_s, double settle_s) {
+  const auto now = [] { return std::chrono::steady_clock::now(); };
+  const auto deadline = now() + std::chrono::duration<double>(timeout_s);
+  fdds::SubscriptionMatchedStatus matched;
+  int count = 0;
+  auto last_change = now();
+  while (reader->get_subscription_matched_status(matched) == ReturnCode_t::RETCODE_OK && now() < deadline) {
+    if (matched.current_count != count) {
+      count = matched.current_count;
+      last_change = now();
+    }
+    if (count > 0 && now() - last_change >= std::chrono::duration<double>(settle_s)) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 // A controller's request is sent again for at least this long, even once answered: a hot standby publishes no
 // status until it drives, so nothing says it got the request, and one that matched after the first write would
 // otherwise never get it (the soak of 2026-12-22: a standby restarted before an enable stayed waiting, and did not
@@ -52,6 +71,10 @@ bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
 constexpr auto kControllerResend = std::chrono::milliseconds(1000);
 // How long the matched request readers must stay the same before the first write.
 constexpr double kMatchSettleS = 0.3;
+// How long the matched answer writers must stay the same before the machines on the domain are counted: on a
+// host busy with four machines (12 real-time processes) a tool's reader matched their writers over up to 1 s
+// (measured 2026-12-23, either network); a machine not matched yet is not counted (the answer names the machines).
+constexpr double kDiscoverySettleS = 0.5;
 // Once the request readers are matched, every machine's status (about every 15 ms) or state (every period) is
 // flowing: how long to read them after the first, to know the machines on the domain.
 constexpr double kMachinesSettleS = 0.1;
@@ -111,6 +134,15 @@ void gather_machines(Take take, std::set<std::uint32_t>& seen, double timeout_s,
 
 bool named_one(const MachineChoice& choice) { return !choice.text.empty() && choice.text != "all"; }
 
+// --machine, else the run.machine a --set gave (the machine's own parameters name it), else none.
+MachineChoice machine_choice(const MachineChoice& given, const std::vector<std::string>& sets, const Params& params) {
+  if (!given.text.empty()) return given;
+  for (const auto& s : sets) {
+    if (s.rfind("run.machine=", 0) == 0) return {std::to_string(params.run.machine)};
+  }
+  return given;
+}
+
 }  // namespace
 
 // tribo enable|disable plant|controller: an OperatorRequest, delivered reliably, and the answer read back from
@@ -119,12 +151,14 @@ bool named_one(const MachineChoice& choice) { return !choice.text.empty() && cho
 // why not otherwise. The request is idempotent and sent again every 200 ms meanwhile: the writer may match one
 // process's request reader before another's, and a volatile request reaches only the readers matched when it is
 // sent.
-int request(const RequestOptions& o) {
+int request(const RequestOptions& options) {
+  RequestOptions o = options;
   const std::string& target = o.target;
   const bool enable = o.enable;
   const int axis = o.axis;
   const double timeout_s = o.timeout_s;
   const tribo::Params params = request_params(o.sets);
+  o.machine = machine_choice(o.machine, o.sets, params);
   const bool to_plant = target == "plant";
   tribo::dds::Participant participant(params.run.domain_id, params.run.network, o.qos.empty() ? tribo::dds::default_qos_file() : o.qos,
                                       "tribo-request", tribo::dds::Security{o.secure_dir, "operator", ""});
@@ -139,6 +173,7 @@ int request(const RequestOptions& o) {
   }
   std::set<std::uint32_t> on_domain;
   if (!named_one(o.machine)) {
+    wait_reader_settled(answers, timeout_s, kDiscoverySettleS);
     gather_machines(
         [&] {
           fdds::SampleInfo info;
@@ -249,8 +284,10 @@ int request(const RequestOptions& o) {
 // tribo configure: changes scheme and gains of a running controller. Starts from the configuration the controller
 // publishes (latched), applies the options given, sends the request and waits for the new revision.
 
-int configure(const ConfigureOptions& o) {
+int configure(const ConfigureOptions& options) {
+  ConfigureOptions o = options;
   const tribo::Params params = request_params(o.sets);
+  o.machine = machine_choice(o.machine, o.sets, params);
   if (!o.scheme.empty() && !tribo::scheme_from_name(o.scheme)) {
     std::fprintf(stderr, "tribo: scheme '%s' is not one of none|constant|position|asymmetric\n", o.scheme.c_str());
     return 1;
@@ -278,10 +315,14 @@ int configure(const ConfigureOptions& o) {
     }
     return pred();
   };
-  // Latched samples arrive shortly after matching; give every axis (and every machine) a moment to show up.
+  // Latched samples arrive shortly after matching; give every axis (and every machine) a moment to show up: read
+  // until no new one came for kMatchSettleS.
+  wait_reader_settled(active, o.timeout_s, kDiscoverySettleS);
   until(o.timeout_s, [&] { return !current.empty(); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  read_configs();
+  for (std::size_t known = 0; known != current.size();) {
+    known = current.size();
+    until(kMatchSettleS, [] { return false; });
+  }
   std::set<std::uint32_t> on_domain;
   for (const auto& [key, c] : current) on_domain.insert(key.first);
   std::string problem;

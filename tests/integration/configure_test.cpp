@@ -28,11 +28,11 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
     args.insert(args.end(), common.begin(), common.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--duration", "9.5", "--out", (dir / "run").string()}), log);
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--duration", "11.5", "--out", (dir / "run").string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "9"}), log);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "11"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "7"}), log);
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "9"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(2100));  // early in the stroke back: the table moves
   EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "configure", "--scheme", "constant"}), log)), 0) << "see " << log;
   EXPECT_NE(wait_for(spawn(with({bin + "/tribo", "configure", "--k", "0", "--timeout", "1"}), log)), 0)

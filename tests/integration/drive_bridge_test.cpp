@@ -240,7 +240,10 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
     return args;
   };
   auto pause = [](int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); };
-  auto enable_controller = [&] { return wait_for(spawn(with({bin + "/tribo", "enable", "controller"}), log)); };
+  // The machine named: no time spent learning which machines the domain has (this test's timing is tight).
+  auto enable_controller = [&] {
+    return wait_for(spawn(with({bin + "/tribo", "enable", "controller", "--machine", "0"}), log));
+  };
   const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--no-report", "--duration", "21", "--out", dir.string()}),
                               log);
   pause(500);
@@ -260,7 +263,7 @@ TEST(DriveBridge, SwapsWithThePlantSimUnderOneControllerAndSurvivesKill9OfBridge
   pause(1500);
   // A stall of this VM longer than 3 ms may have quick-stopped the drive already (its watchdog at work): enable
   // again, so that the drive is in operation enabled when the bridge dies.
-  EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant"}), log)), 0);
+  EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant", "--machine", "0"}), log)), 0);
   pause(500);
   // kill -9 of the bridge: the drive quick-stops on its own.
   const double kill_bridge_s = time_of_day_s();

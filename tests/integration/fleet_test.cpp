@@ -58,9 +58,10 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
     args.insert(args.end(), {"--set", domain});
     return wait_for(spawn(args, requests_log));
   };
-  // Without --machine, four machines: the request asks which and changes nothing.
+  // Without --machine, four machines: the request asks which and changes nothing (the records say so below). Which
+  // machines it names is what discovery found in its first second, on a busy host not always all four.
   EXPECT_NE(tribo({"configure", "--scheme", "constant"}), 0);
-  EXPECT_TRUE(log_has(requests_log, "machines 0, 1, 2, 3 on DDS domain")) << "see " << requests_log;
+  EXPECT_TRUE(log_has(requests_log, "which? Name one with --machine M")) << "see " << requests_log;
   EXPECT_EQ(tribo({"configure", "--machine", "2", "--scheme", "constant"}), 0) << "see " << requests_log;
   EXPECT_EQ(tribo({"disable", "plant", "--machine", "1"}), 0) << "see " << requests_log;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));

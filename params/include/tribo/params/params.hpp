@@ -76,7 +76,8 @@ struct RunParams {
             "DDS domain id (default 17: not 0, where every ROS 2 system on the network is by default)"),
         param::choice(&R::network, "network", "host: discovery never leaves this host (multicast with a time to "
             "live of 0, unicast on the loopback), so that no other tribo on the network joins this machine's loop, "
-            "and a participant of another host that announces itself is logged; subnet: DDS on every interface "
+            "and a participant of another host that announces itself is logged and its commands refused as a "
+            "stranger's; subnet: DDS on every interface "
             "with multicast discovery (a loop over several hosts)"),
         param::number(&R::axes, "axes", "1", 1, 64, "axes of the machine, served by its plant and its controller"),
         param::number(&R::machine, "machine", "1", 0, 1000000,
