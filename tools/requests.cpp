@@ -26,18 +26,17 @@ tribo::Params request_params(const std::vector<std::string>& sets) {
   return params;
 }
 
-// Waits until `writer` has matched a reader, then until no other has matched for settle_s (the readers of the
-// processes already running come in one burst of discovery, some ms apart, and a volatile request reaches only
-// those matched when it is written); false if none matched within timeout_s.
-bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
+// Waits until `matched()` (a count of matched endpoints, or -1 if it cannot be read) is non-zero and has not changed
+// for settle_s; false if it stayed zero until timeout_s.
+template <typename Count>
+bool wait_settled(Count matched, double timeout_s, double settle_s) {
   const auto now = [] { return std::chrono::steady_clock::now(); };
   const auto deadline = now() + std::chrono::duration<double>(timeout_s);
-  fdds::PublicationMatchedStatus matched;
   int count = 0;
   auto last_change = now();
-  while (writer->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && now() < deadline) {
-    if (matched.current_count != count) {
-      count = matched.current_count;
+  for (int n = matched(); n >= 0 && now() < deadline; n = matched()) {
+    if (n != count) {
+      count = n;
       last_change = now();
     }
     if (count > 0 && now() - last_change >= std::chrono::duration<double>(settle_s)) break;
@@ -46,22 +45,22 @@ bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
   return count > 0;
 }
 
-// Waits until `reader` has matched a writer and no other has matched for settle_s, as wait_matched() does for a
-// writer: every machine's processes on the domain are then known to it.
+// Waits until `writer` has matched a reader, then until no other has matched for settle_s (the readers of the
+// processes already running come in one burst of discovery, some ms apart, and a volatile request reaches only
+// those matched when it is written); false if none matched within timeout_s.
+bool wait_matched(fdds::DataWriter* writer, double timeout_s, double settle_s) {
+  return wait_settled([writer] {
+    fdds::PublicationMatchedStatus s;
+    return writer->get_publication_matched_status(s) == ReturnCode_t::RETCODE_OK ? s.current_count : -1;
+  }, timeout_s, settle_s);
+}
+
+// The same for a reader: every machine's writers on the domain are then known to it.
 void wait_reader_settled(fdds::DataReader* reader, double timeout_s, double settle_s) {
-  const auto now = [] { return std::chrono::steady_clock::now(); };
-  const auto deadline = now() + std::chrono::duration<double>(timeout_s);
-  fdds::SubscriptionMatchedStatus matched;
-  int count = 0;
-  auto last_change = now();
-  while (reader->get_subscription_matched_status(matched) == ReturnCode_t::RETCODE_OK && now() < deadline) {
-    if (matched.current_count != count) {
-      count = matched.current_count;
-      last_change = now();
-    }
-    if (count > 0 && now() - last_change >= std::chrono::duration<double>(settle_s)) return;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  wait_settled([reader] {
+    fdds::SubscriptionMatchedStatus s;
+    return reader->get_subscription_matched_status(s) == ReturnCode_t::RETCODE_OK ? s.current_count : -1;
+  }, timeout_s, settle_s);
 }
 
 // A controller's request is sent again for at least this long, even once answered: a hot standby publishes no

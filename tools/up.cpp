@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include <unistd.h>
+
 #include "tools/commands.hpp"
 #include "tools/supervisor.hpp"
 #include "tribo/params/params.hpp"
@@ -65,14 +67,26 @@ int up(const UpOptions& o) {
                params.rt.monitor.cpu, params.rt.controller_priority, params.rt.controller_cpu,
                params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
   std::vector<const up::Child*> plants;
+  const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
   for (int i = 0; i < o.machines && !stop_requested(); ++i) {
-    // Several machines: each its run.machine, its record in machine-M/ and its live view on the next port.
+    // Several machines: each its run.machine, its record in machine-M/, its plant's phase and its live view on the
+    // next port.
     const int machine = params.run.machine + i;
     auto mine = common;
     std::string record_dir = out_dir;
     if (o.machines > 1) {
       mine.insert(mine.end(), {"--set", "run.machine=" + std::to_string(machine)});
       record_dir = out_dir + "/machine-" + std::to_string(machine);
+      // Their plants tick i/N of a period apart: no two machines of this host wake at once.
+      if (params.rt.plant_phase < 0.0) {
+        mine.insert(mine.end(), {"--set", "rt.plant_phase=" + std::to_string(static_cast<double>(i) / o.machines)});
+      }
+      // A machine's plant and controller share a CPU (as one machine's do); the machines take the CPUs in turn
+      // from that one on, so that each CPU holds as few as can be (measured: tribo bench fleet, docs/timing.md).
+      if (params.rt.plant_cpu >= 0 && params.rt.plant_cpu == params.rt.controller_cpu && cpus > 1) {
+        const std::string cpu = std::to_string((params.rt.plant_cpu + i) % cpus);
+        mine.insert(mine.end(), {"--set", "rt.plant_cpu=" + cpu, "--set", "rt.controller_cpu=" + cpu});
+      }
       if (params.run.live.foxglove_port > 0) {
         mine.insert(mine.end(), {"--set", "run.foxglove_port=" + std::to_string(params.run.live.foxglove_port + i)});
       }

@@ -16,15 +16,12 @@
 #include <string>
 #include <utility>
 
+#include "tribo/dds/machine_key.hpp"
+
 namespace tribo::dds {
 
 // The filter's class name, as discovery carries it to the writers.
 inline constexpr const char* kMachineFilterClass = "TRIBO_MACHINE";
-
-// The machine a serialized sample names (its first member, after the encapsulation and, for a delimited XCDR2
-// encoding, its DHEADER), or -1 if its encoding does not put it there (a parameter list: the listener decides).
-// RT-safe.
-std::int64_t serialized_machine(const unsigned char* data, std::uint32_t length) noexcept;
 
 class MachineTopics : public eprosima::fastdds::dds::IContentFilterFactory {
  public:

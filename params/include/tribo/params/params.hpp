@@ -35,6 +35,7 @@ struct RtParams {
   MemoryLock memory_lock = MemoryLock::touched;
   int plant_cpu = 1;               // CPU of the plant, -1 = any
   int controller_cpu = 1;          // CPU of the controller, -1 = any
+  double plant_phase = -1.0;       // where in the period the plant ticks (a fraction, on the clock's grid), < 0: anywhere
   monitor::MonitorRt monitor;      // the monitor's CPU
   ControllerWait controller_wait = ControllerWait::listener;
 
@@ -52,6 +53,10 @@ struct RtParams {
             "faults"),
         param::number(&R::plant_cpu, "plant_cpu", "1", -1, 1023, "CPU of the plant, -1 = any"),
         param::number(&R::controller_cpu, "controller_cpu", "1", -1, 1023, "CPU of the controller, -1 = any"),
+        param::number(&R::plant_phase, "plant_phase", "1", -1.0, 0.999999,
+            "where in the period a realtime plant ticks, as a fraction of the period after a whole multiple of it "
+            "on CLOCK_MONOTONIC (tribo up --machines N gives machine i i/N, so that the machines of one host never "
+            "wake together); negative: wherever it starts"),
     }
         .with(&R::monitor, monitor::MonitorRt::param_specs())
         .add(param::choice(&R::controller_wait, "controller_wait", "controller cycle runs in the Fast DDS receive "
