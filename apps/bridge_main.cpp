@@ -200,7 +200,8 @@ int main(int argc, char** argv) {
     const int wait_us = static_cast<int>(period_ns * 6 / 10 / 1000);
     // Lockstep (adapters/lockstep.hpp; tribo-virtual-drive keeps the same clock, counting SYNCs): state 0 is
     // sampled a period after the start.
-    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s, tribo::first_tick_ns(tribo::now_ns(), period_ns, params.rt.plant_phase, 21));
+    tribo::dds::PlantClock plant_clock(params.plant, params.rt.period_s,
+                                       tribo::first_tick_ns(tribo::now_ns(), period_ns, params.rt.plant_phase, 21));
     // How long a SYNC waits for the drives' TPDOs: 0.6 of the period, or in lockstep the tick's timeout (a drive's
     // answer is part of the loop then: a virtual drive stalled for 2 ms lost its tick, 2 of 8000 beside the stall
     // injector).

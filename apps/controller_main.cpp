@@ -99,14 +99,16 @@ int main(int argc, char** argv) {
       auto* profile_writer = participant.writer(tribo::dds::kFrictionProfileTopic, tribo::dds::kLatchedWriterProfile);
       for (int a = 0; a < params.run.axes; ++a) {
         node.publish_config(config_writer, static_cast<unsigned>(a), 0);
-        msg::FrictionProfile prof = tribo::dds::to_msg(node_config.models[static_cast<std::size_t>(a)], node_config.machine,
+        msg::FrictionProfile prof = tribo::dds::to_msg(node_config.models[static_cast<std::size_t>(a)], machine,
                                                        static_cast<unsigned>(a), msg::PROFILE_MODEL, std::nan(""));
         profile_writer->write(&prof);
       }
     }
     if (!active) {
-      participant.reader(machine, tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile, &active_config);
-      participant.reader(machine, tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile, &active_status);
+      participant.reader(machine, tribo::dds::kControllerConfigTopic, tribo::dds::kLatchedReaderProfile,
+                         &active_config);
+      participant.reader(machine, tribo::dds::kControllerStatusTopic, tribo::dds::kSampledReaderProfile,
+                         &active_status);
     }
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
     participant.reader(tribo::dds::kConfigRequestTopic, tribo::dds::kRequestReaderProfile, &configs);
@@ -115,12 +117,13 @@ int main(int argc, char** argv) {
     std::thread waitset_thread;
     fdds::DataReader* state_reader = nullptr;
     if (params.rt.controller_wait == ControllerWait::listener) {
-      state_reader = participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile, &node,
-                                        fdds::StatusMask::data_available());
+      state_reader = participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile,
+                                        &node, fdds::StatusMask::data_available());
     } else {
       // No listener: a thread of ours (SCHED_FIFO, inherited) runs the cycle when the WaitSet reports data.
-      fdds::DataReader* reader = participant.reader(machine, tribo::dds::kMachineStateTopic, tribo::dds::kCyclicReaderProfile,
-                                                    nullptr, fdds::StatusMask::none());
+      fdds::DataReader* reader = participant.reader(machine, tribo::dds::kMachineStateTopic,
+                                                    tribo::dds::kCyclicReaderProfile, nullptr,
+                                                    fdds::StatusMask::none());
       state_reader = reader;
       reader->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
       waitset_thread = std::thread([&node, reader] {

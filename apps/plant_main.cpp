@@ -110,7 +110,8 @@ int main(int argc, char** argv) {
     auto* command_reader =
         participant.reader(machine, tribo::dds::kMachineCommandTopic, tribo::dds::kCommandReaderProfile, &inbox);
     participant.reader(tribo::dds::kOperatorRequestTopic, tribo::dds::kRequestReaderProfile, &requests);
-    const std::int64_t t0_ns = tribo::first_tick_ns(tribo::now_ns(), s_to_ns(params.rt.period_s), params.rt.plant_phase, 20);
+    const std::int64_t t0_ns =
+        tribo::first_tick_ns(tribo::now_ns(), s_to_ns(params.rt.period_s), params.rt.plant_phase, 20);
     Tables tables(params, t0_ns);
     for (unsigned a = 0; a < axes; ++a) {
       msg::FrictionProfile prof = tribo::dds::to_msg(plant_profile(params.plant, a), machine, a, msg::PROFILE_TRUE,

@@ -181,8 +181,9 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   }
   row("1 alone", "after", alone.back());
   std::ostringstream verdict;
-  verdict << "one machine alone: tick round p50 " << cell(json(alone_p50)) << " us (mean of the runs before and after); "
-          << "every machine of every fleet within 1.3 times that, no status row lost: " << (within ? "yes" : "no")
+  verdict << "one machine alone: tick round p50 " << cell(json(alone_p50))
+          << " us (mean of the runs before and after); every machine of every fleet within 1.3 times that, no status "
+             "row lost: " << (within ? "yes" : "no")
           << "\n";
   std::ofstream(out / "fleet.json") << json{{"axes", axes}, {"alone", alone}, {"runs", result},
                                             {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)

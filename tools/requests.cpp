@@ -268,7 +268,8 @@ int request(const RequestOptions& options) {
   std::set<std::uint32_t> answered;
   for (const auto& [key, v] : seen) {
     answered.insert(key.first);
-    std::fprintf(stderr, "tribo: %s of machine %u, axis %u: %s\n", target.c_str(), key.first, key.second, v.text.c_str());
+    std::fprintf(stderr, "tribo: %s of machine %u, axis %u: %s\n", target.c_str(), key.first, key.second,
+                 v.text.c_str());
   }
   for (const std::uint32_t m : machines) {
     if (answered.count(m) != 0) continue;
@@ -326,11 +327,16 @@ int configure(const ConfigureOptions& options) {
   for (const auto& [key, c] : current) on_domain.insert(key.first);
   std::string problem;
   machines = addressed_machines(o.machine, on_domain, "controller configuration", params.run.domain_id, problem);
-  for (auto it = current.begin(); it != current.end();) it = machines.count(it->first.first) ? std::next(it) : current.erase(it);
+  for (auto it = current.begin(); it != current.end();) {
+    it = machines.count(it->first.first) != 0 ? std::next(it) : current.erase(it);
+  }
   if (machines.empty() || current.empty()) {
-    std::fprintf(stderr, "tribo: %s\n", !problem.empty() ? problem.c_str() :
-                 ("no controller configuration of machine " + o.machine.text + (o.axis < 0 ? "" : ", axis " + std::to_string(o.axis)) +
-                  " on DDS domain " + std::to_string(params.run.domain_id) + ": is its tribo-controller running?").c_str());
+    if (problem.empty()) {
+      problem = "no controller configuration of machine " + o.machine.text +
+                (o.axis < 0 ? "" : ", axis " + std::to_string(o.axis)) + " on DDS domain " +
+                std::to_string(params.run.domain_id) + ": is its tribo-controller running?";
+    }
+    std::fprintf(stderr, "tribo: %s\n", problem.c_str());
     return 1;
   }
   if (!wait_matched(writer, 3.0, kMatchSettleS)) {

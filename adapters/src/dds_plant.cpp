@@ -37,7 +37,8 @@ DdsPlant::DdsPlant(const DdsPlantConfig& config)
   state_.axes().reserve(TRIBO_MAX_AXES);
   writer_->register_instance(&command_);
   participant_.reader(config_.machine, dds::kFrictionProfileTopic, dds::kLatchedReaderProfile, &truth_listener_);
-  reader_ = participant_.reader(config_.machine, dds::kMachineStateTopic, dds::kCyclicReaderProfile, nullptr, fdds::StatusMask::none());
+  reader_ = participant_.reader(config_.machine, dds::kMachineStateTopic, dds::kCyclicReaderProfile, nullptr,
+                                fdds::StatusMask::none());
   reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
   waitset_.attach_condition(reader_->get_statuscondition());
   triggered_.reserve(4);

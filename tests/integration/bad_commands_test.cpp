@@ -152,7 +152,8 @@ TEST_P(ForeignMachineCommands, AreNeverAppliedAndTheWatchdogZeroesTheForce) {
   } else {
     // One command per state after the switch (the commander answers each; in lockstep none of them is an answer,
     // so each tick waits its timeout): all of them counted, the last state's own answer not yet.
-    EXPECT_GE(refused_last - refused_before, static_cast<double>(after)) << mode << ": the plant counts what it refused";
+    EXPECT_GE(refused_last - refused_before, static_cast<double>(after))
+        << mode << ": the plant counts what it refused";
     EXPECT_TRUE(log_has(log, "commands with 2 axes refused")) << "the plant's log says which; see " << log;
   }
   if (!HasFailure()) fs::remove_all(dir);

@@ -28,7 +28,8 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
     args.insert(args.end(), common.begin(), common.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--duration", "11.5", "--out", (dir / "run").string()}), log);
+  const pid_t monitor =
+      spawn(with({bin + "/tribo-monitor", "--duration", "11.5", "--out", (dir / "run").string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "11"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));

@@ -32,9 +32,10 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
   auto log_of = [&](int m) { return (dir / ("machine-" + std::to_string(m) + ".log")).string(); };
   auto sets = [&](int m, std::vector<std::string> args) {
     // A timer late by a few ms on a busy host is no fault of the machines': the controllers drive on (resume).
-    for (const std::string& s : {domain, "run.machine=" + std::to_string(m), std::string("run.foxglove_port=0"),
-                                 std::string("controller.plant_loss=resume"), "reference.high_m=" + std::to_string(high_m(m)),
-                                 std::string("reference.period_s=2"), "plant.c=" + std::to_string(c_of(m))}) {
+    for (const std::string& s :
+         {domain, "run.machine=" + std::to_string(m), std::string("run.foxglove_port=0"),
+          std::string("controller.plant_loss=resume"), "reference.high_m=" + std::to_string(high_m(m)),
+          std::string("reference.period_s=2"), "plant.c=" + std::to_string(c_of(m))}) {
       args.insert(args.end(), {"--set", s});
     }
     return args;

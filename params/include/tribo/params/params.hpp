@@ -35,7 +35,7 @@ struct RtParams {
   MemoryLock memory_lock = MemoryLock::touched;
   int plant_cpu = 1;               // CPU of the plant, -1 = any
   int controller_cpu = 1;          // CPU of the controller, -1 = any
-  double plant_phase = -1.0;       // where in the period the plant ticks (a fraction, on the clock's grid), < 0: anywhere
+  double plant_phase = -1.0;       // where in the period the plant ticks (a fraction, on the grid), < 0: anywhere
   monitor::MonitorRt monitor;      // the monitor's CPU
   ControllerWait controller_wait = ControllerWait::listener;
 
