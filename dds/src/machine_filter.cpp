@@ -3,11 +3,11 @@
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/topic/IContentFilter.hpp>
 
-#include "tribo/dds/participant.hpp"
-
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
+
+#include "tribo/dds/participant.hpp"
 
 namespace tribo::dds {
 namespace fdds = eprosima::fastdds::dds;
@@ -93,11 +93,11 @@ fdds::IContentFilterFactory::ReturnCode_t MachineTopics::create_content_filter(
   // An update (new parameters) may come without the expression, and hands back the filter it has.
   const bool expression_ok = filter_expression != nullptr ? std::strcmp(filter_expression, kExpression) == 0
                                                           : filter_instance != nullptr;
-  // Every filter of this class is one of ours (IContentFilter has no virtual destructor).
   if (std::strcmp(filter_class_name, kMachineFilterClass) != 0 || !expression_ok || filter_parameters.length() != 1 ||
       !parse_machine(filter_parameters[0], machine)) {
     return ReturnCode_t::RETCODE_BAD_PARAMETER;
   }
+  // Every filter of this class is one of ours (IContentFilter has no virtual destructor).
   delete static_cast<MachineFilter*>(filter_instance);
   filter_instance = new MachineFilter(machine);
   return ReturnCode_t::RETCODE_OK;

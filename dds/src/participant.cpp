@@ -333,15 +333,21 @@ const AnnouncedWriters& Participant::announced_writers() const { return watcher_
 fdds::DataWriter* Participant::writer(const char* topic_name, const char* profile,
                                       fdds::DataWriterListener* listener, const std::string& user_data) {
   fdds::DataWriter* w = nullptr;
-  if (user_data.empty()) {
-    w = publisher_->create_datawriter_with_profile(topic(topic_name), profile, listener);
-  } else {
-    // The profile's QoS with the announcement in it, so that discovery carries it from the first announcement.
-    fdds::DataWriterQos qos;
-    if (publisher_->get_datawriter_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
+  fdds::DataWriterQos qos;
+  if (publisher_->get_datawriter_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
+    // The announcement in the profile's QoS, so that discovery carries it from the first announcement.
+    if (!user_data.empty()) {
       qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(user_data.begin(), user_data.end()));
-      w = publisher_->create_datawriter(topic(topic_name), qos, listener);
     }
+    // A sample of a small history (the 1 kHz topics') gets its list of the readers whose machine filter refused it
+    // (machine_filter.hpp) allocated with the sample, not in the cycle's write: Fast DDS grows it, one reader at a
+    // time, from nothing, the first time a reader of another machine refuses that sample (1-3 allocations in the
+    // cycle of each process of a two-machine run).
+    if (qos.resource_limits().max_samples > 0 && qos.resource_limits().max_samples <= 64) {
+      qos.writer_resource_limits().reader_filters_allocation =
+          eprosima::fastrtps::ResourceLimitedContainerConfig::fixed_size_configuration(32);
+    }
+    w = publisher_->create_datawriter(topic(topic_name), qos, listener);
   }
   if (w == nullptr) {
     throw std::runtime_error(std::string("cannot create a writer on ") + topic_name + " with QoS profile '" + profile +

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <regex>
 #include <set>
 #include <thread>
 
@@ -109,6 +110,18 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
     for (const char* word : {"refused", "ignored", "not recorded", "another plant", "stranger"}) {
       EXPECT_FALSE(log_has(log_of(m), word)) << "'" << word << "' in the log";
     }
+    // The other machines' readers refuse this machine's samples at its writers: never with an allocation in the
+    // cycle (the plant and the controller each say how many they counted when they stop).
+    std::ifstream log(log_of(m));
+    const std::regex counted(R"(([0-9]+) heap allocations inside cycles)");
+    int stops = 0;
+    for (std::string line; std::getline(log, line);) {
+      std::smatch n;
+      if (!std::regex_search(line, n, counted)) continue;
+      ++stops;
+      EXPECT_EQ(n[1], "0") << line;
+    }
+    EXPECT_EQ(stops, 2) << "the plant and the controller said how many";
   }
   EXPECT_EQ(controller_ids.size(), static_cast<std::size_t>(kMachines)) << "four controllers, one per record";
   if (!HasFailure()) fs::remove_all(dir);
