@@ -63,9 +63,12 @@ int up(const UpOptions& o) {
 
   up::Supervisor processes;
   std::fprintf(stderr, "[tribo] starting %d machine%s: monitor on CPU %d, controller (FIFO %d) on CPU %d, plant "
-               "(FIFO %d) on CPU %d; run directory %s\n", o.machines, o.machines == 1 ? "" : "s",
+               "(FIFO %d) on CPU %d%s; run directory %s\n", o.machines, o.machines == 1 ? "" : "s",
                params.rt.monitor.cpu, params.rt.controller_priority, params.rt.controller_cpu,
-               params.rt.plant_priority, params.rt.plant_cpu, out_dir.c_str());
+               params.rt.plant_priority, params.rt.plant_cpu,
+               o.machines > 1 ? " for the first machine (unless rt.* says otherwise, the others on the CPUs in turn, their plants "
+                                "spread over the period)" : "",
+               out_dir.c_str());
   std::vector<const up::Child*> plants;
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
   for (int i = 0; i < o.machines && !stop_requested(); ++i) {
@@ -131,7 +134,8 @@ int up(const UpOptions& o) {
     if (const up::Child* c = processes.exited()) {
       if (lockstep && std::find(plants.begin(), plants.end(), c) != plants.end() && c->ok()) {
         if (++plants_done < plants.size()) continue;
-        std::fprintf(stderr, "[tribo] the lockstep plant%s ran %.3f s\n", plants.size() == 1 ? "" : "s", duration_s);
+        std::fprintf(stderr, "[tribo] the lockstep plant%s ran %s %.3f s\n", plants.size() == 1 ? "" : "s",
+                     plants.size() == 1 ? "its" : "their", duration_s);
         break;
       }
       std::fprintf(stderr, "[tribo] %s exited unexpectedly (status %d): stopping the others\n", c->name.c_str(),
