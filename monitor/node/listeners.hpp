@@ -176,10 +176,9 @@ class TopicLog : public fdds::DataReaderListener {
   void on_data_available(fdds::DataReader* reader) override {
     std::lock_guard<std::mutex> lock(mutex_);
     char line[512];
+    const std::string topic = tribo::dds::topic_name(reader);
     while (reader->take_next_sample(&sample_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || !machine_.mine(sample_.machine(), tribo::dds::topic_name(reader).c_str())) {
-        continue;
-      }
+      if (!info_.valid_data || !machine_.mine(sample_.machine(), topic.c_str())) continue;
       const std::uint64_t seq = sample_.seq();
       // A new writer (restarted process) starts its own sequence: only a forward jump is a loss.
       if (have_last_ && info_.publication_handle == last_writer_ && seq > last_seq_ + 1) lost_ += seq - last_seq_ - 1;
@@ -190,7 +189,7 @@ class TopicLog : public fdds::DataReaderListener {
         const int n = format_(sample_, a, line, sizeof line);
         if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
       }
-      if (mcap_ != nullptr) mcap_->record(tribo::dds::topic_name(reader).c_str(), sample_, seq, time_(sample_));
+      if (mcap_ != nullptr) mcap_->record(topic.c_str(), sample_, seq, time_(sample_));
       ++recorded_;
     }
   }
