@@ -17,6 +17,7 @@
       <transport_descriptor>
         <transport_id>tribo_udp</transport_id>
         <type>UDPv4</type>
+        <receiveBufferSize>4194304</receiveBufferSize>  <!-- as in qos.xml: several machines' status -->
       </transport_descriptor>
     </transport_descriptors>
 

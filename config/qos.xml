@@ -15,6 +15,12 @@
       <transport_descriptor>
         <transport_id>tribo_udp</transport_id>
         <type>UDPv4</type>
+        <!-- 4 MiB of receive buffer per socket (the kernel caps it at net.core.rmem_max): a monitor gets every
+             machine's status records and drops the others' (participant.cpp), 45 kB each about every 15 ms
+             at 16 axes. With the default 208 KiB, four machines of 16 axes overflowed 13 000 datagrams in 10 s
+             (/proc/net/snmp RcvbufErrors) and each controller spent 22 % of a core resending them; 0 and 8 %
+             with this. -->
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
 

@@ -73,9 +73,12 @@ Child& Supervisor::start(const std::string& name, const std::vector<std::string>
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string v(*e);
-    if (v.rfind("NOTIFY_SOCKET=", 0) != 0 && v.rfind("WATCHDOG_", 0) != 0) env.push_back(v);
+    if (v.rfind("NOTIFY_SOCKET=", 0) != 0 && v.rfind("WATCHDOG_", 0) != 0 && v.rfind("TRIBO_SUPERVISOR_PID=", 0) != 0) {
+      env.push_back(v);
+    }
   }
   env.push_back("NOTIFY_SOCKET=@" + socket_name);
+  env.push_back("TRIBO_SUPERVISOR_PID=" + std::to_string(getpid()));  // it stops itself once we are gone
   std::vector<char*> envp, argv;
   for (auto& v : env) envp.push_back(v.data());
   envp.push_back(nullptr);
@@ -149,11 +152,21 @@ bool Supervisor::stop(Child& c, double timeout_s) {
 }
 
 bool Supervisor::stop_all(double timeout_s, double monitor_timeout_s) {
-  bool all_ok = true;
-  for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
-    Child& c = **it;
-    stop(c, c.name == "tribo-monitor" ? monitor_timeout_s : timeout_s);
+  // The plants (and drives) of every machine first, then the controllers, each in reverse start order, then every
+  // monitor at once: each writes its report, and none of them waits for another machine's.
+  auto stage = [](const Child& c) { return c.name == "tribo-monitor" ? 2 : (c.name == "tribo-controller" ? 1 : 0); };
+  for (int s = 0; s < 2; ++s) {
+    for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
+      if (stage(**it) == s) stop(**it, timeout_s);
+    }
   }
+  for (auto& c : children_) {
+    if (stage(*c) == 2 && c->running) kill(c->pid, SIGTERM);
+  }
+  for (auto& c : children_) {
+    if (stage(*c) == 2) stop(*c, monitor_timeout_s);
+  }
+  bool all_ok = true;
   for (const auto& c : children_) {
     if (!c->ok()) {
       std::fprintf(stderr, "[tribo] %s ended with status %d\n", c->name.c_str(), c->status);

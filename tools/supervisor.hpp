@@ -1,5 +1,6 @@
 #pragma once
-// The processes of `tribo up`: started in order, each when the one before it is ready, and stopped in reverse.
+// The processes of `tribo up`: started in order, each when the one before it is ready, and stopped plants first,
+// monitors last.
 // Readiness is systemd's notify protocol (sd_notify(3)), which every tribo process speaks (dds/service.hpp): each
 // child gets NOTIFY_SOCKET, a datagram socket of ours of its own, and says READY=1 there once it is ready (the
 // monitor once a controller's status matched, the virtual drive once its port is bound, ...).
@@ -40,8 +41,9 @@ class Supervisor {
   bool wait_ready(Child& child, double timeout_s);
   // The first child that has exited since the last call, or nullptr. Non-blocking.
   Child* exited();
-  // Stops every child in reverse start order: SIGTERM, then SIGKILL after timeout_s (monitor_timeout_s for the
-  // monitor, which writes the report). Returns whether every child ended with status 0; names the others.
+  // Stops every child: the plants and drives, then the controllers (each in reverse start order), then all monitors
+  // together; SIGTERM, then SIGKILL after timeout_s (monitor_timeout_s for a monitor, which writes its report).
+  // Returns whether every child ended with status 0; names the others.
   bool stop_all(double timeout_s, double monitor_timeout_s);
 
  private:

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <stdexcept>
 #include <thread>
 
@@ -69,6 +70,12 @@ int up(const UpOptions& o) {
                o.machines > 1 ? " for the first machine (unless rt.* says otherwise, the others on the CPUs in turn, their plants "
                                 "spread over the period)" : "",
                out_dir.c_str());
+  long rmem_max = 0;
+  if (o.machines > 1 && (std::ifstream("/proc/sys/net/core/rmem_max") >> rmem_max) && rmem_max < (4L << 20)) {
+    std::fprintf(stderr, "[tribo] net.core.rmem_max is %ld bytes: each monitor gets every machine's status records "
+                 "into a socket the kernel keeps that small, so they overflow and are sent again (qos.xml asks 4 MiB); "
+                 "raise it: sysctl -w net.core.rmem_max=4194304\n", rmem_max);
+  }
   std::vector<const up::Child*> plants;
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
   for (int i = 0; i < o.machines && !stop_requested(); ++i) {

@@ -4,7 +4,8 @@
 // FrictionProfile and ControllerConfig), so a content filter of tribo's own reads it from the serialized sample
 // without decoding the rest. Each participant registers the filter, so a Fast DDS writer of another tribo process
 // evaluates a reader's filter before it sends (writer-side filtering): on a domain of several machines a controller
-// receives its own plant's states, not every plant's. A writer that cannot filter (another vendor's) sends all,
+// receives its own plant's states, not every plant's (the status records' writer does not: participant.cpp).
+// A writer that cannot filter (another vendor's) sends all,
 // and the reader drops the others' before its listener sees them. Setup only, but for evaluate(), which Fast DDS
 // calls in the writing thread (the 1 kHz cycle): RT-safe.
 #include <fastdds/dds/domain/DomainParticipant.hpp>

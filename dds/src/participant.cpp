@@ -347,6 +347,15 @@ fdds::DataWriter* Participant::writer(const char* topic_name, const char* profil
       qos.writer_resource_limits().reader_filters_allocation =
           eprosima::fastrtps::ResourceLimitedContainerConfig::fixed_size_configuration(32);
     }
+    // A reliable keep-all writer (the status records) leaves the filtering to the readers. In Fast DDS 2.9 a
+    // reliable reader whose filter refuses every sample (another machine's monitor) never acknowledges them: the
+    // writer sends its periodic heartbeat only while some reader has a sample it wanted unacknowledged, so that
+    // reader never learns of the gap, and the history keeps every sample it wrote (measured: the controller grew
+    // 2.8 MB/s with a second machine's monitor on the domain, for as long as it ran).
+    if (qos.reliability().kind == fdds::RELIABLE_RELIABILITY_QOS && qos.history().kind == fdds::KEEP_ALL_HISTORY_QOS) {
+      qos.writer_resource_limits().reader_filters_allocation =
+          eprosima::fastrtps::ResourceLimitedContainerConfig::fixed_size_configuration(0);
+    }
     w = publisher_->create_datawriter(topic(topic_name), qos, listener);
   }
   if (w == nullptr) {

@@ -4,8 +4,11 @@
 #include <spdlog/spdlog.h>
 #include <systemd/sd-daemon.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 
 #include "tribo/common/rt.hpp"
@@ -22,6 +25,7 @@ ServiceNotifier::ServiceNotifier(CycleLiveness& cycle, std::function<bool()> rea
   if (std::getenv("NOTIFY_SOCKET") == nullptr) return;
   std::uint64_t usec = 0;
   if (sd_watchdog_enabled(0, &usec) > 0) watchdog_ns_ = static_cast<std::int64_t>(usec) * 1000;
+  if (const char* pid = std::getenv("TRIBO_SUPERVISOR_PID")) supervisor_pid_ = std::atoi(pid);
   sd_notifyf(0, "STATUS=%s", waiting_.c_str());
   spdlog::info("service manager (systemd, or tribo up): notifying readiness{}", watchdog_ns_ > 0 ? fmt::format(", watchdog every {} ms while the "
                                                                                 "real-time loop runs",
@@ -52,6 +56,13 @@ void ServiceNotifier::run() {
       ready = true;
       sd_notifyf(0, "READY=1\nSTATUS=%s", running_.c_str());
       spdlog::info("ready ({})", running_);
+    }
+    if (supervisor_pid_ > 0 && getppid() != supervisor_pid_) {
+      // `tribo up` is gone (killed, or its terminal closed): nobody would stop this process, so it stops itself,
+      // as if told to.
+      spdlog::warn("tribo up (process {}) is gone: stopping", supervisor_pid_);
+      supervisor_pid_ = 0;
+      std::raise(SIGTERM);
     }
     if (watchdog_ns_ > 0 && now >= next_feed) {
       next_feed = now + feed_every;

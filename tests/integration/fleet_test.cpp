@@ -83,7 +83,12 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
     double top = -1.0;
     bool switched = false;
     std::size_t driven = 0;
+    double rss_from_kib = -1.0, rss_end_kib = -1.0;  // the controller's resident memory after 2 s, at the end
     for (const auto& r : rows) {
+      if (r.rss_kib > 0.0) {
+        if (rss_from_kib < 0.0 && r.time_s >= 2.0) rss_from_kib = r.rss_kib;
+        rss_end_kib = r.rss_kib;
+      }
       ids.insert(r.controller_id);
       top = std::max(top, r.setpoint_m);
       switched = switched || r.scheme == tribo::Scheme::constant;
@@ -91,6 +96,11 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
       ASSERT_EQ(r.faults & (tribo::kFaultPlantChanged | tribo::kFaultForeignWriter), 0u) << "status " << r.seq;
     }
     EXPECT_EQ(ids.size(), 1u) << "one controller reported";
+    // The other machines' monitors refuse this controller's status records: its history must not keep them (Fast
+    // DDS 2.9 kept every one, 2.8 MB/s, when its writer filtered for them; participant.cpp).
+    ASSERT_GT(rss_from_kib, 0.0) << "the record carries the controller's resident memory";
+    EXPECT_LT(rss_end_kib - rss_from_kib, 8.0 * 1024) << "the controller's memory grew from " << rss_from_kib
+                                                        << " KiB at 2 s to " << rss_end_kib << " KiB";
     controller_ids.insert(*ids.begin());
     EXPECT_NEAR(top, high_m(m), 1e-9) << "the record follows its machine's reference";
     EXPECT_GT(driven, 0u) << "its plant applied its commands";

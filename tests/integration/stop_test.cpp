@@ -75,3 +75,40 @@ TEST(Stop, AControllerAndAMonitorStopWhileTheirPlantRunsOn) {
   EXPECT_TRUE(log_has(log, "[controller] [info] stopped after")) << "its teardown ran; see " << log;
   if (!HasFailure()) fs::remove_all(dir);
 }
+
+// `tribo up` killed outright (SIGKILL, its terminal closed, a pipe it wrote to gone): its children used to run on,
+// the controller driving the table with nobody left to stop it. Each now stops itself, with its teardown, once its
+// parent is no longer `tribo up`, and the monitor still writes its record and report.
+TEST(Stop, TheProcessesOfAKilledTriboUpStopThemselvesAndTheRecordIsKept) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_stop_orphans_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string log = (dir / "up.log").string();
+  const std::string domain = "run.domain_id=" + std::to_string(40 + ::getpid() % 10);
+  const pid_t up = spawn({std::string(TRIBO_BIN_DIR) + "/tribo", "up", "--out", (dir / "run").string(), "--set",
+                          domain, "--set", "run.foxglove_port=0"},
+                         log);
+  for (int i = 0; i < 600 && !log_has(log, "[controller] [info] axis 0: driving the plant"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(log_has(log, "[controller] [info] axis 0: driving the plant")) << "see " << log;
+  ASSERT_EQ(::kill(up, SIGKILL), 0);
+  wait_for(up);
+  const std::vector<std::string> ends{"[plant-sim] [info] stopped at", "[controller] [info] stopped after",
+                                      "[monitor] [info] recorded", "report: "};
+  auto all_ended = [&] {
+    for (const auto& e : ends) {
+      if (!log_has(log, e)) return false;
+    }
+    return true;
+  };
+  for (int i = 0; i < 1200 && !all_ended(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  for (const auto& e : ends) EXPECT_TRUE(log_has(log, e)) << "no \"" << e << "\"; see " << log;
+  for (const char* p : {"plant-sim", "controller", "monitor"}) {
+    EXPECT_TRUE(log_has(log, std::string("[") + p + "] [warning] tribo up (process " + std::to_string(up) +
+                                 ") is gone: stopping"))
+        << p << "; see " << log;
+  }
+  EXPECT_TRUE(fs::exists(dir / "run" / "summary.json")) << "see " << log;
+  if (!HasFailure()) fs::remove_all(dir);
+}

@@ -4,7 +4,8 @@
 // needs: `ready` says when), then WATCHDOG=1 every half WatchdogSec= for as long as the real-time loop runs
 // (common/liveness.hpp): a stuck cycle stops the feed and systemd restarts the service, not only a dead process.
 // STATUS= says what it waits for. `tribo up` speaks the same protocol to order its start-up (tools/supervisor.hpp).
-// Without $NOTIFY_SOCKET (started by neither) the thread never starts.
+// Without $NOTIFY_SOCKET (started by neither) the thread never starts. Started by `tribo up`
+// ($TRIBO_SUPERVISOR_PID), the process stops itself (SIGTERM) once its parent is no longer that process.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -34,6 +35,7 @@ class ServiceNotifier {
   std::function<bool()> ready_;
   std::string waiting_, running_;
   std::int64_t watchdog_ns_ = 0;  // WatchdogSec=, 0 if off
+  int supervisor_pid_ = 0;        // $TRIBO_SUPERVISOR_PID, 0 if not started by tribo up
   std::atomic<bool> done_{false};
   std::thread thread_;
 };
