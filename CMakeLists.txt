@@ -113,9 +113,9 @@ target_include_directories(tribo_params PUBLIC params/include controller/include
                                                 monitor/include)
 target_link_libraries(tribo_params PUBLIC tribo_common)
 
-add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp)
+add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
-target_link_libraries(tribo_calibrate PUBLIC tribo_common)
+target_link_libraries(tribo_calibrate PUBLIC tribo_common PRIVATE Eigen3::Eigen)
 
 if(TRIBO_FUZZ)
   add_subdirectory(fuzz)
@@ -196,8 +196,9 @@ target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds 
 add_library(tribo_sim STATIC sim/src/offline.cpp)
 target_include_directories(tribo_sim PUBLIC sim/include)
 target_link_libraries(tribo_sim PUBLIC tribo_control tribo_plant tribo_params tribo_report)
-add_executable(tribo-sim tools/sim_main.cpp)
+add_executable(tribo-sim tools/sim_main.cpp tools/sim_family.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
+target_include_directories(tribo-sim PRIVATE ${CMAKE_SOURCE_DIR})
 
 # tribo calibrate: the procedure (calibrate.cpp) sees only the plant interface; calibrate_plant.cpp picks the
 # backend (the emulator on a virtual clock, or the plant over DDS).

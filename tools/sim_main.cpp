@@ -18,6 +18,7 @@
 #include "tribo/monitor/report.hpp"
 #include "tribo/plant/config.hpp"
 #include "tribo/sim/offline.hpp"
+#include "tools/sim_family.hpp"
 
 namespace {
 using namespace tribo;
@@ -314,6 +315,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   double delay_us = 0.0;
   bool no_report = false, comparison = false;
+  int family = 0;
+  std::uint64_t family_seed = 1;
   app.add_option("--config", config_files,
                  "YAML parameter file (see `tribo params`); repeatable, later files override earlier ones (a scenario, "
                  "then a controller preset)")
@@ -327,9 +330,13 @@ int main(int argc, char** argv) {
   app.add_flag("--compare", comparison,
                "the observers (paper's and each improvement) on every scenario: one table (comparison.md); with "
                "reference.shape=circle, the circular test of each on the given scenario (circle.md, circle.png)");
+  app.add_option("--family", family, "N tables of a family beyond the paper's model, each scheme on each: family.md "
+                 "(tools/sim_family.hpp)")->check(CLI::Range(1, 1000));
+  app.add_option("--seed", family_seed, "with --family: the seed the tables are drawn with (default 1)");
   CLI11_PARSE(app, argc, argv);
 
   try {
+    if (family > 0) return tribo::family::run(family, family_seed, out_dir.empty() ? "runs/family" : out_dir);
     Params params;
     for (const auto& file : config_files) load_params_yaml(file, params);
     for (const auto& s : overrides) set_param(s, params);

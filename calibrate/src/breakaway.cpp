@@ -337,6 +337,16 @@ PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, do
   return s;
 }
 
+PreslidingSettings contact_settings(double distance_m, double rigid_below_m) {
+  PreslidingSettings s;
+  if (!(distance_m >= rigid_below_m) || !std::isfinite(distance_m)) return s;
+  s.rigid = false;
+  s.adapt_after_m = 3.0 * distance_m;
+  s.bristle_m = 1.25 * distance_m;
+  s.elastic_m = distance_m;
+  return s;
+}
+
 std::vector<std::pair<std::string, double>> PreslidingSettings::controller_keys() const {
   if (rigid) return {{"presliding_bristle_m", 0.0}, {"standstill_elastic_m", 0.0}};
   return {{"presliding_adapt_after_m", adapt_after_m}, {"presliding_bristle_m", bristle_m},

@@ -47,7 +47,7 @@ Compensation Compensator::compute(const FrictionEstimator& estimator, const Look
   if (bristle_m_ > 0.0) {
     // The bristle state instead of sgn(v) f_s(x): c^ beta.
     const double dx = bristle_primed_ ? at.x_m - bristle_x_m_ : 0.0;
-    bristle_.update(dx, obs->shape_at(at.x_m, sgn(dx)), estimator.shape_mean(), bristle_m_);
+    bristle_.update(dx, obs->shape_at(at.x_m, sgn(dx), std::fabs(s.v_mps)), estimator.shape_mean(), bristle_m_);
     bristle_x_m_ = at.x_m;
     bristle_primed_ = true;
     c.friction_estimate_n = obs->c_hat() * bristle_.value();

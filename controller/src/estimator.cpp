@@ -9,10 +9,10 @@ namespace tribo::control {
 
 namespace {
 
-FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles) {
+FrictionShape shape_for(Scheme scheme, const ProfileSet& profiles, const SpeedCurve& map) {
   switch (scheme) {
-    case Scheme::position: return FrictionShape::symmetric(profiles.forward);
-    case Scheme::asymmetric: return FrictionShape::by_direction(profiles);
+    case Scheme::position: return FrictionShape::symmetric(profiles.forward).along(map);
+    case Scheme::asymmetric: return FrictionShape::by_direction(profiles).along(map);
     case Scheme::constant:
     case Scheme::none: break;
   }
@@ -31,18 +31,25 @@ FrictionEstimator::FrictionEstimator(const EstimatorConfig& config, Scheme schem
     throw std::invalid_argument("controller: phase candidates must be 0..4096");
   }
   if (!(config.phase_memory_s > 0.0)) throw std::invalid_argument("controller: phase memory must be > 0 s");
+  const SpeedCurve& m = config.map;
+  const bool ratio_ok = m.sliding_ratio > 0.0 && m.sliding_ratio <= 1.0;
+  const bool speed_ok = m.stribeck_speed_mps > 0.0 && std::isfinite(m.stribeck_speed_mps);
+  if (!ratio_ok || !speed_ok || !(m.viscous_n_s_per_m >= 0.0 && std::isfinite(m.viscous_n_s_per_m))) {
+    throw std::invalid_argument("controller: the friction map needs sliding_ratio in (0, 1], stribeck_speed_mps > 0 "
+                                "and viscous_n_s_per_m >= 0, all finite");
+  }
   const bool have_profile = !profiles.forward.empty();
   if (have_profile) mean_shape_n_ = profiles.forward.mean_n();
   for (Scheme s : {Scheme::constant, Scheme::position, Scheme::asymmetric}) {
     if (s != Scheme::constant && !have_profile) continue;
-    tracks_[index(s)].single.emplace(observer_params(s, profiles, force_limit_n), shape_for(s, profiles));
+    tracks_[index(s)].single.emplace(observer_params(s, profiles, force_limit_n), shape_for(s, profiles, config.map));
   }
   if (config.phase_candidates > 0 && have_profile) {
     const int k = config.phase_candidates;
     const double period = profiles.forward.period_m();
     for (Scheme s : {Scheme::position, Scheme::asymmetric}) {
       Track& t = tracks_[index(s)];
-      const FrictionShape shape = shape_for(s, profiles);
+      const FrictionShape shape = shape_for(s, profiles, config.map);
       t.candidates.reserve(static_cast<std::size_t>(k));
       for (int j = 0; j < k; ++j) {
         t.candidates.emplace_back(observer_params(s, profiles, force_limit_n), shape.shifted((j - k / 2) * period / k));

@@ -30,7 +30,7 @@ double FrictionObserver::update(double x_m, double v_mps, double w_n, double dt_
     const double x_bar = 0.5 * (x_prev_m_ + x_m);
     const double s = sgn(v_bar);
     const double gain = params_.k * params_.mu * power(std::fabs(v_bar), params_.mu - 1.0) / params_.mass_kg;
-    const double f = shape_.at(x_bar, s);
+    const double f = shape_.at(x_bar, s, std::fabs(v_bar));
     const double a_dt = dt_s * gain * f;
     if (a_dt > 1e-9) {
       // The Euler step's increment is a dt (c_obs - c^).

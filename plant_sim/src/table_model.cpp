@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "tribo/common/friction_map.hpp"
+
 namespace tribo::plant {
 namespace {
 constexpr double kNever = std::numeric_limits<double>::infinity();
@@ -106,9 +108,9 @@ double TableModel::sliding_n(std::int64_t seg, double s, double speed_mps) const
   const FrictionProfile& p = s < 0.0 ? truth_.backward : truth_.forward;
   const double level = params_.c * p.value_of_segment(seg);
   if (!speed_dependent_) return level;
-  const double r = params_.coulomb_ratio;
-  const double q = speed_mps / params_.stribeck_velocity_mps;
-  return level * (r + (1.0 - r) * std::exp(-q * q)) + params_.viscous_n_s_per_m * speed_mps;
+  // The friction map's speed curve (common/friction_map.hpp), with the viscous term in newtons whatever c is.
+  const SpeedCurve stribeck{params_.coulomb_ratio, params_.stribeck_velocity_mps, 0.0};
+  return stribeck.level_n(level, speed_mps) + params_.viscous_n_s_per_m * speed_mps;
 }
 
 std::int64_t TableModel::segment_ahead(double x_m, double direction) const noexcept {

@@ -61,12 +61,14 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
     args.insert(args.end(), common.begin(), common.end());
     return args;
   };
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "12",
-                                    "--out", dir.string()}), log);
+  // No process runs for a span of wall time: each is stopped once the steps it serves are done (a busy host took
+  // over a second to start a `tribo enable`, and a plant of --duration 9 ended before it came).
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--out", dir.string()}),
+                              log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const pid_t controller = spawn(with({bin + "/tribo-controller"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const pid_t plant = spawn(with({bin + "/tribo-plant-sim", "--duration", "9"}), log);
+  const pid_t plant = spawn(with({bin + "/tribo-plant-sim"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   // A stall of this VM may have latched the plant already (the same protection at work); clear it, so that the
   // latch after the kill is the kill's, and kill at once: `tribo enable plant` returns when the plant's states
@@ -80,7 +82,7 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   kill(controller, SIGKILL);
   wait_for(controller);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const pid_t second = spawn(with({bin + "/tribo-controller", "--duration", "5.5"}), log);
+  const pid_t second = spawn(with({bin + "/tribo-controller"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   const std::int64_t enable_ns = tribo::test::now_ns();
   const pid_t enable = spawn(with({bin + "/tribo", "enable", "plant"}), log);
@@ -89,14 +91,16 @@ TEST(PlantProtection, KillingTheControllerZeroesTheForceWithinThreePeriodsAndLat
   // enable latches the plant anew before any command came (the watchdog counts from the clear; seen under the
   // stall injector and beside a soak), and then nothing after "the enable" could drive; an enable of a plant that
   // is not latched changes nothing.
-  // Their exit codes are not checked: the plant may have ended by the last one on a slow start.
   for (int again = 0; again < 2; ++again) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    wait_for(spawn(with({bin + "/tribo", "enable", "plant", "--timeout", "1"}), log));
+    EXPECT_EQ(wait_for(spawn(with({bin + "/tribo", "enable", "plant", "--timeout", "5"}), log)), 0) << "see " << log;
   }
-  EXPECT_EQ(wait_for(plant), 0);
-  EXPECT_EQ(wait_for(second), 0);
-  EXPECT_EQ(wait_for(monitor), 0);
+  // Some driving after the last enable, then the plant, the controller and the monitor stop (each with status 0).
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  for (const pid_t p : {plant, second, monitor}) {
+    ::kill(p, SIGTERM);
+    EXPECT_EQ(wait_for(p), 0) << "see " << log;
+  }
 
   const auto rows = read_states(dir / "plant_state.csv");
   ASSERT_FALSE(rows.empty()) << "see " << log;

@@ -50,11 +50,15 @@ struct EstimatorConfig {
   // best; 0 = off (the paper's).
   int phase_candidates = 0;
   double phase_memory_s = 0.5;
+  // The friction map's speed curve (common/friction_map.hpp) the profile schemes' shape follows: flat (the paper's)
+  // unless set, from a calibration's friction.yaml or by hand.
+  SpeedCurve map;
 
   static param::Section<EstimatorConfig> param_specs() {
     using E = EstimatorConfig;
     return param::Section<E>()
         .with(&E::observer, ObserverParams::param_specs())
+        .with(&E::map, SpeedCurve::param_specs())
         .add(param::number(&E::c_hat_max, "c_hat_max", "1", 1e-3, 1e6,
             "projection of the observer: c^ stays in [0, c_hat_max] (the friction over the model profile; the "
             "constant scheme's c^, a force, in [0, c_hat_max x mean f_s]); a non-finite state resets it and faults"))

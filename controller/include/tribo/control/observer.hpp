@@ -51,6 +51,7 @@
 #include <optional>
 #include <string_view>
 
+#include "tribo/common/friction_map.hpp"
 #include "tribo/common/param_registry.hpp"
 #include "tribo/common/profile.hpp"
 #include "tribo/common/vocabulary.hpp"
@@ -92,7 +93,11 @@ struct ObserverParams {
 };
 
 // The friction shape an observer assumes: 1 (eq. (4)), f_s(x) (eq. (5)) or f_s by direction, optionally moved
-// along x by an offset (the phase tracker's candidates). Copies share the profile.
+// along x by an offset (the phase tracker's candidates) and taken along the friction map's speed curve
+// (common/friction_map.hpp: f_s(x) s(|v|) + b |v|; flat, the paper's, unless set). Copies share the profile.
+//
+// With the speed curve the observer's steps above hold unchanged: they need the shape g(x, v) to be positive while
+// the table moves, and f_s s + b |v| is (f_s > 0, s >= r > 0, b >= 0). So c^ adapts the whole map's scale.
 class FrictionShape {
  public:
   static FrictionShape unit() { return FrictionShape(Kind::unit, nullptr); }
@@ -108,12 +113,19 @@ class FrictionShape {
     s.offset_m_ = offset_m;
     return s;
   }
+  // Setup: the same shape along a speed curve (a profile shape; the unit shape stays 1).
+  FrictionShape along(const SpeedCurve& curve) const {
+    FrictionShape s = *this;
+    s.curve_ = curve;
+    return s;
+  }
 
-  // RT-safe. direction: > 0 forward, < 0 backward.
-  double at(double x_m, double direction) const noexcept {
-    return kind_ == Kind::unit ? 1.0 : profiles_->at(x_m - offset_m_, direction);
+  // RT-safe. direction: > 0 forward, < 0 backward; speed_mps: |v| (0, at rest: the level where sliding starts).
+  double at(double x_m, double direction, double speed_mps = 0.0) const noexcept {
+    return kind_ == Kind::unit ? 1.0 : curve_.level_n(profiles_->at(x_m - offset_m_, direction), speed_mps);
   }
   double offset_m() const noexcept { return offset_m_; }
+  const SpeedCurve& curve() const noexcept { return curve_; }
 
  private:
   enum class Kind { unit, by_position };
@@ -121,6 +133,7 @@ class FrictionShape {
   Kind kind_;
   std::shared_ptr<const ProfileSet> profiles_;
   double offset_m_ = 0.0;
+  SpeedCurve curve_;
 };
 
 // RT-safe: sgn with sgn(0) = 0, as in the paper.
@@ -160,11 +173,14 @@ class FrictionObserver {
   double last_residual_n() const noexcept { return residual_n_; }
   const FrictionShape& shape() const noexcept { return shape_; }
   // RT-safe. The observer's shape (f_s, or 1) at x for motion in `direction`.
-  double shape_at(double x_m, double direction) const noexcept { return shape_.at(x_m, direction); }
-  // RT-safe. F^ = c^ sgn(v) f_s(x): the friction the compensation cancels.
+  double shape_at(double x_m, double direction, double speed_mps = 0.0) const noexcept {
+    return shape_.at(x_m, direction, speed_mps);
+  }
+  // RT-safe. F^ = c^ sgn(v) f_s(x) (along the speed curve: c^ sgn(v) [f_s(x) s(|v|) + b |v|]): the friction the
+  // compensation cancels.
   double friction_estimate_n(double x_m, double v_mps) const noexcept {
     const double s = sgn(v_mps);
-    return c_hat_ * s * shape_.at(x_m, s);
+    return c_hat_ * s * shape_.at(x_m, s, std::fabs(v_mps));
   }
 
  private:

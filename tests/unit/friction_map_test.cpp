@@ -1,0 +1,199 @@
+// The friction map (issue 27, common/friction_map.hpp): the paper's model as its flat case, the speed curve the
+// plant and the controller share, the observer adapting the map's scale, and the family of tables tribo-sim judges
+// the schemes on (tools/sim_family.hpp).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "tools/sim_family.hpp"
+#include "tribo/calibrate/speed_curve_fit.hpp"
+#include "tribo/common/friction_map.hpp"
+#include "tribo/control/estimator.hpp"
+#include "tribo/control/observer.hpp"
+#include "tribo/plant/config.hpp"
+#include "tribo/plant/table_model.hpp"
+
+using namespace tribo;
+using namespace tribo::control;
+
+TEST(FrictionMap, TheFlatCurveIsThePapersModelExactly) {
+  const SpeedCurve flat;
+  EXPECT_TRUE(flat.is_flat());
+  for (double v : {0.0, 1e-4, 0.01, 3.0}) EXPECT_EQ(flat.level_n(37.25, v), 37.25);
+  const FrictionProfile p(1.0, 0.0, {20.0, 80.0, 35.0});
+  const FrictionShape paper = FrictionShape::symmetric(p);
+  for (double x : {0.1, 0.45, 0.9}) {
+    EXPECT_EQ(paper.at(x, 1.0, 0.2), p.at(x));
+    EXPECT_EQ(paper.at(x, -1.0, 0.0), p.at(x));
+  }
+}
+
+TEST(FrictionMap, TheCurveFallsFromTheLevelToTheSlidingRatioAndAddsViscous) {
+  const SpeedCurve c{0.7, 0.02, 10.0};
+  EXPECT_FALSE(c.is_flat());
+  EXPECT_DOUBLE_EQ(c.level_n(50.0, 0.0), 50.0);
+  EXPECT_NEAR(c.level_n(50.0, 0.02), 50.0 * (0.7 + 0.3 / M_E) + 10.0 * 0.02, 1e-12);
+  EXPECT_NEAR(c.level_n(50.0, 0.2), 0.7 * 50.0 + 10.0 * 0.2, 1e-12);  // exp(-100): the ratio alone
+  // The plant's Coulomb table slides on the same curve (its viscous term in newtons, c = 1 here).
+  Params p;
+  p.plant.coulomb_ratio = 0.7;
+  p.plant.stribeck_velocity_mps = 0.02;
+  p.plant.viscous_n_s_per_m = 10.0;
+  p.plant.initial_position_m = 0.5;
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::TableModel table(p.plant, truth, 0.5);
+  table.advance(0.01, 150.0);  // accelerate well past the Stribeck speed (about 1 m/s, 5 mm on)
+  const double v = table.velocity_mps();
+  ASSERT_GT(v, 0.2);
+  const double level = p.plant.c * truth.forward.at(table.position_m());
+  const SpeedCurve stribeck{0.7, 0.02, 0.0};
+  EXPECT_NEAR(table.friction_force_n(150.0), stribeck.level_n(level, v) + 10.0 * v, 1e-9);
+}
+
+// A table sliding with Stribeck and viscous friction, F = c [f_s(x) s(|v|) + b |v|] sgn(v), at a speed that sweeps
+// through the Stribeck region: the observer on the map learns c; the paper's shape (flat) on the same data learns
+// a blend of the curve instead, wrong at every speed.
+TEST(FrictionMap, TheObserverOnTheMapLearnsTheTablesScaleWhereThePapersShapeCannot) {
+  const FrictionProfile p(0.1, 0.0, {40.0, 60.0, 50.0, 70.0});
+  const SpeedCurve truth_curve{0.6, 0.01, 15.0};
+  const double m = 1.0, c = 1.2, dt = 1e-3;
+  const ObserverParams op{2.0, 2.0, m, 0.0};
+  FrictionObserver map(op, FrictionShape::symmetric(p).along(truth_curve));
+  FrictionObserver paper(op, FrictionShape::symmetric(p));
+  double x = 0.0, worst_map = 0.0, worst_paper = 0.0;
+  for (int i = 0; i <= 8000; ++i) {
+    const double t = i * dt;
+    const double v = 0.05 * (1.2 + std::sin(2.0 * M_PI * t));  // 10-110 mm/s, forward
+    const double a = 0.05 * 2.0 * M_PI * std::cos(2.0 * M_PI * t);
+    const double w = m * a + c * truth_curve.level_n(p.at(x), v);  // the force that makes exactly this motion
+    map.update(x, v, w, dt);
+    paper.update(x, v, w, dt);
+    if (t > 4.0) {
+      worst_map = std::max(worst_map, std::fabs(map.c_hat() - c));
+      worst_paper = std::max(worst_paper, std::fabs(paper.c_hat() - c));
+    }
+    x += v * dt;
+  }
+  EXPECT_LT(worst_map, 0.02 * c) << "the map's scale, learnt";
+  EXPECT_GT(worst_paper, 0.1 * c) << "the flat shape cannot hold one c over the speed curve";
+}
+
+TEST(FrictionMap, AnEstimatorRefusesAMapThatIsNotOne) {
+  const ProfileSet profiles = ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {50.0}));
+  const std::vector<SpeedCurve> bad_maps{{0.0, 0.01, 0.0}, {1.2, 0.01, 0.0}, {0.8, 0.0, 0.0}, {0.8, 0.01, -1.0},
+                                        {0.8, std::nan(""), 0.0}};
+  for (const SpeedCurve& bad : bad_maps) {
+    EstimatorConfig config;
+    config.map = bad;
+    EXPECT_THROW(FrictionEstimator(config, Scheme::position, profiles, 400.0), std::invalid_argument);
+  }
+}
+
+TEST(FrictionFamily, ASeedDrawsTheSameTablesEachWithinTheFamily) {
+  const auto a = family::draw(40, 7), b = family::draw(40, 7), other = family::draw(40, 8);
+  int rigid = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].sliding_ratio, b[i].sliding_ratio);
+    EXPECT_EQ(a[i].presliding_m, b[i].presliding_m);
+    EXPECT_EQ(a[i].ballscrew, i % 2 == 1);
+    EXPECT_GE(a[i].sliding_ratio, 0.6);
+    EXPECT_LE(a[i].sliding_ratio, 1.0);
+    EXPECT_GE(a[i].stribeck_speed_mps, 0.005);
+    EXPECT_LE(a[i].stribeck_speed_mps, 0.1);
+    EXPECT_GE(a[i].viscous_n_s_per_m, 0.0);
+    EXPECT_LE(a[i].viscous_n_s_per_m, 20.0);
+    if (a[i].presliding_m == 0.0) {
+      ++rigid;
+    } else {
+      EXPECT_GE(a[i].presliding_m, 1e-4);
+      EXPECT_LE(a[i].presliding_m, 5e-3);
+    }
+    // The drawn table is the plant's: its contact's presliding distance is the drawn travel.
+    const Params p = family::plant_of(a[i]);
+    EXPECT_EQ(p.plant.coulomb_ratio, a[i].sliding_ratio);
+    EXPECT_EQ(p.plant.friction_model == plant::FrictionModel::lugre, a[i].presliding_m > 0.0);
+    if (a[i].presliding_m > 0.0) {
+      EXPECT_NEAR(plant::presliding_distance_m(p.plant), a[i].presliding_m, 1e-12);
+    }
+  }
+  EXPECT_GT(rigid, 0);
+  EXPECT_LT(rigid, 40);
+  EXPECT_NE(a[0].sliding_ratio, other[0].sliding_ratio);
+}
+
+// The family's verdict, offline and deterministic: on every table of the first four of seed 1 whose contact is
+// rigid or presliding under a millimetre, tribo's best (the preset with the table's map) has at most a third of the
+// constant scheme's friction error (docs/friction-map.md: 18 of the 20 tables of seed 1; the two it loses on have
+// over a millimetre of presliding on the ballscrew's 10 mm strokes).
+TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThreefold) {
+  const std::string dir = ::testing::TempDir() + "tribo_family";
+  testing::internal::CaptureStdout();
+  ASSERT_EQ(family::run(4, 1, dir), 0);
+  testing::internal::GetCapturedStdout();
+  std::ifstream in(dir + "/family.json");
+  const auto runs = nlohmann::json::parse(in);
+  ASSERT_EQ(runs.size(), 16u);
+  std::map<int, std::map<std::string, double>> error;
+  std::map<int, double> travel;
+  for (const auto& r : runs) {
+    error[r["table"].get<int>()][r["scheme"].get<std::string>()] = r["friction_error_moving_n"].get<double>();
+    travel[r["table"].get<int>()] = r["presliding_m"].get<double>();
+    EXPECT_TRUE(std::isfinite(r["friction_error_moving_n"].get<double>()));
+  }
+  int judged = 0;
+  for (const auto& [table, e] : error) {
+    SCOPED_TRACE("table " + std::to_string(table));
+    EXPECT_LT(e.at("constant"), e.at("none")) << "any compensation helps";
+    if (travel[table] >= 1e-3) continue;
+    ++judged;
+    EXPECT_LT(3.0 * e.at("tribo's best, true map"), e.at("constant"));
+    EXPECT_LT(e.at("tribo's best, true map"), e.at("paper (position)"));
+  }
+  EXPECT_GE(judged, 3);
+}
+
+// The speed sweep's analysis: runs at constant speeds over the Stribeck region and beyond give back the curve, each
+// figure within a few of its standard errors, and the issue's tolerances (ratio within 0.05, Stribeck speed within
+// 25 %, viscous within 10 % or 0.5 N s/m) on data as noisy as a run's mean force (0.3 N).
+TEST(SpeedCurveFit, RunsAtConstantSpeedsGiveBackTheCurveWithItsUncertainty) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (const SpeedCurve truth : {SpeedCurve{0.65, 0.008, 12.0}, SpeedCurve{0.9, 0.06, 3.0}, SpeedCurve{1.0, 0.02, 0.0}}) {
+    SCOPED_TRACE("r " + std::to_string(truth.sliding_ratio) + ", v_s " + std::to_string(truth.stribeck_speed_mps));
+    const double level = 55.0;
+    std::vector<calibrate::SpeedPoint> runs;
+    for (double v = 0.001; v <= 1.0; v *= 1.35) runs.push_back({v, truth.level_n(level, v) + noise(rng)});
+    const calibrate::SpeedCurveFit fit = calibrate::fit_speed_curve(runs);
+    EXPECT_NEAR(fit.curve.sliding_ratio, truth.sliding_ratio, 0.05);
+    EXPECT_NEAR(fit.curve.viscous_n_s_per_m, truth.viscous_n_s_per_m, std::max(0.5, 0.1 * truth.viscous_n_s_per_m));
+    EXPECT_NEAR(fit.level_n, level, 1.0);
+    EXPECT_LT(fit.rms_residual_n, 0.6);
+    EXPECT_LE(std::fabs(fit.curve.sliding_ratio - truth.sliding_ratio), 5.0 * fit.sliding_ratio_se + 1e-3);
+    EXPECT_LE(std::fabs(fit.curve.viscous_n_s_per_m - truth.viscous_n_s_per_m), 5.0 * fit.viscous_se_n_s_per_m + 1e-3);
+    if (truth.sliding_ratio < 1.0) {  // without a dip there is no Stribeck speed to find
+      EXPECT_NEAR(fit.curve.stribeck_speed_mps, truth.stribeck_speed_mps, 0.25 * truth.stribeck_speed_mps);
+      EXPECT_GT(fit.stribeck_speed_se_mps, 0.0);
+    }
+  }
+}
+
+TEST(SpeedCurveFit, TooFewOrBadRunsAreRefusedWithWhatToFix) {
+  const std::vector<calibrate::SpeedPoint> four{{0.01, 50}, {0.02, 45}, {0.04, 42}, {0.08, 41}};
+  EXPECT_THROW(calibrate::fit_speed_curve(four), std::invalid_argument);
+  auto bad = four;
+  bad.push_back({-0.1, 40});
+  EXPECT_THROW(calibrate::fit_speed_curve(bad), std::invalid_argument);
+  bad.back() = {0.16, std::nan("")};
+  EXPECT_THROW(calibrate::fit_speed_curve(bad), std::invalid_argument);
+  // Friction that rises with speed towards a lower level at rest is no Stribeck curve of a positive level.
+  const std::vector<calibrate::SpeedPoint> negative{{0.01, -5}, {0.02, -4}, {0.04, -6}, {0.08, -5}, {0.16, -5}};
+  EXPECT_THROW(calibrate::fit_speed_curve(negative), std::invalid_argument);
+}
