@@ -113,7 +113,8 @@ target_include_directories(tribo_params PUBLIC params/include controller/include
                                                 monitor/include)
 target_link_libraries(tribo_params PUBLIC tribo_common)
 
-add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp)
+add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp
+  calibrate/src/speed_sweep.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
 target_link_libraries(tribo_calibrate PUBLIC tribo_common PRIVATE Eigen3::Eigen)
 
@@ -202,7 +203,7 @@ target_include_directories(tribo-sim PRIVATE ${CMAKE_SOURCE_DIR})
 
 # tribo calibrate: the procedure (calibrate.cpp) sees only the plant interface; calibrate_plant.cpp picks the
 # backend (the emulator on a virtual clock, or the plant over DDS).
-add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp)
+add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp tools/calibrate_speed.cpp)
 target_include_directories(tribo_calibrate_tool PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_params tribo_report spdlog::spdlog)
 add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)

@@ -1,5 +1,6 @@
 #pragma once
-// `tribo calibrate breakaway` and `tribo calibrate pitch`: the paper's measurements (section 2) through the plant
+// `tribo calibrate breakaway`, `pitch` and `speed`: the paper's measurements (section 2) and the friction map's speed
+// sweep (docs/friction-map.md) through the plant
 // interface (common/plant_interface.hpp): over DDS, as the controller sees the plant, so they run against the
 // plant-sim or the drive bridge; `--offline` against the plant emulator on a virtual clock instead. They write
 // into --out: the raw measurements as they come (breakaway.csv, pitch_runs.csv), the result (profile.csv,
@@ -37,9 +38,18 @@ struct Options {
   double drive_n = 0.0;
   double damping_n_s_per_m = -1.0;
   double target_speed_mps = 0.025;
+  // speed (the speed sweep): --speeds runs each way, log-spaced from --speed-min to --speed-max, over a window of
+  // --window around --start (or where the table is)
+  double speed_min_mps = 0.002;
+  double speed_max_mps = 0.0;  // 0: 0.8 x controller.max_speed_mps, at most 0.3 m/s
+  int speed_count = 12;
+  double window_m = 0.02;
+  double accel_mps2 = 0.5;
+  double bandwidth_hz = 16.0;
 };
 
 int run_breakaway(const Options& options);
 int run_pitch(const Options& options);
+int run_speed(const Options& options);  // tools/calibrate_speed.cpp
 
 }  // namespace tribo::calibrate_tool

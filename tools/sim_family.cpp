@@ -7,12 +7,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 
 #include "tribo/calibrate/breakaway.hpp"
+#include "tribo/calibrate/run.hpp"
+#include "tribo/calibrate/speed_curve_fit.hpp"
+#include "tribo/calibrate/speed_sweep.hpp"
 #include "tribo/common/data_dir.hpp"
 #include "tribo/monitor/report.hpp"
 #include "tribo/plant/config.hpp"
+#include "tribo/plant/virtual_plant.hpp"
 #include "tribo/sim/offline.hpp"
 
 namespace tribo::family {
@@ -72,6 +77,52 @@ std::string number(double v) {
   return b;
 }
 
+// The speed sweep on the table, as `tribo calibrate speed --offline` runs it with its defaults (12 speeds from
+// 2 mm/s to 0.8 x the envelope's speed, at most 0.3 m/s, over 20 mm around the start), and its map: the mean of the
+// two directions' fits, or nothing when a direction cannot be fitted (what failed, in `out`).
+std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
+  const calibrate::SpeedSweepConfig c = sweep_config(table);
+  plant::VirtualPlant emu(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
+                          table.plant.initial_position_m, 100e-6);
+  calibrate::SpeedSweep sweep(c, table.plant.initial_position_m);
+  calibrate::run_scan(sweep, emu, calibrate::RunLimits{5000.0});
+  if (sweep.failed()) {
+    out["failure"] = sweep.failure();
+    return std::nullopt;
+  }
+  std::vector<calibrate::SpeedPoint> dir[2];
+  int unsteady = 0;
+  for (const auto& r : sweep.runs()) {
+    if (r.steady) dir[r.direction > 0 ? 0 : 1].push_back({r.speed_mps, r.force_n});
+    unsteady += r.steady ? 0 : 1;
+  }
+  out["unsteady_runs"] = unsteady;
+  try {
+    const ProfileSet model = controller_profile(table);
+    const calibrate::SpeedCurveFit f =
+        calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(model.forward, c.window_start_m, c.window_end_m));
+    const calibrate::SpeedCurveFit b =
+        calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(model.backward, c.window_start_m, c.window_end_m));
+    const SpeedCurve map{0.5 * (f.curve.sliding_ratio + b.curve.sliding_ratio),
+                         std::sqrt(f.curve.stribeck_speed_mps * b.curve.stribeck_speed_mps),
+                         0.5 * (f.curve.viscous_n_s_per_m + b.curve.viscous_n_s_per_m)};
+    out["sliding_ratio"] = map.sliding_ratio;
+    out["stribeck_speed_mps"] = map.stribeck_speed_mps;
+    out["viscous_n_s_per_m"] = map.viscous_n_s_per_m;
+    return map;
+  } catch (const std::invalid_argument& e) {
+    out["failure"] = e.what();
+    return std::nullopt;
+  }
+}
+
+std::vector<std::string> map_keys(const SpeedCurve& m, double c) {
+  return {"controller.sliding_ratio=" + number(m.sliding_ratio),
+          "controller.stribeck_speed_mps=" + number(m.stribeck_speed_mps),
+          "controller.viscous_n_s_per_m=" + number(m.viscous_n_s_per_m / c)};
+}
+
+
 }  // namespace
 
 std::vector<Table> draw(int n, std::uint64_t seed) {
@@ -92,6 +143,19 @@ std::vector<Table> draw(int n, std::uint64_t seed) {
     tables.push_back(t);
   }
   return tables;
+}
+
+calibrate::SpeedSweepConfig sweep_config(const Params& table) {
+  calibrate::SpeedSweepConfig c;
+  const double top = std::min(0.3, 0.8 * table.controller.envelope.max_speed_mps);
+  for (int i = 0; i < 12; ++i) c.speeds_mps.push_back(0.002 * std::pow(top / 0.002, i / 11.0));
+  c.window_start_m = table.plant.initial_position_m - 0.01;
+  c.window_end_m = table.plant.initial_position_m + 0.01;
+  c.mass_kg = table.controller.axis.estimator.observer.mass_kg;
+  c.force_limit_n = table.controller.axis.output.force_limit_n;
+  c.travel_min_m = table.plant.travel_min_m;
+  c.travel_max_m = table.plant.travel_max_m;
+  return c;
 }
 
 Params plant_of(const Table& t) {
@@ -119,26 +183,42 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
   std::string md = "| table | ratio | Stribeck mm/s | viscous N s/m | presliding mm | scheme | "
                    "mean \\|F^-F\\| moving, N | worst stroke end, mm | dwell reversals, worst | "
                    "\\|c^ drift\\| over a dwell, max | constant / this |\n|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
+  std::string calib = "| table | ratio, true / swept | Stribeck mm/s, true / swept | viscous N s/m, true / swept | "
+                      "unsteady runs | failure |\n|---:|---|---|---|---:|---|\n";
   json all = json::array();
-  int wins = 0;
+  int wins_true = 0, wins_swept = 0;
   for (const Table& t : tables) {
     const Params table = plant_of(t);
-    // tribo's best: the preset, the table's friction map and the settings its contact's travel gives (the true
-    // values here; a calibration from scratch is the next step of issue 27).
-    std::vector<std::string> best = {"controller.scheme=position", robust,
-                                     "controller.sliding_ratio=" + number(t.sliding_ratio),
-                                     "controller.stribeck_speed_mps=" + number(t.stribeck_speed_mps),
-                                     "controller.viscous_n_s_per_m=" + number(t.viscous_n_s_per_m / table.plant.c)};
-    const auto contact = calibrate::contact_settings(t.presliding_m, 1e-9);
-    for (const auto& [key, value] : contact.controller_keys()) {
-      best.push_back("controller." + key + "=" + number(value));
+    // tribo's best: the preset, the table's friction map and the settings its contact's presliding distance gives.
+    // The map twice: the true one, and the one the speed sweep measures on the table (the profile and the
+    // distance are the true ones in both; their calibration from scratch is still to come).
+    std::vector<std::string> contact_keys;
+    for (const auto& [key, value] : calibrate::contact_settings(t.presliding_m, 1e-9).controller_keys()) {
+      contact_keys.push_back("controller." + key + "=" + number(value));
     }
+    auto best = [&](const std::optional<SpeedCurve>& map) {
+      std::vector<std::string> v = {"controller.scheme=position", robust};
+      if (map) {
+        for (const auto& k : map_keys(*map, table.plant.c)) v.push_back(k);
+      }
+      v.insert(v.end(), contact_keys.begin(), contact_keys.end());
+      return v;
+    };
+    json calibration;
+    const std::optional<SpeedCurve> swept = swept_map(table, calibration);
+    calib += "| " + std::to_string(t.index) + " | " + number(t.sliding_ratio) + " / " +
+             (swept ? number(swept->sliding_ratio) : "-") + " | " + number(1e3 * t.stribeck_speed_mps) + " / " +
+             (swept ? number(1e3 * swept->stribeck_speed_mps) : "-") + " | " + number(t.viscous_n_s_per_m) + " / " +
+             (swept ? number(swept->viscous_n_s_per_m) : "-") + " | " +
+             std::to_string(calibration.value("unsteady_runs", 0)) + " | " +
+             calibration.value("failure", std::string()) + " |\n";
     const std::vector<std::pair<const char*, std::vector<std::string>>> variants = {
         {"none", {"controller.scheme=none"}},
         {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
         {"paper (position)", {"controller.scheme=position", "controller.observer_update=euler",
                               "controller.observer_input=command"}},
-        {"tribo's best, true map", best},
+        {"tribo's best, true map", best(SpeedCurve{t.sliding_ratio, t.stribeck_speed_mps, t.viscous_n_s_per_m})},
+        {"tribo's best, swept map", best(swept)},
     };
     double constant_fe = std::nan("");
     char name[64];
@@ -148,8 +228,8 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
       const Score s = score(summary);
       if (std::string(label) == "constant") constant_fe = s.friction_error_n;
       const double ratio = constant_fe / s.friction_error_n;
-      const bool is_best = std::string(label).rfind("tribo", 0) == 0;
-      if (is_best && ratio >= 3.0) ++wins;
+      if (ratio >= 3.0 && std::string(label) == "tribo's best, true map") ++wins_true;
+      if (ratio >= 3.0 && std::string(label) == "tribo's best, swept map") ++wins_swept;
       char line[512];
       std::snprintf(line, sizeof line, "| %s | %.2f | %.1f | %.1f | %s | %s | %.2f | %.4f | %.0f | %s | %s |\n", name,
                     t.sliding_ratio, 1e3 * t.stribeck_speed_mps, t.viscous_n_s_per_m,
@@ -164,14 +244,15 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
                      {"friction_error_moving_n", s.friction_error_n}, {"worst_stroke_end_m", s.worst_end_m},
                      {"worst_dwell_reversals", s.worst_dwell_reversals}, {"worst_c_hat_drift", s.worst_drift},
                      {"summary", summary}});
+      if (std::string(label) == "tribo's best, swept map") all.back()["calibration"] = calibration;
     }
   }
-  char verdict[160];
+  char verdict[256];
   std::snprintf(verdict, sizeof verdict,
-                "\ntribo's best beats the constant scheme's friction error by 3x or more on %d of %d tables "
-                "(seed %llu)\n",
-                wins, n, static_cast<unsigned long long>(seed));
-  md += verdict;
+                "\ntribo's best beats the constant scheme's friction error by 3x or more on %d of %d tables with the "
+                "true map, on %d with the swept map (seed %llu)\n\nThe speed sweep's map against the true one:\n\n",
+                wins_true, n, wins_swept, static_cast<unsigned long long>(seed));
+  md += verdict + calib;
   fs::create_directories(out_dir);
   std::ofstream(fs::path(out_dir) / "family.json") << all.dump(2) << "\n";
   std::ofstream(fs::path(out_dir) / "family.md") << md;

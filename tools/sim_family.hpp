@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <string>
 
+#include "tribo/calibrate/speed_sweep.hpp"
 #include "tribo/params/params.hpp"
 
 namespace tribo::family {
@@ -26,6 +27,9 @@ struct Table {
 std::vector<Table> draw(int n, std::uint64_t seed);
 // Setup: the table's plant (its base scenario's file, then the drawn map). Throws std::invalid_argument.
 Params plant_of(const Table& t);
+// Setup: the speed sweep `tribo calibrate speed --offline` runs with its defaults on a table: 12 speeds from 2 mm/s
+// to 0.8 x the envelope's speed (at most 0.3 m/s) over 20 mm around the start.
+calibrate::SpeedSweepConfig sweep_config(const Params& table);
 // Runs the family and writes family.md and family.json into out_dir; prints the table. Returns 0.
 int run(int n, std::uint64_t seed, const std::string& out_dir);
 

@@ -158,7 +158,9 @@ int main(int argc, char** argv) {
       "breakaway", "breakaway force at N positions over one pitch, each way, repeated: writes profile.csv");
   auto* pitch_cmd = calibrate_cmd->add_subcommand(
       "pitch", "constant-voltage runs each way; the period of the velocity ripple against position");
-  for (auto* c : {breakaway_cmd, pitch_cmd}) {
+  auto* speed_cmd = calibrate_cmd->add_subcommand(
+      "speed", "constant-speed runs each way over one window: the friction map's speed curve, writes friction.yaml");
+  for (auto* c : {breakaway_cmd, pitch_cmd, speed_cmd}) {
     c->add_option("--config", cal.config_file, "YAML parameter file (the plant's or the bridge's)")->check(CLI::ExistingFile);
     c->add_option("--set", cal.sets, "parameter override (repeatable)");
     c->add_option("--qos", cal.qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
@@ -192,6 +194,14 @@ int main(int argc, char** argv) {
   pitch_cmd->add_option("--damping", cal.damping_n_s_per_m,
                         "back-EMF damping of the constant voltage, N s/m (default from --speed; 0: constant force)");
   pitch_cmd->add_option("--speed", cal.target_speed_mps, "aimed speed for the default damping, m/s (default 0.025)");
+  speed_cmd->add_option("--speed-min", cal.speed_min_mps, "slowest run, m/s (default 0.002)");
+  speed_cmd->add_option("--speed-max", cal.speed_max_mps, "fastest run, m/s (default 0.8 x controller.max_speed_mps, "
+                        "at most 0.3)");
+  speed_cmd->add_option("--speeds", cal.speed_count, "runs each way, log-spaced (default 12)")
+      ->check(CLI::Range(5, 200));
+  speed_cmd->add_option("--window", cal.window_m, "length the mean force is taken over, m (default 0.02)");
+  speed_cmd->add_option("--accel", cal.accel_mps2, "acceleration of the moves, m/s^2 (default 0.5)");
+  speed_cmd->add_option("--bandwidth", cal.bandwidth_hz, "the sweep's position loop, Hz (default 16)");
 
   std::string keys_dir, keys_role, keys_protection = "encrypt";
   int keys_days = 365;
@@ -236,7 +246,9 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   // Only up, calibrate and soak poll for a stop; every other command takes SIGINT and SIGTERM as a program does.
-  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*chaos_cmd && !*soak_cmd) tribo::restore_default_stop_handlers();
+  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*speed_cmd && !*chaos_cmd && !*soak_cmd) {
+    tribo::restore_default_stop_handlers();
+  }
   try {
     if (*keys_init) {
       tribo::dds::init_keys(keys_dir, keys_days, keys_protection);
@@ -253,6 +265,7 @@ int main(int argc, char** argv) {
     }
     if (*breakaway_cmd) return tribo::calibrate_tool::run_breakaway(cal);
     if (*pitch_cmd) return tribo::calibrate_tool::run_pitch(cal);
+    if (*speed_cmd) return tribo::calibrate_tool::run_speed(cal);
     if (*up_cmd) {
       up.monitor = !no_monitor;
       return tribo::commands::up(up);

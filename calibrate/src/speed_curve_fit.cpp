@@ -70,9 +70,100 @@ double best_stribeck_speed(const std::vector<SpeedPoint>& pts, double lo, double
   return std::exp(0.5 * (a + b));
 }
 
+// The fit with F0 known: F - F0 e = R (1 - e) + b v, R = F0 r, for the v_s in [lo, hi] that fits best; then r = 1 (R
+// at F0) or b = 0 where the data would take them past the family's bounds.
+SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, double lo, double hi) {
+  const auto n = static_cast<Eigen::Index>(pts.size());
+  struct Solved {
+    double r_n = 0.0, visc = 0.0, sse = 0.0;
+  };
+  auto solve_at = [&](double vs, bool dip, bool viscous) {
+    Eigen::MatrixXd m(n, (dip ? 1 : 0) + (viscous ? 1 : 0));
+    Eigen::VectorXd y(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double v = pts[static_cast<std::size_t>(i)].speed_mps, e = dip ? std::exp(-(v / vs) * (v / vs)) : 0.0;
+      Eigen::Index c = 0;
+      if (dip) m(i, c++) = 1.0 - e;
+      if (viscous) m(i, c++) = v;
+      y(i) = pts[static_cast<std::size_t>(i)].force_n - (dip ? f0 * e : f0);
+    }
+    Solved s;
+    Eigen::VectorXd p = m.cols() > 0 ? Eigen::VectorXd(m.colPivHouseholderQr().solve(y)) : Eigen::VectorXd();
+    Eigen::Index c = 0;
+    s.r_n = dip ? p(c++) : f0;
+    if (viscous) s.visc = p(c++);
+    s.sse = m.cols() > 0 ? (m * p - y).squaredNorm() : y.squaredNorm();
+    return s;
+  };
+  bool dip = true, viscous = true;
+  double vs = SpeedCurve{}.stribeck_speed_mps;
+  Solved best;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    if (dip) {
+      const int grid = 240;
+      const double u0 = std::log(lo), u1 = std::log(hi), du = (u1 - u0) / grid;
+      double best_u = u0, best_sse = INFINITY;
+      for (int i = 0; i <= grid; ++i) {
+        const double sse = solve_at(std::exp(u0 + i * du), dip, viscous).sse;
+        if (sse < best_sse) best_sse = sse, best_u = u0 + i * du;
+      }
+      double a = std::max(u0, best_u - du), b = std::min(u1, best_u + du);
+      const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+      for (int it = 0; it < 60; ++it) {
+        const double c = b - g * (b - a), d = a + g * (b - a);
+        if (solve_at(std::exp(c), dip, viscous).sse < solve_at(std::exp(d), dip, viscous).sse) {
+          b = d;
+        } else {
+          a = c;
+        }
+      }
+      vs = std::exp(0.5 * (a + b));
+    }
+    best = solve_at(vs, dip, viscous);
+    if (dip && best.r_n >= f0) {
+      dip = false;  // no dip below the profile's level: r = 1
+      continue;
+    }
+    if (viscous && best.visc < 0.0) {
+      viscous = false;
+      continue;
+    }
+    break;
+  }
+  if (!(best.r_n > 0.0)) {
+    throw std::invalid_argument("speed curve: the runs give no positive sliding level against the profile's " +
+                                std::to_string(f0) + " N: check the runs and the profile");
+  }
+  SpeedCurveFit fit;
+  fit.curve = SpeedCurve{dip ? best.r_n / f0 : 1.0, vs, viscous ? best.visc : 0.0};
+  fit.level_n = f0;
+  fit.rms_residual_n = std::sqrt(best.sse / static_cast<double>(n));
+  // Standard errors from the Jacobian in (R, [b], v_s) (only the terms fitted).
+  const Eigen::Index k = (dip ? 2 : 0) + (viscous ? 1 : 0);
+  if (k > 0 && n > k) {
+    Eigen::MatrixXd j(n, k);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double v = pts[static_cast<std::size_t>(i)].speed_mps, q = v / vs, e = std::exp(-q * q);
+      Eigen::Index c = 0;
+      if (dip) j(i, c++) = 1.0 - e;
+      if (viscous) j(i, c++) = v;
+      if (dip) j(i, c++) = (f0 - best.r_n) * e * 2.0 * q * q / vs;
+    }
+    const Eigen::MatrixXd cov = best.sse / static_cast<double>(n - k) *
+                                (j.transpose() * j).completeOrthogonalDecomposition().pseudoInverse();
+    if (dip) {
+      fit.sliding_ratio_se = std::sqrt(std::max(0.0, cov(0, 0))) / f0;
+      fit.stribeck_speed_se_mps = std::sqrt(std::max(0.0, cov(k - 1, k - 1)));
+    }
+    if (viscous) fit.viscous_se_n_s_per_m = std::sqrt(std::max(0.0, cov(dip ? 1 : 0, dip ? 1 : 0)));
+  }
+  return fit;
+}
+
 }  // namespace
 
-SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double v_min_mps, double v_max_mps) {
+SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double level_n, double v_min_mps,
+                              double v_max_mps) {
   std::set<double> speeds;
   for (const auto& p : points) {
     if (!(std::isfinite(p.speed_mps) && std::isfinite(p.force_n))) {
@@ -89,6 +180,21 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double v_mi
   // v_s within the runs' speeds (half the slowest to the fastest): outside them the data cannot tell it.
   const double lo = std::max(v_min_mps, 0.5 * *speeds.begin()), hi = std::min(v_max_mps, *speeds.rbegin());
   if (!(hi > lo)) throw std::invalid_argument("speed curve: the runs' speeds lie outside the v_s search range");
+  if (!(level_n >= 0.0)) throw std::invalid_argument("speed curve: the profile's level must be > 0 (or 0: fit it)");
+  if (level_n > 0.0) {
+    // The runs' own F0 where they resolve the dip (v_s at least twice the slowest run: some runs inside it); the
+    // profile's level where the dip lies below the slowest run that slid steadily (the runs saw only its tail).
+    // A soft contact reads the level a little below the profile's (the bristle averages the profile's ripple: 1.2 %
+    // on a ballscrew with 1.2 mm of presliding), so the anchored fit is only for what the runs cannot show.
+    SpeedCurveFit own;
+    try {
+      own = fit_speed_curve(points, 0.0, v_min_mps, v_max_mps);
+    } catch (const std::invalid_argument&) {
+      return fit_with_level(points, level_n, lo, hi);
+    }
+    const bool resolved = own.curve.sliding_ratio < 1.0 && own.curve.stribeck_speed_mps >= 2.0 * *speeds.begin();
+    return resolved ? own : fit_with_level(points, level_n, lo, hi);
+  }
 
   // The full model first; a dip that is not there (B < 0, or under two standard errors) or a viscous term below
   // zero is dropped and the rest fitted again: r = 1, b = 0 are the boundaries of the family.

@@ -1,4 +1,4 @@
-// Calibration over DDS (issue 6), with real processes: `tribo calibrate breakaway` and `tribo calibrate pitch`
+// Calibration over DDS (issue 6), with real processes: `tribo calibrate breakaway`, `pitch` and `speed`
 // against tribo-plant-sim on the realistic ballscrew scenario (config/ballscrew.yaml), as a user runs them; and
 // the scan refuses to run while a controller drives the plant.
 #include <chrono>
@@ -79,6 +79,35 @@ TEST(CalibrateLive, PitchRunsOverDdsFindTheScrewLeadWithinOnePercent) {
               1e3 * j["runs"][1]["pitch_m"].get<double>());
   EXPECT_NEAR(j["pitch_m"].get<double>(), 0.005, 0.01 * 0.005);
   EXPECT_TRUE(fs::exists(s.dir / "pitch" / "fig3_velocity_position.png"));
+}
+
+// The speed sweep over DDS (issue 27), in lockstep as the pitch runs: the realistic ballscrew's curve (r 0.8,
+// v_s 2 mm/s, b 100 N s/m) read into friction.yaml, which the offline twin then takes as it is.
+TEST(CalibrateLive, TheSpeedSweepOverDdsReadsTheSpeedCurveIntoAFileTheControllerTakes) {
+  const Scenario s("speed", 170);
+  const pid_t plant = spawn(s.with({s.bin + "/tribo-plant-sim", "--duration", "120", "--set", "plant.clock=lockstep"}),
+                            s.log);
+  const int rc = wait_for(spawn(s.with({s.bin + "/tribo", "calibrate", "speed", "--speed-min", "0.002", "--speeds", "8",
+                                        "--window", "0.01", "--accel", "2", "--out", (s.dir / "speed").string()}),
+                                s.log));
+  ::kill(plant, SIGINT);
+  wait_for(plant);
+  ASSERT_EQ(rc, 0) << "see " << s.log;
+  const auto j = read_json(s.dir / "speed" / "speed.json");
+  std::printf("[figure] live speed sweep: ratio %.3f, Stribeck speed %.2f mm/s, viscous %.1f N s/m (true 0.8, 2, "
+              "100)\n", j["map"]["sliding_ratio"].get<double>(), 1e3 * j["map"]["stribeck_speed_mps"].get<double>(),
+              j["map"]["viscous_n_s_per_m"].get<double>());
+  EXPECT_NEAR(j["map"]["sliding_ratio"].get<double>(), 0.8, 0.05);
+  EXPECT_NEAR(j["map"]["stribeck_speed_mps"].get<double>(), 0.002, 0.25 * 0.002);
+  EXPECT_NEAR(j["map"]["viscous_n_s_per_m"].get<double>(), 100.0, 10.0);
+  EXPECT_EQ(j["runs"].size(), 16u) << "eight speeds, each way";
+  Table runs((s.dir / "speed" / "speed_runs.csv").string());
+  EXPECT_EQ(runs.rows(), 16u);
+  // The controller takes the file as it is.
+  const int sim = wait_for(spawn({s.bin + "/tribo-sim", "--config", std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml",
+                                  "--config", (s.dir / "speed" / "friction.yaml").string(), "--set", "run.duration_s=2",
+                                  "--no-report", "--out", (s.dir / "sim").string()}, s.log));
+  EXPECT_EQ(sim, 0) << "see " << s.log;
 }
 
 TEST(CalibrateLive, RefusesWhileAControllerDrivesThePlantAndLeavesItDriving) {

@@ -130,9 +130,9 @@ TEST(FrictionFamily, ASeedDrawsTheSameTablesEachWithinTheFamily) {
 }
 
 // The family's verdict, offline and deterministic: on every table of the first four of seed 1 whose contact is
-// rigid or presliding under a millimetre, tribo's best (the preset with the table's map) has at most a third of the
-// constant scheme's friction error (docs/friction-map.md: 18 of the 20 tables of seed 1; the two it loses on have
-// over a millimetre of presliding on the ballscrew's 10 mm strokes).
+// rigid or presliding under a millimetre, tribo's best (the preset with the table's map, true or measured by the
+// speed sweep) has at most a third of the constant scheme's friction error (docs/friction-map.md: 18 of the 20
+// tables of seed 1; the two it loses on have over a millimetre of presliding on the ballscrew's 10 mm strokes).
 TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThreefold) {
   const std::string dir = ::testing::TempDir() + "tribo_family";
   testing::internal::CaptureStdout();
@@ -140,7 +140,7 @@ TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThr
   testing::internal::GetCapturedStdout();
   std::ifstream in(dir + "/family.json");
   const auto runs = nlohmann::json::parse(in);
-  ASSERT_EQ(runs.size(), 16u);
+  ASSERT_EQ(runs.size(), 20u);  // four tables, five schemes
   std::map<int, std::map<std::string, double>> error;
   std::map<int, double> travel;
   for (const auto& r : runs) {
@@ -154,8 +154,10 @@ TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThr
     EXPECT_LT(e.at("constant"), e.at("none")) << "any compensation helps";
     if (travel[table] >= 1e-3) continue;
     ++judged;
-    EXPECT_LT(3.0 * e.at("tribo's best, true map"), e.at("constant"));
-    EXPECT_LT(e.at("tribo's best, true map"), e.at("paper (position)"));
+    for (const char* best : {"tribo's best, true map", "tribo's best, swept map"}) {
+      EXPECT_LT(3.0 * e.at(best), e.at("constant")) << best;
+      EXPECT_LT(e.at(best), e.at("paper (position)")) << best;
+    }
   }
   EXPECT_GE(judged, 3);
 }

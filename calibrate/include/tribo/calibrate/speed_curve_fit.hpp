@@ -28,9 +28,13 @@ struct SpeedCurveFit {
 };
 
 // Non-RT. At least 5 points at distinct speeds, spread over the Stribeck region and beyond (the fit cannot tell v_s
-// from points all below or all above it). v_s is searched over [v_min, v_max] of the grid. Throws
-// std::invalid_argument saying what to fix (too few points, a non-positive speed, a non-finite value, a curve that
-// does not fall: r outside (0, 1]).
-SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double v_min_mps = 1e-4, double v_max_mps = 1.0);
+// from points all below or all above it). v_s is searched over [v_min, v_max] of the grid. level_n > 0 (the mean of
+// the profile the controller uses, over the runs' window): where the runs do not resolve the dip (it lies below the
+// slowest run that slid steadily, or they show none), F0 is taken as that level and the fit is of the rest
+// (F - F0 e = F0 r (1 - e) + b v, e = exp(-(v / v_s)^2): linear in F0 r and b), so r is the sliding level at speed
+// over the profile's. Throws std::invalid_argument saying what to fix (too few points, a non-positive speed, a
+// non-finite value, no positive level).
+SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double level_n = 0.0, double v_min_mps = 1e-4,
+                              double v_max_mps = 1.0);
 
 }  // namespace tribo::calibrate

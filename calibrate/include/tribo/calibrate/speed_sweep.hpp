@@ -1,0 +1,110 @@
+#pragma once
+// The speed sweep (issue 27; feed-drive identification, Erkorkmaz and Altintas 2001): the table driven at constant
+// speeds in both directions over one position window, the mean force there at each speed, and from those the
+// friction map's speed curve (speed_curve_fit.hpp).
+//
+// The sweep's own position loop tracks a trapezoidal move (acceleration accel_mps2, then the run's speed) with a PID
+// whose three closed-loop poles sit at -omega, omega = 2 pi bandwidth_hz, on the mass the controller assumes:
+// kp = 3 m omega^2, kd = 3 m omega, ki = m omega^3, plus the move's m a as feedforward. At constant speed the
+// integral supplies the friction, so the force averaged over the window is the friction averaged over the window's
+// positions (less m dv/dt, which the mean corrects with the window's change of speed). Every move spans the same
+// region: the window and, on each side, room to reach the fastest speed and settle (v_max^2 / 2a + 3 v_max / omega),
+// so every run's mean covers the same positions and the runs differ by speed alone. First a positioning move to the
+// region's start; then, per speed from the slowest, forward across it and back.
+//
+// Where the friction falls with speed faster than the loop can damp (a light table well inside its Stribeck dip),
+// the table sticks and slips instead of sliding steadily: such a run is kept in the record but marked unsteady (in
+// the window the table came within a quarter of the run's speed to a stop, or its mean speed is 10 % off the run's)
+// and left out of the fit. A profile's steps (the paper's: 30-80 N from one 10 mm segment to the next) make the
+// speed ripple without stopping the table: that run is steady.
+#include <cstddef>
+#include <vector>
+
+#include "tribo/common/profile.hpp"
+
+namespace tribo::calibrate {
+
+struct SpeedSweepConfig {
+  std::vector<double> speeds_mps;  // > 0, ascending; each run forward and back
+  double window_start_m = 0.0;     // the window the mean force is taken over
+  double window_end_m = 0.02;
+  double accel_mps2 = 0.5;
+  double mass_kg = 1.0;
+  double bandwidth_hz = 16.0;
+  double force_limit_n = 300.0;
+  double travel_min_m = -1e3;      // the region must lie inside
+  double travel_max_m = 1e3;
+  double settle_s = 0.2;           // held at each move's end
+  double positioning_speed_mps = 0.01;
+  std::size_t max_samples = 2'000'000;  // reserved at setup (the record of every run)
+};
+
+struct SpeedRunResult {
+  int direction = 1;
+  double target_mps = 0.0;
+  double speed_mps = 0.0;    // mean |v| in the window
+  double force_n = 0.0;      // mean friction in the window: direction x (mean force - m dv / T), N
+  double speed_cv = 0.0;     // standard deviation of |v| over its mean
+  double slowest_mps = 0.0;  // the lowest |v| in the window
+  std::size_t samples = 0;
+  bool steady = false;       // never near a stop, mean speed within 10 %, 20 samples or more: used by the fit
+};
+
+struct SweepSample {
+  double t_s, x_m, v_mps, force_n, reference_m;
+};
+
+class SpeedSweep {
+ public:
+  // Setup: validates (speeds, window inside the travel with its margins, positive gains) and reserves. Throws
+  // std::invalid_argument saying what to fix. start_m: where the table is.
+  SpeedSweep(const SpeedSweepConfig& config, double start_m);
+
+  // RT-safe: one plant sample in, the force to command out.
+  double step(double t_s, double position_m, double velocity_mps, double applied_force_n) noexcept;
+  void abort(const char* reason) noexcept;
+  bool finished() const noexcept { return phase_ == Phase::done || phase_ == Phase::failed; }
+  bool failed() const noexcept { return phase_ == Phase::failed; }
+  const char* failure() const noexcept { return failure_; }
+  double progress() const noexcept;
+
+  // Read after finished(): each run's means (two per speed), and every sample.
+  const std::vector<SpeedRunResult>& runs() const noexcept { return runs_; }
+  const std::vector<SweepSample>& samples() const noexcept { return samples_; }
+  double region_start_m() const noexcept { return region_lo_; }
+  double region_end_m() const noexcept { return region_hi_; }
+
+ private:
+  enum class Phase { run, done, failed };
+  // The move in progress: from a to b at speed v (its trapezoid), then held for settle_s.
+  struct Move {
+    double a_m = 0.0, b_m = 0.0, v_mps = 0.0;
+    int run = -1;  // index into runs_, -1 for the positioning move
+  };
+  void start_move(std::size_t index, double t_s) noexcept;
+  // The reference at time tau into the move: position, velocity, acceleration. RT-safe.
+  void reference(double tau, double& x, double& v, double& a) const noexcept;
+  void close_window() noexcept;
+
+  SpeedSweepConfig config_;
+  double kp_ = 0.0, kd_ = 0.0, ki_ = 0.0;
+  double region_lo_ = 0.0, region_hi_ = 0.0;
+  std::vector<Move> moves_;
+  std::vector<SpeedRunResult> runs_;
+  std::vector<SweepSample> samples_;
+  Phase phase_ = Phase::run;
+  const char* failure_ = "";
+  std::size_t move_ = 0;
+  bool started_ = false;
+  double move_t0_ = 0.0, move_len_s_ = 0.0, integral_ = 0.0, last_t_ = 0.0;
+  // The window of the run in progress: sums over its samples.
+  double w_n_ = 0.0, w_f_ = 0.0, w_v_ = 0.0, w_v2_ = 0.0, w_t0_ = 0.0, w_t1_ = 0.0, w_v0_ = 0.0, w_v1_ = 0.0;
+  double w_min_ = 0.0;
+  bool in_window_ = false;
+};
+
+// The mean of a profile over [a, b] (1000 points): the level a sweep's window averages, the F0 its fit is anchored
+// to (speed_curve_fit.hpp). Setup/non-RT.
+double window_mean_n(const FrictionProfile& profile, double a_m, double b_m);
+
+}  // namespace tribo::calibrate

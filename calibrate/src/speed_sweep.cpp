@@ -1,0 +1,196 @@
+#include "tribo/calibrate/speed_sweep.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace tribo::calibrate {
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("speed sweep: " + what);
+}
+
+// The trapezoid of a move over distance d at speed v with acceleration a: its ramp time, top speed, duration.
+struct Trapezoid {
+  double ramp_s, top_mps, total_s;
+};
+Trapezoid trapezoid(double d, double v, double a) {
+  const double ramp_m = 0.5 * v * v / a;
+  if (2.0 * ramp_m >= d) {
+    const double top = std::sqrt(a * d);
+    return {top / a, top, 2.0 * top / a};
+  }
+  return {v / a, v, 2.0 * v / a + (d - 2.0 * ramp_m) / v};
+}
+
+}  // namespace
+
+SpeedSweep::SpeedSweep(const SpeedSweepConfig& c, double start_m) : config_(c) {
+  require(!c.speeds_mps.empty(), "no speeds");
+  for (std::size_t i = 0; i < c.speeds_mps.size(); ++i) {
+    require(c.speeds_mps[i] > 0.0 && std::isfinite(c.speeds_mps[i]), "every speed must be > 0 and finite");
+    require(i == 0 || c.speeds_mps[i] > c.speeds_mps[i - 1], "the speeds must ascend");
+  }
+  require(c.window_end_m > c.window_start_m, "the window must have a length (window end > start)");
+  require(c.accel_mps2 > 0.0 && c.mass_kg > 0.0 && c.bandwidth_hz > 0.0 && c.force_limit_n > 0.0,
+          "acceleration, mass, bandwidth and force limit must be > 0");
+  require(c.settle_s >= 0.0 && c.positioning_speed_mps > 0.0, "settle time >= 0 and positioning speed > 0");
+  require(std::isfinite(start_m), "the table's position is not finite");
+  const double w = 2.0 * M_PI * c.bandwidth_hz;
+  kp_ = 3.0 * c.mass_kg * w * w;
+  kd_ = 3.0 * c.mass_kg * w;
+  ki_ = c.mass_kg * w * w * w;
+  const double vmax = c.speeds_mps.back();
+  const double margin = 0.5 * vmax * vmax / c.accel_mps2 + 3.0 * vmax / w;
+  region_lo_ = c.window_start_m - margin;
+  region_hi_ = c.window_end_m + margin;
+  if (region_lo_ < c.travel_min_m || region_hi_ > c.travel_max_m) {
+    char b[320];
+    std::snprintf(b, sizeof b, "it needs %.4f .. %.4f m (the window and %.1f mm on each side to reach %.3f m/s and "
+                  "settle) inside the travel %.4f .. %.4f m: a shorter window, a lower top speed or a higher "
+                  "acceleration", region_lo_, region_hi_, margin * 1e3, vmax, c.travel_min_m, c.travel_max_m);
+    throw std::invalid_argument(std::string("speed sweep: ") + b);
+  }
+  require(start_m >= c.travel_min_m && start_m <= c.travel_max_m, "the table is outside the travel");
+  moves_.push_back({start_m, region_lo_, std::min(c.positioning_speed_mps, vmax), -1});
+  double planned_s = trapezoid(std::max(std::fabs(region_lo_ - start_m), 1e-9), moves_[0].v_mps, c.accel_mps2).total_s;
+  for (double v : c.speeds_mps) {
+    for (int dir : {1, -1}) {
+      runs_.push_back(SpeedRunResult{dir, v});
+      moves_.push_back({dir > 0 ? region_lo_ : region_hi_, dir > 0 ? region_hi_ : region_lo_, v,
+                        static_cast<int>(runs_.size()) - 1});
+      planned_s += trapezoid(region_hi_ - region_lo_, v, c.accel_mps2).total_s + c.settle_s;
+    }
+  }
+  samples_.reserve(std::min(c.max_samples, static_cast<std::size_t>(planned_s * 1100.0) + 1000));
+}
+
+double SpeedSweep::progress() const noexcept {
+  if (phase_ == Phase::done) return 1.0;
+  return static_cast<double>(move_) / static_cast<double>(moves_.size());
+}
+
+// RT-safe.
+void SpeedSweep::abort(const char* reason) noexcept {
+  if (finished()) return;
+  phase_ = Phase::failed;
+  failure_ = reason;
+}
+
+// RT-safe.
+void SpeedSweep::start_move(std::size_t index, double t_s) noexcept {
+  move_ = index;
+  move_t0_ = t_s;
+  const Move& m = moves_[index];
+  const double d = std::fabs(m.b_m - m.a_m);
+  move_len_s_ = d > 0.0 ? trapezoid(d, m.v_mps, config_.accel_mps2).total_s : 0.0;
+  w_n_ = w_f_ = w_v_ = w_v2_ = 0.0;
+  in_window_ = false;
+}
+
+// RT-safe.
+void SpeedSweep::reference(double tau, double& x, double& v, double& a) const noexcept {
+  const Move& m = moves_[move_];
+  const double d = std::fabs(m.b_m - m.a_m), s = m.b_m >= m.a_m ? 1.0 : -1.0;
+  x = m.b_m;
+  v = a = 0.0;
+  if (d == 0.0 || tau >= move_len_s_) return;
+  const Trapezoid z = trapezoid(d, m.v_mps, config_.accel_mps2);
+  const double acc = config_.accel_mps2;
+  if (tau < z.ramp_s) {
+    x = m.a_m + s * 0.5 * acc * tau * tau;
+    v = s * acc * tau;
+    a = s * acc;
+  } else if (tau < z.total_s - z.ramp_s) {
+    x = m.a_m + s * (0.5 * z.top_mps * z.ramp_s + z.top_mps * (tau - z.ramp_s));
+    v = s * z.top_mps;
+  } else {
+    const double r = z.total_s - tau;
+    x = m.b_m - s * 0.5 * acc * r * r;
+    v = s * acc * r;
+    a = -s * acc;
+  }
+}
+
+// RT-safe: the run's means from the window's sums.
+void SpeedSweep::close_window() noexcept {
+  const int run = moves_[move_].run;
+  if (run < 0) return;
+  SpeedRunResult& r = runs_[static_cast<std::size_t>(run)];
+  r.samples = static_cast<std::size_t>(w_n_);
+  if (w_n_ < 2.0 || !(w_t1_ > w_t0_)) return;
+  const double mean_v = w_v_ / w_n_;
+  r.speed_mps = mean_v;
+  r.speed_cv = mean_v > 0.0 ? std::sqrt(std::max(0.0, w_v2_ / w_n_ - mean_v * mean_v)) / mean_v : INFINITY;
+  r.force_n = r.direction * (w_f_ / w_n_ - config_.mass_kg * (w_v1_ - w_v0_) / (w_t1_ - w_t0_));
+  r.slowest_mps = w_min_;
+  r.steady = r.samples >= 20 && w_min_ >= 0.25 * r.target_mps && std::fabs(mean_v - r.target_mps) <= 0.1 * r.target_mps;
+}
+
+// RT-safe: no allocation (the record is reserved), no locks, no syscalls.
+double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) noexcept {
+  if (finished()) return 0.0;
+  if (!(std::isfinite(t_s) && std::isfinite(x_m) && std::isfinite(v_mps) && std::isfinite(applied_n))) {
+    abort("the plant reported a non-finite time, position, velocity or force");
+    return 0.0;
+  }
+  if (x_m < config_.travel_min_m || x_m > config_.travel_max_m) {
+    abort("the table left the travel: check --travel-min / --travel-max and the force limit");
+    return 0.0;
+  }
+  if (!started_) {
+    started_ = true;
+    last_t_ = t_s;
+    start_move(0, t_s);
+  }
+  const double tau = t_s - move_t0_;
+  double xr = 0.0, vr = 0.0, ar = 0.0;
+  reference(tau, xr, vr, ar);
+  const double e = xr - x_m;
+  if (std::fabs(e) > std::max(0.01, 0.2 * (region_hi_ - region_lo_))) {
+    abort("the table does not follow the sweep's move: blocked, or raise --force-limit");
+    return 0.0;
+  }
+  const double dt = std::max(0.0, t_s - last_t_);
+  last_t_ = t_s;
+  const double u = kp_ * e + kd_ * (vr - v_mps) + ki_ * integral_ + config_.mass_kg * ar;
+  if (std::fabs(u) < config_.force_limit_n) integral_ += e * dt;  // no wind-up at the limit
+  if (samples_.size() < samples_.capacity()) samples_.push_back(SweepSample{t_s, x_m, v_mps, applied_n, xr});
+  // The window: the cruise of a measured run, inside the window's positions.
+  const Move& m = moves_[move_];
+  if (m.run >= 0 && ar == 0.0 && tau < move_len_s_ && x_m >= config_.window_start_m &&
+      x_m <= config_.window_end_m) {
+    if (!in_window_) {
+      in_window_ = true;
+      w_t0_ = t_s;
+      w_v0_ = v_mps;
+      w_min_ = std::fabs(v_mps);
+    }
+    w_min_ = std::min(w_min_, std::fabs(v_mps));
+    w_t1_ = t_s;
+    w_v1_ = v_mps;
+    w_n_ += 1.0;
+    w_f_ += applied_n;
+    w_v_ += std::fabs(v_mps);
+    w_v2_ += v_mps * v_mps;
+  }
+  if (tau >= move_len_s_ + config_.settle_s) {
+    close_window();
+    if (move_ + 1 == moves_.size()) {
+      phase_ = Phase::done;
+      return 0.0;
+    }
+    start_move(move_ + 1, t_s);
+  }
+  return std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
+}
+
+double window_mean_n(const FrictionProfile& profile, double a_m, double b_m) {
+  double sum = 0.0;
+  for (int i = 0; i < 1000; ++i) sum += profile.at(a_m + (i + 0.5) * (b_m - a_m) / 1000.0);
+  return sum / 1000.0;
+}
+
+}  // namespace tribo::calibrate

@@ -1,0 +1,177 @@
+// `tribo calibrate speed`: the speed sweep (calibrate/speed_sweep.hpp) and the friction map's speed curve from it
+// (speed_curve_fit.hpp): speed_runs.csv (each run's means), speed_samples.csv (every sample), speed.json (the fits
+// with their standard errors), friction.yaml (the controller's map keys) and speed.png.
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "tools/calibrate.hpp"
+#include "tools/calibrate_run.hpp"
+#include "tribo/calibrate/speed_curve_fit.hpp"
+#include "tribo/calibrate/speed_sweep.hpp"
+#include "tribo/common/signals.hpp"
+#include "tribo/monitor/report.hpp"
+
+namespace tribo::calibrate_tool {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// gnuplot: the mean friction of each run against its speed, each direction, with its fitted curve.
+std::string speed_plot(const json& fits) {
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 1000,600\nset output 'speed.png'\nset datafile separator ','\nset grid\n"
+        "set logscale x\nset xlabel 'speed, mm/s'\nset ylabel 'friction, N'\n"
+        "set title 'Friction against speed at constant speed: the map F0 [r + (1 - r) exp(-(v/v_s)^2)] + b v'\n";
+  int k = 0;
+  for (const auto& [name, f] : fits.items()) {
+    if (!f.contains("sliding_ratio")) continue;
+    const double r = f["sliding_ratio"].get<double>(), vs_mm = 1e3 * f["stribeck_speed_mps"].get<double>();
+    gp << "f" << k << "(v) = " << f["level_n"].get<double>() << " * (" << r << " + (1 - " << r << ") * exp(-(v / "
+       << vs_mm << ")**2)) + " << 1e-3 * f["viscous_n_s_per_m"].get<double>() << " * v\n";
+    ++k;
+  }
+  gp << "set samples 400\nplot ";
+  k = 0;
+  for (const auto& [name, f] : fits.items()) {
+    if (!f.contains("sliding_ratio")) continue;
+    const int dir = name == "forward" ? 1 : -1;
+    gp << (k ? ", " : "") << "'speed_runs.csv' skip 1 using ($2 == " << dir << " && $8 == 1 ? $4*1e3 : NaN):5 "
+       << "with points pt 7 title '" << name << " runs', f" << k << "(x) with lines lw 2 title '" << name << " fit'";
+    ++k;
+  }
+  gp << ", 'speed_runs.csv' skip 1 using ($8 == 0 ? $4*1e3 : NaN):5 with points pt 6 title 'unsteady (left out)'\n";
+  return gp.str();
+}
+
+}  // namespace
+
+int run_speed(const Options& o) {
+  const Params params = load(o);
+  fs::create_directories(o.out_dir);
+  if (o.offline) restore_default_stop_handlers();  // offline polls no stop; live, main()'s handlers stay
+  CalibrationPlant plant(params, o);
+  const double x0 = o.start_m.value_or(position_now(plant.plant()));
+  calibrate::SpeedSweepConfig c;
+  const double top = o.speed_max_mps > 0.0 ? o.speed_max_mps
+                                           : std::min(0.3, 0.8 * params.controller.envelope.max_speed_mps);
+  if (!(o.speed_min_mps > 0.0 && top > o.speed_min_mps) || o.speed_count < 5) {
+    throw std::invalid_argument("speed sweep: needs 0 < --speed-min < --speed-max and --speeds >= 5");
+  }
+  for (int i = 0; i < o.speed_count; ++i) {
+    c.speeds_mps.push_back(o.speed_min_mps * std::pow(top / o.speed_min_mps, i / (o.speed_count - 1.0)));
+  }
+  c.window_start_m = x0 - 0.5 * o.window_m;
+  c.window_end_m = x0 + 0.5 * o.window_m;
+  c.accel_mps2 = o.accel_mps2;
+  c.bandwidth_hz = o.bandwidth_hz;
+  c.mass_kg = params.controller.axis.estimator.observer.mass_kg;
+  c.force_limit_n = o.force_limit_n > 0.0 ? o.force_limit_n : params.controller.axis.output.force_limit_n;
+  c.travel_min_m = o.travel_min_m.value_or(params.plant.travel_min_m);
+  c.travel_max_m = o.travel_max_m.value_or(params.plant.travel_max_m);
+  calibrate::SpeedSweep sweep(c, position_now(plant.plant()));
+  spdlog::info("speed sweep: {} speeds from {:.1f} to {:.1f} mm/s each way over {:.1f} .. {:.1f} mm (moves over {:.1f} "
+               ".. {:.1f} mm); Ctrl-C stops at zero force", c.speeds_mps.size(), 1e3 * c.speeds_mps.front(),
+               1e3 * c.speeds_mps.back(), 1e3 * c.window_start_m, 1e3 * c.window_end_m, 1e3 * sweep.region_start_m(),
+               1e3 * sweep.region_end_m());
+  run_with_progress(sweep, plant, 1e5, [&](auto& p) {
+    if (plant.live()) progress_bar(p.fraction.load(), "speed sweep");
+  });
+  if (isatty(STDERR_FILENO) && plant.live()) std::fprintf(stderr, "\n");
+  std::ofstream samples(fs::path(o.out_dir) / "speed_samples.csv");
+  samples.precision(9);
+  samples << "t_s,x_m,v_mps,force_n,reference_m\n";
+  for (const auto& s : sweep.samples()) {
+    samples << s.t_s << ',' << s.x_m << ',' << s.v_mps << ',' << s.force_n << ',' << s.reference_m << '\n';
+  }
+  std::ofstream runs(fs::path(o.out_dir) / "speed_runs.csv");
+  runs.precision(9);
+  runs << "run,direction,target_mps,speed_mps,force_n,speed_cv,samples,steady,slowest_mps\n";
+  json summary{{"kind", "speed"}, {"mode", o.offline ? "offline" : "live"},
+               {"window_m", {c.window_start_m, c.window_end_m}}, {"runs", json::array()}, {"warnings", json::array()}};
+  std::vector<calibrate::SpeedPoint> forward, backward;
+  for (std::size_t i = 0; i < sweep.runs().size(); ++i) {
+    const auto& r = sweep.runs()[i];
+    runs << i << ',' << r.direction << ',' << r.target_mps << ',' << r.speed_mps << ',' << r.force_n << ','
+         << (std::isfinite(r.speed_cv) ? r.speed_cv : -1.0) << ',' << r.samples << ',' << (r.steady ? 1 : 0) << ','
+         << r.slowest_mps << '\n';
+    summary["runs"].push_back({{"direction", r.direction}, {"target_mps", r.target_mps}, {"speed_mps", r.speed_mps},
+                               {"force_n", r.force_n}, {"samples", r.samples}, {"steady", r.steady}});
+    if (r.steady) (r.direction > 0 ? forward : backward).push_back({r.speed_mps, r.force_n});
+  }
+  runs.flush();
+  int rc = 0;
+  if (sweep.failed()) {
+    spdlog::error("speed sweep stopped at zero force: {}", sweep.failure());
+    summary["failure"] = sweep.failure();
+    rc = 2;
+  }
+  const std::size_t unsteady = sweep.runs().size() - forward.size() - backward.size();
+  if (unsteady > 0 && !sweep.failed()) {
+    const std::string w = std::to_string(unsteady) + " runs did not slide steadily (the table came near a stop in the "
+                          "window, or missed the run's speed by 10 %: stick-slip in the Stribeck dip) and are left out "
+                          "of the fit; a higher --bandwidth damps it";
+    spdlog::warn("{}", w);
+    summary["warnings"].push_back(w);
+  }
+  // Anchored to the profile the controller uses (its level over the window, by direction), so that r is what the
+  // map multiplies that profile by; without one, F0 is fitted too.
+  const ProfileSet model = controller_profile(params);
+  auto level = [&](const FrictionProfile& p) {
+    return p.empty() ? 0.0 : calibrate::window_mean_n(p, c.window_start_m, c.window_end_m);
+  };
+  summary["profile_level_n"] = {{"forward", level(model.forward)}, {"backward", level(model.backward)}};
+  json fits = json::object();
+  std::vector<calibrate::SpeedCurveFit> got;
+  for (const auto& [name, pts] : {std::pair{"forward", forward}, std::pair{"backward", backward}}) {
+    try {
+      const double f0 = level(std::string(name) == "forward" ? model.forward : model.backward);
+      const calibrate::SpeedCurveFit f = calibrate::fit_speed_curve(pts, f0);
+      got.push_back(f);
+      fits[name] = {{"sliding_ratio", f.curve.sliding_ratio}, {"sliding_ratio_se", f.sliding_ratio_se},
+                    {"stribeck_speed_mps", f.curve.stribeck_speed_mps},
+                    {"stribeck_speed_se_mps", f.stribeck_speed_se_mps},
+                    {"viscous_n_s_per_m", f.curve.viscous_n_s_per_m}, {"viscous_se_n_s_per_m", f.viscous_se_n_s_per_m},
+                    {"level_n", f.level_n}, {"level_se_n", f.level_se_n}, {"rms_residual_n", f.rms_residual_n}};
+      std::printf("%s: ratio %.3f +- %.3f, Stribeck speed %.2f +- %.2f mm/s, viscous %.2f +- %.2f N s/m, level "
+                  "%.2f N (RMS residual %.2f N)\n", name, f.curve.sliding_ratio, f.sliding_ratio_se,
+                  1e3 * f.curve.stribeck_speed_mps, 1e3 * f.stribeck_speed_se_mps, f.curve.viscous_n_s_per_m,
+                  f.viscous_se_n_s_per_m, f.level_n, f.rms_residual_n);
+    } catch (const std::invalid_argument& e) {
+      fits[name] = {{"failure", e.what()}};
+      spdlog::error("{}: {}", name, e.what());
+      rc = 2;
+    }
+  }
+  summary["fits"] = fits;
+  if (got.size() == 2) {
+    // One curve for the controller (the profile carries the direction): the two directions' mean.
+    const double r = 0.5 * (got[0].curve.sliding_ratio + got[1].curve.sliding_ratio);
+    const double vs = std::sqrt(got[0].curve.stribeck_speed_mps * got[1].curve.stribeck_speed_mps);
+    const double b = 0.5 * (got[0].curve.viscous_n_s_per_m + got[1].curve.viscous_n_s_per_m);
+    summary["map"] = {{"sliding_ratio", r}, {"stribeck_speed_mps", vs}, {"viscous_n_s_per_m", b}};
+    std::ofstream y(fs::path(o.out_dir) / "friction.yaml");
+    y.precision(4);
+    y << "# From tribo calibrate speed: the friction map's speed curve, the mean of the two directions' fits\n"
+         "# (speed.json has each with its standard errors). Use after the table's file and the preset:\n"
+         "#   --config controller-robust.yaml --config friction.yaml (docs/friction-map.md)\n"
+         "controller:\n  sliding_ratio: " << r << "\n  stribeck_speed_mps: " << vs << "\n  viscous_n_s_per_m: " << b
+      << "\n";
+    std::printf("friction map: ratio %.3f, Stribeck speed %.2f mm/s, viscous %.2f N s/m in %s\n", r, 1e3 * vs, b,
+                (fs::path(o.out_dir) / "friction.yaml").string().c_str());
+  }
+  if (!got.empty() && tribo::monitor::have_gnuplot()) {
+    json warnings = json::array();
+    tribo::monitor::run_gnuplot(o.out_dir, "speed.gp", speed_plot(fits), warnings);
+    for (const auto& w : warnings) summary["warnings"].push_back(w);
+  }
+  std::ofstream(fs::path(o.out_dir) / "speed.json") << summary.dump(2) << "\n";
+  return rc;
+}
+
+}  // namespace tribo::calibrate_tool
