@@ -80,6 +80,13 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
   if (std::isfinite(travel)) {
     summary["presliding_travel_m"] = travel;
     std::printf("presliding: the table deflected a median %.3g m before it broke away\n", travel);
+    // The contact's own distance, from the loading curve of the ramps that climbed from low force (issue 27; the
+    // settings below still follow the travel's rule, which was fitted to the travel).
+    const double contact = calibrate::median_contact_m(scan);
+    if (std::isfinite(contact)) {
+      summary["presliding_distance_m"] = contact;
+      std::printf("presliding: the contact's presliding distance (its loading curve) %.3g m\n", contact);
+    }
     const calibrate::PreslidingSettings s =
         calibrate::presliding_settings(travel, o.motion_threshold_m, o.step_hold_s);
     const fs::path fragment = fs::path(o.out_dir) / "presliding.yaml";
@@ -95,6 +102,7 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
       y << "# The gate is the travel / 1.7, the bristle the travel / 4; the stand-still push positions inside the "
            "travel,\n# at rest below the motion threshold per held step, and does not push while creeping.\n";
     }
+    if (std::isfinite(contact)) y << "# The contact's presliding distance from its loading curve: " << contact << " m.\n";
     y << "controller:\n";
     summary["presliding_settings"] = json::object();
     for (const auto& [key, value] : s.controller_keys()) {

@@ -116,6 +116,29 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
   }
 }
 
+// The staircase `tribo calibrate breakaway --steps 0.05` runs, at four positions a segment apart around the start,
+// once each way, and the contact's presliding distance it reads (calibrate::median_contact_m); 0 if it reads none.
+double staircase_distance(const Params& table, json& out) {
+  calibrate::BreakawayConfig c;
+  c.period_m = 0.005;
+  c.positions = 4;
+  c.repeats = 1;
+  c.start_m = table.plant.initial_position_m;
+  c.step_hold_s = 0.05;
+  c.kv_n_s_per_m = 100.0 * table.controller.axis.estimator.observer.mass_kg;
+  c.force_limit_n = table.controller.axis.output.force_limit_n;
+  c.travel_min_m = table.plant.travel_min_m;
+  c.travel_max_m = table.plant.travel_max_m;
+  plant::VirtualPlant emu(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
+                          table.plant.initial_position_m, 100e-6);
+  calibrate::BreakawayScan scan(c);
+  calibrate::run_scan(scan, emu, calibrate::RunLimits{2000.0});
+  if (scan.failed()) out["staircase_failure"] = scan.failure();
+  const double d = calibrate::median_contact_m(scan);
+  out["presliding_distance_m"] = std::isfinite(d) ? d : 0.0;
+  return std::isfinite(d) ? d : 0.0;
+}
+
 std::vector<std::string> map_keys(const SpeedCurve& m, double c) {
   return {"controller.sliding_ratio=" + number(m.sliding_ratio),
           "controller.stribeck_speed_mps=" + number(m.stribeck_speed_mps),
@@ -184,32 +207,33 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
                    "mean \\|F^-F\\| moving, N | worst stroke end, mm | dwell reversals, worst | "
                    "\\|c^ drift\\| over a dwell, max | constant / this |\n|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
   std::string calib = "| table | ratio, true / swept | Stribeck mm/s, true / swept | viscous N s/m, true / swept | "
-                      "unsteady runs | failure |\n|---:|---|---|---|---:|---|\n";
+                      "presliding mm, true / staircase | unsteady runs | failure |\n|---:|---|---|---|---|---:|---|\n";
   json all = json::array();
   int wins_true = 0, wins_swept = 0;
   for (const Table& t : tables) {
     const Params table = plant_of(t);
     // tribo's best: the preset, the table's friction map and the settings its contact's presliding distance gives.
-    // The map twice: the true one, and the one the speed sweep measures on the table (the profile and the
-    // distance are the true ones in both; their calibration from scratch is still to come).
-    std::vector<std::string> contact_keys;
-    for (const auto& [key, value] : calibrate::contact_settings(t.presliding_m, 1e-9).controller_keys()) {
-      contact_keys.push_back("controller." + key + "=" + number(value));
-    }
-    auto best = [&](const std::optional<SpeedCurve>& map) {
+    // Twice: with the true map and distance, and with the map the speed sweep and the distance the staircase
+    // measure on the table (the breakaway profile is the true one in both).
+    // The contact's distance below the motion threshold (2 um, as `tribo calibrate` takes it) is a rigid contact.
+    auto best = [&](const std::optional<SpeedCurve>& map, double distance_m, double rigid_below_m) {
       std::vector<std::string> v = {"controller.scheme=position", robust};
       if (map) {
         for (const auto& k : map_keys(*map, table.plant.c)) v.push_back(k);
       }
-      v.insert(v.end(), contact_keys.begin(), contact_keys.end());
+      for (const auto& [key, value] : calibrate::contact_settings(distance_m, rigid_below_m).controller_keys()) {
+        v.push_back("controller." + key + "=" + number(value));
+      }
       return v;
     };
     json calibration;
     const std::optional<SpeedCurve> swept = swept_map(table, calibration);
+    const double distance = staircase_distance(table, calibration);
     calib += "| " + std::to_string(t.index) + " | " + number(t.sliding_ratio) + " / " +
              (swept ? number(swept->sliding_ratio) : "-") + " | " + number(1e3 * t.stribeck_speed_mps) + " / " +
              (swept ? number(1e3 * swept->stribeck_speed_mps) : "-") + " | " + number(t.viscous_n_s_per_m) + " / " +
              (swept ? number(swept->viscous_n_s_per_m) : "-") + " | " +
+             number(1e3 * t.presliding_m) + " / " + number(1e3 * distance) + " | " +
              std::to_string(calibration.value("unsteady_runs", 0)) + " | " +
              calibration.value("failure", std::string()) + " |\n";
     const std::vector<std::pair<const char*, std::vector<std::string>>> variants = {
@@ -217,8 +241,9 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
         {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
         {"paper (position)", {"controller.scheme=position", "controller.observer_update=euler",
                               "controller.observer_input=command"}},
-        {"tribo's best, true map", best(SpeedCurve{t.sliding_ratio, t.stribeck_speed_mps, t.viscous_n_s_per_m})},
-        {"tribo's best, swept map", best(swept)},
+        {"tribo's best, true map", best(SpeedCurve{t.sliding_ratio, t.stribeck_speed_mps, t.viscous_n_s_per_m},
+                                         t.presliding_m, 1e-9)},
+        {"tribo's best, measured map", best(swept, distance, 2e-6)},
     };
     double constant_fe = std::nan("");
     char name[64];
@@ -229,7 +254,7 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
       if (std::string(label) == "constant") constant_fe = s.friction_error_n;
       const double ratio = constant_fe / s.friction_error_n;
       if (ratio >= 3.0 && std::string(label) == "tribo's best, true map") ++wins_true;
-      if (ratio >= 3.0 && std::string(label) == "tribo's best, swept map") ++wins_swept;
+      if (ratio >= 3.0 && std::string(label) == "tribo's best, measured map") ++wins_swept;
       char line[512];
       std::snprintf(line, sizeof line, "| %s | %.2f | %.1f | %.1f | %s | %s | %.2f | %.4f | %.0f | %s | %s |\n", name,
                     t.sliding_ratio, 1e3 * t.stribeck_speed_mps, t.viscous_n_s_per_m,
@@ -244,13 +269,14 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
                      {"friction_error_moving_n", s.friction_error_n}, {"worst_stroke_end_m", s.worst_end_m},
                      {"worst_dwell_reversals", s.worst_dwell_reversals}, {"worst_c_hat_drift", s.worst_drift},
                      {"summary", summary}});
-      if (std::string(label) == "tribo's best, swept map") all.back()["calibration"] = calibration;
+      if (std::string(label) == "tribo's best, measured map") all.back()["calibration"] = calibration;
     }
   }
   char verdict[256];
   std::snprintf(verdict, sizeof verdict,
                 "\ntribo's best beats the constant scheme's friction error by 3x or more on %d of %d tables with the "
-                "true map, on %d with the swept map (seed %llu)\n\nThe speed sweep's map against the true one:\n\n",
+                "true map and distance, on %d with the measured ones (seed %llu)\n\nWhat the speed sweep and the "
+                "staircase read, against the truth:\n\n",
                 wins_true, n, wins_swept, static_cast<unsigned long long>(seed));
   md += verdict + calib;
   fs::create_directories(out_dir);

@@ -85,6 +85,7 @@ void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
   step_mid_taken_ = false;
   step_start_x_ = x_m;
   elastic_m_ = 0.0;
+  steps_kept_ = 0;
   command_ = direction_ * ramp_f0_;
 }
 
@@ -110,6 +111,25 @@ bool BreakawayScan::record(double t_s, double force, double dt, double preslidin
   b.force_n = force;
   b.t_s = t_s - t0_;
   b.presliding_m = presliding_m;
+  b.contact_m = kNaN;
+  if (config_.step_hold_s > 0.0 && ramp_f0_ <= 0.1 * std::fabs(force)) {
+    // The loading curve x = d L, L = -ln(1 - F / F_b), through the steps up to half of F_b: d = sum x L / sum L^2.
+    // Only a ramp that climbed from low force (its first step under a tenth of F_b): one that starts at a fraction
+    // of the last breakaway jumps there, and the jump's overshoot leaves the contact farther than its loading curve
+    // (LuGre unloads stiffer than it loads: +40 % on the paper's LuGre table from a 9.5 N jump). The higher steps too creep a little further at each step's ring-down (+21 % on the paper's LuGre
+    // table fitted up to 0.9 F_b, +5 % up to half).
+    const double fb = std::fabs(force);
+    double num = 0.0, den = 0.0;
+    int used = 0;
+    for (int i = 0; i < steps_kept_; ++i) {
+      if (!(step_force_[i] > 0.0 && step_force_[i] <= 0.5 * fb)) continue;
+      const double l = -std::log(1.0 - step_force_[i] / fb);
+      num += step_x_[i] * l;
+      den += l * l;
+      ++used;
+    }
+    if (used >= 2 && den > 0.0) b.contact_m = num / den;
+  }
   last_break_[direction_ > 0.0 ? 1 : 0] = std::fabs(force);
   ++ramp_;
   direction_ = -direction_;
@@ -287,6 +307,11 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
       return true;
     }
     elastic_m_ = std::max(0.0, d);
+    if (steps_kept_ < kMaxSteps) {
+      step_force_[steps_kept_] = ramp_f0_ + step_n * static_cast<double>(step_);
+      step_x_[steps_kept_] = elastic_m_;
+      ++steps_kept_;
+    }
     step_ = step;
     step_mid_taken_ = false;
     step_start_x_ = x_m;
@@ -362,6 +387,22 @@ double median_presliding_m(const BreakawayScan& scan) {
   if (travel.empty()) return kNaN;
   std::nth_element(travel.begin(), travel.begin() + static_cast<std::ptrdiff_t>(travel.size() / 2), travel.end());
   return travel[travel.size() / 2];
+}
+
+double median_contact_m(const BreakawayScan& scan) {
+  // The contact's stiffness F_b / d of each ramp that has a distance, its median, and the table's mean breakaway
+  // over it: the distance at the mean level, as the map's d (plant: mean f_s / sigma0).
+  std::vector<double> stiffness;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    const Breakaway& b = scan.measurements()[i];
+    sum += std::fabs(b.force_n);
+    if (std::isfinite(b.contact_m) && b.contact_m > 0.0) stiffness.push_back(std::fabs(b.force_n) / b.contact_m);
+  }
+  if (stiffness.empty()) return kNaN;
+  std::nth_element(stiffness.begin(), stiffness.begin() + static_cast<std::ptrdiff_t>(stiffness.size() / 2),
+                   stiffness.end());
+  return sum / static_cast<double>(scan.count()) / stiffness[stiffness.size() / 2];
 }
 
 ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& truth, double scale) {

@@ -126,6 +126,26 @@ TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpr
   EXPECT_LT(rigid.median_presliding_m, 1e-6);
 }
 
+// The contact's presliding distance d = F / sigma0 (issue 27: the staircase read its travel, 4.1 mm where d was
+// about 0.6 mm): the elastic steps follow LuGre's loading curve x = -d ln(1 - F / F_b), and the fit through them
+// reads d where the travel at the last step is several times it.
+TEST(BreakawayScan, TheStaircaseReadsTheContactsPreslidingDistanceNotItsTravel) {
+  for (const char* file : {"ballscrew-lugre.yaml", "paper-lugre.yaml"}) {
+    SCOPED_TRACE(file);
+    Params p;
+    load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/" + file, p);
+    validate(p);
+    const double d = plant::presliding_distance_m(p.plant);
+    const BreakawayScan scan = scan_plant(p, 10, 1, 0.05);
+    ASSERT_FALSE(scan.failed()) << scan.failure();
+    const double contact = median_contact_m(scan), travel = median_presliding_m(scan);
+    std::printf("[figure] %s: contact distance %.3g m (true %.3g), travel at the last elastic step %.3g m\n", file,
+                contact, d, travel);
+    EXPECT_NEAR(contact, d, 0.25 * d);
+    EXPECT_GT(travel, 2.0 * d) << "the travel this fit replaces";
+  }
+}
+
 // From calibration to control on the LuGre ballscrew: the staircase's presliding travel gives the gate and the
 // bristle (presliding_settings), and the preset with them and the measured profile keeps every stroke end within
 // 10 um without hunting.

@@ -154,7 +154,7 @@ TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThr
     EXPECT_LT(e.at("constant"), e.at("none")) << "any compensation helps";
     if (travel[table] >= 1e-3) continue;
     ++judged;
-    for (const char* best : {"tribo's best, true map", "tribo's best, swept map"}) {
+    for (const char* best : {"tribo's best, true map", "tribo's best, measured map"}) {
       EXPECT_LT(3.0 * e.at(best), e.at("constant")) << best;
       EXPECT_LT(e.at(best), e.at("paper (position)")) << best;
     }

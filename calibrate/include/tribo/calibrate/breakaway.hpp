@@ -63,6 +63,12 @@ struct Breakaway {
   double force_n = 0.0;   // force applied when it began to move (signed: negative backward)
   double t_s = 0.0;       // table time of the detection
   double presliding_m = std::nan("");  // staircase only: elastic displacement at the last step at rest, m
+  // Staircase only: the contact's presliding distance d = F_b / sigma0 here, from the elastic steps, m (NaN with
+  // fewer than two steps up to half the breakaway, or a ramp that started above a tenth of it). The steps'
+  // displacements follow LuGre's loading curve x(F) = -d ln(1 - F / F_b) (z' = v (1 - sigma0 z / g) from rest to
+  // breakaway), so d is its least-squares fit through them; presliding_m, the travel at the last step, is several
+  // d (the curve diverges as F nears F_b: 6 to 12 d on the LuGre scenarios).
+  double contact_m = std::nan("");
 };
 
 class BreakawayScan {
@@ -125,6 +131,10 @@ class BreakawayScan {
   double step_mid_x_ = 0.0;        // position at the middle of this step
   bool step_mid_taken_ = false;
   double elastic_m_ = 0.0;         // displacement from the hold at the end of the last step at rest
+  static constexpr int kMaxSteps = 256;  // the elastic steps of a ramp kept for the contact's fit
+  double step_force_[kMaxSteps] = {};
+  double step_x_[kMaxSteps] = {};
+  int steps_kept_ = 0;
   double last_break_[2] = {0.0, 0.0};  // last breakaway magnitude backward, forward
   // move
   double target_ = 0.0, move_t0_ = 0.0, release_distance_ = 0.0, coast_from_ = 0.0;
@@ -163,6 +173,9 @@ PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, do
 PreslidingSettings contact_settings(double distance_m, double rigid_below_m);
 // Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);
+// Non-RT (allocates): the contact's presliding distance at the table's mean breakaway: the scan's mean breakaway
+// over the median contact stiffness F_b / contact_m; NaN if no breakaway has a contact distance.
+double median_contact_m(const BreakawayScan& scan);
 
 // Setup/non-RT: compares a measured profile with the true one over one period, on a fine grid (1000 points):
 // RMS of the difference over the true profile's mean, per direction.
