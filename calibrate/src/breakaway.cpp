@@ -367,7 +367,7 @@ PreslidingSettings contact_settings(double distance_m, double rigid_below_m) {
   if (!(distance_m >= rigid_below_m) || !std::isfinite(distance_m)) return s;
   s.rigid = false;
   s.adapt_after_m = 3.0 * distance_m;
-  s.bristle_m = 1.25 * distance_m;
+  s.bristle_m = distance_m;
   s.elastic_m = distance_m;
   return s;
 }

@@ -165,11 +165,13 @@ struct PreslidingSettings {
 };
 // Non-RT (after the scan). step_hold_s: the staircase's hold.
 PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s);
-// Non-RT. The settings for a contact whose presliding distance d = F / sigma0 is known (the friction map's, not the
-// staircase's T): the observer gated 3 d past each reversal, a bristle of 1.25 d, the stand-still push positioning
-// inside d. The rule is from the family of tables (tribo-sim --family 20 --seed 1, docs/friction-map.md): gates of
-// 1, 2, 3 and 5 d with that bristle and push won 3x over the constant scheme on 15, 16, 16 and 14 of the 20 tables,
-// the 5 d gate losing where d is a tenth of the stroke or more. d below rigid_below_m: a rigid contact.
+// Non-RT. The settings for a contact whose presliding distance d = F / sigma0 is known (the friction map's, or the
+// staircase's Breakaway::contact_m, not its travel T): the observer gated 3 d past each reversal, a bristle of d,
+// the stand-still push positioning inside d. The rule is from the family of tables (tribo-sim --family 20 --seed 1,
+// docs/friction-map.md): gates of 1, 2, 3 and 5 d won 3x over the constant scheme on 15, 16, 16 and 14 of the 20
+// tables (the 5 d gate losing where d is a tenth of the stroke or more); the bristle has a cliff above 1.25 d
+// (on a paper table 0.47-0.64 N from 1.0 to 1.25 d, 8.8 N at 1.3 d: the stroke no longer arrives), so it sits at
+// d, a fifth below it, where a staircase reading 5-11 % high costs nothing. d below rigid_below_m: rigid.
 PreslidingSettings contact_settings(double distance_m, double rigid_below_m);
 // Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);
