@@ -145,7 +145,6 @@ std::vector<std::string> map_keys(const SpeedCurve& m, double c) {
           "controller.viscous_n_s_per_m=" + number(m.viscous_n_s_per_m / c)};
 }
 
-
 }  // namespace
 
 std::vector<Table> draw(int n, std::uint64_t seed) {
