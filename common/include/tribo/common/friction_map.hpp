@@ -27,9 +27,13 @@ struct SpeedCurve {
   // level_n for the paper's model (no exp() taken).
   double level_n(double level_n, double speed_mps) const noexcept {
     if (is_flat()) return level_n;
+    return level_n * factor(speed_mps) + viscous_n_s_per_m * speed_mps;
+  }
+  // RT-safe. s(|v|), the Stribeck factor alone.
+  double factor(double speed_mps) const noexcept {
+    if (sliding_ratio == 1.0) return 1.0;
     const double q = speed_mps / stribeck_speed_mps;
-    const double s = sliding_ratio == 1.0 ? 1.0 : sliding_ratio + (1.0 - sliding_ratio) * std::exp(-q * q);
-    return level_n * s + viscous_n_s_per_m * speed_mps;
+    return sliding_ratio + (1.0 - sliding_ratio) * std::exp(-q * q);
   }
 
   // The controller's keys.

@@ -117,12 +117,22 @@ class FrictionShape {
   FrictionShape along(const SpeedCurve& curve) const {
     FrictionShape s = *this;
     s.curve_ = curve;
+    s.memo_ = std::make_shared<Memo>();
     return s;
   }
 
   // RT-safe. direction: > 0 forward, < 0 backward; speed_mps: |v| (0, at rest: the level where sliding starts).
+  // The Stribeck factor of the last speed asked is kept, shared by the copies of this shape (the phase tracker's
+  // candidates take the same sample's speed: one exp() for all of them, not one each). One thread: the cycle's.
   double at(double x_m, double direction, double speed_mps = 0.0) const noexcept {
-    return kind_ == Kind::unit ? 1.0 : curve_.level_n(profiles_->at(x_m - offset_m_, direction), speed_mps);
+    if (kind_ == Kind::unit) return 1.0;
+    const double level = profiles_->at(x_m - offset_m_, direction);
+    if (curve_.is_flat()) return level;
+    if (!(memo_->speed_mps == speed_mps)) {
+      memo_->speed_mps = speed_mps;
+      memo_->factor = curve_.factor(speed_mps);
+    }
+    return level * memo_->factor + curve_.viscous_n_s_per_m * speed_mps;
   }
   double offset_m() const noexcept { return offset_m_; }
   const SpeedCurve& curve() const noexcept { return curve_; }
@@ -134,6 +144,11 @@ class FrictionShape {
   std::shared_ptr<const ProfileSet> profiles_;
   double offset_m_ = 0.0;
   SpeedCurve curve_;
+  struct Memo {
+    double speed_mps = std::numeric_limits<double>::quiet_NaN();
+    double factor = 1.0;
+  };
+  std::shared_ptr<Memo> memo_;  // set with a curve (along())
 };
 
 // RT-safe: sgn with sgn(0) = 0, as in the paper.
