@@ -63,9 +63,7 @@ int run_speed(const Options& o) {
   if (!(o.speed_min_mps > 0.0 && top > o.speed_min_mps) || o.speed_count < 5) {
     throw std::invalid_argument("speed sweep: needs 0 < --speed-min < --speed-max and --speeds >= 5");
   }
-  for (int i = 0; i < o.speed_count; ++i) {
-    c.speeds_mps.push_back(o.speed_min_mps * std::pow(top / o.speed_min_mps, i / (o.speed_count - 1.0)));
-  }
+  c.speeds_mps = calibrate::log_spaced_speeds(o.speed_min_mps, top, o.speed_count);
   c.window_start_m = x0 - 0.5 * o.window_m;
   c.window_end_m = x0 + 0.5 * o.window_m;
   c.accel_mps2 = o.accel_mps2;
@@ -150,10 +148,8 @@ int run_speed(const Options& o) {
   }
   summary["fits"] = fits;
   if (got.size() == 2) {
-    // One curve for the controller (the profile carries the direction): the two directions' mean.
-    const double r = 0.5 * (got[0].curve.sliding_ratio + got[1].curve.sliding_ratio);
-    const double vs = std::sqrt(got[0].curve.stribeck_speed_mps * got[1].curve.stribeck_speed_mps);
-    const double b = 0.5 * (got[0].curve.viscous_n_s_per_m + got[1].curve.viscous_n_s_per_m);
+    const SpeedCurve map = calibrate::mean_of_directions(got[0], got[1]);
+    const double r = map.sliding_ratio, vs = map.stribeck_speed_mps, b = map.viscous_n_s_per_m;
     summary["map"] = {{"sliding_ratio", r}, {"stribeck_speed_mps", vs}, {"viscous_n_s_per_m", b}};
     std::ofstream y(fs::path(o.out_dir) / "friction.yaml");
     y.precision(4);

@@ -103,9 +103,7 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
         calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(model.forward, c.window_start_m, c.window_end_m));
     const calibrate::SpeedCurveFit b =
         calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(model.backward, c.window_start_m, c.window_end_m));
-    const SpeedCurve map{0.5 * (f.curve.sliding_ratio + b.curve.sliding_ratio),
-                         std::sqrt(f.curve.stribeck_speed_mps * b.curve.stribeck_speed_mps),
-                         0.5 * (f.curve.viscous_n_s_per_m + b.curve.viscous_n_s_per_m)};
+    const SpeedCurve map = calibrate::mean_of_directions(f, b);
     out["sliding_ratio"] = map.sliding_ratio;
     out["stribeck_speed_mps"] = map.stribeck_speed_mps;
     out["viscous_n_s_per_m"] = map.viscous_n_s_per_m;
@@ -170,7 +168,7 @@ std::vector<Table> draw(int n, std::uint64_t seed) {
 calibrate::SpeedSweepConfig sweep_config(const Params& table) {
   calibrate::SpeedSweepConfig c;
   const double top = std::min(0.3, 0.8 * table.controller.envelope.max_speed_mps);
-  for (int i = 0; i < 12; ++i) c.speeds_mps.push_back(0.002 * std::pow(top / 0.002, i / 11.0));
+  c.speeds_mps = calibrate::log_spaced_speeds(0.002, top, 12);
   c.window_start_m = table.plant.initial_position_m - 0.01;
   c.window_end_m = table.plant.initial_position_m + 0.01;
   c.mass_kg = table.controller.axis.estimator.observer.mass_kg;

@@ -48,20 +48,21 @@ Linear solve(const std::vector<SpeedPoint>& pts, double vs, Terms t) {
   return l;
 }
 
-// The best v_s in [lo, hi]: a log grid, then golden section around its best.
-double best_stribeck_speed(const std::vector<SpeedPoint>& pts, double lo, double hi, Terms t) {
+// The best v_s in [lo, hi] by sse(v_s): a log grid, then golden section around its best.
+template <typename Sse>
+double best_stribeck_speed(double lo, double hi, Sse sse) {
   const int grid = 240;
   const double u0 = std::log(lo), u1 = std::log(hi), du = (u1 - u0) / grid;
   double best_u = u0, best_sse = INFINITY;
   for (int i = 0; i <= grid; ++i) {
-    const double sse = solve(pts, std::exp(u0 + i * du), t).sse;
-    if (sse < best_sse) best_sse = sse, best_u = u0 + i * du;
+    const double e = sse(std::exp(u0 + i * du));
+    if (e < best_sse) best_sse = e, best_u = u0 + i * du;
   }
   double a = std::max(u0, best_u - du), b = std::min(u1, best_u + du);
   const double g = 0.5 * (std::sqrt(5.0) - 1.0);
   for (int it = 0; it < 60; ++it) {
     const double c = b - g * (b - a), d = a + g * (b - a);
-    if (solve(pts, std::exp(c), t).sse < solve(pts, std::exp(d), t).sse) {
+    if (sse(std::exp(c)) < sse(std::exp(d))) {
       b = d;
     } else {
       a = c;
@@ -99,26 +100,7 @@ SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, doub
   double vs = SpeedCurve{}.stribeck_speed_mps;
   Solved best;
   for (int attempt = 0; attempt < 4; ++attempt) {
-    if (dip) {
-      const int grid = 240;
-      const double u0 = std::log(lo), u1 = std::log(hi), du = (u1 - u0) / grid;
-      double best_u = u0, best_sse = INFINITY;
-      for (int i = 0; i <= grid; ++i) {
-        const double sse = solve_at(std::exp(u0 + i * du), dip, viscous).sse;
-        if (sse < best_sse) best_sse = sse, best_u = u0 + i * du;
-      }
-      double a = std::max(u0, best_u - du), b = std::min(u1, best_u + du);
-      const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-      for (int it = 0; it < 60; ++it) {
-        const double c = b - g * (b - a), d = a + g * (b - a);
-        if (solve_at(std::exp(c), dip, viscous).sse < solve_at(std::exp(d), dip, viscous).sse) {
-          b = d;
-        } else {
-          a = c;
-        }
-      }
-      vs = std::exp(0.5 * (a + b));
-    }
+    if (dip) vs = best_stribeck_speed(lo, hi, [&](double v) { return solve_at(v, dip, viscous).sse; });
     best = solve_at(vs, dip, viscous);
     if (dip && best.r_n >= f0) {
       dip = false;  // no dip below the profile's level: r = 1
@@ -204,7 +186,8 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
   Linear l;
   Eigen::MatrixXd cov;
   for (int attempt = 0; attempt < 4; ++attempt) {
-    vs = t.dip ? best_stribeck_speed(points, lo, hi, t) : SpeedCurve{}.stribeck_speed_mps;
+    vs = t.dip ? best_stribeck_speed(lo, hi, [&](double v) { return solve(points, v, t).sse; })
+               : SpeedCurve{}.stribeck_speed_mps;
     l = solve(points, vs, t);
     // The Jacobian in (A, [B], [b], [v_s]) and the covariance sigma^2 (J^T J)^-1.
     const Eigen::Index k = 1 + (t.dip ? 2 : 0) + (t.viscous ? 1 : 0);
@@ -252,6 +235,12 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
   fit.sliding_ratio_se = std::sqrt(std::max(0.0, dr.dot(cov * dr)));
   fit.level_se_n = std::sqrt(std::max(0.0, dl.dot(cov * dl)));
   return fit;
+}
+
+SpeedCurve mean_of_directions(const SpeedCurveFit& forward, const SpeedCurveFit& backward) {
+  return SpeedCurve{0.5 * (forward.curve.sliding_ratio + backward.curve.sliding_ratio),
+                    std::sqrt(forward.curve.stribeck_speed_mps * backward.curve.stribeck_speed_mps),
+                    0.5 * (forward.curve.viscous_n_s_per_m + backward.curve.viscous_n_s_per_m)};
 }
 
 }  // namespace tribo::calibrate

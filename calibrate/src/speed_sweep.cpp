@@ -187,6 +187,12 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
   return std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
 }
 
+std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n) {
+  std::vector<double> v;
+  for (int i = 0; i < n; ++i) v.push_back(lo_mps * std::pow(hi_mps / lo_mps, n > 1 ? i / (n - 1.0) : 0.0));
+  return v;
+}
+
 double window_mean_n(const FrictionProfile& profile, double a_m, double b_m) {
   double sum = 0.0;
   for (int i = 0; i < 1000; ++i) sum += profile.at(a_m + (i + 0.5) * (b_m - a_m) / 1000.0);

@@ -37,4 +37,8 @@ struct SpeedCurveFit {
 SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double level_n = 0.0, double v_min_mps = 1e-4,
                               double v_max_mps = 1.0);
 
+// Non-RT. One curve for the controller from the two directions' fits (the profile carries the direction): the mean
+// ratio and viscous term, the geometric mean Stribeck speed.
+SpeedCurve mean_of_directions(const SpeedCurveFit& forward, const SpeedCurveFit& backward);
+
 }  // namespace tribo::calibrate

@@ -103,6 +103,9 @@ class SpeedSweep {
   bool in_window_ = false;
 };
 
+// n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
+std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
+
 // The mean of a profile over [a, b] (1000 points): the level a sweep's window averages, the F0 its fit is anchored
 // to (speed_curve_fit.hpp). Setup/non-RT.
 double window_mean_n(const FrictionProfile& profile, double a_m, double b_m);

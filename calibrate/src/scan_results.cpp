@@ -1,0 +1,91 @@
+// What a breakaway scan's results give besides the profile: the controller's presliding settings, the travel's and
+// the contact distance's medians, and the comparison with a true profile (breakaway.hpp).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tribo/calibrate/breakaway.hpp"
+
+namespace tribo::calibrate {
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}  // namespace
+
+PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s) {
+  PreslidingSettings s;
+  if (!(travel_m >= rigid_below_m) || !std::isfinite(travel_m)) return s;
+  s.rigid = false;
+  s.adapt_after_m = travel_m / 1.7;
+  s.bristle_m = travel_m / 4.0;
+  s.elastic_m = travel_m;
+  s.rest_speed_mps = step_hold_s > 0.0 ? rigid_below_m / step_hold_s : 0.0;
+  return s;
+}
+
+PreslidingSettings contact_settings(double distance_m, double rigid_below_m) {
+  PreslidingSettings s;
+  if (!(distance_m >= rigid_below_m) || !std::isfinite(distance_m)) return s;
+  s.rigid = false;
+  s.adapt_after_m = 3.0 * distance_m;
+  s.bristle_m = distance_m;
+  s.elastic_m = distance_m;
+  return s;
+}
+
+std::vector<std::pair<std::string, double>> PreslidingSettings::controller_keys() const {
+  if (rigid) return {{"presliding_bristle_m", 0.0}, {"standstill_elastic_m", 0.0}};
+  return {{"presliding_adapt_after_m", adapt_after_m}, {"presliding_bristle_m", bristle_m},
+          {"standstill_elastic_m", elastic_m},         {"standstill_rest_speed_mps", rest_speed_mps},
+          {"standstill_speed_mps", standstill_speed_mps}};
+}
+
+double median_presliding_m(const BreakawayScan& scan) {
+  std::vector<double> travel;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    if (std::isfinite(scan.measurements()[i].presliding_m)) travel.push_back(scan.measurements()[i].presliding_m);
+  }
+  if (travel.empty()) return kNaN;
+  std::nth_element(travel.begin(), travel.begin() + static_cast<std::ptrdiff_t>(travel.size() / 2), travel.end());
+  return travel[travel.size() / 2];
+}
+
+double median_contact_m(const BreakawayScan& scan) {
+  // The contact's stiffness F_b / d of each ramp that has a distance, its median, and the table's mean breakaway
+  // over it: the distance at the mean level, as the map's d (plant: mean f_s / sigma0).
+  std::vector<double> stiffness;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    const Breakaway& b = scan.measurements()[i];
+    sum += std::fabs(b.force_n);
+    if (std::isfinite(b.contact_m) && b.contact_m > 0.0) stiffness.push_back(std::fabs(b.force_n) / b.contact_m);
+  }
+  if (stiffness.empty()) return kNaN;
+  std::nth_element(stiffness.begin(), stiffness.begin() + static_cast<std::ptrdiff_t>(stiffness.size() / 2),
+                   stiffness.end());
+  return sum / static_cast<double>(scan.count()) / stiffness[stiffness.size() / 2];
+}
+
+ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& truth, double scale) {
+  const int n = 1000;
+  const double period = measured.forward.period_m();
+  ProfileError e;
+  for (int d = 0; d < 2; ++d) {
+    const FrictionProfile& m = d ? measured.forward : measured.backward;
+    const FrictionProfile& t = d ? truth.forward : truth.backward;
+    double sq = 0.0, mean = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double x = m.origin_m() + (j + 0.5) * period / n;
+      const double diff = m.at(x) - scale * t.at(x);
+      sq += diff * diff;
+      mean += scale * t.at(x);
+    }
+    const double rel = std::sqrt(sq / n) / (mean / n);
+    (d ? e.forward_rms_rel : e.backward_rms_rel) = rel;
+  }
+  return e;
+}
+
+}  // namespace tribo::calibrate
