@@ -48,6 +48,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of record.mcap
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify: readiness and watchdog under systemd
@@ -134,7 +135,7 @@ target_link_libraries(tribo_virtual_drive PUBLIC tribo_drive tribo_plant)
 add_library(tribo_report STATIC monitor/src/record.cpp monitor/src/report.cpp monitor/src/metrics.cpp monitor/src/plots.cpp
                                  monitor/src/mcap_writer.cpp monitor/src/strokes.cpp monitor/src/circle.cpp)
 target_include_directories(tribo_report PUBLIC monitor/include)
-target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen)
+target_link_libraries(tribo_report PUBLIC tribo_common nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen ZLIB::ZLIB)
 
 # --- DDS ------------------------------------------------------------------------------------------------------
 # The transport: participant, security, guarded types, QoS, discovery, service notification, the conversions of

@@ -116,7 +116,7 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   fs::create_directories(out);
   LatencyBenchOptions run = o;
   run.sets.push_back("run.axes=" + std::to_string(axes));
-  run.sets.push_back("run.foxglove_port=0");  // N monitors: no live view to share a port
+  run.sets.push_back("run.foxglove_port=0");  // the loops measured, with no live view serving
   const char* round_key = axes > 1 ? "sensor_to_actuator_all_axes" : "sensor_to_actuator";
   // One machine alone, before and after the fleets: the host drifts, and the ratio is to what it did meanwhile.
   std::vector<json> alone;

@@ -46,8 +46,8 @@ int main(int argc, char** argv) {
           "SECONDS >= 0"));
   up_cmd->add_option("--out", up.out, "run directory (default: run.out_dir)");
   up_cmd->add_flag("--no-monitor", no_monitor, "start controller and plant only");
-  up_cmd->add_option("--machines", up.machines, "start N machines (run.machine, +1, ...), each with its own plant, "
-                     "controller and monitor, recorded in RUN_DIR/machine-M (default 1)")
+  up_cmd->add_option("--machines", up.machines, "start N machines (run.machine, +1, ...), each with its own plant "
+                     "and controller, recorded by one monitor in RUN_DIR/machine-M (default 1)")
       ->check(CLI::Range(1, 64));
   up_cmd->add_flag("--standby", up.standby, "also start a hot standby controller (controller.role=standby)");
   up_cmd->add_option("--plant", up.plant, "sim (tribo-plant-sim), bridge (tribo-drive-bridge to the drive in drive.*), "
@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
   std::vector<int> fleet_machines{1, 2, 4};
   int fleet_axes = 16;
   auto* fleet_cmd = bench_cmd->add_subcommand(
-      "fleet", "N machines on this host, each its own plant, controller and monitor, against one machine alone");
+      "fleet", "N machines on this host, each its own plant and controller, one monitor for all, against one machine alone");
   fleet_cmd->add_option("--machines", fleet_machines, "machine counts to run (default 1 2 4)")
       ->delimiter(',')
       ->check(CLI::Range(1, 64));

@@ -53,8 +53,8 @@ int up(const UpOptions& o) {
   }
   if (o.lockstep) common.insert(common.end(), {"--set", "plant.clock=lockstep"});
   if (o.realtime_pace) common.insert(common.end(), {"--set", "plant.lockstep_pace=on"});
-  if (o.machines < 1 || params.run.machine + o.machines - 1 > 1'000'000) {
-    throw std::invalid_argument("--machines " + std::to_string(o.machines) + ": give 1 or more (machine ids up to "
+  if (o.machines < 1 || o.machines > 64 || params.run.machine + o.machines - 1 > 1'000'000) {
+    throw std::invalid_argument("--machines " + std::to_string(o.machines) + ": give 1 to 64 (machine ids up to "
                                 "1000000 from run.machine on)");
   }
   if (o.machines > 1 && o.plant != "sim") {
@@ -68,69 +68,72 @@ int up(const UpOptions& o) {
                params.rt.monitor.cpu, params.rt.controller_priority, params.rt.controller_cpu,
                params.rt.plant_priority, params.rt.plant_cpu,
                o.machines > 1 ? " for the first machine (unless rt.* says otherwise, the others on the CPUs in turn, their plants "
-                                "spread over the period)" : "",
+                                "spread over the period; one monitor for all)" : "",
                out_dir.c_str());
   long rmem_max = 0;
   if (o.machines > 1 && (std::ifstream("/proc/sys/net/core/rmem_max") >> rmem_max) && rmem_max < (4L << 20)) {
-    std::fprintf(stderr, "[tribo] net.core.rmem_max is %ld bytes: each monitor gets every machine's status records "
+    std::fprintf(stderr, "[tribo] net.core.rmem_max is %ld bytes: the monitor gets every machine's status records "
                  "into a socket the kernel keeps that small, so they overflow and are sent again (qos.xml asks 4 MiB); "
                  "raise it: sysctl -w net.core.rmem_max=4194304\n", rmem_max);
   }
-  std::vector<const up::Child*> plants;
+  // Each machine's arguments: several machines, each its run.machine, its plant's phase and CPU.
+  std::vector<std::vector<std::string>> machine_args;
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-  for (int i = 0; i < o.machines && !stop_requested(); ++i) {
-    // Several machines: each its run.machine, its record in machine-M/, its plant's phase and its live view on the
-    // next port.
-    const int machine = params.run.machine + i;
-    auto mine = common;
-    std::string record_dir = out_dir;
-    if (o.machines > 1) {
-      mine.insert(mine.end(), {"--set", "run.machine=" + std::to_string(machine)});
-      record_dir = out_dir + "/machine-" + std::to_string(machine);
-      // Their plants tick i/N of a period apart: no two machines of this host wake at once.
-      if (params.rt.plant_phase < 0.0) {
-        mine.insert(mine.end(), {"--set", "rt.plant_phase=" + std::to_string(static_cast<double>(i) / o.machines)});
-      }
-      // A machine's plant and controller share a CPU (as one machine's do); the machines take the CPUs in turn
-      // from that one on, so that each CPU holds as few as can be (measured: tribo bench fleet, docs/timing.md).
-      if (params.rt.plant_cpu >= 0 && params.rt.plant_cpu == params.rt.controller_cpu && cpus > 1) {
-        const std::string cpu = std::to_string((params.rt.plant_cpu + i) % cpus);
-        mine.insert(mine.end(), {"--set", "rt.plant_cpu=" + cpu, "--set", "rt.controller_cpu=" + cpu});
-      }
-      if (params.run.live.foxglove_port > 0) {
-        mine.insert(mine.end(), {"--set", "run.foxglove_port=" + std::to_string(params.run.live.foxglove_port + i)});
-      }
+  for (int i = 0; i < o.machines; ++i) {
+    auto& mine = machine_args.emplace_back(common);
+    if (o.machines == 1) break;
+    mine.insert(mine.end(), {"--set", "run.machine=" + std::to_string(params.run.machine + i)});
+    // Their plants tick i/N of a period apart: no two machines of this host wake at once.
+    if (params.rt.plant_phase < 0.0) {
+      mine.insert(mine.end(), {"--set", "rt.plant_phase=" + std::to_string(static_cast<double>(i) / o.machines)});
     }
-    up::Child* monitor = nullptr;
-    if (o.monitor) {
-      auto args = mine;
-      args.insert(args.end(), {"--out", record_dir});
-      if (o.raw_topics) args.push_back("--raw-topics");
-      monitor = &processes.start("tribo-monitor", args);
+    // A machine's plant and controller share a CPU (as one machine's do); the machines take the CPUs in turn
+    // from that one on, so that each CPU holds as few as can be (measured: tribo bench fleet, docs/timing.md).
+    if (params.rt.plant_cpu >= 0 && params.rt.plant_cpu == params.rt.controller_cpu && cpus > 1) {
+      const std::string cpu = std::to_string((params.rt.plant_cpu + i) % cpus);
+      mine.insert(mine.end(), {"--set", "rt.plant_cpu=" + cpu, "--set", "rt.controller_cpu=" + cpu});
     }
+  }
+  // One monitor records every machine (each into machine-M/ of the run directory): each status record reaches it
+  // once, where a monitor per machine would each receive every machine's and drop the others' (tribo bench fleet).
+  up::Child* monitor = nullptr;
+  if (o.monitor) {
+    auto args = common;
+    args.insert(args.end(), {"--out", out_dir});
+    if (o.machines > 1) args.insert(args.end(), {"--machines", std::to_string(o.machines)});
+    if (o.raw_topics) args.push_back("--raw-topics");
+    monitor = &processes.start("tribo-monitor", args);
+  }
+  for (const auto& mine : machine_args) {
+    if (stop_requested()) break;
     processes.start("tribo-controller", mine);
     if (o.standby) {
       auto args = mine;
       args.insert(args.end(), {"--set", "controller.role=standby"});
       processes.start("tribo-controller", args);
     }
-    if (monitor != nullptr) wait_ready(processes, *monitor, "it matched the controller's status");
-    if (stop_requested()) {
-      // A stop during the start: nothing more is started, and what runs is stopped below.
-    } else if (o.plant == "sim") {
-      auto args = mine;
+  }
+  if (monitor != nullptr && !stop_requested()) {
+    wait_ready(processes, *monitor, o.machines == 1 ? "it matched the controller's status"
+                                                    : "it matched every machine's controller's status");
+  }
+  std::vector<const up::Child*> plants;
+  for (const auto& mine : machine_args) {
+    // A stop during the start: nothing more is started, and what runs is stopped below.
+    if (stop_requested()) break;
+    auto args = mine;
+    if (o.plant == "sim") {
       if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
       plants.push_back(&processes.start("tribo-plant-sim", args));
-    } else {
-      auto args = mine;
-      if (o.plant == "virtual-drive") {
-        wait_ready(processes, processes.start("tribo-virtual-drive", mine), "its port is open");
-        // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
-        args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
-      }
-      if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
-      plants.push_back(&processes.start("tribo-drive-bridge", args));
+      continue;
     }
+    if (o.plant == "virtual-drive") {
+      wait_ready(processes, processes.start("tribo-virtual-drive", mine), "its port is open");
+      // Against tribo-virtual-drive the bridge also reads the simulated table's true friction, for the report.
+      args.insert(args.end(), {"--set", "drive.simulated_friction=on"});
+    }
+    if (lockstep && duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(duration_s)});
+    plants.push_back(&processes.start("tribo-drive-bridge", args));
   }
 
   const auto start = std::chrono::steady_clock::now();

@@ -1,6 +1,7 @@
 #pragma once
-// tribo-monitor's listeners: the Recorder (every ControllerStatusBatch into record.csv, loss-free), the raw topic
-// logs (--raw-topics), the latched profiles and configuration, and the run directory. monitor_main.cpp runs them.
+// tribo-monitor's listeners: each reader's MachineDemux hands its samples to the machine's Recorder (every
+// ControllerStatusBatch into record.csv, loss-free), raw topic logs (--raw-topics) and latched profiles and
+// configuration; and the run directory. machine_record.hpp holds one machine's; monitor_main.cpp runs them.
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <unistd.h>
@@ -43,52 +44,67 @@ inline monitor::RecordRow to_row(const msg::ControllerTick& t, const msg::AxisSt
   return r;
 }
 
-// A monitor records one machine (run.machine): the samples of the others on its domain are not its record. Logs
-// the first sample of each other machine it meets, once.
-class MachineFilter {
+// Takes every sample of one reader and hands each to the sink of its machine (a Recorder, a TopicLog, a
+// LatchedState): a monitor records the machines it was given (run.machine, and --machines), each into its own
+// record. A sample of another machine is dropped, and its machine logged the first time.
+template <class T, class Sink>
+class MachineDemux : public fdds::DataReaderListener {
  public:
-  explicit MachineFilter(std::uint32_t machine) : machine_(machine) {}
-  bool mine(std::uint32_t machine, const char* what) {
-    if (machine == machine_) return true;
-    if (others_.insert(machine).second) {
-      spdlog::info("{} of machine {} not recorded: this monitor records machine {} (run.machine)", what, machine,
-                   machine_);
+  // what: the samples, for the log ("controller status"). sinks: by machine.
+  MachineDemux(const char* what, std::map<std::uint32_t, Sink*> sinks) : what_(what), sinks_(std::move(sinks)) {}
+
+  void on_data_available(fdds::DataReader* reader) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const auto it = sinks_.find(sample_.machine());
+      if (it != sinks_.end()) {
+        it->second->take(sample_, info);
+      } else if (others_.insert(sample_.machine()).second) {
+        spdlog::info("{} of machine {} not recorded: this monitor records machine{} {} (run.machine, --machines)",
+                     what_, sample_.machine(), sinks_.size() == 1 ? "" : "s", machines());
+      }
     }
-    return false;
   }
 
  private:
-  std::uint32_t machine_;
+  std::string machines() const {
+    std::string list;
+    for (const auto& [m, sink] : sinks_) list += (list.empty() ? "" : ", ") + std::to_string(m);
+    return list;
+  }
+
+  const char* what_;
+  std::map<std::uint32_t, Sink*> sinks_;
+  std::mutex mutex_;
+  T sample_;
   std::set<std::uint32_t> others_;
 };
 
 // Status samples arrive in a Fast DDS thread; a writer thread turns them into CSV rows and flushes every 10 ms.
-class Recorder : public fdds::DataReaderListener {
+class Recorder {
  public:
-  // mcap: where every batch recorded also goes, as received (nullptr: nowhere). machine: the one recorded.
-  Recorder(const std::string& path, McapRecorder* mcap, std::uint32_t machine)
-      : writer_(path), mcap_(mcap), machine_(machine) {}
+  // mcap: where every batch recorded also goes, as received (nullptr: nowhere).
+  Recorder(const std::string& path, McapRecorder* mcap) : writer_(path), mcap_(mcap) {}
 
-  void on_data_available(fdds::DataReader* reader) override {
-    fdds::SampleInfo info;
+  // One batch of this recorder's machine (MachineDemux), from a Fast DDS thread.
+  void take(const msg::ControllerStatusBatch& batch, const fdds::SampleInfo&) {
     std::lock_guard<std::mutex> lock(mutex_);
-    while (reader->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data || !machine_.mine(batch_.machine(), "controller status")) continue;
-      std::size_t rows = 0;
-      for (const auto& t : batch_.ticks()) rows += t.axis_count();
-      if (rows != batch_.axes().size()) {  // its ticks do not own its rows: nothing of it can be trusted
-        spdlog::error("a status batch refused ({} so far): its {} ticks name {} axis rows, it carries {}",
-                      ++refused_batches_, batch_.ticks().size(), rows, batch_.axes().size());
-        continue;
-      }
-      std::size_t row = 0;
-      for (const auto& t : batch_.ticks()) {
-        for (std::uint32_t i = 0; i < t.axis_count(); ++i) pending_.push_back(to_row(t, batch_.axes()[row++]));
-      }
-      if (mcap_ != nullptr && !batch_.ticks().empty()) {
-        const msg::ControllerTick& first = batch_.ticks().front();
-        mcap_->record(tribo::dds::kControllerStatusTopic, batch_, first.seq(), first.state_sample_time_ns());
-      }
+    std::size_t rows = 0;
+    for (const auto& t : batch.ticks()) rows += t.axis_count();
+    if (rows != batch.axes().size()) {  // its ticks do not own its rows: nothing of it can be trusted
+      spdlog::error("a status batch of machine {} refused ({} so far): its {} ticks name {} axis rows, it carries {}",
+                    batch.machine(), ++refused_batches_, batch.ticks().size(), rows, batch.axes().size());
+      return;
+    }
+    std::size_t row = 0;
+    for (const auto& t : batch.ticks()) {
+      for (std::uint32_t i = 0; i < t.axis_count(); ++i) pending_.push_back(to_row(t, batch.axes()[row++]));
+    }
+    if (mcap_ != nullptr && !batch.ticks().empty()) {
+      const msg::ControllerTick& first = batch.ticks().front();
+      mcap_->record(tribo::dds::kControllerStatusTopic, batch, first.seq(), first.state_sample_time_ns());
     }
     cv_.notify_one();
   }
@@ -141,8 +157,6 @@ class Recorder : public fdds::DataReaderListener {
  private:
   monitor::RecordWriter writer_;
   McapRecorder* mcap_;
-  MachineFilter machine_;
-  msg::ControllerStatusBatch batch_;
   std::uint64_t refused_batches_ = 0;
   std::mutex mutex_;
   std::condition_variable cv_;
@@ -161,37 +175,37 @@ class Recorder : public fdds::DataReaderListener {
 // design, so the log counts the samples it missed from the sequence numbers instead of promising none; the
 // loss-free record of the loop is record.csv (every controller cycle, over the reliable status topic).
 template <typename T>
-class TopicLog : public fdds::DataReaderListener {
+class TopicLog {
  public:
   using Format = int (*)(const T&, std::size_t axis, char*, std::size_t);
   using Time = std::int64_t (*)(const T&);  // the sample's own time, ns (its log time in record.mcap)
-  TopicLog(const std::string& path, const char* header, Format format, McapRecorder* mcap, Time time,
-           std::uint32_t machine)
-      : file_(std::fopen(path.c_str(), "w")), format_(format), mcap_(mcap), time_(time), machine_(machine) {
+  // topic: a constant of dds/topics.hpp, the channel in record.mcap.
+  TopicLog(const std::string& path, const char* topic, const char* header, Format format, McapRecorder* mcap,
+           Time time)
+      : file_(std::fopen(path.c_str(), "w")), topic_(topic), format_(format), mcap_(mcap), time_(time) {
     if (file_ == nullptr) throw std::runtime_error("cannot create '" + path + "'");
     std::fprintf(file_, "%s\n", header);
   }
-  ~TopicLog() override { std::fclose(file_); }
+  ~TopicLog() { std::fclose(file_); }
+  TopicLog(const TopicLog&) = delete;
+  TopicLog& operator=(const TopicLog&) = delete;
 
-  void on_data_available(fdds::DataReader* reader) override {
+  // One sample of this log's machine (MachineDemux), from a Fast DDS thread.
+  void take(const T& sample, const fdds::SampleInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
     char line[512];
-    const std::string topic = tribo::dds::topic_name(reader);
-    while (reader->take_next_sample(&sample_, &info_) == ReturnCode_t::RETCODE_OK) {
-      if (!info_.valid_data || !machine_.mine(sample_.machine(), topic.c_str())) continue;
-      const std::uint64_t seq = sample_.seq();
-      // A new writer (restarted process) starts its own sequence: only a forward jump is a loss.
-      if (have_last_ && info_.publication_handle == last_writer_ && seq > last_seq_ + 1) lost_ += seq - last_seq_ - 1;
-      have_last_ = true;
-      last_seq_ = seq;
-      last_writer_ = info_.publication_handle;
-      for (std::size_t a = 0; a < sample_.axes().size(); ++a) {
-        const int n = format_(sample_, a, line, sizeof line);
-        if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
-      }
-      if (mcap_ != nullptr) mcap_->record(topic.c_str(), sample_, seq, time_(sample_));
-      ++recorded_;
+    const std::uint64_t seq = sample.seq();
+    // A new writer (restarted process) starts its own sequence: only a forward jump is a loss.
+    if (have_last_ && info.publication_handle == last_writer_ && seq > last_seq_ + 1) lost_ += seq - last_seq_ - 1;
+    have_last_ = true;
+    last_seq_ = seq;
+    last_writer_ = info.publication_handle;
+    for (std::size_t a = 0; a < sample.axes().size(); ++a) {
+      const int n = format_(sample, a, line, sizeof line);
+      if (n > 0) std::fwrite(line, 1, static_cast<std::size_t>(std::min<int>(n, sizeof line - 1)), file_);
     }
+    if (mcap_ != nullptr) mcap_->record(topic_, sample, seq, time_(sample));
+    ++recorded_;
   }
   void flush() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -204,13 +218,11 @@ class TopicLog : public fdds::DataReaderListener {
 
  private:
   std::FILE* file_;
+  const char* topic_;
   Format format_;
   McapRecorder* mcap_;
   Time time_;
-  MachineFilter machine_;
   std::mutex mutex_;
-  T sample_;
-  fdds::SampleInfo info_;
   bool have_last_ = false;
   std::uint64_t last_seq_ = 0;
   fdds::InstanceHandle_t last_writer_;
@@ -242,49 +254,42 @@ inline int format_command(const msg::MachineCommand& c, std::size_t axis, char* 
                        c.machine());
 }
 
-// Latched topics: the profiles and the controller's configuration, kept as they arrive.
-class LatchedState : public fdds::DataReaderListener {
+// Latched topics: the profiles and the controller's configuration of one machine, kept as they arrive.
+class LatchedState {
  public:
   // mcap: where every profile and configuration also goes, stamped with its arrival (nullptr: nowhere).
-  LatchedState(McapRecorder* mcap, std::uint32_t machine) : mcap_(mcap), machine_(machine) {}
-  void on_data_available(fdds::DataReader* reader) override {
+  explicit LatchedState(McapRecorder* mcap) : mcap_(mcap) {}
+
+  // One profile, or one configuration, of this machine (MachineDemux), from a Fast DDS thread.
+  void take(const msg::FrictionProfile& p, const fdds::SampleInfo&) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (tribo::dds::topic_name(reader) == tribo::dds::kFrictionProfileTopic) {
-      msg::FrictionProfile p;
-      fdds::SampleInfo info;
-      while (reader->take_next_sample(&p, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !machine_.mine(p.machine(), "a friction profile")) continue;
-        if (mcap_ != nullptr) mcap_->record(tribo::dds::kFrictionProfileTopic, p, 0, now_ns());
-        if (p.axis() != 0) continue;  // the report draws axis 0
-        try {
-          const ProfileSet set = tribo::dds::from_msg(p);
-          if (p.role() == msg::PROFILE_TRUE) {
-            info_.true_profile = set;
-            info_.has_true_profile = true;
-            info_.c_true = p.scale_c();
-          } else if (p.role() == msg::PROFILE_MODEL) {
-            info_.model_profile = set;
-            info_.has_model_profile = true;
-          }
-        } catch (const std::exception& e) {
-          spdlog::warn("ignored a friction profile message: {}", e.what());
-        }
+    if (mcap_ != nullptr) mcap_->record(tribo::dds::kFrictionProfileTopic, p, 0, now_ns());
+    if (p.axis() != 0) return;  // the report draws axis 0
+    try {
+      const ProfileSet set = tribo::dds::from_msg(p);
+      if (p.role() == msg::PROFILE_TRUE) {
+        info_.true_profile = set;
+        info_.has_true_profile = true;
+        info_.c_true = p.scale_c();
+      } else if (p.role() == msg::PROFILE_MODEL) {
+        info_.model_profile = set;
+        info_.has_model_profile = true;
       }
-    } else {
-      msg::ControllerConfig c;
-      fdds::SampleInfo info;
-      while (reader->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data || !machine_.mine(c.machine(), "a controller configuration")) continue;
-        if (mcap_ != nullptr) mcap_->record(tribo::dds::kControllerConfigTopic, c, c.revision(), now_ns());
-        // Logged once per revision (the controller republishes it when its reference restarts, too).
-        auto [it, fresh] = shown_revision_.try_emplace(c.axis(), c.revision());
-        if (!fresh && it->second == c.revision()) continue;
-        it->second = c.revision();
-        spdlog::info("controller configuration (axis {}, revision {}): scheme {}, Kp {} N/m, Kd {} N s/m, k {}, mu {}, "
-                     "limit {} N", c.axis(), c.revision(), tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
-                     c.observer_k(), c.observer_mu(), c.force_limit_n());
-      }
+    } catch (const std::exception& e) {
+      spdlog::warn("ignored a friction profile message: {}", e.what());
     }
+  }
+  void take(const msg::ControllerConfig& c, const fdds::SampleInfo&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (mcap_ != nullptr) mcap_->record(tribo::dds::kControllerConfigTopic, c, c.revision(), now_ns());
+    // Logged once per revision (the controller republishes it when its reference restarts, too).
+    auto [it, fresh] = shown_revision_.try_emplace(c.axis(), c.revision());
+    if (!fresh && it->second == c.revision()) return;
+    it->second = c.revision();
+    spdlog::info("controller configuration (machine {}, axis {}, revision {}): scheme {}, Kp {} N/m, Kd {} N s/m, "
+                 "k {}, mu {}, limit {} N", c.machine(), c.axis(), c.revision(),
+                 tribo::scheme_name(tribo::dds::from_msg(c.scheme())), c.kp_n_per_m(), c.kd_n_s_per_m(),
+                 c.observer_k(), c.observer_mu(), c.force_limit_n());
   }
   monitor::RunInfo info() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -293,7 +298,6 @@ class LatchedState : public fdds::DataReaderListener {
 
  private:
   McapRecorder* mcap_;
-  MachineFilter machine_;
   std::map<std::uint32_t, std::uint64_t> shown_revision_;  // configuration revision logged, per axis
   std::mutex mutex_;
   monitor::RunInfo info_;

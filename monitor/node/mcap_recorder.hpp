@@ -45,17 +45,19 @@ struct PubSubOf<msg::ControllerConfig> {
   using type = msg::ControllerConfigPubSubType;
 };
 
-// The channels of the live view: every topic the monitor can take, with its type's name as registered.
+// The channels of the live view: every topic the monitor can take, with its type's name as registered, named
+// prefix + topic (a monitor of several machines: "machine-M/" for each).
 template <class T>
-LiveChannel live_channel(const char* topic) {
-  return LiveChannel{topic, typename PubSubOf<T>::type().getName()};
+LiveChannel live_channel(const std::string& prefix, const char* topic) {
+  return LiveChannel{prefix + topic, typename PubSubOf<T>::type().getName()};
 }
 
 class McapRecorder {
  public:
-  // Setup: creates the file. live: where every sample also goes as it is recorded (nullptr: nowhere). Throws
-  // std::runtime_error.
-  McapRecorder(const std::string& path, LiveServer* live) : writer_(path), live_(live) {}
+  // Setup: creates the file. live: where every sample also goes as it is recorded (nullptr: nowhere), on the
+  // channel named live_prefix + topic (live_channels()). Throws std::runtime_error.
+  McapRecorder(const std::string& path, LiveServer* live, std::string live_prefix = "")
+      : writer_(path), live_(live), live_prefix_(std::move(live_prefix)) {}
 
   // One sample of `topic` (a constant of dds/topics.hpp), its sequence number and its log time, ns.
   template <class T>
@@ -73,7 +75,7 @@ class McapRecorder {
       writer_.write(channel(topic, type.getName()), static_cast<std::uint32_t>(sequence), t, t, payload.data,
                     payload.length);
     }
-    if (live_ != nullptr) live_->publish(topic, t, payload.data, payload.length);
+    if (live_ != nullptr) live_->publish(live_prefix_ + topic, t, payload.data, payload.length);
   }
 
   // Writes the summary and closes the file (after the last listener has stopped). Throws std::runtime_error.
@@ -100,6 +102,7 @@ class McapRecorder {
   std::mutex mutex_;
   mcap::Writer writer_;
   LiveServer* live_;
+  std::string live_prefix_;
   std::map<std::string, std::uint16_t> schemas_;   // by type name
   std::map<std::string, std::uint16_t> channels_;  // by topic
   bool closed_ = false;

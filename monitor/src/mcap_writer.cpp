@@ -1,5 +1,8 @@
 #include "tribo/monitor/mcap_writer.hpp"
 
+#include <zlib.h>
+
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstring>
@@ -84,27 +87,19 @@ Bytes channel_content(std::uint16_t id, std::uint16_t schema_id, const std::stri
   return c;
 }
 
-const std::array<std::uint32_t, 256>& crc_table() {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1U) ? 0xEDB88320U ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  return table;
-}
-
 }  // namespace
 
+// zlib's: its braided CRC is some five times the speed of a byte-wise table (the monitor checksums every byte it
+// records twice, for its chunk and for the data section).
 std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc) noexcept {
-  const auto& t = crc_table();
-  const auto* p = static_cast<const std::uint8_t*>(data);
-  crc = ~crc;
-  for (std::size_t i = 0; i < size; ++i) crc = t[(crc ^ p[i]) & 0xFFU] ^ (crc >> 8);
-  return ~crc;
+  const auto* p = static_cast<const Bytef*>(data);
+  uLong c = crc;
+  for (std::size_t done = 0; done < size;) {  // zlib takes a uInt length
+    const auto n = static_cast<uInt>(std::min<std::size_t>(size - done, 1u << 30));
+    c = ::crc32(c, p + done, n);
+    done += n;
+  }
+  return static_cast<std::uint32_t>(c);
 }
 
 Writer::Writer(const std::string& path, std::size_t chunk_size, std::string library)
@@ -124,10 +119,12 @@ Writer::~Writer() {
   }
 }
 
-void Writer::emit(const std::vector<std::uint8_t>& bytes) {
-  if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size()) failed_ = true;
-  data_crc_ = crc32(bytes.data(), bytes.size(), data_crc_);
-  offset_ += bytes.size();
+void Writer::emit(const std::vector<std::uint8_t>& bytes) { emit(bytes.data(), bytes.size()); }
+
+void Writer::emit(const void* data, std::size_t size) {
+  if (std::fwrite(data, 1, size, file_) != size) failed_ = true;
+  data_crc_ = crc32(data, size, data_crc_);
+  offset_ += size;
 }
 
 std::uint16_t Writer::add_schema(const std::string& name, const std::string& encoding, const std::string& data) {
@@ -155,10 +152,12 @@ void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64
   if (closed_) throw std::logic_error("mcap: write after close");
   if (channel_id == 0 || channel_id > channels_.size()) throw std::logic_error("mcap: message on an unknown channel");
   chunk_index_[channel_id].emplace_back(log_time_ns, chunk_.size());
-  Bytes m;
-  m.u16(channel_id).u32(sequence).u64(log_time_ns).u64(publish_time_ns).raw(data, size);
-  const auto r = record(kMessage, m);
-  chunk_.insert(chunk_.end(), r.begin(), r.end());
+  // The Message record straight into the chunk: <op><length><channel><sequence><log time><publish time><data>.
+  Bytes head;
+  head.u8(kMessage).u64(2 + 4 + 8 + 8 + size).u16(channel_id).u32(sequence).u64(log_time_ns).u64(publish_time_ns);
+  chunk_.insert(chunk_.end(), head.bytes().begin(), head.bytes().end());
+  const auto* bytes = static_cast<const std::uint8_t*>(data);
+  chunk_.insert(chunk_.end(), bytes, bytes + size);
   if (!chunk_has_messages_ || log_time_ns < chunk_start_) chunk_start_ = log_time_ns;
   if (!chunk_has_messages_ || log_time_ns > chunk_end_) chunk_end_ = log_time_ns;
   chunk_has_messages_ = true;
@@ -176,13 +175,16 @@ void Writer::flush_chunk() {
   index.end_time = chunk_has_messages_ ? chunk_end_ : 0;
   index.offset = offset_;
   index.records_size = chunk_.size();
+  // The Chunk record: its fields, then the records as they are (no copy of them).
   Bytes c;
   c.u64(index.start_time).u64(index.end_time).u64(chunk_.size()).u32(crc32(chunk_.data(), chunk_.size()));
   c.str("");  // no compression
-  c.u64(chunk_.size()).raw(chunk_);
-  const auto chunk_record = record(kChunk, c);
-  emit(chunk_record);
-  index.length = chunk_record.size();
+  c.u64(chunk_.size());
+  Bytes head;
+  head.u8(kChunk).u64(c.size() + chunk_.size()).raw(c.bytes());
+  emit(head.bytes());
+  emit(chunk_.data(), chunk_.size());
+  index.length = head.size() + chunk_.size();
   const std::uint64_t indexes_start = offset_;
   for (const auto& [channel, entries] : chunk_index_) {
     index.message_index_offsets[channel] = offset_;

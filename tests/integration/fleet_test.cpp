@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "harness.hpp"
+#include "tools/live_client.hpp"
 #include "tribo/common/vocabulary.hpp"
 #include "tribo/monitor/record.hpp"
 
@@ -134,5 +135,55 @@ TEST(Fleet, FourMachinesOnOneDomainEachDrivesRecordsAndObeysOnlyItsOwn) {
     EXPECT_EQ(stops, 2) << "the plant and the controller said how many";
   }
   EXPECT_EQ(controller_ids.size(), static_cast<std::size_t>(kMachines)) << "four controllers, one per record";
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+TEST(Fleet, TriboUpRecordsEveryMachineWithOneMonitorEachIntoItsOwnRecordAndLiveChannels) {
+  constexpr int kUp = 3;
+  const fs::path dir = fs::temp_directory_path() / ("tribo_fleet_up_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string log = dir.string() + ".log";
+  const int port = 35000 + ::getpid() % 5000;
+  // Lockstep, paced: every machine runs exactly 3 s of its plant's clock, and the live view is up all along.
+  const pid_t up = spawn({std::string(TRIBO_BIN_DIR) + "/tribo", "up", "--machines", std::to_string(kUp), "--lockstep",
+                          "--realtime-pace", "--raw-topics", "--duration", "3", "--out", dir.string(), "--set",
+                          "run.domain_id=" + std::to_string(160 + ::getpid() % 10), "--set",
+                          "run.foxglove_port=" + std::to_string(port)}, log);
+  tribo::bench::LiveClient client(port);  // Foxglove's part: subscribes to every channel until the monitor ends
+  ASSERT_EQ(wait_for(up), 0) << "see " << log;
+  client.stop();
+  EXPECT_TRUE(log_has(log, "recording machines 0 to 2")) << "one monitor for the three, see " << log;
+  EXPECT_FALSE(log_has(log, "not recorded")) << "see " << log;
+
+  std::set<std::uint64_t> controller_ids;
+  for (int m = 0; m < kUp; ++m) {
+    const fs::path run = dir / ("machine-" + std::to_string(m));
+    SCOPED_TRACE(run.string());
+    std::ifstream in(run / "summary.json");
+    ASSERT_TRUE(in) << "each machine its report";
+    const auto record = nlohmann::json::parse(in)["record"];
+    // From the first cycle on, every cycle of its 3 s, none lost, one controller.
+    EXPECT_EQ(record["first_status_seq"], 1);
+    EXPECT_EQ(record["samples_recorded"], 3001);
+    EXPECT_EQ(record["samples_lost"], 0);
+    EXPECT_EQ(record["controller_changes"], 0);
+    std::set<std::uint64_t> ids;
+    for (const auto& r : tribo::monitor::read_record((run / "record.csv").string())) ids.insert(r.controller_id);
+    ASSERT_EQ(ids.size(), 1u) << "one controller per record";
+    controller_ids.insert(*ids.begin());
+    const Table s(run / "plant_state.csv");
+    ASSERT_GT(s.rows(), 0u);
+    for (std::size_t k = 0; k < s.rows(); ++k) ASSERT_EQ(s["machine"][k], m) << "row " << k;
+  }
+  EXPECT_EQ(controller_ids.size(), static_cast<std::size_t>(kUp)) << "three controllers, one per record";
+  // The live view: the five channels of each machine, named by it, and each machine's status on its own.
+  const tribo::bench::LiveClientCounts live = client.counts();
+  ASSERT_TRUE(live.connected) << live.error;
+  EXPECT_EQ(live.channels, 5u * kUp);
+  EXPECT_EQ(live.malformed, 0u);
+  for (int m = 0; m < kUp; ++m) {
+    const std::string topic = "machine-" + std::to_string(m) + "/tribo/controller_status";
+    EXPECT_GT(live.per_topic.count(topic) ? live.per_topic.at(topic) : 0u, 0u) << topic;
+  }
   if (!HasFailure()) fs::remove_all(dir);
 }

@@ -70,6 +70,12 @@ class Participant {
       std::uint32_t machine, const char* topic, const char* profile,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
       const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
+  // A reader of every machine's samples, for a process that takes those of `machines` machines (a monitor of
+  // several): the profile's instance and sample limits are per machine, so they are taken `machines` times.
+  eprosima::fastdds::dds::DataReader* reader_of_machines(
+      std::size_t machines, const char* topic, const char* profile,
+      eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
+      const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
   // Thread-safe.
   Refusals refusals() const;
@@ -83,7 +89,8 @@ class Participant {
   class Watcher;
   eprosima::fastdds::dds::DataReader* make_reader(eprosima::fastdds::dds::TopicDescription* topic, const char* profile,
                                                   eprosima::fastdds::dds::DataReaderListener* listener,
-                                                  const eprosima::fastdds::dds::StatusMask& mask);
+                                                  const eprosima::fastdds::dds::StatusMask& mask,
+                                                  std::size_t machines = 1);
   struct Guarded {
     std::string topics;  // the topics of the type ("a and b")
     std::string type_name;

@@ -65,6 +65,7 @@ class Writer {
   void flush_chunk();
   // Appends to the file, keeping the running CRC of the data section while it is open.
   void emit(const std::vector<std::uint8_t>& bytes);
+  void emit(const void* data, std::size_t size);
 
   std::FILE* file_ = nullptr;
   std::string path_;

@@ -39,6 +39,7 @@ class RecordWriter {
  private:
   std::FILE* file_;
   std::uint64_t rows_ = 0;
+  std::string line_;  // the row being written, its capacity kept
 };
 
 // Reads a record back. Throws std::runtime_error naming the file and line of a malformed row; a last line cut
