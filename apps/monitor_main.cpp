@@ -114,11 +114,12 @@ int main(int argc, char** argv) {
       std::vector<LiveChannel> channels;
       for (std::uint32_t m = first; m < first + n; ++m) {
         const std::string p = prefix_of(m);
-        channels.insert(channels.end(), {live_channel<msg::ControllerStatusBatch>(p, tribo::dds::kControllerStatusTopic),
-                                         live_channel<msg::MachineState>(p, tribo::dds::kMachineStateTopic),
-                                         live_channel<msg::MachineCommand>(p, tribo::dds::kMachineCommandTopic),
-                                         live_channel<msg::FrictionProfile>(p, tribo::dds::kFrictionProfileTopic),
-                                         live_channel<msg::ControllerConfig>(p, tribo::dds::kControllerConfigTopic)});
+        namespace t = tribo::dds;
+        channels.insert(channels.end(), {live_channel<msg::ControllerStatusBatch>(p, t::kControllerStatusTopic),
+                                         live_channel<msg::MachineState>(p, t::kMachineStateTopic),
+                                         live_channel<msg::MachineCommand>(p, t::kMachineCommandTopic),
+                                         live_channel<msg::FrictionProfile>(p, t::kFrictionProfileTopic),
+                                         live_channel<msg::ControllerConfig>(p, t::kControllerConfigTopic)});
       }
       try {
         live.emplace(params.run.live.foxglove_port, secure, std::move(channels), kTriboIdl);

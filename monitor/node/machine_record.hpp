@@ -54,7 +54,8 @@ class MachineRecord {
   std::uint64_t close(const nlohmann::json& live_view) {
     finish();
     mcap_.close();
-    spdlog::info("machine {}: recorded {} samples into {}", machine_, mcap_.messages(), (dir_ / "record.mcap").string());
+    spdlog::info("machine {}: recorded {} samples into {}", machine_, mcap_.messages(),
+                 (dir_ / "record.mcap").string());
     monitor::RunInfo info = latched_.info();
     info.kind = "live";
     info.live_view = live_view;
