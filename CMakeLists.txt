@@ -102,7 +102,7 @@ add_library(tribo_command_guard STATIC guard/src/command_guard.cpp)
 target_include_directories(tribo_command_guard PUBLIC guard/include)
 target_link_libraries(tribo_command_guard PUBLIC tribo_common)
 # The table model and its emulator on a clock.
-add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp
+add_library(tribo_plant STATIC plant_sim/src/table_model.cpp plant_sim/src/two_mass.cpp plant_sim/src/emulator.cpp plant_sim/src/config.cpp
                                plant_sim/src/virtual_plant.cpp)
 target_include_directories(tribo_plant PUBLIC plant_sim/include)
 target_link_libraries(tribo_plant PUBLIC tribo_common tribo_command_guard)

@@ -56,6 +56,7 @@ TableModel::TableModel(const TableParams& params, const ProfileSet& truth, doubl
     if (damping > 0.0) lugre_step_s_ = std::min(lugre_step_s_, 0.2 * params.mass_kg / damping);
     if (params.lugre_max_step_s > 0.0) lugre_step_s_ = std::min(lugre_step_s_, params.lugre_max_step_s);
   }
+  setup_two_mass();
 }
 
 // RT-safe.
@@ -136,6 +137,7 @@ double TableModel::breakaway_n(double x_m, double direction) const noexcept {
 
 double TableModel::friction_force_n(double u_n) const noexcept {
   if (params_.friction_model == FrictionModel::lugre) return lugre_force_n(x_m_, v_mps_, z_m_);
+  if (two_mass_) u_n = screw_force_n();  // what pushes the table is the screw
   if (v_mps_ != 0.0) {
     const double s = sgn(v_mps_);
     return s * sliding_n(segment_ahead(x_m_, s), s, std::fabs(v_mps_));
@@ -149,6 +151,10 @@ double TableModel::friction_force_n(double u_n) const noexcept {
 
 // RT-safe: bounded loop, no allocation.
 void TableModel::advance(double dt_s, double u_n) noexcept {
+  if (two_mass_) {
+    advance_two_mass(dt_s, u_n);
+    return;
+  }
   if (params_.friction_model == FrictionModel::lugre) {
     advance_lugre(dt_s, u_n);
     return;

@@ -19,6 +19,11 @@ constexpr std::array<const char*, 2> choice_names(FrictionModel) { return {"coul
 enum class ClockMode { realtime, lockstep };
 constexpr std::array<const char*, 2> choice_names(ClockMode) { return {"realtime", "lockstep"}; }
 
+// Where a two-mass axis's encoder reads (plant.feedback): the motor's (its rotary encoder through the lead, as most
+// ballscrew axes) or the table's (a linear scale).
+enum class Feedback { motor, table };
+constexpr std::array<const char*, 2> choice_names(Feedback) { return {"motor", "table"}; }
+
 // The table model's own parameters (plant/table_model.hpp), each initialiser the plant section's default.
 struct TableParams {
   double mass_kg = 1.0;            // table mass m
@@ -34,6 +39,13 @@ struct TableParams {
   double lugre_sigma1_n_s_per_m = 2e3;     // LuGre bristle damping sigma_1 at rest, N s/m
   double lugre_damping_speed_mps = 1e-3;   // sigma_1(v) = sigma_1 exp(-(v / this)^2), m/s
   double lugre_max_step_s = 0.0;  // > 0: a sub-step no longer than this (the convergence test; no parameter)
+  // The ballscrew as two masses (table_model.hpp): screw_stiffness_n_per_m > 0 joins a motor side of
+  // motor_mass_kg (rotor and screw inertia reflected through the lead) to the table (mass_kg) by the screw's axial
+  // stiffness and damping; 0 = the rigid table of the paper.
+  double motor_mass_kg = 0.0;
+  double screw_stiffness_n_per_m = 0.0;
+  double screw_damping_n_s_per_m = 0.0;
+  Feedback feedback = Feedback::motor;
 };
 
 // The table's parameters (its keys listed here, in the table's order of `tribo params`), then the profile's, the
@@ -99,6 +111,16 @@ struct PlantParams : TableParams {
             "LuGre bristle damping sigma_1 at rest"),
         param::number(inherited<P>(&P::lugre_damping_speed_mps), "lugre_damping_speed_mps", "m/s", 1e-9, 10.0,
             "LuGre: sigma_1 fades as exp(-(v / this)^2), which keeps the model passive"),
+        param::number(inherited<P>(&P::motor_mass_kg), "motor_mass_kg", "kg", 0.0, 1e4,
+            "two-mass axis: the motor side's mass, rotor and screw inertia reflected through the lead, J (2 pi / "
+            "lead)^2 (with screw_stiffness_n_per_m > 0)"),
+        param::number(inherited<P>(&P::screw_stiffness_n_per_m), "screw_stiffness_n_per_m", "N/m", 0.0, 1e11,
+            "two-mass axis: the axial stiffness of screw, nut and bearings between motor side and table; 0 = a rigid "
+            "table (the paper's)"),
+        param::number(inherited<P>(&P::screw_damping_n_s_per_m), "screw_damping_n_s_per_m", "N s/m", 0.0, 1e7,
+            "two-mass axis: the damping across that stiffness"),
+        param::choice(inherited<P>(&P::feedback), "feedback", "two-mass axis: the position the plant reports, the "
+            "motor's (a rotary encoder through the lead) or the table's (a linear scale)"),
         param::number(inherited<P>(&P::travel_min_m), "travel_min_m", "m", -1e3, 1e3, "end stop at the low end (hard: the table "
             "stops dead)"),
         param::number(inherited<P>(&P::travel_max_m), "travel_max_m", "m", -1e3, 1e3, "end stop at the high end"),

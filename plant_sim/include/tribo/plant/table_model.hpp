@@ -33,6 +33,17 @@
 // overshoots the bound |z| <= g / sigma_0, then v and x by semi-implicit Euler with the friction of the new z.
 // The step bound keeps the spring-mass-damper of the bristle well inside the stable range of that scheme; the
 // tests show the trajectory converging at first order as h shrinks.
+//
+// The ballscrew as two masses (screw_stiffness_n_per_m k > 0; Erkorkmaz and Altintas 2001, Varanasi and Nayfeh
+// 2004): the motor side m_m (rotor and screw inertia reflected through the lead) takes the motor force u, the
+// table m_t (mass_kg) the friction, and the screw's axial stiffness and damping join them:
+//   m_m x_m'' = u - F_s,   m_t x_t'' = F_s - F_r(x_t, x_t'),   F_s = k (x_m - x_t) + d (x_m' - x_t')
+// with F_r either friction model above (a Coulomb table sticks while |F_s| <= its breakaway force). The axial mode
+// is at w_r = sqrt(k (1/m_m + 1/m_t)). advance() takes fixed sub-steps h = min(kMaxSubstepS, 0.05 / w_r,
+// 0.2 / (d (1/m_m + 1/m_t)), the LuGre step), semi-implicit Euler (both velocities from the forces of the
+// positions, then the positions): stable and accurate well inside w_r h < 2. position_m() and velocity_mps() are
+// the side plant.feedback names (the motor's encoder, or a linear scale on the table); table_position_m() is the
+// table's, whatever the encoder.
 #include <cstdint>
 
 #include "tribo/common/profile.hpp"
@@ -48,8 +59,15 @@ class TableModel {
   // RT-safe: advances by dt_s with constant motor force u_n. No allocation.
   void advance(double dt_s, double u_n) noexcept;
 
-  double position_m() const noexcept { return x_m_; }
-  double velocity_mps() const noexcept { return v_mps_; }
+  // What the encoder reads: the table's position, or on a two-mass axis read at the motor, the motor side's.
+  double position_m() const noexcept { return at_motor_ ? motor_x_m_ : x_m_; }
+  double velocity_mps() const noexcept { return at_motor_ ? motor_v_mps_ : v_mps_; }
+  double table_position_m() const noexcept { return x_m_; }
+  double table_velocity_mps() const noexcept { return v_mps_; }
+  bool two_mass() const noexcept { return two_mass_; }
+  // Two-mass axis: the axial mode's frequency, rad/s (0 on a rigid table); the sub-step it takes, s.
+  double resonance_rad_s() const noexcept { return resonance_rad_s_; }
+  double two_mass_step_s() const noexcept { return two_mass_step_s_; }
   // Friction force acting now, with motor force u_n: c sgn(v) f_s(x) while moving; at rest the reaction
   // that balances u_n, up to the breakaway force. RT-safe.
   double friction_force_n(double u_n) const noexcept;
@@ -76,6 +94,11 @@ class TableModel {
   double lugre_force_n(double x_m, double v_mps, double z_m) const noexcept;
   // LuGre: advance by dt with sub-steps of lugre_step_s_. RT-safe.
   void advance_lugre(double dt_s, double u_n) noexcept;
+  // Two-mass axis (two_mass.cpp): setup of its step, and advance by dt. RT-safe (advance).
+  void setup_two_mass();
+  void advance_two_mass(double dt_s, double u_n) noexcept;
+  // The screw's force on the table, F_s. RT-safe.
+  double screw_force_n() const noexcept;
 
   TableParams params_;
   ProfileSet truth_;
@@ -84,6 +107,9 @@ class TableModel {
   double z_m_ = 0.0;
   double lugre_step_s_ = 0.0;
   bool speed_dependent_ = false;
+  bool two_mass_ = false, at_motor_ = false;
+  double motor_x_m_ = 0.0, motor_v_mps_ = 0.0;  // two-mass: the motor side, reflected to the table's travel
+  double resonance_rad_s_ = 0.0, two_mass_step_s_ = 0.0;
   std::uint64_t events_ = 0;
 };
 
