@@ -1,0 +1,95 @@
+#pragma once
+// The position loop's gains from a model of the axis (issue 28, `tribo tune`): its frequency response, the loop's
+// margins, and the highest bandwidth that keeps them.
+//
+// The axis (force u on the motor side; the encoder on the motor side x_1, or on the table x_2):
+//   m_1 x_1'' = u - F_s,   m_2 x_2'' = F_s - b x_2',   F_s = k (x_1 - x_2) + d (x_1' - x_2')
+//   x_1 / u = (m_2 s^2 + (b + d) s + k) / D(s),   x_2 / u = (d s + k) / D(s)
+//   D(s) = s [m_1 m_2 s^3 + (m_1 (b + d) + m_2 d) s^2 + (k (m_1 + m_2) + b d) s + k b]
+// and k = 0 the rigid table 1 / (s (m s + b)), m = m_1 + m_2 (friction enters as viscous b; the observer takes
+// the rest). The loop around it runs every period T, and is taken as it runs, sampled: the command of sample k
+// takes effect a delay tau after it (its transport, below a period) and holds until the next one does; the state
+// is carried over the period exactly (the matrix exponential of the model), so the loop gain L(z) on the unit
+// circle, z = e^{jwT}, is the sampled loop's up to the Nyquist frequency, aliasing of the mode included. The PD law
+// of pd.hpp, u = -Kp y - Kd v (the feedforward lies outside the loop), with y the encoder's position and v its
+// velocity: the model's own, or the difference over the period, (1 - 1/z) y / T, where the encoder quantises.
+// The closed loop's spectral radius (its poles, the delay's and the velocity difference's states among them) says
+// whether it is stable at all; the margins say by how much.
+//
+// The rule: the PD's zero at w_c / alpha (Kd / Kp = alpha / w_c), Kp from |L(j w_c)| = 1 on the rigid mass; for
+// each alpha in 1.5 .. 5 the highest w_c whose closed loop is stable with every crossover's phase margin and every
+// -180 degree crossing's gain margin kept, and the command noise of one encoder count below its share of the force
+// limit; the best of them. What stopped w_c from rising is the limit reported: the resonance (the margin lost at
+// or near the axial mode, or one a rigid table of the same mass would keep), the delay (the phase margin a rigid
+// table loses too), or the encoder's noise.
+// Setup only: pure functions, may allocate.
+#include <complex>
+#include <string>
+#include <vector>
+
+namespace tribo::calibrate {
+
+struct AxisModel {
+  double motor_mass_kg = 0.0;      // m_1 (0 with stiffness 0: the rigid table of mass table_mass_kg)
+  double table_mass_kg = 1.0;      // m_2
+  double stiffness_n_per_m = 0.0;  // k, 0 = rigid
+  double damping_n_s_per_m = 0.0;  // d
+  double viscous_n_s_per_m = 0.0;  // b
+  bool encoder_at_table = false;   // a linear scale (x_2), else the motor's encoder (x_1)
+  double period_s = 1e-3;          // T
+  double delay_s = 0.0;            // tau: sample to command applied
+  double encoder_resolution_m = 0.0;  // 0: exact position and velocity; else velocity by differences
+  double moving_mass_kg() const noexcept { return motor_mass_kg + table_mass_kg; }
+  bool two_mass() const noexcept { return stiffness_n_per_m > 0.0; }
+  // The axial mode's frequency, rad/s (0 on a rigid table).
+  double resonance_rad_s() const noexcept;
+};
+
+struct Gains {
+  double kp_n_per_m = 0.0;
+  double kd_n_s_per_m = 0.0;
+};
+
+// x / u at s = jw, m/N (the encoder's side).
+std::complex<double> plant_response(const AxisModel& axis, double w_rad_s);
+// The sampled loop's gain L(e^{jwT}) of the PD on the axis. Throws std::invalid_argument for a model that is none.
+std::complex<double> loop_response(const AxisModel& axis, const Gains& gains, double w_rad_s);
+// The closed loop's largest pole magnitude: below 1 it is stable.
+double spectral_radius(const AxisModel& axis, const Gains& gains);
+
+struct Margins {
+  double crossover_hz = 0.0;         // the first gain crossover (|L| falls through 1)
+  double phase_margin_deg = 0.0;     // the least over every gain crossover
+  double phase_margin_hz = 0.0;      // where
+  double gain_margin_db = 1e9;       // the least |dB| over every -180 degree point up to Nyquist (1e9: none)
+  double gain_margin_hz = 0.0;
+  double spectral_radius = 0.0;      // of the closed loop's poles (stable below 1)
+  bool stable_shape = false;         // |L| falls through 1 at least once
+};
+Margins margins(const AxisModel& axis, const Gains& gains);
+
+struct TuneGoals {
+  double phase_margin_deg = 45.0;
+  double gain_margin_db = 6.0;
+  double force_limit_n = 1000.0;     // the controller's
+  double noise_share = 0.05;         // one encoder count may move the command by this share of the limit
+};
+
+struct Tuning {
+  Gains gains;
+  double alpha = 0.0;                // the PD zero at w_c / alpha
+  Margins margins;                   // of the gains chosen, on the model
+  std::string limit;                 // "resonance", "delay" or "encoder noise"
+  std::string why;                   // a sentence: what the next step up would have broken, by how much
+  double noise_n = 0.0;              // the command's step for one encoder count, N (0 without an encoder)
+};
+// Throws std::invalid_argument for a model that is not one (non-positive masses, negative stiffness, ...).
+Tuning tune(const AxisModel& axis, const TuneGoals& goals);
+
+// The response as a table for the plot: frequency, |L| dB, phase deg, |G| dB (G scaled to the rigid mass at 1 Hz).
+struct BodePoint {
+  double hz, loop_db, loop_deg, plant_db, plant_deg;
+};
+std::vector<BodePoint> bode(const AxisModel& axis, const Gains& gains, int points = 600);
+
+}  // namespace tribo::calibrate

@@ -1,0 +1,346 @@
+#include "tribo/calibrate/tuning.hpp"
+
+#include <Eigen/Dense>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace tribo::calibrate {
+namespace {
+using cd = std::complex<double>;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kLowestHz = 0.05;
+
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+bool non_negative(double v) { return std::isfinite(v) && v >= 0.0; }
+
+void check(const AxisModel& a) {
+  if (!positive(a.table_mass_kg)) throw std::invalid_argument("tune: the table's mass must be > 0 kg");
+  if (!non_negative(a.motor_mass_kg)) throw std::invalid_argument("tune: the motor side's mass must be >= 0 kg");
+  if (!non_negative(a.stiffness_n_per_m) || !non_negative(a.damping_n_s_per_m) || !non_negative(a.viscous_n_s_per_m)) {
+    throw std::invalid_argument("tune: stiffness, damping and viscous friction must be >= 0");
+  }
+  if (a.two_mass() && !positive(a.motor_mass_kg)) {
+    throw std::invalid_argument("tune: a two-mass axis (stiffness > 0) needs the motor side's mass > 0");
+  }
+  if (!positive(a.period_s) || !non_negative(a.delay_s) || !non_negative(a.encoder_resolution_m)) {
+    throw std::invalid_argument("tune: the period must be > 0 s, the delay and the encoder's resolution >= 0");
+  }
+  if (a.delay_s >= a.period_s) {
+    throw std::invalid_argument("tune: the delay from the sample to the command must be below one period");
+  }
+}
+
+// The axis sampled: x_{k+1} = Phi x_k + G0 u_k + G1 u_{k-1} (u_k takes effect tau after sample k and holds to the
+// next one's tau), its encoder's position y = Cy x and velocity Cv x. States: [x, v] rigid, [x1, v1, x2, v2].
+struct Sampled {
+  Eigen::MatrixXd phi;
+  Eigen::VectorXd g0, g1;
+  Eigen::RowVectorXd cy, cv;
+};
+
+Sampled sample(const AxisModel& a) {
+  const bool two = a.two_mass();
+  const int n = two ? 4 : 2;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd B = Eigen::VectorXd::Zero(n);
+  Sampled d;
+  d.cy = Eigen::RowVectorXd::Zero(n);
+  d.cv = Eigen::RowVectorXd::Zero(n);
+  const double b = a.viscous_n_s_per_m;
+  if (!two) {
+    const double m = a.moving_mass_kg();
+    A << 0, 1, 0, -b / m;
+    B << 0, 1 / m;
+    d.cy(0) = 1;
+    d.cv(1) = 1;
+  } else {
+    const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, c = a.damping_n_s_per_m;
+    A << 0, 1, 0, 0,  //
+        -k / m1, -c / m1, k / m1, c / m1,  //
+        0, 0, 0, 1,  //
+        k / m2, c / m2, -k / m2, -(c + b) / m2;
+    B << 0, 1 / m1, 0, 0;
+    const int at = a.encoder_at_table ? 2 : 0;
+    d.cy(at) = 1;
+    d.cv(at + 1) = 1;
+  }
+  // exp([[A, B], [0, 0]] t) = [[e^{At}, int_0^t e^{As} ds B], [0, 1]]
+  auto hold = [&](double t, Eigen::MatrixXd& e, Eigen::VectorXd& integral) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 1, n + 1);
+    M.topLeftCorner(n, n) = A * t;
+    M.topRightCorner(n, 1) = B * t;
+    const Eigen::MatrixXd E = M.exp();
+    e = E.topLeftCorner(n, n);
+    integral = E.topRightCorner(n, 1);
+  };
+  Eigen::MatrixXd e_rest, e_delay;
+  Eigen::VectorXd int_rest, int_delay;
+  hold(a.period_s - a.delay_s, e_rest, int_rest);  // u_k from tau to T
+  hold(a.delay_s, e_delay, int_delay);             // u_{k-1} over the first tau
+  d.phi = e_rest * e_delay;
+  d.g0 = int_rest;
+  d.g1 = e_rest * int_delay;
+  return d;
+}
+
+// L(z) at z = e^{jwT}: (Kp Cy + Kd Cv) (zI - Phi)^{-1} (G0 + G1 / z), with Kd (1 - 1/z) / T Cy for differences.
+std::complex<double> sampled_loop(const AxisModel& a, const Sampled& d, const Gains& g, double w) {
+  const cd z = std::exp(cd(0.0, w * a.period_s));
+  const auto n = d.phi.rows();
+  const Eigen::MatrixXcd zi = z * Eigen::MatrixXcd::Identity(n, n) - d.phi.cast<cd>();
+  const Eigen::VectorXcd x = zi.partialPivLu().solve((d.g0.cast<cd>() + d.g1.cast<cd>() / z).eval());
+  const cd y = (d.cy.cast<cd>() * x)(0), v = (d.cv.cast<cd>() * x)(0);
+  const cd velocity = a.encoder_resolution_m > 0.0 ? y * (1.0 - 1.0 / z) / a.period_s : v;
+  return g.kp_n_per_m * y + g.kd_n_s_per_m * velocity;
+}
+
+double nyquist_hz(const AxisModel& a) { return 0.5 / a.period_s; }
+
+// The loop's frequency grid, log-spaced from kLowestHz to the Nyquist frequency (where L is real).
+// A two-mass axis gets points / 4 more within 20 % of its mode, whose peak is narrower than the grid's step.
+std::vector<double> grid_hz(const AxisModel& a, int points) {
+  std::vector<double> f(static_cast<std::size_t>(points));
+  const double lo = std::log(kLowestHz), hi = std::log(nyquist_hz(a));
+  for (int i = 0; i < points; ++i) f[static_cast<std::size_t>(i)] = std::exp(lo + (hi - lo) * i / (points - 1));
+  const double mode_hz = a.resonance_rad_s() / (2.0 * kPi);
+  if (mode_hz > 0.0) {
+    const int extra = points / 4;
+    for (int i = 0; i < extra; ++i) {
+      const double hz = mode_hz * (0.8 + 0.4 * i / (extra - 1));
+      if (hz > kLowestHz && hz < nyquist_hz(a)) f.push_back(hz);
+    }
+    std::sort(f.begin(), f.end());
+  }
+  return f;
+}
+
+// L's phase along the grid, unwrapped from its first point's (taken in (-360, 0] degrees).
+std::vector<double> unwrapped_deg(const std::vector<cd>& l) {
+  std::vector<double> phase(l.size());
+  double previous = 0.0;
+  for (std::size_t i = 0; i < l.size(); ++i) {
+    double p = std::arg(l[i]) * 180.0 / kPi;
+    if (i == 0) {
+      if (p > 0.0) p -= 360.0;
+    } else {
+      while (p - previous > 180.0) p -= 360.0;
+      while (p - previous < -180.0) p += 360.0;
+    }
+    phase[i] = previous = p;
+  }
+  return phase;
+}
+
+// Where along the grid's log-frequency a quantity crosses its level, between points i and i + 1.
+double crossing_hz(const std::vector<double>& f, std::size_t i, double y0, double y1, double level) {
+  const double t = (level - y0) / (y1 - y0);
+  return std::exp(std::log(f[i]) + t * (std::log(f[i + 1]) - std::log(f[i])));
+}
+
+Margins margins_on(const AxisModel& a, const Gains& g, int points) {
+  const std::vector<double> f = grid_hz(a, points);
+  const Sampled d = sample(a);
+  std::vector<cd> l(f.size());
+  for (std::size_t i = 0; i < f.size(); ++i) l[i] = sampled_loop(a, d, g, 2.0 * kPi * f[i]);
+  const std::vector<double> phase = unwrapped_deg(l);
+  Margins m;
+  m.phase_margin_deg = 1e9;
+  for (std::size_t i = 0; i + 1 < f.size(); ++i) {
+    const double db0 = 20.0 * std::log10(std::abs(l[i])), db1 = 20.0 * std::log10(std::abs(l[i + 1]));
+    if ((db0 >= 0.0) != (db1 >= 0.0)) {  // a gain crossover
+      const double t = db0 / (db0 - db1);
+      const double p = phase[i] + t * (phase[i + 1] - phase[i]);
+      // The first crossover's margin is 180 + its phase, unwrapped from the low end (negative: unstable). A later
+      // one, where a mode's peak pokes through 0 dB, is as safe as its phase is far from -180 + 360 n either way.
+      double pm = 180.0 + p;
+      if (m.crossover_hz > 0.0) {
+        const double off = std::remainder(p + 180.0, 360.0);  // in [-180, 180]
+        pm = std::fabs(off);
+      }
+      if (m.crossover_hz == 0.0 && db1 < 0.0) m.crossover_hz = crossing_hz(f, i, db0, db1, 0.0);
+      if (pm < m.phase_margin_deg) {
+        m.phase_margin_deg = pm;
+        m.phase_margin_hz = crossing_hz(f, i, db0, db1, 0.0);
+      }
+    }
+    // A -180 - 360 n crossing of the phase: how much more gain (|L| < 1 there) or less (|L| > 1: a loop that a
+    // lower gain would destabilise) the loop takes.
+    const double n0 = std::floor((phase[i] + 180.0) / 360.0), n1 = std::floor((phase[i + 1] + 180.0) / 360.0);
+    if (n0 != n1) {
+      const double level = 360.0 * std::max(n0, n1) - 180.0;
+      const double t = (level - phase[i]) / (phase[i + 1] - phase[i]);
+      const double db = db0 + t * (db1 - db0);
+      if (std::fabs(db) < m.gain_margin_db) {
+        m.gain_margin_db = std::fabs(db);
+        m.gain_margin_hz = crossing_hz(f, i, phase[i], phase[i + 1], level);
+      }
+    }
+  }
+  // At the Nyquist frequency L is real: on the negative axis that is a -180 degree point too.
+  if (const cd last = l.back(); last.real() < 0.0) {
+    const double db = 20.0 * std::log10(std::abs(last));
+    if (std::fabs(db) < m.gain_margin_db) {
+      m.gain_margin_db = std::fabs(db);
+      m.gain_margin_hz = f.back();
+    }
+  }
+  m.spectral_radius = spectral_radius(a, g);
+  m.stable_shape = m.crossover_hz > 0.0;
+  if (!m.stable_shape) m.phase_margin_deg = 0.0;
+  return m;
+}
+
+Gains pd_at(const AxisModel& a, double wc, double alpha) {
+  Gains g;
+  g.kp_n_per_m = a.moving_mass_kg() * wc * wc / std::sqrt(1.0 + alpha * alpha);
+  g.kd_n_s_per_m = g.kp_n_per_m * alpha / wc;
+  return g;
+}
+
+double noise_n(const AxisModel& a, const Gains& g) {
+  return a.encoder_resolution_m * (g.kp_n_per_m + g.kd_n_s_per_m / a.period_s);
+}
+
+bool meets(const Margins& m, const TuneGoals& goals) {
+  return m.stable_shape && m.spectral_radius < 1.0 && m.phase_margin_deg >= goals.phase_margin_deg &&
+         m.gain_margin_db >= goals.gain_margin_db;
+}
+
+constexpr int kSearchPoints = 1500;
+constexpr double kStep = 1.02;  // the bandwidth search's step
+}  // namespace
+
+double AxisModel::resonance_rad_s() const noexcept {
+  if (!two_mass()) return 0.0;
+  return std::sqrt(stiffness_n_per_m * (1.0 / motor_mass_kg + 1.0 / table_mass_kg));
+}
+
+std::complex<double> plant_response(const AxisModel& a, double w) {
+  const cd s(0.0, w);
+  const double b = a.viscous_n_s_per_m;
+  if (!a.two_mass()) return 1.0 / (s * (a.moving_mass_kg() * s + b));
+  const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, d = a.damping_n_s_per_m;
+  const cd den = s * (((m1 * m2 * s + (m1 * b + (m1 + m2) * d)) * s + ((m1 + m2) * k + b * d)) * s + k * b);
+  const cd num = a.encoder_at_table ? d * s + k : (m2 * s + (b + d)) * s + k;
+  return num / den;
+}
+
+std::complex<double> loop_response(const AxisModel& a, const Gains& g, double w) {
+  check(a);
+  const Sampled d = sample(a);
+  return sampled_loop(a, d, g, w);
+}
+
+double spectral_radius(const AxisModel& a, const Gains& g) {
+  check(a);
+  const Sampled d = sample(a);
+  // Closed loop on [x; u_{k-1}; y_{k-1}]: u_k = -Kp y_k - Kd v_k, v_k = Cv x_k or (y_k - y_{k-1}) / T.
+  const auto n = d.phi.rows();
+  const bool differences = a.encoder_resolution_m > 0.0;
+  Eigen::RowVectorXd kx = -g.kp_n_per_m * d.cy;
+  double ky = 0.0;  // the gain on y_{k-1}
+  if (differences) {
+    kx -= g.kd_n_s_per_m / a.period_s * d.cy;
+    ky = g.kd_n_s_per_m / a.period_s;
+  } else {
+    kx -= g.kd_n_s_per_m * d.cv;
+  }
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 2, n + 2);
+  M.topLeftCorner(n, n) = d.phi + d.g0 * kx;
+  M.block(0, n, n, 1) = d.g1;
+  M.block(0, n + 1, n, 1) = d.g0 * ky;
+  M.block(n, 0, 1, n) = kx;
+  M(n, n + 1) = ky;
+  M.block(n + 1, 0, 1, n) = d.cy;
+  return M.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+Margins margins(const AxisModel& axis, const Gains& gains) {
+  check(axis);
+  return margins_on(axis, gains, 6000);
+}
+
+Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
+  check(axis);
+  if (!positive(goals.force_limit_n) || !positive(goals.noise_share)) {
+    throw std::invalid_argument("tune: the force limit and the noise share must be > 0");
+  }
+  Tuning best;
+  double best_wc = 0.0;
+  const double top = 2.0 * kPi * 0.5 * nyquist_hz(axis);
+  for (const double alpha : {1.5, 2.0, 2.5, 3.0, 4.0, 5.0}) {
+    double wc = 2.0 * kPi * 0.2;
+    if (!meets(margins_on(axis, pd_at(axis, wc, alpha), kSearchPoints), goals)) continue;
+    while (wc * kStep < top) {
+      const Gains next = pd_at(axis, wc * kStep, alpha);
+      if (!meets(margins_on(axis, next, kSearchPoints), goals)) break;
+      if (noise_n(axis, next) > goals.noise_share * goals.force_limit_n) break;
+      wc *= kStep;
+    }
+    // The search's grid is coarser than the final one: step down until the final one agrees.
+    while (wc > 2.0 * kPi * 0.2 && !meets(margins(axis, pd_at(axis, wc, alpha)), goals)) wc /= kStep;
+    if (wc > best_wc) {
+      best_wc = wc;
+      best.alpha = alpha;
+      best.gains = pd_at(axis, wc, alpha);
+    }
+  }
+  if (best_wc == 0.0) {
+    throw std::invalid_argument("tune: no PD gains keep the margins asked even at 0.2 Hz: check the model (its "
+                                "delay against its period, above all)");
+  }
+  best.margins = margins(axis, best.gains);
+  best.noise_n = noise_n(axis, best.gains);
+  // What the next step up breaks.
+  const Gains next = pd_at(axis, best_wc * kStep, best.alpha);
+  const Margins up = margins_on(axis, next, kSearchPoints);
+  char why[320];
+  const double wr_hz = axis.resonance_rad_s() / (2.0 * kPi);
+  if (best_wc * kStep >= top) {
+    best.limit = "period";
+    std::snprintf(why, sizeof why, "the search stops at a quarter of the sampling rate (%.0f Hz)", top / (2 * kPi));
+  } else if (noise_n(axis, next) > goals.noise_share * goals.force_limit_n) {
+    best.limit = "encoder noise";
+    std::snprintf(why, sizeof why, "one encoder count would move the command by %.1f N, above %.0f %% of the %.0f N "
+                  "limit", noise_n(axis, next), 100.0 * goals.noise_share, goals.force_limit_n);
+  } else if (up.gain_margin_db < goals.gain_margin_db) {
+    const bool at_mode = wr_hz > 0.0 && up.gain_margin_hz > 0.5 * wr_hz && up.gain_margin_hz < 2.0 * wr_hz;
+    best.limit = at_mode ? "resonance" : "delay";
+    std::snprintf(why, sizeof why, "a step up, the gain margin would be %.1f dB at %.1f Hz (%s)", up.gain_margin_db,
+                  up.gain_margin_hz, at_mode ? "the axial mode" : "where the delay's lag reaches -180 degrees");
+  } else {
+    AxisModel rigid = axis;
+    rigid.stiffness_n_per_m = 0.0;
+    const bool rigid_fails = !meets(margins_on(rigid, next, kSearchPoints), goals);
+    best.limit = rigid_fails || !axis.two_mass() ? "delay" : "resonance";
+    std::snprintf(why, sizeof why, "a step up, the phase margin would be %.1f degrees at %.1f Hz (%s)",
+                  up.phase_margin_deg, up.phase_margin_hz,
+                  best.limit == "delay" ? "a rigid table with the same delay fails there too"
+                                        : "the rigid table would keep it: the axial mode takes it");
+  }
+  best.why = why;
+  return best;
+}
+
+std::vector<BodePoint> bode(const AxisModel& axis, const Gains& gains, int points) {
+  check(axis);
+  const std::vector<double> f = grid_hz(axis, std::max(points, 2));
+  const Sampled d = sample(axis);
+  std::vector<cd> l(f.size()), g(f.size());
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    l[i] = sampled_loop(axis, d, gains, 2.0 * kPi * f[i]);
+    g[i] = plant_response(axis, 2.0 * kPi * f[i]) * axis.moving_mass_kg() * (2.0 * kPi) * (2.0 * kPi);
+  }
+  const std::vector<double> lp = unwrapped_deg(l), gp = unwrapped_deg(g);
+  std::vector<BodePoint> out(f.size());
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    out[i] = {f[i], 20.0 * std::log10(std::abs(l[i])), lp[i], 20.0 * std::log10(std::abs(g[i])), gp[i]};
+  }
+  return out;
+}
+
+}  // namespace tribo::calibrate

@@ -1,0 +1,128 @@
+// The loop's gains from the axis model (calibrate/tuning.hpp): the margins against their closed form on a rigid
+// table, and on the two-mass ballscrew the gains tune() picks keep them, with the limit it names; the margins are
+// the true model's: the simulated axis (plant/table_model.hpp) settles with the gains scaled to 0.8 of the gain
+// margin and rings up at 1.25 of it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "tribo/calibrate/tuning.hpp"
+#include "tribo/plant/table_model.hpp"
+
+using namespace tribo;
+using tribo::calibrate::AxisModel;
+using tribo::calibrate::Gains;
+
+namespace {
+// config/ballscrew-two-mass.yaml's axis, without friction.
+AxisModel ballscrew() {
+  AxisModel a;
+  a.motor_mass_kg = 8.0;
+  a.table_mass_kg = 12.0;
+  const double w = 2.0 * M_PI * 150.0;
+  a.stiffness_n_per_m = w * w / (1.0 / 8.0 + 1.0 / 12.0);
+  a.damping_n_s_per_m = 2.0 * 0.03 * std::sqrt(a.stiffness_n_per_m * 4.8);
+  a.period_s = 1e-3;
+  return a;
+}
+
+// The largest |x - target| over the last 0.2 s of 1.5 s, the loop run every period on the simulated axis (its
+// command held over the period, as the lockstep plant does), from a 1 mm step.
+double residual_m(const AxisModel& a, const Gains& g) {
+  plant::TableParams p;
+  p.mass_kg = a.table_mass_kg;
+  p.motor_mass_kg = a.motor_mass_kg;
+  p.screw_stiffness_n_per_m = a.stiffness_n_per_m;
+  p.screw_damping_n_s_per_m = a.damping_n_s_per_m;
+  p.c = 0.0;
+  p.travel_min_m = -10.0;
+  p.travel_max_m = 10.0;
+  plant::TableModel t(p, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {1.0})), 0.0);
+  double worst = 0.0;
+  for (int i = 0; i < 1500; ++i) {
+    const double u = -g.kp_n_per_m * (t.position_m() - 1e-3) - g.kd_n_s_per_m * t.velocity_mps();
+    t.advance(a.period_s, std::clamp(u, -1e6, 1e6));
+    const double off = std::fabs(t.position_m() - 1e-3);
+    if (!std::isfinite(off)) return INFINITY;  // it rang up past what a double holds
+    if (i >= 1300) worst = std::max(worst, off);
+  }
+  return worst;
+}
+}  // namespace
+
+TEST(Tuning, TheSampledLoopOfAPdOnARigidTableIsItsClosedForm) {
+  // Zero delay, the velocity exact: the hold equivalent of 1 / (m s^2) gives
+  // L(z) = Kp T^2 (z + 1) / (2 m (z - 1)^2) + Kd T / (m (z - 1)).
+  AxisModel a;
+  a.table_mass_kg = 20.0;
+  const double m = 20.0, T = a.period_s;
+  const Gains g{200000.0, 3000.0};
+  auto closed = [&](double w) {
+    const std::complex<double> z = std::exp(std::complex<double>(0.0, w * T));
+    return g.kp_n_per_m * T * T * (z + 1.0) / (2.0 * m * (z - 1.0) * (z - 1.0)) + g.kd_n_s_per_m * T / (m * (z - 1.0));
+  };
+  for (const double hz : {0.1, 3.0, 17.0, 80.0, 310.0, 499.0}) {
+    const std::complex<double> got = calibrate::loop_response(a, g, 2.0 * M_PI * hz), want = closed(2.0 * M_PI * hz);
+    EXPECT_NEAR(std::abs(got - want) / std::abs(want), 0.0, 1e-9) << hz << " Hz";
+  }
+  // The margins from it: the crossover by bisection, the -180 degree point at Nyquist, where L = -Kd T / (2 m).
+  double lo = 1.0, hi = M_PI / T;
+  for (int i = 0; i < 200; ++i) {
+    const double w = 0.5 * (lo + hi);
+    (std::abs(closed(w)) > 1.0 ? lo : hi) = w;
+  }
+  const calibrate::Margins got = calibrate::margins(a, g);
+  EXPECT_NEAR(got.crossover_hz, lo / (2.0 * M_PI), 1e-3 * lo / (2.0 * M_PI));
+  EXPECT_NEAR(got.phase_margin_deg, 180.0 + std::arg(closed(lo)) * 180.0 / M_PI, 0.05);
+  EXPECT_NEAR(got.gain_margin_db, -20.0 * std::log10(g.kd_n_s_per_m * T / (2.0 * m)), 1e-6);
+  EXPECT_NEAR(got.gain_margin_hz, 500.0, 1e-9);
+  EXPECT_LT(got.spectral_radius, 1.0);
+}
+
+TEST(Tuning, OnTheTwoMassBallscrewItKeepsTheMarginsAndTheTrueAxisAgrees) {
+  const AxisModel a = ballscrew();
+  const calibrate::Tuning t = calibrate::tune(a, {});
+  EXPECT_GE(t.margins.phase_margin_deg, 45.0);
+  EXPECT_GE(t.margins.gain_margin_db, 6.0);
+  EXPECT_EQ(t.limit, "resonance") << t.why;
+  std::printf("tuned: Kp %.0f N/m, Kd %.0f N s/m (alpha %.1f): crossover %.2f Hz, phase margin %.1f deg at %.1f Hz, "
+              "gain margin %.2f dB at %.1f Hz; limit %s: %s\n", t.gains.kp_n_per_m, t.gains.kd_n_s_per_m, t.alpha,
+              t.margins.crossover_hz, t.margins.phase_margin_deg, t.margins.phase_margin_hz, t.margins.gain_margin_db,
+              t.margins.gain_margin_hz, t.limit.c_str(), t.why.c_str());
+  EXPECT_GT(t.margins.crossover_hz, 10.0) << "above the hand-set 4 and 10 Hz loops";
+  // The simulated axis: settled with the gains tuned, and where the model's closed loop turns unstable (its poles'
+  // radius through 1, scaling both gains), so does the axis: settled at 0.9 of that scale, ringing up at 1.1.
+  auto scaled = [&](double f) { return Gains{t.gains.kp_n_per_m * f, t.gains.kd_n_s_per_m * f}; };
+  double lo = 1.0, hi = 100.0;
+  ASSERT_GT(calibrate::spectral_radius(a, scaled(hi)), 1.0);
+  for (int i = 0; i < 60; ++i) {
+    const double f = std::sqrt(lo * hi);
+    (calibrate::spectral_radius(a, scaled(f)) < 1.0 ? lo : hi) = f;
+  }
+  EXPECT_NEAR(20.0 * std::log10(lo), t.margins.gain_margin_db, 0.1) << "the gain margin is where it turns unstable";
+  EXPECT_LT(residual_m(a, t.gains), 1e-9);
+  EXPECT_LT(residual_m(a, scaled(0.9 * lo)), 1e-6);
+  EXPECT_GT(residual_m(a, scaled(1.1 * lo)), 1e-3);
+}
+
+TEST(Tuning, ARigidTableIsLimitedByTheDelayAndACoarseEncoderByItsNoise) {
+  AxisModel a;
+  a.table_mass_kg = 20.0;
+  a.delay_s = 0.5e-3;
+  EXPECT_EQ(calibrate::tune(a, {}).limit, "delay");
+  a.encoder_resolution_m = 50e-6;
+  const calibrate::Tuning coarse = calibrate::tune(a, {});
+  EXPECT_EQ(coarse.limit, "encoder noise") << coarse.why;
+  EXPECT_LE(coarse.noise_n, 0.05 * 1000.0);
+}
+
+TEST(Tuning, AModelThatIsNoneIsRefusedWithWhatIsWrong) {
+  AxisModel a = ballscrew();
+  a.motor_mass_kg = 0.0;
+  EXPECT_THROW(calibrate::tune(a, {}), std::invalid_argument);
+  a = ballscrew();
+  a.period_s = -1.0;
+  EXPECT_THROW(calibrate::margins(a, {1.0, 1.0}), std::invalid_argument);
+}
