@@ -79,7 +79,7 @@ add_executable(tribo_integration_tests integration/live_loop_test.cpp integratio
   integration/configure_test.cpp integration/drive_bridge_test.cpp integration/calibrate_test.cpp integration/security_test.cpp
   integration/foreign_type_test.cpp integration/stranger_test.cpp integration/service_test.cpp
   integration/machine_test.cpp integration/cyclone_test.cpp integration/lockstep_test.cpp
-  integration/stop_test.cpp ${CMAKE_SOURCE_DIR}/tools/live_client.cpp)
+  integration/stop_test.cpp integration/tune_test.cpp ${CMAKE_SOURCE_DIR}/tools/live_client.cpp)
 target_link_libraries(tribo_integration_tests PRIVATE tribo_report tribo_common tribo_websocket GTest::gtest_main)
 target_include_directories(tribo_integration_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tribo_integration_tests PRIVATE TRIBO_BIN_DIR="$<TARGET_FILE_DIR:tribo>"

@@ -17,6 +17,7 @@
 #include "tools/chaos.hpp"
 #include "tools/commands.hpp"
 #include "tools/soak.hpp"
+#include "tools/tune.hpp"
 #include "tribo/params/params.hpp"
 #include "tribo/common/signals.hpp"
 #include "tribo/dds/security.hpp"
@@ -203,6 +204,23 @@ int main(int argc, char** argv) {
   speed_cmd->add_option("--accel", cal.accel_mps2, "acceleration of the moves, m/s^2 (default 0.5)");
   speed_cmd->add_option("--bandwidth", cal.bandwidth_hz, "the sweep's position loop, Hz (default 16)");
 
+  tribo::tune_tool::Options tune;
+  auto* tune_cmd = app.add_subcommand(
+      "tune", "the position loop's PD gains for the axis of plant.*: the highest bandwidth that keeps the margins "
+              "on its sampled loop, and what limited it; writes tuned.yaml");
+  tune_cmd->add_option("--config", tune.configs, "YAML parameter file (repeatable: a scenario, then overlays)")
+      ->check(CLI::ExistingFile);
+  tune_cmd->add_option("--set", tune.sets, "parameter override (repeatable)");
+  tune_cmd->add_option("--out", tune.out_dir, "output directory (default runs/tune)");
+  tune_cmd->add_option("--delay-us", tune.delay_us, "sample to command applied, us (default 100: about the live "
+                       "loop's p99 here; 0 for tribo-sim's lockstep)")
+      ->check(CLI::Range(0.0, 999.0));
+  tune_cmd->add_option("--phase-margin", tune.phase_margin_deg, "degrees (default 45)")->check(CLI::Range(1.0, 89.0));
+  tune_cmd->add_option("--gain-margin", tune.gain_margin_db, "dB (default 6)")->check(CLI::Range(0.5, 40.0));
+  tune_cmd->add_option("--noise-share", tune.noise_share, "one encoder count may move the command by this share of "
+                       "controller.force_limit_n (default 0.05)")
+      ->check(CLI::Range(1e-4, 1.0));
+
   std::string keys_dir, keys_role, keys_protection = "encrypt";
   int keys_days = 365;
   auto* keys_cmd = app.add_subcommand("keys", "DDS-Security artefacts: a CA, an identity per role, signed documents");
@@ -281,6 +299,7 @@ int main(int argc, char** argv) {
       return tribo::commands::request(req);
     }
     if (*configure_cmd) return tribo::commands::configure(configure_opts);
+    if (*tune_cmd) return tribo::tune_tool::run(tune);
     if (*soak_cmd) return tribo::soak::run_soak(soak);
     if (*chaos_cmd) {
       tribo::chaos::run_stalls(chaos);

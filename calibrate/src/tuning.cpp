@@ -273,16 +273,23 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
   double best_wc = 0.0;
   const double top = 2.0 * kPi * 0.5 * nyquist_hz(axis);
   for (const double alpha : {1.5, 2.0, 2.5, 3.0, 4.0, 5.0}) {
-    double wc = 2.0 * kPi * 0.2;
-    if (!meets(margins_on(axis, pd_at(axis, wc, alpha), kSearchPoints), goals)) continue;
-    while (wc * kStep < top) {
-      const Gains next = pd_at(axis, wc * kStep, alpha);
-      if (!meets(margins_on(axis, next, kSearchPoints), goals)) break;
-      if (noise_n(axis, next) > goals.noise_share * goals.force_limit_n) break;
-      wc *= kStep;
+    // Up from 0.2 Hz: the first bandwidth that keeps the goals (a low one may not cross over at all: viscous
+    // friction holds the loop gain below 1), then on until one does not.
+    double wc = 0.0;
+    for (double w = 2.0 * kPi * 0.2; w < top; w *= kStep) {
+      const Gains g = pd_at(axis, w, alpha);
+      const bool ok = noise_n(axis, g) <= goals.noise_share * goals.force_limit_n &&
+                      meets(margins_on(axis, g, kSearchPoints), goals);
+      if (ok) {
+        wc = w;
+      } else if (wc > 0.0) {
+        break;
+      }
     }
+    if (wc == 0.0) continue;
     // The search's grid is coarser than the final one: step down until the final one agrees.
     while (wc > 2.0 * kPi * 0.2 && !meets(margins(axis, pd_at(axis, wc, alpha)), goals)) wc /= kStep;
+    if (!meets(margins(axis, pd_at(axis, wc, alpha)), goals)) continue;
     if (wc > best_wc) {
       best_wc = wc;
       best.alpha = alpha;

@@ -1,0 +1,69 @@
+// `tribo tune` on the two-mass ballscrew (config/ballscrew-two-mass.yaml), end to end: the gains it writes keep the
+// margins asked on the model with the resonance named as the limit, the controller takes its tuned.yaml, and the
+// simulated axis (tribo-sim, the two-mass table model) follows a smooth stroke with them closer than with the
+// scenario's hand-set gains, with no envelope stop.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "harness.hpp"
+#include "tribo/monitor/record.hpp"
+
+namespace fs = std::filesystem;
+using namespace tribo::test;
+
+namespace {
+// The RMS position error of a 3 s sine stroke (10 mm, period 2 s) on the two-mass axis, and whether any cycle
+// had a controller fault.
+std::pair<double, bool> follow(const fs::path& dir, const std::vector<std::string>& extra, const std::string& log) {
+  const std::string src = TRIBO_SOURCE_DIR;
+  std::vector<std::string> args{std::string(TRIBO_BIN_DIR) + "/tribo-sim", "--no-report", "--schemes", "none",
+                                "--out", dir.string(), "--config", src + "/config/ballscrew.yaml", "--config",
+                                src + "/config/ballscrew-two-mass.yaml"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  for (const char* s : {"reference.shape=sine", "reference.period_s=2", "run.duration_s=3"}) {
+    args.insert(args.end(), {"--set", s});
+  }
+  EXPECT_EQ(wait_for(spawn(args, log)), 0) << "see " << log;
+  double sum = 0.0;
+  std::size_t n = 0;
+  bool fault = false;
+  for (const auto& r : tribo::monitor::read_record((dir / "record.csv").string())) {
+    if (r.time_s < 0.5) continue;  // the start: the supervisor's first samples and the loop taking hold
+    sum += r.error_m * r.error_m;
+    ++n;
+    fault = fault || r.faults != 0;
+  }
+  return {n > 0 ? std::sqrt(sum / n) : NAN, fault};
+}
+}  // namespace
+
+TEST(Tune, TheTunedGainsKeepTheMarginsTheControllerTakesThemAndTheTwoMassAxisFollowsCloser) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_tune_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string log = dir.string() + ".log", src = TRIBO_SOURCE_DIR;
+  ASSERT_EQ(wait_for(spawn({std::string(TRIBO_BIN_DIR) + "/tribo", "tune", "--config", src + "/config/ballscrew.yaml",
+                            "--config", src + "/config/ballscrew-two-mass.yaml", "--delay-us", "0", "--out",
+                            (dir / "tune").string()}, log)),
+            0) << "see " << log;
+  std::ifstream in(dir / "tune" / "tune.json");
+  const auto t = nlohmann::json::parse(in);
+  const auto& m = t["tuned"]["margins"];
+  EXPECT_GE(m["phase_margin_deg"].get<double>(), 45.0);
+  EXPECT_GE(m["gain_margin_db"].get<double>(), 6.0);
+  EXPECT_LT(m["closed_loop_pole_radius"].get<double>(), 1.0);
+  EXPECT_EQ(t["tuned"]["limit"], "resonance") << t["tuned"]["why"];
+  EXPECT_GT(t["tuned"]["kp_n_per_m"].get<double>(), t["configured"]["kp_n_per_m"].get<double>());
+  ASSERT_TRUE(fs::exists(dir / "tune" / "tuned.yaml"));
+
+  const auto [configured_m, configured_fault] = follow(dir / "configured", {}, log);
+  const auto [tuned_m, tuned_fault] = follow(dir / "tuned", {"--config", (dir / "tune" / "tuned.yaml").string()}, log);
+  EXPECT_FALSE(configured_fault);
+  EXPECT_FALSE(tuned_fault) << "no envelope stop with the tuned gains";
+  EXPECT_LT(tuned_m, 0.5 * configured_m) << "tuned " << tuned_m << " m RMS against " << configured_m;
+  if (!HasFailure()) fs::remove_all(dir);
+}

@@ -1,0 +1,145 @@
+#include "tools/tune.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "tribo/calibrate/tuning.hpp"
+#include "tribo/monitor/report.hpp"
+#include "tribo/params/params.hpp"
+
+namespace tribo::tune_tool {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// The axis of plant.*: in a simulation the table's own values (identification, `tribo calibrate identify`, is
+// the way to them on a real axis).
+calibrate::AxisModel axis_of(const Params& p, double delay_s) {
+  calibrate::AxisModel a;
+  a.table_mass_kg = p.plant.mass_kg;
+  a.motor_mass_kg = p.plant.motor_mass_kg;
+  a.stiffness_n_per_m = p.plant.screw_stiffness_n_per_m;
+  a.damping_n_s_per_m = p.plant.screw_damping_n_s_per_m;
+  a.viscous_n_s_per_m = p.plant.viscous_n_s_per_m;
+  a.encoder_at_table = p.plant.feedback == plant::Feedback::table;
+  a.encoder_resolution_m = p.plant.encoder_resolution_m;
+  a.period_s = p.rt.period_s;
+  a.delay_s = delay_s;
+  return a;
+}
+
+json margins_json(const calibrate::Margins& m) {
+  return {{"crossover_hz", m.crossover_hz},       {"phase_margin_deg", m.phase_margin_deg},
+          {"phase_margin_hz", m.phase_margin_hz}, {"gain_margin_db", m.gain_margin_db},
+          {"gain_margin_hz", m.gain_margin_hz},   {"closed_loop_pole_radius", m.spectral_radius}};
+}
+
+std::string describe(const calibrate::Margins& m) {
+  char s[256];
+  std::snprintf(s, sizeof s, "crossover %.1f Hz, phase margin %.1f deg at %.1f Hz, gain margin %.1f dB at %.1f Hz, "
+                "closed-loop poles within %.3f%s", m.crossover_hz, m.phase_margin_deg, m.phase_margin_hz,
+                m.gain_margin_db, m.gain_margin_hz, m.spectral_radius, m.spectral_radius < 1.0 ? "" : " (UNSTABLE)");
+  return s;
+}
+
+std::string bode_plot() {
+  return "set terminal pngcairo size 1000,750\nset output 'bode.png'\nset datafile separator ','\n"
+         "set multiplot layout 2,1 title 'Loop gain L(e^{jwT}) of the PD on the axis model (tribo tune)'\n"
+         "set logscale x\nset grid\nset ylabel '|L|, dB'\nset key outside right\n"
+         "plot 'bode.csv' using 1:2 with lines lw 2 title 'tuned', '' using 1:6 with lines title 'configured', "
+         "0 with lines lc rgb 'black' notitle\n"
+         "set ylabel 'phase, deg'\nset xlabel 'frequency, Hz'\n"
+         "plot 'bode.csv' using 1:3 with lines lw 2 title 'tuned', '' using 1:7 with lines title 'configured', "
+         "-180 with lines lc rgb 'black' notitle\nunset multiplot\n";
+}
+}  // namespace
+
+int run(const Options& o) {
+  Params p;
+  for (const auto& file : o.configs) load_params_yaml(file, p);
+  for (const auto& s : o.sets) set_param(s, p);
+  validate(p);
+  if (!(o.delay_us >= 0.0) || !std::isfinite(o.delay_us)) {
+    throw std::invalid_argument("--delay-us: give microseconds >= 0");
+  }
+  const calibrate::AxisModel axis = axis_of(p, o.delay_us * 1e-6);
+  calibrate::TuneGoals goals;
+  goals.phase_margin_deg = o.phase_margin_deg;
+  goals.gain_margin_db = o.gain_margin_db;
+  goals.noise_share = o.noise_share;
+  goals.force_limit_n = p.controller.axis.output.force_limit_n;
+  const calibrate::Tuning t = calibrate::tune(axis, goals);
+  const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m};
+  const calibrate::Margins before = calibrate::margins(axis, configured);
+
+  fs::create_directories(o.out_dir);
+  const fs::path out(o.out_dir);
+  char when[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  const double wr_hz = axis.resonance_rad_s() / (2.0 * M_PI);
+  std::ostringstream model;
+  if (axis.two_mass()) {
+    model << "two masses, " << axis.motor_mass_kg << " + " << axis.table_mass_kg << " kg, axial mode "
+          << std::round(wr_hz * 10) / 10 << " Hz, encoder on the " << (axis.encoder_at_table ? "table" : "motor");
+  } else {
+    model << "rigid, " << axis.moving_mass_kg() << " kg";
+  }
+  model << ", period " << axis.period_s * 1e3 << " ms, delay " << o.delay_us << " us";
+  {
+    std::ofstream y(out / "tuned.yaml");
+    y << "# tribo tune, " << when << ": the PD gains for the axis of plant.* (" << model.str() << ")\n"
+      << "# " << describe(t.margins) << "\n"
+      << "# limited by the " << t.limit << ": " << t.why << "\n"
+      << "# Use: --config <the scenario> --config " << (out / "tuned.yaml").string() << "\n"
+      << "controller:\n";
+    char line[128];
+    std::snprintf(line, sizeof line, "  kp_n_per_m: %.6g\n  kd_n_s_per_m: %.6g\n  mass_kg: %.6g\n",
+                  t.gains.kp_n_per_m, t.gains.kd_n_s_per_m, axis.moving_mass_kg());
+    y << line;
+    if (!y) throw std::runtime_error("cannot write " + (out / "tuned.yaml").string());
+  }
+  const auto tuned_bode = calibrate::bode(axis, t.gains), before_bode = calibrate::bode(axis, configured);
+  {
+    std::ofstream csv(out / "bode.csv");
+    csv << "hz,tuned_db,tuned_deg,plant_db,plant_deg,configured_db,configured_deg\n";
+    for (std::size_t i = 0; i < tuned_bode.size(); ++i) {
+      const auto& a = tuned_bode[i];
+      csv << a.hz << ',' << a.loop_db << ',' << a.loop_deg << ',' << a.plant_db << ',' << a.plant_deg << ','
+          << before_bode[i].loop_db << ',' << before_bode[i].loop_deg << '\n';
+    }
+  }
+  json warnings = json::array();
+  if (tribo::monitor::have_gnuplot()) tribo::monitor::run_gnuplot(o.out_dir, "bode.gp", bode_plot(), warnings);
+  const json result = {
+      {"model", {{"motor_mass_kg", axis.motor_mass_kg}, {"table_mass_kg", axis.table_mass_kg},
+                 {"stiffness_n_per_m", axis.stiffness_n_per_m}, {"damping_n_s_per_m", axis.damping_n_s_per_m},
+                 {"viscous_n_s_per_m", axis.viscous_n_s_per_m}, {"encoder_at_table", axis.encoder_at_table},
+                 {"encoder_resolution_m", axis.encoder_resolution_m}, {"period_s", axis.period_s},
+                 {"delay_s", axis.delay_s}, {"resonance_hz", wr_hz}}},
+      {"goals", {{"phase_margin_deg", goals.phase_margin_deg}, {"gain_margin_db", goals.gain_margin_db},
+                 {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n}}},
+      {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},
+                 {"margins", margins_json(t.margins)}, {"limit", t.limit}, {"why", t.why},
+                 {"encoder_count_force_n", t.noise_n}}},
+      {"configured", {{"kp_n_per_m", configured.kp_n_per_m}, {"kd_n_s_per_m", configured.kd_n_s_per_m},
+                      {"margins", margins_json(before)}}},
+      {"warnings", warnings}};
+  std::ofstream(out / "tune.json") << result.dump(2) << "\n";
+  std::printf("axis: %s\n", model.str().c_str());
+  std::printf("configured: Kp %.6g N/m, Kd %.6g N s/m: %s\n", configured.kp_n_per_m, configured.kd_n_s_per_m,
+              describe(before).c_str());
+  std::printf("tuned:      Kp %.6g N/m, Kd %.6g N s/m: %s\n", t.gains.kp_n_per_m, t.gains.kd_n_s_per_m,
+              describe(t.margins).c_str());
+  std::printf("limited by the %s: %s\nwritten: %s (tune.json, bode.csv%s)\n", t.limit.c_str(), t.why.c_str(),
+              (out / "tuned.yaml").c_str(), warnings.empty() && tribo::monitor::have_gnuplot() ? ", bode.png" : "");
+  return 0;
+}
+
+}  // namespace tribo::tune_tool
