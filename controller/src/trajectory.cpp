@@ -1,5 +1,6 @@
 #include "tribo/control/trajectory.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace tribo::control {
@@ -22,6 +23,30 @@ double Trajectory::circle_angle(double t_s) const noexcept {
 
 double Trajectory::revolution_s() const noexcept { return 2.0 * kPi * radius_m / feed_mps; }
 
+namespace {
+// One trapezoidal stroke over distance d >= 0, t after its start: (position along it, speed, acceleration).
+Setpoint stroke(double d, double v, double a, double t) noexcept {
+  const double ta = std::min(v / a, std::sqrt(d / a));  // accelerating (a triangle where d < v^2 / a)
+  const double vp = a * ta, tc = (d - vp * ta) / vp;     // the peak speed; cruising
+  const double tm = 2.0 * ta + tc;
+  Setpoint s;
+  if (t <= 0.0) return s;
+  if (t < ta) {
+    s = {0.5 * a * t * t, a * t, a};
+  } else if (t < ta + tc) {
+    s = {0.5 * a * ta * ta + vp * (t - ta), vp, 0.0};
+  } else if (t < tm) {
+    const double left = tm - t;
+    s = {d - 0.5 * a * left * left, a * left, -a};
+  } else {
+    s.position_m = d;
+  }
+  return s;
+}
+}  // namespace
+
+
+
 // RT-safe: pure arithmetic.
 Setpoint Trajectory::at(double t_s, unsigned axis) const noexcept {
   Setpoint s;
@@ -39,6 +64,20 @@ Setpoint Trajectory::at(double t_s, unsigned axis) const noexcept {
       s.position_m = low + 0.5 * span * (1.0 - std::cos(w * t_s));
       s.velocity_mps = 0.5 * span * w * std::sin(w * t_s);
       s.acceleration_mps2 = 0.5 * span * w * w * std::cos(w * t_s);
+      break;
+    }
+    case Shape::move: {
+      if (t_s <= 0.0) {
+        s.position_m = low;
+        break;
+      }
+      const double phase = std::fmod(t_s, levels.period_s), half = 0.5 * levels.period_s;
+      const bool out = phase < half;  // low to high, else back
+      const Setpoint along = stroke(std::fabs(span), move_speed_mps, move_accel_mps2, out ? phase : phase - half);
+      const double sign = (out ? 1.0 : -1.0) * (span >= 0.0 ? 1.0 : -1.0);
+      s.position_m = (out ? low : levels.high_m) + sign * along.position_m;
+      s.velocity_mps = sign * along.velocity_mps;
+      s.acceleration_mps2 = sign * along.acceleration_mps2;
       break;
     }
     case Shape::circle: {

@@ -102,11 +102,9 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
                                          rows.begin() + static_cast<std::ptrdiff_t>(e),
                                          [](const RecordRow& r) { return !driven(r); });
 
-  // Reference cycles start at each rising edge of the setpoint; strokes end where the setpoint switches.
-  std::vector<std::size_t> switches;
-  for (std::size_t i = b + 1; i < e; ++i) {
-    if (rows[i].setpoint_m != rows[i - 1].setpoint_m) switches.push_back(i);
-  }
+  // Reference cycles start at each rising stroke of the setpoint; strokes end where the next one starts
+  // (strokes.hpp: where the setpoint moves after it held still).
+  const std::vector<std::size_t> switches = stroke_starts(rows, b, e);
   json stroke_end = json::array();
   for (std::size_t sw : switches) stroke_end.push_back(rows[sw - 1].error_m);
   stroke_end.push_back(rows[e - 1].error_m);

@@ -5,12 +5,20 @@
 
 namespace tribo::monitor {
 
+std::vector<std::size_t> stroke_starts(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e) {
+  std::vector<std::size_t> starts;
+  for (std::size_t i = b + 1; i < e; ++i) {
+    const bool moves = rows[i].setpoint_m != rows[i - 1].setpoint_m;
+    const bool held = i < b + 2 || rows[i - 1].setpoint_m == rows[i - 2].setpoint_m;
+    if (moves && held) starts.push_back(i);
+  }
+  return starts;
+}
+
 std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
                                    double rest_speed_mps) {
   std::vector<std::size_t> starts{b};
-  for (std::size_t i = b + 1; i < e; ++i) {
-    if (rows[i].setpoint_m != rows[i - 1].setpoint_m) starts.push_back(i);
-  }
+  for (const std::size_t i : stroke_starts(rows, b, e)) starts.push_back(i);
   starts.push_back(e);
   std::vector<StrokeEnd> out;
   for (std::size_t k = 0; k + 1 < starts.size(); ++k) {
@@ -18,10 +26,14 @@ std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size
     if (s1 <= s0) continue;
     StrokeEnd r;
     r.end_error_m = rows[s1 - 1].position_m - rows[s1 - 1].setpoint_m;
+    std::size_t stopped = s0;  // where the setpoint came to rest
+    for (std::size_t i = s0 + 1; i < s1; ++i) {
+      if (rows[i].setpoint_m != rows[i - 1].setpoint_m) stopped = i;
+    }
     const double from = s0 > b ? rows[s0 - 1].setpoint_m : rows[s0].position_m;
-    const double band = 0.01 * std::fabs(rows[s0].setpoint_m - from);
+    const double band = 0.01 * std::fabs(rows[stopped].setpoint_m - from);
     std::size_t arrival = s1;
-    for (std::size_t i = s0; i < s1; ++i) {
+    for (std::size_t i = stopped; i < s1; ++i) {
       if (std::fabs(rows[i].position_m - rows[i].setpoint_m) <= band) {
         arrival = i;
         break;

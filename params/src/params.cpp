@@ -91,6 +91,11 @@ void validate(const Params& p) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
   }
   if (ref.period_s < 4.0 * p.rt.period_s) problems.push_back("reference.period_s must span >= 4 periods");
+  if (p.reference.shape == control::Shape::move && p.reference.move_s() > 0.5 * ref.period_s) {
+    problems.push_back("reference.move: a stroke takes " + std::to_string(p.reference.move_s()) + " s at "
+                       "reference.move_speed_mps and move_accel_mps2, longer than half of reference.period_s: raise "
+                       "them or the period");
+  }
   if (!(p.plant.lockstep_delay_s < p.rt.period_s)) {
     problems.push_back("plant.lockstep_delay_s must be below rt.period_s: a command takes effect before the next sample");
   }

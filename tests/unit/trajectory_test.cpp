@@ -1,4 +1,5 @@
-// Trajectories for more than one axis (issue 15): the square wave, the sine and the ISO 230-4 circle, the PD
+// Trajectories for more than one axis (issue 15): the square wave, the sine, the ISO 230-4 circle and a machine's
+// point-to-point move (issue 28), the PD
 // law's feedforward of a moving reference, and the compensation's direction at rest.
 #include <gtest/gtest.h>
 
@@ -55,6 +56,43 @@ TEST(Trajectory, TheSineStartsAtRestAtLowReachesHighAtHalfAPeriodAndHasItsDeriva
   EXPECT_NEAR(t.at(0.0, 0).velocity_mps, 0.0, 1e-15);
   EXPECT_NEAR(t.at(2.0, 0).position_m, 0.11, 1e-12);
   for (double s : {0.3, 1.0, 2.7, 5.1}) expect_derivatives(t, s, 0);
+}
+
+TEST(Trajectory, AMoveGoesOutAndBackInTrapezoidsAtItsSpeedAndAccelerationAndDwells) {
+  Trajectory t;
+  t.shape = Shape::move;
+  t.levels = SquareWave{0.1, 0.11, 4.0};
+  t.move_speed_mps = 0.02;
+  t.move_accel_mps2 = 0.5;
+  // 10 mm: 40 ms up to 20 mm/s (0.4 mm), 0.46 s cruising, 40 ms down: 0.54 s.
+  EXPECT_NEAR(t.move_s(), 0.54, 1e-12);
+  EXPECT_EQ(t.at(-1.0, 0).position_m, 0.1);
+  EXPECT_NEAR(t.at(0.02, 0).acceleration_mps2, 0.5, 1e-12);
+  EXPECT_NEAR(t.at(0.3, 0).velocity_mps, 0.02, 1e-12);
+  EXPECT_NEAR(t.at(0.3, 0).acceleration_mps2, 0.0, 1e-12);
+  for (double s : {0.54, 1.0, 1.99}) {
+    EXPECT_NEAR(t.at(s, 0).position_m, 0.11, 1e-12) << s;
+    EXPECT_EQ(t.at(s, 0).velocity_mps, 0.0) << s;
+  }
+  EXPECT_NEAR(t.at(2.3, 0).velocity_mps, -0.02, 1e-12) << "and back";
+  EXPECT_NEAR(t.at(2.6, 0).position_m, 0.1, 1e-12);
+  for (double s : {0.01, 0.2, 0.52, 2.03, 2.33, 2.53, 4.1}) expect_derivatives(t, s, 0);
+  t.move_speed_mps = 1.0;  // never reached on 10 mm at 0.5 m/s^2: a triangle of 2 sqrt(d / a)
+  EXPECT_NEAR(t.move_s(), 2.0 * std::sqrt(0.01 / 0.5), 1e-12);
+  EXPECT_NEAR(t.at(0.5 * t.move_s(), 0).position_m, 0.105, 1e-12);
+}
+
+TEST(Trajectory, AMoveThatCannotEndWithinHalfAPeriodIsRefusedWithWhatToRaise) {
+  Params p;
+  p.reference.shape = Shape::move;
+  p.reference.levels = SquareWave{0.0, 1.0, 4.0};
+  p.reference.move_speed_mps = 0.1;  // 1 m at 0.1 m/s: over 10 s
+  try {
+    validate(p);
+    FAIL() << "a move longer than half a period was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("reference.move"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Trajectory, TheCircleStartsAtRestAtLowLowAndRunsAtTheFeedOnItsRadiusAfterTheLeadIn) {

@@ -11,7 +11,12 @@
 //              X = cx + R cos theta,  Y = cy + R sin theta.
 //            Each axis reverses (its friction changes sign) where the path crosses a quadrant: X at theta = k pi,
 //            Y at theta = pi/2 + k pi.
+//  - move:   a machine's point-to-point stroke: from low to high at the start of each period and back at its half,
+//            each a trapezoidal velocity move, accelerating at move_accel_mps2 to move_speed_mps (or a triangle
+//            where the distance is too short to reach it), cruising, decelerating to rest, then dwelling.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 #include "tribo/common/param_registry.hpp"
@@ -38,8 +43,8 @@ struct SquareWave {
   }
 };
 
-enum class Shape : std::uint8_t { square, sine, circle };
-constexpr std::array<const char*, 3> choice_names(Shape) { return {"square", "sine", "circle"}; }
+enum class Shape : std::uint8_t { square, sine, circle, move };
+constexpr std::array<const char*, 4> choice_names(Shape) { return {"square", "sine", "circle", "move"}; }
 
 struct Setpoint {
   double position_m = 0.0;
@@ -50,22 +55,29 @@ struct Setpoint {
 // The reference section of the parameters.
 struct Trajectory {
   Shape shape = Shape::square;
-  SquareWave levels;             // low, high and period: the square wave's and the sine's; low: the circle's start
+  SquareWave levels;             // low, high and period: the square wave's, the sine's and the moves'; low: the
+                                 // circle's start
   double radius_m = 0.05;        // circle
   double feed_mps = 1.0 / 30.0;  // circle: path speed after the lead-in (2 m/min)
   double lead_in_s = 1.0;        // circle: time to reach the feed from rest
+  double move_speed_mps = 0.05;  // move: cruise speed
+  double move_accel_mps2 = 1.0;  // move: acceleration and deceleration
 
   static param::Section<Trajectory> param_specs() {
     using T = Trajectory;
     return param::Section<T>{
         param::choice(&T::shape, "shape",
             "square: the paper's; sine: low to high and back once per period; circle: the ISO 230-4 circular "
-            "test, axes 2k and 2k+1 as X and Y")}
+            "test, axes 2k and 2k+1 as X and Y; move: low to high at the start of each period and back at its half, "
+            "each a trapezoidal velocity stroke")}
         .with(&T::levels, SquareWave::param_specs())
         .add(param::number(&T::radius_m, "radius_m", "m", 1e-4, 10.0, "circle: radius"))
         .add(param::number(&T::feed_mps, "feed_mps", "m/s", 1e-5, 10.0, "circle: path speed (feed)"))
         .add(param::number(&T::lead_in_s, "lead_in_s", "s", 0.0, 100.0,
-            "circle: the feed ramps up from rest over this time (constant angular acceleration)"));
+            "circle: the feed ramps up from rest over this time (constant angular acceleration)"))
+        .add(param::number(&T::move_speed_mps, "move_speed_mps", "m/s", 1e-6, 100.0, "move: cruise speed"))
+        .add(param::number(&T::move_accel_mps2, "move_accel_mps2", "m/s^2", 1e-4, 1e4,
+            "move: acceleration and deceleration of each stroke"));
   }
 
   // RT-safe: pure arithmetic. t_s: time since the reference started (before 0: where it starts, at rest).
@@ -74,6 +86,12 @@ struct Trajectory {
   double circle_angle(double t_s) const noexcept;
   // Time for one revolution at the feed, s (circle).
   double revolution_s() const noexcept;
+  // Duration of one stroke from low to high, s (move). Inline: the registry's validation asks it.
+  double move_s() const noexcept {
+    const double d = std::fabs(levels.high_m - levels.low_m), v = move_speed_mps, a = move_accel_mps2;
+    const double ta = std::min(v / a, std::sqrt(d / a)), vp = a * ta;
+    return 2.0 * ta + (d - vp * ta) / vp;
+  }
 };
 
 }  // namespace tribo::control

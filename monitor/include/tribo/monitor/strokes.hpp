@@ -1,6 +1,6 @@
 #pragma once
 // How each stroke of a run ends (issue 17: presliding): from the arrival at the setpoint (the first sample within
-// 1 % of the stroke of it) to the next setpoint change, whether the table comes to rest and stays there, or hunts.
+// 1 % of the stroke of it, once the setpoint has stopped) to the next stroke, whether the table comes to rest and stays there, or hunts.
 //   settle_s           from the arrival to the last sample faster than rest_speed_mps
 //   dwell_reversals    velocity reversals (beyond rest_speed_mps) in the second half of that dwell: 0 at rest, a
 //                      limit cycle keeps reversing
@@ -22,7 +22,12 @@ struct StrokeEnd {
   double end_error_m = 0.0;
 };
 
-// rows[b, e) of one axis; rest_speed_mps: slower than this is at rest (above the encoder's velocity quantum).
+// Where the strokes of rows[b, e) start (after b): where the setpoint changes after it held still (a square
+// wave's step, a move's first sample away from its dwell). A reference that never rests (sine, circle) has one.
+std::vector<std::size_t> stroke_starts(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e);
+
+// rows[b, e) of one axis; rest_speed_mps: slower than this is at rest (above the encoder's velocity quantum). The
+// arrival is looked for from where the setpoint itself came to rest (a move's end; a step's first sample).
 std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
                                    double rest_speed_mps = 1e-3);
 

@@ -1,0 +1,55 @@
+// Where strokes start and how they end (monitor/strokes.hpp) on a square wave's steps and on a machine's moves,
+// whose setpoint travels before it rests: a move is one stroke, and its arrival is looked for once it has stopped.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "tribo/monitor/strokes.hpp"
+
+using namespace tribo;
+
+namespace {
+// 1 ms rows: the setpoint given, the table following it `lag` rows late.
+std::vector<monitor::RecordRow> record(const std::vector<double>& setpoint, std::size_t lag) {
+  std::vector<monitor::RecordRow> rows(setpoint.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].time_s = 1e-3 * static_cast<double>(i);
+    rows[i].setpoint_m = setpoint[i];
+    rows[i].position_m = setpoint[i >= lag ? i - lag : 0];
+    rows[i].velocity_mps = i > 0 ? (rows[i].position_m - (i >= lag + 1 ? setpoint[i - lag - 1] : setpoint[0])) / 1e-3
+                                 : 0.0;
+  }
+  return rows;
+}
+}  // namespace
+
+TEST(Strokes, ASquareWaveStrokeStartsAtEachStep) {
+  std::vector<double> sp(300, 0.0);
+  for (std::size_t i = 100; i < 200; ++i) sp[i] = 0.01;
+  const auto rows = record(sp, 5);
+  EXPECT_EQ(monitor::stroke_starts(rows, 0, rows.size()), (std::vector<std::size_t>{100, 200}));
+  const auto ends = monitor::stroke_ends(rows, 0, rows.size());
+  ASSERT_EQ(ends.size(), 3u);
+  EXPECT_TRUE(ends[1].arrived);
+  EXPECT_NEAR(ends[1].settle_s, 0.0, 1e-12) << "the table steps when it moves: no motion after its arrival";
+}
+
+TEST(Strokes, AMoveIsOneStrokeAndArrivesAfterItsSetpointStopped) {
+  // Out over rows 100-149 (0.2 mm each), resting to 250, back over 250-299.
+  std::vector<double> sp(400, 0.0);
+  for (std::size_t i = 100; i < 400; ++i) {
+    if (i < 150) sp[i] = 2e-4 * static_cast<double>(i - 99);
+    else if (i < 250) sp[i] = 0.01;
+    else if (i < 300) sp[i] = 0.01 - 2e-4 * static_cast<double>(i - 249);
+  }
+  const auto rows = record(sp, 10);
+  EXPECT_EQ(monitor::stroke_starts(rows, 0, rows.size()), (std::vector<std::size_t>{100, 250}))
+      << "one stroke per move, not one per row it travels";
+  const auto ends = monitor::stroke_ends(rows, 0, rows.size(), 1e-3);
+  ASSERT_EQ(ends.size(), 3u);
+  EXPECT_TRUE(ends[1].arrived);
+  // The table comes within 1 % of the 10 mm (the move's, not one row's 0.2 mm) at row 159, 10 rows after the
+  // setpoint stopped, and rests from there.
+  EXPECT_NEAR(ends[1].settle_s, 0.0, 1e-12);
+  EXPECT_NEAR(ends[1].end_error_m, 0.0, 1e-15);
+}
