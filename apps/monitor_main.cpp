@@ -145,8 +145,10 @@ int main(int argc, char** argv) {
           mine, n == 1 ? out_path : out_path / name_of(m), live ? &*live : nullptr, prefix_of(m), raw_topics));
       recorders[m] = &r->recorder();
       latched[m] = &r->latched();
-      state_logs[m] = r->state_log();
-      command_logs[m] = r->command_log();
+      if (raw_topics) {
+        state_logs[m] = r->state_log();
+        command_logs[m] = r->command_log();
+      }
     }
     MachineDemux<msg::ControllerStatusBatch, Recorder> status_demux("controller status", recorders);
     MachineDemux<msg::FrictionProfile, LatchedState> profile_demux("a friction profile", latched);

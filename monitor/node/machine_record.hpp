@@ -54,8 +54,7 @@ class MachineRecord {
   std::uint64_t close(const nlohmann::json& live_view) {
     finish();
     mcap_.close();
-    spdlog::info("machine {}: recorded {} samples into {}", machine_, mcap_.messages(),
-                 (dir_ / "record.mcap").string());
+    spdlog::info("recorded {} samples into {}", mcap_.messages(), (dir_ / "record.mcap").string());
     monitor::RunInfo info = latched_.info();
     info.kind = "live";
     info.live_view = live_view;
@@ -64,7 +63,7 @@ class MachineRecord {
       info.streams = {{"machine_state", state_log_->counts()}, {"machine_command", command_log_->counts()}};
     }
     monitor::write_run_info(dir_.string(), info);
-    spdlog::info("machine {}: recorded {} cycles into {}", machine_, recorder_.rows(), (dir_ / "record.csv").string());
+    spdlog::info("recorded {} cycles into {}", recorder_.rows(), (dir_ / "record.csv").string());
     return recorder_.rows();
   }
 

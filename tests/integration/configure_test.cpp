@@ -47,7 +47,7 @@ TEST(RuntimeConfiguration, TriboConfigureSwitchesTheSchemeAtACycleBoundaryBumple
 
   EXPECT_TRUE(log_has(log, "configuration request for axis 0 refused: observer k must be finite and > 0"))
       << "the refusal and its reason are in the controller's log; see " << log;
-  EXPECT_TRUE(log_has(late_log, "controller configuration (axis 0, revision 1): scheme constant"))
+  EXPECT_TRUE(log_has(late_log, "controller configuration (machine 0, axis 0, revision 1): scheme constant"))
       << "the late monitor learnt the configuration in effect; see " << late_log;
 
   const auto rows = tribo::monitor::read_record((dir / "run" / "record.csv").string());
