@@ -1,5 +1,6 @@
 #include "tools/tune.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -78,6 +79,15 @@ int run(const Options& o) {
   const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m};
   const calibrate::Margins before = calibrate::margins(axis, configured);
 
+  // A two-mass axis read at the motor: the screw's wind-up before the table breaks away, F_b / k.
+  double breakaway_n = 0.0, windup_m = 0.0;
+  if (axis.two_mass() && !axis.encoder_at_table) {
+    const ProfileSet model = controller_profile(p);
+    for (const FrictionProfile* f : {&model.forward, &model.backward}) {
+      for (const double v : f->values_n()) breakaway_n = std::max(breakaway_n, std::fabs(v));
+    }
+    windup_m = breakaway_n / axis.stiffness_n_per_m;
+  }
   fs::create_directories(o.out_dir);
   const fs::path out(o.out_dir);
   char when[32];
@@ -99,10 +109,19 @@ int run(const Options& o) {
       << "# limited by the " << t.limit << ": " << t.why << "\n"
       << "# Use: --config <the scenario> --config " << (out / "tuned.yaml").string() << "\n"
       << "controller:\n";
-    char line[128];
+    char line[512];
     std::snprintf(line, sizeof line, "  kp_n_per_m: %.6g\n  kd_n_s_per_m: %.6g\n  mass_kg: %.6g\n",
                   t.gains.kp_n_per_m, t.gains.kd_n_s_per_m, axis.moving_mass_kg());
     y << line;
+    if (windup_m > 0.0) {
+      std::snprintf(line, sizeof line,
+                    "  # The motor winds the screw up %.3g um before the table moves (the model profile's largest "
+                    "breakaway, %.4g N,\n  # over the stiffness): from the motor's encoder a presliding travel. The "
+                    "compensation fades in over\n  # twice it after each reversal, and no standstill push (at these "
+                    "gains it hunts; docs/tuning.md).\n  presliding_fade_m: %.6g\n  standstill: off\n",
+                    windup_m * 1e6, breakaway_n, 2.0 * windup_m);
+      y << line;
+    }
     if (!y) throw std::runtime_error("cannot write " + (out / "tuned.yaml").string());
   }
   const auto tuned_bode = calibrate::bode(axis, t.gains), before_bode = calibrate::bode(axis, configured);
@@ -128,6 +147,8 @@ int run(const Options& o) {
       {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},
                  {"margins", margins_json(t.margins)}, {"limit", t.limit}, {"why", t.why},
                  {"encoder_count_force_n", t.noise_n}}},
+      {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
+                  {"presliding_fade_m", 2.0 * windup_m}}},
       {"configured", {{"kp_n_per_m", configured.kp_n_per_m}, {"kd_n_s_per_m", configured.kd_n_s_per_m},
                       {"margins", margins_json(before)}}},
       {"warnings", warnings}};

@@ -1,7 +1,8 @@
 // `tribo tune` on the two-mass ballscrew (config/ballscrew-two-mass.yaml), end to end: the gains it writes keep the
-// margins asked on the model with the resonance named as the limit, the controller takes its tuned.yaml, and the
+// margins asked on the model with the resonance named as the limit, the controller takes its tuned.yaml, the
 // simulated axis (tribo-sim, the two-mass table model) follows a smooth stroke with them closer than with the
-// scenario's hand-set gains, with no envelope stop.
+// scenario's hand-set gains, with no envelope stop, and with the preset it comes to rest after each move without
+// hunting.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -42,7 +43,7 @@ std::pair<double, bool> follow(const fs::path& dir, const std::vector<std::strin
 }
 }  // namespace
 
-TEST(Tune, TheTunedGainsKeepTheMarginsTheControllerTakesThemAndTheTwoMassAxisFollowsCloser) {
+TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfterEachMove) {
   const fs::path dir = fs::temp_directory_path() / ("tribo_tune_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string log = dir.string() + ".log", src = TRIBO_SOURCE_DIR;
@@ -65,5 +66,28 @@ TEST(Tune, TheTunedGainsKeepTheMarginsTheControllerTakesThemAndTheTwoMassAxisFol
   EXPECT_FALSE(configured_fault);
   EXPECT_FALSE(tuned_fault) << "no envelope stop with the tuned gains";
   EXPECT_LT(tuned_m, 0.5 * configured_m) << "tuned " << tuned_m << " m RMS against " << configured_m;
+
+  // With the preset and tuned.yaml (its fade over the screw's wind-up, no standstill push), on point-to-point
+  // moves: each stroke at rest within 100 ms of arriving, no reversal in any dwell.
+  const fs::path moves = dir / "moves";
+  std::vector<std::string> args{std::string(TRIBO_BIN_DIR) + "/tribo-sim", "--out", moves.string()};
+  for (const std::string& c : {src + "/config/ballscrew.yaml", src + "/config/ballscrew-two-mass.yaml",
+                              src + "/config/controller-robust.yaml", (dir / "tune" / "tuned.yaml").string()}) {
+    args.insert(args.end(), {"--config", c});
+  }
+  for (const char* s : {"reference.shape=move", "reference.move_speed_mps=0.05", "reference.move_accel_mps2=1",
+                        "run.duration_s=8"}) {
+    args.insert(args.end(), {"--set", s});
+  }
+  ASSERT_EQ(wait_for(spawn(args, log)), 0) << "see " << log;
+  std::ifstream summary_in(moves / "summary.json");
+  const auto ends = nlohmann::json::parse(summary_in)["runs"][0]["stroke_ends"];
+  ASSERT_GE(ends.size(), 4u);
+  for (std::size_t k = 1; k < ends.size(); ++k) {  // the first: the start, before any move
+    SCOPED_TRACE("stroke " + std::to_string(k));
+    EXPECT_TRUE(ends[k]["arrived"].get<bool>());
+    EXPECT_LE(ends[k]["settle_s"].get<double>(), 0.1);
+    EXPECT_EQ(ends[k]["dwell_reversals"], 0);
+  }
   if (!HasFailure()) fs::remove_all(dir);
 }
