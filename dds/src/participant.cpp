@@ -375,19 +375,14 @@ fdds::DataReader* Participant::reader(std::uint32_t machine, const char* topic_n
   return make_reader(machine_topics_->of(topic(topic_name), machine), profile, listener, mask);
 }
 
-fdds::DataReader* Participant::reader_of_machines(std::size_t machines, const char* topic_name, const char* profile,
-                                                 fdds::DataReaderListener* listener, const fdds::StatusMask& mask) {
-  return make_reader(topic(topic_name), profile, listener, mask, machines);
-}
-
 fdds::DataReader* Participant::make_reader(fdds::TopicDescription* t, const char* profile,
                                            fdds::DataReaderListener* listener, const fdds::StatusMask& mask,
                                            std::size_t machines) {
   fdds::DataReader* r = nullptr;
+  fdds::DataReaderQos qos;
   if (machines <= 1) {
     r = subscriber_->create_datareader_with_profile(t, profile, listener, mask);
-  } else if (fdds::DataReaderQos qos; subscriber_->get_datareader_qos_from_profile(profile, qos) ==
-                                      ReturnCode_t::RETCODE_OK) {
+  } else if (subscriber_->get_datareader_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
     auto& limits = qos.resource_limits();
     const auto times = static_cast<std::int32_t>(machines);
     if (limits.max_instances > 0) limits.max_instances *= times;

@@ -73,9 +73,11 @@ class Participant {
   // A reader of every machine's samples, for a process that takes those of `machines` machines (a monitor of
   // several): the profile's instance and sample limits are per machine, so they are taken `machines` times.
   eprosima::fastdds::dds::DataReader* reader_of_machines(
-      std::size_t machines, const char* topic, const char* profile,
+      std::size_t machines, const char* topic_name, const char* profile,
       eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
-      const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all());
+      const eprosima::fastdds::dds::StatusMask& mask = eprosima::fastdds::dds::StatusMask::all()) {
+    return make_reader(topic(topic_name), profile, listener, mask, machines);
+  }
   eprosima::fastdds::dds::DomainParticipant* raw() { return participant_; }
   // Thread-safe.
   Refusals refusals() const;
