@@ -4,7 +4,7 @@ add_executable(tribo_unit_tests
   unit/profile_test.cpp
   unit/params_test.cpp
   unit/observer_test.cpp
-  unit/table_model_test.cpp unit/two_mass_test.cpp unit/tuning_test.cpp unit/strokes_test.cpp
+  unit/table_model_test.cpp unit/two_mass_test.cpp unit/tuning_test.cpp unit/strokes_test.cpp unit/identify_test.cpp
   unit/emulator_test.cpp
   unit/record_test.cpp
   unit/supervisor_test.cpp

@@ -235,6 +235,16 @@ std::complex<double> loop_response(const AxisModel& a, const Gains& g, double w)
   return sampled_loop(a, d, g, w);
 }
 
+std::complex<double> sampled_plant_response(const AxisModel& a, double w) {
+  check(a);
+  const Sampled d = sample(a);
+  const cd z = std::exp(cd(0.0, w * a.period_s));
+  const auto n = d.phi.rows();
+  const Eigen::MatrixXcd zi = z * Eigen::MatrixXcd::Identity(n, n) - d.phi.cast<cd>();
+  const Eigen::VectorXcd x = zi.partialPivLu().solve((d.g0.cast<cd>() + d.g1.cast<cd>() / z).eval());
+  return (d.cy.cast<cd>() * x)(0);
+}
+
 double spectral_radius(const AxisModel& a, const Gains& g) {
   check(a);
   const Sampled d = sample(a);

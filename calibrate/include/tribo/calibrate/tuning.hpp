@@ -54,6 +54,9 @@ struct Gains {
 std::complex<double> plant_response(const AxisModel& axis, double w_rad_s);
 // The sampled loop's gain L(e^{jwT}) of the PD on the axis. Throws std::invalid_argument for a model that is none.
 std::complex<double> loop_response(const AxisModel& axis, const Gains& gains, double w_rad_s);
+// The sampled axis alone: the encoder's y_k over the command u_k of the same sample (taking effect tau later and
+// held), at z = e^{jwT}; what an identification measures.
+std::complex<double> sampled_plant_response(const AxisModel& axis, double w_rad_s);
 // The closed loop's largest pole magnitude: below 1 it is stable.
 double spectral_radius(const AxisModel& axis, const Gains& gains);
 

@@ -1,0 +1,72 @@
+#pragma once
+// Identifying the axis (issue 28, item 2): a periodic excitation added to the command in closed loop, the frequency
+// response measured from it, and the axis model (tuning.hpp) fitted to that response.
+//
+// The excitation is a multisine: `count` lines at whole multiples of 1 / (N T), log-spaced from lo_hz to hi_hz,
+// with Schroeder's phases (a low crest factor: the peak stays near the RMS), scaled to a peak force. Over whole
+// periods of it the response of a linear axis is periodic too, so each excited line's DFT, averaged over the
+// periods, measures the axis there while what the excitation does not drive (friction along a constant-speed run,
+// its position ripple, the encoder's quantisation) averages out. The position is taken through its differences
+// (the run's constant speed then only reaches DC); the response is G = Y / U at each line, with U the command the
+// axis was given (the loop's and the excitation's), as the sampled plant sees it: y_k over u_k.
+//
+// The fit: the model's sampled response (sampled_plant_response) against the measured one, least squares on
+// log(G_model / G_measured) (the log of the magnitude ratio and the phase difference, at every line), Levenberg-
+// Marquardt over the total moving mass, the motor side's share of it, the axial mode's frequency and damping ratio,
+// the viscous friction and the delay (below a period); rigid axes over the mass, the viscous friction and the
+// delay. Its start: the mass from the lowest lines' mass line, the mode from the response's peak over that line and
+// the antiresonance below it. The standard errors come from the fit's Jacobian and residual.
+// Setup only: pure functions, may allocate.
+#include <complex>
+#include <vector>
+
+#include "tribo/calibrate/tuning.hpp"
+
+namespace tribo::calibrate {
+
+class Multisine {
+ public:
+  // Throws std::invalid_argument for a period below 8 samples, a band outside (0, Nyquist) or no line in it.
+  Multisine(int period_samples, double period_s, double lo_hz, double hi_hz, int count, double peak_n);
+  // RT-safe: the force at sample n (any n; periodic in period_samples).
+  double at(long n) const noexcept;
+  int period_samples() const noexcept { return period_; }
+  const std::vector<int>& lines() const noexcept { return lines_; }  // k: f = k / (N T)
+  double line_hz(std::size_t i) const noexcept { return lines_[i] / (period_ * period_s_); }
+
+ private:
+  int period_;
+  double period_s_;
+  std::vector<int> lines_;
+  std::vector<double> phases_;
+  std::vector<double> cosines_;  // one period of the signal, precomputed
+};
+
+struct FrfPoint {
+  double hz = 0.0;
+  std::complex<double> g;  // y / u, m/N
+  double spread = 0.0;     // the relative spread of the periods' estimates at this line (noise, nonlinearity)
+};
+
+// u and y: the command and the encoder's position of each sample, from the first sample of a period of the
+// excitation; the first `skip_periods` (the transient) are left out. Throws std::invalid_argument with fewer than two
+// periods left.
+std::vector<FrfPoint> measure_response(const Multisine& excitation, const std::vector<double>& u,
+                                       const std::vector<double>& y, int skip_periods);
+
+struct AxisFit {
+  AxisModel model;              // the axis fitted (the period and the encoder flags as given)
+  double moving_mass_se_kg = 0.0;
+  double resonance_hz = 0.0, resonance_se_hz = 0.0;  // 0 for a rigid fit
+  double damping_ratio = 0.0;
+  double delay_se_s = 0.0;
+  double rms_db = 0.0;          // the fit's residual: RMS of the magnitude's log ratio, dB
+  double rms_deg = 0.0;         // and of the phase difference
+  int iterations = 0;
+};
+
+// given: the period, the delay's upper bound (below one period), the encoder side and resolution; two_mass: fit the
+// two-mass model (else rigid). Throws std::invalid_argument for fewer lines than parameters.
+AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, bool two_mass);
+
+}  // namespace tribo::calibrate

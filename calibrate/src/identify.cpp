@@ -1,0 +1,232 @@
+#include "tribo/calibrate/identify.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace tribo::calibrate {
+namespace {
+using cd = std::complex<double>;
+constexpr double kPi = 3.14159265358979323846;
+
+double sigmoid(double t) { return 1.0 / (1.0 + std::exp(-t)); }
+double logit(double p) { return std::log(p / (1.0 - p)); }
+
+// The fit's parameters and the axis they make.
+struct Parameters {
+  bool two_mass;
+  double delay_max_s;
+  AxisModel given;
+
+  AxisModel axis(const Eigen::VectorXd& t) const {
+    AxisModel a = given;
+    const double mass = std::exp(t(0));
+    a.viscous_n_s_per_m = std::max(0.0, std::exp(t(1)) - 1.0);
+    a.delay_s = delay_max_s * sigmoid(t(2));
+    if (!two_mass) {
+      a.motor_mass_kg = 0.0;
+      a.table_mass_kg = mass;
+      a.stiffness_n_per_m = a.damping_n_s_per_m = 0.0;
+      return a;
+    }
+    a.motor_mass_kg = mass * sigmoid(t(3));
+    a.table_mass_kg = mass - a.motor_mass_kg;
+    const double w = 2.0 * kPi * std::exp(t(4));
+    a.stiffness_n_per_m = w * w / (1.0 / a.motor_mass_kg + 1.0 / a.table_mass_kg);
+    const double mu = a.motor_mass_kg * a.table_mass_kg / mass;
+    a.damping_n_s_per_m = 2.0 * std::exp(t(5)) * std::sqrt(a.stiffness_n_per_m * mu);
+    return a;
+  }
+};
+
+Eigen::VectorXd residuals(const Parameters& p, const Eigen::VectorXd& t, const std::vector<FrfPoint>& r) {
+  const AxisModel a = p.axis(t);
+  Eigen::VectorXd out(2 * static_cast<Eigen::Index>(r.size()));
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const cd ratio = std::log(sampled_plant_response(a, 2.0 * kPi * r[i].hz) / r[i].g);
+    out(2 * static_cast<Eigen::Index>(i)) = ratio.real();
+    out(2 * static_cast<Eigen::Index>(i) + 1) = ratio.imag();
+  }
+  return out;
+}
+
+Eigen::MatrixXd jacobian(const Parameters& p, const Eigen::VectorXd& t, const std::vector<FrfPoint>& r,
+                         const Eigen::VectorXd& at) {
+  Eigen::MatrixXd j(at.size(), t.size());
+  for (Eigen::Index c = 0; c < t.size(); ++c) {
+    Eigen::VectorXd s = t;
+    const double h = 1e-6 * std::max(1.0, std::fabs(t(c)));
+    s(c) += h;
+    j.col(c) = (residuals(p, s, r) - at) / h;
+  }
+  return j;
+}
+
+// The start: the mass from the mass line of the lowest lines; the mode from the response's peak over it and the
+// antiresonance below.
+Eigen::VectorXd start(const std::vector<FrfPoint>& r, bool two_mass, const AxisModel& given) {
+  std::vector<double> masses;
+  for (std::size_t i = 0; i < std::min<std::size_t>(5, r.size()); ++i) {
+    const double w = 2.0 * kPi * r[i].hz;
+    masses.push_back(1.0 / (std::abs(r[i].g) * w * w));
+  }
+  std::sort(masses.begin(), masses.end());
+  const double mass = masses[masses.size() / 2];
+  Eigen::VectorXd t(two_mass ? 6 : 3);
+  t(0) = std::log(mass);
+  t(1) = 0.0;  // no viscous friction
+  t(2) = 0.0;  // half the delay's range
+  if (!two_mass) return t;
+  std::size_t peak = 0;
+  std::vector<double> norm(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const double w = 2.0 * kPi * r[i].hz;
+    norm[i] = std::abs(r[i].g) * w * w * mass;  // 1 on the mass line
+    if (norm[i] > norm[peak]) peak = i;
+  }
+  std::size_t dip = 0;
+  for (std::size_t i = 0; i < peak; ++i) {
+    if (norm[i] < norm[dip]) dip = i;
+  }
+  const double ratio = r[dip].hz / r[peak].hz;
+  const bool antiresonance = !given.encoder_at_table && dip > 0 && norm[dip] < 0.7 && ratio < 0.95;
+  t(3) = logit(antiresonance ? std::clamp(ratio * ratio, 0.05, 0.95) : 0.4);
+  t(4) = std::log(r[peak].hz);
+  t(5) = std::log(0.05);
+  return t;
+}
+}  // namespace
+
+Multisine::Multisine(int period_samples, double period_s, double lo_hz, double hi_hz, int count, double peak_n)
+    : period_(period_samples), period_s_(period_s) {
+  if (period_samples < 8 || !(period_s > 0.0)) throw std::invalid_argument("multisine: a period of 8 samples or more");
+  const double resolution_hz = 1.0 / (period_samples * period_s), nyquist_hz = 0.5 / period_s;
+  if (!(lo_hz > 0.0 && lo_hz < hi_hz && hi_hz < nyquist_hz) || count < 1 || !(peak_n > 0.0)) {
+    throw std::invalid_argument("multisine: the band must lie within (0, Nyquist), with a line or more and a peak "
+                                "force > 0");
+  }
+  const int k_lo = std::max(1, static_cast<int>(std::ceil(lo_hz / resolution_hz)));
+  const int k_hi = static_cast<int>(std::floor(hi_hz / resolution_hz));
+  for (int i = 0; i < count && k_hi >= k_lo; ++i) {
+    const double f = count == 1 ? 0.0 : static_cast<double>(i) / (count - 1);
+    const int k = static_cast<int>(std::lround(k_lo * std::pow(static_cast<double>(k_hi) / k_lo, f)));
+    if (lines_.empty() || k > lines_.back()) lines_.push_back(k);
+  }
+  if (lines_.empty()) throw std::invalid_argument("multisine: no line of 1 / (N T) within the band");
+  const auto n = static_cast<double>(lines_.size());
+  for (std::size_t i = 0; i < lines_.size(); ++i) phases_.push_back(-kPi * i * (i + 1.0) / n);  // Schroeder
+  cosines_.assign(static_cast<std::size_t>(period_samples), 0.0);
+  double peak = 0.0;
+  for (int s = 0; s < period_samples; ++s) {
+    double v = 0.0;
+    for (std::size_t i = 0; i < lines_.size(); ++i) v += std::cos(2.0 * kPi * lines_[i] * s / period_samples + phases_[i]);
+    cosines_[static_cast<std::size_t>(s)] = v;
+    peak = std::max(peak, std::fabs(v));
+  }
+  for (double& v : cosines_) v *= peak_n / peak;
+}
+
+// RT-safe.
+double Multisine::at(long n) const noexcept {
+  const long p = period_;
+  return cosines_[static_cast<std::size_t>(((n % p) + p) % p)];
+}
+
+std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<double>& u, const std::vector<double>& y,
+                                       int skip_periods) {
+  const int n = e.period_samples();
+  const std::size_t periods = std::min(u.size(), y.size()) / static_cast<std::size_t>(n);
+  const std::size_t first = static_cast<std::size_t>(std::max(1, skip_periods));
+  if (periods < first + 2) {
+    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
+  }
+  const std::size_t used = periods - first;
+  std::vector<FrfPoint> out;
+  for (std::size_t li = 0; li < e.lines().size(); ++li) {
+    const int k = e.lines()[li];
+    const cd back = 1.0 - std::exp(cd(0.0, -2.0 * kPi * k / n));  // the difference's response at the line
+    cd u_sum = 0.0, y_sum = 0.0;
+    std::vector<cd> each;
+    for (std::size_t p = first; p < periods; ++p) {
+      cd up = 0.0, dy = 0.0;
+      for (int s = 0; s < n; ++s) {
+        const std::size_t at = p * static_cast<std::size_t>(n) + static_cast<std::size_t>(s);
+        const cd turn = std::exp(cd(0.0, -2.0 * kPi * k * s / n));
+        up += u[at] * turn;
+        dy += (y[at] - y[at - 1]) * turn;
+      }
+      const cd yp = dy / back;
+      u_sum += up;
+      y_sum += yp;
+      each.push_back(yp / up);
+    }
+    FrfPoint f;
+    f.hz = e.line_hz(li);
+    f.g = y_sum / u_sum;
+    double spread = 0.0;
+    for (const cd& g : each) spread += std::norm((g - f.g) / f.g);
+    f.spread = std::sqrt(spread / static_cast<double>(used));
+    out.push_back(f);
+  }
+  return out;
+}
+
+AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, bool two_mass) {
+  const Eigen::Index np = two_mass ? 6 : 3;
+  if (2 * static_cast<Eigen::Index>(response.size()) <= np) {
+    throw std::invalid_argument("identify: fewer measured lines than the model has parameters");
+  }
+  const Parameters p{two_mass, 0.999 * given.period_s, given};
+  Eigen::VectorXd t = start(response, two_mass, given);
+  Eigen::VectorXd r = residuals(p, t, response);
+  double cost = r.squaredNorm(), lambda = 1e-3;
+  AxisFit fit;
+  Eigen::MatrixXd j = jacobian(p, t, response, r);
+  for (fit.iterations = 0; fit.iterations < 200; ++fit.iterations) {
+    const Eigen::MatrixXd jtj = j.transpose() * j;
+    const Eigen::VectorXd g = j.transpose() * r;
+    Eigen::MatrixXd a = jtj;
+    a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12);
+    const Eigen::VectorXd step = a.ldlt().solve(-g);
+    const Eigen::VectorXd t_new = t + step;
+    const Eigen::VectorXd r_new = residuals(p, t_new, response);
+    const double c_new = r_new.squaredNorm();
+    if (std::isfinite(c_new) && c_new < cost) {
+      const bool done = cost - c_new < 1e-12 * cost;
+      t = t_new;
+      r = r_new;
+      cost = c_new;
+      lambda = std::max(lambda / 3.0, 1e-9);
+      j = jacobian(p, t, response, r);
+      if (done) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e12) break;
+    }
+  }
+  fit.model = p.axis(t);
+  const Eigen::Index lines = static_cast<Eigen::Index>(response.size());
+  const double s2 = cost / std::max<double>(1.0, static_cast<double>(2 * lines - np));
+  const Eigen::MatrixXd cov = s2 * (j.transpose() * j).inverse();
+  const double mass = fit.model.moving_mass_kg();
+  fit.moving_mass_se_kg = mass * std::sqrt(std::max(0.0, cov(0, 0)));
+  const double sg = sigmoid(t(2));
+  fit.delay_se_s = p.delay_max_s * sg * (1.0 - sg) * std::sqrt(std::max(0.0, cov(2, 2)));
+  if (two_mass) {
+    fit.resonance_hz = std::exp(t(4));
+    fit.resonance_se_hz = fit.resonance_hz * std::sqrt(std::max(0.0, cov(4, 4)));
+    fit.damping_ratio = std::exp(t(5));
+  }
+  double db = 0.0, deg = 0.0;
+  for (Eigen::Index i = 0; i < lines; ++i) {
+    db += std::pow(20.0 / std::log(10.0) * r(2 * i), 2);
+    deg += std::pow(180.0 / kPi * r(2 * i + 1), 2);
+  }
+  fit.rms_db = std::sqrt(db / static_cast<double>(lines));
+  fit.rms_deg = std::sqrt(deg / static_cast<double>(lines));
+  return fit;
+}
+
+}  // namespace tribo::calibrate

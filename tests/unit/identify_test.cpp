@@ -1,0 +1,105 @@
+// Identifying the axis (calibrate/identify.hpp): a multisine added to the command of a PD holding a constant-speed
+// run on the simulated axis (the plant's table model, with friction, the command taking effect a delay after each
+// sample), the frequency response measured from it, and the model fitted: the two-mass ballscrew's mass, mode and
+// delay, and a rigid table's mass, against the values the simulation was given.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "tribo/calibrate/identify.hpp"
+#include "tribo/plant/table_model.hpp"
+
+using namespace tribo;
+using tribo::calibrate::AxisModel;
+
+namespace {
+constexpr double kPeriod = 1e-3;
+
+plant::TableParams two_mass(double hz, double motor_kg, double table_kg) {
+  plant::TableParams p;
+  p.mass_kg = table_kg;
+  p.motor_mass_kg = motor_kg;
+  const double w = 2.0 * M_PI * hz;
+  p.screw_stiffness_n_per_m = w * w / (1.0 / motor_kg + 1.0 / table_kg);
+  const double mu = motor_kg * table_kg / (motor_kg + table_kg);
+  p.screw_damping_n_s_per_m = 2.0 * 0.03 * std::sqrt(p.screw_stiffness_n_per_m * mu);
+  p.viscous_n_s_per_m = 100.0;
+  p.travel_min_m = -1.0;
+  p.travel_max_m = 1.0;
+  return p;
+}
+
+// The run: 7 periods of 1 s of the multisine on a PD holding 50 mm/s; returns the commands and the encoder.
+void run(const plant::TableParams& p, double delay_s, double resolution_m, const calibrate::Multisine& e,
+         std::vector<double>& u, std::vector<double>& y) {
+  plant::TableModel t(p, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {50.0})), 0.0);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, resolution_m > 0.0 ? 0.2 * resolution_m : 0.0);
+  double previous = 0.0, last_x = 0.0;
+  for (long k = 0; k < 7 * e.period_samples(); ++k) {
+    double x = t.position_m();
+    if (resolution_m > 0.0) x = resolution_m * std::round((x + noise(rng)) / resolution_m);
+    const double v = k == 0 ? 0.0 : (x - last_x) / kPeriod;
+    last_x = x;
+    const double x_ref = 0.05 * k * kPeriod;
+    const double command = -12500.0 * (x - x_ref) - 800.0 * (v - 0.05) + e.at(k);
+    u.push_back(command);
+    y.push_back(x);
+    if (delay_s > 0.0) t.advance(delay_s, previous);
+    t.advance(kPeriod - delay_s, command);
+    previous = command;
+  }
+}
+
+AxisModel given(bool at_table, double resolution_m) {
+  AxisModel a;
+  a.period_s = kPeriod;
+  a.encoder_at_table = at_table;
+  a.encoder_resolution_m = resolution_m;
+  return a;
+}
+}  // namespace
+
+TEST(Identify, TheTwoMassBallscrewsMassModeAndDelayFromAMultisineInClosedLoop) {
+  const calibrate::Multisine e(1000, kPeriod, 2.0, 450.0, 80, 40.0);
+  for (const double resolution : {0.0, 0.5e-6}) {
+    SCOPED_TRACE(resolution > 0.0 ? "a 0.5 um encoder, with noise" : "exact positions");
+    std::vector<double> u, y;
+    run(two_mass(150.0, 8.0, 12.0), 0.3e-3, resolution, e, u, y);
+    const auto response = calibrate::measure_response(e, u, y, 1);
+    const calibrate::AxisFit fit = calibrate::fit_axis(response, given(false, resolution), true);
+    std::printf("mass %.3f +- %.3f kg (%.2f + %.2f), mode %.2f +- %.2f Hz, zeta %.4f, delay %.1f +- %.1f us, b %.1f; "
+                "residual %.2f dB, %.2f deg; %d iterations\n", fit.model.moving_mass_kg(), fit.moving_mass_se_kg,
+                fit.model.motor_mass_kg, fit.model.table_mass_kg, fit.resonance_hz, fit.resonance_se_hz,
+                fit.damping_ratio, 1e6 * fit.model.delay_s, 1e6 * fit.delay_se_s, fit.model.viscous_n_s_per_m,
+                fit.rms_db, fit.rms_deg, fit.iterations);
+    EXPECT_NEAR(fit.model.moving_mass_kg(), 20.0, 0.05 * 20.0);
+    EXPECT_NEAR(fit.resonance_hz, 150.0, 0.05 * 150.0);
+    EXPECT_NEAR(fit.model.delay_s, 0.3e-3, 0.1e-3);
+  }
+}
+
+TEST(Identify, TablesOfOtherStiffnessAndMassAndARigidOne) {
+  const calibrate::Multisine e(1000, kPeriod, 2.0, 450.0, 80, 60.0);
+  for (const auto& [hz, m1, m2] : {std::tuple{80.0, 10.0, 30.0}, std::tuple{220.0, 4.0, 6.0}}) {
+    SCOPED_TRACE(std::to_string(hz) + " Hz");
+    std::vector<double> u, y;
+    run(two_mass(hz, m1, m2), 0.1e-3, 0.0, e, u, y);
+    const calibrate::AxisFit fit = calibrate::fit_axis(calibrate::measure_response(e, u, y, 1), given(false, 0.0), true);
+    EXPECT_NEAR(fit.model.moving_mass_kg(), m1 + m2, 0.05 * (m1 + m2));
+    EXPECT_NEAR(fit.resonance_hz, hz, 0.05 * hz);
+    EXPECT_NEAR(fit.model.delay_s, 0.1e-3, 0.1e-3);
+  }
+  plant::TableParams rigid;
+  rigid.mass_kg = 20.0;
+  rigid.viscous_n_s_per_m = 100.0;
+  rigid.travel_min_m = -1.0;
+  rigid.travel_max_m = 1.0;
+  std::vector<double> u, y;
+  run(rigid, 0.5e-3, 0.0, e, u, y);
+  const calibrate::AxisFit fit = calibrate::fit_axis(calibrate::measure_response(e, u, y, 1), given(false, 0.0), false);
+  EXPECT_NEAR(fit.model.moving_mass_kg(), 20.0, 0.05 * 20.0);
+  EXPECT_NEAR(fit.model.delay_s, 0.5e-3, 0.1e-3);
+}
