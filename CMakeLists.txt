@@ -204,7 +204,7 @@ target_include_directories(tribo-sim PRIVATE ${CMAKE_SOURCE_DIR})
 
 # tribo calibrate: the procedure (calibrate.cpp) sees only the plant interface; calibrate_plant.cpp picks the
 # backend (the emulator on a virtual clock, or the plant over DDS).
-add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp tools/calibrate_speed.cpp
+add_library(tribo_calibrate_tool STATIC tools/calibrate.cpp tools/calibrate_output.cpp tools/calibrate_speed.cpp tools/calibrate_identify.cpp
   tools/tune.cpp)
 target_include_directories(tribo_calibrate_tool PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_tool PUBLIC tribo_calibrate tribo_params tribo_report spdlog::spdlog)

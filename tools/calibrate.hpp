@@ -1,6 +1,6 @@
 #pragma once
-// `tribo calibrate breakaway`, `pitch` and `speed`: the paper's measurements (section 2) and the friction map's speed
-// sweep (docs/friction-map.md) through the plant
+// `tribo calibrate breakaway`, `pitch`, `speed` and `identify`: the paper's measurements (section 2), the friction
+// map's speed sweep (docs/friction-map.md) and the axis's identification (docs/tuning.md) through the plant
 // interface (common/plant_interface.hpp): over DDS, as the controller sees the plant, so they run against the
 // plant-sim or the drive bridge; `--offline` against the plant emulator on a virtual clock instead. They write
 // into --out: the raw measurements as they come (breakaway.csv, pitch_runs.csv), the result (profile.csv,
@@ -12,7 +12,7 @@
 namespace tribo::calibrate_tool {
 
 struct Options {
-  std::string config_file;
+  std::vector<std::string> config_files;  // --config, repeatable: a scenario, then overlays
   std::vector<std::string> sets;
   std::string qos;
   std::string secure_dir;  // DDS-Security key directory (role 'calibrate'), empty = off
@@ -46,10 +46,19 @@ struct Options {
   double window_m = 0.02;
   double accel_mps2 = 0.5;
   double bandwidth_hz = 16.0;
+  // identify: a multisine of --lines lines from --lo to --hi Hz, --excitation N at its peak (0: 10 % of the force
+  // limit), added to the controller's PD over --periods seconds at --speed (uses accel_mps2 for the ramps)
+  double identify_speed_mps = 0.02;
+  int identify_periods = 7;
+  double excitation_n = 0.0;
+  double lo_hz = 10.0, hi_hz = 0.0;  // 0: 0.45 / rt.period_s; below 10 Hz friction's position ripple (a spring
+                                    // of dF / dx) and the encoder bend the response
+  int lines = 80;
 };
 
 int run_breakaway(const Options& options);
 int run_pitch(const Options& options);
-int run_speed(const Options& options);  // tools/calibrate_speed.cpp
+int run_speed(const Options& options);     // tools/calibrate_speed.cpp
+int run_identify(const Options& options);  // tools/calibrate_identify.cpp
 
 }  // namespace tribo::calibrate_tool

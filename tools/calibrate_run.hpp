@@ -23,7 +23,7 @@ namespace tribo::calibrate_tool {
 
 inline Params load(const Options& o) {
   Params p;
-  if (!o.config_file.empty()) load_params_yaml(o.config_file, p);
+  for (const auto& file : o.config_files) load_params_yaml(file, p);
   for (const auto& s : o.sets) set_param(s, p);
   validate(p);
   if (o.axis < 0 || o.axis >= p.run.axes) throw std::invalid_argument("--axis must name one of the run.axes axes");

@@ -161,8 +161,12 @@ int main(int argc, char** argv) {
       "pitch", "constant-voltage runs each way; the period of the velocity ripple against position");
   auto* speed_cmd = calibrate_cmd->add_subcommand(
       "speed", "constant-speed runs each way over one window: the friction map's speed curve, writes friction.yaml");
-  for (auto* c : {breakaway_cmd, pitch_cmd, speed_cmd}) {
-    c->add_option("--config", cal.config_file, "YAML parameter file (the plant's or the bridge's)")->check(CLI::ExistingFile);
+  auto* identify_cmd = calibrate_cmd->add_subcommand(
+      "identify", "a multisine on the PD along a constant-speed run: the axis's frequency response, its mass, mode "
+                  "and delay fitted (identify.json, for tribo tune --model)");
+  for (auto* c : {breakaway_cmd, pitch_cmd, speed_cmd, identify_cmd}) {
+    c->add_option("--config", cal.config_files, "YAML parameter file (the plant's or the bridge's; repeatable: a scenario, "
+                  "then overlays)")->check(CLI::ExistingFile);
     c->add_option("--set", cal.sets, "parameter override (repeatable)");
     c->add_option("--qos", cal.qos, "Fast DDS QoS file (default: qos.xml in tribo's share directory)");
     c->add_option("--out", cal.out_dir, "output directory (default runs/calibrate)");
@@ -203,6 +207,15 @@ int main(int argc, char** argv) {
   speed_cmd->add_option("--window", cal.window_m, "length the mean force is taken over, m (default 0.02)");
   speed_cmd->add_option("--accel", cal.accel_mps2, "acceleration of the moves, m/s^2 (default 0.5)");
   speed_cmd->add_option("--bandwidth", cal.bandwidth_hz, "the sweep's position loop, Hz (default 16)");
+  identify_cmd->add_option("--speed", cal.identify_speed_mps, "the run's constant speed, m/s (default 0.02)");
+  identify_cmd->add_option("--periods", cal.identify_periods, "1 s periods of the excitation at speed, the first "
+                           "left out (default 7)")->check(CLI::Range(3, 1000));
+  identify_cmd->add_option("--excitation", cal.excitation_n, "the multisine's peak force, N (default 10 % of the "
+                           "force limit)");
+  identify_cmd->add_option("--lo", cal.lo_hz, "lowest line, Hz (default 10: below it friction's position ripple bends the response)");
+  identify_cmd->add_option("--hi", cal.hi_hz, "highest line, Hz (default 0.45 / rt.period_s)");
+  identify_cmd->add_option("--lines", cal.lines, "lines, log-spaced (default 80)")->check(CLI::Range(4, 500));
+  identify_cmd->add_option("--accel", cal.accel_mps2, "acceleration of the ramps, m/s^2 (default 0.5)");
 
   tribo::tune_tool::Options tune;
   auto* tune_cmd = app.add_subcommand(
@@ -212,9 +225,11 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   tune_cmd->add_option("--set", tune.sets, "parameter override (repeatable)");
   tune_cmd->add_option("--out", tune.out_dir, "output directory (default runs/tune)");
-  tune_cmd->add_option("--delay-us", tune.delay_us, "sample to command applied, us (default 100: about the live "
-                       "loop's p99 here; 0 for tribo-sim's lockstep)")
+  tune_cmd->add_option("--delay-us", tune.delay_us, "sample to command applied, us (default: the model's, else 100: "
+                       "about the live loop's p99 here; 0 for tribo-sim's lockstep)")
       ->check(CLI::Range(0.0, 999.0));
+  tune_cmd->add_option("--model", tune.model, "identify.json of tribo calibrate identify: tune the axis it fitted "
+                       "instead of plant.*")->check(CLI::ExistingFile);
   tune_cmd->add_option("--phase-margin", tune.phase_margin_deg, "degrees (default 45)")->check(CLI::Range(1.0, 89.0));
   tune_cmd->add_option("--gain-margin", tune.gain_margin_db, "dB (default 6)")->check(CLI::Range(0.5, 40.0));
   tune_cmd->add_option("--noise-share", tune.noise_share, "one encoder count may move the command by this share of "
@@ -264,7 +279,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   // Only up, calibrate and soak poll for a stop; every other command takes SIGINT and SIGTERM as a program does.
-  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*speed_cmd && !*chaos_cmd && !*soak_cmd) {
+  if (!*up_cmd && !*breakaway_cmd && !*pitch_cmd && !*speed_cmd && !*identify_cmd && !*chaos_cmd && !*soak_cmd) {
     tribo::restore_default_stop_handlers();
   }
   try {
@@ -284,6 +299,7 @@ int main(int argc, char** argv) {
     if (*breakaway_cmd) return tribo::calibrate_tool::run_breakaway(cal);
     if (*pitch_cmd) return tribo::calibrate_tool::run_pitch(cal);
     if (*speed_cmd) return tribo::calibrate_tool::run_speed(cal);
+    if (*identify_cmd) return tribo::calibrate_tool::run_identify(cal);
     if (*up_cmd) {
       up.monitor = !no_monitor;
       return tribo::commands::up(up);

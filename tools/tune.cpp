@@ -35,6 +35,29 @@ calibrate::AxisModel axis_of(const Params& p, double delay_s) {
   return a;
 }
 
+// The axis `tribo calibrate identify` fitted (identify.json's "model").
+calibrate::AxisModel model_of(const std::string& path, std::optional<double> delay_us) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("--model: cannot read " + path);
+  json j;
+  try {
+    j = json::parse(in).at("model");
+    calibrate::AxisModel a;
+    a.motor_mass_kg = j.at("motor_mass_kg");
+    a.table_mass_kg = j.at("table_mass_kg");
+    a.stiffness_n_per_m = j.at("stiffness_n_per_m");
+    a.damping_n_s_per_m = j.at("damping_n_s_per_m");
+    a.viscous_n_s_per_m = j.at("viscous_n_s_per_m");
+    a.encoder_at_table = j.at("encoder_at_table");
+    a.encoder_resolution_m = j.at("encoder_resolution_m");
+    a.period_s = j.at("period_s");
+    a.delay_s = delay_us ? *delay_us * 1e-6 : j.at("delay_s").get<double>();
+    return a;
+  } catch (const json::exception& e) {
+    throw std::invalid_argument("--model: " + path + " is not an identify.json with a model (" + e.what() + ")");
+  }
+}
+
 json margins_json(const calibrate::Margins& m) {
   return {{"crossover_hz", m.crossover_hz},       {"phase_margin_deg", m.phase_margin_deg},
           {"phase_margin_hz", m.phase_margin_hz}, {"gain_margin_db", m.gain_margin_db},
@@ -66,10 +89,11 @@ int run(const Options& o) {
   for (const auto& file : o.configs) load_params_yaml(file, p);
   for (const auto& s : o.sets) set_param(s, p);
   validate(p);
-  if (!(o.delay_us >= 0.0) || !std::isfinite(o.delay_us)) {
+  if (o.delay_us && (!(*o.delay_us >= 0.0) || !std::isfinite(*o.delay_us))) {
     throw std::invalid_argument("--delay-us: give microseconds >= 0");
   }
-  const calibrate::AxisModel axis = axis_of(p, o.delay_us * 1e-6);
+  calibrate::AxisModel axis = axis_of(p, o.delay_us.value_or(100.0) * 1e-6);
+  if (!o.model.empty()) axis = model_of(o.model, o.delay_us);
   calibrate::TuneGoals goals;
   goals.phase_margin_deg = o.phase_margin_deg;
   goals.gain_margin_db = o.gain_margin_db;
@@ -101,10 +125,11 @@ int run(const Options& o) {
   } else {
     model << "rigid, " << axis.moving_mass_kg() << " kg";
   }
-  model << ", period " << axis.period_s * 1e3 << " ms, delay " << o.delay_us << " us";
+  model << ", period " << axis.period_s * 1e3 << " ms, delay " << axis.delay_s * 1e6 << " us"
+        << (o.model.empty() ? " (plant.*)" : " (identified: " + o.model + ")");
   {
     std::ofstream y(out / "tuned.yaml");
-    y << "# tribo tune, " << when << ": the PD gains for the axis of plant.* (" << model.str() << ")\n"
+    y << "# tribo tune, " << when << ": the PD gains for the axis (" << model.str() << ")\n"
       << "# " << describe(t.margins) << "\n"
       << "# limited by the " << t.limit << ": " << t.why << "\n"
       << "# Use: --config <the scenario> --config " << (out / "tuned.yaml").string() << "\n"

@@ -3,6 +3,7 @@
 // highest bandwidth that keeps the margins asked on its sampled loop, with what limited it; written as a
 // configuration overlay the controller takes (tuned.yaml), with tune.json, bode.csv and bode.png, and the
 // configured gains' margins on the same model beside them.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,7 +13,9 @@ struct Options {
   std::vector<std::string> configs;
   std::vector<std::string> sets;
   std::string out_dir = "runs/tune";
-  double delay_us = 100.0;        // sample to command applied: about the live loop's p99 here (docs/timing.md)
+  std::string model;              // identify.json of `tribo calibrate identify`: the axis from it, not plant.*
+  std::optional<double> delay_us; // sample to command applied (default: the model's, else 100 us, about the live
+                                  // loop's p99 here, docs/timing.md)
   double phase_margin_deg = 45.0;
   double gain_margin_db = 6.0;
   double noise_share = 0.05;      // one encoder count may move the command by this share of the force limit

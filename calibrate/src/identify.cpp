@@ -121,7 +121,9 @@ Multisine::Multisine(int period_samples, double period_s, double lo_hz, double h
   double peak = 0.0;
   for (int s = 0; s < period_samples; ++s) {
     double v = 0.0;
-    for (std::size_t i = 0; i < lines_.size(); ++i) v += std::cos(2.0 * kPi * lines_[i] * s / period_samples + phases_[i]);
+    for (std::size_t i = 0; i < lines_.size(); ++i) {
+      v += std::cos(2.0 * kPi * lines_[i] * s / period_samples + phases_[i]);
+    }
     cosines_[static_cast<std::size_t>(s)] = v;
     peak = std::max(peak, std::fabs(v));
   }
@@ -227,6 +229,83 @@ AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, 
   fit.rms_db = std::sqrt(db / static_cast<double>(lines));
   fit.rms_deg = std::sqrt(deg / static_cast<double>(lines));
   return fit;
+}
+
+IdentifyRun::IdentifyRun(const IdentifyConfig& c, const Multisine& excitation, double period_s, double start_m)
+    : config_(c), excitation_(excitation), period_s_(period_s), start_m_(start_m) {
+  if (!(c.kp_n_per_m > 0.0 && c.kd_n_s_per_m >= 0.0 && c.speed_mps > 0.0 && c.accel_mps2 > 0.0 && c.periods >= 3 &&
+        c.force_limit_n > 0.0 && period_s > 0.0)) {
+    throw std::invalid_argument("identify: needs Kp > 0, Kd >= 0, a speed and an acceleration > 0, 3 periods or "
+                                "more and a force limit > 0");
+  }
+  t_accel_s_ = c.speed_mps / c.accel_mps2;
+  t_cruise_s_ = c.periods * excitation.period_samples() * period_s;
+  const double length = c.speed_mps * (t_accel_s_ + t_cruise_s_) + 0.01;  // both ramps, and 10 mm of room
+  if (start_m + length <= c.travel_max_m) {
+    direction_ = 1;
+  } else if (start_m - length >= c.travel_min_m) {
+    direction_ = -1;
+  } else {
+    throw std::invalid_argument("identify: the run needs " + std::to_string(length) + " m of travel (" +
+                                std::to_string(c.periods) + " periods of the excitation at the speed): lower --speed "
+                                "or --periods, or start where there is room");
+  }
+  const auto samples = static_cast<std::size_t>(c.periods) * static_cast<std::size_t>(excitation.period_samples());
+  u_.reserve(samples);
+  y_.reserve(samples);
+}
+
+// RT-safe.
+void IdentifyRun::abort(const char* reason) noexcept {
+  if (finished()) return;
+  failed_ = true;
+  failure_ = reason;
+}
+
+double IdentifyRun::progress() const noexcept { return progress_; }
+
+// RT-safe: no allocation (the record reserved at setup), no throw.
+double IdentifyRun::step(double t_s, double x_m, double v_mps, double) noexcept {
+  if (finished()) return 0.0;
+  if (!started_) {
+    started_ = true;
+    t0_s_ = t_s;
+  }
+  if (!std::isfinite(x_m) || !std::isfinite(v_mps) || x_m < config_.travel_min_m || x_m > config_.travel_max_m) {
+    abort("the table left the travel (or its position is not finite)");
+    return 0.0;
+  }
+  // The reference: accelerate, cruise (excited), decelerate, stop; along direction_ from the start.
+  const double t = t_s - t0_s_, a = config_.accel_mps2, v = config_.speed_mps, ta = t_accel_s_;
+  const double end = 2.0 * ta + t_cruise_s_;
+  double s = 0.0, sv = 0.0, sa = 0.0;
+  if (t < ta) {
+    s = 0.5 * a * t * t, sv = a * t, sa = a;
+  } else if (t < ta + t_cruise_s_) {
+    s = 0.5 * a * ta * ta + v * (t - ta), sv = v;
+  } else if (t < end) {
+    const double left = end - t;
+    s = v * (ta + t_cruise_s_) - 0.5 * a * left * left, sv = a * left, sa = -a;
+  } else {
+    s = v * (ta + t_cruise_s_);
+  }
+  const double d = direction_;
+  double u = -config_.kp_n_per_m * (x_m - (start_m_ + d * s)) - config_.kd_n_s_per_m * (v_mps - d * sv);
+  (void)sa;  // the PD alone carries the ramps: no mass is assumed before it is measured
+  const bool excited = t >= ta && excited_ < static_cast<long>(u_.capacity());
+  if (excited) u += excitation_.at(excited_);
+  u = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
+  if (excited) {
+    u_.push_back(u);
+    y_.push_back(x_m);
+    ++excited_;
+  }
+  progress_ = std::min(1.0, t / (end + 0.3));
+  if (t >= end + 0.3) {  // at rest at the end
+    done_ = true;
+    return 0.0;
+  }
+  return u;
 }
 
 }  // namespace tribo::calibrate

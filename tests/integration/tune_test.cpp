@@ -91,3 +91,42 @@ TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfte
   }
   if (!HasFailure()) fs::remove_all(dir);
 }
+
+TEST(Tune, TheIdentifiedTwoMassAxisIsTheTrueOneWithinFivePercentAndItsTunedGainsKeepTheMarginsOnTheTrueAxis) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_identify_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string log = dir.string() + ".log", src = TRIBO_SOURCE_DIR, tribo = std::string(TRIBO_BIN_DIR) + "/tribo";
+  const std::vector<std::string> axis{"--config", src + "/config/ballscrew.yaml", "--config",
+                                      src + "/config/ballscrew-two-mass.yaml"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), axis.begin(), axis.end());
+    return args;
+  };
+  // Offline: the multisine on the scenario's PD along a 20 mm/s run of the two-mass ballscrew (8 + 12 kg, 150 Hz).
+  ASSERT_EQ(wait_for(spawn(with({tribo, "calibrate", "identify", "--offline", "--out", (dir / "id").string()}), log)),
+            0) << "see " << log;
+  std::ifstream in(dir / "id" / "identify.json");
+  const auto id = nlohmann::json::parse(in);
+  EXPECT_EQ(id["chosen"], "two-mass");
+  const auto& fit = id["two_mass"];
+  EXPECT_NEAR(fit["moving_mass_kg"].get<double>(), 20.0, 0.05 * 20.0);
+  EXPECT_NEAR(fit["resonance_hz"].get<double>(), 150.0, 0.05 * 150.0);
+  EXPECT_LT(fit["delay_s"].get<double>(), 1e-3) << "within a period";
+  // Tuned on the model identified; the margins of those gains on the true axis (tune's "configured" ones).
+  ASSERT_EQ(wait_for(spawn(with({tribo, "tune", "--model", (dir / "id" / "identify.json").string(), "--delay-us", "100",
+                                "--out", (dir / "tuned").string()}), log)), 0) << "see " << log;
+  std::vector<std::string> check = with({tribo, "tune", "--out", (dir / "check").string()});
+  check.insert(check.end(), {"--config", (dir / "tuned" / "tuned.yaml").string()});  // last: its gains win
+  ASSERT_EQ(wait_for(spawn(check, log)), 0) << "see " << log;
+  std::ifstream check_in(dir / "check" / "tune.json");
+  const auto checked = nlohmann::json::parse(check_in);
+  std::ifstream tuned_in(dir / "tuned" / "tune.json");
+  const double tuned_kp = nlohmann::json::parse(tuned_in)["tuned"]["kp_n_per_m"];
+  EXPECT_NEAR(checked["configured"]["kp_n_per_m"].get<double>(), tuned_kp, 1e-5 * tuned_kp)
+      << "the gains checked are the ones tuned on the model identified (tuned.yaml keeps 6 digits)";
+  const auto on_true = checked["configured"]["margins"];
+  EXPECT_GE(on_true["phase_margin_deg"].get<double>(), 44.0) << "45 asked on the model identified";
+  EXPECT_GE(on_true["gain_margin_db"].get<double>(), 6.0);
+  EXPECT_LT(on_true["closed_loop_pole_radius"].get<double>(), 1.0);
+  if (!HasFailure()) fs::remove_all(dir);
+}

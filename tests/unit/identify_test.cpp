@@ -87,7 +87,8 @@ TEST(Identify, TablesOfOtherStiffnessAndMassAndARigidOne) {
     SCOPED_TRACE(std::to_string(hz) + " Hz");
     std::vector<double> u, y;
     run(two_mass(hz, m1, m2), 0.1e-3, 0.0, e, u, y);
-    const calibrate::AxisFit fit = calibrate::fit_axis(calibrate::measure_response(e, u, y, 1), given(false, 0.0), true);
+    const auto response = calibrate::measure_response(e, u, y, 1);
+    const calibrate::AxisFit fit = calibrate::fit_axis(response, given(false, 0.0), true);
     EXPECT_NEAR(fit.model.moving_mass_kg(), m1 + m2, 0.05 * (m1 + m2));
     EXPECT_NEAR(fit.resonance_hz, hz, 0.05 * hz);
     EXPECT_NEAR(fit.model.delay_s, 0.1e-3, 0.1e-3);

@@ -69,4 +69,52 @@ struct AxisFit {
 // two-mass model (else rigid). Throws std::invalid_argument for fewer lines than parameters.
 AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, bool two_mass);
 
+// The identification run (`tribo calibrate identify`): the table accelerated to a constant speed, and over
+// `periods` whole periods of the multisine at that speed the excitation added to a PD's command (the controller's
+// gains, the run's speed as the velocity reference), every sample's command and position recorded; then it
+// decelerates to rest. The constant speed keeps friction on one side (a constant force and its position ripple,
+// which the averaging removes); the first period is the transient. RT-safe step(); run by calibrate::run_scan.
+struct IdentifyConfig {
+  double speed_mps = 0.05;
+  double accel_mps2 = 0.5;
+  int periods = 7;                 // of the excitation at speed, the first left out
+  double kp_n_per_m = 0.0, kd_n_s_per_m = 0.0;
+  double force_limit_n = 300.0;
+  double travel_min_m = -1e3, travel_max_m = 1e3;  // the run must lie inside
+};
+
+class IdentifyRun {
+ public:
+  // Setup: validates (gains, speed, the run's length within the travel from start_m, forward or, where there is no
+  // room, backward) and reserves. Throws std::invalid_argument saying what to fix.
+  IdentifyRun(const IdentifyConfig& config, const Multisine& excitation, double period_s, double start_m);
+
+  // RT-safe: one plant sample in, the force to command out.
+  double step(double t_s, double position_m, double velocity_mps, double applied_force_n) noexcept;
+  void abort(const char* reason) noexcept;
+  bool finished() const noexcept { return done_ || failed_; }
+  bool failed() const noexcept { return failed_; }
+  const char* failure() const noexcept { return failure_; }
+  double progress() const noexcept;
+  int direction() const noexcept { return direction_; }
+
+  // Read after finished(): the command and position of every sample at speed, from the excitation's first.
+  const std::vector<double>& commands() const noexcept { return u_; }
+  const std::vector<double>& positions() const noexcept { return y_; }
+  const Multisine& excitation() const noexcept { return excitation_; }
+
+ private:
+  IdentifyConfig config_;
+  Multisine excitation_;
+  double period_s_, start_m_;
+  int direction_ = 1;
+  double t_accel_s_ = 0.0, t_cruise_s_ = 0.0;  // the acceleration's and the excited cruise's durations
+  double t0_s_ = 0.0;
+  bool started_ = false, done_ = false, failed_ = false;
+  const char* failure_ = "";
+  long excited_ = 0;       // samples of the excitation so far
+  double progress_ = 0.0;
+  std::vector<double> u_, y_;
+};
+
 }  // namespace tribo::calibrate
