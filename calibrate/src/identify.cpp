@@ -250,9 +250,9 @@ IdentifyRun::IdentifyRun(const IdentifyConfig& c, const Multisine& excitation, d
                                 std::to_string(c.periods) + " periods of the excitation at the speed): lower --speed "
                                 "or --periods, or start where there is room");
   }
-  const auto samples = static_cast<std::size_t>(c.periods) * static_cast<std::size_t>(excitation.period_samples());
-  u_.reserve(samples);
-  y_.reserve(samples);
+  samples_ = static_cast<long>(c.periods) * excitation.period_samples();
+  u_.reserve(static_cast<std::size_t>(samples_));
+  y_.reserve(static_cast<std::size_t>(samples_));
 }
 
 // RT-safe.
@@ -278,21 +278,22 @@ double IdentifyRun::step(double t_s, double x_m, double v_mps, double) noexcept 
   // The reference: accelerate, cruise (excited), decelerate, stop; along direction_ from the start.
   const double t = t_s - t0_s_, a = config_.accel_mps2, v = config_.speed_mps, ta = t_accel_s_;
   const double end = 2.0 * ta + t_cruise_s_;
-  double s = 0.0, sv = 0.0, sa = 0.0;
+  // The PD alone carries the ramps: no mass is assumed before it is measured.
+  double s = v * (ta + t_cruise_s_), sv = 0.0;
   if (t < ta) {
-    s = 0.5 * a * t * t, sv = a * t, sa = a;
+    s = 0.5 * a * t * t;
+    sv = a * t;
   } else if (t < ta + t_cruise_s_) {
-    s = 0.5 * a * ta * ta + v * (t - ta), sv = v;
+    s = 0.5 * a * ta * ta + v * (t - ta);
+    sv = v;
   } else if (t < end) {
     const double left = end - t;
-    s = v * (ta + t_cruise_s_) - 0.5 * a * left * left, sv = a * left, sa = -a;
-  } else {
-    s = v * (ta + t_cruise_s_);
+    s -= 0.5 * a * left * left;
+    sv = a * left;
   }
   const double d = direction_;
   double u = -config_.kp_n_per_m * (x_m - (start_m_ + d * s)) - config_.kd_n_s_per_m * (v_mps - d * sv);
-  (void)sa;  // the PD alone carries the ramps: no mass is assumed before it is measured
-  const bool excited = t >= ta && excited_ < static_cast<long>(u_.capacity());
+  const bool excited = t >= ta && excited_ < samples_;
   if (excited) u += excitation_.at(excited_);
   u = std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
   if (excited) {

@@ -113,6 +113,7 @@ class IdentifyRun {
   bool started_ = false, done_ = false, failed_ = false;
   const char* failure_ = "";
   long excited_ = 0;       // samples of the excitation so far
+  long samples_ = 0;       // of the whole excited cruise
   double progress_ = 0.0;
   std::vector<double> u_, y_;
 };
