@@ -5,8 +5,11 @@
 // The excitation is a multisine: `count` lines at whole multiples of 1 / (N T), log-spaced from lo_hz to hi_hz,
 // with Schroeder's phases (a low crest factor: the peak stays near the RMS), scaled to a peak force. Over whole
 // periods of it the response of a linear axis is periodic too, so each excited line's DFT, averaged over the
-// periods, measures the axis there while what the excitation does not drive (friction along a constant-speed run,
-// its position ripple, the encoder's quantisation) averages out. The position is taken through its differences
+// periods, measures the axis there while what is not periodic in that period (the encoder's quantisation, noise)
+// averages out and a constant friction along a constant-speed run reaches DC only. Friction's position ripple is a
+// disturbance at the speed over the lead and its harmonics (whole hertz at 20 mm/s on a 5 mm lead: it does not
+// average out) and, below about 10 Hz, a spring of dF/dx in the loop: the tool's lines start at 10 Hz
+// (docs/tuning.md). The position is taken through its differences
 // (the run's constant speed then only reaches DC); the response is G = Y / U at each line, with U the command the
 // axis was given (the loop's and the excitation's), as the sampled plant sees it: y_k over u_k.
 //
@@ -16,7 +19,7 @@
 // the viscous friction and the delay (below a period); rigid axes over the mass, the viscous friction and the
 // delay. Its start: the mass from the lowest lines' mass line, the mode from the response's peak over that line and
 // the antiresonance below it. The standard errors come from the fit's Jacobian and residual.
-// Setup only: pure functions, may allocate.
+// Setup only (pure functions, may allocate), but for what is marked RT-safe.
 #include <complex>
 #include <vector>
 
