@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "tools/axis_model_json.hpp"
 #include "tools/calibrate.hpp"
 #include "tools/calibrate_run.hpp"
 #include "tribo/calibrate/identify.hpp"
@@ -22,15 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json model_json(const calibrate::AxisModel& a) {
-  return {{"motor_mass_kg", a.motor_mass_kg}, {"table_mass_kg", a.table_mass_kg},
-          {"stiffness_n_per_m", a.stiffness_n_per_m}, {"damping_n_s_per_m", a.damping_n_s_per_m},
-          {"viscous_n_s_per_m", a.viscous_n_s_per_m}, {"encoder_at_table", a.encoder_at_table},
-          {"encoder_resolution_m", a.encoder_resolution_m}, {"period_s", a.period_s}, {"delay_s", a.delay_s}};
-}
-
 json fit_json(const calibrate::AxisFit& f) {
-  return {{"model", model_json(f.model)}, {"moving_mass_kg", f.model.moving_mass_kg()},
+  return {{"model", tools::axis_model_json(f.model)}, {"moving_mass_kg", f.model.moving_mass_kg()},
           {"moving_mass_se_kg", f.moving_mass_se_kg}, {"resonance_hz", f.resonance_hz},
           {"resonance_se_hz", f.resonance_se_hz}, {"damping_ratio", f.damping_ratio}, {"delay_s", f.model.delay_s},
           {"delay_se_s", f.delay_se_s}, {"rms_db", f.rms_db}, {"rms_deg", f.rms_deg}, {"iterations", f.iterations}};
@@ -115,7 +109,7 @@ int run_identify(const Options& o) {
   }
   csv.flush();
   summary["chosen"] = two_mass ? "two-mass" : "rigid";
-  summary["model"] = model_json(chosen.model);
+  summary["model"] = tools::axis_model_json(chosen.model);
   summary["two_mass"] = fit_json(two);
   summary["rigid"] = fit_json(rigid);
   summary["excitation"] = {{"lines", excitation.lines().size()}, {"lo_hz", excitation.line_hz(0)},

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "tools/axis_model_json.hpp"
 #include "tribo/calibrate/tuning.hpp"
 #include "tribo/monitor/report.hpp"
 #include "tribo/params/params.hpp"
@@ -42,16 +43,8 @@ calibrate::AxisModel model_of(const std::string& path, std::optional<double> del
   json j;
   try {
     j = json::parse(in).at("model");
-    calibrate::AxisModel a;
-    a.motor_mass_kg = j.at("motor_mass_kg");
-    a.table_mass_kg = j.at("table_mass_kg");
-    a.stiffness_n_per_m = j.at("stiffness_n_per_m");
-    a.damping_n_s_per_m = j.at("damping_n_s_per_m");
-    a.viscous_n_s_per_m = j.at("viscous_n_s_per_m");
-    a.encoder_at_table = j.at("encoder_at_table");
-    a.encoder_resolution_m = j.at("encoder_resolution_m");
-    a.period_s = j.at("period_s");
-    a.delay_s = delay_us ? *delay_us * 1e-6 : j.at("delay_s").get<double>();
+    calibrate::AxisModel a = tools::axis_model_from_json(j);
+    if (delay_us) a.delay_s = *delay_us * 1e-6;
     return a;
   } catch (const json::exception& e) {
     throw std::invalid_argument("--model: " + path + " is not an identify.json with a model (" + e.what() + ")");
@@ -161,12 +154,10 @@ int run(const Options& o) {
   }
   json warnings = json::array();
   if (tribo::monitor::have_gnuplot()) tribo::monitor::run_gnuplot(o.out_dir, "bode.gp", bode_plot(), warnings);
+  json axis_json = tools::axis_model_json(axis);
+  axis_json["resonance_hz"] = wr_hz;
   const json result = {
-      {"model", {{"motor_mass_kg", axis.motor_mass_kg}, {"table_mass_kg", axis.table_mass_kg},
-                 {"stiffness_n_per_m", axis.stiffness_n_per_m}, {"damping_n_s_per_m", axis.damping_n_s_per_m},
-                 {"viscous_n_s_per_m", axis.viscous_n_s_per_m}, {"encoder_at_table", axis.encoder_at_table},
-                 {"encoder_resolution_m", axis.encoder_resolution_m}, {"period_s", axis.period_s},
-                 {"delay_s", axis.delay_s}, {"resonance_hz", wr_hz}}},
+      {"model", axis_json},
       {"goals", {{"phase_margin_deg", goals.phase_margin_deg}, {"gain_margin_db", goals.gain_margin_db},
                  {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n}}},
       {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},

@@ -87,13 +87,22 @@ Sampled sample(const AxisModel& a) {
   return d;
 }
 
-// L(z) at z = e^{jwT}: (Kp Cy + Kd Cv) (zI - Phi)^{-1} (G0 + G1 / z), with Kd (1 - 1/z) / T Cy for differences.
-std::complex<double> sampled_loop(const AxisModel& a, const Sampled& d, const Gains& g, double w) {
+// The sampled axis's response at z = e^{jwT}: the state (zI - Phi)^{-1} (G0 + G1 / z) per unit command, and from
+// it the encoder's position y and the model's velocity v.
+struct AtZ {
+  cd z, y, v;
+};
+AtZ sampled_response(const AxisModel& a, const Sampled& d, double w) {
   const cd z = std::exp(cd(0.0, w * a.period_s));
   const auto n = d.phi.rows();
   const Eigen::MatrixXcd zi = z * Eigen::MatrixXcd::Identity(n, n) - d.phi.cast<cd>();
   const Eigen::VectorXcd x = zi.partialPivLu().solve((d.g0.cast<cd>() + d.g1.cast<cd>() / z).eval());
-  const cd y = (d.cy.cast<cd>() * x)(0), v = (d.cv.cast<cd>() * x)(0);
+  return {z, (d.cy.cast<cd>() * x)(0), (d.cv.cast<cd>() * x)(0)};
+}
+
+// L(z): (Kp Cy + Kd Cv) (zI - Phi)^{-1} (G0 + G1 / z), with Kd (1 - 1/z) / T Cy for differences.
+std::complex<double> sampled_loop(const AxisModel& a, const Sampled& d, const Gains& g, double w) {
+  const auto [z, y, v] = sampled_response(a, d, w);
   const cd velocity = a.encoder_resolution_m > 0.0 ? y * (1.0 - 1.0 / z) / a.period_s : v;
   return g.kp_n_per_m * y + g.kd_n_s_per_m * velocity;
 }
@@ -237,12 +246,7 @@ std::complex<double> loop_response(const AxisModel& a, const Gains& g, double w)
 
 std::complex<double> sampled_plant_response(const AxisModel& a, double w) {
   check(a);
-  const Sampled d = sample(a);
-  const cd z = std::exp(cd(0.0, w * a.period_s));
-  const auto n = d.phi.rows();
-  const Eigen::MatrixXcd zi = z * Eigen::MatrixXcd::Identity(n, n) - d.phi.cast<cd>();
-  const Eigen::VectorXcd x = zi.partialPivLu().solve((d.g0.cast<cd>() + d.g1.cast<cd>() / z).eval());
-  return (d.cy.cast<cd>() * x)(0);
+  return sampled_response(a, sample(a), w).y;
 }
 
 double spectral_radius(const AxisModel& a, const Gains& g) {
