@@ -162,14 +162,17 @@ TEST(DriveBridge, ADriveThatStopsOnItsOwnWatchdogLatchesTheBridgeUntilAnEnable) 
     args.insert(args.end(), common.begin(), common.end());
     return args;
   };
-  const pid_t vd = spawn(with({bin + "/tribo-virtual-drive", "--duration", "11"}), log);
-  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "10",
+  const pid_t vd = spawn(with({bin + "/tribo-virtual-drive", "--duration", "13"}), log);
+  const pid_t monitor = spawn(with({bin + "/tribo-monitor", "--raw-topics", "--no-report", "--duration", "12",
                                     "--out", dir.string()}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "9"}), log);
+  const pid_t controller = spawn(with({bin + "/tribo-controller", "--duration", "11"}), log);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const pid_t bridge = spawn(with({bin + "/tribo-drive-bridge", "--duration", "7"}), log);
-  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  const pid_t bridge = spawn(with({bin + "/tribo-drive-bridge", "--duration", "9"}), log);
+  // The freeze follows the bridge's driving, not a fixed span after its start: on a busy host discovery and the
+  // drive's walk to operation enabled took over 3 s once (CI, 2026-12-24).
+  EXPECT_TRUE(wait_for_log(log, "applying the commands of", 6.0)) << "the bridge never drove; see " << log;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const std::int64_t stop_ns = now_ns();
   kill(bridge, SIGSTOP);  // the drive gets no SYNC and no RPDO: its watchdog quick-stops it (0x6007 = 3)
   std::this_thread::sleep_for(std::chrono::milliseconds(50));

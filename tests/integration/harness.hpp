@@ -24,6 +24,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tribo/common/rt.hpp"
@@ -106,6 +107,18 @@ inline bool log_has(const std::string& log, const std::string& text) {
     if (line.find(text) != std::string::npos) return true;
   }
   return false;
+}
+
+// Waits until a line of the log contains `text` (polled every 20 ms) or `timeout_s` passes; whether it came. For a
+// step that must follow an event (the bridge driving) rather than a fixed span of wall time, which a busy host
+// may not fill.
+inline bool wait_for_log(const std::string& log, const std::string& text, double timeout_s) {
+  const std::int64_t until = now_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  while (!log_has(log, text)) {
+    if (now_ns() > until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
 }
 
 // Local time of day, s, as spdlog stamps the log lines.
