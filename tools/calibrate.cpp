@@ -74,6 +74,15 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
                  "more --repeats or a slower --ramp", 100 * worst_rel);
     summary["warnings"].push_back("repeats spread by up to " + std::to_string(100 * worst_rel) + " %");
   }
+  if (scan.creeps() > 0 && o.step_hold_s == 0.0) {
+    spdlog::warn("{} of {} ramps crossed the motion threshold while the position still crept (under 1 mm/s, over "
+                 "20 ms after it left its noise band): the contact, or a screw between the encoder and the table, "
+                 "gives elastically before it slides, and these read below the breakaway. Raise --motion-threshold "
+                 "above that travel ({} m now), or measure it with --steps 0.05",
+                 scan.creeps(), scan.count(), o.motion_threshold_m);
+    summary["warnings"].push_back(std::to_string(scan.creeps()) + " ramps crept before the threshold");
+  }
+  summary["ramps_crept"] = scan.creeps();
   summary["profile_mean_n"] = {{"forward", measured.forward.mean_n()}, {"backward", measured.backward.mean_n()}};
   // The staircase's presliding travel (median over every breakaway) and the controller settings it gives.
   const double travel = calibrate::median_presliding_m(scan);

@@ -22,6 +22,7 @@
 
 namespace {
 using namespace tribo;
+using tribo::sim::OfflineLoop;
 using tribo::sim::run_offline;
 namespace fs = std::filesystem;
 
@@ -234,11 +235,14 @@ int compare_circle(const Params& base, const std::string& out_dir) {
       {"both", paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"})},
       {"phase tracking", paper_method({"controller.phase_candidates=200"})},
       {"robust preset", {"controller.scheme=position", robust}},
+      {"friction feedforward", {"controller.scheme=asymmetric", robust, "controller.rest_direction=feedforward",
+                                "controller.feedforward_band_mps=1e-4", "controller.standstill=off"}},
   };
   fs::create_directories(out_dir);
   std::string table =
-      "| scheme | circular deviation G, um | quadrant glitch, mean, um | max, um | at 0 / 90 / 180 / 270 deg, um | "
-      "glitch / uncompensated | mean \\|F^-F\\| moving, N |\n|---|---:|---:|---:|---|---:|---:|\n";
+      "| scheme | circular deviation G, um | G at the encoder, um | quadrant glitch, mean, um | max, um | "
+      "at 0 / 90 / 180 / 270 deg, um | width, deg | glitch / uncompensated | mean \\|F^-F\\| moving, N |\n"
+      "|---|---:|---:|---:|---:|---|---|---:|---:|\n";
   nlohmann::json all = nlohmann::json::array();
   std::vector<monitor::PolarTrace> traces;
   double worst_um = 0.0, none_glitch = std::nan("");
@@ -246,13 +250,23 @@ int compare_circle(const Params& base, const std::string& out_dir) {
     Params run = base;
     for (const auto& s : variants[i].sets) apply_setting(s, run);
     validate(run);
-    std::vector<monitor::RecordRow> rows;
+    // The record, and the same rows as a ballbar on the table reads them: a two-mass axis read at the motor has
+    // its screw's wind-up between the encoder and the table, which the encoder's circle does not show.
+    std::vector<monitor::RecordRow> rows, table_rows;
     rows.reserve(static_cast<std::size_t>(run.run.axes * run.run.duration_s / run.rt.period_s) + 1);
-    run_offline(run, plant_profile(run.plant), controller_profile(run), 0.0,
-                [&rows](const monitor::RecordRow& r, const control::AxisController&) { rows.push_back(r); });
+    table_rows.reserve(rows.capacity());
+    OfflineLoop loop(run, plant_profile(run.plant), controller_profile(run), 0.0);
+    loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
+      rows.push_back(r);
+      table_rows.push_back(r);
+      table_rows.back().position_m = loop.table_position_m(r.axis);
+    });
     std::string why;
-    const auto test = monitor::circle_test(rows, why);
-    if (!test) throw std::invalid_argument("circle comparison: " + why + " (reference.shape=circle, run.axes >= 2)");
+    const auto test = monitor::circle_test(table_rows, why);
+    const auto at_encoder = monitor::circle_test(rows, why);
+    if (!test || !at_encoder) {
+      throw std::invalid_argument("circle comparison: " + why + " (reference.shape=circle, run.axes >= 2)");
+    }
     monitor::RunInfo info;
     info.c_true = run.plant.c;
     info.true_profile = plant_profile(run.plant);
@@ -262,23 +276,25 @@ int compare_circle(const Params& base, const std::string& out_dir) {
     for (const auto& r : summary["runs"]) fe += r["friction_error_moving_n"]["mean"].get<double>();
     fe /= static_cast<double>(summary["runs"].size());
     if (i == 0) none_glitch = test->glitch_mean_m;
-    std::string at;
+    std::string at, widths;
     for (const auto& g : test->glitches) {
-      char b[32];
-      std::snprintf(b, sizeof b, "%s%.0f", at.empty() ? "" : " / ", 1e6 * g.height_m);
+      char b[64];
+      std::snprintf(b, sizeof b, "%s%.1f", at.empty() ? "" : " / ", 1e6 * g.height_m);
       at += b;
+      std::snprintf(b, sizeof b, "%s%.1f", widths.empty() ? "" : " / ", g.width_deg);
+      widths += b;
     }
-    char line[512];
-    std::snprintf(line, sizeof line, "| %s | %.0f | %.0f | %.0f | %s | %.2f | %.2f |\n", variants[i].name,
-                  1e6 * test->circular_deviation_m, 1e6 * test->glitch_mean_m, 1e6 * test->glitch_max_m, at.c_str(),
-                  test->glitch_mean_m / none_glitch, fe);
+    char line[640];
+    std::snprintf(line, sizeof line, "| %s | %.1f | %.1f | %.1f | %.1f | %s | %s | %.2f | %.2f |\n", variants[i].name,
+                  1e6 * test->circular_deviation_m, 1e6 * at_encoder->circular_deviation_m, 1e6 * test->glitch_mean_m,
+                  1e6 * test->glitch_max_m, at.c_str(), widths.c_str(), test->glitch_mean_m / none_glitch, fe);
     table += line;
     const std::string csv = "circle_" + std::to_string(i) + ".csv";
     monitor::write_polar_csv((fs::path(out_dir) / csv).string(), *test);
     traces.push_back({csv, variants[i].name});
     worst_um = std::max({worst_um, -1e6 * test->radial_error_min_m, 1e6 * test->radial_error_max_m});
     all.push_back({{"scheme", variants[i].name}, {"settings", variants[i].sets}, {"circle", monitor::circle_json(*test)},
-                   {"friction_error_moving_n", fe}});
+                   {"circle_at_encoder", monitor::circle_json(*at_encoder)}, {"friction_error_moving_n", fe}});
   }
   std::ofstream(fs::path(out_dir) / "circle.json") << all.dump(2) << "\n";
   std::ofstream(fs::path(out_dir) / "circle.md") << table;

@@ -134,10 +134,12 @@ int run(const Options& o) {
     if (windup_m > 0.0) {
       std::snprintf(line, sizeof line,
                     "  # The motor winds the screw up %.3g um before the table moves (the model profile's largest "
-                    "breakaway, %.4g N,\n  # over the stiffness): from the motor's encoder a presliding travel. The "
-                    "compensation fades in over\n  # twice it after each reversal, and no standstill push (at these "
-                    "gains it hunts; docs/tuning.md).\n  presliding_fade_m: %.6g\n  standstill: off\n",
-                    windup_m * 1e6, breakaway_n, 2.0 * windup_m);
+                    "breakaway, %.4g N,\n  # over the stiffness). The compensation follows the reference's "
+                    "direction (none while it holds),\n  # turning through 0.1 mm/s of it at a reversal, and the "
+                    "setpoint leads by its wind-up; no standstill\n  # push (at these gains it hunts; "
+                    "docs/tuning.md, docs/circle.md).\n  rest_direction: feedforward\n"
+                    "  feedforward_band_mps: 1.0e-4\n  lead_stiffness_n_per_m: %.6g\n  standstill: off\n",
+                    windup_m * 1e6, breakaway_n, axis.stiffness_n_per_m);
       y << line;
     }
     if (!y) throw std::runtime_error("cannot write " + (out / "tuned.yaml").string());
@@ -164,7 +166,7 @@ int run(const Options& o) {
                  {"margins", margins_json(t.margins)}, {"limit", t.limit}, {"why", t.why},
                  {"encoder_count_force_n", t.noise_n}}},
       {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
-                  {"presliding_fade_m", 2.0 * windup_m}}},
+                  {"lead_stiffness_n_per_m", windup_m > 0.0 ? axis.stiffness_n_per_m : 0.0}}},
       {"configured", {{"kp_n_per_m", configured.kp_n_per_m}, {"kd_n_s_per_m", configured.kd_n_s_per_m},
                       {"margins", margins_json(before)}}},
       {"warnings", warnings}};

@@ -10,6 +10,12 @@
 namespace tribo::calibrate {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Ramp: longer than this between leaving the noise band and crossing the motion threshold is an elastic creep
+// before the slide, s (a rigid contact's slide crosses 2 um within a few milliseconds).
+constexpr double kCreepS = 0.02;
+// ... and slower than this when it crosses the threshold, m/s, it was still creeping: no slide yet (a slide
+// reaches millimetres a second within milliseconds; a screw winds up at the ramp over its stiffness, um/s).
+constexpr double kSlideSpeedMps = 1e-3;
 // Staircase: a step whose second half moved the table by this fraction of its first half or more is a slide.
 constexpr double kSlideRatio = 0.8;
 double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
@@ -224,9 +230,17 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
       } else if (armed_) {
         armed_ = false;
         last_still_force_ = applied_n;  // the period in which it left the band
+        left_band_s_ = t_s;
       }
       if (d > config_.motion_threshold_m) {
-        const double force = std::isfinite(last_still_force_) ? last_still_force_ : applied_n;
+        // A slide crosses the threshold within milliseconds of leaving the band, and the force then is the one it
+        // broke away at. A position that crept out of the band long before gave elastically first (a screw
+        // winding up between a motor's encoder and the table, a contact's presliding): the breakaway is the force
+        // at which the creep became the slide, the force now, not the one at which the creep began.
+        const bool slid = std::isfinite(last_still_force_) && t_s - left_band_s_ <= kCreepS;
+        const double force = slid ? last_still_force_ : applied_n;
+        // Crossing the threshold still at a creep's pace: the threshold lies inside the elastic travel.
+        creeps_ += !slid && std::fabs(v_mps) < kSlideSpeedMps ? 1 : 0;
         if (!record(t_s, force, dt, std::nan(""))) return 0.0;
         move_t0_ = t_s;
         begin_settle(t_s, x_m);

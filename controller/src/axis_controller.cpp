@@ -125,7 +125,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   standstill_.apply(estimator_, in.position_m, v, in.setpoint_m, c);
   out.friction_estimate_n = c.friction_estimate_n;
   out.compensation_n = c.compensation_n;
-  out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m, in.velocity_mps, in.setpoint_velocity_mps) +
+  out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m + c.lead_m, in.velocity_mps,
+                              in.setpoint_velocity_mps) +
                    config_.estimator.observer.mass_kg * in.setpoint_acceleration_mps2;
   // 5. Saturate, slew, and limit the speed.
   const Shaped u = shaper_.shape(out.pd_force_n + out.compensation_n, in.velocity_mps);

@@ -54,8 +54,9 @@ Compensation Compensator::compute(const FrictionEstimator& estimator, const Look
     c.compensation_n = c.friction_estimate_n;
   }
   // Fading in after a reversal: the contact's force grows over the presliding travel too.
-  c.friction_estimate_n *= fade;
-  c.compensation_n *= fade;
+  c.friction_estimate_n *= fade * at.weight;
+  c.compensation_n *= fade * at.weight;
+  if (config_.lead_stiffness_n_per_m > 0.0) c.lead_m = c.compensation_n / config_.lead_stiffness_n_per_m;
   return c;
 }
 

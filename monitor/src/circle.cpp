@@ -146,14 +146,28 @@ std::optional<CircleTest> circle_test(const std::vector<RecordRow>& rows, std::s
     const long quadrant = ((static_cast<long>(std::llround(k)) % 4) + 4) % 4;
     g.angle_deg = 90.0 * static_cast<double>(quadrant);
     g.axis = quadrant % 2 == 0 ? x_axis : y_axis;  // X reverses at 0 and 180 deg, Y at 90 and 270
-    double peak = 0.0;
-    for (std::size_t i = b; i < e; ++i) {
+    auto in_window = [&](std::size_t i) {
       const double rel_deg = direction * (phi[i] - at) * 180.0 / kPi;
-      if (rel_deg < -10.0 || rel_deg > 30.0) continue;
-      const double d = err[i - b] - out.radial_error_median_m;
-      if (std::fabs(d) > std::fabs(peak)) peak = d;
+      return rel_deg >= -10.0 && rel_deg <= 30.0;
+    };
+    auto above = [&](std::size_t i) { return err[i - b] - out.radial_error_median_m; };
+    double peak = 0.0;
+    std::size_t at_peak = e;
+    for (std::size_t i = b; i < e; ++i) {
+      if (in_window(i) && std::fabs(above(i)) > std::fabs(peak)) {
+        peak = above(i);
+        at_peak = i;
+      }
     }
     g.height_m = peak;
+    if (at_peak < e && peak != 0.0) {
+      // Out from the peak while the error stays on its side beyond half of it.
+      auto beyond_half = [&](std::size_t i) { return in_window(i) && above(i) / peak >= 0.5; };
+      std::size_t lo = at_peak, hi = at_peak;
+      while (lo > b && beyond_half(lo - 1)) --lo;
+      while (hi + 1 < e && beyond_half(hi + 1)) ++hi;
+      g.width_deg = direction * (phi[hi] - phi[lo]) * 180.0 / kPi;
+    }
     out.glitches.push_back(g);
   }
   for (const auto& g : out.glitches) {
@@ -177,7 +191,8 @@ std::optional<CircleTest> circle_test(const std::vector<RecordRow>& rows, std::s
 nlohmann::json circle_json(const CircleTest& t) {
   nlohmann::json glitches = nlohmann::json::array();
   for (const auto& g : t.glitches) {
-    glitches.push_back({{"angle_deg", g.angle_deg}, {"axis", g.axis}, {"height_um", 1e6 * g.height_m}});
+    glitches.push_back({{"angle_deg", g.angle_deg}, {"axis", g.axis}, {"height_um", 1e6 * g.height_m},
+                        {"width_deg", g.width_deg}, {"width_mm", 1e3 * t.reference.r_m * g.width_deg * kPi / 180.0}});
   }
   auto circle = [](const Circle& c) {
     return nlohmann::json{{"centre_m", {c.cx_m, c.cy_m}}, {"radius_m", c.r_m}, {"rms_residual_um", 1e6 * c.rms_residual_m}};

@@ -108,7 +108,12 @@ void validate(const Params& p) {
 
 ProfileSet controller_profile(const Params& params, unsigned axis) {
   if (params.controller.profile == "plant") return plant_profile(params.plant, axis, false);
-  return load_profile_csv(params.controller.profile);
+  std::string path = params.controller.profile;
+  // Each axis its own scan: "{axis}" in the path is the axis number (runs/cal-{axis}/profile.csv).
+  for (std::size_t at = path.find("{axis}"); at != std::string::npos; at = path.find("{axis}", at)) {
+    path.replace(at, 6, std::to_string(axis));
+  }
+  return load_profile_csv(path);
 }
 
 }  // namespace tribo

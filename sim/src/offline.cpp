@@ -32,6 +32,7 @@ OfflineLoop::OfflineLoop(const Params& params, const ProfileSet& truth, const Pr
   }
   lost_.assign(axes, 0);
   written_.assign(axes, 0);
+  table_m_.assign(axes, params.plant.initial_position_m);
 }
 
 // RT-safe.
@@ -60,6 +61,7 @@ const control::SessionStep& OfflineLoop::cycle(unsigned a) noexcept {
     lost_[a] = 0;
   }
   plant.read(sample_, 0.0);
+  table_m_[a] = plant.emulator().table().table_position_m();
   control::SessionSample s;
   s.source = kTwinPlantId;
   s.seq = sample_.seq;

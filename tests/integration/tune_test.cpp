@@ -67,7 +67,7 @@ TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfte
   EXPECT_FALSE(tuned_fault) << "no envelope stop with the tuned gains";
   EXPECT_LT(tuned_m, 0.5 * configured_m) << "tuned " << tuned_m << " m RMS against " << configured_m;
 
-  // With the preset and tuned.yaml (its fade over the screw's wind-up, no standstill push), on point-to-point
+  // With the preset and tuned.yaml (its friction feedforward and lead, no standstill push), on point-to-point
   // moves: each stroke at rest within 100 ms of arriving, no reversal in any dwell.
   const fs::path moves = dir / "moves";
   std::vector<std::string> args{std::string(TRIBO_BIN_DIR) + "/tribo-sim", "--out", moves.string()};

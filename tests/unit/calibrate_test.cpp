@@ -126,6 +126,38 @@ TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpr
   EXPECT_LT(rigid.median_presliding_m, 1e-6);
 }
 
+// A two-mass ballscrew read at the motor (config/ballscrew-two-mass.yaml): the ramp winds the screw up, F / k, up
+// to 17 um at the breakaway, before the table moves. A 2 um threshold lies inside that and reads the winding, and
+// the scan counts those ramps; a threshold above it reads the breakaway at the force the creep became a slide.
+TEST(BreakawayScan, OnATwoMassAxisTheRampReadsTheBreakawayOnceItsThresholdExceedsTheScrewsWindUp) {
+  Params p = ballscrew();
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-two-mass.yaml", p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  auto scan_with = [&](double threshold_m) {
+    plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
+                            100e-6);
+    BreakawayConfig c = scan_config(p, 50, 2);
+    c.motion_threshold_m = threshold_m;
+    BreakawayScan scan(c);
+    run_scan(scan, emu, RunLimits{2000.0});
+    EXPECT_FALSE(scan.failed()) << scan.failure();
+    return scan;
+  };
+  const BreakawayScan inside = scan_with(2e-6), beyond = scan_with(3e-5);
+  const ProfileError in_err = compare_profiles(inside.profile(), truth, 1.0);
+  const ProfileError out_err = compare_profiles(beyond.profile(), truth, 1.0);
+  std::printf("[figure] two-mass ballscrew, ramp: 2 um threshold %.1f / %.1f %% (%zu of %zu ramps crept through), "
+              "30 um %.2f / %.2f %% (%zu)\n", 100 * in_err.forward_rms_rel, 100 * in_err.backward_rms_rel,
+              inside.creeps(), inside.count(), 100 * out_err.forward_rms_rel, 100 * out_err.backward_rms_rel,
+              beyond.creeps());
+  EXPECT_GT(in_err.forward_rms_rel, 0.3) << "the winding read as the breakaway";
+  EXPECT_GT(inside.creeps(), inside.count() / 2) << "and the scan says so";
+  EXPECT_LT(out_err.forward_rms_rel, 0.05);
+  EXPECT_LT(out_err.backward_rms_rel, 0.05);
+  EXPECT_LT(beyond.creeps(), inside.creeps());
+}
+
 // The contact's presliding distance d = F / sigma0 (issue 27: the staircase read its travel, 4.1 mm where d was
 // about 0.6 mm): the elastic steps follow LuGre's loading curve x = -d ln(1 - F / F_b), and the fit through them
 // reads d where the travel at the last step is several times it.

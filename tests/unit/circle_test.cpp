@@ -103,6 +103,8 @@ TEST(CircleTest, ABumpAfterTheNinetyDegreeCrossingIsItsGlitchAndTheOthersStayFla
   for (const auto& g : c->glitches) {
     if (g.angle_deg == 90.0) {
       EXPECT_NEAR(g.height_m, 40e-6, 1e-6);
+      // The Gaussian's full width at half height: 2 sqrt(ln 2) of its 2.5 deg scale.
+      EXPECT_NEAR(g.width_deg, 2.0 * std::sqrt(std::log(2.0)) * 2.5, 0.05);
       EXPECT_EQ(g.axis, 1u);
     } else {
       EXPECT_NEAR(g.height_m, 0.0, 1e-7) << "at " << g.angle_deg;

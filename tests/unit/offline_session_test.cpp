@@ -93,3 +93,39 @@ TEST(OfflineSession, WithPlantLossResumeTheSamePlantIsDrivenAgainWithoutAnEnable
   EXPECT_LE(resumed, 999u + 1u) << "the same plant's next sample in sequence resumes";
   EXPECT_EQ(rows.back().state, ControllerState::active);
 }
+
+// The twin's ballbar: where the table itself was at each sample. On a rigid table with an exact sensor it is the
+// record's position; on two masses read at the motor the table trails the motor by the screw's wind-up, the force
+// it carries over the stiffness (at constant speed: the friction), which the encoder's record does not show.
+TEST(OfflineSession, TheBallbarReadsTheTableBehindTheScrewNotTheMotorsEncoder) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml", p);
+  for (const char* s : {"plant.position_noise_m=0", "plant.encoder_resolution_m=0", "reference.shape=sine",
+                        "run.duration_s=2", "controller.kp_n_per_m=135141", "controller.kd_n_s_per_m=1836.66"}) {
+    set_param(s, p);
+  }
+  auto gap = [](const Params& q, double& friction_n) {
+    sim::OfflineLoop loop(q, plant_profile(q.plant), controller_profile(q), 0.0);
+    double worst_m = 0.0;
+    loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
+      // Mid-stroke of the first half period (2 s sine: the speed peaks at 1 s), the table sliding.
+      if (r.time_s < 0.9 || r.time_s > 1.1) return;
+      const double d = r.position_m - loop.table_position_m(r.axis);
+      if (std::fabs(d) > std::fabs(worst_m)) {
+        worst_m = d;
+        friction_n = r.true_friction_n;
+      }
+    });
+    return worst_m;
+  };
+  double friction_n = 0.0;
+  validate(p);
+  EXPECT_EQ(gap(p, friction_n), 0.0) << "rigid: the encoder reads the table";
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-two-mass.yaml", p);
+  validate(p);
+  const double wind_up_m = gap(p, friction_n);
+  // The screw carries the friction and the table's inertia (12 kg at under 0.3 m/s^2 here: under 4 N).
+  EXPECT_NEAR(wind_up_m, friction_n / p.plant.screw_stiffness_n_per_m, 4.0 / p.plant.screw_stiffness_n_per_m)
+      << "the motor leads by the wind-up";
+  EXPECT_GT(std::fabs(wind_up_m), 5e-6) << "a ballbar on the table sees what the encoder does not";
+}

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -207,4 +208,20 @@ TEST(Params, TheRegistryRefusesAKeyTwiceAndASectionSplitInTwo) {
   fine.set("s.b=0.5", t);
   EXPECT_EQ(t.b, 0.5);
   EXPECT_EQ(fine.to_yaml(t), "s:\n  a: 0\n  b: 0.5\n");
+}
+
+TEST(Params, AProfilePathWithAxisInItGivesEachAxisItsOwnScan) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("tribo_profiles_" + std::to_string(::getpid()));
+  for (int axis : {0, 1}) {
+    std::filesystem::create_directories(dir / ("cal-" + std::to_string(axis)));
+    std::ofstream out(dir / ("cal-" + std::to_string(axis)) / "profile.csv");
+    tribo::write_profile_csv(out, tribo::ProfileSet::symmetric(tribo::FrictionProfile(0.005, 0.0, {10.0 + axis, 20.0 + axis})));
+  }
+  tribo::Params p;
+  tribo::set_param("controller.profile=" + (dir / "cal-{axis}" / "profile.csv").string(), p);
+  EXPECT_DOUBLE_EQ(tribo::controller_profile(p, 0).forward.values_n()[0], 10.0);
+  EXPECT_DOUBLE_EQ(tribo::controller_profile(p, 1).forward.values_n()[0], 11.0);
+  EXPECT_THROW(tribo::controller_profile(p, 2), std::exception) << "no scan of axis 2: refused, not another's";
+  std::filesystem::remove_all(dir);
 }

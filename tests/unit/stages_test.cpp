@@ -98,6 +98,38 @@ TEST(Lookup, PredictionLooksAheadAndAtRestTheReferenceGivesTheDirection) {
   EXPECT_DOUBLE_EQ(resting.x_ahead_m, 0.3 + 0.0005);
 }
 
+TEST(Lookup, FeedforwardTakesTheReferencesDirectionTheMeasuredSpeedAndNothingWhileTheReferenceHolds) {
+  LookupConfig c;
+  c.predict_s = 0.002;
+  c.rest_direction = RestDirection::feedforward;
+  const LookupPoint against = lookup(c, 0.3, -0.5, 1.0);
+  EXPECT_EQ(against.direction, 0.5) << "the reference's sign, the measured speed along the map";
+  EXPECT_DOUBLE_EQ(against.x_ahead_m, 0.3 - 0.001) << "looked up where the table will be";
+  EXPECT_EQ(against.weight, 1.0);
+  const LookupPoint resting = lookup(c, 0.3, 0.0, -0.25);
+  EXPECT_LT(resting.direction, 0.0);
+  EXPECT_LT(std::fabs(resting.direction), 1e-6) << "at rest: the map's breakaway end";
+  EXPECT_EQ(lookup(c, 0.3, 0.2, 0.0).direction, 0.0) << "the reference holding (a dwell, the square wave): none";
+  c.feedforward_band_mps = 1e-3;
+  EXPECT_DOUBLE_EQ(lookup(c, 0.3, 0.0, 2.5e-4).weight, 0.25) << "a quarter through the band";
+  EXPECT_EQ(lookup(c, 0.3, 0.0, -5e-3).weight, 1.0) << "beyond the band: the whole friction";
+}
+
+TEST(Compensator, TheLeadIsTheCompensationOverTheScrewsStiffness) {
+  EstimatorConfig ec;
+  ec.observer.c_hat_initial = 1.5;
+  const FrictionEstimator e(ec, Scheme::position, two_segments(), 400.0);
+  CompensationConfig cc;
+  const StageSample s{0.7, -0.1, 0.0, 1e-3, false};
+  Compensator rigid(cc, PreslidingParams{}, two_segments(), 1.0, 0.0);
+  EXPECT_EQ(rigid.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), s, 1.0).lead_m, 0.0) << "off by default";
+  cc.lead_stiffness_n_per_m = 4e6;
+  Compensator screw(cc, PreslidingParams{}, two_segments(), 1.0, 0.0);
+  const Compensation c = screw.compute(e, lookup(LookupConfig{}, 0.7, -0.1, 0.0), s, 1.0);
+  EXPECT_DOUBLE_EQ(c.lead_m, c.compensation_n / 4e6);
+  EXPECT_LT(c.lead_m, 0.0) << "moving backward the motor leads backward";
+}
+
 TEST(Compensator, ThePapersCompensationIsTheEstimateAtTheSample) {
   EstimatorConfig ec;
   ec.observer.c_hat_initial = 1.5;

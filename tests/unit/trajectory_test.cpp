@@ -187,6 +187,22 @@ TEST(RestDirection, AtRestTheCompensationPushesTheWayTheReferenceMovesOnlyWhenAs
   EXPECT_EQ(p.controller.axis.lookup.rest_direction, RestDirection::reference);
 }
 
+TEST(RestDirection, TheLeadMovesThePdsSetpointByTheCompensationOverTheStiffness) {
+  AxisConfig c;
+  c.scheme = Scheme::position;
+  c.gains = PdGains{1000.0, 0.0};
+  c.estimator.observer.c_hat_initial = 0.5;
+  c.lookup.rest_direction = RestDirection::feedforward;
+  c.compensation.lead_stiffness_n_per_m = 1e6;
+  const ProfileSet profile{FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)),
+                           FrictionProfile(1.0, 0.0, std::vector<double>(10, 40.0)), false};
+  AxisController ctl(c, profile);
+  ctl.step(CycleInput{1, 1'000'000, 0.3, 0.0, 0.0, 0.3, 0.01, 0.0});
+  const CycleOutput out = ctl.step(CycleInput{2, 2'000'000, 0.3, 0.0, 0.0, 0.3, 0.01, 0.0});
+  EXPECT_NEAR(out.compensation_n, 0.5 * 40.0, 1e-12) << "at rest, the reference moving: its direction";
+  EXPECT_NEAR(out.pd_force_n, 1000.0 * 20.0 / 1e6, 1e-12) << "Kp times the wind-up the setpoint leads by";
+}
+
 TEST(RestDirection, ANonFiniteReferenceSpeedOrAccelerationIsRefusedWithZeroForce) {
   AxisConfig c;
   c.scheme = Scheme::none;

@@ -94,6 +94,9 @@ class BreakawayScan {
   // Every breakaway so far, in order. Safe to read from another thread only after finished() (or use count()).
   const std::vector<Breakaway>& measurements() const noexcept { return results_; }
   std::size_t count() const noexcept { return count_; }
+  // Ramps that crossed the motion threshold while still creeping elastically (a contact's presliding, a screw
+  // winding up between the encoder and the table), read below the breakaway: the threshold is inside that travel.
+  std::size_t creeps() const noexcept { return creeps_; }
   const BreakawayConfig& config() const noexcept { return config_; }
   double segment_m() const noexcept { return config_.period_m / config_.positions; }
 
@@ -125,6 +128,8 @@ class BreakawayScan {
   double hold_x_ = 0.0, ramp_t0_ = 0.0, ramp_f0_ = 0.0, command_ = 0.0;
   double last_still_force_ = 0.0;  // force of the period after the last sample still in the noise band
   bool armed_ = false;             // the previous sample was still in the band
+  double left_band_s_ = 0.0;       // when it left the band
+  std::size_t creeps_ = 0;
   // staircase (step_hold_s > 0)
   long step_ = 0;                  // the step held now, 0 = the ramp's start force
   double step_start_x_ = 0.0;      // position at the start of this step

@@ -25,7 +25,8 @@ struct ControllerParams {
         .with(&C::axis, AxisConfig::param_specs())
         .with(&C::envelope, EnvelopeLimits::param_specs())
         .add(param::text(&C::profile, "profile",
-            "'plant' (the plant's profile, as if measured exactly) or a profile CSV path"))
+            "'plant' (the plant's profile, as if measured exactly) or a profile CSV path; {axis} in it is the "
+            "axis number, for a scan per axis (runs/cal-{axis}/profile.csv)"))
         .with(&C::supervisor, SupervisorConfig::param_specs())
         .with(&C::session, SessionConfig::param_specs());
   }

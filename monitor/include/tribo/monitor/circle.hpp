@@ -4,7 +4,10 @@
 //   radial error e      |p - c_ref| - R_ref at each tick, outward positive (what a ballbar measures)
 //   circular deviation  G of ISO 230-4: max - min of the path's radius about its own least-squares centre
 //   quadrant glitch     at each axis reversal (X at 0 and 180 deg, Y at 90 and 270 deg), the peak of e - median(e)
-//                       from 10 deg before the crossing to 30 deg after it (where the stuck axis lags), signed
+//                       from 10 deg before the crossing to 30 deg after it (where the stuck axis lags), signed;
+//                       its width the angle over which it stays beyond half its height around the peak (a CNC's
+//                       reversal compensation is judged by both: a narrow spike is filtered by the part, a wide one
+//                       is a form error)
 // Evaluated over the last whole revolution that starts at least 90 deg after the reference started (the lead-in
 // arc, outside the evaluation as in ISO 230-4). Pure: the record in, numbers out.
 #include <cstdint>
@@ -33,6 +36,7 @@ struct QuadrantGlitch {
   double angle_deg = 0.0;   // 0, 90, 180 or 270: where the path crosses the quadrant
   std::uint32_t axis = 0;   // the axis that reverses there
   double height_m = 0.0;    // signed peak of e - median(e) in the window
+  double width_deg = 0.0;   // full width at half height around the peak, within the window (0: no glitch)
 };
 
 struct CircleTest {

@@ -126,7 +126,7 @@ void print_param_table(std::ostream& out);
 std::string params_to_yaml(const Params& params);
 
 // The controller's model profile of an axis: controller.profile = plant is the plant's before its shift (as it
-// was measured; plant::plant_profile), or a profile CSV.
+// was measured; plant::plant_profile), or a profile CSV ("{axis}" in its path replaced by the axis number).
 using plant::plant_profile;
 ProfileSet controller_profile(const Params& params, unsigned axis = 0);
 

@@ -70,6 +70,10 @@ class OfflineLoop {
   control::AxisSession& session(unsigned axis) { return sessions_.at(axis); }
   control::AxisController& controller(unsigned axis) { return sessions_.at(axis).core(); }
   plant::VirtualPlant& plant(unsigned axis) { return plants_.at(axis); }
+  // Where the table itself was at the last sample of `axis` (not the encoder's reading of it): what a ballbar on
+  // the table measures. The same as the true position the encoder reads unless the axis is two masses read at the
+  // motor, whose screw winds up between the encoder and the table.
+  double table_position_m(unsigned axis) const { return table_m_.at(axis); }
 
  private:
   // RT-safe: one cycle of one axis, read -> session -> write.
@@ -84,6 +88,7 @@ class OfflineLoop {
   std::vector<plant::VirtualPlant> plants_;
   std::vector<std::uint8_t> lost_;     // the controller's watchdog saw the plant of this axis silent
   std::vector<std::uint8_t> written_;  // the plant has a command of this controller
+  std::vector<double> table_m_;        // the table's own position at the last sample, per axis
   PlantReading sample_;
   control::SessionStep step_;
   std::int64_t t0_ns_ = 0;
