@@ -223,20 +223,33 @@ int compare(const Params& base_params, const std::string& out_dir) {
 }
 
 // The circular test (ISO 230-4) of each scheme of the comparison on the base parameters' circle: one table
-// (circle.md) and one ballbar plot of them all (circle.png).
+// (circle.md) and one ballbar plot of them all (circle.png). The base's gains and friction map serve every scheme;
+// its feedforward and lead (tribo tune's for a two-mass axis) only the last, tribo's best for the circle.
 int compare_circle(const Params& base, const std::string& out_dir) {
   const std::string robust = "@" + tribo::data_file("controller-robust.yaml").string();
+  auto without_feedforward = [](std::vector<std::string> v) {
+    for (const char* s : {"controller.rest_direction=velocity", "controller.feedforward_band_mps=0",
+                          "controller.lead_stiffness_n_per_m=0"}) {
+      v.insert(v.begin(), s);
+    }
+    return v;
+  };
   const std::vector<Variant> variants = {
-      {"none", {"controller.scheme=none"}},
-      {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
-      {"paper (position)", paper_method()},
-      {"reference direction at rest", paper_method({"controller.rest_direction=reference"})},
-      {"standstill breakaway", paper_method({"controller.standstill=breakaway"})},
-      {"both", paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"})},
-      {"phase tracking", paper_method({"controller.phase_candidates=200"})},
-      {"robust preset", {"controller.scheme=position", robust}},
+      {"none", without_feedforward({"controller.scheme=none"})},
+      {"constant", without_feedforward({"controller.scheme=constant", "controller.observer_input=command"})},
+      {"paper (position)", without_feedforward(paper_method())},
+      {"reference direction at rest", without_feedforward(paper_method({"controller.rest_direction=reference"}))},
+      {"standstill breakaway", without_feedforward(paper_method({"controller.standstill=breakaway"}))},
+      {"both", without_feedforward(
+                   paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"}))},
+      {"phase tracking", without_feedforward(paper_method({"controller.phase_candidates=200"}))},
+      {"robust preset", without_feedforward({"controller.scheme=position", robust})},
+      // The reference's direction, the screw's wind-up led (the base's lead_stiffness_n_per_m), each direction's
+      // profile; no standstill push and no phase tracking (on the two-mass circle both cost: G 24 against 31 um
+      // with the true profile, 42 against 67 um with the scans', 2026-12-24).
       {"friction feedforward", {"controller.scheme=asymmetric", robust, "controller.rest_direction=feedforward",
-                                "controller.feedforward_band_mps=1e-4", "controller.standstill=off"}},
+                                "controller.feedforward_band_mps=1e-4", "controller.standstill=off",
+                                "controller.phase_candidates=0"}},
   };
   fs::create_directories(out_dir);
   std::string table =
