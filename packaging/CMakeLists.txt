@@ -22,6 +22,7 @@ install(FILES ${CMAKE_SOURCE_DIR}/config/qos.xml ${CMAKE_SOURCE_DIR}/config/qos-
               ${CMAKE_SOURCE_DIR}/config/ballscrew.yaml ${CMAKE_SOURCE_DIR}/config/drive.yaml
               ${CMAKE_SOURCE_DIR}/config/paper-lugre.yaml ${CMAKE_SOURCE_DIR}/config/ballscrew-lugre.yaml
               ${CMAKE_SOURCE_DIR}/config/controller-robust.yaml ${CMAKE_SOURCE_DIR}/config/xy-circle.yaml
+              ${CMAKE_SOURCE_DIR}/config/controller-feedforward.yaml ${CMAKE_SOURCE_DIR}/config/ballscrew-two-mass.yaml
               ${CMAKE_SOURCE_DIR}/config/foxglove-layout.json
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tribo)
 # /etc when the prefix is /usr (GNUInstallDirs); these are the package's conffiles (debian/conffiles).

@@ -244,12 +244,9 @@ int compare_circle(const Params& base, const std::string& out_dir) {
                    paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"}))},
       {"phase tracking", without_feedforward(paper_method({"controller.phase_candidates=200"}))},
       {"robust preset", without_feedforward({"controller.scheme=position", robust})},
-      // The reference's direction, the screw's wind-up led (the base's lead_stiffness_n_per_m), each direction's
-      // profile; no standstill push and no phase tracking (on the two-mass circle both cost: G 24 against 31 um
-      // with the true profile, 42 against 67 um with the scans', 2026-12-24).
-      {"friction feedforward", {"controller.scheme=asymmetric", robust, "controller.rest_direction=feedforward",
-                                "controller.feedforward_band_mps=1e-4", "controller.standstill=off",
-                                "controller.phase_candidates=0"}},
+      // config/controller-feedforward.yaml: the reference's direction, each direction's profile, no standstill
+      // push, no phase tracking; the screw's wind-up led by the base's lead_stiffness_n_per_m (tuned.yaml's).
+      {"friction feedforward", {"@" + tribo::data_file("controller-feedforward.yaml").string()}},
   };
   fs::create_directories(out_dir);
   std::string table =

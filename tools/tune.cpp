@@ -134,11 +134,10 @@ int run(const Options& o) {
     if (windup_m > 0.0) {
       std::snprintf(line, sizeof line,
                     "  # The motor winds the screw up %.3g um before the table moves (the model profile's largest "
-                    "breakaway, %.4g N,\n  # over the stiffness). The compensation follows the reference's "
-                    "direction (none while it holds),\n  # turning through 0.1 mm/s of it at a reversal, and the "
-                    "setpoint leads by its wind-up; no standstill\n  # push (at these gains it hunts; "
-                    "docs/tuning.md, docs/circle.md).\n  rest_direction: feedforward\n"
-                    "  feedforward_band_mps: 1.0e-4\n  lead_stiffness_n_per_m: %.6g\n  standstill: off\n",
+                    "breakaway, %.4g N,\n  # over the stiffness): the setpoint leads the reference by the "
+                    "compensation over it, and no standstill\n  # push (at these gains it hunts). With "
+                    "controller-feedforward.yaml before this file (docs/tuning.md).\n"
+                    "  lead_stiffness_n_per_m: %.6g\n  standstill: off\n",
                     windup_m * 1e6, breakaway_n, axis.stiffness_n_per_m);
       y << line;
     }

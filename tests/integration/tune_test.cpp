@@ -67,12 +67,12 @@ TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfte
   EXPECT_FALSE(tuned_fault) << "no envelope stop with the tuned gains";
   EXPECT_LT(tuned_m, 0.5 * configured_m) << "tuned " << tuned_m << " m RMS against " << configured_m;
 
-  // With the preset and tuned.yaml (its friction feedforward and lead, no standstill push), on point-to-point
-  // moves: each stroke at rest within 100 ms of arriving, no reversal in any dwell.
+  // With the feedforward preset and tuned.yaml (its lead, no standstill push), on point-to-point moves: each
+  // stroke at rest within 100 ms of arriving, no reversal in any dwell.
   const fs::path moves = dir / "moves";
   std::vector<std::string> args{std::string(TRIBO_BIN_DIR) + "/tribo-sim", "--out", moves.string()};
   for (const std::string& c : {src + "/config/ballscrew.yaml", src + "/config/ballscrew-two-mass.yaml",
-                              src + "/config/controller-robust.yaml", (dir / "tune" / "tuned.yaml").string()}) {
+                              src + "/config/controller-feedforward.yaml", (dir / "tune" / "tuned.yaml").string()}) {
     args.insert(args.end(), {"--config", c});
   }
   for (const char* s : {"reference.shape=move", "reference.move_speed_mps=0.05", "reference.move_accel_mps2=1",
@@ -128,5 +128,61 @@ TEST(Tune, TheIdentifiedTwoMassAxisIsTheTrueOneWithinFivePercentAndItsTunedGains
   EXPECT_GE(on_true["phase_margin_deg"].get<double>(), 44.0) << "45 asked on the model identified";
   EXPECT_GE(on_true["gain_margin_db"].get<double>(), 6.0);
   EXPECT_LT(on_true["closed_loop_pole_radius"].get<double>(), 1.0);
+  if (!HasFailure()) fs::remove_all(dir);
+}
+
+// The circle (ISO 230-4) on two two-mass ballscrew axes, from scratch as a machine builder commissions them:
+// tribo calibrate breakaway on each axis (its threshold above the screw's wind-up), tribo calibrate speed,
+// tribo tune, then tribo-sim's circle comparison with the files they wrote. Read by a ballbar on the tables:
+// the feedforward preset cuts the quadrant glitch to a tenth of the uncompensated one and the circular deviation
+// to a quarter of the robust preset's, every glitch has a width, and the motor's encoder misses the screw's
+// wind-up that the ballbar sees.
+TEST(Tune, OnTheTwoMassCircleCalibratedAndTunedFromScratchTheFeedforwardPresetCutsTheGlitchToATenth) {
+  const fs::path dir = fs::temp_directory_path() / ("tribo_circle_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string log = dir.string() + ".log", src = TRIBO_SOURCE_DIR, tribo = std::string(TRIBO_BIN_DIR) + "/tribo";
+  const std::vector<std::string> axes{"--config", src + "/config/ballscrew.yaml", "--config",
+                                      src + "/config/ballscrew-two-mass.yaml", "--config",
+                                      src + "/config/xy-circle.yaml"};
+  // The command and its subcommands, the axes' files, then the rest (later files override earlier ones).
+  auto with_axes = [&](std::vector<std::string> head, const std::vector<std::string>& rest) {
+    head.insert(head.end(), axes.begin(), axes.end());
+    head.insert(head.end(), rest.begin(), rest.end());
+    return head;
+  };
+  for (const char* axis : {"0", "1"}) {
+    ASSERT_EQ(wait_for(spawn(with_axes({tribo, "calibrate", "breakaway"},
+                                       {"--offline", "--axis", axis, "--motion-threshold", "3e-5", "--out",
+                                        (dir / ("cal-" + std::string(axis))).string()}), log)), 0) << "see " << log;
+  }
+  const std::string profiles = "controller.profile=" + (dir / "cal-{axis}" / "profile.csv").string();
+  ASSERT_EQ(wait_for(spawn(with_axes({tribo, "calibrate", "speed"},
+                                     {"--offline", "--set", profiles, "--out", (dir / "speed").string()}), log)), 0)
+      << "see " << log;
+  ASSERT_EQ(wait_for(spawn(with_axes({tribo, "tune"}, {"--out", (dir / "tune").string()}), log)), 0) << "see " << log;
+  ASSERT_EQ(wait_for(spawn(with_axes({std::string(TRIBO_BIN_DIR) + "/tribo-sim"},
+                                     {"--config", (dir / "speed" / "friction.yaml").string(), "--config",
+                                      (dir / "tune" / "tuned.yaml").string(), "--set", profiles, "--delay-us", "100",
+                                      "--compare", "--out", (dir / "circle").string()}), log)), 0) << "see " << log;
+  std::ifstream in(dir / "circle" / "circle.json");
+  std::map<std::string, nlohmann::json> by_scheme;
+  for (const auto& v : nlohmann::json::parse(in)) by_scheme[v["scheme"].get<std::string>()] = v;
+  ASSERT_TRUE(by_scheme.count("none") && by_scheme.count("robust preset") && by_scheme.count("friction feedforward"));
+  auto glitch_um = [&](const char* s) { return by_scheme[s]["circle"]["quadrant_glitch_um"]["mean"].get<double>(); };
+  auto g_um = [&](const char* s, const char* at = "circle") {
+    return by_scheme[s][at]["circular_deviation_um"].get<double>();
+  };
+  std::cout << "[figure] two-mass circle from scratch: G " << g_um("none") << " / " << g_um("robust preset") << " / "
+            << g_um("friction feedforward") << " um (none / robust preset / feedforward), glitch "
+            << glitch_um("none") << " / " << glitch_um("robust preset") << " / " << glitch_um("friction feedforward")
+            << " um\n";
+  EXPECT_LT(glitch_um("friction feedforward"), 0.1 * glitch_um("none"));
+  EXPECT_LT(g_um("friction feedforward"), 0.25 * g_um("robust preset"));
+  for (const auto& g : by_scheme["friction feedforward"]["circle"]["glitches"]) {
+    EXPECT_GT(g["width_deg"].get<double>(), 0.0) << "at " << g["angle_deg"];
+    EXPECT_LT(g["width_deg"].get<double>(), 40.0) << "within the window, at " << g["angle_deg"];
+  }
+  EXPECT_GT(std::fabs(g_um("friction feedforward", "circle_at_encoder") - g_um("friction feedforward")), 1.0)
+      << "the screw's wind-up lies between the encoder and the ballbar";
   if (!HasFailure()) fs::remove_all(dir);
 }
