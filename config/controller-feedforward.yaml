@@ -16,10 +16,11 @@ controller:
                                 # (the quadrant glitch), and at rest it does not switch with the encoder's counts
   feedforward_band_mps: 1.0e-4  # ... turning through 0.1 mm/s of the reference's speed: 9 ms at the circle's
                                 # reversal (2 m/min on R 50 mm), so the swing of twice the friction does not kick
-                                # a screw's axial mode (0.03 mm/s: 38 against 31 um of G; 1 mm/s: 37)
+                                # a screw's axial mode (G on the two-mass circle: a step 49 um, 0.03 mm/s 38,
+                                # 0.1 31, 1 mm/s 37; docs/circle.md)
   standstill: off               # no push at rest: with the reference holding the table rests where friction holds
                                 # it, and every push tried at a tuned loop's gains hunts (docs/tuning.md)
   phase_candidates: 0           # no phase tracking: on the two-mass circle it cost G 31 against 24 um with the
-                                # true profile, 67 against 42 um with the scans' (2026-12-24)
+                                # true profile, 67 against 42 um with the scans' (2026-12-24, at 0 delay)
 # The screw's wind-up (controller.lead_stiffness_n_per_m) is the axis's: tribo tune writes it for a two-mass axis
 # read at the motor.

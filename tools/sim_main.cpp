@@ -223,9 +223,10 @@ int compare(const Params& base_params, const std::string& out_dir) {
 }
 
 // The circular test (ISO 230-4) of each scheme of the comparison on the base parameters' circle: one table
-// (circle.md) and one ballbar plot of them all (circle.png). The base's gains and friction map serve every scheme;
-// its feedforward and lead (tribo tune's for a two-mass axis) only the last, tribo's best for the circle.
-int compare_circle(const Params& base, const std::string& out_dir) {
+// (circle.md) and one ballbar plot of them all (circle.png), each command delay_s after its sample (--delay-us).
+// The base's gains and friction map serve every scheme; its feedforward and lead (tribo tune's for a two-mass
+// axis) only the last, tribo's best for the circle.
+int compare_circle(const Params& base, const std::string& out_dir, double delay_s) {
   const std::string robust = "@" + tribo::data_file("controller-robust.yaml").string();
   auto without_feedforward = [](std::vector<std::string> v) {
     for (const char* s : {"controller.rest_direction=velocity", "controller.feedforward_band_mps=0",
@@ -244,6 +245,8 @@ int compare_circle(const Params& base, const std::string& out_dir) {
                    paper_method({"controller.rest_direction=reference", "controller.standstill=breakaway"}))},
       {"phase tracking", without_feedforward(paper_method({"controller.phase_candidates=200"}))},
       {"robust preset", without_feedforward({"controller.scheme=position", robust})},
+      {"paper with feedforward", without_feedforward(paper_method(
+                                     {"controller.rest_direction=feedforward", "controller.feedforward_band_mps=1e-4"}))},
       // config/controller-feedforward.yaml: the reference's direction, each direction's profile, no standstill
       // push, no phase tracking; the screw's wind-up led by the base's lead_stiffness_n_per_m (tuned.yaml's).
       {"friction feedforward", {"@" + tribo::data_file("controller-feedforward.yaml").string()}},
@@ -265,7 +268,7 @@ int compare_circle(const Params& base, const std::string& out_dir) {
     std::vector<monitor::RecordRow> rows, table_rows;
     rows.reserve(static_cast<std::size_t>(run.run.axes * run.run.duration_s / run.rt.period_s) + 1);
     table_rows.reserve(rows.capacity());
-    OfflineLoop loop(run, plant_profile(run.plant), controller_profile(run), 0.0);
+    OfflineLoop loop(run, plant_profile(run.plant), controller_profile(run), delay_s);
     loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
       rows.push_back(r);
       table_rows.push_back(r);
@@ -369,7 +372,10 @@ int main(int argc, char** argv) {
     if (params.run.duration_s <= 0.0) throw std::invalid_argument("run.duration_s must be > 0 offline");
     validate(params);
     if (out_dir.empty()) out_dir = params.run.out_dir;
-    if (comparison) return params.reference.shape == control::Shape::circle ? compare_circle(params, out_dir) : compare(params, out_dir);
+    if (comparison) {
+      return params.reference.shape == control::Shape::circle ? compare_circle(params, out_dir, delay_us * 1e-6)
+                                                              : compare(params, out_dir);
+    }
     const std::vector<std::string> list = schemes.empty() ? std::vector<std::string>{param::choice_name(params.controller.axis.scheme)}
                                                           : split(schemes);
     const ProfileSet truth = plant_profile(params.plant);
