@@ -114,7 +114,8 @@ json summarize(const std::vector<RecordRow>& rows, std::size_t b, std::size_t e,
   for (const StrokeEnd& se : stroke_ends(rows, b, e)) {
     ends.push_back({{"arrived", se.arrived}, {"settle_s", number_or_null(se.settle_s)},
                     {"dwell_reversals", se.dwell_reversals}, {"c_hat_drift", number_or_null(se.c_hat_drift)},
-                    {"end_error_m", number_or_null(se.end_error_m)}});
+                    {"end_error_m", number_or_null(se.end_error_m)},
+                    {"overshoot_m", number_or_null(se.overshoot_m)}});
   }
   s["stroke_ends"] = ends;
 

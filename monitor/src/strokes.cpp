@@ -32,6 +32,10 @@ std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size
     }
     const double from = s0 > b ? rows[s0 - 1].setpoint_m : rows[s0].position_m;
     const double band = 0.01 * std::fabs(rows[stopped].setpoint_m - from);
+    const double direction = rows[stopped].setpoint_m > from ? 1.0 : (rows[stopped].setpoint_m < from ? -1.0 : 0.0);
+    for (std::size_t i = stopped; i < s1; ++i) {
+      r.overshoot_m = std::fmax(r.overshoot_m, direction * (rows[i].position_m - rows[i].setpoint_m));
+    }
     std::size_t arrival = s1;
     for (std::size_t i = stopped; i < s1; ++i) {
       if (std::fabs(rows[i].position_m - rows[i].setpoint_m) <= band) {
@@ -46,12 +50,12 @@ std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size
         if (std::fabs(rows[i].velocity_mps) > rest_speed_mps) last_motion = i;
       }
       r.settle_s = rows[last_motion].time_s - rows[arrival].time_s;
-      int direction = 0;
+      int moving = 0;
       for (std::size_t i = (arrival + s1) / 2; i < s1; ++i) {
         const double v = rows[i].velocity_mps;
         const int d = v > rest_speed_mps ? 1 : (v < -rest_speed_mps ? -1 : 0);
-        if (d != 0 && direction != 0 && d != direction) ++r.dwell_reversals;
-        if (d != 0) direction = d;
+        if (d != 0 && moving != 0 && d != moving) ++r.dwell_reversals;
+        if (d != 0) moving = d;
       }
       const double c0 = rows[arrival].c_hat, c1 = rows[s1 - 1].c_hat;
       r.c_hat_drift = std::isfinite(c0) && std::isfinite(c1) && c0 != 0.0 ? c1 / c0 - 1.0

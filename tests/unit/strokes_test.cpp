@@ -53,3 +53,24 @@ TEST(Strokes, AMoveIsOneStrokeAndArrivesAfterItsSetpointStopped) {
   EXPECT_NEAR(ends[1].settle_s, 0.0, 1e-12);
   EXPECT_NEAR(ends[1].end_error_m, 0.0, 1e-15);
 }
+
+TEST(Strokes, AnOvershootIsHowFarTheTablePassedTheSetpointInTheStrokesDirection) {
+  std::vector<double> sp(300, 0.0);
+  for (std::size_t i = 100; i < 300; ++i) sp[i] = 0.01;
+  auto rows = record(sp, 5);
+  // Past the target by 3 um at row 130, back by 200; and behind it by 8 um at 250 (not an overshoot).
+  rows[130].position_m += 3e-6;
+  rows[250].position_m -= 8e-6;
+  auto ends = monitor::stroke_ends(rows, 0, rows.size());
+  ASSERT_EQ(ends.size(), 2u);
+  EXPECT_NEAR(ends[1].overshoot_m, 3e-6, 1e-15);
+  // The same stroke backward: past the target is below it.
+  for (auto& r : rows) {
+    r.setpoint_m = -r.setpoint_m;
+    r.position_m = -r.position_m;
+    r.velocity_mps = -r.velocity_mps;
+  }
+  ends = monitor::stroke_ends(rows, 0, rows.size());
+  EXPECT_NEAR(ends[1].overshoot_m, 3e-6, 1e-15);
+  EXPECT_EQ(monitor::stroke_ends(record(sp, 5), 0, 300)[1].overshoot_m, 0.0) << "a table that only lags";
+}

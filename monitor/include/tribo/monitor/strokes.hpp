@@ -6,6 +6,8 @@
 //                      limit cycle keeps reversing
 //   c_hat_drift        c^ at the end of the dwell / c^ at the arrival - 1 (what the dwell taught the observer)
 //   end_error_m        x - x_d at the end of the stroke
+//   overshoot_m        the furthest the table went past the setpoint in the stroke's direction once the setpoint
+//                      stopped (0 if it never did): a machine's "no overshoot beyond 1 um"
 // Pure: the record in, numbers out.
 #include <cstddef>
 #include <vector>
@@ -20,6 +22,7 @@ struct StrokeEnd {
   std::size_t dwell_reversals = 0;
   double c_hat_drift = 0.0;  // NaN when c^ is not estimated (scheme none) or was 0 at the arrival
   double end_error_m = 0.0;
+  double overshoot_m = 0.0;
 };
 
 // Where the strokes of rows[b, e) start (after b): where the setpoint changes after it held still (a square
