@@ -235,6 +235,7 @@ int main(int argc, char** argv) {
   tune_cmd->add_option("--noise-share", tune.noise_share, "one encoder count may move the command by this share of "
                        "controller.force_limit_n (default 0.05)")
       ->check(CLI::Range(1e-4, 1.0));
+  tune_cmd->add_flag("--no-notch", tune.no_notch, "on a two-mass axis, do not try a notch at its mode (PD alone)");
 
   std::string keys_dir, keys_role, keys_protection = "encrypt";
   int keys_days = 365;

@@ -91,9 +91,11 @@ int run(const Options& o) {
   goals.phase_margin_deg = o.phase_margin_deg;
   goals.gain_margin_db = o.gain_margin_db;
   goals.noise_share = o.noise_share;
+  goals.notch = !o.no_notch;
   goals.force_limit_n = p.controller.axis.output.force_limit_n;
   const calibrate::Tuning t = calibrate::tune(axis, goals);
-  const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m};
+  const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m,
+                                     p.controller.axis.notch};
   const calibrate::Margins before = calibrate::margins(axis, configured);
 
   // A two-mass axis read at the motor: the screw's wind-up before the table breaks away, F_b / k.
@@ -131,6 +133,15 @@ int run(const Options& o) {
     std::snprintf(line, sizeof line, "  kp_n_per_m: %.6g\n  kd_n_s_per_m: %.6g\n  mass_kg: %.6g\n",
                   t.gains.kp_n_per_m, t.gains.kd_n_s_per_m, axis.moving_mass_kg());
     y << line;
+    if (t.gains.notch.on()) {
+      std::snprintf(line, sizeof line,
+                    "  # A notch at the axial mode on the PD's force: without it the mode holds the loop lower.\n"
+                    "  notch_hz: %.6g\n  notch_zeta: %.6g\n  notch_depth: %.6g\n",
+                    t.gains.notch.hz, t.gains.notch.zeta, t.gains.notch.depth);
+    } else {
+      std::snprintf(line, sizeof line, "  notch_hz: 0\n");
+    }
+    y << line;
     if (windup_m > 0.0) {
       std::snprintf(line, sizeof line,
                     "  # The motor winds the screw up %.3g um before the table moves (the model profile's largest "
@@ -162,6 +173,7 @@ int run(const Options& o) {
       {"goals", {{"phase_margin_deg", goals.phase_margin_deg}, {"gain_margin_db", goals.gain_margin_db},
                  {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n}}},
       {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},
+                 {"notch", {{"hz", t.gains.notch.hz}, {"zeta", t.gains.notch.zeta}, {"depth", t.gains.notch.depth}}},
                  {"margins", margins_json(t.margins)}, {"limit", t.limit}, {"why", t.why},
                  {"encoder_count_force_n", t.noise_n}}},
       {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
@@ -173,7 +185,9 @@ int run(const Options& o) {
   std::printf("axis: %s\n", model.str().c_str());
   std::printf("configured: Kp %.6g N/m, Kd %.6g N s/m: %s\n", configured.kp_n_per_m, configured.kd_n_s_per_m,
               describe(before).c_str());
-  std::printf("tuned:      Kp %.6g N/m, Kd %.6g N s/m: %s\n", t.gains.kp_n_per_m, t.gains.kd_n_s_per_m,
+  std::printf("tuned:      Kp %.6g N/m, Kd %.6g N s/m%s: %s\n", t.gains.kp_n_per_m, t.gains.kd_n_s_per_m,
+              t.gains.notch.on() ? (", notch at " + std::to_string(std::lround(t.gains.notch.hz)) + " Hz").c_str()
+                                 : "",
               describe(t.margins).c_str());
   std::printf("limited by the %s: %s\nwritten: %s (tune.json, bode.csv%s)\n", t.limit.c_str(), t.why.c_str(),
               (out / "tuned.yaml").c_str(), warnings.empty() && tribo::monitor::have_gnuplot() ? ", bode.png" : "");

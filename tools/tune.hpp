@@ -19,6 +19,7 @@ struct Options {
   double phase_margin_deg = 45.0;
   double gain_margin_db = 6.0;
   double noise_share = 0.05;      // one encoder count may move the command by this share of the force limit
+  bool no_notch = false;          // a two-mass axis: the PD alone, no notch at its mode tried
 };
 
 int run(const Options& options);

@@ -35,39 +35,17 @@ void check(const AxisModel& a) {
 }
 
 // The axis sampled: x_{k+1} = Phi x_k + G0 u_k + G1 u_{k-1} (u_k takes effect tau after sample k and holds to the
-// next one's tau), its encoder's position y = Cy x and velocity Cv x. States: [x, v] rigid, [x1, v1, x2, v2].
+// next one's tau), its encoder's position y = Cy x and velocity Cv x. States: [x, v] rigid, [x1, v1, x2, v2],
+// [x1, v1] the two masses with the table stuck.
 struct Sampled {
   Eigen::MatrixXd phi;
   Eigen::VectorXd g0, g1;
   Eigen::RowVectorXd cy, cv;
 };
 
-Sampled sample(const AxisModel& a) {
-  const bool two = a.two_mass();
-  const int n = two ? 4 : 2;
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
-  Eigen::VectorXd B = Eigen::VectorXd::Zero(n);
-  Sampled d;
-  d.cy = Eigen::RowVectorXd::Zero(n);
-  d.cv = Eigen::RowVectorXd::Zero(n);
-  const double b = a.viscous_n_s_per_m;
-  if (!two) {
-    const double m = a.moving_mass_kg();
-    A << 0, 1, 0, -b / m;
-    B << 0, 1 / m;
-    d.cy(0) = 1;
-    d.cv(1) = 1;
-  } else {
-    const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, c = a.damping_n_s_per_m;
-    A << 0, 1, 0, 0,  //
-        -k / m1, -c / m1, k / m1, c / m1,  //
-        0, 0, 0, 1,  //
-        k / m2, c / m2, -k / m2, -(c + b) / m2;
-    B << 0, 1 / m1, 0, 0;
-    const int at = a.encoder_at_table ? 2 : 0;
-    d.cy(at) = 1;
-    d.cv(at + 1) = 1;
-  }
+// The continuous model x' = A x + B u carried over the period, u_k acting from tau on.
+Sampled discretised(const AxisModel& a, const Eigen::MatrixXd& A, const Eigen::VectorXd& B) {
+  const auto n = A.rows();
   // exp([[A, B], [0, 0]] t) = [[e^{At}, int_0^t e^{As} ds B], [0, 1]]
   auto hold = [&](double t, Eigen::MatrixXd& e, Eigen::VectorXd& integral) {
     Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 1, n + 1);
@@ -81,9 +59,52 @@ Sampled sample(const AxisModel& a) {
   Eigen::VectorXd int_rest, int_delay;
   hold(a.period_s - a.delay_s, e_rest, int_rest);  // u_k from tau to T
   hold(a.delay_s, e_delay, int_delay);             // u_{k-1} over the first tau
+  Sampled d;
   d.phi = e_rest * e_delay;
   d.g0 = int_rest;
   d.g1 = e_rest * int_delay;
+  d.cy = Eigen::RowVectorXd::Zero(n);
+  d.cv = Eigen::RowVectorXd::Zero(n);
+  return d;
+}
+
+Sampled sample(const AxisModel& a) {
+  const double b = a.viscous_n_s_per_m;
+  if (!a.two_mass()) {
+    const double m = a.moving_mass_kg();
+    Eigen::MatrixXd A(2, 2);
+    A << 0, 1, 0, -b / m;
+    Eigen::VectorXd B(2);
+    B << 0, 1 / m;
+    Sampled d = discretised(a, A, B);
+    d.cy(0) = 1;
+    d.cv(1) = 1;
+    return d;
+  }
+  const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, c = a.damping_n_s_per_m;
+  if (a.table_stuck) {  // the motor side on the screw, the table held; a linear scale reads nothing moving
+    Eigen::MatrixXd A(2, 2);
+    A << 0, 1, -k / m1, -c / m1;
+    Eigen::VectorXd B(2);
+    B << 0, 1 / m1;
+    Sampled d = discretised(a, A, B);
+    if (!a.encoder_at_table) {
+      d.cy(0) = 1;
+      d.cv(1) = 1;
+    }
+    return d;
+  }
+  Eigen::MatrixXd A(4, 4);
+  A << 0, 1, 0, 0,  //
+      -k / m1, -c / m1, k / m1, c / m1,  //
+      0, 0, 0, 1,  //
+      k / m2, c / m2, -k / m2, -(c + b) / m2;
+  Eigen::VectorXd B(4);
+  B << 0, 1 / m1, 0, 0;
+  Sampled d = discretised(a, A, B);
+  const int at = a.encoder_at_table ? 2 : 0;
+  d.cy(at) = 1;
+  d.cv(at + 1) = 1;
   return d;
 }
 
@@ -104,7 +125,7 @@ AtZ sampled_response(const AxisModel& a, const Sampled& d, double w) {
 std::complex<double> sampled_loop(const AxisModel& a, const Sampled& d, const Gains& g, double w) {
   const auto [z, y, v] = sampled_response(a, d, w);
   const cd velocity = a.encoder_resolution_m > 0.0 ? y * (1.0 - 1.0 / z) / a.period_s : v;
-  return g.kp_n_per_m * y + g.kd_n_s_per_m * velocity;
+  return (g.kp_n_per_m * y + g.kd_n_s_per_m * velocity) * notch_biquad(g.notch, a.period_s).at(w, a.period_s);
 }
 
 double nyquist_hz(const AxisModel& a) { return 0.5 / a.period_s; }
@@ -115,7 +136,8 @@ std::vector<double> grid_hz(const AxisModel& a, int points) {
   std::vector<double> f(static_cast<std::size_t>(points));
   const double lo = std::log(kLowestHz), hi = std::log(nyquist_hz(a));
   for (int i = 0; i < points; ++i) f[static_cast<std::size_t>(i)] = std::exp(lo + (hi - lo) * i / (points - 1));
-  const double mode_hz = a.resonance_rad_s() / (2.0 * kPi);
+  const double mode_hz = (a.table_stuck && a.two_mass() ? std::sqrt(a.stiffness_n_per_m / a.motor_mass_kg)
+                                                         : a.resonance_rad_s()) / (2.0 * kPi);
   if (mode_hz > 0.0) {
     const int extra = points / 4;
     for (int i = 0; i < extra; ++i) {
@@ -166,7 +188,7 @@ Margins margins_on(const AxisModel& a, const Gains& g, int points) {
       // The first crossover's margin is 180 + its phase, unwrapped from the low end (negative: unstable). A later
       // one, where a mode's peak pokes through 0 dB, is as safe as its phase is far from -180 + 360 n either way.
       double pm = 180.0 + p;
-      if (m.crossover_hz > 0.0) {
+      if (m.crossover_hz > 0.0 || a.table_stuck) {  // (a stuck table's loop starts at a spring's 0 degrees)
         const double off = std::remainder(p + 180.0, 360.0);  // in [-180, 180]
         pm = std::fabs(off);
       }
@@ -203,8 +225,9 @@ Margins margins_on(const AxisModel& a, const Gains& g, int points) {
   return m;
 }
 
-Gains pd_at(const AxisModel& a, double wc, double alpha) {
+Gains pd_at(const AxisModel& a, double wc, double alpha, const NotchConfig& notch) {
   Gains g;
+  g.notch = notch;
   g.kp_n_per_m = a.moving_mass_kg() * wc * wc / std::sqrt(1.0 + alpha * alpha);
   g.kd_n_s_per_m = g.kp_n_per_m * alpha / wc;
   return g;
@@ -217,6 +240,21 @@ double noise_n(const AxisModel& a, const Gains& g) {
 bool meets(const Margins& m, const TuneGoals& goals) {
   return m.stable_shape && m.spectral_radius < 1.0 && m.phase_margin_deg >= goals.phase_margin_deg &&
          m.gain_margin_db >= goals.gain_margin_db;
+}
+
+// With the table stuck the loop sees a spring: below 1 at low frequencies (Kp under k), it may cross 0 dB only
+// around the mode. Stable with the gain margin kept; its phase margin is not asked (the stuck table is a state
+// the axis passes through, and the ballscrew's PD keeps 41 degrees there where the goal's 45 would cost a third
+// of its bandwidth), but reported.
+bool meets_stuck(const Margins& m, const TuneGoals& goals) {
+  return m.spectral_radius < 1.0 && m.gain_margin_db >= goals.gain_margin_db;
+}
+
+// The axis with its table stuck, where that changes what the motor's encoder sees.
+bool stuck_matters(const AxisModel& a) { return a.two_mass() && !a.encoder_at_table && !a.table_stuck; }
+AxisModel stuck_of(AxisModel a) {
+  a.table_stuck = true;
+  return a;
 }
 
 constexpr int kSearchPoints = 1500;
@@ -233,6 +271,7 @@ std::complex<double> plant_response(const AxisModel& a, double w) {
   const double b = a.viscous_n_s_per_m;
   if (!a.two_mass()) return 1.0 / (s * (a.moving_mass_kg() * s + b));
   const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, d = a.damping_n_s_per_m;
+  if (a.table_stuck) return a.encoder_at_table ? cd(0.0) : 1.0 / ((m1 * s + d) * s + k);
   const cd den = s * (((m1 * m2 * s + (m1 * b + (m1 + m2) * d)) * s + ((m1 + m2) * k + b * d)) * s + k * b);
   const cd num = a.encoder_at_table ? d * s + k : (m2 * s + (b + d)) * s + k;
   return num / den;
@@ -252,7 +291,9 @@ std::complex<double> sampled_plant_response(const AxisModel& a, double w) {
 double spectral_radius(const AxisModel& a, const Gains& g) {
   check(a);
   const Sampled d = sample(a);
-  // Closed loop on [x; u_{k-1}; y_{k-1}]: u_k = -Kp y_k - Kd v_k, v_k = Cv x_k or (y_k - y_{k-1}) / T.
+  // Closed loop on s = [x; u_{k-1}; y_{k-1}; e_{k-1}; e_{k-2}; u_{k-2}]: the PD's force e_k = -Kp y_k - Kd v_k,
+  // v_k = Cv x_k or (y_k - y_{k-1}) / T, through the notch u_k = b0 e_k + b1 e_{k-1} + b2 e_{k-2} - a1 u_{k-1}
+  // - a2 u_{k-2} (without one: b0 = 1, the rest 0, and the last three states stay at zero).
   const auto n = d.phi.rows();
   const bool differences = a.encoder_resolution_m > 0.0;
   Eigen::RowVectorXd kx = -g.kp_n_per_m * d.cy;
@@ -263,13 +304,26 @@ double spectral_radius(const AxisModel& a, const Gains& g) {
   } else {
     kx -= g.kd_n_s_per_m * d.cv;
   }
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 2, n + 2);
-  M.topLeftCorner(n, n) = d.phi + d.g0 * kx;
-  M.block(0, n, n, 1) = d.g1;
-  M.block(0, n + 1, n, 1) = d.g0 * ky;
-  M.block(n, 0, 1, n) = kx;
-  M(n, n + 1) = ky;
-  M.block(n + 1, 0, 1, n) = d.cy;
+  const Biquad q = notch_biquad(g.notch, a.period_s);
+  const auto U1 = n, Y1 = n + 1, E1 = n + 2, E2 = n + 3, U2 = n + 4;
+  // u_k as a row over the state.
+  Eigen::RowVectorXd u = Eigen::RowVectorXd::Zero(n + 5);
+  u.head(n) = q.b0 * kx;
+  u(Y1) = q.b0 * ky;
+  u(E1) = q.b1;
+  u(E2) = q.b2;
+  u(U1) = -q.a1;
+  u(U2) = -q.a2;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 5, n + 5);
+  M.topRows(n) = d.g0 * u;
+  M.topLeftCorner(n, n) += d.phi;
+  M.block(0, U1, n, 1) += d.g1;
+  M.row(U1) = u;
+  M.block(Y1, 0, 1, n) = d.cy;
+  M.block(E1, 0, 1, n) = kx;
+  M(E1, Y1) = ky;
+  M(E2, E1) = 1.0;
+  M(U2, U1) = 1.0;
   return M.eigenvalues().cwiseAbs().maxCoeff();
 }
 
@@ -286,28 +340,48 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
   Tuning best;
   double best_wc = 0.0;
   const double top = 2.0 * kPi * 0.5 * nyquist_hz(axis);
-  for (const double alpha : {1.5, 2.0, 2.5, 3.0, 4.0, 5.0}) {
-    // Up from 0.2 Hz: the first bandwidth that keeps the goals (a low one may not cross over at all: viscous
-    // friction holds the loop gain below 1), then on until one does not.
-    double wc = 0.0;
-    for (double w = 2.0 * kPi * 0.2; w < top; w *= kStep) {
-      const Gains g = pd_at(axis, w, alpha);
-      const bool ok = noise_n(axis, g) <= goals.noise_share * goals.force_limit_n &&
-                      meets(margins_on(axis, g, kSearchPoints), goals);
-      if (ok) {
-        wc = w;
-      } else if (wc > 0.0) {
-        break;
-      }
+  // Without a notch, and on a two-mass axis with one at its mode (if asked and below the Nyquist frequency).
+  std::vector<NotchConfig> notches{NotchConfig{}};
+  if (goals.notch && axis.two_mass() && axis.resonance_rad_s() < 0.9 * kPi / axis.period_s) {
+    // Three widths: a narrow deep one, and wider shallow ones that cost less phase below the mode, where the axis
+    // with its table stuck rings (on the ballscrew the tuner takes zeta 0.6, depth 0.3: 47 Hz).
+    for (const auto& [zeta, depth] : {std::pair{0.3, 0.15}, std::pair{0.6, 0.3}, std::pair{1.0, 0.3}}) {
+      NotchConfig at_mode;
+      at_mode.hz = axis.resonance_rad_s() / (2.0 * kPi);
+      at_mode.zeta = zeta;
+      at_mode.depth = depth;
+      notches.push_back(at_mode);
     }
-    if (wc == 0.0) continue;
-    // The search's grid is coarser than the final one: step down until the final one agrees.
-    while (wc > 2.0 * kPi * 0.2 && !meets(margins(axis, pd_at(axis, wc, alpha)), goals)) wc /= kStep;
-    if (!meets(margins(axis, pd_at(axis, wc, alpha)), goals)) continue;
-    if (wc > best_wc) {
-      best_wc = wc;
-      best.alpha = alpha;
-      best.gains = pd_at(axis, wc, alpha);
+  }
+  for (const NotchConfig& notch : notches) {
+    for (const double alpha : {1.5, 2.0, 2.5, 3.0, 4.0, 5.0}) {
+      // Up from 0.2 Hz: the first bandwidth that keeps the goals (a low one may not cross over at all: viscous
+      // friction holds the loop gain below 1), then on until one does not.
+      double wc = 0.0;
+      for (double w = 2.0 * kPi * 0.2; w < top; w *= kStep) {
+        const Gains g = pd_at(axis, w, alpha, notch);
+        const bool ok = noise_n(axis, g) <= goals.noise_share * goals.force_limit_n &&
+                        meets(margins_on(axis, g, kSearchPoints), goals) &&
+                        (!stuck_matters(axis) || meets_stuck(margins_on(stuck_of(axis), g, kSearchPoints), goals));
+        if (ok) {
+          wc = w;
+        } else if (wc > 0.0) {
+          break;
+        }
+      }
+      if (wc == 0.0) continue;
+      // The search's grid is coarser than the final one: step down until the final one agrees.
+      auto keeps = [&](double at) {
+        const Gains g = pd_at(axis, at, alpha, notch);
+        return meets(margins(axis, g), goals) && (!stuck_matters(axis) || meets_stuck(margins(stuck_of(axis), g), goals));
+      };
+      while (wc > 2.0 * kPi * 0.2 && !keeps(wc)) wc /= kStep;
+      if (!keeps(wc)) continue;
+      if (wc > best_wc) {
+        best_wc = wc;
+        best.alpha = alpha;
+        best.gains = pd_at(axis, wc, alpha, notch);
+      }
     }
   }
   if (best_wc == 0.0) {
@@ -316,8 +390,10 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
   }
   best.margins = margins(axis, best.gains);
   best.noise_n = noise_n(axis, best.gains);
+  best.stuck_checked = stuck_matters(axis);
+  if (best.stuck_checked) best.stuck_margins = margins(stuck_of(axis), best.gains);
   // What the next step up breaks.
-  const Gains next = pd_at(axis, best_wc * kStep, best.alpha);
+  const Gains next = pd_at(axis, best_wc * kStep, best.alpha, best.gains.notch);
   const Margins up = margins_on(axis, next, kSearchPoints);
   char why[320];
   const double wr_hz = axis.resonance_rad_s() / (2.0 * kPi);
@@ -328,6 +404,14 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
     best.limit = "encoder noise";
     std::snprintf(why, sizeof why, "one encoder count would move the command by %.1f N, above %.0f %% of the %.0f N "
                   "limit", noise_n(axis, next), 100.0 * goals.noise_share, goals.force_limit_n);
+  } else if (stuck_matters(axis) && meets(up, goals) &&
+             !meets_stuck(margins_on(stuck_of(axis), next, kSearchPoints), goals)) {
+    const Margins su = margins_on(stuck_of(axis), next, kSearchPoints);
+    best.limit = "resonance";
+    std::snprintf(why, sizeof why, "a step up, the axis with its table stuck (the motor on the screw, %.0f Hz) "
+                  "would keep %.1f dB of gain margin at %.1f Hz%s", std::sqrt(axis.stiffness_n_per_m /
+                  axis.motor_mass_kg) / (2.0 * kPi), su.gain_margin_db, su.gain_margin_hz,
+                  su.spectral_radius < 1.0 ? "" : ", unstable");
   } else if (up.gain_margin_db < goals.gain_margin_db) {
     const bool at_mode = wr_hz > 0.0 && up.gain_margin_hz > 0.5 * wr_hz && up.gain_margin_hz < 2.0 * wr_hz;
     best.limit = at_mode ? "resonance" : "delay";

@@ -36,7 +36,8 @@ AxisController::AxisController(const AxisConfig& config, const ProfileSet& model
       compensator_(config.compensation, config.presliding, model_profile, config.estimator.observer.mass_kg,
                    config.velocity_deadband_mps),
       standstill_(config.standstill),
-      shaper_(config.output) {}
+      shaper_(config.output),
+      notch_(config.notch, config.period_s) {}
 
 const char* AxisController::check(const Tuning& t, bool have_profile) noexcept {
   if (!(std::isfinite(t.gains.kp_n_per_m) && t.gains.kp_n_per_m >= 0.0 && std::isfinite(t.gains.kd_n_s_per_m) &&
@@ -68,6 +69,7 @@ void AxisController::start(bool reset_observer, double applied_force_n) noexcept
   compensator_.start();
   standstill_.start();
   shaper_.blend_from(applied_force_n);
+  notch_.reset();
 }
 
 // RT-safe.
@@ -96,6 +98,7 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
     estimator_.break_interval();
     have_last_ = false;
     shaper_.safe();
+    notch_.reset();
     return out;
   }
   out.input_valid = true;
@@ -125,8 +128,8 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   standstill_.apply(estimator_, in.position_m, v, in.setpoint_m, c);
   out.friction_estimate_n = c.friction_estimate_n;
   out.compensation_n = c.compensation_n;
-  out.pd_force_n = pd_force_n(config_.gains, in.position_m, in.setpoint_m + c.lead_m, in.velocity_mps,
-                              in.setpoint_velocity_mps) +
+  out.pd_force_n = notch_.step(pd_force_n(config_.gains, in.position_m, in.setpoint_m + c.lead_m, in.velocity_mps,
+                                          in.setpoint_velocity_mps)) +
                    config_.estimator.observer.mass_kg * in.setpoint_acceleration_mps2;
   // 5. Saturate, slew, and limit the speed.
   const Shaped u = shaper_.shape(out.pd_force_n + out.compensation_n, in.velocity_mps);

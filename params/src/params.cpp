@@ -91,6 +91,10 @@ void validate(const Params& p) {
     problems.push_back("controller.force_limit_n must not exceed plant.force_limit_n (the plant would refuse it)");
   }
   if (ref.period_s < 4.0 * p.rt.period_s) problems.push_back("reference.period_s must span >= 4 periods");
+  if (p.controller.axis.notch.on() && !(p.controller.axis.notch.hz < 0.5 / p.rt.period_s)) {
+    problems.push_back("controller.notch_hz must be below the Nyquist frequency, half of 1 / rt.period_s (" +
+                       std::to_string(0.5 / p.rt.period_s) + " Hz)");
+  }
   if (p.reference.shape == control::Shape::move && p.reference.move_s() > 0.5 * ref.period_s) {
     problems.push_back("reference.move: a stroke takes " + std::to_string(p.reference.move_s()) + " s at "
                        "reference.move_speed_mps and move_accel_mps2, longer than half of reference.period_s: raise "

@@ -57,7 +57,10 @@ TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfte
   EXPECT_GE(m["phase_margin_deg"].get<double>(), 45.0);
   EXPECT_GE(m["gain_margin_db"].get<double>(), 6.0);
   EXPECT_LT(m["closed_loop_pole_radius"].get<double>(), 1.0);
-  EXPECT_EQ(t["tuned"]["limit"], "resonance") << t["tuned"]["why"];
+  // The notch at the mode lets the loop past where the mode held the PD alone; what holds it then is the sampling.
+  const double mode_hz = 150.0;
+  EXPECT_NEAR(t["tuned"]["notch"]["hz"].get<double>(), mode_hz, 0.01 * mode_hz) << "a notch at the axial mode";
+  EXPECT_NE(t["tuned"]["limit"], "encoder noise") << t["tuned"]["why"];
   EXPECT_GT(t["tuned"]["kp_n_per_m"].get<double>(), t["configured"]["kp_n_per_m"].get<double>());
   ASSERT_TRUE(fs::exists(dir / "tune" / "tuned.yaml"));
 

@@ -435,3 +435,30 @@ TEST(Pipeline, TheDefaultsAreThePapersMethod) {
   }
 }
 
+
+TEST(Notch, PassesDcTakesItsDepthAtItsFrequencyAndStartsWithoutAStep) {
+  NotchConfig n;
+  n.hz = 150.0;
+  const double T = 1e-3;
+  const Biquad q = notch_biquad(n, T);
+  EXPECT_NEAR(std::abs(q.at(0.0, T)), 1.0, 1e-12);
+  EXPECT_NEAR(std::abs(q.at(2.0 * M_PI * 150.0, T)), n.depth, 1e-9) << "prewarped: the depth at 150 Hz exactly";
+  EXPECT_NEAR(std::abs(q.at(2.0 * M_PI * 10.0, T)), 1.0, 0.01) << "a decade below: through";
+  NotchFilter f(n, T);
+  EXPECT_DOUBLE_EQ(f.step(40.0), 40.0) << "primed at its first input: no step into the filter";
+  double y = 0.0;
+  for (int i = 0; i < 200; ++i) y = f.step(i < 100 ? 40.0 : -40.0);
+  EXPECT_NEAR(y, -40.0, 1e-6) << "a held input comes through";
+  // A 150 Hz input at the depth.
+  double peak = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    const double out = f.step(std::sin(2.0 * M_PI * 150.0 * i * T));
+    if (i > 1500) peak = std::max(peak, std::fabs(out));
+  }
+  EXPECT_NEAR(peak, n.depth, 0.01);
+  EXPECT_TRUE(std::isnan(f.step(std::nan("")))) << "a bad input passes to the shaper, which refuses it";
+  NotchFilter off(NotchConfig{}, T);
+  EXPECT_EQ(off.step(12.5), 12.5);
+  n.hz = 500.0;
+  EXPECT_THROW(NotchFilter(n, T), std::invalid_argument) << "at the Nyquist frequency";
+}

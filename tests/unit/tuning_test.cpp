@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "tribo/calibrate/tuning.hpp"
+#include "tribo/control/pd.hpp"
 #include "tribo/plant/table_model.hpp"
 
 using namespace tribo;
@@ -29,22 +30,31 @@ AxisModel ballscrew() {
 }
 
 // The largest |x - target| over the last 0.2 s of 1.5 s, the loop run every period on the simulated axis (its
-// command held over the period, as the lockstep plant does), from a 1 mm step.
-double residual_m(const AxisModel& a, const Gains& g) {
+// command taking effect the model's delay after the sample and held, as the lockstep plant does; the velocity the
+// model's own, or the position's difference over the period for a model with an encoder), from a 1 mm step.
+double residual_m(const AxisModel& a, const Gains& g, bool stuck = false) {
   plant::TableParams p;
   p.mass_kg = a.table_mass_kg;
   p.motor_mass_kg = a.motor_mass_kg;
   p.screw_stiffness_n_per_m = a.stiffness_n_per_m;
   p.screw_damping_n_s_per_m = a.damping_n_s_per_m;
-  p.c = 0.0;
+  p.c = stuck ? 1e6 : 0.0;  // stuck: a breakaway of 1 MN holds the table whatever the screw pushes
   p.travel_min_m = -10.0;
   p.travel_max_m = 10.0;
   plant::TableModel t(p, ProfileSet::symmetric(FrictionProfile(1.0, 0.0, {1.0})), 0.0);
-  double worst = 0.0;
+  control::NotchFilter notch(g.notch, a.period_s);  // the controller's own filter
+  double worst = 0.0, u_before = 0.0, x_before = 0.0;
   for (int i = 0; i < 1500; ++i) {
-    const double u = -g.kp_n_per_m * (t.position_m() - 1e-3) - g.kd_n_s_per_m * t.velocity_mps();
-    t.advance(a.period_s, std::clamp(u, -1e6, 1e6));
-    const double off = std::fabs(t.position_m() - 1e-3);
+    const double x = t.position_m();
+    const double v = a.encoder_resolution_m > 0.0 ? (x - x_before) / a.period_s : t.velocity_mps();
+    x_before = x;
+    const double u = std::clamp(notch.step(-g.kp_n_per_m * (x - 1e-3) - g.kd_n_s_per_m * v), -1e6, 1e6);
+    if (a.delay_s > 0.0) t.advance(a.delay_s, u_before);
+    t.advance(a.period_s - a.delay_s, u);
+    u_before = u;
+    // Free, the axis settles at the target; stuck, the motor where the PD's pull balances the screw's.
+    const double target = stuck ? 1e-3 * g.kp_n_per_m / (g.kp_n_per_m + a.stiffness_n_per_m) : 1e-3;
+    const double off = std::fabs(t.position_m() - target);
     if (!std::isfinite(off)) return INFINITY;  // it rang up past what a double holds
     if (i >= 1300) worst = std::max(worst, off);
   }
@@ -58,7 +68,7 @@ TEST(Tuning, TheSampledLoopOfAPdOnARigidTableIsItsClosedForm) {
   AxisModel a;
   a.table_mass_kg = 20.0;
   const double m = 20.0, T = a.period_s;
-  const Gains g{200000.0, 3000.0};
+  const Gains g{200000.0, 3000.0, {}};
   auto closed = [&](double w) {
     const std::complex<double> z = std::exp(std::complex<double>(0.0, w * T));
     return g.kp_n_per_m * T * T * (z + 1.0) / (2.0 * m * (z - 1.0) * (z - 1.0)) + g.kd_n_s_per_m * T / (m * (z - 1.0));
@@ -94,7 +104,7 @@ TEST(Tuning, OnTheTwoMassBallscrewItKeepsTheMarginsAndTheTrueAxisAgrees) {
   EXPECT_GT(t.margins.crossover_hz, 10.0) << "above the hand-set 4 and 10 Hz loops";
   // The simulated axis: settled with the gains tuned, and where the model's closed loop turns unstable (its poles'
   // radius through 1, scaling both gains), so does the axis: settled at 0.9 of that scale, ringing up at 1.1.
-  auto scaled = [&](double f) { return Gains{t.gains.kp_n_per_m * f, t.gains.kd_n_s_per_m * f}; };
+  auto scaled = [&](double f) { return Gains{t.gains.kp_n_per_m * f, t.gains.kd_n_s_per_m * f, t.gains.notch}; };
   double lo = 1.0, hi = 100.0;
   ASSERT_GT(calibrate::spectral_radius(a, scaled(hi)), 1.0);
   for (int i = 0; i < 60; ++i) {
@@ -105,6 +115,45 @@ TEST(Tuning, OnTheTwoMassBallscrewItKeepsTheMarginsAndTheTrueAxisAgrees) {
   EXPECT_LT(residual_m(a, t.gains), 1e-9);
   EXPECT_LT(residual_m(a, scaled(0.9 * lo)), 1e-6);
   EXPECT_GT(residual_m(a, scaled(1.1 * lo)), 1e-3);
+}
+
+// A notch at the mode lets the PD's bandwidth past where the mode held it, and the tuner keeps the loop stable
+// with the table stuck too (the motor alone on the screw, as at rest and at each reversal): a notch that takes
+// the free axis's margin can still ring the stuck one up. The stuck model's stability boundary is the simulated
+// stuck axis's: settled at 0.9 of it, ringing at 1.1.
+TEST(Tuning, ANotchAtTheModeRaisesTheBandwidthAndTheLoopStaysStableWithTheTableStuck) {
+  AxisModel a = ballscrew();  // as tribo tune takes it: 100 us of delay, the velocity by differences
+  a.delay_s = 100e-6;
+  a.encoder_resolution_m = 0.5e-6;
+  calibrate::TuneGoals pd_alone;
+  pd_alone.notch = false;
+  const calibrate::Tuning with = calibrate::tune(a, {}), without = calibrate::tune(a, pd_alone);
+  std::printf("PD alone %.1f Hz, with the notch (%.0f Hz, zeta %.2f, depth %.2f) %.1f Hz; stuck: poles within %.3f, "
+              "gain margin %.1f dB\n", without.margins.crossover_hz, with.gains.notch.hz, with.gains.notch.zeta,
+              with.gains.notch.depth, with.margins.crossover_hz, with.stuck_margins.spectral_radius,
+              with.stuck_margins.gain_margin_db);
+  EXPECT_FALSE(without.gains.notch.on());
+  ASSERT_TRUE(with.gains.notch.on());
+  EXPECT_NEAR(with.gains.notch.hz, a.resonance_rad_s() / (2.0 * M_PI), 1e-9);
+  EXPECT_GT(with.margins.crossover_hz, 1.5 * without.margins.crossover_hz);
+  ASSERT_TRUE(with.stuck_checked);
+  EXPECT_LT(with.stuck_margins.spectral_radius, 1.0);
+  EXPECT_GE(with.stuck_margins.gain_margin_db, 6.0);
+  EXPECT_LT(residual_m(a, with.gains), 1e-9) << "free";
+  EXPECT_LT(residual_m(a, with.gains, true), 1e-9) << "stuck";
+  AxisModel stuck = a;
+  stuck.table_stuck = true;
+  auto scaled = [&](double f) {
+    return Gains{with.gains.kp_n_per_m * f, with.gains.kd_n_s_per_m * f, with.gains.notch};
+  };
+  double lo = 1.0, hi = 100.0;
+  ASSERT_GT(calibrate::spectral_radius(stuck, scaled(hi)), 1.0);
+  for (int i = 0; i < 60; ++i) {
+    const double f = std::sqrt(lo * hi);
+    (calibrate::spectral_radius(stuck, scaled(f)) < 1.0 ? lo : hi) = f;
+  }
+  EXPECT_LT(residual_m(a, scaled(0.9 * lo), true), 1e-6);
+  EXPECT_GT(residual_m(a, scaled(1.1 * lo), true), 1e-3);
 }
 
 TEST(Tuning, ARigidTableIsLimitedByTheDelayAndACoarseEncoderByItsNoise) {
@@ -124,5 +173,5 @@ TEST(Tuning, AModelThatIsNoneIsRefusedWithWhatIsWrong) {
   EXPECT_THROW(calibrate::tune(a, {}), std::invalid_argument);
   a = ballscrew();
   a.period_s = -1.0;
-  EXPECT_THROW(calibrate::margins(a, {1.0, 1.0}), std::invalid_argument);
+  EXPECT_THROW(calibrate::margins(a, {1.0, 1.0, {}}), std::invalid_argument);
 }

@@ -27,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "tribo/common/notch.hpp"
+
 namespace tribo::calibrate {
 
 struct AxisModel {
@@ -39,15 +41,19 @@ struct AxisModel {
   double period_s = 1e-3;          // T
   double delay_s = 0.0;            // tau: sample to command applied
   double encoder_resolution_m = 0.0;  // 0: exact position and velocity; else velocity by differences
+  // The table held by friction (at rest, at each reversal): the motor side alone on the screw, m_1 x_1'' =
+  // u - k x_1 - d x_1'. A loop on the motor's encoder must keep its margins so too, or it hunts at rest.
+  bool table_stuck = false;
   double moving_mass_kg() const noexcept { return motor_mass_kg + table_mass_kg; }
   bool two_mass() const noexcept { return stiffness_n_per_m > 0.0; }
-  // The axial mode's frequency, rad/s (0 on a rigid table).
+  // The axial mode's frequency, rad/s (0 on a rigid table), of the free axis (table_stuck ignored).
   double resonance_rad_s() const noexcept;
 };
 
 struct Gains {
   double kp_n_per_m = 0.0;
   double kd_n_s_per_m = 0.0;
+  NotchConfig notch;  // on the PD's output (common/notch.hpp); off by default
 };
 
 // x / u at s = jw, m/N (the encoder's side).
@@ -76,12 +82,15 @@ struct TuneGoals {
   double gain_margin_db = 6.0;
   double force_limit_n = 1000.0;     // the controller's
   double noise_share = 0.05;         // one encoder count may move the command by this share of the limit
+  bool notch = true;                 // on a two-mass axis also try a notch at its mode (common/notch.hpp)
 };
 
 struct Tuning {
   Gains gains;
   double alpha = 0.0;                // the PD zero at w_c / alpha
   Margins margins;                   // of the gains chosen, on the model
+  bool stuck_checked = false;        // a two-mass axis on its motor's encoder: also kept with the table stuck
+  Margins stuck_margins;             // ... there (its gain margin and poles; a crossover only near the mode)
   std::string limit;                 // "resonance", "delay" or "encoder noise"
   std::string why;                   // a sentence: what the next step up would have broken, by how much
   double noise_n = 0.0;              // the command's step for one encoder count, N (0 without an encoder)

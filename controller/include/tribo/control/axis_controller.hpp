@@ -19,6 +19,7 @@ inline constexpr double kGapPeriods = 10.0;
 struct AxisConfig {
   Scheme scheme = Scheme::position;
   PdGains gains;
+  NotchConfig notch;        // on the PD's feedback force (a two-mass axis's mode; tribo tune sets it)
   double period_s = 0.001;  // rt.period_s: the nominal sample period; intervals outside (0, kGapPeriods
                             // periods] break the observer's pairing
   // |v| at or below this counts as rest for every stage (sgn(v) = 0): with a quantised encoder a table at rest
@@ -39,6 +40,7 @@ struct AxisConfig {
     using A = AxisConfig;
     return param::Section<A>{param::choice(&A::scheme, "scheme", "compensation scheme")}
         .with(&A::gains, PdGains::param_specs())
+        .with(&A::notch, NotchConfig::param_specs())
         .with(&A::estimator, EstimatorConfig::param_specs())
         .with(&A::output, ShaperConfig::param_specs())
         .add(param::number(&A::velocity_deadband_mps, "velocity_deadband_mps", "m/s", 0.0, 10.0,
@@ -122,6 +124,7 @@ class AxisController {
   Compensator compensator_;      // 3
   StandstillPush standstill_;    // 4
   CommandShaper shaper_;         // 5
+  NotchFilter notch_;            // the PD's feedback force
   ReversalTracker reversals_;
   std::uint64_t last_seq_ = 0;
   std::int64_t last_time_ns_ = 0;
