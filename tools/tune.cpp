@@ -97,6 +97,9 @@ int run(const Options& o) {
   const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m,
                                      p.controller.axis.notch};
   const calibrate::Margins before = calibrate::margins(axis, configured);
+  calibrate::AxisModel stuck = axis;
+  stuck.table_stuck = true;
+  const json before_stuck = t.stuck_checked ? margins_json(calibrate::margins(stuck, configured)) : json(nullptr);
 
   // A two-mass axis read at the motor: the screw's wind-up before the table breaks away, F_b / k.
   double breakaway_n = 0.0, windup_m = 0.0;
@@ -174,12 +177,14 @@ int run(const Options& o) {
                  {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n}}},
       {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},
                  {"notch", {{"hz", t.gains.notch.hz}, {"zeta", t.gains.notch.zeta}, {"depth", t.gains.notch.depth}}},
-                 {"margins", margins_json(t.margins)}, {"limit", t.limit}, {"why", t.why},
+                 {"margins", margins_json(t.margins)},
+                 {"table_stuck_margins", t.stuck_checked ? margins_json(t.stuck_margins) : json(nullptr)},
+                 {"limit", t.limit}, {"why", t.why},
                  {"encoder_count_force_n", t.noise_n}}},
       {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
                   {"lead_stiffness_n_per_m", windup_m > 0.0 ? axis.stiffness_n_per_m : 0.0}}},
       {"configured", {{"kp_n_per_m", configured.kp_n_per_m}, {"kd_n_s_per_m", configured.kd_n_s_per_m},
-                      {"margins", margins_json(before)}}},
+                      {"margins", margins_json(before)}, {"table_stuck_margins", before_stuck}}},
       {"warnings", warnings}};
   std::ofstream(out / "tune.json") << result.dump(2) << "\n";
   std::printf("axis: %s\n", model.str().c_str());
@@ -189,6 +194,9 @@ int run(const Options& o) {
               t.gains.notch.on() ? (", notch at " + std::to_string(std::lround(t.gains.notch.hz)) + " Hz").c_str()
                                  : "",
               describe(t.margins).c_str());
+  if (t.stuck_checked) {
+    std::printf("table stuck: %s\n", describe(t.stuck_margins).c_str());
+  }
   std::printf("limited by the %s: %s\nwritten: %s (tune.json, bode.csv%s)\n", t.limit.c_str(), t.why.c_str(),
               (out / "tuned.yaml").c_str(), warnings.empty() && tribo::monitor::have_gnuplot() ? ", bode.png" : "");
   return 0;

@@ -131,6 +131,11 @@ TEST(Tune, TheIdentifiedTwoMassAxisIsTheTrueOneWithinFivePercentAndItsTunedGains
   EXPECT_GE(on_true["phase_margin_deg"].get<double>(), 44.0) << "45 asked on the model identified";
   EXPECT_GE(on_true["gain_margin_db"].get<double>(), 6.0);
   EXPECT_LT(on_true["closed_loop_pole_radius"].get<double>(), 1.0);
+  EXPECT_LT(checked["configured"]["table_stuck_margins"]["closed_loop_pole_radius"].get<double>(), 1.0)
+      << "and with the true axis's table stuck";
+  std::cout << "[figure] tuned on the identified model, on the true axis: " << on_true["phase_margin_deg"] << " deg, "
+            << on_true["gain_margin_db"] << " dB; table stuck: poles within "
+            << checked["configured"]["table_stuck_margins"]["closed_loop_pole_radius"] << "\n";
   if (!HasFailure()) fs::remove_all(dir);
 }
 
