@@ -74,7 +74,7 @@ struct CycleInput {
 
 struct CycleOutput {
   double command_n = 0.0;          // what goes to the motor: finite and |u| <= force_limit_n, always
-  double pd_force_n = 0.0;          // -Kp (x - x_d) - Kd (v - x_d') + m^ x_d''
+  double pd_force_n = 0.0;          // -Kp (x - x_d) - Kd (v - x_d') (through the notch, if any) + m^ x_d''
   double friction_estimate_n = 0.0;  // the friction the command expects at the sample (what the report scores):
                                      // F^ = c^ sgn(v) f_s(x), or the breakaway push at rest
   double compensation_n = 0.0;       // what the command adds to the PD force: F^ at the predicted position, or

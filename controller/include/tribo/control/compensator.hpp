@@ -27,6 +27,8 @@ struct LookupConfig {
   // c^ sgn(x_d') f_s(x), instead of sgn(0) = 0: an axis that stops where the reference reverses (the circle's
   // quadrants) is pushed on through its breakaway instead of waiting for the PD error to grow to it (the quadrant
   // glitch). The observer still learns from sgn(v). No effect on the square wave (x_d' = 0).
+  // feedforward: whenever the reference moves, its direction (and the measured speed along the friction map);
+  // while it holds, no compensation (config/controller-feedforward.yaml, docs/circle.md).
   RestDirection rest_direction = RestDirection::velocity;
   // feedforward: the compensation's sign turns linearly through +-feedforward_band_mps of the reference's speed
   // rather than in one sample: the friction's swing at a reversal winds a screw through in a few milliseconds
@@ -44,7 +46,7 @@ struct LookupConfig {
             "axis that stops where a moving reference reverses breaks away at once (the circle's quadrant "
             "glitch); no effect on the square wave; feedforward: whenever the reference moves the compensation "
             "takes its direction (a CNC's friction feedforward on the commanded velocity), the map's speed the "
-            "measured one; at rest the velocity's"),
+            "measured one; while the reference holds, none"),
         param::number(&L::feedforward_band_mps, "feedforward_band_mps", "m/s", 0.0, 1.0,
             "rest_direction=feedforward: the compensation turns through this band of the reference's speed at a "
             "reversal instead of in one sample; 0 = a step"),
