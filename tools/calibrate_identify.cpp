@@ -119,13 +119,28 @@ int run_identify(const Options& o) {
   if (tribo::monitor::have_gnuplot()) tribo::monitor::run_gnuplot(o.out_dir, "identify.gp", plot(), warnings);
   summary["warnings"] = warnings;
   std::ofstream(fs::path(o.out_dir) / "identify.json") << summary.dump(2) << "\n";
-  std::printf("rigid:    %.3f +- %.3f kg, delay %.0f +- %.0f us, viscous %.1f N s/m (residual %.2f dB, %.1f deg)\n",
-              rigid.model.moving_mass_kg(), rigid.moving_mass_se_kg, 1e6 * rigid.model.delay_s, 1e6 * rigid.delay_se_s,
-              rigid.model.viscous_n_s_per_m, rigid.rms_db, rigid.rms_deg);
-  std::printf("two-mass: %.3f +- %.3f kg (%.2f motor side + %.2f table), mode %.2f +- %.2f Hz, damping ratio %.3f, "
-              "delay %.0f +- %.0f us (residual %.2f dB, %.1f deg)\n", two.model.moving_mass_kg(), two.moving_mass_se_kg,
-              two.model.motor_mass_kg, two.model.table_mass_kg, two.resonance_hz, two.resonance_se_hz,
-              two.damping_ratio, 1e6 * two.model.delay_s, 1e6 * two.delay_se_s, two.rms_db, two.rms_deg);
+  // A standard error the fit could not give (a parameter at its bound: the Jacobian singular there) says so.
+  auto pm = [](double value, double se, const char* format) {
+    char b[64];
+    std::snprintf(b, sizeof b, format, value);
+    std::string out = b;
+    if (std::isfinite(se)) {
+      std::snprintf(b, sizeof b, format, se);
+      out += std::string(" +- ") + b;
+    } else {
+      out += " (no error estimate: at its bound)";
+    }
+    return out;
+  };
+  std::printf("rigid:    %s kg, delay %s us, viscous %.1f N s/m (residual %.2f dB, %.1f deg)\n",
+              pm(rigid.model.moving_mass_kg(), rigid.moving_mass_se_kg, "%.3f").c_str(),
+              pm(1e6 * rigid.model.delay_s, 1e6 * rigid.delay_se_s, "%.0f").c_str(), rigid.model.viscous_n_s_per_m,
+              rigid.rms_db, rigid.rms_deg);
+  std::printf("two-mass: %s kg (%.2f motor side + %.2f table), mode %s Hz, damping ratio %.3f, delay %s us "
+              "(residual %.2f dB, %.1f deg)\n", pm(two.model.moving_mass_kg(), two.moving_mass_se_kg, "%.3f").c_str(),
+              two.model.motor_mass_kg, two.model.table_mass_kg, pm(two.resonance_hz, two.resonance_se_hz, "%.2f").c_str(),
+              two.damping_ratio, pm(1e6 * two.model.delay_s, 1e6 * two.delay_se_s, "%.0f").c_str(), two.rms_db,
+              two.rms_deg);
   std::printf("chosen: %s, in %s (tribo tune --model reads it)\n", two_mass ? "two-mass" : "rigid",
               (fs::path(o.out_dir) / "identify.json").c_str());
   return 0;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace tribo::calibrate {
@@ -44,10 +45,15 @@ struct Parameters {
 Eigen::VectorXd residuals(const Parameters& p, const Eigen::VectorXd& t, const std::vector<FrfPoint>& r) {
   const AxisModel a = p.axis(t);
   Eigen::VectorXd out(2 * static_cast<Eigen::Index>(r.size()));
-  for (std::size_t i = 0; i < r.size(); ++i) {
-    const cd ratio = std::log(sampled_plant_response(a, 2.0 * kPi * r[i].hz) / r[i].g);
-    out(2 * static_cast<Eigen::Index>(i)) = ratio.real();
-    out(2 * static_cast<Eigen::Index>(i) + 1) = ratio.imag();
+  try {
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const cd ratio = std::log(sampled_plant_response(a, 2.0 * kPi * r[i].hz) / r[i].g);
+      out(2 * static_cast<Eigen::Index>(i)) = ratio.real();
+      out(2 * static_cast<Eigen::Index>(i) + 1) = ratio.imag();
+    }
+  } catch (const std::invalid_argument&) {
+    // A step that took a parameter past what a double holds (exp of a large one): no model, so no better fit.
+    out.setConstant(std::numeric_limits<double>::infinity());
   }
   return out;
 }
@@ -211,14 +217,31 @@ AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, 
   fit.model = p.axis(t);
   const Eigen::Index lines = static_cast<Eigen::Index>(response.size());
   const double s2 = cost / std::max<double>(1.0, static_cast<double>(2 * lines - np));
-  const Eigen::MatrixXd cov = s2 * (j.transpose() * j).inverse();
+  // The covariance over the parameters the data move: one at a bound (no viscous friction: its clamp flat) has a
+  // zero column, and inverting with it would make every other error meaningless; its own error is NaN.
+  std::vector<Eigen::Index> free;
+  for (Eigen::Index c = 0; c < j.cols(); ++c) {
+    if (j.col(c).norm() > 1e-9 * j.norm()) free.push_back(c);
+  }
+  Eigen::MatrixXd jf(j.rows(), static_cast<Eigen::Index>(free.size()));
+  for (std::size_t c = 0; c < free.size(); ++c) jf.col(static_cast<Eigen::Index>(c)) = j.col(free[c]);
+  const Eigen::MatrixXd cov_free = s2 * (jf.transpose() * jf).inverse();
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(np, np, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t a = 0; a < free.size(); ++a) {
+    for (std::size_t b = 0; b < free.size(); ++b) {
+      cov(free[a], free[b]) = cov_free(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b));
+    }
+  }
+  // sqrt of a variance: NaN (no estimate) where the parameter is at its bound or the fit's curvature is not one.
+  auto se = [&](Eigen::Index c) { return cov(c, c) >= 0.0 ? std::sqrt(cov(c, c)) : std::nan(""); };
   const double mass = fit.model.moving_mass_kg();
-  fit.moving_mass_se_kg = mass * std::sqrt(std::max(0.0, cov(0, 0)));
+  fit.moving_mass_se_kg = mass * se(0);
   const double sg = sigmoid(t(2));
-  fit.delay_se_s = p.delay_max_s * sg * (1.0 - sg) * std::sqrt(std::max(0.0, cov(2, 2)));
+  fit.delay_se_s = p.delay_max_s * sg * (1.0 - sg) * se(2);
+  if (!std::isfinite(fit.delay_se_s)) fit.delay_se_s = std::nan("");
   if (two_mass) {
     fit.resonance_hz = std::exp(t(4));
-    fit.resonance_se_hz = fit.resonance_hz * std::sqrt(std::max(0.0, cov(4, 4)));
+    fit.resonance_se_hz = fit.resonance_hz * se(4);
     fit.damping_ratio = std::exp(t(5));
   }
   double db = 0.0, deg = 0.0;
