@@ -92,6 +92,10 @@ TEST(Identify, TablesOfOtherStiffnessAndMassAndARigidOne) {
     EXPECT_NEAR(fit.model.moving_mass_kg(), m1 + m2, 0.05 * (m1 + m2));
     EXPECT_NEAR(fit.resonance_hz, hz, 0.05 * hz);
     EXPECT_NEAR(fit.model.delay_s, 0.1e-3, 0.1e-3);
+    // An error estimate is one (the viscous term, none here, sits at its bound: it must not zero the others).
+    EXPECT_GT(fit.moving_mass_se_kg, 0.0);
+    EXPECT_LT(fit.moving_mass_se_kg, 0.05 * (m1 + m2));
+    EXPECT_GT(fit.resonance_se_hz, 0.0);
   }
   plant::TableParams rigid;
   rigid.mass_kg = 20.0;
