@@ -114,7 +114,7 @@ target_include_directories(tribo_params PUBLIC params/include controller/include
                                                 monitor/include)
 target_link_libraries(tribo_params PUBLIC tribo_common)
 
-add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp calibrate/src/tuning.cpp calibrate/src/identify.cpp
+add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp calibrate/src/tuning.cpp calibrate/src/sampled_axis.cpp calibrate/src/identify.cpp
   calibrate/src/speed_sweep.cpp calibrate/src/scan_results.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
 target_link_libraries(tribo_calibrate PUBLIC tribo_common PRIVATE Eigen3::Eigen)
@@ -198,7 +198,7 @@ target_link_libraries(tribo-monitor PRIVATE tribo_report tribo_params tribo_dds 
 add_library(tribo_sim STATIC sim/src/offline.cpp)
 target_include_directories(tribo_sim PUBLIC sim/include)
 target_link_libraries(tribo_sim PUBLIC tribo_control tribo_plant tribo_params tribo_report)
-add_executable(tribo-sim tools/sim_main.cpp tools/sim_family.cpp)
+add_executable(tribo-sim tools/sim_main.cpp tools/sim_family.cpp tools/sim_circle.cpp)
 target_link_libraries(tribo-sim PRIVATE tribo_sim tribo_calibrate spdlog::spdlog CLI11::CLI11)
 target_include_directories(tribo-sim PRIVATE ${CMAKE_SOURCE_DIR})
 
