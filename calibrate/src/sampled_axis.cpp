@@ -10,7 +10,7 @@ namespace {
 using cd = std::complex<double>;
 using detail::Sampled;
 
-bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+using detail::positive;
 bool non_negative(double v) { return std::isfinite(v) && v >= 0.0; }
 
 // The continuous model x' = A x + B u carried over the period, u_k acting from tau on.

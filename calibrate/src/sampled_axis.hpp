@@ -3,11 +3,14 @@
 // (sampled_axis.cpp): internal to the calibration library.
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <complex>
 
 #include "tribo/calibrate/tuning.hpp"
 
 namespace tribo::calibrate::detail {
+
+inline bool positive(double v) { return std::isfinite(v) && v > 0.0; }
 
 // Throws std::invalid_argument for a model that is none.
 void check(const AxisModel& a);

@@ -15,9 +15,8 @@ using cd = std::complex<double>;
 using detail::check;
 using detail::sample;
 using detail::Sampled;
+using detail::positive;
 using detail::sampled_loop;
-
-bool positive(double v) { return std::isfinite(v) && v > 0.0; }
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kLowestHz = 0.05;
 
@@ -223,6 +222,7 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
   // What the next step up breaks.
   const Gains next = pd_at(axis, best_wc * kStep, best.alpha, best.gains.notch);
   const Margins up = margins_on(axis, next, kSearchPoints);
+  const Margins up_stuck = stuck_matters(axis) ? margins_on(stuck_of(axis), next, kSearchPoints) : Margins{};
   char why[320];
   const double wr_hz = axis.resonance_rad_s() / (2.0 * kPi);
   if (best_wc * kStep >= top) {
@@ -232,9 +232,8 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
     best.limit = "encoder noise";
     std::snprintf(why, sizeof why, "one encoder count would move the command by %.1f N, above %.0f %% of the %.0f N "
                   "limit", noise_n(axis, next), 100.0 * goals.noise_share, goals.force_limit_n);
-  } else if (stuck_matters(axis) && meets(up, goals) &&
-             !meets_stuck(margins_on(stuck_of(axis), next, kSearchPoints), goals)) {
-    const Margins su = margins_on(stuck_of(axis), next, kSearchPoints);
+  } else if (stuck_matters(axis) && meets(up, goals) && !meets_stuck(up_stuck, goals)) {
+    const Margins& su = up_stuck;
     best.limit = "resonance";
     std::snprintf(why, sizeof why, "a step up, the axis with its table stuck (the motor on the screw, %.0f Hz) "
                   "would keep %.1f dB of gain margin at %.1f Hz%s", std::sqrt(axis.stiffness_n_per_m /
