@@ -1,7 +1,9 @@
 #include "tribo/monitor/record.hpp"
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -62,6 +64,17 @@ void format(const RecordRow& r, const Column& c, std::string& out) {
       c.member);
 }
 
+// A number as the writer wrote it. std::stod refuses what underflows (a subnormal such as 1e-308, which a
+// friction that decays to nothing reaches and to_chars writes); the value strtod gives it is kept.
+double parse_double(const std::string& cell, std::size_t& used) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(cell.c_str(), &end);
+  used = static_cast<std::size_t>(end - cell.c_str());
+  if (used == 0 || (errno == ERANGE && std::fabs(v) > 1.0)) throw std::invalid_argument(cell);
+  return v;
+}
+
 void parse(RecordRow& r, const Column& c, const std::string& cell) {
   std::visit(
       [&](auto member) {
@@ -76,14 +89,14 @@ void parse(RecordRow& r, const Column& c, const std::string& cell) {
           v = static_cast<T>(i);
           used = cell.size();
         } else if constexpr (std::is_same_v<T, double>) {
-          v = std::stod(cell, &used);
+          v = parse_double(cell, used);
         } else if constexpr (std::is_same_v<T, bool>) {
           if (cell != "0" && cell != "1") throw std::invalid_argument(cell);
           v = cell == "1";
           used = cell.size();
         } else if constexpr (std::is_signed_v<T>) {
           if (c.unit == Unit::us) {
-            const double us = std::stod(cell, &used);
+            const double us = parse_double(cell, used);
             v = us == -1.0 ? kNotMeasuredNs : static_cast<T>(std::llround(us * 1e3));
           } else {
             v = static_cast<T>(std::stoll(cell, &used));

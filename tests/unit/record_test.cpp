@@ -56,6 +56,20 @@ TEST(Record, RoundTripsEveryColumn) {
   fs::remove_all(d);
 }
 
+TEST(Record, ReadsBackANumberTooSmallForADoublesFullPrecision) {
+  const fs::path d = temp_dir();
+  RecordRow r = row(3, 0.5, 0.5);
+  r.true_friction_n = -1.0302e-308;  // subnormal: a LuGre force decaying to nothing wrote this
+  {
+    RecordWriter w((d / "record.csv").string());
+    w.write(r);
+  }
+  const auto rows = read_record((d / "record.csv").string());
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].true_friction_n, -1.0302e-308);
+  fs::remove_all(d);
+}
+
 TEST(Record, AReadKeepsEverythingBeforeALineCutByAKill) {
   const fs::path d = temp_dir();
   {
