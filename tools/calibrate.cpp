@@ -137,7 +137,7 @@ int run_breakaway(const Options& o) {
   const Params params = load(o);
   fs::create_directories(o.out_dir);
   std::ofstream csv(fs::path(o.out_dir) / "breakaway.csv");
-  csv << "position,direction,repeat,x_m,force_n,t_s,presliding_m\n";
+  csv << "position,direction,repeat,x_m,force_n,t_s,presliding_m,contact_m\n";
   csv.precision(9);
   std::size_t written = 0;
   const auto wall0 = std::chrono::steady_clock::now();

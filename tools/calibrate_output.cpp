@@ -11,7 +11,7 @@ void write_breakaway_rows(std::ofstream& csv, const calibrate::BreakawayScan& sc
   for (; written < upto; ++written) {
     const calibrate::Breakaway& b = scan.measurements()[written];
     csv << b.position << ',' << b.direction << ',' << b.repeat << ',' << b.x_m << ',' << b.force_n << ',' << b.t_s
-        << ',' << b.presliding_m << '\n';
+        << ',' << b.presliding_m << ',' << b.contact_m << '\n';
   }
   csv.flush();
 }

@@ -1,6 +1,7 @@
 // `tribo calibrate speed`: the speed sweep (calibrate/speed_sweep.hpp) and the friction map's speed curve from it
-// (speed_curve_fit.hpp): speed_runs.csv (each run's means), speed_samples.csv (every sample), speed.json (the fits
-// with their standard errors), friction.yaml (the controller's map keys) and speed.png.
+// (speed_curve_fit.hpp), and the contact's presliding distance at its slowest reversals: speed_runs.csv (each run's
+// means), speed_samples.csv (every sample), speed.json (the fits with their standard errors, the contact),
+// friction.yaml (the controller's map keys and the contact's settings) and speed.png.
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -12,6 +13,7 @@
 
 #include "tools/calibrate.hpp"
 #include "tools/calibrate_run.hpp"
+#include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/speed_curve_fit.hpp"
 #include "tribo/calibrate/speed_sweep.hpp"
 #include "tribo/common/signals.hpp"
@@ -21,6 +23,7 @@ namespace tribo::calibrate_tool {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+
 
 // gnuplot: the mean friction of each run against its speed, each direction, with its fitted curve.
 std::string speed_plot(const json& fits) {
@@ -147,6 +150,44 @@ int run_speed(const Options& o) {
     }
   }
   summary["fits"] = fits;
+  // The contact's presliding distance at the reversals of the slowest runs, quoted at the fits' level (or the
+  // profile's): the settings it gives go into friction.yaml with the map.
+  double level_n = 0.0;
+  for (const auto& f : got) level_n += f.level_n / static_cast<double>(got.size());
+  if (got.empty()) level_n = 0.5 * (level(model.forward) + level(model.backward));
+  const double contact_m = level_n > 0.0 ? calibrate::contact_distance_m(sweep, level_n, &model) : NAN;
+  json readings = json::array();
+  for (std::size_t i = 0; i < sweep.runs().size(); ++i) {
+    if (sweep.runs()[i].target_mps != sweep.runs().front().target_mps) continue;
+    const double d = calibrate::reversal_distance_m(sweep, i, &model);
+    readings.push_back(std::isfinite(d) ? json(d) : json(nullptr));
+  }
+  summary["contact"] = {{"distance_m", std::isfinite(contact_m) ? json(contact_m) : json(nullptr)},
+                        {"level_n", level_n}, {"reversal_distances_m", readings},
+                        {"speed_mps", sweep.runs().front().target_mps}};
+  // A distance the reversals resolve gives the contact's settings; below that it is rigid or too stiff to tell
+  // here, and friction.yaml leaves the contact's keys as they are (the staircase's presliding.yaml, or none).
+  const double resolution_m = calibrate::reversal_resolution_m(sweep, params.rt.period_s);
+  const bool resolved = std::isfinite(contact_m) && contact_m >= resolution_m;
+  summary["contact"]["resolution_m"] = resolution_m;
+  const calibrate::PreslidingSettings contact = calibrate::contact_settings(resolved ? contact_m : 0.0, resolution_m);
+  if (resolved) {
+    std::printf("contact: presliding distance %.4g mm at %.1f N from the reversals at %.1f mm/s\n", 1e3 * contact_m,
+                level_n, 1e3 * sweep.runs().front().target_mps);
+  } else {
+    char w[400];
+    if (std::isfinite(contact_m)) {
+      std::snprintf(w, sizeof w, "the contact's presliding distance is below what the reversals at the slowest speed "
+                    "resolve (%.3g um of %.3g um): a rigid contact, or one for the staircase (tribo calibrate "
+                    "breakaway --steps 0.05); friction.yaml has no contact settings", 1e6 * contact_m,
+                    1e6 * resolution_m);
+    } else {
+      std::snprintf(w, sizeof w, "no reversal of the slowest runs swung the force: friction.yaml has no contact "
+                    "settings");
+    }
+    std::printf("contact: %s\n", w);
+    summary["warnings"].push_back(std::string(w));
+  }
   if (got.size() == 2) {
     const SpeedCurve map = calibrate::mean_of_directions(got[0], got[1]);
     const double r = map.sliding_ratio, vs = map.stribeck_speed_mps, b = map.viscous_n_s_per_m;
@@ -154,10 +195,15 @@ int run_speed(const Options& o) {
     std::ofstream y(fs::path(o.out_dir) / "friction.yaml");
     y.precision(4);
     y << "# From tribo calibrate speed: the friction map's speed curve, the mean of the two directions' fits\n"
-         "# (speed.json has each with its standard errors). Use after the table's file and the preset:\n"
+         "# (speed.json has each with its standard errors), and the settings of the contact's presliding distance\n"
+         "# read at the slowest runs' reversals. Use after the table's file and the preset:\n"
          "#   --config controller-robust.yaml --config friction.yaml (docs/friction-map.md)\n"
          "controller:\n  sliding_ratio: " << r << "\n  stribeck_speed_mps: " << vs << "\n  viscous_n_s_per_m: " << b
       << "\n";
+    y.precision(6);
+    if (resolved) {
+      for (const auto& [key, value] : contact.controller_keys()) y << "  " << key << ": " << value << "\n";
+    }
     std::printf("friction map: ratio %.3f, Stribeck speed %.2f mm/s, viscous %.2f N s/m in %s\n", r, 1e3 * vs, b,
                 (fs::path(o.out_dir) / "friction.yaml").string().c_str());
   }

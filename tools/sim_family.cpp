@@ -10,10 +10,12 @@
 #include <optional>
 #include <random>
 
+#include "tools/axis_model_json.hpp"
 #include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/run.hpp"
 #include "tribo/calibrate/speed_curve_fit.hpp"
 #include "tribo/calibrate/speed_sweep.hpp"
+#include "tribo/calibrate/tuning.hpp"
 #include "tribo/common/data_dir.hpp"
 #include "tribo/monitor/report.hpp"
 #include "tribo/plant/config.hpp"
@@ -80,12 +82,14 @@ std::string number(double v) {
 // The speed sweep on the table, as `tribo calibrate speed --offline` runs it with its defaults (12 speeds from
 // 2 mm/s to 0.8 x the envelope's speed, at most 0.3 m/s, over 20 mm around the start), and its map: the mean of the
 // two directions' fits, or nothing when a direction cannot be fitted (what failed, in `out`).
-std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
+std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& contact_m, double& resolution_m) {
+  contact_m = NAN;
   const calibrate::SpeedSweepConfig c = sweep_config(table);
   plant::VirtualPlant emu(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
                           table.plant.initial_position_m, 100e-6);
   calibrate::SpeedSweep sweep(c, table.plant.initial_position_m);
   calibrate::run_scan(sweep, emu, calibrate::RunLimits{5000.0});
+  resolution_m = calibrate::reversal_resolution_m(sweep, table.rt.period_s);
   if (sweep.failed()) {
     out["failure"] = sweep.failure();
     return std::nullopt;
@@ -104,6 +108,8 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
     const calibrate::SpeedCurveFit b =
         calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(model.backward, c.window_start_m, c.window_end_m));
     const SpeedCurve map = calibrate::mean_of_directions(f, b);
+    contact_m = calibrate::contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n), &model);
+    out["sweep_contact_m"] = std::isfinite(contact_m) ? contact_m : -1.0;
     out["sliding_ratio"] = map.sliding_ratio;
     out["stribeck_speed_mps"] = map.stribeck_speed_mps;
     out["viscous_n_s_per_m"] = map.viscous_n_s_per_m;
@@ -114,33 +120,37 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out) {
   }
 }
 
-// The staircase `tribo calibrate breakaway --steps 0.05` runs, at four positions a segment apart around the start,
-// once each way, and the contact's presliding distance it reads (calibrate::median_contact_m); 0 if it reads none.
-double staircase_distance(const Params& table, json& out) {
-  calibrate::BreakawayConfig c;
-  c.period_m = 0.005;
-  c.positions = 4;
-  c.repeats = 1;
-  c.start_m = table.plant.initial_position_m;
-  c.step_hold_s = 0.05;
-  c.kv_n_s_per_m = 100.0 * table.controller.axis.estimator.observer.mass_kg;
-  c.force_limit_n = table.controller.axis.output.force_limit_n;
-  c.travel_min_m = table.plant.travel_min_m;
-  c.travel_max_m = table.plant.travel_max_m;
-  plant::VirtualPlant emu(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
-                          table.plant.initial_position_m, 100e-6);
-  calibrate::BreakawayScan scan(c);
-  calibrate::run_scan(scan, emu, calibrate::RunLimits{2000.0});
-  if (scan.failed()) out["staircase_failure"] = scan.failure();
-  const double d = calibrate::median_contact_m(scan);
-  out["presliding_distance_m"] = std::isfinite(d) ? d : 0.0;
-  return std::isfinite(d) ? d : 0.0;
-}
-
 std::vector<std::string> map_keys(const SpeedCurve& m, double c) {
   return {"controller.sliding_ratio=" + number(m.sliding_ratio),
           "controller.stribeck_speed_mps=" + number(m.stribeck_speed_mps),
           "controller.viscous_n_s_per_m=" + number(m.viscous_n_s_per_m / c)};
+}
+
+// The issue's goals for one scheme over the family: 3x the constant scheme's friction error, no reversal in a
+// dwell, c^ within 10 % over every dwell, every stroke end within 10 um on a ballscrew and 0.1 mm on the paper's.
+struct Goals {
+  int tables = 0, wins = 0, still = 0, steady = 0, ends = 0;
+  void add(const Score& s, double ratio, bool ballscrew) {
+    ++tables;
+    wins += ratio >= 3.0 ? 1 : 0;
+    still += s.worst_dwell_reversals == 0.0 ? 1 : 0;
+    steady += s.worst_drift <= 0.1 ? 1 : 0;
+    ends += s.worst_end_m <= (ballscrew ? 10e-6 : 1e-4) ? 1 : 0;
+  }
+  std::string describe() const {
+    const std::string of = " of " + std::to_string(tables);
+    return "3x the constant scheme on " + std::to_string(wins) + of + ", no dwell reversal on " +
+           std::to_string(still) + of + ", c^ within 10 % over every dwell on " + std::to_string(steady) + of +
+           ", every stroke end within its bound on " + std::to_string(ends) + of;
+  }
+};
+
+std::string family_plot() {
+  return "set terminal pngcairo size 1200,600\nset output 'family.png'\nset datafile separator ','\n"
+         "set title 'The family of tables: mean |F^ - F| while moving, each scheme (tribo-sim --family)'\n"
+         "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 border -1\n"
+         "set logscale y\nset grid y\nset ylabel 'N'\nset xlabel 'table (even: the paper table, odd: the ballscrew)'\n"
+         "set key outside right noenhanced\nplot for [i=2:7] 'family.csv' using i:xtic(1) title columnheader(i)\n";
 }
 
 }  // namespace
@@ -193,6 +203,15 @@ Params plant_of(const Table& t) {
   } else {
     p.plant.friction_model = plant::FrictionModel::coulomb;
   }
+  // The strokes as a machine moves them, a trapezoidal velocity (reference.move_*): square steps at the tuned
+  // gains ask more than the force limit for most of a stroke (the paper's 1.1 m at 200 kN/m) or leave the speed
+  // envelope (the ballscrew's 10 mm at 1.1 MN/m). The ballscrew at 50 mm/s and 1 m/s^2, the paper's table at 2 m/s
+  // and 20 m/s^2 (its square steps peaked at 7.5 m/s): 1.1 m in 0.65 s of its 2 s half period.
+  p.reference.shape = control::Shape::move;
+  if (!t.ballscrew) {
+    p.reference.move_speed_mps = 2.0;
+    p.reference.move_accel_mps2 = 20.0;
+  }
   validate(p);
   return p;
 }
@@ -204,15 +223,22 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
                    "mean \\|F^-F\\| moving, N | worst stroke end, mm | dwell reversals, worst | "
                    "\\|c^ drift\\| over a dwell, max | constant / this |\n|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
   std::string calib = "| table | ratio, true / swept | Stribeck mm/s, true / swept | viscous N s/m, true / swept | "
-                      "presliding mm, true / staircase | unsteady runs | failure |\n|---:|---|---|---|---|---:|---|\n";
+                      "presliding mm, true / reversals | unsteady runs | failure |\n|---:|---|---|---|---|---:|---|\n";
+  std::string csv = "table,none,constant,paper,constant_tuned,best_true,best_measured\n";
   json all = json::array();
-  int wins_true = 0, wins_swept = 0;
+  Goals met_true, met_measured;
   for (const Table& t : tables) {
     const Params table = plant_of(t);
-    // tribo's best: the preset, the table's friction map and the settings its contact's presliding distance gives.
-    // Twice: with the true map and distance, and with the map the speed sweep and the distance the staircase
-    // measure on the table (the breakaway profile is the true one in both).
-    // The contact's distance below the motion threshold (2 um, as `tribo calibrate` takes it) is a rigid contact.
+    // tribo's best: the preset, the table's friction map, the settings its contact's presliding distance gives,
+    // and the position loop's gains tuned for the axis (calibrate/tuning.hpp, as `tribo tune` picks them).
+    // Twice: with the true map and distance, and with the map and the distance the speed sweep measures on the
+    // table (the breakaway profile is the true one in both). A measured distance the reversals do not resolve is a
+    // rigid contact.
+    calibrate::TuneGoals goals;
+    goals.force_limit_n = table.controller.axis.output.force_limit_n;
+    const calibrate::Tuning gains = calibrate::tune(tools::axis_of_plant(table, 100e-6), goals);
+    const std::vector<std::string> tuned = {"controller.kp_n_per_m=" + number(gains.gains.kp_n_per_m),
+                                            "controller.kd_n_s_per_m=" + number(gains.gains.kd_n_s_per_m)};
     auto best = [&](const std::optional<SpeedCurve>& map, double distance_m, double rigid_below_m) {
       std::vector<std::string> v = {"controller.scheme=position", robust};
       if (map) {
@@ -221,64 +247,75 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
       for (const auto& [key, value] : calibrate::contact_settings(distance_m, rigid_below_m).controller_keys()) {
         v.push_back("controller." + key + "=" + number(value));
       }
+      v.insert(v.end(), tuned.begin(), tuned.end());
       return v;
     };
     json calibration;
-    const std::optional<SpeedCurve> swept = swept_map(table, calibration);
-    const double distance = staircase_distance(table, calibration);
+    double contact = NAN, resolution = 0.0;
+    const std::optional<SpeedCurve> swept = swept_map(table, calibration, contact, resolution);
     calib += "| " + std::to_string(t.index) + " | " + number(t.sliding_ratio) + " / " +
              (swept ? number(swept->sliding_ratio) : "-") + " | " + number(1e3 * t.stribeck_speed_mps) + " / " +
              (swept ? number(1e3 * swept->stribeck_speed_mps) : "-") + " | " + number(t.viscous_n_s_per_m) + " / " +
-             (swept ? number(swept->viscous_n_s_per_m) : "-") + " | " +
-             number(1e3 * t.presliding_m) + " / " + number(1e3 * distance) + " | " +
+             (swept ? number(swept->viscous_n_s_per_m) : "-") + " | " + number(1e3 * t.presliding_m) + " / " +
+             (std::isfinite(contact) ? number(1e3 * contact) : "-") + " | " +
              std::to_string(calibration.value("unsteady_runs", 0)) + " | " +
              calibration.value("failure", std::string()) + " |\n";
+    const std::vector<std::string> constant = {"controller.scheme=constant", "controller.observer_input=command"};
+    std::vector<std::string> constant_tuned = constant;
+    constant_tuned.insert(constant_tuned.end(), tuned.begin(), tuned.end());
     const std::vector<std::pair<const char*, std::vector<std::string>>> variants = {
         {"none", {"controller.scheme=none"}},
-        {"constant", {"controller.scheme=constant", "controller.observer_input=command"}},
+        {"constant", constant},
         {"paper (position)", {"controller.scheme=position", "controller.observer_update=euler",
                               "controller.observer_input=command"}},
+        {"constant, tuned gains", constant_tuned},
         {"tribo's best, true map", best(SpeedCurve{t.sliding_ratio, t.stribeck_speed_mps, t.viscous_n_s_per_m},
                                          t.presliding_m, 1e-9)},
-        {"tribo's best, measured map", best(swept, distance, 2e-6)},
+        {"tribo's best, measured", best(swept, std::isfinite(contact) ? contact : 0.0, resolution)},
     };
     double constant_fe = std::nan("");
     char name[64];
     std::snprintf(name, sizeof name, "%d (%s)", t.index, t.ballscrew ? "ballscrew" : "paper");
+    csv += std::to_string(t.index);
     for (const auto& [label, sets] : variants) {
       const json summary = run_one(table, sets);
       const Score s = score(summary);
-      if (std::string(label) == "constant") constant_fe = s.friction_error_n;
+      const std::string l = label;
+      if (l == "constant") constant_fe = s.friction_error_n;
       const double ratio = constant_fe / s.friction_error_n;
-      if (ratio >= 3.0 && std::string(label) == "tribo's best, true map") ++wins_true;
-      if (ratio >= 3.0 && std::string(label) == "tribo's best, measured map") ++wins_swept;
+      if (l == "tribo's best, true map") met_true.add(s, ratio, t.ballscrew);
+      if (l == "tribo's best, measured") met_measured.add(s, ratio, t.ballscrew);
       char line[512];
       std::snprintf(line, sizeof line, "| %s | %.2f | %.1f | %.1f | %s | %s | %.2f | %.4f | %.0f | %s | %s |\n", name,
                     t.sliding_ratio, 1e3 * t.stribeck_speed_mps, t.viscous_n_s_per_m,
                     t.presliding_m > 0.0 ? number(1e3 * t.presliding_m).c_str() : "rigid", label, s.friction_error_n,
                     1e3 * s.worst_end_m, s.worst_dwell_reversals,
-                    std::string(label) == "none" ? "-" : (number(100.0 * s.worst_drift) + " %").c_str(),
-                    std::isfinite(ratio) && std::string(label) != "none" ? number(ratio).c_str() : "-");
+                    l == "none" ? "-" : (number(100.0 * s.worst_drift) + " %").c_str(),
+                    std::isfinite(ratio) && l != "none" ? number(ratio).c_str() : "-");
       md += line;
+      csv += "," + number(s.friction_error_n);
       all.push_back({{"table", t.index}, {"ballscrew", t.ballscrew}, {"sliding_ratio", t.sliding_ratio},
                      {"stribeck_speed_mps", t.stribeck_speed_mps}, {"viscous_n_s_per_m", t.viscous_n_s_per_m},
                      {"presliding_m", t.presliding_m}, {"scheme", label}, {"settings", sets},
                      {"friction_error_moving_n", s.friction_error_n}, {"worst_stroke_end_m", s.worst_end_m},
                      {"worst_dwell_reversals", s.worst_dwell_reversals}, {"worst_c_hat_drift", s.worst_drift},
                      {"summary", summary}});
-      if (std::string(label) == "tribo's best, measured map") all.back()["calibration"] = calibration;
+      if (l == "tribo's best, measured") all.back()["calibration"] = calibration;
     }
+    csv += "\n";
   }
-  char verdict[256];
-  std::snprintf(verdict, sizeof verdict,
-                "\ntribo's best beats the constant scheme's friction error by 3x or more on %d of %d tables with the "
-                "true map and distance, on %d with the measured ones (seed %llu)\n\nWhat the speed sweep and the "
-                "staircase read, against the truth:\n\n",
-                wins_true, n, wins_swept, static_cast<unsigned long long>(seed));
-  md += verdict + calib;
+  md += "\nIssue 27's goals for tribo's best (seed " + std::to_string(seed) + ", " + std::to_string(n) +
+        " tables), with the true map: " + met_true.describe() + "; measured: " + met_measured.describe() +
+        "\n\nWhat the speed sweep reads, against the truth:\n\n" + calib;
   fs::create_directories(out_dir);
   std::ofstream(fs::path(out_dir) / "family.json") << all.dump(2) << "\n";
   std::ofstream(fs::path(out_dir) / "family.md") << md;
+  std::ofstream(fs::path(out_dir) / "family.csv") << csv;
+  if (monitor::have_gnuplot()) {
+    json warnings = json::array();
+    monitor::run_gnuplot(out_dir, "family.gp", family_plot(), warnings);
+    for (const auto& w : warnings) std::fprintf(stderr, "family plot: %s\n", w.get<std::string>().c_str());
+  }
   std::printf("%s", md.c_str());
   std::printf("family: %s\n", (fs::path(out_dir) / "family.json").string().c_str());
   return 0;

@@ -20,22 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// The axis of plant.*: in a simulation the table's own values (identification, `tribo calibrate identify`, is
-// the way to them on a real axis).
-calibrate::AxisModel axis_of(const Params& p, double delay_s) {
-  calibrate::AxisModel a;
-  a.table_mass_kg = p.plant.mass_kg;
-  a.motor_mass_kg = p.plant.motor_mass_kg;
-  a.stiffness_n_per_m = p.plant.screw_stiffness_n_per_m;
-  a.damping_n_s_per_m = p.plant.screw_damping_n_s_per_m;
-  a.viscous_n_s_per_m = p.plant.viscous_n_s_per_m;
-  a.encoder_at_table = p.plant.feedback == plant::Feedback::table;
-  a.encoder_resolution_m = p.plant.encoder_resolution_m;
-  a.period_s = p.rt.period_s;
-  a.delay_s = delay_s;
-  return a;
-}
-
 // The axis `tribo calibrate identify` fitted (identify.json's "model").
 calibrate::AxisModel model_of(const std::string& path, std::optional<double> delay_us) {
   std::ifstream in(path);
@@ -85,7 +69,7 @@ int run(const Options& o) {
   if (o.delay_us && (!(*o.delay_us >= 0.0) || !std::isfinite(*o.delay_us))) {
     throw std::invalid_argument("--delay-us: give microseconds >= 0");
   }
-  calibrate::AxisModel axis = axis_of(p, o.delay_us.value_or(100.0) * 1e-6);
+  calibrate::AxisModel axis = tools::axis_of_plant(p, o.delay_us.value_or(100.0) * 1e-6);
   if (!o.model.empty()) axis = model_of(o.model, o.delay_us);
   calibrate::TuneGoals goals;
   goals.phase_margin_deg = o.phase_margin_deg;

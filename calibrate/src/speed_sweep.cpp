@@ -88,6 +88,7 @@ void SpeedSweep::start_move(std::size_t index, double t_s) noexcept {
   move_len_s_ = d > 0.0 ? trapezoid(d, m.v_mps, config_.accel_mps2).total_s : 0.0;
   w_n_ = w_f_ = w_v_ = w_v2_ = 0.0;
   in_window_ = false;
+  if (m.run >= 0) runs_[static_cast<std::size_t>(m.run)].first_sample = samples_.size();
 }
 
 // RT-safe.
@@ -119,6 +120,7 @@ void SpeedSweep::close_window() noexcept {
   const int run = moves_[move_].run;
   if (run < 0) return;
   SpeedRunResult& r = runs_[static_cast<std::size_t>(run)];
+  r.end_sample = samples_.size();
   r.samples = static_cast<std::size_t>(w_n_);
   if (w_n_ < 2.0 || !(w_t1_ > w_t0_)) return;
   const double mean_v = w_v_ / w_n_;
@@ -185,6 +187,49 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
     start_move(move_ + 1, t_s);
   }
   return std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
+}
+
+double reversal_distance_m(const SpeedSweep& sweep, std::size_t run, const ProfileSet* profile) {
+  const SpeedRunResult& r = sweep.runs().at(run);
+  const std::vector<SweepSample>& s = sweep.samples();
+  if (r.first_sample == 0 || r.end_sample > s.size() || r.end_sample <= r.first_sample + 2 || !(r.force_n > 0.0)) {
+    return NAN;
+  }
+  // The force over the profile's shape where the table is (its mean 1 over the window), this run's direction.
+  const FrictionProfile* shape =
+      profile == nullptr ? nullptr : (r.direction > 0 ? &profile->forward : &profile->backward);
+  const double mean = shape == nullptr || shape->empty() ? 0.0
+                          : window_mean_n(*shape, sweep.config().window_start_m, sweep.config().window_end_m);
+  auto level = [&](double x) { return mean > 0.0 ? std::max(1e-9, shape->at(x) / mean) : 1.0; };
+  const SweepSample& held = s[r.first_sample - 1];
+  const double y0 = r.direction * held.force_n / level(held.x_m), swing = r.force_n - y0;
+  if (!(swing > 0.2 * r.force_n)) return NAN;
+  const double target = y0 + (1.0 - std::exp(-1.0)) * swing;
+  double y_prev = y0, s_prev = 0.0;
+  for (std::size_t i = r.first_sample; i < r.end_sample; ++i) {
+    const double y = r.direction * s[i].force_n / level(s[i].x_m), d = r.direction * (s[i].x_m - held.x_m);
+    if (y >= target) return y > y_prev ? s_prev + (d - s_prev) * (target - y_prev) / (y - y_prev) : d;
+    y_prev = y;
+    s_prev = d;
+  }
+  return NAN;
+}
+
+double contact_distance_m(const SpeedSweep& sweep, double level_n, const ProfileSet* profile) {
+  std::vector<double> d;
+  const auto& runs = sweep.runs();
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].target_mps != runs.front().target_mps) continue;
+    const double x = reversal_distance_m(sweep, i, profile);
+    if (std::isfinite(x)) d.push_back(std::max(0.0, x) * level_n / runs[i].force_n);
+  }
+  if (d.empty()) return NAN;
+  std::sort(d.begin(), d.end());
+  return d.size() % 2 ? d[d.size() / 2] : 0.5 * (d[d.size() / 2 - 1] + d[d.size() / 2]);
+}
+
+double reversal_resolution_m(const SpeedSweep& sweep, double period_s) {
+  return 10.0 * sweep.config().speeds_mps.front() * period_s;
 }
 
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n) {

@@ -20,6 +20,9 @@ std::vector<StrokeEnd> stroke_ends(const std::vector<RecordRow>& rows, std::size
   std::vector<std::size_t> starts{b};
   for (const std::size_t i : stroke_starts(rows, b, e)) starts.push_back(i);
   starts.push_back(e);
+  // A velocity from an encoder's count differences lands on the rest speed itself (two counts a period), give or
+  // take the rounding of the positions' difference (1.000000000002 mm/s): exactly the rest speed is at rest.
+  rest_speed_mps *= 1.0 + 1e-9;
   std::vector<StrokeEnd> out;
   for (std::size_t k = 0; k + 1 < starts.size(); ++k) {
     const std::size_t s0 = starts[k], s1 = starts[k + 1];

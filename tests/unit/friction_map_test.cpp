@@ -129,37 +129,46 @@ TEST(FrictionFamily, ASeedDrawsTheSameTablesEachWithinTheFamily) {
   EXPECT_NE(a[0].sliding_ratio, other[0].sliding_ratio);
 }
 
-// The family's verdict, offline and deterministic: on every table of the first four of seed 1 whose contact is
-// rigid or presliding under a millimetre, tribo's best (the preset with the table's map, true or measured by the
-// speed sweep) has at most a third of the constant scheme's friction error (docs/friction-map.md: 18 of the 20
-// tables of seed 1; the two it loses on have over a millimetre of presliding on the ballscrew's 10 mm strokes).
-TEST(FrictionFamily, OnTablesBeyondThePapersModelTheMapBeatsTheConstantSchemeThreefold) {
+// The family's verdict, offline and deterministic, on the first four tables of seed 1 (one rigid, three with
+// presliding, 0.29 to 1.2 mm): tribo's best (the preset with the table's map and contact, true or measured by
+// the speed sweep, at the tuned gains) has at most a third of the constant scheme's friction error, and of the
+// paper's scheme's, no reversal in any dwell, c^ within 10 % over every dwell and every stroke end within 10 um on
+// the ballscrew and 0.1 mm on the paper's table (docs/friction-map.md: all of it on the 20 tables of seeds 1-6).
+TEST(FrictionFamily, OnTablesBeyondThePapersModelTribosBestMeetsTheIssuesGoals) {
   const std::string dir = ::testing::TempDir() + "tribo_family";
   testing::internal::CaptureStdout();
   ASSERT_EQ(family::run(4, 1, dir), 0);
   testing::internal::GetCapturedStdout();
   std::ifstream in(dir + "/family.json");
   const auto runs = nlohmann::json::parse(in);
-  ASSERT_EQ(runs.size(), 20u);  // four tables, five schemes
-  std::map<int, std::map<std::string, double>> error;
-  std::map<int, double> travel;
+  ASSERT_EQ(runs.size(), 24u);  // four tables, six schemes
+  std::map<int, std::map<std::string, nlohmann::json>> by;
   for (const auto& r : runs) {
-    error[r["table"].get<int>()][r["scheme"].get<std::string>()] = r["friction_error_moving_n"].get<double>();
-    travel[r["table"].get<int>()] = r["presliding_m"].get<double>();
+    by[r["table"].get<int>()][r["scheme"].get<std::string>()] = r;
     EXPECT_TRUE(std::isfinite(r["friction_error_moving_n"].get<double>()));
   }
-  int judged = 0;
-  for (const auto& [table, e] : error) {
+  int elastic = 0, millimetre = 0;
+  for (const auto& [table, schemes] : by) {
     SCOPED_TRACE("table " + std::to_string(table));
-    EXPECT_LT(e.at("constant"), e.at("none")) << "any compensation helps";
-    if (travel[table] >= 1e-3) continue;
-    ++judged;
-    for (const char* best : {"tribo's best, true map", "tribo's best, measured map"}) {
-      EXPECT_LT(3.0 * e.at(best), e.at("constant")) << best;
-      EXPECT_LT(e.at(best), e.at("paper (position)")) << best;
+    auto error = [&](const char* s) { return schemes.at(s)["friction_error_moving_n"].get<double>(); };
+    EXPECT_LT(error("constant"), error("none")) << "any compensation helps";
+    const bool ballscrew = schemes.at("none")["ballscrew"].get<bool>();
+    const double presliding = schemes.at("none")["presliding_m"].get<double>();
+    elastic += presliding > 0.0 ? 1 : 0;
+    millimetre += presliding >= 1e-3 ? 1 : 0;
+    for (const char* best : {"tribo's best, true map", "tribo's best, measured"}) {
+      SCOPED_TRACE(best);
+      const auto& r = schemes.at(best);
+      EXPECT_LT(3.0 * error(best), error("constant"));
+      EXPECT_LT(3.0 * error(best), error("constant, tuned gains")) << "the gains alone are not the gain";
+      EXPECT_LT(error(best), error("paper (position)"));
+      EXPECT_EQ(r["worst_dwell_reversals"].get<double>(), 0.0);
+      EXPECT_LE(r["worst_c_hat_drift"].get<double>(), 0.1);
+      EXPECT_LE(r["worst_stroke_end_m"].get<double>(), ballscrew ? 10e-6 : 1e-4);
     }
   }
-  EXPECT_GE(judged, 3);
+  EXPECT_EQ(elastic, 3);
+  EXPECT_EQ(millimetre, 1) << "the ballscrew table all schemes lost on before the tuned gains";
 }
 
 // The speed sweep's analysis: runs at constant speeds over the Stribeck region and beyond give back the curve, each

@@ -89,3 +89,32 @@ TEST(SpeedSweep, WhereTheDipLiesBelowTheSlowestRunTheProfilesLevelAnchorsTheFit)
     EXPECT_NEAR(f.curve.viscous_n_s_per_m, p.plant.viscous_n_s_per_m, 0.1 * p.plant.viscous_n_s_per_m);
   }
 }
+
+// The contact's presliding distance from the slowest runs' reversals (calibrate::contact_distance_m): on the
+// family's first eight tables of seed 1 (0.2 to 1.3 mm of presliding on both bases, and rigid contacts) within the
+// issue's 25 %, and a rigid contact under what the reversals resolve (20 um at 2 mm/s).
+TEST(SpeedSweep, TheSlowestReversalsReadTheContactsPreslidingDistance) {
+  int elastic = 0, rigid = 0;
+  for (const family::Table& t : family::draw(8, 1)) {
+    SCOPED_TRACE("table " + std::to_string(t.index));
+    const Params p = family::plant_of(t);
+    SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
+    const auto fits = sweep_and_fit(p, sweep);
+    const ProfileSet model = controller_profile(p);
+    const double d = contact_distance_m(sweep, 0.5 * (fits[0].level_n + fits[1].level_n), &model);
+    const double resolution = reversal_resolution_m(sweep, p.rt.period_s);
+    EXPECT_NEAR(resolution, 20e-6, 1e-9);
+    std::printf("[figure] table %d: presliding %.4g mm, reversals read %.4g mm\n", t.index, 1e3 * t.presliding_m,
+                1e3 * d);
+    ASSERT_TRUE(std::isfinite(d));
+    if (t.presliding_m > 0.0) {
+      EXPECT_NEAR(d, t.presliding_m, 0.25 * t.presliding_m);
+      ++elastic;
+    } else {
+      EXPECT_LT(d, resolution);
+      ++rigid;
+    }
+  }
+  EXPECT_GE(elastic, 5);
+  EXPECT_GE(rigid, 1);
+}

@@ -171,12 +171,12 @@ struct PreslidingSettings {
 // Non-RT (after the scan). step_hold_s: the staircase's hold.
 PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s);
 // Non-RT. The settings for a contact whose presliding distance d = F / sigma0 is known (the friction map's, or the
-// staircase's Breakaway::contact_m, not its travel T): the observer gated 3 d past each reversal, a bristle of d,
-// the stand-still push positioning inside d. The rule is from the family of tables (tribo-sim --family 20 --seed 1,
-// docs/friction-map.md): gates of 1, 2, 3 and 5 d won 3x over the constant scheme on 15, 16, 16 and 14 of the 20
-// tables (the 5 d gate losing where d is a tenth of the stroke or more); the bristle has a cliff above 1.25 d
-// (on a paper table 0.47-0.64 N from 1.0 to 1.25 d, 8.8 N at 1.3 d: the stroke no longer arrives), so it sits at
-// d, a fifth below it, where a staircase reading 5-11 % high costs nothing. d below rigid_below_m: rigid.
+// speed sweep's reversals, calibrate::contact_distance_m; not the staircase's travel T): the observer gated 1.5 d
+// past each reversal, a bristle of 0.85 d, the stand-still push positioning inside d. The rule is from the family of
+// tables at tuned gains (tribo-sim --family 20, seeds 1-4, docs/friction-map.md), with the distance the sweep
+// reads: gates of 1, 1.5, 2 and 3 d won 3x over the constant scheme on 79, 79, 79 and 74 of the 80 tables (3 d
+// gates the learning off where d is half the 10 mm stroke), and with the 1.5 d gate bristles of 0.7, 0.85, 1 and
+// 1.15 d on 79, 80, 79 and 79. d below rigid_below_m: rigid.
 PreslidingSettings contact_settings(double distance_m, double rigid_below_m);
 // Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);

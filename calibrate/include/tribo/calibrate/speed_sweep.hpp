@@ -30,7 +30,7 @@ struct SpeedSweepConfig {
   double window_end_m = 0.02;
   double accel_mps2 = 0.5;
   double mass_kg = 1.0;
-  double bandwidth_hz = 16.0;
+  double bandwidth_hz = 32.0;
   double force_limit_n = 300.0;
   double travel_min_m = -1e3;      // the region must lie inside
   double travel_max_m = 1e3;
@@ -48,6 +48,7 @@ struct SpeedRunResult {
   double slowest_mps = 0.0;  // the lowest |v| in the window
   std::size_t samples = 0;
   bool steady = false;       // never near a stop, mean speed within 10 %, 20 samples or more: used by the fit
+  std::size_t first_sample = 0, end_sample = 0;  // the run's move and settle in samples(): [first, end)
 };
 
 struct SweepSample {
@@ -73,6 +74,7 @@ class SpeedSweep {
   const std::vector<SweepSample>& samples() const noexcept { return samples_; }
   double region_start_m() const noexcept { return region_lo_; }
   double region_end_m() const noexcept { return region_hi_; }
+  const SpeedSweepConfig& config() const noexcept { return config_; }
 
  private:
   enum class Phase { run, done, failed };
@@ -102,6 +104,23 @@ class SpeedSweep {
   double w_min_ = 0.0;
   bool in_window_ = false;
 };
+
+// The contact's presliding distance d = F / sigma0 read at a run's reversal. A run starts where the one before
+// stopped the other way, its contact loaded that way; from any such state LuGre's contact loads along
+// F(s) = F_run - (F_run - F_0) exp(-s / d) over the displacement s from the run's start (z' = v (1 - sigma0 z / F)
+// at a speed far below the Stribeck speed), F_0 the force held before it, F_run the run's friction. So d is the
+// displacement at which the force has covered 1 - 1/e of that swing; a rigid contact swings before the table
+// moves (d about 0, an encoder count or two). With a profile, the force is taken over its shape where the table is
+// (a ballscrew's +-15 % over a lead ripples the swing of a millimetre contact). NaN for a run without a swing of a
+// fifth of its friction, or one the force does not cross before the run's end. Setup/non-RT.
+double reversal_distance_m(const SpeedSweep& sweep, std::size_t run, const ProfileSet* profile = nullptr);
+// The median of reversal_distance_m over the runs at the slowest speed (both directions), scaled from the run's
+// friction to the level F_level the distance is quoted at (d = F_level / sigma0); NaN if none reads.
+double contact_distance_m(const SpeedSweep& sweep, double level_n, const ProfileSet* profile = nullptr);
+
+// The shortest distance the reversals resolve: ten periods at the slowest run's speed (20 um at 2 mm/s and 1 kHz).
+// A contact stiffer than that reads as rigid here; the staircase (`tribo calibrate breakaway --steps`) reads it.
+double reversal_resolution_m(const SpeedSweep& sweep, double period_s);
 
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
