@@ -50,8 +50,8 @@ Score score(const json& r) {
   return s;
 }
 
-// Setup: one offline run of a table with the variant's settings ("key=value" or "@file.yaml").
-json run_one(const Params& table, const std::vector<std::string>& sets) {
+// Setup: the table with the variant's settings ("key=value" or "@file.yaml").
+Params with(const Params& table, const std::vector<std::string>& sets) {
   Params run = table;
   for (const auto& s : sets) {
     if (!s.empty() && s[0] == '@') {
@@ -61,6 +61,12 @@ json run_one(const Params& table, const std::vector<std::string>& sets) {
     }
   }
   validate(run);
+  return run;
+}
+
+// Setup: one offline run of a table with the variant's settings.
+json run_one(const Params& table, const std::vector<std::string>& sets) {
+  const Params run = with(table, sets);
   const ProfileSet truth = plant_profile(run.plant);
   std::vector<monitor::RecordRow> rows;
   rows.reserve(static_cast<std::size_t>(run.run.duration_s / run.rt.period_s) + 16);
@@ -277,6 +283,12 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
     char name[64];
     std::snprintf(name, sizeof name, "%d (%s)", t.index, t.ballscrew ? "ballscrew" : "paper");
     csv += std::to_string(t.index);
+    // Each table as a scenario a live run takes whole, with the constant scheme and with tribo's best as measured:
+    // tribo up --config table-N-best.yaml
+    fs::create_directories(out_dir);
+    const std::string stem = (fs::path(out_dir) / ("table-" + std::to_string(t.index))).string();
+    std::ofstream(stem + "-constant.yaml") << params_to_yaml(with(table, constant));
+    std::ofstream(stem + "-best.yaml") << params_to_yaml(with(table, variants.back().second));
     for (const auto& [label, sets] : variants) {
       const json summary = run_one(table, sets);
       const Score s = score(summary);
