@@ -45,7 +45,7 @@ struct Options {
   int speed_count = 12;
   double window_m = 0.02;
   double accel_mps2 = 0.5;
-  double bandwidth_hz = 32.0;
+  double bandwidth_hz = 16.0;
   // identify: a multisine of --lines lines from --lo to --hi Hz, --excitation N at its peak (0: 10 % of the force
   // limit), added to the controller's PD over --periods seconds at --speed (uses accel_mps2 for the ramps)
   double identify_speed_mps = 0.02;

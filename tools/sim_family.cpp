@@ -85,9 +85,9 @@ std::string number(double v) {
   return b;
 }
 
-// The speed sweep on the table, as `tribo calibrate speed --offline` runs it with its defaults (12 speeds from
-// 2 mm/s to 0.8 x the envelope's speed, at most 0.3 m/s, over 20 mm around the start), and its map: the mean of the
-// two directions' fits, or nothing when a direction cannot be fitted (what failed, in `out`).
+// The speed sweep on the table, as `tribo calibrate speed --offline --bandwidth 32` runs it (sweep_config), and its
+// map: the mean of the two directions' fits, or nothing when a direction cannot be fitted (what failed, in `out`);
+// and the contact's distance at its reversals.
 std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& contact_m, double& resolution_m) {
   contact_m = NAN;
   const calibrate::SpeedSweepConfig c = sweep_config(table);
@@ -188,6 +188,10 @@ calibrate::SpeedSweepConfig sweep_config(const Params& table) {
   c.window_start_m = table.plant.initial_position_m - 0.01;
   c.window_end_m = table.plant.initial_position_m + 0.01;
   c.mass_kg = table.controller.axis.estimator.observer.mass_kg;
+  // `--bandwidth 32`: at the default 16 Hz the paper's 1 kg tables stick and slip in 4-13 of the 24 runs (one of
+  // seed 1 too many to fit), at 64 Hz the ballscrew's do; 32 Hz is a rigid table's setting (the two-mass ballscrew's
+  // 150 Hz mode on its motor's encoder takes 16 Hz, not 32: docs/tuning.md).
+  c.bandwidth_hz = 32.0;
   c.force_limit_n = table.controller.axis.output.force_limit_n;
   c.travel_min_m = table.plant.travel_min_m;
   c.travel_max_m = table.plant.travel_max_m;

@@ -29,8 +29,8 @@ struct Table {
 std::vector<Table> draw(int n, std::uint64_t seed);
 // Setup: the table's plant (its base scenario's file, then the drawn map). Throws std::invalid_argument.
 Params plant_of(const Table& t);
-// Setup: the speed sweep `tribo calibrate speed --offline` runs with its defaults on a table: 12 speeds from 2 mm/s
-// to 0.8 x the envelope's speed (at most 0.3 m/s) over 20 mm around the start.
+// Setup: the speed sweep `tribo calibrate speed --offline --bandwidth 32` runs on a table: 12 speeds from 2 mm/s
+// to 0.8 x the envelope's speed (at most 0.3 m/s) over 20 mm around the start, its loop at 32 Hz.
 calibrate::SpeedSweepConfig sweep_config(const Params& table);
 // Runs the family and writes family.md, family.json, family.csv (and family.png) into out_dir, with each table as
 // a whole scenario with the constant scheme and with tribo's best as measured (table-N-constant.yaml,

@@ -206,7 +206,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(5, 200));
   speed_cmd->add_option("--window", cal.window_m, "length the mean force is taken over, m (default 0.02)");
   speed_cmd->add_option("--accel", cal.accel_mps2, "acceleration of the moves, m/s^2 (default 0.5)");
-  speed_cmd->add_option("--bandwidth", cal.bandwidth_hz, "the sweep's position loop, Hz (default 32)");
+  speed_cmd->add_option("--bandwidth", cal.bandwidth_hz, "the sweep's position loop, Hz (default 16; 32 on the family's tables, docs/friction-map.md)");
   identify_cmd->add_option("--speed", cal.identify_speed_mps, "the run's constant speed, m/s (default 0.02)");
   identify_cmd->add_option("--periods", cal.identify_periods, "1 s periods of the excitation at speed, the first "
                            "left out (default 7)")->check(CLI::Range(3, 1000));

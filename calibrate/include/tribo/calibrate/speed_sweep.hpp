@@ -30,7 +30,7 @@ struct SpeedSweepConfig {
   double window_end_m = 0.02;
   double accel_mps2 = 0.5;
   double mass_kg = 1.0;
-  double bandwidth_hz = 32.0;
+  double bandwidth_hz = 16.0;
   double force_limit_n = 300.0;
   double travel_min_m = -1e3;      // the region must lie inside
   double travel_max_m = 1e3;
