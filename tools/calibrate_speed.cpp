@@ -1,7 +1,8 @@
 // `tribo calibrate speed`: the speed sweep (calibrate/speed_sweep.hpp) and the friction map's speed curve from it
 // (speed_curve_fit.hpp), and the contact's presliding distance at its slowest reversals: speed_runs.csv (each run's
 // means), speed_samples.csv (every sample), speed.json (the fits with their standard errors, the contact),
-// friction.yaml (the controller's map keys and the contact's settings) and speed.png.
+// friction.yaml (the controller's map keys and the contact's settings), speed.png and, where the window spans the
+// screw's lead, the profile the slowest runs slid over (profile_runs.csv).
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -206,6 +207,27 @@ int run_speed(const Options& o) {
     }
     std::printf("friction map: ratio %.3f, Stribeck speed %.2f mm/s, viscous %.2f N s/m in %s\n", r, 1e3 * vs, b,
                 (fs::path(o.out_dir) / "friction.yaml").string().c_str());
+    // Where the window spans the screw's lead: the profile the slowest runs slid over (profile_runs.csv), beside
+    // the breakaway scan's profile.csv for a contact where the scan cannot read it (docs/friction-map.md).
+    const double lead_m = params.drive.pitch_m;
+    if (c.window_end_m - c.window_start_m >= lead_m) {
+      const ProfileSet runs_profile = calibrate::profile_from_runs(sweep, lead_m, c.window_start_m, 50, got[0].curve,
+                                                                   got[1].curve, resolved ? contact_m : 0.0);
+      std::ofstream csv(fs::path(o.out_dir) / "profile_runs.csv");
+      write_profile_csv(csv, runs_profile);
+      summary["profile_runs"] = {{"period_m", lead_m}, {"origin_m", c.window_start_m}, {"segments", 50},
+                                 {"mean_n", {runs_profile.forward.mean_n(), runs_profile.backward.mean_n()}}};
+      std::printf("profile from the runs over the %.1f mm lead: %.2f / %.2f N mean in %s (controller.profile=...)\n",
+                  1e3 * lead_m, runs_profile.forward.mean_n(), runs_profile.backward.mean_n(),
+                  (fs::path(o.out_dir) / "profile_runs.csv").string().c_str());
+      if (o.offline) {
+        const calibrate::ProfileError e = calibrate::compare_profiles(runs_profile, plant_profile(params.plant),
+                                                                      params.plant.c);
+        summary["profile_runs"]["rms_error_vs_true"] = {e.forward_rms_rel, e.backward_rms_rel};
+        std::printf("profile from the runs against the true one: RMS error %.2f %% forward, %.2f %% backward\n",
+                    100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+      }
+    }
   }
   if (!got.empty() && tribo::monitor::have_gnuplot()) {
     json warnings = json::array();

@@ -88,7 +88,8 @@ std::string number(double v) {
 // The speed sweep on the table, as `tribo calibrate speed --offline --bandwidth 32` runs it (sweep_config), and its
 // map: the mean of the two directions' fits, or nothing when a direction cannot be fitted (what failed, in `out`);
 // and the contact's distance at its reversals.
-std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& contact_m, double& resolution_m) {
+std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& contact_m, double& resolution_m,
+                                    std::optional<ProfileSet>& profile) {
   contact_m = NAN;
   const calibrate::SpeedSweepConfig c = sweep_config(table);
   plant::VirtualPlant emu(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
@@ -108,7 +109,19 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
   }
   out["unsteady_runs"] = unsteady;
   try {
-    const ProfileSet model = controller_profile(table);
+    // From scratch where the window spans the profile's period (the ballscrew's lead, four times): the profile the
+    // slowest runs slid over, taken to rest through a first fit of the curve with its level free, and the fit again
+    // on that profile's level. Elsewhere (the paper's 1 m period) the controller's profile, the true one.
+    const ProfileSet truth = controller_profile(table);
+    if (c.window_end_m - c.window_start_m >= truth.forward.period_m()) {
+      const calibrate::SpeedCurveFit f0 = calibrate::fit_speed_curve(dir[0]), b0 = calibrate::fit_speed_curve(dir[1]);
+      const double d = calibrate::contact_distance_m(sweep, 0.5 * (f0.level_n + b0.level_n));
+      profile = calibrate::profile_from_runs(sweep, truth.forward.period_m(), truth.forward.origin_m(), 50, f0.curve,
+                                             b0.curve, std::isfinite(d) && d >= resolution_m ? d : 0.0);
+      const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
+      out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
+    }
+    const ProfileSet model = profile ? *profile : truth;
     const calibrate::SpeedCurveFit f =
         calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(model.forward, c.window_start_m, c.window_end_m));
     const calibrate::SpeedCurveFit b =
@@ -233,7 +246,8 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
                    "mean \\|F^-F\\| moving, N | worst stroke end, mm | dwell reversals, worst | "
                    "\\|c^ drift\\| over a dwell, max | constant / this |\n|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
   std::string calib = "| table | ratio, true / swept | Stribeck mm/s, true / swept | viscous N s/m, true / swept | "
-                      "presliding mm, true / reversals | unsteady runs | failure |\n|---:|---|---|---|---|---:|---|\n";
+                      "presliding mm, true / reversals | profile RMS error fwd / bwd | unsteady runs | failure |\n"
+                      "|---:|---|---|---|---|---|---:|---|\n";
   std::string csv = "table,none,constant,paper,constant_tuned,best_true,best_measured\n";
   json all = json::array();
   Goals met_true, met_measured;
@@ -241,9 +255,9 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
     const Params table = plant_of(t);
     // tribo's best: the preset, the table's friction map, the settings its contact's presliding distance gives,
     // and the position loop's gains tuned for the axis (calibrate/tuning.hpp, as `tribo tune` picks them).
-    // Twice: with the true map and distance, and with the map and the distance the speed sweep measures on the
-    // table (the breakaway profile is the true one in both). A measured distance the reversals do not resolve is a
-    // rigid contact.
+    // Twice: with the true map, distance and profile, and with the map, the distance and (on the ballscrew) the
+    // profile the speed sweep measures on the table. A measured distance the reversals do not resolve is a rigid
+    // contact.
     calibrate::TuneGoals goals;
     goals.force_limit_n = table.controller.axis.output.force_limit_n;
     const calibrate::Tuning gains = calibrate::tune(tools::axis_of_plant(table, 100e-6), goals);
@@ -262,12 +276,23 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
     };
     json calibration;
     double contact = NAN, resolution = 0.0;
-    const std::optional<SpeedCurve> swept = swept_map(table, calibration, contact, resolution);
+    std::optional<ProfileSet> profile;
+    const std::optional<SpeedCurve> swept = swept_map(table, calibration, contact, resolution, profile);
+    fs::create_directories(out_dir);
+    const std::string stem = (fs::path(out_dir) / ("table-" + std::to_string(t.index))).string();
+    if (profile) {
+      std::ofstream csv_out(stem + "-profile.csv");
+      write_profile_csv(csv_out, *profile);
+    }
     calib += "| " + std::to_string(t.index) + " | " + number(t.sliding_ratio) + " / " +
              (swept ? number(swept->sliding_ratio) : "-") + " | " + number(1e3 * t.stribeck_speed_mps) + " / " +
              (swept ? number(1e3 * swept->stribeck_speed_mps) : "-") + " | " + number(t.viscous_n_s_per_m) + " / " +
              (swept ? number(swept->viscous_n_s_per_m) : "-") + " | " + number(1e3 * t.presliding_m) + " / " +
              (std::isfinite(contact) ? number(1e3 * contact) : "-") + " | " +
+             (calibration.contains("profile_rms_error")
+                  ? number(100 * calibration["profile_rms_error"][0].get<double>()) + " / " +
+                        number(100 * calibration["profile_rms_error"][1].get<double>()) + " %"
+                  : "(true profile)") + " | " +
              std::to_string(calibration.value("unsteady_runs", 0)) + " | " +
              calibration.value("failure", std::string()) + " |\n";
     const std::vector<std::string> constant = {"controller.scheme=constant", "controller.observer_input=command"};
@@ -281,7 +306,11 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
         {"constant, tuned gains", constant_tuned},
         {"tribo's best, true map", best(SpeedCurve{t.sliding_ratio, t.stribeck_speed_mps, t.viscous_n_s_per_m},
                                          t.presliding_m, 1e-9)},
-        {"tribo's best, measured", best(swept, std::isfinite(contact) ? contact : 0.0, resolution)},
+        {"tribo's best, measured", [&] {
+           std::vector<std::string> v = best(swept, std::isfinite(contact) ? contact : 0.0, resolution);
+           if (profile) v.push_back("controller.profile=" + stem + "-profile.csv");
+           return v;
+         }()},
     };
     double constant_fe = std::nan("");
     char name[64];
@@ -289,8 +318,6 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
     csv += std::to_string(t.index);
     // Each table as a scenario a live run takes whole, with the constant scheme and with tribo's best as measured:
     // tribo up --config table-N-best.yaml
-    fs::create_directories(out_dir);
-    const std::string stem = (fs::path(out_dir) / ("table-" + std::to_string(t.index))).string();
     std::ofstream(stem + "-constant.yaml") << params_to_yaml(with(table, constant));
     std::ofstream(stem + "-best.yaml") << params_to_yaml(with(table, variants.back().second));
     for (const auto& [label, sets] : variants) {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -226,6 +228,78 @@ double contact_distance_m(const SpeedSweep& sweep, double level_n, const Profile
   if (d.empty()) return NAN;
   std::sort(d.begin(), d.end());
   return d.size() % 2 ? d[d.size() / 2] : 0.5 * (d[d.size() / 2 - 1] + d[d.size() / 2]);
+}
+
+namespace {
+// A contact of presliding distance d slides with its bristle lagging the profile by d: the force at x is the profile
+// filtered by (1/d) exp(-u/d) over the u behind it, 1 / (1 + j w d) at each harmonic w (1 - j w d the other way). The
+// harmonics that stand above the noise (4x the median of the upper half's) are taken back through it; the rest are
+// left as read, not amplified.
+void undo_bristle(std::vector<double>& values, double period_m, double d_m, double direction) {
+  const std::size_t n = values.size();
+  if (!(d_m > 0.0) || n < 8) return;
+  std::vector<std::complex<double>> h(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t i = 0; i < n; ++i) h[k] += values[i] * std::polar(1.0, -2.0 * M_PI * double(k * i % n) / n);
+  }
+  std::vector<double> upper;
+  for (std::size_t k = n / 4; k <= n / 2; ++k) upper.push_back(std::abs(h[k]));
+  std::nth_element(upper.begin(), upper.begin() + upper.size() / 2, upper.end());
+  const double floor = 4.0 * upper[upper.size() / 2];
+  for (std::size_t k = 1; k < n; ++k) {
+    const double harmonic = k <= n / 2 ? double(k) : double(k) - double(n);
+    if (std::abs(h[k]) <= floor) continue;
+    h[k] *= std::complex<double>(1.0, direction * 2.0 * M_PI * harmonic / period_m * d_m);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    std::complex<double> x = 0.0;
+    for (std::size_t k = 0; k < n; ++k) x += h[k] * std::polar(1.0, 2.0 * M_PI * double(k * i % n) / n);
+    values[i] = x.real() / double(n);
+  }
+}
+}  // namespace
+
+ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double origin_m, int segments,
+                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m) {
+  const SpeedSweepConfig& c = sweep.config();
+  require(period_m > 0.0 && std::isfinite(period_m) && segments >= 1 && std::isfinite(origin_m),
+          "profile from the runs: a period > 0 and one segment or more");
+  if (c.window_end_m - c.window_start_m < period_m) {
+    char b[200];
+    std::snprintf(b, sizeof b, "profile from the runs: the window (%.1f mm) is shorter than the profile's period "
+                  "(%.1f mm): a longer window", 1e3 * (c.window_end_m - c.window_start_m), 1e3 * period_m);
+    throw std::invalid_argument(b);
+  }
+  const double seg = period_m / segments, v = c.speeds_mps.front();
+  std::vector<double> sum[2] = {std::vector<double>(segments, 0.0), std::vector<double>(segments, 0.0)};
+  std::vector<int> count[2] = {std::vector<int>(segments, 0), std::vector<int>(segments, 0)};
+  const auto& runs = sweep.runs();
+  for (const SpeedRunResult& r : runs) {
+    if (r.target_mps != v || r.end_sample > sweep.samples().size()) continue;
+    const int d = r.direction > 0 ? 0 : 1;
+    const SpeedCurve& curve = d == 0 ? forward : backward;
+    for (std::size_t i = r.first_sample; i < r.end_sample; ++i) {
+      const SweepSample& x = sweep.samples()[i];
+      if (x.x_m < c.window_start_m || x.x_m > c.window_end_m || !(r.direction * x.v_mps > 0.0)) continue;
+      const double f = (r.direction * x.force_n - curve.viscous_n_s_per_m * v) / curve.factor(v);
+      const auto k = static_cast<std::size_t>(
+          ((static_cast<long>(std::floor((x.x_m - origin_m) / seg)) % segments) + segments) % segments);
+      sum[d][k] += f;
+      ++count[d][k];
+    }
+  }
+  std::vector<double> values[2] = {std::vector<double>(segments), std::vector<double>(segments)};
+  for (int d = 0; d < 2; ++d) {
+    for (int k = 0; k < segments; ++k) {
+      require(count[d][k] > 0, "profile from the runs: segment " + std::to_string(k) + (d == 0 ? " forward" :
+              " backward") + " was crossed by no run at the slowest speed");
+      values[d][k] = sum[d][k] / count[d][k];
+    }
+    undo_bristle(values[d], period_m, contact_m, d == 0 ? 1.0 : -1.0);
+    for (double& v : values[d]) v = std::max(1e-9, v);
+  }
+  return ProfileSet{FrictionProfile(period_m, origin_m, values[0]), FrictionProfile(period_m, origin_m, values[1]),
+                    true};
 }
 
 double reversal_resolution_m(const SpeedSweep& sweep, double period_s) {

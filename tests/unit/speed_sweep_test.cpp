@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
 #include "tools/sim_family.hpp"
+#include "tribo/calibrate/breakaway.hpp"
 #include "tribo/calibrate/run.hpp"
 #include "tribo/calibrate/speed_curve_fit.hpp"
 #include "tribo/calibrate/speed_sweep.hpp"
@@ -19,7 +21,8 @@ using namespace tribo::calibrate;
 
 namespace {
 
-std::vector<SpeedCurveFit> sweep_and_fit(const Params& p, SpeedSweep& sweep) {
+// anchored: the fit's level from the controller's profile, as the tool does; else fitted too (from scratch).
+std::vector<SpeedCurveFit> sweep_and_fit(const Params& p, SpeedSweep& sweep, bool anchored = true) {
   plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant),
                           p.plant.initial_position_m, 100e-6);
   run_scan(sweep, emu, RunLimits{2000.0});
@@ -28,11 +31,10 @@ std::vector<SpeedCurveFit> sweep_and_fit(const Params& p, SpeedSweep& sweep) {
   for (const auto& r : sweep.runs()) {
     if (r.steady) (r.direction > 0 ? forward : backward).push_back({r.speed_mps, r.force_n});
   }
-  // Anchored to the profile the controller uses, as the tool does.
   const ProfileSet model = controller_profile(p);
   const double w0 = p.plant.initial_position_m - 0.01, w1 = p.plant.initial_position_m + 0.01;
-  return {fit_speed_curve(forward, window_mean_n(model.forward, w0, w1)),
-          fit_speed_curve(backward, window_mean_n(model.backward, w0, w1))};
+  return {fit_speed_curve(forward, anchored ? window_mean_n(model.forward, w0, w1) : 0.0),
+          fit_speed_curve(backward, anchored ? window_mean_n(model.backward, w0, w1) : 0.0)};
 }
 
 }  // namespace
@@ -117,4 +119,39 @@ TEST(SpeedSweep, TheSlowestReversalsReadTheContactsPreslidingDistance) {
   }
   EXPECT_GE(elastic, 5);
   EXPECT_GE(rigid, 1);
+}
+
+// The profile from scratch (calibrate::profile_from_runs): the slowest runs slide over four of the ballscrew's 5 mm
+// leads, and the friction they read, taken to rest through the fitted curve and back through the contact's bristle,
+// is the breakaway profile within the 5 % RMS, on a rigid contact and on a millimetre one (the bristle alone
+// smooths the lead's harmonics: 10 % off without undoing it). A window shorter than the period is refused.
+TEST(SpeedSweep, TheSlowestRunsReadTheProfileFromScratch) {
+  for (const int index : {1, 7}) {  // seed 1: 1.2 mm of presliding, rigid
+    const family::Table t = family::draw(8, 1)[static_cast<std::size_t>(index)];
+    ASSERT_TRUE(t.ballscrew);
+    SCOPED_TRACE("table " + std::to_string(index));
+    const Params p = family::plant_of(t);
+    SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
+    const auto fits = sweep_and_fit(p, sweep, false);
+    const SpeedCurveFit& f = fits[0];
+    const SpeedCurveFit& b = fits[1];
+    const ProfileSet truth = plant_profile(p.plant);
+    const double d = contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n));
+    const double contact = d >= reversal_resolution_m(sweep, p.rt.period_s) ? d : 0.0;
+    EXPECT_EQ(contact > 0.0, t.presliding_m > 0.0);
+    const ProfileSet measured = profile_from_runs(sweep, truth.forward.period_m(), truth.forward.origin_m(), 50,
+                                                  f.curve, b.curve, contact);
+    const ProfileError e = compare_profiles(measured, truth);
+    std::printf("[figure] table %d: profile from the runs %.2f / %.2f %% RMS\n", index, 100 * e.forward_rms_rel,
+                100 * e.backward_rms_rel);
+    EXPECT_LT(e.forward_rms_rel, 0.05);
+    EXPECT_LT(e.backward_rms_rel, 0.05);
+    if (contact > 0.0) {
+      const ProfileError smoothed = compare_profiles(
+          profile_from_runs(sweep, truth.forward.period_m(), truth.forward.origin_m(), 50, f.curve, b.curve), truth);
+      EXPECT_GT(smoothed.forward_rms_rel, 2.0 * e.forward_rms_rel) << "the bristle's smoothing this undoes";
+    }
+    EXPECT_THROW(profile_from_runs(sweep, 0.05, 0.0, 50, f.curve, b.curve), std::invalid_argument)
+        << "a 50 mm period over a 20 mm window";
+  }
 }

@@ -20,6 +20,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "tribo/common/friction_map.hpp"
 #include "tribo/common/profile.hpp"
 
 namespace tribo::calibrate {
@@ -121,6 +122,16 @@ double contact_distance_m(const SpeedSweep& sweep, double level_n, const Profile
 // The shortest distance the reversals resolve: ten periods at the slowest run's speed (20 um at 2 mm/s and 1 kHz).
 // A contact stiffer than that reads as rigid here; the staircase (`tribo calibrate breakaway --steps`) reads it.
 double reversal_resolution_m(const SpeedSweep& sweep, double period_s);
+
+// The profile the slowest runs slid over, from scratch: each direction's friction at `segments` segments of one
+// period from `origin_m`, folded over the periods the window spans, and taken back to its level at rest through the
+// map's curve, f_s = (F - b v) / s(v), at the run's speed. A slide at a steady speed, far past its reversal, reads
+// the friction where the table is (the paper's Figure 2 and 3 runs; the breakaway scan reads it at rest), through
+// the contact's bristle: with its presliding distance contact_m, the profile's harmonics are taken back through the
+// bristle's lag (a millimetre contact smooths a 5 mm lead's 4th harmonic to a sixth). Throws
+// std::invalid_argument for a window shorter than one period or a segment no run crossed. Setup/non-RT.
+ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double origin_m, int segments,
+                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m = 0.0);
 
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
