@@ -296,7 +296,7 @@ ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double or
       values[d][k] = sum[d][k] / count[d][k];
     }
     undo_bristle(values[d], period_m, contact_m, d == 0 ? 1.0 : -1.0);
-    for (double& v : values[d]) v = std::max(1e-9, v);
+    for (double& value : values[d]) value = std::max(1e-9, value);
   }
   return ProfileSet{FrictionProfile(period_m, origin_m, values[0]), FrictionProfile(period_m, origin_m, values[1]),
                     true};
