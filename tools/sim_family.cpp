@@ -109,19 +109,53 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
   }
   out["unsteady_runs"] = unsteady;
   try {
-    // From scratch where the window spans the profile's period (the ballscrew's lead, four times): the profile the
-    // slowest runs slid over, taken to rest through a first fit of the curve with its level free, and the fit again
-    // on that profile's level. Elsewhere (the paper's 1 m period) the controller's profile, the true one.
+    // The profile from scratch: where the window spans the profile's period (the ballscrew's lead, four times), the
+    // slowest runs slid over it; elsewhere (the paper's 1 m) one run each way over a whole period at 50 mm/s, 20 s a
+    // direction (at 2 mm/s it would be 500 s), in segments of 10 mm at most. Either taken to rest through a first
+    // fit of the curve with its level free and back through the contact's bristle; then the fit again on that
+    // profile's level.
     const ProfileSet truth = controller_profile(table);
-    if (c.window_end_m - c.window_start_m >= truth.forward.period_m()) {
-      const calibrate::SpeedCurveFit f0 = calibrate::fit_speed_curve(dir[0]), b0 = calibrate::fit_speed_curve(dir[1]);
-      const double d = calibrate::contact_distance_m(sweep, 0.5 * (f0.level_n + b0.level_n));
-      profile = calibrate::profile_from_runs(sweep, truth.forward.period_m(), truth.forward.origin_m(), 50, f0.curve,
-                                             b0.curve, std::isfinite(d) && d >= resolution_m ? d : 0.0);
-      const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
-      out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
+    const double period = truth.forward.period_m(), origin = truth.forward.origin_m();
+    const calibrate::SpeedCurveFit f0 = calibrate::fit_speed_curve(dir[0]), b0 = calibrate::fit_speed_curve(dir[1]);
+    const double d = calibrate::contact_distance_m(sweep, 0.5 * (f0.level_n + b0.level_n));
+    const double bristle = std::isfinite(d) && d >= resolution_m ? d : 0.0;
+    const int segments = std::max(50, static_cast<int>(std::ceil(period / 0.01 - 1e-9)));
+    if (c.window_end_m - c.window_start_m >= period) {
+      profile = calibrate::profile_from_runs(sweep, period, origin, 50, f0.curve, b0.curve, bristle);
+    } else if (bristle == 0.0) {
+      // A rigid contact (no presliding the reversals resolve): the breakaway scan's ramps read it at rest, where the
+      // runs at speed miss a Stribeck dip they cannot resolve (the 1 kg table sticks and slips in the slow runs).
+      calibrate::BreakawayConfig bc;
+      bc.start_m = origin + 0.5 * period / segments;
+      bc.period_m = period;
+      bc.positions = segments;
+      bc.repeats = 1;
+      bc.force_limit_n = table.controller.axis.output.force_limit_n;
+      bc.kv_n_s_per_m = 100.0 * table.controller.axis.estimator.observer.mass_kg;
+      bc.travel_min_m = table.plant.travel_min_m;
+      bc.travel_max_m = table.plant.travel_max_m;
+      plant::VirtualPlant fresh(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
+                                table.plant.initial_position_m, 100e-6);
+      calibrate::BreakawayScan scan(bc);
+      calibrate::run_scan(scan, fresh, calibrate::RunLimits{5000.0});
+      if (scan.failed()) throw std::invalid_argument(std::string("breakaway scan: ") + scan.failure());
+      profile = scan.profile();
+    } else {
+      calibrate::SpeedSweepConfig pc = c;
+      pc.speeds_mps = {0.05};
+      pc.window_start_m = origin;
+      pc.window_end_m = origin + period;
+      pc.max_samples = static_cast<std::size_t>(4.0 * (period + 0.1) / 0.05 / table.rt.period_s) + 100000;
+      plant::VirtualPlant fresh(plant::emulator_config_from(table.plant, table.rt.period_s), plant_profile(table.plant),
+                                table.plant.initial_position_m, 100e-6);
+      calibrate::SpeedSweep runs(pc, table.plant.initial_position_m);
+      calibrate::run_scan(runs, fresh, calibrate::RunLimits{5000.0});
+      if (runs.failed()) throw std::invalid_argument(std::string("profile runs: ") + runs.failure());
+      profile = calibrate::profile_from_runs(runs, period, origin, segments, f0.curve, b0.curve, bristle);
     }
-    const ProfileSet model = profile ? *profile : truth;
+    const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
+    out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
+    const ProfileSet model = *profile;
     const calibrate::SpeedCurveFit f =
         calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(model.forward, c.window_start_m, c.window_end_m));
     const calibrate::SpeedCurveFit b =
@@ -255,9 +289,8 @@ int run(int n, std::uint64_t seed, const std::string& out_dir) {
     const Params table = plant_of(t);
     // tribo's best: the preset, the table's friction map, the settings its contact's presliding distance gives,
     // and the position loop's gains tuned for the axis (calibrate/tuning.hpp, as `tribo tune` picks them).
-    // Twice: with the true map, distance and profile, and with the map, the distance and (on the ballscrew) the
-    // profile the speed sweep measures on the table. A measured distance the reversals do not resolve is a rigid
-    // contact.
+    // Twice: with the true map, distance and profile, and with the ones measured on the table from scratch
+    // (swept_map). A measured distance the reversals do not resolve is a rigid contact.
     calibrate::TuneGoals goals;
     goals.force_limit_n = table.controller.axis.output.force_limit_n;
     const calibrate::Tuning gains = calibrate::tune(tools::axis_of_plant(table, 100e-6), goals);

@@ -5,9 +5,10 @@
 // speed 5-100 mm/s (log-uniform), viscous friction 0-20 N s/m, presliding travel 0.1-5 mm (log-uniform) or, one
 // table in five, a rigid contact. Each table runs offline, its strokes trapezoidal moves, with no compensation, the
 // constant scheme (at the scenario's gains and at the tuned ones), the paper's scheme and tribo's best (the robust
-// preset with the table's friction map, its contact's presliding settings and the position loop's tuned gains;
-// once true, once as the speed sweep measures them), and one table of the results (family.md, family.json) says
-// where tribo's best wins and where it does not.
+// preset with the table's friction map, its contact's presliding settings, its profile and the position loop's tuned
+// gains; once true, once measured from scratch: the speed sweep's map, contact and profile, or a rigid paper table's
+// profile by the breakaway ramps), and one table of the results (family.md, family.json) says where tribo's best
+// wins and where it does not.
 #include <cstdint>
 #include <string>
 
