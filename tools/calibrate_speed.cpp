@@ -25,7 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-
 // gnuplot: the mean friction of each run against its speed, each direction, with its fitted curve.
 std::string speed_plot(const json& fits) {
   std::ostringstream gp;
@@ -211,21 +210,27 @@ int run_speed(const Options& o) {
     // the breakaway scan's profile.csv for a contact where the scan cannot read it (docs/friction-map.md).
     const double lead_m = params.drive.pitch_m;
     if (c.window_end_m - c.window_start_m >= lead_m) {
-      const ProfileSet runs_profile = calibrate::profile_from_runs(sweep, lead_m, c.window_start_m, 50, got[0].curve,
-                                                                   got[1].curve, resolved ? contact_m : 0.0);
-      std::ofstream csv(fs::path(o.out_dir) / "profile_runs.csv");
-      write_profile_csv(csv, runs_profile);
-      summary["profile_runs"] = {{"period_m", lead_m}, {"origin_m", c.window_start_m}, {"segments", 50},
-                                 {"mean_n", {runs_profile.forward.mean_n(), runs_profile.backward.mean_n()}}};
-      std::printf("profile from the runs over the %.1f mm lead: %.2f / %.2f N mean in %s (controller.profile=...)\n",
-                  1e3 * lead_m, runs_profile.forward.mean_n(), runs_profile.backward.mean_n(),
-                  (fs::path(o.out_dir) / "profile_runs.csv").string().c_str());
-      if (o.offline) {
-        const calibrate::ProfileError e = calibrate::compare_profiles(runs_profile, plant_profile(params.plant),
-                                                                      params.plant.c);
-        summary["profile_runs"]["rms_error_vs_true"] = {e.forward_rms_rel, e.backward_rms_rel};
-        std::printf("profile from the runs against the true one: RMS error %.2f %% forward, %.2f %% backward\n",
-                    100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+      try {
+        const ProfileSet runs_profile = calibrate::profile_from_runs(
+            sweep, lead_m, c.window_start_m, 50, got[0].curve, got[1].curve, resolved ? contact_m : 0.0);
+        std::ofstream csv(fs::path(o.out_dir) / "profile_runs.csv");
+        write_profile_csv(csv, runs_profile);
+        summary["profile_runs"] = {{"period_m", lead_m}, {"origin_m", c.window_start_m}, {"segments", 50},
+                                   {"mean_n", {runs_profile.forward.mean_n(), runs_profile.backward.mean_n()}}};
+        std::printf("profile from the runs over the %.1f mm lead: %.2f / %.2f N mean in %s "
+                    "(controller.profile=...)\n", 1e3 * lead_m, runs_profile.forward.mean_n(), runs_profile.backward.mean_n(),
+                    (fs::path(o.out_dir) / "profile_runs.csv").string().c_str());
+        if (o.offline) {
+          const calibrate::ProfileError e = calibrate::compare_profiles(runs_profile, plant_profile(params.plant),
+                                                                        params.plant.c);
+          summary["profile_runs"]["rms_error_vs_true"] = {e.forward_rms_rel, e.backward_rms_rel};
+          std::printf("profile from the runs against the true one: RMS error %.2f %% forward, %.2f %% backward\n",
+                      100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+        }
+      } catch (const std::invalid_argument& e) {
+        const std::string w = std::string("no profile from the runs: ") + e.what();
+        spdlog::warn("{}", w);
+        summary["warnings"].push_back(w);
       }
     }
   }
