@@ -2,6 +2,7 @@
 // whose setpoint travels before it rests: a move is one stroke, and its arrival is looked for once it has stopped.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 #include "tribo/monitor/strokes.hpp"
@@ -73,4 +74,27 @@ TEST(Strokes, AnOvershootIsHowFarTheTablePassedTheSetpointInTheStrokesDirection)
   ends = monitor::stroke_ends(rows, 0, rows.size());
   EXPECT_NEAR(ends[1].overshoot_m, 3e-6, 1e-15);
   EXPECT_EQ(monitor::stroke_ends(record(sp, 5), 0, 300)[1].overshoot_m, 0.0) << "a table that only lags";
+}
+
+// At rest an encoder's count flickers: p + c, p - c, p + c, p gives velocities by differences of +-2 counts a
+// period, which on the ballscrew's 0.5 um encoder is the 1 mm/s rest speed itself, give or take the rounding of the
+// positions' difference (1.0000000000006 mm/s here). That is at rest; three counts each way are motion.
+TEST(Strokes, ACountsFlickerAtExactlyTheRestSpeedIsNoReversal) {
+  std::vector<double> sp(400, 0.0);
+  for (std::size_t i = 100; i < 400; ++i) sp[i] = 0.1121375;
+  auto flicker = [&](double c) {
+    auto rows = record(sp, 5);
+    for (std::size_t i = 260; i + 3 < 400; i += 20) {
+      rows[i].position_m += c;
+      rows[i + 1].position_m -= c;
+      rows[i + 2].position_m += c;
+      for (std::size_t k = i; k < i + 4; ++k) {
+        rows[k].velocity_mps = (rows[k].position_m - rows[k - 1].position_m) / 1e-3;
+      }
+    }
+    EXPECT_GT(std::fabs(rows[262].velocity_mps), 2.0 * c / 1e-3 - 1e-12);
+    return monitor::stroke_ends(rows, 0, rows.size(), 1e-3)[1].dwell_reversals;
+  };
+  EXPECT_EQ(flicker(0.5e-6), 0) << "two counts a period: the rest speed";
+  EXPECT_GT(flicker(0.75e-6), 0) << "three counts a period reverse";
 }
