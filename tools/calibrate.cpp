@@ -62,7 +62,7 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
   {
     std::ofstream out(fs::path(o.out_dir) / "profile.csv");
     out << "# measured by tribo calibrate breakaway: " << o.positions << " positions, " << o.repeats
-        << " ramps each way, mean breakaway per segment\n";
+        << " ramps each way, median breakaway per segment\n";
     write_profile_csv(out, measured);
   }
   const Spread spread = worst_spread(scan, o.positions);

@@ -34,6 +34,7 @@ BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
   require(c.force_limit_n > 0.0 && std::isfinite(c.force_limit_n), "the force limit must be > 0");
   require(c.motion_threshold_m > 0.0, "the motion threshold must be > 0");
   require(c.settle_s > 0.0, "the settle time must be > 0");
+  require(c.rise_s >= 0.0 && std::isfinite(c.rise_s), "the ramp's rise time must be finite and >= 0");
   require(c.creep_speed_mps >= 0.0, "the creep speed must be >= 0");
   require(c.kv_n_s_per_m > 0.0, "the velocity gain must be > 0");
   require(c.position_tolerance_m >= 0.0, "the position tolerance must be >= 0");
@@ -92,7 +93,7 @@ void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
   step_start_x_ = x_m;
   elastic_m_ = 0.0;
   steps_kept_ = 0;
-  command_ = direction_ * ramp_f0_;
+  command_ = config_.step_hold_s > 0.0 || config_.rise_s <= 0.0 ? direction_ * ramp_f0_ : 0.0;
 }
 
 // RT-safe. Records a breakaway of `force` (signed) at this position, or, if it came at once at a ramp that started
@@ -122,8 +123,9 @@ bool BreakawayScan::record(double t_s, double force, double dt, double preslidin
     // The loading curve x = d L, L = -ln(1 - F / F_b), through the steps up to half of F_b: d = sum x L / sum L^2.
     // Only a ramp that climbed from low force (its first step under a tenth of F_b): one that starts at a fraction
     // of the last breakaway jumps there, and the jump's overshoot leaves the contact farther than its loading curve
-    // (LuGre unloads stiffer than it loads: +40 % on the paper's LuGre table from a 9.5 N jump). The higher steps too creep a little further at each step's ring-down (+21 % on the paper's LuGre
-    // table fitted up to 0.9 F_b, +5 % up to half).
+    // (LuGre unloads stiffer than it loads: +40 % on the paper's LuGre table from a 9.5 N jump). The higher steps
+    // too creep a little further at each step's ring-down (+21 % on the paper's LuGre table fitted up to 0.9 F_b,
+    // +5 % up to half).
     const double fb = std::fabs(force);
     double num = 0.0, den = 0.0;
     int used = 0;
@@ -250,7 +252,7 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
         fail("the table moved against the push during a ramp: check the force sign and the position's direction");
         return 0.0;
       }
-      const double f = ramp_f0_ + config_.ramp_n_per_s * (t_s - ramp_t0_);
+      const double f = ramp_force_n(t_s - ramp_t0_);
       if (f >= config_.force_limit_n) {
         if (f >= config_.force_limit_n + config_.ramp_n_per_s * config_.settle_s) {
           fail("no breakaway up to the force limit: the table is blocked, or raise --force-limit");
@@ -293,6 +295,14 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
     case Phase::failed: command_ = 0.0; break;
   }
   return command_;
+}
+
+// RT-safe. The ramp's force at `elapsed` since it began: up to its start smoothly over rise_s, then at the rate.
+double BreakawayScan::ramp_force_n(double elapsed_s) const noexcept {
+  const double rise = config_.rise_s;
+  if (rise <= 0.0) return ramp_f0_ + config_.ramp_n_per_s * elapsed_s;
+  if (elapsed_s < rise) return 0.5 * ramp_f0_ * (1.0 - std::cos(M_PI * elapsed_s / rise));
+  return ramp_f0_ + config_.ramp_n_per_s * (elapsed_s - rise);
 }
 
 // RT-safe. One sample of the staircase; false if the scan failed.
@@ -346,23 +356,28 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
 ProfileSet BreakawayScan::profile() const {
   if (phase_ != Phase::done) throw std::logic_error("breakaway scan: the profile exists only once the scan is done");
   const auto n = static_cast<std::size_t>(config_.positions);
-  std::vector<double> sum[2] = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
-  std::vector<int> k[2] = {std::vector<int>(n, 0), std::vector<int>(n, 0)};
+  std::vector<std::vector<double>> forces[2] = {std::vector<std::vector<double>>(n),
+                                                std::vector<std::vector<double>>(n)};
   for (std::size_t i = 0; i < count_; ++i) {
     const Breakaway& b = results_[i];
-    const int d = b.direction > 0 ? 1 : 0;
-    sum[d][static_cast<std::size_t>(b.position)] += std::fabs(b.force_n);
-    ++k[d][static_cast<std::size_t>(b.position)];
+    forces[b.direction > 0 ? 1 : 0][static_cast<std::size_t>(b.position)].push_back(std::fabs(b.force_n));
   }
+  // The median of each segment's ramps, not their mean: on an elastic axis a ramp now and then starts with the
+  // screw still wound the way it pulls and breaks the table away 10-14 N early (one of three, on the two-mass
+  // ballscrew, in 8 of its 50 forward segments); the median of three drops it, the mean kept a third of it.
+  std::vector<double> value[2] = {std::vector<double>(n), std::vector<double>(n)};
   for (int d = 0; d < 2; ++d) {
     for (std::size_t i = 0; i < n; ++i) {
-      if (k[d][i] == 0) throw std::logic_error("breakaway scan: a segment has no measurement");
-      sum[d][i] /= k[d][i];
+      std::vector<double>& f = forces[d][i];
+      if (f.empty()) throw std::logic_error("breakaway scan: a segment has no measurement");
+      std::sort(f.begin(), f.end());
+      const std::size_t m = f.size() / 2;
+      value[d][i] = f.size() % 2 == 1 ? f[m] : 0.5 * (f[m - 1] + f[m]);
     }
   }
   const double origin = config_.start_m - 0.5 * segment_m();
-  return ProfileSet{FrictionProfile(config_.period_m, origin, sum[1]), FrictionProfile(config_.period_m, origin, sum[0]),
-                    true};
+  return ProfileSet{FrictionProfile(config_.period_m, origin, value[1]),
+                    FrictionProfile(config_.period_m, origin, value[0]), true};
 }
 
 }  // namespace tribo::calibrate

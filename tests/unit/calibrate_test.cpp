@@ -158,6 +158,49 @@ TEST(BreakawayScan, OnATwoMassAxisTheRampReadsTheBreakawayOnceItsThresholdExceed
   EXPECT_LT(beyond.creeps(), inside.creeps());
 }
 
+// A ramp that starts at 0.8 of the last breakaway as a step rings a two-mass axis's mode (the motor side on the
+// screw against the stuck table) up to twice that step, and the table breaks away through the ring, early: one ramp
+// in three read 10-14 N low in 8 of the 50 forward segments. Reached over rise_s the repeats agree, and the median
+// of each segment's three drops what is left.
+TEST(BreakawayScan, OnATwoMassAxisTheRampRisesToItsStartWithoutRingingTheTableLoose) {
+  Params p = ballscrew();
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-two-mass.yaml", p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  auto worst_off_median = [&](double rise_s, ProfileError& err) {
+    plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
+                            100e-6);
+    BreakawayConfig c = scan_config(p, 50, 3);
+    c.motion_threshold_m = 3e-5;
+    c.rise_s = rise_s;
+    BreakawayScan scan(c);
+    run_scan(scan, emu, RunLimits{2000.0});
+    EXPECT_FALSE(scan.failed()) << scan.failure();
+    const ProfileSet measured = scan.profile();
+    // The shape, at the level the observer's c^ fits (the ramp reads the level 1-2 % high on this axis).
+    const double level = (measured.forward.mean_n() + measured.backward.mean_n()) /
+                         (truth.forward.mean_n() + truth.backward.mean_n());
+    err = compare_profiles(measured, truth, level);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < scan.count(); ++i) {
+      const Breakaway& b = scan.measurements()[i];
+      const FrictionProfile& f = b.direction > 0 ? measured.forward : measured.backward;
+      worst = std::max(worst, std::fabs(std::fabs(b.force_n) - f.value_of_segment(b.position)));
+    }
+    return worst;
+  };
+  ProfileError stepped_err, risen_err;
+  const double stepped = worst_off_median(0.0, stepped_err), risen = worst_off_median(0.05, risen_err);
+  std::printf("[figure] two-mass ballscrew, 3 ramps each way: worst ramp off its segment's median %.1f N with a "
+              "step to the start, %.1f N risen over 50 ms; profile's shape %.2f / %.2f %% against %.2f / %.2f %%\n",
+              stepped, risen, 100 * stepped_err.forward_rms_rel, 100 * stepped_err.backward_rms_rel,
+              100 * risen_err.forward_rms_rel, 100 * risen_err.backward_rms_rel);
+  EXPECT_GT(stepped, 5.0) << "the step rings the table loose";
+  EXPECT_LT(risen, 2.0);
+  EXPECT_LT(risen_err.forward_rms_rel, 0.015);
+  EXPECT_LT(risen_err.backward_rms_rel, 0.015);
+}
+
 // The contact's presliding distance d = F / sigma0 (issue 27: the staircase read its travel, 4.1 mm where d was
 // about 0.6 mm): the elastic steps follow LuGre's loading curve x = -d ln(1 - F / F_b), and the fit through them
 // reads d where the travel at the last step is several times it.

@@ -13,7 +13,8 @@
 //   move     after `repeats` ramps each way: a velocity loop at creep_speed_mps (force = the breakaway just
 //            measured plus kv (v_ref - v)) to the next centre, zero force once the stopping distance seen on
 //            the last move remains, settle; again while farther than position_tolerance_m
-// The first ramp starts from zero; later ones from start_fraction of the last breakaway in that direction.
+// The first ramp starts from zero; later ones from start_fraction of the last breakaway in that direction, reached
+// smoothly over rise_s.
 // A contact with presliding (docs/presliding.md) deflects elastically by micrometres to millimetres before it
 // slides, which the ramp's first motion_threshold_m of displacement takes for the breakaway. With step_hold_s > 0
 // the ramp is a staircase instead (steps of ramp_n_per_s x step_hold_s, each held step_hold_s): a step after which
@@ -41,11 +42,15 @@ struct BreakawayConfig {
   int positions = 50;                // N: segments measured over one period
   int repeats = 3;                   // ramps per direction and position
   double ramp_n_per_s = 40.0;        // force ramp rate, N/s
-  double start_fraction = 0.8;       // a ramp starts at this fraction of the last breakaway that way
+  double start_fraction = 0.8;       // a ramp starts at this fraction of the last breakaway that way ...
+  double rise_s = 0.05;              // ... reached over this long, as a raised cosine: a step there rings an
+                                     // elastic axis's mode (a screw between motor and table) up to twice the step
+                                     // and breaks the table away early (0: a step)
   double force_limit_n = 300.0;      // no breakaway up to here: the scan stops
   double motion_threshold_m = 2e-6;  // displacement from the hold that counts as motion, m
   double settle_s = 0.03;            // at rest this long before a ramp, s
-  double creep_speed_mps = 0.0;      // speed of the moves between positions, m/s; 0: a segment in 0.2 s, at least 5 mm/s
+  double creep_speed_mps = 0.0;      // speed of the moves between positions, m/s; 0: a segment in 0.2 s, at least
+                                     // 5 mm/s
   double kv_n_s_per_m = 2000.0;      // velocity gain of the moves, N s/m (about mass x 100 /s)
   double position_tolerance_m = 0.0; // 0: a quarter of a segment
   double move_timeout_s = 2.0;       // at least 10 segments at the creep speed
@@ -100,8 +105,8 @@ class BreakawayScan {
   const BreakawayConfig& config() const noexcept { return config_; }
   double segment_m() const noexcept { return config_.period_m / config_.positions; }
 
-  // Setup/non-RT: the profile from the measurements (mean magnitude per segment and direction). Throws
-  // std::logic_error if the scan did not finish.
+  // Setup/non-RT: the profile from the measurements (the median magnitude of each segment's ramps, per
+  // direction). Throws std::logic_error if the scan did not finish.
   ProfileSet profile() const;
 
  private:
@@ -112,6 +117,7 @@ class BreakawayScan {
   void after_settled(double t_s, double x_m) noexcept;
   bool record(double t_s, double force, double dt, double presliding_m) noexcept;
   bool staircase(double t_s, double x_m, double d) noexcept;
+  double ramp_force_n(double elapsed_s) const noexcept;
 
   BreakawayConfig config_;
   std::vector<Breakaway> results_;  // reserved for every ramp
