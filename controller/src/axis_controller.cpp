@@ -123,7 +123,12 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   out.c_hat = estimator_.c_hat();
   out.observer_reset = estimator_.resets() != resets_before;
   // 2. Look up, 3. compensate, 4. push at rest.
-  const LookupPoint at = lookup(config_.lookup, in.position_m, v, in.setpoint_velocity_mps);
+  // The friction feedforward takes its sign from the reference, so the deadband has nothing to guard there: the
+  // speed along the map is the encoder's own. Inside the deadband (1.1 mm/s on the ballscrew) the map read rest,
+  // the breakaway, one count below it 9 % less: a 5 N step inside the Stribeck dip at every quadrant of a circle.
+  const bool feedforward = config_.lookup.rest_direction == RestDirection::feedforward;
+  const LookupPoint at = lookup(config_.lookup, in.position_m, feedforward ? in.velocity_mps : v,
+                                in.setpoint_velocity_mps);
   Compensation c = compensator_.compute(estimator_, at, sample, reversals_.fade(config_.presliding));
   standstill_.apply(estimator_, in.position_m, v, in.setpoint_m, c);
   out.friction_estimate_n = c.friction_estimate_n;

@@ -203,6 +203,31 @@ TEST(RestDirection, TheLeadMovesThePdsSetpointByTheCompensationOverTheStiffness)
   EXPECT_NEAR(out.pd_force_n, 1000.0 * 20.0 / 1e6, 1e-12) << "Kp times the wind-up the setpoint leads by";
 }
 
+// The feedforward's speed along the friction map is the encoder's, inside the velocity deadband too: with the
+// deadband's zero the map read the breakaway at 1 mm/s and 9 % less one count above, a step inside the Stribeck
+// dip at every quadrant (G on the two-mass circle from scratch 13.4 against 9.9 um without it, docs/circle.md).
+TEST(RestDirection, TheFeedforwardReadsTheMapAtTheMeasuredSpeedInsideTheDeadbandToo) {
+  AxisConfig c;
+  c.scheme = Scheme::position;
+  c.gains = PdGains{0.0, 0.0};
+  c.estimator.observer.c_hat_initial = 1.0;
+  c.estimator.map.sliding_ratio = 0.8;
+  c.estimator.map.stribeck_speed_mps = 0.002;
+  c.velocity_deadband_mps = 0.0011;
+  c.lookup.rest_direction = RestDirection::feedforward;
+  const ProfileSet profile{FrictionProfile(1.0, 0.0, std::vector<double>(10, 50.0)),
+                           FrictionProfile(1.0, 0.0, std::vector<double>(10, 50.0)), false};
+  auto compensation_at = [&](double v_mps) {
+    AxisController ctl(c, profile);
+    ctl.step(CycleInput{1, 1'000'000, 0.3, v_mps, 0.0, 0.3, 0.002, 0.0});
+    return ctl.step(CycleInput{2, 2'000'000, 0.3, v_mps, 0.0, 0.3, 0.002, 0.0}).compensation_n;
+  };
+  const double q = 0.001 / 0.002;
+  EXPECT_NEAR(compensation_at(0.001), 50.0 * (0.8 + 0.2 * std::exp(-q * q)), 1e-9) << "1 mm/s, inside the deadband";
+  EXPECT_NEAR(compensation_at(0.0), 50.0, 1e-9) << "at rest: the breakaway";
+  EXPECT_NEAR(compensation_at(-0.001), compensation_at(0.001), 1e-12) << "the sign is the reference's";
+}
+
 TEST(RestDirection, ANonFiniteReferenceSpeedOrAccelerationIsRefusedWithZeroForce) {
   AxisConfig c;
   c.scheme = Scheme::none;

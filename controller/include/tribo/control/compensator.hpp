@@ -27,8 +27,9 @@ struct LookupConfig {
   // c^ sgn(x_d') f_s(x), instead of sgn(0) = 0: an axis that stops where the reference reverses (the circle's
   // quadrants) is pushed on through its breakaway instead of waiting for the PD error to grow to it (the quadrant
   // glitch). The observer still learns from sgn(v). No effect on the square wave (x_d' = 0).
-  // feedforward: whenever the reference moves, its direction (and the measured speed along the friction map);
-  // while it holds, no compensation (config/controller-feedforward.yaml, docs/circle.md).
+  // feedforward: whenever the reference moves, its direction (and the measured speed along the friction map, the
+  // velocity deadband not applied); while it holds, no compensation (config/controller-feedforward.yaml,
+  // docs/circle.md).
   RestDirection rest_direction = RestDirection::velocity;
   // feedforward: the compensation's sign turns linearly through +-feedforward_band_mps of the reference's speed
   // rather than in one sample: the friction's swing at a reversal winds a screw through in a few milliseconds
@@ -61,7 +62,8 @@ struct LookupPoint {
   double weight = 1.0; // the share of the friction the compensation takes (below 1 inside the feedforward band)
 };
 
-// RT-safe. v: the velocity as the observer sees it (0 within the deadband); v_ref: the reference's x_d'.
+// RT-safe. v: the velocity as the observer sees it (0 within the deadband; for feedforward the encoder's own, whose
+// sign it does not take); v_ref: the reference's x_d'.
 inline LookupPoint lookup(const LookupConfig& c, double x_m, double v_mps, double v_ref_mps) noexcept {
   if (c.rest_direction == RestDirection::feedforward) {
     if (v_ref_mps == 0.0) return LookupPoint{x_m, x_m, 0.0, 1.0};
