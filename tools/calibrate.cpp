@@ -62,9 +62,11 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
   {
     std::ofstream out(fs::path(o.out_dir) / "profile.csv");
     out << "# measured by tribo calibrate breakaway: " << o.positions << " positions, " << o.repeats
-        << " ramps each way, median breakaway per segment\n";
+        << " ramps each way, median breakaway per segment, taken to zero ramp rate\n";
     write_profile_csv(out, measured);
   }
+  const calibrate::BreakawayScan::LevelBias bias = scan.level_bias();
+  summary["level_bias_n"] = {{"forward", bias.forward_n}, {"backward", bias.backward_n}, {"checks", bias.checks}};
   const Spread spread = worst_spread(scan, o.positions);
   summary["spread_worst_sd_n"] = {{"forward", spread.forward_n}, {"backward", spread.backward_n}};
   const double worst_rel =
@@ -137,7 +139,7 @@ int run_breakaway(const Options& o) {
   const Params params = load(o);
   fs::create_directories(o.out_dir);
   std::ofstream csv(fs::path(o.out_dir) / "breakaway.csv");
-  csv << "position,direction,repeat,x_m,force_n,t_s,presliding_m,contact_m\n";
+  csv << "position,direction,repeat,x_m,force_n,t_s,presliding_m,contact_m,ramp_n_per_s\n";
   csv.precision(9);
   std::size_t written = 0;
   const auto wall0 = std::chrono::steady_clock::now();

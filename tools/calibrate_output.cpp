@@ -11,7 +11,7 @@ void write_breakaway_rows(std::ofstream& csv, const calibrate::BreakawayScan& sc
   for (; written < upto; ++written) {
     const calibrate::Breakaway& b = scan.measurements()[written];
     csv << b.position << ',' << b.direction << ',' << b.repeat << ',' << b.x_m << ',' << b.force_n << ',' << b.t_s
-        << ',' << b.presliding_m << ',' << b.contact_m << '\n';
+        << ',' << b.presliding_m << ',' << b.contact_m << ',' << b.ramp_n_per_s << '\n';
   }
   csv.flush();
 }
@@ -25,6 +25,7 @@ Spread worst_spread(const calibrate::BreakawayScan& scan, int positions) {
       for (std::size_t i = 0; i < scan.count(); ++i) {
         const auto& b = scan.measurements()[i];
         if (b.position != pos || (b.direction > 0) != (d == 1)) continue;
+        if (b.ramp_n_per_s != scan.config().ramp_n_per_s) continue;  // a rate check, slower on purpose
         s += std::fabs(b.force_n);
         s2 += b.force_n * b.force_n;
         ++n;

@@ -40,13 +40,31 @@ BreakawayScan::BreakawayScan(const BreakawayConfig& c) : config_(c) {
   require(c.position_tolerance_m >= 0.0, "the position tolerance must be >= 0");
   require(c.move_timeout_s > 0.0, "the move timeout must be > 0");
   require(c.step_hold_s >= 0.0 && std::isfinite(c.step_hold_s), "the step hold must be >= 0 s (0: a ramp)");
+  require(c.rate_check_every >= 0, "the rate checks' spacing must be >= 0 positions (0: none)");
+  require(c.rate_check_fraction > 0.0 && c.rate_check_fraction < 1.0, "the rate checks' fraction must be in (0, 1)");
   const double last_m = c.start_m + c.period_m * (c.positions - 1) / c.positions;
   require(c.start_m > c.travel_min_m && last_m < c.travel_max_m,
           "the positions to scan (start .. start + period) must lie inside the travel limits");
   if (config_.position_tolerance_m == 0.0) config_.position_tolerance_m = 0.25 * segment_m();
   if (config_.creep_speed_mps == 0.0) config_.creep_speed_mps = std::max(0.005, segment_m() / 0.2);
   config_.move_timeout_s = std::max(config_.move_timeout_s, 10.0 * segment_m() / config_.creep_speed_mps);
-  results_.resize(static_cast<std::size_t>(c.positions) * 2u * static_cast<std::size_t>(c.repeats));
+  const int every = rate_check_spacing();
+  const int checks = every > 0 ? (c.positions + every - 1) / every : 0;
+  results_.resize(static_cast<std::size_t>(c.positions) * 2u * static_cast<std::size_t>(c.repeats) +
+                  2u * static_cast<std::size_t>(checks));
+}
+
+// RT-safe. Positions between two rate checks: rate_check_every, closer on a short scan so that it has three (0:
+// none, and none with the staircase).
+int BreakawayScan::rate_check_spacing() const noexcept {
+  if (config_.rate_check_every <= 0 || config_.step_hold_s > 0.0) return 0;
+  return std::max(1, std::min(config_.rate_check_every, config_.positions / 3));
+}
+
+// RT-safe. Whether this position takes a rate check after its repeats.
+bool BreakawayScan::rate_check_here() const noexcept {
+  const int every = rate_check_spacing();
+  return every > 0 && index_ % every == 0;
 }
 
 double BreakawayScan::progress() const noexcept {
@@ -86,6 +104,7 @@ void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
   ramp_t0_ = t_s;
   const double last = last_break_[direction_ > 0.0 ? 1 : 0];
   ramp_f0_ = config_.start_fraction * last;
+  rate_ = ramp_ >= 2 * config_.repeats ? config_.rate_check_fraction * config_.ramp_n_per_s : config_.ramp_n_per_s;
   armed_ = true;
   last_still_force_ = kNaN;
   step_ = 0;
@@ -100,7 +119,7 @@ void BreakawayScan::begin_ramp(double t_s, double x_m) noexcept {
 // from a previous breakaway, lowers that start for another try. False if the scan failed.
 bool BreakawayScan::record(double t_s, double force, double dt, double presliding_m) noexcept {
   const double early = config_.step_hold_s > 0.0 ? ramp_f0_ + config_.ramp_n_per_s * config_.step_hold_s
-                                                 : ramp_f0_ + 2.5 * config_.ramp_n_per_s * std::max(dt, 1e-4);
+                                                 : ramp_f0_ + 2.5 * rate_ * std::max(dt, 1e-4);
   if (ramp_f0_ > 0.0 && std::fabs(force) <= early) {
     // It moved at once: the ramp started above this position's breakaway. Again, from lower.
     last_break_[direction_ > 0.0 ? 1 : 0] *= 0.6;
@@ -117,6 +136,7 @@ bool BreakawayScan::record(double t_s, double force, double dt, double preslidin
   b.x_m = hold_x_;
   b.force_n = force;
   b.t_s = t_s - t0_;
+  b.ramp_n_per_s = rate_;
   b.presliding_m = presliding_m;
   b.contact_m = kNaN;
   if (config_.step_hold_s > 0.0 && ramp_f0_ <= 0.1 * std::fabs(force)) {
@@ -159,7 +179,7 @@ void BreakawayScan::after_settled(double t_s, double x_m) noexcept {
     ramp_ = 0;
     direction_ = 1.0;
   }
-  if (ramp_ < 2 * config_.repeats) {
+  if (ramp_ < 2 * (config_.repeats + (rate_check_here() ? 1 : 0))) {
     begin_ramp(t_s, x_m);
     return;
   }
@@ -254,7 +274,7 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
       }
       const double f = ramp_force_n(t_s - ramp_t0_);
       if (f >= config_.force_limit_n) {
-        if (f >= config_.force_limit_n + config_.ramp_n_per_s * config_.settle_s) {
+        if (f >= config_.force_limit_n + rate_ * config_.settle_s) {
           fail("no breakaway up to the force limit: the table is blocked, or raise --force-limit");
           return 0.0;
         }
@@ -300,9 +320,9 @@ double BreakawayScan::step(double t_s, double x_m, double v_mps, double applied_
 // RT-safe. The ramp's force at `elapsed` since it began: up to its start smoothly over rise_s, then at the rate.
 double BreakawayScan::ramp_force_n(double elapsed_s) const noexcept {
   const double rise = config_.rise_s;
-  if (rise <= 0.0) return ramp_f0_ + config_.ramp_n_per_s * elapsed_s;
+  if (rise <= 0.0) return ramp_f0_ + rate_ * elapsed_s;
   if (elapsed_s < rise) return 0.5 * ramp_f0_ * (1.0 - std::cos(M_PI * elapsed_s / rise));
-  return ramp_f0_ + config_.ramp_n_per_s * (elapsed_s - rise);
+  return ramp_f0_ + rate_ * (elapsed_s - rise);
 }
 
 // RT-safe. One sample of the staircase; false if the scan failed.
@@ -351,33 +371,6 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
   }
   command_ = direction_ * f;
   return true;
-}
-
-ProfileSet BreakawayScan::profile() const {
-  if (phase_ != Phase::done) throw std::logic_error("breakaway scan: the profile exists only once the scan is done");
-  const auto n = static_cast<std::size_t>(config_.positions);
-  std::vector<std::vector<double>> forces[2] = {std::vector<std::vector<double>>(n),
-                                                std::vector<std::vector<double>>(n)};
-  for (std::size_t i = 0; i < count_; ++i) {
-    const Breakaway& b = results_[i];
-    forces[b.direction > 0 ? 1 : 0][static_cast<std::size_t>(b.position)].push_back(std::fabs(b.force_n));
-  }
-  // The median of each segment's ramps, not their mean: on an elastic axis a ramp now and then starts with the
-  // screw still wound the way it pulls and breaks the table away 10-14 N early (one of three, on the two-mass
-  // ballscrew, in 8 of its 50 forward segments); the median of three drops it, the mean kept a third of it.
-  std::vector<double> value[2] = {std::vector<double>(n), std::vector<double>(n)};
-  for (int d = 0; d < 2; ++d) {
-    for (std::size_t i = 0; i < n; ++i) {
-      std::vector<double>& f = forces[d][i];
-      if (f.empty()) throw std::logic_error("breakaway scan: a segment has no measurement");
-      std::sort(f.begin(), f.end());
-      const std::size_t m = f.size() / 2;
-      value[d][i] = f.size() % 2 == 1 ? f[m] : 0.5 * (f[m - 1] + f[m]);
-    }
-  }
-  const double origin = config_.start_m - 0.5 * segment_m();
-  return ProfileSet{FrictionProfile(config_.period_m, origin, value[1]),
-                    FrictionProfile(config_.period_m, origin, value[0]), true};
 }
 
 }  // namespace tribo::calibrate

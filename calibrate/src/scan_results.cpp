@@ -1,8 +1,10 @@
-// What a breakaway scan's results give besides the profile: the controller's presliding settings, the travel's and
-// the contact distance's medians, and the comparison with a true profile (breakaway.hpp).
+// What a breakaway scan's results give: the profile (each segment's median, its level taken to zero ramp rate),
+// the controller's presliding settings, the travel's and the contact distance's medians, and the comparison with a
+// true profile (breakaway.hpp).
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -86,6 +88,64 @@ ProfileError compare_profiles(const ProfileSet& measured, const ProfileSet& trut
     (d ? e.forward_rms_rel : e.backward_rms_rel) = rel;
   }
   return e;
+}
+
+std::vector<std::vector<double>> BreakawayScan::segment_medians() const {
+  if (phase_ != Phase::done) throw std::logic_error("breakaway scan: the profile exists only once the scan is done");
+  const auto n = static_cast<std::size_t>(config_.positions);
+  std::vector<std::vector<double>> forces[2] = {std::vector<std::vector<double>>(n),
+                                                std::vector<std::vector<double>>(n)};
+  for (std::size_t i = 0; i < count_; ++i) {
+    const Breakaway& b = results_[i];
+    if (b.ramp_n_per_s != config_.ramp_n_per_s) continue;  // a rate check
+    forces[b.direction > 0 ? 1 : 0][static_cast<std::size_t>(b.position)].push_back(std::fabs(b.force_n));
+  }
+  // The median of each segment's ramps, not their mean: on an elastic axis a ramp that started with a step rang
+  // the screw's mode and broke the table away 10-14 N early (one of three, on the two-mass ballscrew, in 8 of its
+  // 50 forward segments, before the ramp rose to its start); the median of three drops such a one.
+  std::vector<std::vector<double>> value(2, std::vector<double>(n));
+  for (int d = 0; d < 2; ++d) {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::vector<double>& f = forces[d][i];
+      if (f.empty()) throw std::logic_error("breakaway scan: a segment has no measurement");
+      std::sort(f.begin(), f.end());
+      const std::size_t m = f.size() / 2;
+      value[d][i] = f.size() % 2 == 1 ? f[m] : 0.5 * (f[m - 1] + f[m]);
+    }
+  }
+  return value;
+}
+
+BreakawayScan::LevelBias BreakawayScan::level_bias() const {
+  const std::vector<std::vector<double>> median = segment_medians();
+  std::vector<double> excess[2];
+  for (std::size_t i = 0; i < count_; ++i) {
+    const Breakaway& b = results_[i];
+    if (b.ramp_n_per_s == config_.ramp_n_per_s) continue;
+    const int d = b.direction > 0 ? 1 : 0;
+    excess[d].push_back(median[d][static_cast<std::size_t>(b.position)] - std::fabs(b.force_n));
+  }
+  LevelBias bias;
+  bias.checks = static_cast<int>(std::min(excess[0].size(), excess[1].size()));
+  if (bias.checks < 3) return bias;
+  const double per_excess = 1.0 / (1.0 - std::pow(config_.rate_check_fraction, 2.0 / 3.0));
+  for (int d = 0; d < 2; ++d) {
+    std::vector<double>& e = excess[d];
+    std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
+    (d ? bias.forward_n : bias.backward_n) = per_excess * e[e.size() / 2];
+  }
+  return bias;
+}
+
+ProfileSet BreakawayScan::profile() const {
+  std::vector<std::vector<double>> value = segment_medians();
+  const LevelBias bias = level_bias();
+  for (int d = 0; d < 2; ++d) {
+    for (double& v : value[static_cast<std::size_t>(d)]) v -= d ? bias.forward_n : bias.backward_n;
+  }
+  const double origin = config_.start_m - 0.5 * segment_m();
+  return ProfileSet{FrictionProfile(config_.period_m, origin, value[1]),
+                    FrictionProfile(config_.period_m, origin, value[0]), true};
 }
 
 }  // namespace tribo::calibrate

@@ -53,13 +53,13 @@ TEST(CalibrateLive, BreakawayScanOverDdsMeasuresTheTrueProfileWithinThreePercent
               100 * j["rms_error_vs_true"]["backward"].get<double>());
   EXPECT_LT(j["rms_error_vs_true"]["forward"].get<double>(), 0.03);
   EXPECT_LT(j["rms_error_vs_true"]["backward"].get<double>(), 0.03);
-  EXPECT_EQ(j["breakaways"].get<int>(), 50);
+  EXPECT_EQ(j["breakaways"].get<int>(), 60) << "25 x 2, and a slow ramp each way at every fifth position";
   const tribo::ProfileSet p = tribo::load_profile_csv((s.dir / "cal" / "profile.csv").string());
   EXPECT_EQ(p.forward.values_n().size(), 25u);
   EXPECT_NEAR(p.forward.period_m(), 0.005, 1e-12);
   EXPECT_TRUE(p.asymmetric);
   Table raw((s.dir / "cal" / "breakaway.csv").string());
-  EXPECT_EQ(raw.rows(), 50u) << "every ramp is in the raw record";
+  EXPECT_EQ(raw.rows(), 60u) << "every ramp is in the raw record";
 }
 
 TEST(CalibrateLive, PitchRunsOverDdsFindTheScrewLeadWithinOnePercent) {

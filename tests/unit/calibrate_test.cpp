@@ -46,7 +46,7 @@ TEST(BreakawayScan, MeasuresTheRealisticProfileWithinThreePercentInEachDirection
   BreakawayScan scan(scan_config(p, 50, 2));
   const double t = run_scan(scan, emu, RunLimits{2000.0});
   ASSERT_FALSE(scan.failed()) << scan.failure();
-  EXPECT_EQ(scan.count(), 200u);
+  EXPECT_EQ(scan.count(), 220u) << "50 x 2 each way, and a slow ramp each way at every fifth position";
   const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
   std::printf("[figure] breakaway scan, 50 positions x 2 repeats: %.1f s of table time, RMS error forward %.2f %%, "
               "backward %.2f %%\n", t, 100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
@@ -173,6 +173,7 @@ TEST(BreakawayScan, OnATwoMassAxisTheRampRisesToItsStartWithoutRingingTheTableLo
     BreakawayConfig c = scan_config(p, 50, 3);
     c.motion_threshold_m = 3e-5;
     c.rise_s = rise_s;
+    c.rate_check_every = 0;  // the medians as they are read
     BreakawayScan scan(c);
     run_scan(scan, emu, RunLimits{2000.0});
     EXPECT_FALSE(scan.failed()) << scan.failure();
@@ -199,6 +200,44 @@ TEST(BreakawayScan, OnATwoMassAxisTheRampRisesToItsStartWithoutRingingTheTableLo
   EXPECT_LT(risen, 2.0);
   EXPECT_LT(risen_err.forward_rms_rel, 0.015);
   EXPECT_LT(risen_err.backward_rms_rel, 0.015);
+}
+
+// The ramp reads the breakaway late, by C r^(2/3) at the rate r: the rigid ballscrew's level 0.47 N high at 40 N/s
+// and 0.18 N at 10 (0.47 x (1/4)^(2/3) = 0.19), the two-mass axis's 1.1 N and 0.45 N. One slow ramp each way at every
+// fifth position measures C; the profile is taken to zero rate.
+TEST(BreakawayScan, SlowRampsAtEveryFifthPositionTakeTheLevelToZeroRate) {
+  for (const bool two_mass : {false, true}) {
+    SCOPED_TRACE(two_mass ? "two-mass ballscrew" : "rigid ballscrew");
+    Params p = ballscrew();
+    if (two_mass) load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-two-mass.yaml", p);
+    validate(p);
+    const ProfileSet truth = plant_profile(p.plant);
+    auto level_error_n = [&](int every, BreakawayScan::LevelBias& bias) {
+      plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth,
+                              p.plant.initial_position_m, 100e-6);
+      BreakawayConfig c = scan_config(p, 50, 3);
+      c.motion_threshold_m = two_mass ? 3e-5 : 2e-6;
+      c.rate_check_every = every;
+      BreakawayScan scan(c);
+      run_scan(scan, emu, RunLimits{2000.0});
+      EXPECT_FALSE(scan.failed()) << scan.failure();
+      bias = scan.level_bias();
+      const ProfileSet m = scan.profile();
+      return std::max(std::fabs(m.forward.mean_n() - truth.forward.mean_n()),
+                      std::fabs(m.backward.mean_n() - truth.backward.mean_n()));
+    };
+    BreakawayScan::LevelBias none, checked;
+    const double raw = level_error_n(0, none), corrected = level_error_n(5, checked);
+    std::printf("[figure] %s: level off by %.2f N at 40 N/s, %.2f N taken to zero rate (bias %.2f / %.2f N from "
+                "%d checks)\n", two_mass ? "two-mass ballscrew" : "rigid ballscrew", raw, corrected,
+                checked.forward_n, checked.backward_n, checked.checks);
+    EXPECT_EQ(none.checks, 0);
+    EXPECT_EQ(checked.checks, 10);
+    EXPECT_GT(raw, 0.3) << "the ramp reads late";
+    EXPECT_LT(corrected, 0.5 * raw);
+    EXPECT_GT(checked.forward_n, 0.0);
+    EXPECT_GT(checked.backward_n, 0.0);
+  }
 }
 
 // The contact's presliding distance d = F / sigma0 (issue 27: the staircase read its travel, 4.1 mm where d was
@@ -349,7 +388,7 @@ TEST(BreakawayScan, KeepsItsMeasurementsWhenAMoveCannotArrive) {
   ASSERT_TRUE(scan.failed());
   EXPECT_NE(std::string(scan.failure()).find("did not arrive"), std::string::npos) << scan.failure();
   EXPECT_EQ(scan.current_position(), 6);
-  EXPECT_EQ(scan.count(), 12u) << "positions 0..5, one ramp each way, kept";
+  EXPECT_EQ(scan.count(), 16u) << "positions 0..5, one ramp each way and the rate checks of 0 and 3, kept";
   EXPECT_NEAR(std::fabs(scan.measurements()[0].force_n), 50.0, 1.0);
   EXPECT_EQ(scan.step(1000.0, 0.003, 0.0, 0.0), 0.0) << "zero force once stopped";
   EXPECT_THROW(scan.profile(), std::logic_error) << "no profile from an unfinished scan";

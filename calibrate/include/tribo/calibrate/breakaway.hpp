@@ -57,6 +57,14 @@ struct BreakawayConfig {
   double travel_min_m = -1e3;        // soft limits: crossing one stops the scan
   double travel_max_m = 1e3;
   double step_hold_s = 0.0;          // > 0: a staircase of steps held this long (a contact with presliding)
+  // The ramp reads late: the table shows motion only once it has moved its noise band (or from the screw's wind-up
+  // to the threshold), and just past breakaway it accelerates with the ramp's excess alone, so the force read is
+  // high by C r^(2/3) at the rate r (x = r t^3 / 6 m). At every rate_check_every-th position (0, N, 2N, ...;
+  // closer on a scan of fewer than 3 N positions, so that it has three) one more ramp each way at
+  // rate_check_fraction of the rate measures C, and the profile is taken to zero rate (level_bias()). 0: none (a
+  // ramp's profile as the paper reads it). Not with the staircase.
+  int rate_check_every = 5;
+  double rate_check_fraction = 0.25;
 };
 
 // One breakaway.
@@ -67,6 +75,7 @@ struct Breakaway {
   double x_m = 0.0;       // where the table was held
   double force_n = 0.0;   // force applied when it began to move (signed: negative backward)
   double t_s = 0.0;       // table time of the detection
+  double ramp_n_per_s = 0.0;  // the ramp's rate (rate_check_fraction of ramp_n_per_s at a rate check)
   double presliding_m = std::nan("");  // staircase only: elastic displacement at the last step at rest, m
   // Staircase only: the contact's presliding distance d = F_b / sigma0 here, from the elastic steps, m (NaN with
   // fewer than two steps up to half the breakaway, or a ramp that started above a tenth of it). The steps'
@@ -105,9 +114,16 @@ class BreakawayScan {
   const BreakawayConfig& config() const noexcept { return config_; }
   double segment_m() const noexcept { return config_.period_m / config_.positions; }
 
-  // Setup/non-RT: the profile from the measurements (the median magnitude of each segment's ramps, per
-  // direction). Throws std::logic_error if the scan did not finish.
+  // Setup/non-RT: the profile from the measurements (the median magnitude of each segment's ramps at the scan's
+  // rate, per direction, less level_bias()). Throws std::logic_error if the scan did not finish.
   ProfileSet profile() const;
+  // Setup/non-RT: what the scan's rate adds to the breakaway read, per direction, N: the median over the rate
+  // checks of (the segment's median - the slow ramp), over 1 - fraction^(2/3); 0 with fewer than 3 checks.
+  struct LevelBias {
+    double forward_n = 0.0, backward_n = 0.0;
+    int checks = 0;  // positions with a rate check, each way
+  };
+  LevelBias level_bias() const;
 
  private:
   enum class Phase { settle, ramp, move, coast, done, failed };
@@ -118,6 +134,9 @@ class BreakawayScan {
   bool record(double t_s, double force, double dt, double presliding_m) noexcept;
   bool staircase(double t_s, double x_m, double d) noexcept;
   double ramp_force_n(double elapsed_s) const noexcept;
+  int rate_check_spacing() const noexcept;
+  bool rate_check_here() const noexcept;
+  std::vector<std::vector<double>> segment_medians() const;  // [direction][position], at the scan's rate
 
   BreakawayConfig config_;
   std::vector<Breakaway> results_;  // reserved for every ramp
@@ -131,7 +150,7 @@ class BreakawayScan {
   // settle
   double settle_since_ = 0.0, settle_window_start_ = 0.0, band_lo_ = 0.0, band_hi_ = 0.0, noise_p2p_m_ = 0.0;
   // ramp
-  double hold_x_ = 0.0, ramp_t0_ = 0.0, ramp_f0_ = 0.0, command_ = 0.0;
+  double hold_x_ = 0.0, ramp_t0_ = 0.0, ramp_f0_ = 0.0, command_ = 0.0, rate_ = 0.0;
   double last_still_force_ = 0.0;  // force of the period after the last sample still in the noise band
   bool armed_ = false;             // the previous sample was still in the band
   double left_band_s_ = 0.0;       // when it left the band
