@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "tribo/calibrate/breakaway.hpp"
@@ -267,10 +268,27 @@ int main(int argc, char** argv) {
       fs::create_directories(dir);
       std::ofstream(fs::path(dir) / "params.yaml") << params_to_yaml(run);
       const auto t0 = std::chrono::steady_clock::now();
+      // A two-mass axis read at its motor is read at its table too, as a machine builder measures a stroke's end
+      // (a laser or a linear scale at the table): table/record.csv, the same rows with each table's own position,
+      // and its report. The motor's encoder leads the table by the screw's wind-up.
+      const bool at_motor = run.plant.motor_mass_kg > 0.0 && run.plant.feedback == plant::Feedback::motor;
+      const fs::path table_dir = fs::path(dir) / "table";
       std::uint64_t cycles = 0;
       {
         monitor::RecordWriter record((fs::path(dir) / "record.csv").string());
-        cycles = run_offline(run, truth, model, delay_us * 1e-6, [&record](const monitor::RecordRow& r, const control::AxisController&) { record.write(r); });
+        std::optional<monitor::RecordWriter> at_table;
+        if (at_motor) {
+          fs::create_directories(table_dir);
+          at_table.emplace((table_dir / "record.csv").string());
+        }
+        sim::OfflineLoop loop(run, truth, model, delay_us * 1e-6);
+        cycles = loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
+          record.write(r);
+          if (!at_table) return;
+          monitor::RecordRow t = r;
+          t.position_m = loop.table_position_m(r.axis);
+          at_table->write(t);
+        });
       }
       const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       monitor::RunInfo info;
@@ -281,11 +299,20 @@ int main(int argc, char** argv) {
       info.model_profile = model;
       info.has_model_profile = true;
       monitor::write_run_info(dir, info);
+      if (at_motor) {
+        monitor::write_run_info(table_dir.string(), info);
+        std::ofstream(table_dir / "params.yaml") << params_to_yaml(run);
+      }
       spdlog::info("{}: {} cycles ({} s of table time) in {:.3f} s wall, {:.0f}x real time", scheme, cycles,
                    run.run.duration_s, wall_s, run.run.duration_s / wall_s);
       if (!no_report) {
         nlohmann::json summary = monitor::write_report(dir);
         for (const auto& w : summary["warnings"]) spdlog::warn("{}", w.get<std::string>());
+        if (at_motor) {
+          monitor::write_report(table_dir.string());
+          spdlog::info("{}: the same run read at the tables (their stroke ends, the circle): {}", scheme,
+                       table_dir.string());
+        }
         summary["dir"] = dir;
         comparison.push_back(summary);
       }

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -92,6 +94,20 @@ TEST(Tune, TheTunedGainsKeepTheMarginsAndTheTwoMassAxisFollowsCloserAndRestsAfte
     EXPECT_LE(ends[k]["settle_s"].get<double>(), 0.1);
     EXPECT_EQ(ends[k]["dwell_reversals"], 0);
   }
+  // The same strokes read at the table (a two-mass axis read at its motor: tribo-sim writes table/): the motor's
+  // encoder runs ahead of the table by the screw's wind-up while the compensation leads it, the table does not.
+  std::ifstream table_in(moves / "table" / "summary.json");
+  ASSERT_TRUE(table_in.good()) << "tribo-sim reads a two-mass axis at its table too";
+  const auto table_ends = nlohmann::json::parse(table_in)["runs"][0]["stroke_ends"];
+  ASSERT_EQ(table_ends.size(), ends.size());
+  double encoder_overshoot = 0.0, table_overshoot = 0.0;
+  for (std::size_t k = 1; k < ends.size(); ++k) {
+    encoder_overshoot = std::max(encoder_overshoot, ends[k]["overshoot_m"].get<double>());
+    table_overshoot = std::max(table_overshoot, table_ends[k]["overshoot_m"].get<double>());
+  }
+  std::printf("[figure] two-mass moves, worst overshoot at the encoder %.1f um, at the table %.1f um\n",
+              1e6 * encoder_overshoot, 1e6 * table_overshoot);
+  EXPECT_LT(table_overshoot, encoder_overshoot);
   if (!HasFailure()) fs::remove_all(dir);
 }
 
