@@ -116,7 +116,7 @@ int run(const Options& o) {
       << "# limited by the " << t.limit << ": " << t.why << "\n"
       << "# Use: --config <the scenario> --config " << (out / "tuned.yaml").string() << "\n"
       << "controller:\n";
-    char line[512];
+    char line[1024];
     std::snprintf(line, sizeof line, "  kp_n_per_m: %.6g\n  kd_n_s_per_m: %.6g\n  mass_kg: %.6g\n",
                   t.gains.kp_n_per_m, t.gains.kd_n_s_per_m, axis.moving_mass_kg());
     y << line;
@@ -133,10 +133,11 @@ int run(const Options& o) {
       std::snprintf(line, sizeof line,
                     "  # The motor winds the screw up %.3g um before the table moves (the model profile's largest "
                     "breakaway, %.4g N,\n  # over the stiffness): the setpoint leads the reference by the "
-                    "compensation over it, and no standstill\n  # push (at these gains it hunts). With "
+                    "compensation over it, and by the table's\n  # inertia (its mass times the reference's "
+                    "acceleration) over it too, and no standstill push (at these\n  # gains it hunts). With "
                     "controller-feedforward.yaml before this file (docs/tuning.md).\n"
-                    "  lead_stiffness_n_per_m: %.6g\n  standstill: off\n",
-                    windup_m * 1e6, breakaway_n, axis.stiffness_n_per_m);
+                    "  lead_stiffness_n_per_m: %.6g\n  lead_mass_kg: %.6g\n  standstill: off\n",
+                    windup_m * 1e6, breakaway_n, axis.stiffness_n_per_m, axis.table_mass_kg);
       y << line;
     }
     if (!y) throw std::runtime_error("cannot write " + (out / "tuned.yaml").string());
@@ -166,7 +167,8 @@ int run(const Options& o) {
                  {"limit", t.limit}, {"why", t.why},
                  {"encoder_count_force_n", t.noise_n}}},
       {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
-                  {"lead_stiffness_n_per_m", windup_m > 0.0 ? axis.stiffness_n_per_m : 0.0}}},
+                  {"lead_stiffness_n_per_m", windup_m > 0.0 ? axis.stiffness_n_per_m : 0.0},
+                  {"lead_mass_kg", windup_m > 0.0 ? axis.table_mass_kg : 0.0}}},
       {"configured", {{"kp_n_per_m", configured.kp_n_per_m}, {"kd_n_s_per_m", configured.kd_n_s_per_m},
                       {"margins", margins_json(before)}, {"table_stuck_margins", before_stuck}}},
       {"warnings", warnings}};

@@ -201,6 +201,13 @@ TEST(RestDirection, TheLeadMovesThePdsSetpointByTheCompensationOverTheStiffness)
   const CycleOutput out = ctl.step(CycleInput{2, 2'000'000, 0.3, 0.0, 0.0, 0.3, 0.01, 0.0});
   EXPECT_NEAR(out.compensation_n, 0.5 * 40.0, 1e-12) << "at rest, the reference moving: its direction";
   EXPECT_NEAR(out.pd_force_n, 1000.0 * 20.0 / 1e6, 1e-12) << "Kp times the wind-up the setpoint leads by";
+  // The table's inertia too: a 12 kg table accelerated at 2 m/s^2 winds the screw by 24 N more.
+  c.compensation.lead_mass_kg = 12.0;
+  AxisController accelerating(c, profile);
+  accelerating.step(CycleInput{1, 1'000'000, 0.3, 0.0, 0.0, 0.3, 0.01, 2.0});
+  const CycleOutput a = accelerating.step(CycleInput{2, 2'000'000, 0.3, 0.0, 0.0, 0.3, 0.01, 2.0});
+  EXPECT_NEAR(a.pd_force_n, 1000.0 * (20.0 + 12.0 * 2.0) / 1e6 + c.estimator.observer.mass_kg * 2.0, 1e-12)
+      << "Kp (F^ + m x_d'') / k, beside the m^ x_d'' feedforward";
 }
 
 // The feedforward's speed along the friction map is the encoder's, inside the velocity deadband too: with the

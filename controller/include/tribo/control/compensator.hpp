@@ -90,6 +90,9 @@ struct CompensationConfig {
   // PD's setpoint leads the reference by F^ / k (a CNC's lost-motion compensation): at a reversal the motor winds
   // the screw through on time instead of the table waiting for the error to do it. 0 = off (rigid, linear scale).
   double lead_stiffness_n_per_m = 0.0;
+  // ... and the mass beyond the screw (the table's): while the reference accelerates, the screw carries its inertia
+  // too, m x_d'' / k more wind-up (at a stroke's 1 m/s^2 on a 12 kg table, 2.8 um). 0 = the friction's alone.
+  double lead_mass_kg = 0.0;
 
   static param::Section<CompensationConfig> param_specs() {
     using C = CompensationConfig;
@@ -105,6 +108,9 @@ struct CompensationConfig {
             "two-mass axis read at the motor: the screw's axial stiffness; the PD's setpoint leads the reference "
             "by the compensation over it, the wind-up that carries the friction to the table (lost motion); "
             "0 = off"),
+        param::number(&C::lead_mass_kg, "lead_mass_kg", "kg", 0.0, 1e5,
+            "with lead_stiffness_n_per_m: the mass beyond the screw (the table's), whose inertia the screw carries "
+            "too: the setpoint leads by m x_d'' / k more while the reference accelerates; 0 = the friction's alone"),
     };
   }
 };
