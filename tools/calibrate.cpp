@@ -66,7 +66,13 @@ void report_profile(const Options& o, const calibrate::BreakawayScan& scan,
     write_profile_csv(out, measured);
   }
   const calibrate::BreakawayScan::LevelBias bias = scan.level_bias();
-  summary["level_bias_n"] = {{"forward", bias.forward_n}, {"backward", bias.backward_n}, {"checks", bias.checks}};
+  summary["level_bias_n"] = {{"forward", bias.forward_n}, {"backward", bias.backward_n}, {"checks", bias.checks},
+                             {"plausible", bias.plausible}};
+  if (!bias.plausible) {
+    spdlog::warn("the slow ramps read more than a quarter of the breakaway below the scan's: the ramp does not "
+                 "read a breakaway here (a contact that gives elastically; --steps 0.05), the level is left as read");
+    summary["warnings"].push_back("the level's rate check is implausible: the level is left as read");
+  }
   const Spread spread = worst_spread(scan, o.positions);
   summary["spread_worst_sd_n"] = {{"forward", spread.forward_n}, {"backward", spread.backward_n}};
   const double worst_rel =

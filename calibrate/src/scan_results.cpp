@@ -132,8 +132,11 @@ BreakawayScan::LevelBias BreakawayScan::level_bias() const {
   for (int d = 0; d < 2; ++d) {
     std::vector<double>& e = excess[d];
     std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
-    (d ? bias.forward_n : bias.backward_n) = per_excess * e[e.size() / 2];
+    const double b = per_excess * e[e.size() / 2];
+    bias.plausible = bias.plausible && std::fabs(b) <= 0.25 * *std::min_element(median[d].begin(), median[d].end());
+    (d ? bias.forward_n : bias.backward_n) = b;
   }
+  if (!bias.plausible) bias.forward_n = bias.backward_n = 0.0;
   return bias;
 }
 

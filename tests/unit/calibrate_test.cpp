@@ -240,6 +240,29 @@ TEST(BreakawayScan, SlowRampsAtEveryFifthPositionTakeTheLevelToZeroRate) {
   }
 }
 
+// Where the ramp reads no breakaway the law could describe (the paper's LuGre table, 0.55 mm of presliding: the ramp
+// reads the spring, 0.3 N for 30-80 N), the slow ramps read far below the scan's and the level is left as read
+// rather than taken below zero.
+TEST(BreakawayScan, TheLevelsRateCheckIsRefusedWhereTheRampReadsTheContactsSpring) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, 0.05, 100e-6);
+  BreakawayConfig c = scan_config(p, 10, 1);
+  c.start_m = 0.05;
+  c.period_m = 1.0;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{600.0});
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  const BreakawayScan::LevelBias bias = scan.level_bias();
+  EXPECT_EQ(bias.checks, 4);
+  EXPECT_FALSE(bias.plausible);
+  EXPECT_EQ(bias.forward_n, 0.0);
+  const ProfileSet m = scan.profile();  // every value positive, as a profile must be
+  EXPECT_GT(*std::min_element(m.forward.values_n().begin(), m.forward.values_n().end()), 0.0);
+}
+
 // The contact's presliding distance d = F / sigma0 (issue 27: the staircase read its travel, 4.1 mm where d was
 // about 0.6 mm): the elastic steps follow LuGre's loading curve x = -d ln(1 - F / F_b), and the fit through them
 // reads d where the travel at the last step is several times it.

@@ -118,10 +118,13 @@ class BreakawayScan {
   // rate, per direction, less level_bias()). Throws std::logic_error if the scan did not finish.
   ProfileSet profile() const;
   // Setup/non-RT: what the scan's rate adds to the breakaway read, per direction, N: the median over the rate
-  // checks of (the segment's median - the slow ramp), over 1 - fraction^(2/3); 0 with fewer than 3 checks.
+  // checks of (the segment's median - the slow ramp), over 1 - fraction^(2/3); 0 with fewer than 3 checks, and 0
+  // (plausible = false) where it would exceed a quarter of the direction's smallest median: there the ramp does
+  // not read a breakaway that the law describes (a contact that gives elastically: docs/calibration.md).
   struct LevelBias {
     double forward_n = 0.0, backward_n = 0.0;
     int checks = 0;  // positions with a rate check, each way
+    bool plausible = true;
   };
   LevelBias level_bias() const;
 
