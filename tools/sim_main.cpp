@@ -269,8 +269,8 @@ int main(int argc, char** argv) {
       std::ofstream(fs::path(dir) / "params.yaml") << params_to_yaml(run);
       const auto t0 = std::chrono::steady_clock::now();
       // A two-mass axis read at its motor is read at its table too, as a machine builder measures a stroke's end
-      // (a laser or a linear scale at the table): table/record.csv, the same rows with each table's own position,
-      // and its report. The motor's encoder leads the table by the screw's wind-up.
+      // (a laser or a linear scale at the table): table/record.csv, the same rows with each table's own position
+      // and velocity, and its report. The motor's encoder leads the table by the screw's wind-up.
       const bool at_motor = run.plant.motor_mass_kg > 0.0 && run.plant.feedback == plant::Feedback::motor;
       const fs::path table_dir = fs::path(dir) / "table";
       std::uint64_t cycles = 0;
@@ -287,6 +287,7 @@ int main(int argc, char** argv) {
           if (!at_table) return;
           monitor::RecordRow t = r;
           t.position_m = loop.table_position_m(r.axis);
+          t.velocity_mps = loop.table_velocity_mps(r.axis);
           at_table->write(t);
         });
       }

@@ -33,6 +33,7 @@ OfflineLoop::OfflineLoop(const Params& params, const ProfileSet& truth, const Pr
   lost_.assign(axes, 0);
   written_.assign(axes, 0);
   table_m_.assign(axes, params.plant.initial_position_m);
+  table_v_.assign(axes, 0.0);
 }
 
 // RT-safe.
@@ -62,6 +63,7 @@ const control::SessionStep& OfflineLoop::cycle(unsigned a) noexcept {
   }
   plant.read(sample_, 0.0);
   table_m_[a] = plant.emulator().table().table_position_m();
+  table_v_[a] = plant.emulator().table().table_velocity_mps();
   control::SessionSample s;
   s.source = kTwinPlantId;
   s.seq = sample_.seq;

@@ -74,6 +74,8 @@ class OfflineLoop {
   // the table measures. The same as the true position the encoder reads unless the axis is two masses read at the
   // motor, whose screw winds up between the encoder and the table.
   double table_position_m(unsigned axis) const { return table_m_.at(axis); }
+  // ... and its own velocity then (the encoder's reading differences two positions of the motor).
+  double table_velocity_mps(unsigned axis) const { return table_v_.at(axis); }
 
  private:
   // RT-safe: one cycle of one axis, read -> session -> write.
@@ -89,6 +91,7 @@ class OfflineLoop {
   std::vector<std::uint8_t> lost_;     // the controller's watchdog saw the plant of this axis silent
   std::vector<std::uint8_t> written_;  // the plant has a command of this controller
   std::vector<double> table_m_;        // the table's own position at the last sample, per axis
+  std::vector<double> table_v_;        // ... and its velocity
   PlantReading sample_;
   control::SessionStep step_;
   std::int64_t t0_ns_ = 0;
