@@ -271,7 +271,8 @@ int main(int argc, char** argv) {
       // A two-mass axis read at its motor is read at its table too, as a machine builder measures a stroke's end
       // (a laser or a linear scale at the table): table/record.csv, the same rows with each table's own position
       // and velocity, and its report. The motor's encoder leads the table by the screw's wind-up.
-      const bool at_motor = run.plant.motor_mass_kg > 0.0 && run.plant.feedback == plant::Feedback::motor;
+      sim::OfflineLoop loop(run, truth, model, delay_us * 1e-6);
+      const bool at_motor = loop.plant(0).emulator().table().read_at_motor();
       const fs::path table_dir = fs::path(dir) / "table";
       std::uint64_t cycles = 0;
       {
@@ -281,7 +282,6 @@ int main(int argc, char** argv) {
           fs::create_directories(table_dir);
           at_table.emplace((table_dir / "record.csv").string());
         }
-        sim::OfflineLoop loop(run, truth, model, delay_us * 1e-6);
         cycles = loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
           record.write(r);
           if (!at_table) return;

@@ -116,8 +116,9 @@ std::vector<std::vector<double>> BreakawayScan::segment_medians() const {
   return value;
 }
 
-BreakawayScan::LevelBias BreakawayScan::level_bias() const {
-  const std::vector<std::vector<double>> median = segment_medians();
+BreakawayScan::LevelBias BreakawayScan::level_bias() const { return level_bias(segment_medians()); }
+
+BreakawayScan::LevelBias BreakawayScan::level_bias(const std::vector<std::vector<double>>& median) const {
   std::vector<double> excess[2];
   for (std::size_t i = 0; i < count_; ++i) {
     const Breakaway& b = results_[i];
@@ -142,7 +143,7 @@ BreakawayScan::LevelBias BreakawayScan::level_bias() const {
 
 ProfileSet BreakawayScan::profile() const {
   std::vector<std::vector<double>> value = segment_medians();
-  const LevelBias bias = level_bias();
+  const LevelBias bias = level_bias(value);
   for (int d = 0; d < 2; ++d) {
     for (double& v : value[static_cast<std::size_t>(d)]) v -= d ? bias.forward_n : bias.backward_n;
   }

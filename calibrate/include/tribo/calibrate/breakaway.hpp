@@ -140,6 +140,7 @@ class BreakawayScan {
   int rate_check_spacing() const noexcept;
   bool rate_check_here() const noexcept;
   std::vector<std::vector<double>> segment_medians() const;  // [direction][position], at the scan's rate
+  LevelBias level_bias(const std::vector<std::vector<double>>& medians) const;
 
   BreakawayConfig config_;
   std::vector<Breakaway> results_;  // reserved for every ramp

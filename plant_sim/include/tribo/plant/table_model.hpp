@@ -65,6 +65,8 @@ class TableModel {
   double table_position_m() const noexcept { return x_m_; }
   double table_velocity_mps() const noexcept { return v_mps_; }
   bool two_mass() const noexcept { return two_mass_; }
+  // A two-mass axis whose encoder reads the motor side: position_m() is not the table's.
+  bool read_at_motor() const noexcept { return at_motor_; }
   // Two-mass axis: the axial mode's frequency, rad/s (0 on a rigid table); the sub-step it takes, s.
   double resonance_rad_s() const noexcept { return resonance_rad_s_; }
   double two_mass_step_s() const noexcept { return two_mass_step_s_; }
