@@ -117,6 +117,27 @@ void SpeedSweep::reference(double tau, double& x, double& v, double& a) const no
   }
 }
 
+// RT-safe: the table's speed at samples()[k], the slope of a straight line through the positions within
+// kSlopeHalfWidth samples each side (the encoder's own speed moves in counts per period: 0.5 mm/s on a 0.5 um
+// encoder at 1 kHz, 0.1 N of m dv / T on 20 kg over a 0.1 s window, the viscous term's size at the fastest runs).
+// Without the record (past max_samples), the sample's own speed.
+double SpeedSweep::speed_at(std::size_t k, double fallback_mps) const noexcept {
+  if (k >= samples_.size()) return fallback_mps;
+  const std::size_t lo = k >= kSlopeHalfWidth ? k - kSlopeHalfWidth : 0;
+  const std::size_t hi = std::min(samples_.size() - 1, k + kSlopeHalfWidth);
+  if (hi <= lo) return fallback_mps;
+  double st = 0.0, sx = 0.0, n = 0.0;
+  for (std::size_t i = lo; i <= hi; ++i) st += samples_[i].t_s, sx += samples_[i].x_m, n += 1.0;
+  const double tm = st / n, xm = sx / n;
+  double stt = 0.0, stx = 0.0;
+  for (std::size_t i = lo; i <= hi; ++i) {
+    const double dt = samples_[i].t_s - tm;
+    stt += dt * dt;
+    stx += dt * (samples_[i].x_m - xm);
+  }
+  return stt > 0.0 ? stx / stt : fallback_mps;
+}
+
 // RT-safe: the run's means from the window's sums.
 void SpeedSweep::close_window() noexcept {
   const int run = moves_[move_].run;
@@ -128,7 +149,12 @@ void SpeedSweep::close_window() noexcept {
   const double mean_v = w_v_ / w_n_;
   r.speed_mps = mean_v;
   r.speed_cv = mean_v > 0.0 ? std::sqrt(std::max(0.0, w_v2_ / w_n_ - mean_v * mean_v)) / mean_v : INFINITY;
-  r.force_n = r.direction * (w_f_ / w_n_ - config_.mass_kg * (w_v1_ - w_v0_) / (w_t1_ - w_t0_));
+  // Each sample's force is the mean over the period before it: the window's impulse spans from the sample before
+  // its first to its last, and so does its change of momentum.
+  const bool recorded = w_recorded_ && w_k0_ > 0;
+  const double t0 = recorded ? samples_[w_k0_ - 1].t_s : w_t0_;
+  const double v0 = recorded ? speed_at(w_k0_ - 1, w_v0_) : w_v0_, v1 = recorded ? speed_at(w_k1_, w_v1_) : w_v1_;
+  r.force_n = r.direction * (w_f_ / w_n_ - config_.mass_kg * (v1 - v0) / (w_t1_ - t0));
   r.slowest_mps = w_min_;
   r.steady = r.samples >= 20 && w_min_ >= 0.25 * r.target_mps && std::fabs(mean_v - r.target_mps) <= 0.1 * r.target_mps;
 }
@@ -161,7 +187,8 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
   last_t_ = t_s;
   const double u = kp_ * e + kd_ * (vr - v_mps) + ki_ * integral_ + config_.mass_kg * ar;
   if (std::fabs(u) < config_.force_limit_n) integral_ += e * dt;  // no wind-up at the limit
-  if (samples_.size() < samples_.capacity()) samples_.push_back(SweepSample{t_s, x_m, v_mps, applied_n, xr});
+  const bool recorded = samples_.size() < samples_.capacity();
+  if (recorded) samples_.push_back(SweepSample{t_s, x_m, v_mps, applied_n, xr});
   // The window: the cruise of a measured run, inside the window's positions.
   const Move& m = moves_[move_];
   if (m.run >= 0 && ar == 0.0 && tau < move_len_s_ && x_m >= config_.window_start_m &&
@@ -171,7 +198,11 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
       w_t0_ = t_s;
       w_v0_ = v_mps;
       w_min_ = std::fabs(v_mps);
+      w_k0_ = samples_.size() - 1;
+      w_recorded_ = recorded;
     }
+    w_recorded_ = w_recorded_ && recorded;
+    w_k1_ = samples_.size() - 1;
     w_min_ = std::min(w_min_, std::fabs(v_mps));
     w_t1_ = t_s;
     w_v1_ = v_mps;

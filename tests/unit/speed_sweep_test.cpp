@@ -50,9 +50,9 @@ TEST(SpeedSweep, OnTablesOfTheFamilyItReadsTheSpeedCurveWithinTheIssuesTolerance
     for (const SpeedCurveFit& f : fits) {
       EXPECT_NEAR(f.curve.sliding_ratio, t.sliding_ratio, 0.05);
       EXPECT_NEAR(f.curve.stribeck_speed_mps, t.stribeck_speed_mps, 0.25 * t.stribeck_speed_mps);
-      // The issue's 0.5 N s/m (or 10 %) is met on one of these four: the runs' own level and the viscous term
-      // trade against each other, reading b up to 1.3 N s/m high (docs/friction-map.md).
-      EXPECT_NEAR(f.curve.viscous_n_s_per_m, t.viscous_n_s_per_m, std::max(1.5, 0.1 * t.viscous_n_s_per_m));
+      // The issue's 0.5 N s/m (or 10 %), in each direction: with the window's change of speed from the encoder's
+      // counts, m dv / T read b up to 1.3 N s/m off (met on one of these four).
+      EXPECT_NEAR(f.curve.viscous_n_s_per_m, t.viscous_n_s_per_m, std::max(0.5, 0.1 * t.viscous_n_s_per_m));
     }
     ++judged;
   }

@@ -7,10 +7,11 @@
 // whose three closed-loop poles sit at -omega, omega = 2 pi bandwidth_hz, on the mass the controller assumes:
 // kp = 3 m omega^2, kd = 3 m omega, ki = m omega^3, plus the move's m a as feedforward. At constant speed the
 // integral supplies the friction, so the force averaged over the window is the friction averaged over the window's
-// positions (less m dv/dt, which the mean corrects with the window's change of speed). Every move spans the same
-// region: the window and, on each side, room to reach the fastest speed and settle (v_max^2 / 2a + 3 v_max / omega),
-// so every run's mean covers the same positions and the runs differ by speed alone. First a positioning move to the
-// region's start; then, per speed from the slowest, forward across it and back.
+// positions (less m dv/dt, which the mean corrects with the window's change of speed, each end's speed the slope of
+// the positions around it). Every move spans the same region: the window and, on each side, room to reach the
+// fastest speed and settle (v_max^2 / 2a + 3 v_max / omega), so every run's mean covers the same positions and the
+// runs differ by speed alone. First a positioning move to the region's start; then, per speed from the slowest,
+// forward across it and back.
 //
 // Where the friction falls with speed faster than the loop can damp (a light table well inside its Stribeck dip),
 // the table sticks and slips instead of sliding steadily: such a run is kept in the record but marked unsteady (in
@@ -88,6 +89,8 @@ class SpeedSweep {
   // The reference at time tau into the move: position, velocity, acceleration. RT-safe.
   void reference(double tau, double& x, double& v, double& a) const noexcept;
   void close_window() noexcept;
+  double speed_at(std::size_t k, double fallback_mps) const noexcept;
+  static constexpr std::size_t kSlopeHalfWidth = 7;  // samples each side of a window's end (its speed)
 
   SpeedSweepConfig config_;
   double kp_ = 0.0, kd_ = 0.0, ki_ = 0.0;
@@ -103,6 +106,8 @@ class SpeedSweep {
   // The window of the run in progress: sums over its samples.
   double w_n_ = 0.0, w_f_ = 0.0, w_v_ = 0.0, w_v2_ = 0.0, w_t0_ = 0.0, w_t1_ = 0.0, w_v0_ = 0.0, w_v1_ = 0.0;
   double w_min_ = 0.0;
+  std::size_t w_k0_ = 0, w_k1_ = 0;  // the window's first and last sample in samples_
+  bool w_recorded_ = false;          // every sample of the window is in samples_
   bool in_window_ = false;
 };
 
