@@ -212,7 +212,7 @@ int run_speed(const Options& o) {
     if (c.window_end_m - c.window_start_m >= lead_m) {
       try {
         const ProfileSet runs_profile = calibrate::profile_from_runs(
-            sweep, lead_m, c.window_start_m, 50, got[0].curve, got[1].curve, resolved ? contact_m : 0.0);
+            sweep, lead_m, c.window_start_m, 50, got[0].curve, got[1].curve, resolved ? contact_m : 0.0, level_n);
         std::ofstream csv(fs::path(o.out_dir) / "profile_runs.csv");
         write_profile_csv(csv, runs_profile);
         summary["profile_runs"] = {{"period_m", lead_m}, {"origin_m", c.window_start_m}, {"segments", 50},

@@ -117,11 +117,15 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
     const ProfileSet truth = controller_profile(table);
     const double period = truth.forward.period_m(), origin = truth.forward.origin_m();
     const calibrate::SpeedCurveFit f0 = calibrate::fit_speed_curve(dir[0]), b0 = calibrate::fit_speed_curve(dir[1]);
-    const double d = calibrate::contact_distance_m(sweep, 0.5 * (f0.level_n + b0.level_n));
+    const double level = 0.5 * (f0.level_n + b0.level_n), d = calibrate::contact_distance_m(sweep, level);
     const double bristle = std::isfinite(d) && d >= resolution_m ? d : 0.0;
     const int segments = std::max(50, static_cast<int>(std::ceil(period / 0.01 - 1e-9)));
+    auto from_runs = [&](const calibrate::SpeedSweep& runs, int segs) {
+      return calibrate::profile_through_contact(runs, sweep, period, origin, segs, f0.curve, b0.curve, bristle, level,
+                                                resolution_m);
+    };
     if (c.window_end_m - c.window_start_m >= period) {
-      profile = calibrate::profile_from_runs(sweep, period, origin, 50, f0.curve, b0.curve, bristle);
+      profile = from_runs(sweep, 50);
     } else if (bristle == 0.0) {
       // A rigid contact (no presliding the reversals resolve): the breakaway scan's ramps read it at rest, where the
       // runs at speed miss a Stribeck dip they cannot resolve (the 1 kg table sticks and slips in the slow runs).
@@ -151,7 +155,7 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
       calibrate::SpeedSweep runs(pc, table.plant.initial_position_m);
       calibrate::run_scan(runs, fresh, calibrate::RunLimits{5000.0});
       if (runs.failed()) throw std::invalid_argument(std::string("profile runs: ") + runs.failure());
-      profile = calibrate::profile_from_runs(runs, period, origin, segments, f0.curve, b0.curve, bristle);
+      profile = from_runs(runs, segments);
     }
     const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
     out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};

@@ -32,7 +32,7 @@ PreslidingSettings contact_settings(double distance_m, double rigid_below_m) {
   if (!(distance_m >= rigid_below_m) || !std::isfinite(distance_m)) return s;
   s.rigid = false;
   s.adapt_after_m = 1.5 * distance_m;
-  s.bristle_m = 0.85 * distance_m;
+  s.bristle_m = distance_m;
   s.elastic_m = distance_m;
   return s;
 }

@@ -1,8 +1,9 @@
 #include "tribo/calibrate/speed_sweep.hpp"
 
+#include "contact.hpp"
+
 #include <algorithm>
 #include <cmath>
-#include <complex>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -222,76 +223,9 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
   return std::clamp(u, -config_.force_limit_n, config_.force_limit_n);
 }
 
-double reversal_distance_m(const SpeedSweep& sweep, std::size_t run, const ProfileSet* profile) {
-  const SpeedRunResult& r = sweep.runs().at(run);
-  const std::vector<SweepSample>& s = sweep.samples();
-  if (r.first_sample == 0 || r.end_sample > s.size() || r.end_sample <= r.first_sample + 2 || !(r.force_n > 0.0)) {
-    return NAN;
-  }
-  // The force over the profile's shape where the table is (its mean 1 over the window), this run's direction.
-  const FrictionProfile* shape =
-      profile == nullptr ? nullptr : (r.direction > 0 ? &profile->forward : &profile->backward);
-  const double mean = shape == nullptr || shape->empty() ? 0.0
-                          : window_mean_n(*shape, sweep.config().window_start_m, sweep.config().window_end_m);
-  auto level = [&](double x) { return mean > 0.0 ? std::max(1e-9, shape->at(x) / mean) : 1.0; };
-  const SweepSample& held = s[r.first_sample - 1];
-  const double y0 = r.direction * held.force_n / level(held.x_m), swing = r.force_n - y0;
-  if (!(swing > 0.2 * r.force_n)) return NAN;
-  const double target = y0 + (1.0 - std::exp(-1.0)) * swing;
-  double y_prev = y0, s_prev = 0.0;
-  for (std::size_t i = r.first_sample; i < r.end_sample; ++i) {
-    const double y = r.direction * s[i].force_n / level(s[i].x_m), d = r.direction * (s[i].x_m - held.x_m);
-    if (y >= target) return y > y_prev ? s_prev + (d - s_prev) * (target - y_prev) / (y - y_prev) : d;
-    y_prev = y;
-    s_prev = d;
-  }
-  return NAN;
-}
-
-double contact_distance_m(const SpeedSweep& sweep, double level_n, const ProfileSet* profile) {
-  std::vector<double> d;
-  const auto& runs = sweep.runs();
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    if (runs[i].target_mps != runs.front().target_mps) continue;
-    const double x = reversal_distance_m(sweep, i, profile);
-    if (std::isfinite(x)) d.push_back(std::max(0.0, x) * level_n / runs[i].force_n);
-  }
-  if (d.empty()) return NAN;
-  std::sort(d.begin(), d.end());
-  return d.size() % 2 ? d[d.size() / 2] : 0.5 * (d[d.size() / 2 - 1] + d[d.size() / 2]);
-}
-
-namespace {
-// A contact of presliding distance d slides with its bristle lagging the profile by d: the force at x is the profile
-// filtered by (1/d) exp(-u/d) over the u behind it, 1 / (1 + j w d) at each harmonic w (1 - j w d the other way). The
-// harmonics that stand above the noise (4x the median of the upper half's) are taken back through it; the rest are
-// left as read, not amplified.
-void undo_bristle(std::vector<double>& values, double period_m, double d_m, double direction) {
-  const std::size_t n = values.size();
-  if (!(d_m > 0.0) || n < 8) return;
-  std::vector<std::complex<double>> h(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    for (std::size_t i = 0; i < n; ++i) h[k] += values[i] * std::polar(1.0, -2.0 * M_PI * double(k * i % n) / n);
-  }
-  std::vector<double> upper;
-  for (std::size_t k = n / 4; k <= n / 2; ++k) upper.push_back(std::abs(h[k]));
-  std::nth_element(upper.begin(), upper.begin() + upper.size() / 2, upper.end());
-  const double floor = 4.0 * upper[upper.size() / 2];
-  for (std::size_t k = 1; k < n; ++k) {
-    const double harmonic = k <= n / 2 ? double(k) : double(k) - double(n);
-    if (std::abs(h[k]) <= floor) continue;
-    h[k] *= std::complex<double>(1.0, direction * 2.0 * M_PI * harmonic / period_m * d_m);
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    std::complex<double> x = 0.0;
-    for (std::size_t k = 0; k < n; ++k) x += h[k] * std::polar(1.0, 2.0 * M_PI * double(k * i % n) / n);
-    values[i] = x.real() / double(n);
-  }
-}
-}  // namespace
-
 ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double origin_m, int segments,
-                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m) {
+                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m,
+                             double contact_level_n) {
   const SpeedSweepConfig& c = sweep.config();
   require(period_m > 0.0 && std::isfinite(period_m) && segments >= 1 && std::isfinite(origin_m),
           "profile from the runs: a period > 0 and one segment or more");
@@ -304,19 +238,31 @@ ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double or
   const double seg = period_m / segments, v = c.speeds_mps.front();
   std::vector<double> sum[2] = {std::vector<double>(segments, 0.0), std::vector<double>(segments, 0.0)};
   std::vector<int> count[2] = {std::vector<int>(segments, 0), std::vector<int>(segments, 0)};
+  // The samples' own noise, from their second differences (a slowly varying friction drops out): var = E[d2^2] / 6.
+  double d2_sum[2] = {0.0, 0.0}, d2_count[2] = {0.0, 0.0};
   const auto& runs = sweep.runs();
   for (const SpeedRunResult& r : runs) {
     if (r.target_mps != v || r.end_sample > sweep.samples().size()) continue;
     const int d = r.direction > 0 ? 0 : 1;
     const SpeedCurve& curve = d == 0 ? forward : backward;
+    double f1 = NAN, f2 = NAN;  // the two samples before, NaN outside the window
     for (std::size_t i = r.first_sample; i < r.end_sample; ++i) {
       const SweepSample& x = sweep.samples()[i];
-      if (x.x_m < c.window_start_m || x.x_m > c.window_end_m || !(r.direction * x.v_mps > 0.0)) continue;
+      if (x.x_m < c.window_start_m || x.x_m > c.window_end_m || !(r.direction * x.v_mps > 0.0)) {
+        f1 = f2 = NAN;
+        continue;
+      }
       const double f = (r.direction * x.force_n - curve.viscous_n_s_per_m * v) / curve.factor(v);
       const auto k = static_cast<std::size_t>(
           ((static_cast<long>(std::floor((x.x_m - origin_m) / seg)) % segments) + segments) % segments);
       sum[d][k] += f;
       ++count[d][k];
+      if (std::isfinite(f2)) {
+        d2_sum[d] += (f - 2.0 * f1 + f2) * (f - 2.0 * f1 + f2);
+        d2_count[d] += 1.0;
+      }
+      f2 = f1;
+      f1 = f;
     }
   }
   std::vector<double> values[2] = {std::vector<double>(segments), std::vector<double>(segments)};
@@ -326,15 +272,17 @@ ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double or
               " backward") + " was crossed by no run at the slowest speed");
       values[d][k] = sum[d][k] / count[d][k];
     }
-    undo_bristle(values[d], period_m, contact_m, d == 0 ? 1.0 : -1.0);
+    // The noise of each harmonic of the segments' means: the samples' variance over each segment's count, summed.
+    double noise2 = 0.0;
+    const double var = d2_count[d] > 0.0 ? d2_sum[d] / d2_count[d] / 6.0 : 0.0;
+    for (int k = 0; k < segments; ++k) noise2 += var / count[d][k];
+    // At the runs' speed the contact relaxes over d s(v): LuGre's level there is the profile's times s(v).
+    const double at_speed_m = contact_m * (d == 0 ? forward : backward).factor(v);
+    undo_bristle(values[d], period_m, at_speed_m, d == 0 ? 1.0 : -1.0, std::sqrt(noise2), contact_level_n);
     for (double& value : values[d]) value = std::max(1e-9, value);
   }
   return ProfileSet{FrictionProfile(period_m, origin_m, values[0]), FrictionProfile(period_m, origin_m, values[1]),
                     true};
-}
-
-double reversal_resolution_m(const SpeedSweep& sweep, double period_s) {
-  return 10.0 * sweep.config().speeds_mps.front() * period_s;
 }
 
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n) {

@@ -84,11 +84,14 @@ ObserverParams FrictionEstimator::observer_params(Scheme scheme, const ProfileSe
 
 // RT-safe: K observer updates, no allocation.
 void FrictionEstimator::track_phase(Track& t, double x_m, double v_mps, double w_n, double dt_s) noexcept {
-  const double keep = std::exp(-dt_s / config_.phase_memory_s);
+  // The memory runs with the sliding: a creep far below kTrackSpeedMps (a contact settling at rest, micrometres a
+  // second) counts in proportion, as its residual is the holding force's, not the sliding friction's.
+  const double sliding = std::min(1.0, std::fabs(v_mps) / kTrackSpeedMps);
+  const double keep = std::exp(-dt_s * sliding / config_.phase_memory_s);
   std::size_t best = t.best;
   for (std::size_t j = 0; j < t.candidates.size(); ++j) {
     t.candidates[j].update(x_m, v_mps, w_n, dt_s);
-    if (v_mps != 0.0) {
+    if (sliding > 0.0) {
       const double r = t.candidates[j].last_residual_n();
       t.costs[j] = keep * t.costs[j] + (1.0 - keep) * r * r;
     }

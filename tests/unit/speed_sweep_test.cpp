@@ -93,32 +93,38 @@ TEST(SpeedSweep, WhereTheDipLiesBelowTheSlowestRunTheProfilesLevelAnchorsTheFit)
 }
 
 // The contact's presliding distance from the slowest runs' reversals (calibrate::contact_distance_m): on the
-// family's first eight tables of seed 1 (0.2 to 1.3 mm of presliding on both bases, and rigid contacts) within the
-// issue's 25 %, and a rigid contact under what the reversals resolve (20 um at 2 mm/s).
+// family's first eight tables of seeds 1 and 2 (0.2 to 4.9 mm of presliding on both bases, and rigid contacts)
+// within 10 % of the true contact's distance at the level it is quoted at (d = F / sigma0), and a rigid contact
+// under what the reversals resolve (20 um at 2 mm/s). The force's 1 - 1/e point alone read the ballscrew's
+// millimetre contacts up to 20 % short (its lead's ripple moves the level the contact loads towards).
 TEST(SpeedSweep, TheSlowestReversalsReadTheContactsPreslidingDistance) {
   int elastic = 0, rigid = 0;
-  for (const family::Table& t : family::draw(8, 1)) {
-    SCOPED_TRACE("table " + std::to_string(t.index));
-    const Params p = family::plant_of(t);
-    SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
-    const auto fits = sweep_and_fit(p, sweep);
-    const ProfileSet model = controller_profile(p);
-    const double d = contact_distance_m(sweep, 0.5 * (fits[0].level_n + fits[1].level_n), &model);
-    const double resolution = reversal_resolution_m(sweep, p.rt.period_s);
-    EXPECT_NEAR(resolution, 20e-6, 1e-9);
-    std::printf("[figure] table %d: presliding %.4g mm, reversals read %.4g mm\n", t.index, 1e3 * t.presliding_m,
-                1e3 * d);
-    ASSERT_TRUE(std::isfinite(d));
-    if (t.presliding_m > 0.0) {
-      EXPECT_NEAR(d, t.presliding_m, 0.25 * t.presliding_m);
-      ++elastic;
-    } else {
-      EXPECT_LT(d, resolution);
-      ++rigid;
+  for (const std::uint64_t seed : {1u, 2u}) {
+    for (const family::Table& t : family::draw(8, seed)) {
+      SCOPED_TRACE("seed " + std::to_string(seed) + ", table " + std::to_string(t.index));
+      const Params p = family::plant_of(t);
+      SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
+      const auto fits = sweep_and_fit(p, sweep);
+      const ProfileSet model = controller_profile(p);
+      const double level = 0.5 * (fits[0].level_n + fits[1].level_n);
+      const double d = contact_distance_m(sweep, level, &model);
+      const double resolution = reversal_resolution_m(sweep, p.rt.period_s);
+      EXPECT_NEAR(resolution, 20e-6, 1e-9);
+      ASSERT_TRUE(std::isfinite(d));
+      if (t.presliding_m > 0.0) {
+        const double truth = level / p.plant.lugre_sigma0_n_per_m;
+        std::printf("[figure] seed %u table %d: presliding %.4g mm at %.1f N, reversals read %.4g mm\n", unsigned(seed),
+                    t.index, 1e3 * truth, level, 1e3 * d);
+        EXPECT_NEAR(d, truth, 0.10 * truth);
+        ++elastic;
+      } else {
+        EXPECT_LT(d, resolution);
+        ++rigid;
+      }
     }
   }
-  EXPECT_GE(elastic, 5);
-  EXPECT_GE(rigid, 1);
+  EXPECT_GE(elastic, 10);
+  EXPECT_GE(rigid, 2);
 }
 
 // The profile from scratch (calibrate::profile_from_runs): the slowest runs slide over four of the ballscrew's 5 mm
@@ -154,4 +160,38 @@ TEST(SpeedSweep, TheSlowestRunsReadTheProfileFromScratch) {
     EXPECT_THROW(profile_from_runs(sweep, 0.05, 0.0, 50, f.curve, b.curve), std::invalid_argument)
         << "a 50 mm period over a 20 mm window";
   }
+}
+
+// On the paper's table (a 1 m period of 10 mm steps, 30-80 N) with 3.5 mm of presliding (seed 1's table 12), one
+// run each way over the period at 50 mm/s, as the family reads it: the contact smooths each step over its distance
+// at the runs' speed, a third of a segment, and the segments' means are taken back through the lag of such steps
+// with the contact's distance in each (calibrate/src/contact.cpp) to within the 5 % RMS (9.4 / 7.3 % with
+// the smooth lag at the mean's distance and the harmonics above the upper half's median).
+TEST(SpeedSweep, ARunAtSpeedReadsThePapersStepsThroughAMillimetreContact) {
+  const family::Table t = family::draw(13, 1)[12];
+  ASSERT_FALSE(t.ballscrew);
+  ASSERT_GT(t.presliding_m, 3e-3);
+  const Params p = family::plant_of(t);
+  SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
+  const auto fits = sweep_and_fit(p, sweep, false);
+  const double level = 0.5 * (fits[0].level_n + fits[1].level_n), d = contact_distance_m(sweep, level);
+  ASSERT_GT(d, 0.5 * t.presliding_m);
+  const ProfileSet truth = plant_profile(p.plant);
+  const double period = truth.forward.period_m(), origin = truth.forward.origin_m();
+  SpeedSweepConfig c = family::sweep_config(p);
+  c.speeds_mps = {0.05};
+  c.window_start_m = origin;
+  c.window_end_m = origin + period;
+  c.max_samples = static_cast<std::size_t>(4.0 * (period + 0.1) / 0.05 / p.rt.period_s) + 100000;
+  SpeedSweep runs(c, p.plant.initial_position_m);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant),
+                          p.plant.initial_position_m, 100e-6);
+  run_scan(runs, emu, RunLimits{2000.0});
+  ASSERT_FALSE(runs.failed()) << runs.failure();
+  const ProfileError e =
+      compare_profiles(profile_from_runs(runs, period, origin, 100, fits[0].curve, fits[1].curve, d, level), truth);
+  std::printf("[figure] paper table, %.2f mm of presliding: profile from a run at 50 mm/s %.2f / %.2f %% RMS\n",
+              1e3 * t.presliding_m, 100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+  EXPECT_LT(e.forward_rms_rel, 0.05);
+  EXPECT_LT(e.backward_rms_rel, 0.05);
 }

@@ -61,6 +61,38 @@ TEST(FrictionEstimator, WithTheGateClosedItNeitherLearnsNorForgets) {
   EXPECT_EQ(e.c_hat(), learnt);
 }
 
+// The phase tracker's memory runs with the sliding: a contact settling at rest creeps at micrometres a second with
+// the holding force on it, which says nothing of where the profile lies, and it must not switch candidates (and
+// c^) there. The family's paper table with 4.8 mm of presliding switched 36 ms into a dwell: c^ 1.168 -> 1.037;
+// here, counted in full, the creep moves it 0.35 m and c^ from 1.30 to 1.36.
+TEST(FrictionEstimator, ThePhaseTrackerHoldsItsCandidateWhileTheTableCreepsAtRest) {
+  const ProfileSet steps = ProfileSet::symmetric(
+      FrictionProfile(1.0, 0.0, {40.0, 60.0, 45.0, 70.0, 35.0, 55.0, 65.0, 50.0, 42.0, 58.0}));
+  EstimatorConfig cfg;
+  cfg.observer.k = 2.0;
+  cfg.phase_candidates = 20;
+  FrictionEstimator e(cfg, Scheme::position, steps, 400.0);
+  double x = 0.0, v = 0.5;
+  for (int k = 0; k < 8000; ++k) {  // 8 s at 0.5 m/s against 1.3 f_s(x), then stopped at 2 m/s^2 (m = 1 kg)
+    x += v * 1e-3;
+    e.update(StageSample{x, v, 1.3 * steps.at(x, 1.0), 1e-3, k == 0}, true);
+  }
+  for (int k = 0; k < 250; ++k) {
+    v -= 2e-3;
+    x += v * 1e-3;
+    e.update(StageSample{x, v, 1.3 * steps.at(x, 1.0) - 2.0, 1e-3, false}, true);
+  }
+  const double offset = e.phase_offset_m(), learnt = e.c_hat();
+  ASSERT_NEAR(offset, 0.0, 1e-9);
+  ASSERT_NEAR(learnt, 1.3, 0.01);
+  for (int k = 0; k < 2000; ++k) {  // 2 s creeping at 2 um/s, held by 20 N
+    x += 2e-6 * 1e-3;
+    e.update(StageSample{x, 2e-6, 20.0, 1e-3, false}, true);
+  }
+  EXPECT_EQ(e.phase_offset_m(), offset);
+  EXPECT_NEAR(e.c_hat(), learnt, 1e-3 * learnt);
+}
+
 TEST(FrictionEstimator, ASchemeSwitchCarriesTheLevelInNewtons) {
   double x = 0.0;
   FrictionEstimator e = slid_estimator(1.2, x);

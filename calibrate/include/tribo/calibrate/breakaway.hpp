@@ -201,11 +201,12 @@ struct PreslidingSettings {
 PreslidingSettings presliding_settings(double travel_m, double rigid_below_m, double step_hold_s);
 // Non-RT. The settings for a contact whose presliding distance d = F / sigma0 is known (the friction map's, or the
 // speed sweep's reversals, calibrate::contact_distance_m; not the staircase's travel T): the observer gated 1.5 d
-// past each reversal, a bristle of 0.85 d, the stand-still push positioning inside d. The rule is from the family of
-// tables at tuned gains (tribo-sim --family 20, seeds 1-4, docs/friction-map.md), with the distance the sweep
-// reads: gates of 1, 1.5, 2 and 3 d won 3x over the constant scheme on 79, 79, 79 and 74 of the 80 tables (3 d
-// gates the learning off where d is half the 10 mm stroke), and with the 1.5 d gate bristles of 0.7, 0.85, 1 and
-// 1.15 d on 79, 80, 79 and 79. d below rigid_below_m: rigid.
+// past each reversal, the bristle d (the contact's own), the stand-still push positioning inside d. The rule is from
+// the family of tables at tuned gains (tribo-sim --family 20, seeds 1-4, docs/friction-map.md), with the distance
+// the sweep reads: every goal met on the 80 tables with gates of 1 and 1.5 d (2 and 2.5 d: 2 and 5 tables missed
+// one, gating the learning off where d is half the 10 mm stroke), and with the 1.5 d gate bristles of 0.85, 1 and
+// 1.15 d (0.7 d: one); 1 d the highest mean ratio to the constant scheme (geometric mean 10.1x; 0.85 d 9.7x) and
+// worst (3.9x; 3.5x). d below rigid_below_m: rigid.
 PreslidingSettings contact_settings(double distance_m, double rigid_below_m);
 // Non-RT (allocates): the median presliding travel of the scan's breakaways; NaN if none has one (the ramp).
 double median_presliding_m(const BreakawayScan& scan);

@@ -111,14 +111,17 @@ class SpeedSweep {
   bool in_window_ = false;
 };
 
-// The contact's presliding distance d = F / sigma0 read at a run's reversal. A run starts where the one before
-// stopped the other way, its contact loaded that way; from any such state LuGre's contact loads along
-// F(s) = F_run - (F_run - F_0) exp(-s / d) over the displacement s from the run's start (z' = v (1 - sigma0 z / F)
-// at a speed far below the Stribeck speed), F_0 the force held before it, F_run the run's friction. So d is the
-// displacement at which the force has covered 1 - 1/e of that swing; a rigid contact swings before the table
-// moves (d about 0, an encoder count or two). With a profile, the force is taken over its shape where the table is
-// (a ballscrew's +-15 % over a lead ripples the swing of a millimetre contact). NaN for a run without a swing of a
-// fifth of its friction, or one the force does not cross before the run's end. Setup/non-RT.
+// The contact's presliding distance d = F / sigma0 read at a run's reversal (calibrate/src/contact_distance.cpp).
+// A run starts where the one before stopped the other way, its contact loaded that way; from any such state
+// LuGre's contact loads along F(s) = F_run - (F_run - F_0) exp(-s / d) over the displacement s from the run's start
+// (z' = v (1 - sigma0 z / F) at a speed far below the Stribeck speed), F_0 the force held before it, F_run the run's
+// friction. A first reading is the displacement at which the force has covered 1 - 1/e of that swing; a rigid
+// contact swings before the table moves (d about 0, an encoder count or two), and one under what the reversals
+// resolve keeps it. Otherwise that contact, z' = v - sigma0 |v| z / g(x), is run along the table's own path from
+// the held force, g the run's friction over the profile's shape where the table is (a ballscrew's +-15 % over a lead
+// moves the level a millimetre contact loads towards: the first reading alone was up to 20 % short), and sigma0
+// fitted to the force over five of its distances. NaN for a run without a swing of a fifth of its friction, or one
+// the force does not cross before the run's end. Setup/non-RT.
 double reversal_distance_m(const SpeedSweep& sweep, std::size_t run, const ProfileSet* profile = nullptr);
 // The median of reversal_distance_m over the runs at the slowest speed (both directions), scaled from the run's
 // friction to the level F_level the distance is quoted at (d = F_level / sigma0); NaN if none reads.
@@ -132,11 +135,20 @@ double reversal_resolution_m(const SpeedSweep& sweep, double period_s);
 // period from `origin_m`, folded over the periods the window spans, and taken back to its level at rest through the
 // map's curve, f_s = (F - b v) / s(v), at the run's speed. A slide at a steady speed, far past its reversal, reads
 // the friction where the table is (the paper's Figure 2 and 3 runs; the breakaway scan reads it at rest), through
-// the contact's bristle: with its presliding distance contact_m, the profile's harmonics are taken back through the
-// bristle's lag (a millimetre contact smooths a 5 mm lead's 4th harmonic to a sixth). Throws
-// std::invalid_argument for a window shorter than one period or a segment no run crossed. Setup/non-RT.
+// the contact's bristle: with its presliding distance contact_m (at the level contact_level_n; 0: the profile's
+// mean), the segments are taken back through the bristle's lag at the runs' speed (a millimetre contact smooths a
+// 5 mm lead's 4th harmonic to a sixth; calibrate/src/contact.cpp). Throws std::invalid_argument for a window
+// shorter than one period or a segment no run crossed. Setup/non-RT.
 ProfileSet profile_from_runs(const SpeedSweep& sweep, double period_m, double origin_m, int segments,
-                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m = 0.0);
+                             const SpeedCurve& forward, const SpeedCurve& backward, double contact_m = 0.0,
+                             double contact_level_n = 0.0);
+// profile_from_runs over `runs` through a contact of distance contact_m (0: rigid), then once more through the
+// distance the reversals of `reversals` read over the profile so found, where it resolves (resolution_m): a
+// ballscrew's lead ripples the reversals of a millimetre contact. Setup/non-RT.
+ProfileSet profile_through_contact(const SpeedSweep& runs, const SpeedSweep& reversals, double period_m,
+                                   double origin_m, int segments, const SpeedCurve& forward,
+                                   const SpeedCurve& backward, double contact_m, double contact_level_n,
+                                   double resolution_m);
 
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);

@@ -46,8 +46,9 @@ struct EstimatorConfig {
   double c_hat_max = 4.0;
   // Phase tracking (Phillips and Ballou's problem: the profile's phase relative to the table shifts). With
   // phase_candidates = K > 0 the profile schemes run K observers on the profile moved by (j - K/2) period / K
-  // each, score each by its friction residual (exponentially weighted over phase_memory_s of motion) and use the
-  // best; 0 = off (the paper's).
+  // each, score each by its friction residual (exponentially weighted over phase_memory_s of motion: a sample
+  // slower than kTrackSpeedMps counts in proportion, a contact creeping at rest not at all) and use the best;
+  // 0 = off (the paper's).
   int phase_candidates = 0;
   double phase_memory_s = 0.5;
   // The friction map's speed curve (common/friction_map.hpp) the profile schemes' shape follows: flat (the paper's)
@@ -143,6 +144,8 @@ class FrictionEstimator {
   // A candidate takes over from the one in use only below this share of its cost: a little hysteresis, so that two
   // candidates of equal cost do not take turns.
   static constexpr double kSwitchCostRatio = 0.98;
+  // The speed from which the phase tracker's memory counts a sample in full (below it in proportion): sliding.
+  static constexpr double kTrackSpeedMps = 1e-3;
   EstimatorConfig config_;
   Scheme scheme_;
   Scheme configured_scheme_;  // the scheme c^0 is given in
