@@ -120,12 +120,9 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
     const double level = 0.5 * (f0.level_n + b0.level_n), d = calibrate::contact_distance_m(sweep, level);
     const double bristle = std::isfinite(d) && d >= resolution_m ? d : 0.0;
     const int segments = std::max(50, static_cast<int>(std::ceil(period / 0.01 - 1e-9)));
-    auto from_runs = [&](const calibrate::SpeedSweep& runs, int segs) {
-      return calibrate::profile_through_contact(runs, sweep, period, origin, segs, f0.curve, b0.curve, bristle, level,
-                                                resolution_m);
-    };
     if (c.window_end_m - c.window_start_m >= period) {
-      profile = from_runs(sweep, 50);
+      profile = calibrate::profile_through_contact(sweep, sweep, period, origin, 50, f0.curve, b0.curve, bristle,
+                                                   level, resolution_m);
     } else if (bristle == 0.0) {
       // A rigid contact (no presliding the reversals resolve): the breakaway scan's ramps read it at rest, where the
       // runs at speed miss a Stribeck dip they cannot resolve (the 1 kg table sticks and slips in the slow runs).
@@ -155,17 +152,16 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
       calibrate::SpeedSweep runs(pc, table.plant.initial_position_m);
       calibrate::run_scan(runs, fresh, calibrate::RunLimits{5000.0});
       if (runs.failed()) throw std::invalid_argument(std::string("profile runs: ") + runs.failure());
-      profile = from_runs(runs, segments);
+      profile = calibrate::profile_through_contact(runs, sweep, period, origin, segments, f0.curve, b0.curve, bristle,
+                                                   level, resolution_m);
     }
     const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
     out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
-    const ProfileSet model = *profile;
-    const calibrate::SpeedCurveFit f =
-        calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(model.forward, c.window_start_m, c.window_end_m));
-    const calibrate::SpeedCurveFit b =
-        calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(model.backward, c.window_start_m, c.window_end_m));
+    const double w0 = c.window_start_m, w1 = c.window_end_m;
+    const auto f = calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(profile->forward, w0, w1));
+    const auto b = calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(profile->backward, w0, w1));
     const SpeedCurve map = calibrate::mean_of_directions(f, b);
-    contact_m = calibrate::contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n), &model);
+    contact_m = calibrate::contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n), &*profile);
     out["sweep_contact_m"] = std::isfinite(contact_m) ? contact_m : -1.0;
     out["sliding_ratio"] = map.sliding_ratio;
     out["stribeck_speed_mps"] = map.stribeck_speed_mps;
