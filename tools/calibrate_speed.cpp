@@ -138,11 +138,23 @@ int run_speed(const Options& o) {
                     {"stribeck_speed_mps", f.curve.stribeck_speed_mps},
                     {"stribeck_speed_se_mps", f.stribeck_speed_se_mps},
                     {"viscous_n_s_per_m", f.curve.viscous_n_s_per_m}, {"viscous_se_n_s_per_m", f.viscous_se_n_s_per_m},
-                    {"level_n", f.level_n}, {"level_se_n", f.level_se_n}, {"rms_residual_n", f.rms_residual_n}};
+                    {"level_n", f.level_n}, {"level_se_n", f.level_se_n}, {"rms_residual_n", f.rms_residual_n},
+                    {"stribeck_at_edge", f.stribeck_at_edge}};
       std::printf("%s: ratio %.3f +- %.3f, Stribeck speed %.2f +- %.2f mm/s, viscous %.2f +- %.2f N s/m, level "
                   "%.2f N (RMS residual %.2f N)\n", name, f.curve.sliding_ratio, f.sliding_ratio_se,
                   1e3 * f.curve.stribeck_speed_mps, 1e3 * f.stribeck_speed_se_mps, f.curve.viscous_n_s_per_m,
                   f.viscous_se_n_s_per_m, f.level_n, f.rms_residual_n);
+      if (f.stribeck_at_edge != 0) {
+        char w[360];
+        std::snprintf(w, sizeof w, "%s: the Stribeck speed sits on the edge of what the runs tell, %.2f mm/s: it is "
+                      "at %s that, not a value (%s)", name, 1e3 * f.curve.stribeck_speed_mps,
+                      f.stribeck_at_edge < 0 ? "most" : "least",
+                      f.stribeck_at_edge < 0 ? "the dip lies below the slowest run that slid steadily; slower steady "
+                                               "runs need a stiffer --bandwidth, where the table allows"
+                                             : "the dip reaches past the fastest run: a higher --speed-max");
+        spdlog::warn("{}", w);
+        summary["warnings"].push_back(std::string(w));
+      }
     } catch (const std::invalid_argument& e) {
       fits[name] = {{"failure", e.what()}};
       spdlog::error("{}: {}", name, e.what());
@@ -197,8 +209,11 @@ int run_speed(const Options& o) {
     y << "# From tribo calibrate speed: the friction map's speed curve, the mean of the two directions' fits\n"
          "# (speed.json has each with its standard errors), and the settings of the contact's presliding distance\n"
          "# read at the slowest runs' reversals. Use after the table's file and the preset:\n"
-         "#   --config controller-robust.yaml --config friction.yaml (docs/friction-map.md)\n"
-         "controller:\n  sliding_ratio: " << r << "\n  stribeck_speed_mps: " << vs << "\n  viscous_n_s_per_m: " << b
+         "#   --config controller-robust.yaml --config friction.yaml (docs/friction-map.md)\n";
+    if (got[0].stribeck_at_edge != 0 || got[1].stribeck_at_edge != 0) {
+      y << "# The Stribeck speed is a bound, not a value: the runs do not tell it (speed.json's warnings).\n";
+    }
+    y << "controller:\n  sliding_ratio: " << r << "\n  stribeck_speed_mps: " << vs << "\n  viscous_n_s_per_m: " << b
       << "\n";
     y.precision(6);
     if (resolved) {

@@ -71,6 +71,12 @@ double best_stribeck_speed(double lo, double hi, Sse sse) {
   return std::exp(0.5 * (a + b));
 }
 
+// The edge of [lo, hi] v_s sits on (within 1 %): -1 the lower, +1 the upper, 0 inside.
+int on_edge(double vs, double lo, double hi) {
+  if (vs <= 1.01 * lo) return -1;
+  return vs >= hi / 1.01 ? 1 : 0;
+}
+
 // The fit with F0 known: F - F0 e = R (1 - e) + b v, R = F0 r, for the v_s in [lo, hi] that fits best; then r = 1 (R
 // at F0) or b = 0 where the data would take them past the family's bounds.
 SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, double lo, double hi) {
@@ -118,6 +124,7 @@ SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, doub
   }
   SpeedCurveFit fit;
   fit.curve = SpeedCurve{dip ? best.r_n / f0 : 1.0, vs, viscous ? best.visc : 0.0};
+  fit.stribeck_at_edge = dip ? on_edge(vs, lo, hi) : 0;
   fit.level_n = f0;
   fit.rms_residual_n = std::sqrt(best.sse / static_cast<double>(n));
   // Standard errors from the Jacobian in (R, [b], v_s) (only the terms fitted).
@@ -219,6 +226,7 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
   }
   SpeedCurveFit fit;
   fit.curve = SpeedCurve{l.a / level, vs, l.visc};
+  fit.stribeck_at_edge = t.dip ? on_edge(vs, lo, hi) : 0;
   fit.level_n = level;
   fit.rms_residual_n = std::sqrt(l.sse / static_cast<double>(n));
   // Standard errors; r = A / (A + B) and F0 = A + B by the delta method.

@@ -192,8 +192,22 @@ TEST(SpeedCurveFit, RunsAtConstantSpeedsGiveBackTheCurveWithItsUncertainty) {
     if (truth.sliding_ratio < 1.0) {  // without a dip there is no Stribeck speed to find
       EXPECT_NEAR(fit.curve.stribeck_speed_mps, truth.stribeck_speed_mps, 0.25 * truth.stribeck_speed_mps);
       EXPECT_GT(fit.stribeck_speed_se_mps, 0.0);
+      EXPECT_EQ(fit.stribeck_at_edge, 0) << "inside the runs' speeds: a value";
     }
   }
+}
+
+// Where every run that slid steadily lies above the dip (the paper's 1 kg table sticks and slips below 20-30 mm/s),
+// the Stribeck speed the fit gives sits on the lower edge of its search, half the slowest run: a bound, which the fit
+// says, not a value.
+TEST(SpeedCurveFit, ADipBelowTheSlowestRunIsABoundNotAValue) {
+  const SpeedCurve truth{0.65, 0.0075, 9.0};
+  std::vector<calibrate::SpeedPoint> runs;
+  for (double v = 0.03; v <= 0.3; v *= 1.5) runs.push_back({v, truth.level_n(52.0, v)});
+  const calibrate::SpeedCurveFit fit = calibrate::fit_speed_curve(runs, 52.0);
+  EXPECT_EQ(fit.stribeck_at_edge, -1);
+  EXPECT_NEAR(fit.curve.stribeck_speed_mps, 0.015, 0.015 * 0.02) << "half the slowest run";
+  EXPECT_GT(fit.curve.stribeck_speed_mps, truth.stribeck_speed_mps) << "the bound is above the truth";
 }
 
 TEST(SpeedCurveFit, TooFewOrBadRunsAreRefusedWithWhatToFix) {

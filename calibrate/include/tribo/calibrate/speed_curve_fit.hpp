@@ -25,6 +25,9 @@ struct SpeedCurveFit {
   // Standard errors of r, v_s, b, F0; and the RMS residual of the fit, N.
   double sliding_ratio_se = 0.0, stribeck_speed_se_mps = 0.0, viscous_se_n_s_per_m = 0.0, level_se_n = 0.0;
   double rms_residual_n = 0.0;
+  // v_s sits on an edge of its search: -1 the lower (half the slowest run: the dip lies below the runs, v_s is at
+  // most that), +1 the upper (the fastest run: at least that); 0 inside it, or without a dip.
+  int stribeck_at_edge = 0;
 };
 
 // Non-RT. At least 5 points at distinct speeds, spread over the Stribeck region and beyond (the fit cannot tell v_s
