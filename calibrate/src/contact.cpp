@@ -3,6 +3,8 @@
 // the reversal, its stiffness fitted to the force), and its bristle undone from a profile read at speed.
 #include "contact.hpp"
 
+#include "golden_section.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -83,17 +85,8 @@ double reversal_distance_m(const SpeedSweep& sweep, std::size_t run, const Profi
   const double period_s = s[r.first_sample].t_s - s[r.first_sample - 1].t_s;
   if (!(guess > reversal_resolution_m(sweep, period_s))) return guess;
   const double u_max = std::min(5.0 * guess, 0.8 * (sweep.region_end_m() - sweep.region_start_m()));
-  double a = std::log(guess / 3.0), b = std::log(3.0 * guess);
-  const double k = 0.5 * (std::sqrt(5.0) - 1.0);
-  for (int it = 0; it < 50; ++it) {
-    const double c = b - k * (b - a), d = a + k * (b - a);
-    if (contact_sse(v, r.force_n, std::exp(c), u_max) < contact_sse(v, r.force_n, std::exp(d), u_max)) {
-      b = d;
-    } else {
-      a = c;
-    }
-  }
-  return std::exp(0.5 * (a + b));
+  return golden_section_log(std::log(guess / 3.0), std::log(3.0 * guess), 50,
+                            [&](double d_m) { return contact_sse(v, r.force_n, d_m, u_max); });
 }
 
 double contact_distance_m(const SpeedSweep& sweep, double level_n, const ProfileSet* profile) {

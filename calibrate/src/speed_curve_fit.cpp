@@ -2,6 +2,8 @@
 
 #include <Eigen/Dense>
 
+#include "golden_section.hpp"
+
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -58,17 +60,7 @@ double best_stribeck_speed(double lo, double hi, Sse sse) {
     const double e = sse(std::exp(u0 + i * du));
     if (e < best_sse) best_sse = e, best_u = u0 + i * du;
   }
-  double a = std::max(u0, best_u - du), b = std::min(u1, best_u + du);
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  for (int it = 0; it < 60; ++it) {
-    const double c = b - g * (b - a), d = a + g * (b - a);
-    if (sse(std::exp(c)) < sse(std::exp(d))) {
-      b = d;
-    } else {
-      a = c;
-    }
-  }
-  return std::exp(0.5 * (a + b));
+  return golden_section_log(std::max(u0, best_u - du), std::min(u1, best_u + du), 60, sse);
 }
 
 // The edge of [lo, hi] v_s sits on (within 1 %): -1 the lower, +1 the upper, 0 inside.

@@ -129,13 +129,9 @@ CycleOutput AxisController::step(const CycleInput& in) noexcept {
   const bool feedforward = config_.lookup.rest_direction == RestDirection::feedforward;
   const LookupPoint at = lookup(config_.lookup, in.position_m, feedforward ? in.velocity_mps : v,
                                 in.setpoint_velocity_mps);
-  Compensation c = compensator_.compute(estimator_, at, sample, reversals_.fade(config_.presliding));
+  Compensation c = compensator_.compute(estimator_, at, sample, reversals_.fade(config_.presliding),
+                                        in.setpoint_acceleration_mps2);
   standstill_.apply(estimator_, in.position_m, v, in.setpoint_m, c);
-  // The screw carries the table's inertia as well as its friction: m x_d'' / k more wind-up to lead by.
-  const CompensationConfig& cc = config_.compensation;
-  if (cc.lead_stiffness_n_per_m > 0.0) {
-    c.lead_m += cc.lead_mass_kg * in.setpoint_acceleration_mps2 / cc.lead_stiffness_n_per_m;
-  }
   out.friction_estimate_n = c.friction_estimate_n;
   out.compensation_n = c.compensation_n;
   out.pd_force_n = notch_.step(pd_force_n(config_.gains, in.position_m, in.setpoint_m + c.lead_m, in.velocity_mps,

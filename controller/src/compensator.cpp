@@ -30,10 +30,19 @@ Compensator::Compensator(const CompensationConfig& config, const PreslidingParam
 
 // RT-safe.
 Compensation Compensator::compute(const FrictionEstimator& estimator, const LookupPoint& at, const StageSample& s,
-                                  double fade) noexcept {
+                                  double fade, double reference_acceleration_mps2) noexcept {
   Compensation c;
+  // The screw's wind-up the setpoint leads by: it carries the table's inertia as well as its friction, (F^ + m x_d'')
+  // / k (a CNC's lost-motion compensation).
+  const double inertia_n = config_.lead_mass_kg * reference_acceleration_mps2;
+  auto lead_m = [&](double force_n) {
+    return config_.lead_stiffness_n_per_m > 0.0 ? force_n / config_.lead_stiffness_n_per_m : 0.0;
+  };
   const FrictionObserver* obs = estimator.observer();
-  if (!obs) return c;
+  if (!obs) {
+    c.lead_m = lead_m(inertia_n);
+    return c;
+  }
   c.friction_estimate_n = obs->friction_estimate_n(at.x_m, at.direction);
   c.compensation_n = obs->friction_estimate_n(at.x_ahead_m, at.direction);
   if (learner_) {
@@ -56,7 +65,7 @@ Compensation Compensator::compute(const FrictionEstimator& estimator, const Look
   // Fading in after a reversal: the contact's force grows over the presliding travel too.
   c.friction_estimate_n *= fade * at.weight;
   c.compensation_n *= fade * at.weight;
-  if (config_.lead_stiffness_n_per_m > 0.0) c.lead_m = c.compensation_n / config_.lead_stiffness_n_per_m;
+  c.lead_m = lead_m(c.compensation_n + inertia_n);
   return c;
 }
 

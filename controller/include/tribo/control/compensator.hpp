@@ -130,8 +130,9 @@ class Compensator {
               double mass_kg, double min_speed_mps);
 
   // RT-safe. F^ for this sample: zero without an observer (Scheme::none). fade in [0, 1]: the reversal tracker's.
-  Compensation compute(const FrictionEstimator& estimator, const LookupPoint& at, const StageSample& s,
-                       double fade) noexcept;
+  // reference_acceleration_mps2: x_d'', whose m x_d'' the lead carries with F^ (lead_mass_kg).
+  Compensation compute(const FrictionEstimator& estimator, const LookupPoint& at, const StageSample& s, double fade,
+                       double reference_acceleration_mps2 = 0.0) noexcept;
   // RT-safe. Driving (re)starts: the bristle starts from where the table is.
   void start() noexcept { bristle_primed_ = false; }
   // RT-safe. The estimator's shape unit changed by this factor (a switch to or from the constant scheme).
