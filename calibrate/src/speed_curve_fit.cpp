@@ -110,13 +110,22 @@ SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, doub
     }
     break;
   }
+  // A dip below every run (v_s on the search's lower edge, a bound): the runs see none of it, only r F0 + b v, and
+  // the tail of a dip at the edge would stand in for some of b (seed 1's paper table 0, steady from 31 mm/s over a
+  // 7.5 mm/s dip: b 9.75 forward for 9.02, the runs' line 9.1).
+  const int edge = dip ? on_edge(vs, lo, hi) : 0;
+  double vs_fitted = vs;
+  if (edge < 0) {
+    const Solved line = solve_at(1e-3 * lo, true, viscous);
+    if (line.r_n < f0 && (!viscous || line.visc >= 0.0)) best = line, vs_fitted = 1e-3 * lo;
+  }
   if (!(best.r_n > 0.0)) {
     throw std::invalid_argument("speed curve: the runs give no positive sliding level against the profile's " +
                                 std::to_string(f0) + " N: check the runs and the profile");
   }
   SpeedCurveFit fit;
   fit.curve = SpeedCurve{dip ? best.r_n / f0 : 1.0, vs, viscous ? best.visc : 0.0};
-  fit.stribeck_at_edge = dip ? on_edge(vs, lo, hi) : 0;
+  fit.stribeck_at_edge = edge;
   fit.level_n = f0;
   fit.rms_residual_n = std::sqrt(best.sse / static_cast<double>(n));
   // Standard errors from the Jacobian in (R, [b], v_s) (only the terms fitted).
@@ -124,11 +133,11 @@ SpeedCurveFit fit_with_level(const std::vector<SpeedPoint>& pts, double f0, doub
   if (k > 0 && n > k) {
     Eigen::MatrixXd j(n, k);
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double v = pts[static_cast<std::size_t>(i)].speed_mps, q = v / vs, e = std::exp(-q * q);
+      const double v = pts[static_cast<std::size_t>(i)].speed_mps, q = v / vs_fitted, e = std::exp(-q * q);
       Eigen::Index c = 0;
       if (dip) j(i, c++) = 1.0 - e;
       if (viscous) j(i, c++) = v;
-      if (dip) j(i, c++) = (f0 - best.r_n) * e * 2.0 * q * q / vs;
+      if (dip) j(i, c++) = (f0 - best.r_n) * e * 2.0 * q * q / vs_fitted;
     }
     const Eigen::MatrixXd cov = best.sse / static_cast<double>(n - k) *
                                 (j.transpose() * j).completeOrthogonalDecomposition().pseudoInverse();
@@ -177,7 +186,10 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
     return resolved ? own : fit_with_level(points, level_n, lo, hi);
   }
 
-  // The full model first; a dip that is not there (B < 0, or under two standard errors) or a viscous term below
+  // The full model first; a dip that is not there (B < 0, under two standard errors, or under 1 % of the level:
+  // runs read to a few millinewtons show a curvature too small for r to tell, as on seed 1's paper table 0 forward,
+  // whose steady runs start at 31 mm/s above its 7.5 mm/s dip: r 1.000 at v_s 104 mm/s, which would have passed for
+  // the runs' own dip in place of the profile's level) or a viscous term below
   // zero is dropped and the rest fitted again: r = 1, b = 0 are the boundaries of the family.
   const auto n = static_cast<Eigen::Index>(points.size());
   Terms t;
@@ -201,7 +213,7 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
     const double sigma2 = n > k ? l.sse / static_cast<double>(n - k) : 0.0;
     cov = sigma2 * (j.transpose() * j).completeOrthogonalDecomposition().pseudoInverse();
     const double b_se = t.dip ? std::sqrt(std::max(0.0, cov(1, 1))) : 0.0;
-    if (t.dip && (l.b < 0.0 || l.b < 2.0 * b_se)) {
+    if (t.dip && (l.b < 0.0 || l.b < 2.0 * b_se || l.b < 0.01 * (l.a + l.b))) {
       t.dip = false;
       continue;
     }

@@ -89,8 +89,8 @@ void SpeedSweep::start_move(std::size_t index, double t_s) noexcept {
   const Move& m = moves_[index];
   const double d = std::fabs(m.b_m - m.a_m);
   move_len_s_ = d > 0.0 ? trapezoid(d, m.v_mps, config_.accel_mps2).total_s : 0.0;
-  w_n_ = w_f_ = w_v_ = w_v2_ = 0.0;
-  in_window_ = false;
+  w_n_ = w_v_ = w_v2_ = w_force_ = w_weight_ = w_time_ = w_work_ = w_distance_ = w_energy_ = 0.0;
+  in_window_ = on_path_ = false;
   if (m.run >= 0) runs_[static_cast<std::size_t>(m.run)].first_sample = samples_.size();
 }
 
@@ -139,6 +139,30 @@ double SpeedSweep::speed_at(std::size_t k, double fallback_mps) const noexcept {
   return stt > 0.0 ? stx / stt : fallback_mps;
 }
 
+// RT-safe: sample k of the window's path (recorded, k >= 1) in the run's mean: its force, the mean over the period
+// before it, weighed by the distance the table covered over that period (the speed there, the mean of the slopes of
+// the positions at the step's two ends, times the period) and by the taper at the step's middle; and the change of
+// kinetic energy the taper's step weighs. Over the tapered window, the force's work less the friction's is
+// -sum(m v^2 / 2 x its change of taper), so the mean friction is (work + that) / distance, all weighed by the taper.
+// Why each part: a plain mean of the samples weighs each position by the time spent there, and the table is slower
+// where friction is higher (at 0.2 m/s a ballscrew lead's 9 N ripple passes at 40 Hz, near the sweep loop's
+// bandwidth: the fastest runs read 0.09-0.13 N high, 0.6 N s/m of viscous friction between the fastest two).
+// Weighed by the encoder's own steps, the force answers the counts it weighs by (0.13 N high at 2 mm/s). And
+// without the taper the change of speed is that between two instants, each a slope over 15 ms that misses the
+// speed's jitter under the loop's force by about 1e-4 m/s: 0.02-0.06 N on a 0.1 s run; the taper's quarters make it
+// that between the mean speeds over them.
+void SpeedSweep::add_distance(std::size_t k) noexcept {
+  const SweepSample& a = samples_[k - 1];
+  const SweepSample& b = samples_[k];
+  const double direction = runs_[static_cast<std::size_t>(moves_[move_].run)].direction;
+  const double v = std::max(0.0, direction * 0.5 * (speed_at(k - 1, a.v_mps) + speed_at(k, b.v_mps)));
+  const double w0 = config_.window_start_m, w1 = config_.window_end_m;
+  const double ds = v * (b.t_s - a.t_s), w = window_taper(0.5 * (a.x_m + b.x_m), w0, w1);
+  w_work_ += w * direction * b.force_n * ds;
+  w_distance_ += w * ds;
+  w_energy_ += 0.5 * config_.mass_kg * v * v * (window_taper(b.x_m, w0, w1) - window_taper(a.x_m, w0, w1));
+}
+
 // RT-safe: the run's means from the window's sums.
 void SpeedSweep::close_window() noexcept {
   const int run = moves_[move_].run;
@@ -146,16 +170,21 @@ void SpeedSweep::close_window() noexcept {
   SpeedRunResult& r = runs_[static_cast<std::size_t>(run)];
   r.end_sample = samples_.size();
   r.samples = static_cast<std::size_t>(w_n_);
-  if (w_n_ < 2.0 || !(w_t1_ > w_t0_)) return;
+  if (w_n_ < 2.0 || !(w_t1_ > w_t0_) || !(w_weight_ > 0.0 && w_time_ > 0.0)) return;
   const double mean_v = w_v_ / w_n_;
   r.speed_mps = mean_v;
   r.speed_cv = mean_v > 0.0 ? std::sqrt(std::max(0.0, w_v2_ / w_n_ - mean_v * mean_v)) / mean_v : INFINITY;
-  // Each sample's force is the mean over the period before it: the window's impulse spans from the sample before
-  // its first to its last, and so does its change of momentum.
+  // The mean over the window's positions (add_distance). Without the record (past max_samples), the mean over its
+  // time, each sample weighed by the part of its step inside, less m dv / T from the samples' own speeds.
   const bool recorded = w_recorded_ && w_k0_ > 0;
-  const double t0 = recorded ? samples_[w_k0_ - 1].t_s : w_t0_;
-  const double v0 = recorded ? speed_at(w_k0_ - 1, w_v0_) : w_v0_, v1 = recorded ? speed_at(w_k1_, w_v1_) : w_v1_;
-  r.force_n = r.direction * (w_f_ / w_n_ - config_.mass_kg * (v1 - v0) / (w_t1_ - t0));
+  if (recorded) {
+    while (w_done_ < w_k1_) add_distance(++w_done_);
+  }
+  if (recorded && w_distance_ > 0.0) {
+    r.force_n = (w_work_ + w_energy_) / w_distance_;
+  } else {
+    r.force_n = r.direction * (w_force_ / w_weight_ - config_.mass_kg * (w_v1_ - w_v0_) / w_time_);
+  }
   r.slowest_mps = w_min_;
   r.steady = r.samples >= 20 && w_min_ >= 0.25 * r.target_mps && std::fabs(mean_v - r.target_mps) <= 0.1 * r.target_mps;
 }
@@ -174,6 +203,7 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
   if (!started_) {
     started_ = true;
     last_t_ = t_s;
+    x_last_ = x_m;
     start_move(0, t_s);
   }
   const double tau = t_s - move_t0_;
@@ -190,27 +220,45 @@ double SpeedSweep::step(double t_s, double x_m, double v_mps, double applied_n) 
   if (std::fabs(u) < config_.force_limit_n) integral_ += e * dt;  // no wind-up at the limit
   const bool recorded = samples_.size() < samples_.capacity();
   if (recorded) samples_.push_back(SweepSample{t_s, x_m, v_mps, applied_n, xr});
-  // The window: the cruise of a measured run, inside the window's positions.
+  // The window: the cruise of a measured run. Its speed from the samples inside the window's positions; its
+  // friction from the samples whose path since the one before reaches into it (add_distance).
   const Move& m = moves_[move_];
-  if (m.run >= 0 && ar == 0.0 && tau < move_len_s_ && x_m >= config_.window_start_m &&
-      x_m <= config_.window_end_m) {
+  const bool cruise = m.run >= 0 && ar == 0.0 && tau < move_len_s_;
+  const double w0 = config_.window_start_m, w1 = config_.window_end_m;
+  if (cruise && x_m >= w0 && x_m <= w1) {
     if (!in_window_) {
       in_window_ = true;
       w_t0_ = t_s;
-      w_v0_ = v_mps;
       w_min_ = std::fabs(v_mps);
-      w_k0_ = samples_.size() - 1;
-      w_recorded_ = recorded;
     }
-    w_recorded_ = w_recorded_ && recorded;
-    w_k1_ = samples_.size() - 1;
     w_min_ = std::min(w_min_, std::fabs(v_mps));
     w_t1_ = t_s;
-    w_v1_ = v_mps;
     w_n_ += 1.0;
-    w_f_ += applied_n;
     w_v_ += std::fabs(v_mps);
     w_v2_ += v_mps * v_mps;
+  }
+  const double lo = std::max(std::min(x_last_, x_m), w0), hi = std::min(std::max(x_last_, x_m), w1);
+  if (cruise && hi > lo) {
+    if (!on_path_) {
+      on_path_ = true;
+      w_v0_ = v_mps;
+      w_k0_ = samples_.size() - 1;
+      w_done_ = w_k0_ - 1;
+      w_recorded_ = recorded;
+    }
+    const double inside = (hi - lo) / std::fabs(x_m - x_last_);
+    w_recorded_ = w_recorded_ && recorded;
+    w_k1_ = samples_.size() - 1;
+    w_v1_ = v_mps;
+    w_force_ += inside * applied_n;
+    w_weight_ += inside;
+    w_time_ += inside * dt;
+  }
+  x_last_ = x_m;
+  // Each path sample's distance once the positions around it are in.
+  if (on_path_ && w_recorded_ && w_k0_ > 0 && samples_.size() > kSlopeHalfWidth) {
+    const std::size_t ready = std::min(samples_.size() - 1 - kSlopeHalfWidth, w_k1_);
+    while (w_done_ < ready) add_distance(++w_done_);
   }
   if (tau >= move_len_s_ + config_.settle_s) {
     close_window();
@@ -291,10 +339,19 @@ std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n) {
   return v;
 }
 
+// RT-safe.
+double window_taper(double x_m, double a_m, double b_m) {
+  return std::clamp(std::min(x_m - a_m, b_m - x_m) / (kWindowTaper * (b_m - a_m)), 0.0, 1.0);
+}
+
 double window_mean_n(const FrictionProfile& profile, double a_m, double b_m) {
-  double sum = 0.0;
-  for (int i = 0; i < 1000; ++i) sum += profile.at(a_m + (i + 0.5) * (b_m - a_m) / 1000.0);
-  return sum / 1000.0;
+  double sum = 0.0, weight = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    const double x = a_m + (i + 0.5) * (b_m - a_m) / 1000.0, w = window_taper(x, a_m, b_m);
+    sum += w * profile.at(x);
+    weight += w;
+  }
+  return sum / weight;
 }
 
 }  // namespace tribo::calibrate

@@ -199,7 +199,7 @@ TEST(SpeedCurveFit, RunsAtConstantSpeedsGiveBackTheCurveWithItsUncertainty) {
 
 // Where every run that slid steadily lies above the dip (the paper's 1 kg table sticks and slips below 20-30 mm/s),
 // the Stribeck speed the fit gives sits on the lower edge of its search, half the slowest run: a bound, which the fit
-// says, not a value.
+// says, not a value; r and b are then the runs' line's.
 TEST(SpeedCurveFit, ADipBelowTheSlowestRunIsABoundNotAValue) {
   const SpeedCurve truth{0.65, 0.0075, 9.0};
   std::vector<calibrate::SpeedPoint> runs;
@@ -208,6 +208,24 @@ TEST(SpeedCurveFit, ADipBelowTheSlowestRunIsABoundNotAValue) {
   EXPECT_EQ(fit.stribeck_at_edge, -1);
   EXPECT_NEAR(fit.curve.stribeck_speed_mps, 0.015, 0.015 * 0.02) << "half the slowest run";
   EXPECT_GT(fit.curve.stribeck_speed_mps, truth.stribeck_speed_mps) << "the bound is above the truth";
+  // The runs see none of the dip: r and b from their line, not with the tail of a dip at the bound standing in.
+  EXPECT_NEAR(fit.curve.sliding_ratio, truth.sliding_ratio, 0.002);
+  EXPECT_NEAR(fit.curve.viscous_n_s_per_m, truth.viscous_n_s_per_m, 0.05);
+}
+
+// Runs read to a few millinewtons above a dip they cannot see (seed 1's paper table 0: steady from 31 mm/s, its dip
+// at 7.5) show a curvature of their own, here 0.01 N: under 1 % of the level that is no dip of the runs, and the
+// profile's level anchors the fit (r 0.65), where a dip of r 0.9995 at 0.1 m/s would have passed its two standard
+// errors and stood for the runs' own (r 1.00).
+TEST(SpeedCurveFit, ACurvatureOfMillinewtonsIsNoDipOfTheRuns) {
+  const SpeedCurve truth{0.65, 0.0075, 9.0};
+  std::vector<calibrate::SpeedPoint> runs;
+  for (double v = 0.031; v <= 0.31; v *= 1.58) {
+    runs.push_back({v, truth.level_n(52.0, v) + 0.01 * std::exp(-(v / 0.1) * (v / 0.1))});
+  }
+  const calibrate::SpeedCurveFit fit = calibrate::fit_speed_curve(runs, 52.0);
+  EXPECT_NEAR(fit.curve.sliding_ratio, truth.sliding_ratio, 0.05);
+  EXPECT_NEAR(fit.level_n, 52.0, 1e-9) << "the profile's level";
 }
 
 TEST(SpeedCurveFit, TooFewOrBadRunsAreRefusedWithWhatToFix) {

@@ -59,6 +59,35 @@ TEST(SpeedSweep, OnTablesOfTheFamilyItReadsTheSpeedCurveWithinTheIssuesTolerance
   EXPECT_GE(judged, 4);
 }
 
+// Each run's friction is the mean over the window's positions: on the family's rigid ballscrew table of seed 1
+// (table 17: r 0.96, v_s 37.6 mm/s, b 7.2 N s/m, a lead's 15 % ripple) every steady run within 0.02 N of the
+// table's own c f_s s(v) + b v over the window, and b within 0.2 N s/m each way. With a plain mean of the samples
+// (the table slower where the ripple holds it: time is not distance) and each end's speed at an instant (which
+// misses the loop's jitter), the worst run was 0.073 N off and b read 7.88 / 7.66.
+TEST(SpeedSweep, EachRunReadsTheFrictionOverTheWindowsPositions) {
+  const family::Table t = family::draw(20, 1)[17];
+  ASSERT_TRUE(t.ballscrew && t.presliding_m == 0.0) << "seed 1's table 17 is no longer the rigid ballscrew";
+  const Params p = family::plant_of(t);
+  const SpeedSweepConfig c = family::sweep_config(p);
+  SpeedSweep sweep(c, p.plant.initial_position_m);
+  const auto fits = sweep_and_fit(p, sweep, false);
+  const ProfileSet truth = plant_profile(p.plant);
+  double worst = 0.0;
+  for (const auto& r : sweep.runs()) {
+    if (!r.steady) continue;
+    const FrictionProfile& f = r.direction > 0 ? truth.forward : truth.backward;
+    const double q = r.speed_mps / t.stribeck_speed_mps;
+    const double expected = p.plant.c * window_mean_n(f, c.window_start_m, c.window_end_m) *
+                                (t.sliding_ratio + (1.0 - t.sliding_ratio) * std::exp(-q * q)) +
+                            t.viscous_n_s_per_m * r.speed_mps;
+    EXPECT_NEAR(r.force_n, expected, 0.02) << "run at " << r.speed_mps << " m/s, direction " << r.direction;
+    worst = std::max(worst, std::fabs(r.force_n - expected));
+  }
+  for (const SpeedCurveFit& fit : fits) EXPECT_NEAR(fit.curve.viscous_n_s_per_m, t.viscous_n_s_per_m, 0.2);
+  std::printf("[figure] rigid ballscrew, b %.2f N s/m: runs within %.4f N of the table's friction, b %.2f / %.2f\n",
+              t.viscous_n_s_per_m, worst, fits[0].curve.viscous_n_s_per_m, fits[1].curve.viscous_n_s_per_m);
+}
+
 TEST(SpeedSweep, RefusesARegionOutsideTheTravelAndSaysWhatToChange) {
   Params p;
   SpeedSweepConfig c;

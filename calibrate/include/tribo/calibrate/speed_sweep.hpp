@@ -6,12 +6,13 @@
 // The sweep's own position loop tracks a trapezoidal move (acceleration accel_mps2, then the run's speed) with a PID
 // whose three closed-loop poles sit at -omega, omega = 2 pi bandwidth_hz, on the mass the controller assumes:
 // kp = 3 m omega^2, kd = 3 m omega, ki = m omega^3, plus the move's m a as feedforward. At constant speed the
-// integral supplies the friction, so the force averaged over the window is the friction averaged over the window's
-// positions (less m dv/dt, which the mean corrects with the window's change of speed, each end's speed the slope of
-// the positions around it). Every move spans the same region: the window and, on each side, room to reach the
-// fastest speed and settle (v_max^2 / 2a + 3 v_max / omega), so every run's mean covers the same positions and the
-// runs differ by speed alone. First a positioning move to the region's start; then, per speed from the slowest,
-// forward across it and back.
+// integral supplies the friction, so the force's work over the window's positions (each sample's force times the
+// distance the table covered over its period, under a taper over a quarter of the window at each end) is the
+// friction's, less the change of kinetic energy the taper weighs (speeds from the slopes of the positions): the
+// mean friction over the window's positions is that over its tapered length (speed_sweep.cpp, add_distance). Every
+// move spans the same region: the window and, on each side, room to reach the fastest speed and settle (v_max^2 /
+// 2a + 3 v_max / omega), so every run's mean covers the same positions and the runs differ by speed alone. First
+// a positioning move to the region's start; then, per speed from the slowest, forward across it and back.
 //
 // Where the friction falls with speed faster than the loop can damp (a light table well inside its Stribeck dip),
 // the table sticks and slips instead of sliding steadily: such a run is kept in the record but marked unsteady (in
@@ -45,7 +46,7 @@ struct SpeedRunResult {
   int direction = 1;
   double target_mps = 0.0;
   double speed_mps = 0.0;    // mean |v| in the window
-  double force_n = 0.0;      // mean friction in the window: direction x (mean force - m dv / T), N
+  double force_n = 0.0;      // mean friction over the window's positions (tapered; speed_sweep.cpp), N
   double speed_cv = 0.0;     // standard deviation of |v| over its mean
   double slowest_mps = 0.0;  // the lowest |v| in the window
   std::size_t samples = 0;
@@ -89,8 +90,9 @@ class SpeedSweep {
   // The reference at time tau into the move: position, velocity, acceleration. RT-safe.
   void reference(double tau, double& x, double& v, double& a) const noexcept;
   void close_window() noexcept;
+  void add_distance(std::size_t k) noexcept;
   double speed_at(std::size_t k, double fallback_mps) const noexcept;
-  static constexpr std::size_t kSlopeHalfWidth = 7;  // samples each side of a window's end (its speed)
+  static constexpr std::size_t kSlopeHalfWidth = 7;  // samples each side of a sample (its speed)
 
   SpeedSweepConfig config_;
   double kp_ = 0.0, kd_ = 0.0, ki_ = 0.0;
@@ -103,12 +105,16 @@ class SpeedSweep {
   std::size_t move_ = 0;
   bool started_ = false;
   double move_t0_ = 0.0, move_len_s_ = 0.0, integral_ = 0.0, last_t_ = 0.0;
-  // The window of the run in progress: sums over its samples.
-  double w_n_ = 0.0, w_f_ = 0.0, w_v_ = 0.0, w_v2_ = 0.0, w_t0_ = 0.0, w_t1_ = 0.0, w_v0_ = 0.0, w_v1_ = 0.0;
-  double w_min_ = 0.0;
-  std::size_t w_k0_ = 0, w_k1_ = 0;  // the window's first and last sample in samples_
+  // The window of the run in progress: sums over its samples (speed), and over the samples whose path reaches
+  // into it (friction: weighed by distance, add_distance; without the record by the part of their step inside).
+  double w_n_ = 0.0, w_v_ = 0.0, w_v2_ = 0.0, w_t0_ = 0.0, w_t1_ = 0.0, w_v0_ = 0.0, w_v1_ = 0.0;
+  double w_min_ = 0.0, w_force_ = 0.0, w_weight_ = 0.0, w_time_ = 0.0;
+  double w_work_ = 0.0, w_distance_ = 0.0, w_energy_ = 0.0;
+  std::size_t w_k0_ = 0, w_k1_ = 0;  // the first and last sample whose path reaches into the window, in samples_
+  std::size_t w_done_ = 0;           // the last of them in the distance-weighted sums
   bool w_recorded_ = false;          // every sample of the window is in samples_
-  bool in_window_ = false;
+  bool in_window_ = false, on_path_ = false;
+  double x_last_ = 0.0;              // the sample before's position
 };
 
 // The contact's presliding distance d = F / sigma0 read at a run's reversal (calibrate/src/contact_distance.cpp).
@@ -153,8 +159,12 @@ ProfileSet profile_through_contact(const SpeedSweep& runs, const SpeedSweep& rev
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
 
-// The mean of a profile over [a, b] (1000 points): the level a sweep's window averages, the F0 its fit is anchored
-// to (speed_curve_fit.hpp). Setup/non-RT.
+// The window's taper: a run's mean weighs the positions of [a, b] by 1 but over kWindowTaper of its length at each
+// end, where the weight falls linearly to 0 at the window's end (speed_sweep.cpp, add_distance). RT-safe.
+inline constexpr double kWindowTaper = 0.25;
+double window_taper(double x_m, double a_m, double b_m);
+// The mean of a profile over [a, b] under that taper (1000 points): the level a sweep's window averages, the F0 its
+// fit is anchored to (speed_curve_fit.hpp). Setup/non-RT.
 double window_mean_n(const FrictionProfile& profile, double a_m, double b_m);
 
 }  // namespace tribo::calibrate
