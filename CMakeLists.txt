@@ -115,7 +115,8 @@ target_include_directories(tribo_params PUBLIC params/include controller/include
 target_link_libraries(tribo_params PUBLIC tribo_common)
 
 add_library(tribo_calibrate STATIC calibrate/src/breakaway.cpp calibrate/src/pitch.cpp calibrate/src/speed_curve_fit.cpp calibrate/src/tuning.cpp calibrate/src/sampled_axis.cpp calibrate/src/identify.cpp
-  calibrate/src/speed_sweep.cpp calibrate/src/contact.cpp calibrate/src/scan_results.cpp)
+  calibrate/src/speed_sweep.cpp calibrate/src/contact.cpp calibrate/src/scan_results.cpp
+  calibrate/src/slips.cpp)
 target_include_directories(tribo_calibrate PUBLIC calibrate/include)
 target_link_libraries(tribo_calibrate PUBLIC tribo_common PRIVATE Eigen3::Eigen)
 

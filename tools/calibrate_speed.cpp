@@ -116,7 +116,8 @@ int run_speed(const Options& o) {
   if (unsteady > 0 && !sweep.failed()) {
     const std::string w = std::to_string(unsteady) + " runs did not slide steadily (the table came near a stop in the "
                           "window, or missed the run's speed by 10 %: stick-slip in the Stribeck dip) and are left out "
-                          "of the fit; a higher --bandwidth damps it";
+                          "of the fit (where the dip lies below every steady run, their slips give its Stribeck "
+                          "speed); a higher --bandwidth damps it";
     spdlog::warn("{}", w);
     summary["warnings"].push_back(w);
   }
@@ -131,18 +132,26 @@ int run_speed(const Options& o) {
   std::vector<calibrate::SpeedCurveFit> got;
   for (const auto& [name, pts] : {std::pair{"forward", forward}, std::pair{"backward", backward}}) {
     try {
-      const double f0 = level(std::string(name) == "forward" ? model.forward : model.backward);
-      const calibrate::SpeedCurveFit f = calibrate::fit_speed_curve(pts, f0);
+      const bool fwd = std::string(name) == "forward";
+      const FrictionProfile& shape = fwd ? model.forward : model.backward;
+      const calibrate::SpeedCurveFit f = calibrate::fit_sweep_runs(sweep, pts, fwd ? 1 : -1, &shape);
       got.push_back(f);
       fits[name] = {{"sliding_ratio", f.curve.sliding_ratio}, {"sliding_ratio_se", f.sliding_ratio_se},
                     {"stribeck_speed_mps", f.curve.stribeck_speed_mps},
                     {"stribeck_speed_se_mps", f.stribeck_speed_se_mps},
                     {"viscous_n_s_per_m", f.curve.viscous_n_s_per_m}, {"viscous_se_n_s_per_m", f.viscous_se_n_s_per_m},
                     {"level_n", f.level_n}, {"level_se_n", f.level_se_n}, {"rms_residual_n", f.rms_residual_n},
-                    {"stribeck_at_edge", f.stribeck_at_edge}};
-      std::printf("%s: ratio %.3f +- %.3f, Stribeck speed %.2f +- %.2f mm/s, viscous %.2f +- %.2f N s/m, level "
-                  "%.2f N (RMS residual %.2f N)\n", name, f.curve.sliding_ratio, f.sliding_ratio_se,
-                  1e3 * f.curve.stribeck_speed_mps, 1e3 * f.stribeck_speed_se_mps, f.curve.viscous_n_s_per_m,
+                    {"stribeck_at_edge", f.stribeck_at_edge}, {"stribeck_slip_points", f.slip_points}};
+      char vs[96];
+      if (f.slip_points > 0) {  // no standard error: the slips' medians are not independent runs
+        std::snprintf(vs, sizeof vs, "%.2f mm/s (from the unsteady runs' slips, %d speed bins)",
+                      1e3 * f.curve.stribeck_speed_mps, f.slip_points);
+      } else {
+        std::snprintf(vs, sizeof vs, "%.2f +- %.2f mm/s", 1e3 * f.curve.stribeck_speed_mps,
+                      1e3 * f.stribeck_speed_se_mps);
+      }
+      std::printf("%s: ratio %.3f +- %.3f, Stribeck speed %s, viscous %.2f +- %.2f N s/m, level %.2f N (RMS residual "
+                  "%.2f N)\n", name, f.curve.sliding_ratio, f.sliding_ratio_se, vs, f.curve.viscous_n_s_per_m,
                   f.viscous_se_n_s_per_m, f.level_n, f.rms_residual_n);
       if (f.stribeck_at_edge != 0) {
         char w[360];

@@ -157,9 +157,8 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
     }
     const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
     out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
-    const double w0 = c.window_start_m, w1 = c.window_end_m;
-    const auto f = calibrate::fit_speed_curve(dir[0], calibrate::window_mean_n(profile->forward, w0, w1));
-    const auto b = calibrate::fit_speed_curve(dir[1], calibrate::window_mean_n(profile->backward, w0, w1));
+    const auto f = calibrate::fit_sweep_runs(sweep, dir[0], 1, &profile->forward);
+    const auto b = calibrate::fit_sweep_runs(sweep, dir[1], -1, &profile->backward);
     const SpeedCurve map = calibrate::mean_of_directions(f, b);
     contact_m = calibrate::contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n), &*profile);
     out["sweep_contact_m"] = std::isfinite(contact_m) ? contact_m : -1.0;

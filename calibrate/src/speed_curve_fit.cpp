@@ -183,7 +183,12 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
       return fit_with_level(points, level_n, lo, hi);
     }
     const bool resolved = own.curve.sliding_ratio < 1.0 && own.curve.stribeck_speed_mps >= 2.0 * *speeds.begin();
-    return resolved ? own : fit_with_level(points, level_n, lo, hi);
+    if (resolved) return own;
+    // Runs above the profile's level (against it no dip, r = 1) say that level is not theirs, and their own fit
+    // stands: the paper's LuGre table, whose staircase profile reads 17 % off, slides forward at 51.3 N over a
+    // 49.5 N profile (anchored, b took the difference: 10 N s/m for 0).
+    const SpeedCurveFit anchored = fit_with_level(points, level_n, lo, hi);
+    return anchored.curve.sliding_ratio >= 1.0 ? own : anchored;
   }
 
   // The full model first; a dip that is not there (B < 0, under two standard errors, or under 1 % of the level:
@@ -250,8 +255,11 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
 }
 
 SpeedCurve mean_of_directions(const SpeedCurveFit& forward, const SpeedCurveFit& backward) {
-  return SpeedCurve{0.5 * (forward.curve.sliding_ratio + backward.curve.sliding_ratio),
-                    std::sqrt(forward.curve.stribeck_speed_mps * backward.curve.stribeck_speed_mps),
+  // A direction without a dip (r = 1) has no Stribeck speed to give: the other's stands.
+  const bool f_dip = forward.curve.sliding_ratio < 1.0, b_dip = backward.curve.sliding_ratio < 1.0;
+  const double vs = f_dip == b_dip ? std::sqrt(forward.curve.stribeck_speed_mps * backward.curve.stribeck_speed_mps)
+                                   : (f_dip ? forward : backward).curve.stribeck_speed_mps;
+  return SpeedCurve{0.5 * (forward.curve.sliding_ratio + backward.curve.sliding_ratio), vs,
                     0.5 * (forward.curve.viscous_n_s_per_m + backward.curve.viscous_n_s_per_m)};
 }
 

@@ -228,6 +228,23 @@ TEST(SpeedCurveFit, ACurvatureOfMillinewtonsIsNoDipOfTheRuns) {
   EXPECT_NEAR(fit.level_n, 52.0, 1e-9) << "the profile's level";
 }
 
+// Runs that slide above the profile's level show no dip below them: that level is not theirs, and their own fit
+// stands (the paper's LuGre table: a staircase profile 17 % off under flat runs). Anchored, b took the difference
+// (10 N s/m for 0). A direction without a dip gives the map no Stribeck speed: the other direction's stands.
+TEST(SpeedCurveFit, RunsAboveTheProfilesLevelKeepTheirOwnLevel) {
+  std::vector<calibrate::SpeedPoint> flat;
+  for (double v = 0.002; v <= 0.31; v *= 1.58) flat.push_back({v, 51.34});
+  const calibrate::SpeedCurveFit own = calibrate::fit_speed_curve(flat, 49.5);
+  EXPECT_EQ(own.curve.sliding_ratio, 1.0);
+  EXPECT_NEAR(own.curve.viscous_n_s_per_m, 0.0, 0.05);
+  EXPECT_NEAR(own.level_n, 51.34, 0.01);
+  std::vector<calibrate::SpeedPoint> dip;
+  for (double v = 0.002; v <= 0.31; v *= 1.58) dip.push_back({v, SpeedCurve{0.8, 0.01, 2.0}.level_n(52.0, v)});
+  const SpeedCurve map = calibrate::mean_of_directions(own, calibrate::fit_speed_curve(dip, 52.0));
+  EXPECT_NEAR(map.stribeck_speed_mps, 0.01, 1e-4) << "the direction with the dip";
+  EXPECT_NEAR(map.sliding_ratio, 0.9, 1e-3);
+}
+
 TEST(SpeedCurveFit, TooFewOrBadRunsAreRefusedWithWhatToFix) {
   const std::vector<calibrate::SpeedPoint> four{{0.01, 50}, {0.02, 45}, {0.04, 42}, {0.08, 41}};
   EXPECT_THROW(calibrate::fit_speed_curve(four), std::invalid_argument);

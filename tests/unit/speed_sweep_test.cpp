@@ -88,6 +88,39 @@ TEST(SpeedSweep, EachRunReadsTheFrictionOverTheWindowsPositions) {
               t.viscous_n_s_per_m, worst, fits[0].curve.viscous_n_s_per_m, fits[1].curve.viscous_n_s_per_m);
 }
 
+// On the paper's 1 kg table with a steep dip (seed 1's table 0: r 0.65 over v_s 7.5 mm/s, rigid) every run below
+// 20-30 mm/s sticks and slips, so the steady runs put v_s on their search's edge, a bound (12-15 mm/s); their slips
+// cross the dip and read it within the 25 % (fit_sweep_runs; 6.8 mm/s each way at the time of writing).
+TEST(SpeedSweep, OnALightTableThatSticksAndSlipsTheSlipsReadTheStribeckSpeed) {
+  const family::Table t = family::draw(20, 1)[0];
+  ASSERT_TRUE(!t.ballscrew && t.presliding_m == 0.0 && t.stribeck_speed_mps < 0.01) << "seed 1's table 0 changed";
+  const Params p = family::plant_of(t);
+  SpeedSweep sweep(family::sweep_config(p), p.plant.initial_position_m);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant),
+                          p.plant.initial_position_m, 100e-6);
+  run_scan(sweep, emu, RunLimits{5000.0});
+  ASSERT_FALSE(sweep.failed()) << sweep.failure();
+  const ProfileSet truth = plant_profile(p.plant);
+  for (int direction : {1, -1}) {
+    SCOPED_TRACE(direction > 0 ? "forward" : "backward");
+    std::vector<SpeedPoint> steady;
+    for (const auto& r : sweep.runs()) {
+      if (r.steady && r.direction == direction) steady.push_back({r.speed_mps, r.force_n});
+    }
+    const FrictionProfile& shape = direction > 0 ? truth.forward : truth.backward;
+    const SpeedCurveFit runs_only = fit_speed_curve(
+        steady, window_mean_n(shape, sweep.config().window_start_m, sweep.config().window_end_m));
+    EXPECT_EQ(runs_only.stribeck_at_edge, -1) << "the steady runs alone give a bound";
+    const SpeedCurveFit fit = fit_sweep_runs(sweep, steady, direction, &shape);
+    EXPECT_GT(fit.slip_points, 3);
+    EXPECT_NEAR(fit.curve.stribeck_speed_mps, t.stribeck_speed_mps, 0.25 * t.stribeck_speed_mps);
+    EXPECT_NEAR(fit.curve.sliding_ratio, t.sliding_ratio, 0.05);
+    std::printf("[figure] paper table, v_s %.2f mm/s: the steady runs' bound %.2f, the slips %.2f mm/s (%d bins)\n",
+                1e3 * t.stribeck_speed_mps, 1e3 * runs_only.curve.stribeck_speed_mps,
+                1e3 * fit.curve.stribeck_speed_mps, fit.slip_points);
+  }
+}
+
 TEST(SpeedSweep, RefusesARegionOutsideTheTravelAndSaysWhatToChange) {
   Params p;
   SpeedSweepConfig c;

@@ -28,6 +28,9 @@ struct SpeedCurveFit {
   // v_s sits on an edge of its search: -1 the lower (half the slowest run: the dip lies below the runs, v_s is at
   // most that), +1 the upper (the fastest run: at least that); 0 inside it, or without a dip.
   int stribeck_at_edge = 0;
+  // v_s from the stick-slip of the runs that did not slide steadily, over that many speed bins (speed_sweep.hpp,
+  // fit_sweep_runs); 0: from the steady runs.
+  int slip_points = 0;
 };
 
 // Non-RT. At least 5 points at distinct speeds, spread over the Stribeck region and beyond (the fit cannot tell v_s
@@ -41,7 +44,7 @@ SpeedCurveFit fit_speed_curve(const std::vector<SpeedPoint>& points, double leve
                               double v_max_mps = 1.0);
 
 // Non-RT. One curve for the controller from the two directions' fits (the profile carries the direction): the mean
-// ratio and viscous term, the geometric mean Stribeck speed.
+// ratio and viscous term, the geometric mean Stribeck speed (the one direction's where the other has no dip).
 SpeedCurve mean_of_directions(const SpeedCurveFit& forward, const SpeedCurveFit& backward);
 
 }  // namespace tribo::calibrate

@@ -22,6 +22,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "tribo/calibrate/speed_curve_fit.hpp"
 #include "tribo/common/friction_map.hpp"
 #include "tribo/common/profile.hpp"
 
@@ -155,6 +156,21 @@ ProfileSet profile_through_contact(const SpeedSweep& runs, const SpeedSweep& rev
                                    double origin_m, int segments, const SpeedCurve& forward,
                                    const SpeedCurve& backward, double contact_m, double contact_level_n,
                                    double resolution_m);
+
+// The friction the runs of one direction that did not slide steadily read while they slid, by speed: each sample
+// inside the window that moved the run's way over the periods on both sides gives u - m x'' (the mean force over
+// those two periods less the mass times the positions' second difference) at the positions' speed, over the
+// profile's relative level there (nullptr: flat); the medians of its speed bins (a ratio of 1.25, 5 samples at
+// least), in N at the profile's level over the window. A light table sticks and slips through a steep dip (a 1 kHz
+// loop's damping on 1 kg is bounded near m / T, and the paper's 35 % dip over 7.5 mm/s needs 2 000 N s/m): its
+// slips still cross the dip, decelerating over several periods. Setup/non-RT.
+std::vector<SpeedPoint> slip_points(const SpeedSweep& sweep, int direction, const FrictionProfile* profile);
+// One direction's speed curve from a sweep: the steady runs' fit (fit_speed_curve), anchored to the profile's level
+// over the window (nullptr: its own level); where that puts v_s on its search's lower edge (the dip lies below
+// every steady run) and the runs below stuck and slipped, v_s is fitted to their slip_points below the slowest
+// steady run, r, b and F0 kept (slip_points in the fit says how many bins). Setup/non-RT.
+SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, const std::vector<SpeedPoint>& steady, int direction,
+                             const FrictionProfile* profile);
 
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
