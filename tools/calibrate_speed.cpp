@@ -221,6 +221,8 @@ int run_speed(const Options& o) {
          "#   --config controller-robust.yaml --config friction.yaml (docs/friction-map.md)\n";
     if (got[0].stribeck_at_edge != 0 || got[1].stribeck_at_edge != 0) {
       y << "# The Stribeck speed is a bound, not a value: the runs do not tell it (speed.json's warnings).\n";
+    } else if (got[0].slip_points > 0 || got[1].slip_points > 0) {
+      y << "# The Stribeck speed is the unsteady runs' slips': the dip lies below every steady run (speed.json).\n";
     }
     y << "controller:\n  sliding_ratio: " << r << "\n  stribeck_speed_mps: " << vs << "\n  viscous_n_s_per_m: " << b
       << "\n";

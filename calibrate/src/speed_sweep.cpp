@@ -149,8 +149,8 @@ double SpeedSweep::speed_at(std::size_t k, double fallback_mps) const noexcept {
 // bandwidth: the fastest runs read 0.09-0.13 N high, 0.6 N s/m of viscous friction between the fastest two).
 // Weighed by the encoder's own steps, the force answers the counts it weighs by (0.13 N high at 2 mm/s). And
 // without the taper the change of speed is that between two instants, each a slope over 15 ms that misses the
-// speed's jitter under the loop's force by about 1e-4 m/s: 0.02-0.06 N on a 0.1 s run; the taper's quarters make it
-// that between the mean speeds over them.
+// speed's jitter under the loop's force: the fast runs still scattered 0.04-0.06 N about the curve; the taper's
+// quarters make it the change between the mean speeds over them.
 void SpeedSweep::add_distance(std::size_t k) noexcept {
   const SweepSample& a = samples_[k - 1];
   const SweepSample& b = samples_[k];
