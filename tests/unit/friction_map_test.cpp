@@ -239,9 +239,9 @@ TEST(SpeedCurveFit, RunsAboveTheProfilesLevelKeepTheirOwnLevel) {
   EXPECT_NEAR(own.curve.viscous_n_s_per_m, 0.0, 0.05);
   EXPECT_NEAR(own.level_n, 51.34, 0.01);
   std::vector<calibrate::SpeedPoint> dip;
-  for (double v = 0.002; v <= 0.31; v *= 1.58) dip.push_back({v, SpeedCurve{0.8, 0.01, 2.0}.level_n(52.0, v)});
+  for (double v = 0.002; v <= 0.31; v *= 1.58) dip.push_back({v, SpeedCurve{0.8, 0.02, 2.0}.level_n(52.0, v)});
   const SpeedCurve map = calibrate::mean_of_directions(own, calibrate::fit_speed_curve(dip, 52.0));
-  EXPECT_NEAR(map.stribeck_speed_mps, 0.01, 1e-4) << "the direction with the dip";
+  EXPECT_NEAR(map.stribeck_speed_mps, 0.02, 2e-4) << "the direction with the dip, not a mean with a default";
   EXPECT_NEAR(map.sliding_ratio, 0.9, 1e-3);
 }
 
