@@ -130,11 +130,11 @@ int run_speed(const Options& o) {
   summary["profile_level_n"] = {{"forward", level(model.forward)}, {"backward", level(model.backward)}};
   json fits = json::object();
   std::vector<calibrate::SpeedCurveFit> got;
-  for (const auto& [name, pts] : {std::pair{"forward", forward}, std::pair{"backward", backward}}) {
+  for (const char* name : {"forward", "backward"}) {
     try {
       const bool fwd = std::string(name) == "forward";
       const FrictionProfile& shape = fwd ? model.forward : model.backward;
-      const calibrate::SpeedCurveFit f = calibrate::fit_sweep_runs(sweep, pts, fwd ? 1 : -1, &shape);
+      const calibrate::SpeedCurveFit f = calibrate::fit_sweep_runs(sweep, fwd ? 1 : -1, &shape);
       got.push_back(f);
       fits[name] = {{"sliding_ratio", f.curve.sliding_ratio}, {"sliding_ratio_se", f.sliding_ratio_se},
                     {"stribeck_speed_mps", f.curve.stribeck_speed_mps},

@@ -157,8 +157,8 @@ std::optional<SpeedCurve> swept_map(const Params& table, json& out, double& cont
     }
     const calibrate::ProfileError e = calibrate::compare_profiles(*profile, plant_profile(table.plant));
     out["profile_rms_error"] = {e.forward_rms_rel, e.backward_rms_rel};
-    const auto f = calibrate::fit_sweep_runs(sweep, dir[0], 1, &profile->forward);
-    const auto b = calibrate::fit_sweep_runs(sweep, dir[1], -1, &profile->backward);
+    const auto f = calibrate::fit_sweep_runs(sweep, 1, &profile->forward);
+    const auto b = calibrate::fit_sweep_runs(sweep, -1, &profile->backward);
     const SpeedCurve map = calibrate::mean_of_directions(f, b);
     contact_m = calibrate::contact_distance_m(sweep, 0.5 * (f.level_n + b.level_n), &*profile);
     out["sweep_contact_m"] = std::isfinite(contact_m) ? contact_m : -1.0;

@@ -48,9 +48,12 @@ std::vector<SpeedPoint> slip_points(const SpeedSweep& sweep, int direction, cons
   return points;
 }
 
-SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, const std::vector<SpeedPoint>& steady, int direction,
-                             const FrictionProfile* profile) {
+SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, int direction, const FrictionProfile* profile) {
   const SpeedSweepConfig& c = sweep.config();
+  std::vector<SpeedPoint> steady;
+  for (const SpeedRunResult& r : sweep.runs()) {
+    if (r.steady && r.direction == direction) steady.push_back({r.speed_mps, r.force_n});
+  }
   const bool shaped = profile != nullptr && !profile->empty();
   SpeedCurveFit fit = fit_speed_curve(steady, shaped ? window_mean_n(*profile, c.window_start_m, c.window_end_m) : 0.0);
   if (fit.stribeck_at_edge >= 0 || !(fit.curve.sliding_ratio < 1.0)) return fit;
@@ -70,19 +73,11 @@ SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, const std::vector<SpeedPoi
     }
     return sse;
   };
-  // A log grid over [a quarter of the slowest slip, the slowest steady run], then golden section around its best.
-  const double u0 = std::log(0.25 * slips.front().speed_mps), u1 = std::log(slowest);
-  const int n = 60;
-  double best_u = u0, best = INFINITY;
-  for (int i = 0; i <= n; ++i) {
-    const double u = u0 + (u1 - u0) * i / n, e = cost(std::exp(u));
-    if (e < best) best = e, best_u = u;
-  }
-  const double du = (u1 - u0) / n;
-  const double vs = golden_section_log(std::max(u0, best_u - du), std::min(u1, best_u + du), 60, cost);
+  // Over [a quarter of the slowest slip, the slowest steady run].
+  const double lo = 0.25 * slips.front().speed_mps, vs = best_on_log_grid(lo, slowest, 60, cost);
   fit.curve.stribeck_speed_mps = vs;
   fit.stribeck_speed_se_mps = 0.0;
-  fit.stribeck_at_edge = vs <= 1.01 * std::exp(u0) ? -1 : 0;
+  fit.stribeck_at_edge = vs <= 1.01 * lo ? -1 : 0;
   fit.slip_points = static_cast<int>(slips.size());
   return fit;
 }

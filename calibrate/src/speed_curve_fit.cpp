@@ -50,17 +50,10 @@ Linear solve(const std::vector<SpeedPoint>& pts, double vs, Terms t) {
   return l;
 }
 
-// The best v_s in [lo, hi] by sse(v_s): a log grid, then golden section around its best.
+// The best v_s in [lo, hi] by sse(v_s).
 template <typename Sse>
 double best_stribeck_speed(double lo, double hi, Sse sse) {
-  const int grid = 240;
-  const double u0 = std::log(lo), u1 = std::log(hi), du = (u1 - u0) / grid;
-  double best_u = u0, best_sse = INFINITY;
-  for (int i = 0; i <= grid; ++i) {
-    const double e = sse(std::exp(u0 + i * du));
-    if (e < best_sse) best_sse = e, best_u = u0 + i * du;
-  }
-  return golden_section_log(std::max(u0, best_u - du), std::min(u1, best_u + du), 60, sse);
+  return best_on_log_grid(lo, hi, 240, sse);
 }
 
 // The edge of [lo, hi] v_s sits on (within 1 %): -1 the lower, +1 the upper, 0 inside.

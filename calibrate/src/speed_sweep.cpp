@@ -155,7 +155,11 @@ void SpeedSweep::add_distance(std::size_t k) noexcept {
   const SweepSample& a = samples_[k - 1];
   const SweepSample& b = samples_[k];
   const double direction = runs_[static_cast<std::size_t>(moves_[move_].run)].direction;
-  const double v = std::max(0.0, direction * 0.5 * (speed_at(k - 1, a.v_mps) + speed_at(k, b.v_mps)));
+  // The slope at k - 1 is the one the sample before took at its own end.
+  const double before = k - 1 == w_speed_k_ ? w_speed_ : speed_at(k - 1, a.v_mps);
+  w_speed_ = speed_at(k, b.v_mps);
+  w_speed_k_ = k;
+  const double v = std::max(0.0, direction * 0.5 * (before + w_speed_));
   const double w0 = config_.window_start_m, w1 = config_.window_end_m;
   const double ds = v * (b.t_s - a.t_s), w = window_taper(0.5 * (a.x_m + b.x_m), w0, w1);
   w_work_ += w * direction * b.force_n * ds;

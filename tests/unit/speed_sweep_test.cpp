@@ -111,7 +111,7 @@ TEST(SpeedSweep, OnALightTableThatSticksAndSlipsTheSlipsReadTheStribeckSpeed) {
     const SpeedCurveFit runs_only = fit_speed_curve(
         steady, window_mean_n(shape, sweep.config().window_start_m, sweep.config().window_end_m));
     EXPECT_EQ(runs_only.stribeck_at_edge, -1) << "the steady runs alone give a bound";
-    const SpeedCurveFit fit = fit_sweep_runs(sweep, steady, direction, &shape);
+    const SpeedCurveFit fit = fit_sweep_runs(sweep, direction, &shape);
     EXPECT_GT(fit.slip_points, 3);
     EXPECT_NEAR(fit.curve.stribeck_speed_mps, t.stribeck_speed_mps, 0.25 * t.stribeck_speed_mps);
     EXPECT_NEAR(fit.curve.sliding_ratio, t.sliding_ratio, 0.05);

@@ -20,6 +20,7 @@
 // and left out of the fit. A profile's steps (the paper's: 30-80 N from one 10 mm segment to the next) make the
 // speed ripple without stopping the table: that run is steady.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "tribo/calibrate/speed_curve_fit.hpp"
@@ -113,6 +114,8 @@ class SpeedSweep {
   double w_work_ = 0.0, w_distance_ = 0.0, w_energy_ = 0.0;
   std::size_t w_k0_ = 0, w_k1_ = 0;  // the first and last sample whose path reaches into the window, in samples_
   std::size_t w_done_ = 0;           // the last of them in the distance-weighted sums
+  std::size_t w_speed_k_ = SIZE_MAX;  // the sample whose slope w_speed_ is (add_distance's last)
+  double w_speed_ = 0.0;
   bool w_recorded_ = false;          // every sample of the window is in samples_
   bool in_window_ = false, on_path_ = false;
   double x_last_ = 0.0;              // the sample before's position
@@ -165,12 +168,12 @@ ProfileSet profile_through_contact(const SpeedSweep& runs, const SpeedSweep& rev
 // loop's damping on 1 kg is bounded near m / T, and the paper's 35 % dip over 7.5 mm/s needs 2 000 N s/m): its
 // slips still cross the dip, decelerating over several periods. Setup/non-RT.
 std::vector<SpeedPoint> slip_points(const SpeedSweep& sweep, int direction, const FrictionProfile* profile);
-// One direction's speed curve from a sweep: the steady runs' fit (fit_speed_curve), anchored to the profile's level
-// over the window (nullptr: its own level); where that puts v_s on its search's lower edge (the dip lies below
+// One direction's speed curve from a sweep: its steady runs' fit (fit_speed_curve), anchored to the profile's level
+// over the window (nullptr: their own level); where that puts v_s on its search's lower edge (the dip lies below
 // every steady run) and the runs below stuck and slipped, v_s is fitted to their slip_points below the slowest
-// steady run, r, b and F0 kept (slip_points in the fit says how many bins). Setup/non-RT.
-SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, const std::vector<SpeedPoint>& steady, int direction,
-                             const FrictionProfile* profile);
+// steady run, r, b and F0 kept (slip_points in the fit says how many bins). Throws as fit_speed_curve does.
+// Setup/non-RT.
+SpeedCurveFit fit_sweep_runs(const SpeedSweep& sweep, int direction, const FrictionProfile* profile);
 
 // n speeds log-spaced from lo to hi (both included): a sweep's runs. Setup/non-RT.
 std::vector<double> log_spaced_speeds(double lo_mps, double hi_mps, int n);
