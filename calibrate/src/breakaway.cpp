@@ -159,6 +159,7 @@ bool BreakawayScan::record(double t_s, double force, double dt, double preslidin
     if (used >= 2 && den > 0.0) b.contact_m = num / den;
   }
   last_break_[direction_ > 0.0 ? 1 : 0] = std::fabs(force);
+  if (std::isfinite(presliding_m)) last_travel_[direction_ > 0.0 ? 1 : 0] = presliding_m;
   ++ramp_;
   direction_ = -direction_;
   return true;
@@ -176,10 +177,28 @@ void BreakawayScan::after_settled(double t_s, double x_m) noexcept {
       move_integral_ = 0.0;
       return;
     }
-    ramp_ = 0;
-    direction_ = 1.0;
+    if (!aiming_) {
+      ramp_ = 0;
+      direction_ = 1.0;
+    }
+    aiming_ = false;
   }
   if (ramp_ < 2 * (config_.repeats + (rate_check_here() ? 1 : 0))) {
+    // A staircase's table creeps its presliding travel before it slides: held where the last travel this way
+    // ends at the segment's centre, it breaks away inside the segment (the paper's LuGre table creeps 2-7 mm of
+    // its 10 mm segments, and read its neighbours' levels from the centres: 17.9 % RMS off).
+    const double travel = last_travel_[direction_ > 0.0 ? 1 : 0];
+    const double aim = config_.start_m + index_ * segment_m() - direction_ * travel;
+    const bool inside = aim - config_.position_tolerance_m > config_.travel_min_m &&
+                        aim + config_.position_tolerance_m < config_.travel_max_m;
+    if (travel > 0.0 && inside && std::fabs(x_m - aim) > config_.position_tolerance_m) {
+      target_ = aim;
+      aiming_ = true;
+      phase_ = Phase::move;
+      move_t0_ = t_s;
+      move_integral_ = 0.0;
+      return;
+    }
     begin_ramp(t_s, x_m);
     return;
   }

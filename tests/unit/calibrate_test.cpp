@@ -126,6 +126,39 @@ TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpr
   EXPECT_LT(rigid.median_presliding_m, 1e-6);
 }
 
+// The paper's LuGre table (config/paper-lugre.yaml) creeps 2-7 mm before it slides, on a profile whose level
+// jumps every 10 mm segment by up to half: held at the segments' centres, its ramps broke away in the neighbours
+// (17.9 / 16.2 % RMS off). Held where the last travel that way ends at the centre, every segment reads its own.
+TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSegmentsCentre) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
+                          100e-6);
+  BreakawayConfig c = scan_config(p, 100, 1);
+  c.start_m = 0.005;  // the segments' centres of the paper's 10 mm steps
+  c.period_m = 1.0;
+  c.step_hold_s = 0.05;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{2000.0});
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  EXPECT_EQ(scan.count(), 200u);
+  const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
+  std::printf("[figure] paper's LuGre table, staircase of 100 positions: RMS error %.2f / %.2f %%\n",
+              100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+  EXPECT_LT(e.forward_rms_rel, 0.05);
+  EXPECT_LT(e.backward_rms_rel, 0.05);
+  // Each breakaway within its segment: where it was held plus the travel it crept.
+  int outside = 0;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    const Breakaway& b = scan.measurements()[i];
+    const double at = b.x_m + b.direction * b.presliding_m, centre = c.start_m + b.position * scan.segment_m();
+    outside += std::fabs(at - centre) > 0.5 * scan.segment_m() ? 1 : 0;
+  }
+  EXPECT_LE(outside, 4) << "of 200 breakaways broke away outside their segment";
+}
+
 // A two-mass ballscrew read at the motor (config/ballscrew-two-mass.yaml): the ramp winds the screw up, F / k, up
 // to 17 um at the breakaway, before the table moves. A 2 um threshold lies inside that and reads the winding, and
 // the scan counts those ramps; a threshold above it reads the breakaway at the force the creep became a slide.

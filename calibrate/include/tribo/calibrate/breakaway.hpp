@@ -22,7 +22,9 @@
 // settles), and the breakaway is the first step during whose second half the table moves as much as in its first
 // or more (and beyond half the motion threshold): a slide. It is taken at the middle of that step and the one
 // before; the displacement from the hold at the last elastic step is the contact's presliding travel
-// (Breakaway::presliding_m).
+// (Breakaway::presliding_m). The table breaks away that far from where it was held, so each staircase is held
+// where the last travel that way ends at the segment's centre (a move there first, when farther than
+// position_tolerance_m): it reads its own segment's level, not a neighbour's.
 // Failures stop the scan at zero force and keep every measurement: no motion up to force_limit_n, a soft travel
 // limit crossed, position noise at rest larger than motion_threshold_m / 2, a move that does not arrive in
 // move_timeout_s.
@@ -170,6 +172,8 @@ class BreakawayScan {
   double step_x_[kMaxSteps] = {};
   int steps_kept_ = 0;
   double last_break_[2] = {0.0, 0.0};  // last breakaway magnitude backward, forward
+  double last_travel_[2] = {0.0, 0.0}; // staircase: the last presliding travel backward, forward
+  bool aiming_ = false;                // moving to where the next ramp's travel ends at the centre
   // move
   double target_ = 0.0, move_t0_ = 0.0, release_distance_ = 0.0, coast_from_ = 0.0;
   double move_integral_ = 0.0;
