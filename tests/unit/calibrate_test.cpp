@@ -159,6 +159,36 @@ TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSe
   EXPECT_LE(outside, 4) << "of 200 breakaways broke away outside their segment";
 }
 
+// Held 0.2 s (steps of 8 N), the paper's LuGre table slides within a step into a segment of a higher level and
+// sticks there, which the step's end took for rest: it crept on 22 mm, read 76 N for 58, coasted 110 mm and the
+// scan stopped at a move that did not arrive. Half a segment within one step is a slide.
+TEST(BreakawayScan, AStaircaseStepThatCoversHalfASegmentIsASlide) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
+  validate(p);
+  const ProfileSet truth = plant_profile(p.plant);
+  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
+                          100e-6);
+  BreakawayConfig c = scan_config(p, 100, 1);
+  c.start_m = 0.005;
+  c.period_m = 1.0;
+  c.step_hold_s = 0.2;
+  BreakawayScan scan(c);
+  run_scan(scan, emu, RunLimits{4000.0});
+  ASSERT_FALSE(scan.failed()) << scan.failure();
+  EXPECT_EQ(scan.count(), 200u);
+  std::vector<double> ratio;
+  for (std::size_t i = 0; i < scan.count(); ++i) {
+    const Breakaway& b = scan.measurements()[i];
+    ratio.push_back(std::fabs(b.force_n) / truth.forward.at(c.start_m + b.position * scan.segment_m()));
+  }
+  std::sort(ratio.begin(), ratio.end());
+  std::printf("[figure] paper's LuGre table, staircase held 0.2 s: breakaway over the segment's level, median %.3f\n",
+              ratio[ratio.size() / 2]);
+  EXPECT_GT(ratio[ratio.size() / 2], 0.9);
+  EXPECT_LT(ratio[ratio.size() / 2], 1.05);
+}
+
 // A two-mass ballscrew read at the motor (config/ballscrew-two-mass.yaml): the ramp winds the screw up, F / k, up
 // to 17 um at the breakaway, before the table moves. A 2 um threshold lies inside that and reads the winding, and
 // the scan counts those ramps; a threshold above it reads the breakaway at the force the creep became a slide.
