@@ -126,10 +126,15 @@ TEST(BreakawayScan, TheStaircaseMeasuresThroughPreslidingWhereTheRampReadsTheSpr
   EXPECT_LT(rigid.median_presliding_m, 1e-6);
 }
 
-// The paper's LuGre table (config/paper-lugre.yaml) creeps 2-7 mm before it slides, on a profile whose level
-// jumps every 10 mm segment by up to half: held at the segments' centres, its ramps broke away in the neighbours
-// (17.9 / 16.2 % RMS off). Held where the last travel that way ends at the centre, every segment reads its own.
-TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSegmentsCentre) {
+namespace {
+// The paper's LuGre table (config/paper-lugre.yaml) scanned by the staircase at its segments' centres, 100
+// positions (its 10 mm steps) x 1.
+struct PaperLugreScan {
+  Params p;
+  ProfileSet truth;
+  BreakawayScan scan;
+};
+PaperLugreScan scan_paper_lugre(double step_hold_s) {
   Params p;
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
   validate(p);
@@ -137,11 +142,20 @@ TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSe
   plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
                           100e-6);
   BreakawayConfig c = scan_config(p, 100, 1);
-  c.start_m = 0.005;  // the segments' centres of the paper's 10 mm steps
+  c.start_m = 0.005;
   c.period_m = 1.0;
-  c.step_hold_s = 0.05;
+  c.step_hold_s = step_hold_s;
   BreakawayScan scan(c);
-  run_scan(scan, emu, RunLimits{2000.0});
+  run_scan(scan, emu, RunLimits{4000.0});
+  return PaperLugreScan{p, truth, scan};
+}
+}  // namespace
+
+// The paper's LuGre table (config/paper-lugre.yaml) creeps 2-7 mm before it slides, on a profile whose level
+// jumps every 10 mm segment by up to half: held at the segments' centres, its ramps broke away in the neighbours
+// (17.9 / 16.2 % RMS off). Held where the last travel that way ends at the centre, every segment reads its own.
+TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSegmentsCentre) {
+  const auto [p, truth, scan] = scan_paper_lugre(0.05);
   ASSERT_FALSE(scan.failed()) << scan.failure();
   EXPECT_EQ(scan.count(), 200u);
   const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
@@ -153,7 +167,8 @@ TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSe
   int outside = 0;
   for (std::size_t i = 0; i < scan.count(); ++i) {
     const Breakaway& b = scan.measurements()[i];
-    const double at = b.x_m + b.direction * b.presliding_m, centre = c.start_m + b.position * scan.segment_m();
+    const double at = b.x_m + b.direction * b.presliding_m;
+    const double centre = scan.config().start_m + b.position * scan.segment_m();
     outside += std::fabs(at - centre) > 0.5 * scan.segment_m() ? 1 : 0;
   }
   EXPECT_LE(outside, 4) << "of 200 breakaways broke away outside their segment";
@@ -163,24 +178,13 @@ TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSe
 // sticks there, which the step's end took for rest: it crept on 22 mm, read 76 N for 58, coasted 110 mm and the
 // scan stopped at a move that did not arrive. Half a segment within one step is a slide.
 TEST(BreakawayScan, AStaircaseStepThatCoversHalfASegmentIsASlide) {
-  Params p;
-  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
-  validate(p);
-  const ProfileSet truth = plant_profile(p.plant);
-  plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
-                          100e-6);
-  BreakawayConfig c = scan_config(p, 100, 1);
-  c.start_m = 0.005;
-  c.period_m = 1.0;
-  c.step_hold_s = 0.2;
-  BreakawayScan scan(c);
-  run_scan(scan, emu, RunLimits{4000.0});
+  const auto [p, truth, scan] = scan_paper_lugre(0.2);
   ASSERT_FALSE(scan.failed()) << scan.failure();
   EXPECT_EQ(scan.count(), 200u);
   std::vector<double> ratio;
   for (std::size_t i = 0; i < scan.count(); ++i) {
     const Breakaway& b = scan.measurements()[i];
-    ratio.push_back(std::fabs(b.force_n) / truth.forward.at(c.start_m + b.position * scan.segment_m()));
+    ratio.push_back(std::fabs(b.force_n) / truth.forward.at(scan.config().start_m + b.position * scan.segment_m()));
   }
   std::sort(ratio.begin(), ratio.end());
   std::printf("[figure] paper's LuGre table, staircase held 0.2 s: breakaway over the segment's level, median %.3f\n",
