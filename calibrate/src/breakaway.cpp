@@ -354,11 +354,9 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
     fail("the table moved against the push during a ramp: check the force sign and the position's direction");
     return false;
   }
-  // A slide beyond half a segment needs no step's end to tell: the table is sliding now. So is one that covers
-  // half a segment within one step and more than every step before it (on LuGre's loading curve the step before
-  // the breakaway creeps about d ln 3, a quarter of the travel so far): a long hold lets the table slide into a
-  // segment of a higher level and stick there, which its step's end takes for rest (held 0.2 s, the paper's LuGre
-  // table crept 22 mm and read 76 N for 58).
+  // A slide beyond half a segment needs no step's end to tell. Nor does half a segment within one step, more than
+  // every step before (LuGre's loading curve creeps d ln 3 in the last): held long, the table slid into a higher
+  // segment and stuck there, which the step's end took for rest (0.2 s: 22 mm, 76 N for 58).
   const double in_step = direction_ * (x_m - step_start_x_);
   const double half_segment = std::max(0.5 * segment_m(), config_.motion_threshold_m);
   const bool sliding_now =
