@@ -185,9 +185,9 @@ void BreakawayScan::after_settled(double t_s, double x_m) noexcept {
   }
   if (ramp_ < 2 * (config_.repeats + (rate_check_here() ? 1 : 0))) {
     // A staircase's table creeps its presliding travel before it slides: held where the last travel this way
-    // ends at the segment's centre, it breaks away inside the segment (the paper's LuGre table creeps 2-7 mm of
-    // its 10 mm segments, and read its neighbours' levels from the centres: 17.9 % RMS off).
-    const double travel = last_travel_[direction_ > 0.0 ? 1 : 0];
+    // ends at the segment's centre (at most at its near edge), it breaks away inside the segment (the paper's
+    // LuGre table creeps 2-7 mm of its 10 mm segments, and read its neighbours' levels from the centres: 17.9 %).
+    const double travel = std::min(last_travel_[direction_ > 0.0 ? 1 : 0], 0.5 * segment_m());
     const double aim = config_.start_m + index_ * segment_m() - direction_ * travel;
     const bool inside = aim - config_.position_tolerance_m > config_.travel_min_m &&
                         aim + config_.position_tolerance_m < config_.travel_max_m;
@@ -354,13 +354,13 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
     fail("the table moved against the push during a ramp: check the force sign and the position's direction");
     return false;
   }
-  // A slide beyond half a segment needs no step's end to tell. Nor does half a segment within one step, more than
-  // every step before (LuGre's loading curve creeps d ln 3 in the last): held long, the table slid into a higher
-  // segment and stuck there, which the step's end took for rest (0.2 s: 22 mm, 76 N for 58).
-  const double in_step = direction_ * (x_m - step_start_x_);
-  const double half_segment = std::max(0.5 * segment_m(), config_.motion_threshold_m);
-  const bool sliding_now =
-      (d > half_segment && d > 4.0 * elastic_m_) || (in_step > half_segment && in_step > elastic_m_);
+  // A slide needs no step's end to tell beyond half a segment, or half a segment within one step and more than
+  // every step before (LuGre's creep in the last is d ln 3), or past the far edge where the travel is under half a
+  // segment: else a table slid into a higher segment and stuck, taken for rest (76 N for 58; 69 for 34, seed 6).
+  const double h = segment_m(), half = std::max(0.5 * h, config_.motion_threshold_m);
+  const double in_step = direction_ * (x_m - step_start_x_), travel = last_travel_[direction_ > 0.0 ? 1 : 0];
+  const bool past_edge = travel > 0.0 && travel < 0.5 * h && direction_ * (x_m - config_.start_m - index_ * h) > h / 2;
+  const bool sliding_now = (d > half && d > 4.0 * elastic_m_) || (in_step > half && in_step > elastic_m_) || past_edge;
   if (step != step_ || sliding_now) {
     // The step held until now ends. Elastic: the table came to rest, moving in the step's second half less than
     // in its first (a spring settling). Sliding: it kept moving as fast or faster (beyond the noise band).

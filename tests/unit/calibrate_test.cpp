@@ -134,9 +134,10 @@ struct PaperLugreScan {
   ProfileSet truth;
   BreakawayScan scan;
 };
-PaperLugreScan scan_paper_lugre(double step_hold_s) {
+PaperLugreScan scan_paper_lugre(double step_hold_s, const char* seed = nullptr) {
   Params p;
   load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/paper-lugre.yaml", p);
+  if (seed != nullptr) set_param(std::string("plant.seed=") + seed, p);
   validate(p);
   const ProfileSet truth = plant_profile(p.plant);
   plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), truth, p.plant.initial_position_m,
@@ -149,20 +150,26 @@ PaperLugreScan scan_paper_lugre(double step_hold_s) {
   run_scan(scan, emu, RunLimits{4000.0});
   return PaperLugreScan{p, truth, scan};
 }
+
+// The scan finished, every ramp measured, and the profile within 5 % RMS of the truth each way.
+void expect_profile_within_five_percent(const PaperLugreScan& r, const char* what) {
+  ASSERT_FALSE(r.scan.failed()) << r.scan.failure();
+  EXPECT_EQ(r.scan.count(), 200u);
+  const ProfileError e = compare_profiles(r.scan.profile(), r.truth, r.p.plant.c * r.p.plant.static_ratio);
+  std::printf("[figure] paper's LuGre table%s, staircase of 100 positions: RMS error %.2f / %.2f %%\n", what,
+              100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
+  EXPECT_LT(e.forward_rms_rel, 0.05);
+  EXPECT_LT(e.backward_rms_rel, 0.05);
+}
 }  // namespace
 
 // The paper's LuGre table (config/paper-lugre.yaml) creeps 2-7 mm before it slides, on a profile whose level
 // jumps every 10 mm segment by up to half: held at the segments' centres, its ramps broke away in the neighbours
 // (17.9 / 16.2 % RMS off). Held where the last travel that way ends at the centre, every segment reads its own.
 TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSegmentsCentre) {
-  const auto [p, truth, scan] = scan_paper_lugre(0.05);
-  ASSERT_FALSE(scan.failed()) << scan.failure();
-  EXPECT_EQ(scan.count(), 200u);
-  const ProfileError e = compare_profiles(scan.profile(), truth, p.plant.c * p.plant.static_ratio);
-  std::printf("[figure] paper's LuGre table, staircase of 100 positions: RMS error %.2f / %.2f %%\n",
-              100 * e.forward_rms_rel, 100 * e.backward_rms_rel);
-  EXPECT_LT(e.forward_rms_rel, 0.05);
-  EXPECT_LT(e.backward_rms_rel, 0.05);
+  const PaperLugreScan r = scan_paper_lugre(0.05);
+  expect_profile_within_five_percent(r, "");
+  const BreakawayScan& scan = r.scan;
   // Each breakaway within its segment: where it was held plus the travel it crept.
   int outside = 0;
   for (std::size_t i = 0; i < scan.count(); ++i) {
@@ -172,6 +179,14 @@ TEST(BreakawayScan, TheStaircaseHoldsTheTableWhereItsPreslidingTravelEndsAtTheSe
     outside += std::fabs(at - centre) > 0.5 * scan.segment_m() ? 1 : 0;
   }
   EXPECT_LE(outside, 4) << "of 200 breakaways broke away outside their segment";
+}
+
+// The paper's LuGre table drawn with plant.seed=6 has a 34 N segment before a 72 N one: the forward staircase broke
+// away at 34 N, slid into the next segment within one step and stuck there, which the step's end took for rest; it
+// read 69 N for 34 (7.81 % RMS off forward). Past the segment's far edge, where the travel is under half a segment,
+// the table has slid.
+TEST(BreakawayScan, TheStaircaseTakesATableThatLeftItsSegmentForASlide) {
+  expect_profile_within_five_percent(scan_paper_lugre(0.05, "6"), ", plant.seed=6");
 }
 
 // Held 0.2 s (steps of 8 N), the paper's LuGre table slides within a step into a segment of a higher level and
