@@ -184,9 +184,8 @@ void BreakawayScan::after_settled(double t_s, double x_m) noexcept {
     aiming_ = false;
   }
   if (ramp_ < 2 * (config_.repeats + (rate_check_here() ? 1 : 0))) {
-    // A staircase's table creeps its presliding travel before it slides: held where the last travel this way
-    // ends at the segment's centre (at most at its near edge), it breaks away inside the segment (the paper's
-    // LuGre table creeps 2-7 mm of its 10 mm segments, and read its neighbours' levels from the centres: 17.9 %).
+    // Held where the last presliding travel this way ends at the centre (at most at the near edge), a staircase
+    // breaks away inside its segment (the paper's LuGre table creeps 2-7 mm of 10: 17.9 % held at the centres).
     const double travel = std::min(last_travel_[direction_ > 0.0 ? 1 : 0], 0.5 * segment_m());
     const double aim = config_.start_m + index_ * segment_m() - direction_ * travel;
     const bool inside = aim - config_.position_tolerance_m > config_.travel_min_m &&
@@ -359,7 +358,8 @@ bool BreakawayScan::staircase(double t_s, double x_m, double d) noexcept {
   // segment: else a table slid into a higher segment and stuck, taken for rest (76 N for 58; 69 for 34, seed 6).
   const double h = segment_m(), half = std::max(0.5 * h, config_.motion_threshold_m);
   const double in_step = direction_ * (x_m - step_start_x_), travel = last_travel_[direction_ > 0.0 ? 1 : 0];
-  const bool past_edge = travel > 0.0 && travel < 0.5 * h && direction_ * (x_m - config_.start_m - index_ * h) > h / 2;
+  const double from_centre = direction_ * (x_m - config_.start_m - index_ * h);  // held inside: from_centre - d
+  const bool past_edge = travel > 0.0 && travel < 0.5 * h && from_centre > h / 2 && from_centre - d <= h / 2;
   const bool sliding_now = (d > half && d > 4.0 * elastic_m_) || (in_step > half && in_step > elastic_m_) || past_edge;
   if (step != step_ || sliding_now) {
     // The step held until now ends. Elastic: the table came to rest, moving in the step's second half less than

@@ -24,7 +24,11 @@
 // before; the displacement from the hold at the last elastic step is the contact's presliding travel
 // (Breakaway::presliding_m). The table breaks away that far from where it was held, so each staircase is held
 // where the last travel that way ends at the segment's centre (a move there first, when farther than
-// position_tolerance_m): it reads its own segment's level, not a neighbour's.
+// position_tolerance_m; at most half a segment back): it reads its own segment's level, not a neighbour's. A slide
+// needs no step's end where the table has gone half a segment from the hold (and four times the last elastic
+// travel), or half a segment within one step (and more than all the steps before), or past the far edge of the
+// segment it was held in (where the last travel is under half a segment): a table that slid into a segment of a
+// higher level sticks there, which a step's end would take for rest.
 // Failures stop the scan at zero force and keep every measurement: no motion up to force_limit_n, a soft travel
 // limit crossed, position noise at rest larger than motion_threshold_m / 2, a move that does not arrive in
 // move_timeout_s.
