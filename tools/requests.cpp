@@ -316,9 +316,18 @@ int configure(const ConfigureOptions& options) {
     return pred();
   };
   // Latched samples arrive shortly after matching; give every axis (and every machine) a moment to show up: read
-  // until no new one came for kMatchSettleS.
+  // until no new one came for kMatchSettleS. A machine named waits for its own, however late its writer matches
+  // (a busy host: asked for machine 2 of four, the tool had matched 0, 1 and 3, and said machine 2 had none).
   wait_reader_settled(active, o.timeout_s, kDiscoverySettleS);
-  until(o.timeout_s, [&] { return !current.empty(); });
+  std::string ignored;
+  const std::set<std::uint32_t> named =
+      named_one(o.machine) ? addressed_machines(o.machine, {}, "", 0, ignored) : std::set<std::uint32_t>{};
+  until(o.timeout_s, [&] {
+    for (const auto& entry : current) {
+      if (named.empty() || named.count(entry.first.first) != 0) return true;
+    }
+    return false;
+  });
   for (std::size_t known = 0; known != current.size();) {
     known = current.size();
     until(kMatchSettleS, [] { return false; });
