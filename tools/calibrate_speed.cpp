@@ -95,7 +95,7 @@ int run_speed(const Options& o) {
   runs << "run,direction,target_mps,speed_mps,force_n,speed_cv,samples,steady,slowest_mps\n";
   json summary{{"kind", "speed"}, {"mode", o.offline ? "offline" : "live"},
                {"window_m", {c.window_start_m, c.window_end_m}}, {"runs", json::array()}, {"warnings", json::array()}};
-  std::vector<calibrate::SpeedPoint> forward, backward;
+  std::size_t unsteady = 0;  // runs left out of the fits
   for (std::size_t i = 0; i < sweep.runs().size(); ++i) {
     const auto& r = sweep.runs()[i];
     runs << i << ',' << r.direction << ',' << r.target_mps << ',' << r.speed_mps << ',' << r.force_n << ','
@@ -103,7 +103,7 @@ int run_speed(const Options& o) {
          << r.slowest_mps << '\n';
     summary["runs"].push_back({{"direction", r.direction}, {"target_mps", r.target_mps}, {"speed_mps", r.speed_mps},
                                {"force_n", r.force_n}, {"samples", r.samples}, {"steady", r.steady}});
-    if (r.steady) (r.direction > 0 ? forward : backward).push_back({r.speed_mps, r.force_n});
+    unsteady += r.steady ? 0 : 1;
   }
   runs.flush();
   int rc = 0;
@@ -112,7 +112,6 @@ int run_speed(const Options& o) {
     summary["failure"] = sweep.failure();
     rc = 2;
   }
-  const std::size_t unsteady = sweep.runs().size() - forward.size() - backward.size();
   if (unsteady > 0 && !sweep.failed()) {
     const std::string w = std::to_string(unsteady) + " runs did not slide steadily (the table came near a stop in the "
                           "window, or missed the run's speed by 10 %: stick-slip in the Stribeck dip) and are left out "
