@@ -35,8 +35,10 @@ add_executable(tribo_alloc_tests unit/cycle_allocation_test.cpp)
 target_link_libraries(tribo_alloc_tests PRIVATE tribo_sim GTest::gtest_main)
 gtest_discover_tests(tribo_alloc_tests DISCOVERY_TIMEOUT 30)
 
-# The DDS glue that needs no network: the guarded topic types, the status row's fill and read.
-add_executable(tribo_dds_tests unit/guarded_type_test.cpp unit/status_row_test.cpp unit/machine_key_test.cpp)
+# The DDS glue: the guarded topic types, the status row's fill and read (no network); the real-time threads of a
+# participant on the loopback.
+add_executable(tribo_dds_tests unit/guarded_type_test.cpp unit/status_row_test.cpp unit/machine_key_test.cpp
+  unit/realtime_threads_test.cpp)
 target_link_libraries(tribo_dds_tests PRIVATE tribo_dds GTest::gtest_main)
 target_compile_definitions(tribo_dds_tests PRIVATE TRIBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(tribo_dds_tests DISCOVERY_TIMEOUT 30)

@@ -1,6 +1,7 @@
 #include "tribo/common/rt.hpp"
 
 #include <dirent.h>
+#include <linux/futex.h>
 #include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
@@ -10,9 +11,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
+#include <thread>
 
 namespace tribo {
 
@@ -79,6 +82,42 @@ namespace {
 std::mutex g_normal_mutex;
 std::vector<pid_t> g_normal_threads;  // threads that made themselves normal: promote_threads() leaves them
 
+// Whether a thread sleeps until notified, in a futex wait with no deadline (a condition variable's), read from
+// /proc/self/task/<tid>/syscall: "<nr> <uaddr> <op> <val> <timeout> ..." while it sleeps in a system call,
+// "running" while it runs.
+enum class Sleep { until_notified, otherwise, running };
+
+Sleep how_it_sleeps(pid_t tid) {
+  char path[64];
+  std::snprintf(path, sizeof(path), "/proc/self/task/%d/syscall", static_cast<int>(tid));
+  std::FILE* f = std::fopen(path, "r");
+  if (f == nullptr) return Sleep::otherwise;
+  char line[256] = {};
+  const bool read = std::fgets(line, sizeof(line), f) != nullptr;
+  std::fclose(f);
+  if (!read) return Sleep::otherwise;
+  if (std::strncmp(line, "running", 7) == 0) return Sleep::running;
+  long nr = -1;
+  unsigned long uaddr = 0, op = 0, val = 0, timeout = 0;
+  if (std::sscanf(line, "%ld %lx %lx %lx %lx", &nr, &uaddr, &op, &val, &timeout) != 5) return Sleep::otherwise;
+  const unsigned long cmd = op & FUTEX_CMD_MASK;
+  const bool wait = cmd == FUTEX_WAIT || cmd == FUTEX_WAIT_BITSET;
+  return nr == SYS_futex && wait && timeout == 0 ? Sleep::until_notified : Sleep::otherwise;
+}
+
+// A worker that sleeps until notified: seen so twice 2 ms apart (a thread that only waits for a lock does not
+// wait that long); one running at the first look is looked at again, up to 20 times.
+bool sleeps_until_notified(pid_t tid) {
+  int seen = 0;
+  for (int look = 0; look < 20 && seen < 2; ++look) {
+    const Sleep sleep = how_it_sleeps(tid);
+    if (sleep == Sleep::otherwise) return false;
+    if (sleep == Sleep::until_notified) ++seen;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return seen >= 2;
+}
+
 std::vector<pid_t> process_threads() {
   std::vector<pid_t> tids;
   if (DIR* d = opendir("/proc/self/task")) {
@@ -101,8 +140,20 @@ void promote_threads(const RtRequest& request, RtOutcome& out) {
   sched_param sp{};
   sp.sched_priority = request.fifo_priority;
   bool all = true;
+  const auto self = static_cast<pid_t>(syscall(SYS_gettid));
   for (pid_t tid : process_threads()) {
     if (std::find(normal.begin(), normal.end(), tid) != normal.end()) continue;
+    // Fast DDS 2.9's flow-controller threads (FlowControllerImpl::run) spin while a writer is removing a sample
+    // and sleep until notified otherwise. At SCHED_FIFO they never let that writer's thread run when it shares
+    // their CPU and priority: a controller spun at 95 % of its CPU from its start, its plant there starved (CI,
+    // 2026-12-24). Every thread that sleeps until notified stays SCHED_OTHER; one that polls, sleeps to a time
+    // or receives (the receive threads, the event thread, ours) is promoted.
+    // (A process that set SCHED_FIFO before its DDS set-up created them at SCHED_FIFO: they are demoted.)
+    if (tid != self && sleeps_until_notified(tid)) {
+      sched_param normal_sp{};
+      sched_setscheduler(tid, SCHED_OTHER, &normal_sp);
+      continue;
+    }
     all = sched_setscheduler(tid, SCHED_FIFO, &sp) == 0 && all;
   }
   out.fifo = all;

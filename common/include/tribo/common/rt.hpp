@@ -47,8 +47,9 @@ struct RtOutcome {
 
 // Setup only: applies what it can and reports the rest; never aborts the run.
 RtOutcome apply_realtime(const RtRequest& request);
-// Setup: SCHED_FIFO at request.fifo_priority for every thread of this process that has not made itself normal;
-// updates outcome (fifo, warnings).
+// Setup: SCHED_FIFO at request.fifo_priority for every thread of this process that has not made itself normal
+// and does not sleep until notified (a condition variable's wait with no deadline: Fast DDS's flow controllers,
+// which spin at times and so stay SCHED_OTHER, rt.cpp); updates outcome (fifo, warnings). Takes a few ms.
 void promote_threads(const RtRequest& request, RtOutcome& outcome);
 // Teardown: every thread of this process back to SCHED_OTHER.
 void demote_threads();
