@@ -236,6 +236,9 @@ int main(int argc, char** argv) {
                        "controller.force_limit_n (default 0.05)")
       ->check(CLI::Range(1e-4, 1.0));
   tune_cmd->add_flag("--no-notch", tune.no_notch, "on a two-mass axis, do not try a notch at its mode (PD alone)");
+  tune_cmd->add_flag("--highest-bandwidth", tune.highest_bandwidth,
+                     "on a two-mass axis, take the notch that allows the highest bandwidth, not the one whose loop "
+                     "amplifies a force on the table least");
 
   std::string keys_dir, keys_role, keys_protection = "encrypt";
   int keys_days = 365;

@@ -76,6 +76,7 @@ int run(const Options& o) {
   goals.gain_margin_db = o.gain_margin_db;
   goals.noise_share = o.noise_share;
   goals.notch = !o.no_notch;
+  goals.least_amplification = !o.highest_bandwidth;
   goals.force_limit_n = p.controller.axis.output.force_limit_n;
   const calibrate::Tuning t = calibrate::tune(axis, goals);
   const calibrate::Gains configured{p.controller.axis.gains.kp_n_per_m, p.controller.axis.gains.kd_n_s_per_m,
@@ -114,6 +115,7 @@ int run(const Options& o) {
     y << "# tribo tune, " << when << ": the PD gains for the axis (" << model.str() << ")\n"
       << "# " << describe(t.margins) << "\n"
       << "# limited by the " << t.limit << ": " << t.why << "\n"
+      << (t.choice.empty() ? "" : "# " + t.choice + "\n")
       << "# Use: --config <the scenario> --config " << (out / "tuned.yaml").string() << "\n"
       << "controller:\n";
     char line[1024];
@@ -159,12 +161,14 @@ int run(const Options& o) {
   const json result = {
       {"model", axis_json},
       {"goals", {{"phase_margin_deg", goals.phase_margin_deg}, {"gain_margin_db", goals.gain_margin_db},
-                 {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n}}},
+                 {"noise_share", goals.noise_share}, {"force_limit_n", goals.force_limit_n},
+                 {"least_amplification", goals.least_amplification}}},
       {"tuned", {{"kp_n_per_m", t.gains.kp_n_per_m}, {"kd_n_s_per_m", t.gains.kd_n_s_per_m}, {"alpha", t.alpha},
                  {"notch", {{"hz", t.gains.notch.hz}, {"zeta", t.gains.notch.zeta}, {"depth", t.gains.notch.depth}}},
                  {"margins", margins_json(t.margins)},
                  {"table_stuck_margins", t.stuck_checked ? margins_json(t.stuck_margins) : json(nullptr)},
-                 {"limit", t.limit}, {"why", t.why},
+                 {"limit", t.limit}, {"why", t.why}, {"choice", t.choice},
+                 {"amplification", {{"peak", t.amplification.peak}, {"hz", t.amplification.hz}}},
                  {"encoder_count_force_n", t.noise_n}}},
       {"windup", {{"breakaway_n", breakaway_n}, {"screw_windup_m", windup_m},
                   {"lead_stiffness_n_per_m", windup_m > 0.0 ? axis.stiffness_n_per_m : 0.0},
@@ -183,6 +187,7 @@ int run(const Options& o) {
   if (t.stuck_checked) {
     std::printf("table stuck: %s\n", describe(t.stuck_margins).c_str());
   }
+  if (!t.choice.empty()) std::printf("chosen: %s\n", t.choice.c_str());
   std::printf("limited by the %s: %s\nwritten: %s (tune.json, bode.csv%s)\n", t.limit.c_str(), t.why.c_str(),
               (out / "tuned.yaml").c_str(), warnings.empty() && tribo::monitor::have_gnuplot() ? ", bode.png" : "");
   return 0;

@@ -1,6 +1,7 @@
 #pragma once
 // `tribo tune`: the position loop's PD gains for the axis the parameters describe (calibrate/tuning.hpp), at the
-// highest bandwidth that keeps the margins asked on its sampled loop, with what limited it; written as a
+// highest bandwidth that keeps the margins asked on its sampled loop (on a two-mass axis with the notch whose loop
+// amplifies a force on the table least), with what limited it; written as a
 // configuration overlay the controller takes (tuned.yaml), with tune.json, bode.csv and bode.png, and the
 // configured gains' margins on the same model beside them.
 #include <optional>
@@ -20,6 +21,7 @@ struct Options {
   double gain_margin_db = 6.0;
   double noise_share = 0.05;      // one encoder count may move the command by this share of the force limit
   bool no_notch = false;          // a two-mass axis: the PD alone, no notch at its mode tried
+  bool highest_bandwidth = false; // a two-mass axis: the notch of the highest bandwidth, not of the least amplification
 };
 
 int run(const Options& options);

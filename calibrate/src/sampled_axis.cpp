@@ -13,28 +13,30 @@ using detail::Sampled;
 using detail::positive;
 bool non_negative(double v) { return std::isfinite(v) && v >= 0.0; }
 
-// The continuous model x' = A x + B u carried over the period, u_k acting from tau on.
-Sampled discretised(const AxisModel& a, const Eigen::MatrixXd& A, const Eigen::VectorXd& B) {
+// The continuous model x' = A x + B u + Bf f carried over the period, u_k acting from tau on, f_k from the sample.
+Sampled discretised(const AxisModel& a, const Eigen::MatrixXd& A, const Eigen::VectorXd& B, const Eigen::VectorXd& Bf) {
   const auto n = A.rows();
   // exp([[A, B], [0, 0]] t) = [[e^{At}, int_0^t e^{As} ds B], [0, 1]]
-  auto hold = [&](double t, Eigen::MatrixXd& e, Eigen::VectorXd& integral) {
+  auto hold = [&](double t, const Eigen::VectorXd& input, Eigen::MatrixXd& e, Eigen::VectorXd& integral) {
     Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 1, n + 1);
     M.topLeftCorner(n, n) = A * t;
-    M.topRightCorner(n, 1) = B * t;
+    M.topRightCorner(n, 1) = input * t;
     const Eigen::MatrixXd E = M.exp();
     e = E.topLeftCorner(n, n);
     integral = E.topRightCorner(n, 1);
   };
-  Eigen::MatrixXd e_rest, e_delay;
+  Eigen::MatrixXd e_rest, e_delay, e_period;
   Eigen::VectorXd int_rest, int_delay;
-  hold(a.period_s - a.delay_s, e_rest, int_rest);  // u_k from tau to T
-  hold(a.delay_s, e_delay, int_delay);             // u_{k-1} over the first tau
+  hold(a.period_s - a.delay_s, B, e_rest, int_rest);  // u_k from tau to T
+  hold(a.delay_s, B, e_delay, int_delay);             // u_{k-1} over the first tau
   Sampled d;
   d.phi = e_rest * e_delay;
   d.g0 = int_rest;
   d.g1 = e_rest * int_delay;
+  hold(a.period_s, Bf, e_period, d.gf);               // f_k over the period
   d.cy = Eigen::RowVectorXd::Zero(n);
   d.cv = Eigen::RowVectorXd::Zero(n);
+  d.ct = Eigen::RowVectorXd::Zero(n);
   return d;
 }
 
@@ -68,9 +70,10 @@ Sampled sample(const AxisModel& a) {
     A << 0, 1, 0, -b / m;
     Eigen::VectorXd B(2);
     B << 0, 1 / m;
-    Sampled d = discretised(a, A, B);
+    Sampled d = discretised(a, A, B, B);
     d.cy(0) = 1;
     d.cv(1) = 1;
+    d.ct(0) = 1;
     return d;
   }
   const double m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m, c = a.damping_n_s_per_m;
@@ -79,7 +82,7 @@ Sampled sample(const AxisModel& a) {
     A << 0, 1, -k / m1, -c / m1;
     Eigen::VectorXd B(2);
     B << 0, 1 / m1;
-    Sampled d = discretised(a, A, B);
+    Sampled d = discretised(a, A, B, Eigen::VectorXd::Zero(2));  // the held table takes the force
     if (!a.encoder_at_table) {
       d.cy(0) = 1;
       d.cv(1) = 1;
@@ -91,12 +94,14 @@ Sampled sample(const AxisModel& a) {
       -k / m1, -c / m1, k / m1, c / m1,  //
       0, 0, 0, 1,  //
       k / m2, c / m2, -k / m2, -(c + b) / m2;
-  Eigen::VectorXd B(4);
+  Eigen::VectorXd B(4), Bf(4);
   B << 0, 1 / m1, 0, 0;
-  Sampled d = discretised(a, A, B);
+  Bf << 0, 0, 0, 1 / m2;
+  Sampled d = discretised(a, A, B, Bf);
   const int at = a.encoder_at_table ? 2 : 0;
   d.cy(at) = 1;
   d.cv(at + 1) = 1;
+  d.ct(2) = 1;
   return d;
 }
 
@@ -112,6 +117,19 @@ std::complex<double> sampled_loop(const AxisModel& a, const Sampled& d, const Ga
   const auto [z, y, v] = sampled_response(a, d, w);
   const cd velocity = a.encoder_resolution_m > 0.0 ? y * (1.0 - 1.0 / z) / a.period_s : v;
   return (g.kp_n_per_m * y + g.kd_n_s_per_m * velocity) * notch_biquad(g.notch, a.period_s).at(w, a.period_s);
+}
+
+std::complex<double> sampled_disturbance(const AxisModel& a, const Sampled& d, const Gains& g, double w) {
+  const cd z = std::exp(cd(0.0, w * a.period_s));
+  const auto n = d.phi.rows();
+  const Eigen::RowVectorXcd velocity =
+      a.encoder_resolution_m > 0.0 ? (d.cy.cast<cd>() * ((1.0 - 1.0 / z) / a.period_s)).eval() : d.cv.cast<cd>();
+  const Eigen::RowVectorXcd k = (g.kp_n_per_m * d.cy.cast<cd>() + g.kd_n_s_per_m * velocity) *
+                                notch_biquad(g.notch, a.period_s).at(w, a.period_s);
+  const Eigen::MatrixXcd closed = z * Eigen::MatrixXcd::Identity(n, n) - d.phi.cast<cd>() +
+                                  (d.g0.cast<cd>() + d.g1.cast<cd>() / z) * k;
+  const Eigen::VectorXcd x = closed.partialPivLu().solve(d.gf.cast<cd>().eval());
+  return (d.ct.cast<cd>() * x)(0);
 }
 
 }  // namespace detail

@@ -153,6 +153,24 @@ constexpr int kSearchPoints = 1500;
 constexpr double kStep = 1.02;  // the bandwidth search's step
 }  // namespace
 
+double disturbance_amplification(const AxisModel& axis, const Gains& gains, double w) {
+  check(axis);
+  return std::abs(detail::sampled_disturbance(axis, sample(axis), gains, w)) * axis.moving_mass_kg() * w * w;
+}
+
+Amplification disturbance_peak(const AxisModel& axis, const Gains& gains) {
+  check(axis);
+  const Sampled d = sample(axis);
+  Amplification out;
+  for (const double hz : grid_hz(axis, kSearchPoints)) {
+    if (hz < 1.0) continue;
+    const double w = 2.0 * kPi * hz;
+    const double a = std::abs(detail::sampled_disturbance(axis, d, gains, w)) * axis.moving_mass_kg() * w * w;
+    if (a > out.peak) out = {a, hz};
+  }
+  return out;
+}
+
 Margins margins(const AxisModel& axis, const Gains& gains) {
   check(axis);
   return margins_on(axis, gains, 6000);
@@ -163,38 +181,51 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
   if (!positive(goals.force_limit_n) || !positive(goals.noise_share)) {
     throw std::invalid_argument("tune: the force limit and the noise share must be > 0");
   }
-  Tuning best;
-  double best_wc = 0.0;
   const double top = 2.0 * kPi * 0.5 * nyquist_hz(axis);
-  // Without a notch, and on a two-mass axis with one at its mode (if asked and below the Nyquist frequency).
+  // Without a notch, and on a two-mass axis with one at its mode (if asked and below the Nyquist frequency), of four
+  // widths and two depths: narrow ones cost the least phase below the mode, wide shallow ones the least where the
+  // axis with its table stuck rings.
   std::vector<NotchConfig> notches{NotchConfig{}};
   if (goals.notch && axis.two_mass() && axis.resonance_rad_s() < 0.9 * kPi / axis.period_s) {
-    // Three widths: a narrow deep one, and wider shallow ones that cost less phase below the mode, where the axis
-    // with its table stuck rings (on the ballscrew the tuner takes zeta 0.6, depth 0.3: 47 Hz).
-    for (const auto& [zeta, depth] : {std::pair{0.3, 0.15}, std::pair{0.6, 0.3}, std::pair{1.0, 0.3}}) {
-      NotchConfig at_mode;
-      at_mode.hz = axis.resonance_rad_s() / (2.0 * kPi);
-      at_mode.zeta = zeta;
-      at_mode.depth = depth;
-      notches.push_back(at_mode);
+    for (const double zeta : {0.25, 0.4, 0.6, 1.0}) {
+      for (const double depth : {0.3, 0.5}) {
+        NotchConfig at_mode;
+        at_mode.hz = axis.resonance_rad_s() / (2.0 * kPi);
+        at_mode.zeta = zeta;
+        at_mode.depth = depth;
+        notches.push_back(at_mode);
+      }
     }
   }
+  // Each notch at its highest bandwidth, of the PD zeros alpha.
+  struct Candidate {
+    double wc = 0.0, alpha = 0.0;
+    Gains gains;
+    Amplification amplification;
+  };
+  std::vector<Candidate> candidates;
   for (const NotchConfig& notch : notches) {
+    Candidate best_here;
     for (const double alpha : {1.5, 2.0, 2.5, 3.0, 4.0, 5.0}) {
       // Up from 0.2 Hz: the first bandwidth that keeps the goals (a low one may not cross over at all: viscous
       // friction holds the loop gain below 1), then on until one does not.
-      double wc = 0.0;
-      for (double w = 2.0 * kPi * 0.2; w < top; w *= kStep) {
+      // Five steps at a time, then one at a time from the last that kept them (the same grid).
+      auto ok = [&](double w) {
         const Gains g = pd_at(axis, w, alpha, notch);
-        const bool ok = noise_n(axis, g) <= goals.noise_share * goals.force_limit_n &&
-                        meets(margins_on(axis, g, kSearchPoints), goals) &&
-                        (!stuck_matters(axis) || meets_stuck(margins_on(stuck_of(axis), g, kSearchPoints), goals));
-        if (ok) {
+        return noise_n(axis, g) <= goals.noise_share * goals.force_limit_n &&
+               meets(margins_on(axis, g, kSearchPoints), goals) &&
+               (!stuck_matters(axis) || meets_stuck(margins_on(stuck_of(axis), g, kSearchPoints), goals));
+      };
+      const double five = std::pow(kStep, 5);
+      double wc = 0.0;
+      for (double w = 2.0 * kPi * 0.2; w < top; w *= five) {
+        if (ok(w)) {
           wc = w;
         } else if (wc > 0.0) {
           break;
         }
       }
+      for (double w = wc * kStep; wc > 0.0 && w < top && ok(w); w *= kStep) wc = w;
       if (wc == 0.0) continue;
       // The search's grid is coarser than the final one: step down until the final one agrees.
       auto keeps = [&](double at) {
@@ -204,16 +235,56 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
       };
       while (wc > 2.0 * kPi * 0.2 && !keeps(wc)) wc /= kStep;
       if (!keeps(wc)) continue;
-      if (wc > best_wc) {
-        best_wc = wc;
-        best.alpha = alpha;
-        best.gains = pd_at(axis, wc, alpha, notch);
-      }
+      if (wc > best_here.wc) best_here = {wc, alpha, pd_at(axis, wc, alpha, notch), {}};
     }
+    if (best_here.wc == 0.0) continue;
+    best_here.amplification = disturbance_peak(axis, best_here.gains);
+    candidates.push_back(best_here);
   }
-  if (best_wc == 0.0) {
+  if (candidates.empty()) {
     throw std::invalid_argument("tune: no PD gains keep the margins asked even at 0.2 Hz: check the model (its "
                                 "delay against its period, above all)");
+  }
+  // The highest bandwidth; or, of the notches (a filter, not a gain), the one whose loop amplifies a force on the
+  // table least, friction's where the compensation leaves it (ties: the higher bandwidth).
+  auto widest = std::max_element(candidates.begin(), candidates.end(),
+                                 [](const Candidate& a, const Candidate& b) { return a.wc < b.wc; });
+  auto chosen = widest;
+  if (goals.least_amplification) {
+    chosen = std::min_element(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+      return a.amplification.peak < b.amplification.peak ||
+             (a.amplification.peak == b.amplification.peak && a.wc > b.wc);
+    });
+  }
+  Tuning best;
+  const double best_wc = chosen->wc;
+  best.alpha = chosen->alpha;
+  best.gains = chosen->gains;
+  best.amplification = chosen->amplification;
+  if (candidates.size() > 1) {
+    auto notch_name = [](const NotchConfig& n) {
+      char s[64];
+      if (n.on()) {
+        std::snprintf(s, sizeof s, "the notch of zeta %.2g, depth %.2g", n.zeta, n.depth);
+      } else {
+        std::snprintf(s, sizeof s, "the PD alone");
+      }
+      return std::string(s);
+    };
+    char choice[400];
+    if (chosen == widest) {
+      std::snprintf(choice, sizeof choice, "of %zu notches each at its highest bandwidth, %s: the highest (%.1f Hz), "
+                    "its loop amplifying a force on the table %.2f times a free mass's at its peak (%.0f Hz)",
+                    candidates.size(), notch_name(chosen->gains.notch).c_str(),
+                    margins(axis, chosen->gains).crossover_hz, chosen->amplification.peak, chosen->amplification.hz);
+    } else {
+      std::snprintf(choice, sizeof choice, "of %zu notches each at its highest bandwidth, %s: its loop amplifies a "
+                    "force on the table least, %.2f times a free mass's at its peak (%.0f Hz); the highest "
+                    "bandwidth, %.1f Hz with %s, %.2f", candidates.size(), notch_name(chosen->gains.notch).c_str(),
+                    chosen->amplification.peak, chosen->amplification.hz, margins(axis, widest->gains).crossover_hz,
+                    notch_name(widest->gains.notch).c_str(), widest->amplification.peak);
+    }
+    best.choice = choice;
   }
   best.margins = margins(axis, best.gains);
   best.noise_n = noise_n(axis, best.gains);

@@ -4,6 +4,8 @@
 // margin and rings up at 1.25 of it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -154,6 +156,111 @@ TEST(Tuning, ANotchAtTheModeRaisesTheBandwidthAndTheLoopStaysStableWithTheTableS
   }
   EXPECT_LT(residual_m(a, scaled(0.9 * lo), true), 1e-6);
   EXPECT_GT(residual_m(a, scaled(1.1 * lo), true), 1e-3);
+}
+
+namespace {
+// The table's steady response to a force on it, f_k = sin(w kT) held over each period, the PD closed around the
+// axis every period (the command taking effect the model's delay late, velocity by differences of the encoder's
+// position as tribo tune takes it): the two masses integrated with RK4 at 20 us, the controller's notch, the
+// response's amplitude at w by correlation over the last whole periods, against a free mass: |x_2| m w^2.
+double simulated_amplification(const AxisModel& a, const Gains& g, double hz) {
+  const double w = 2.0 * M_PI * hz, m1 = a.motor_mass_kg, m2 = a.table_mass_kg, k = a.stiffness_n_per_m,
+               c = a.damping_n_s_per_m;
+  double x1 = 0, v1 = 0, x2 = 0, v2 = 0, u_before = 0.0, y_before = 0.0, re = 0.0, im = 0.0;
+  control::NotchFilter notch(g.notch, a.period_s);
+  auto integrate = [&](double dt, double u, double f) {
+    const int n = std::max(1, static_cast<int>(std::ceil(dt / 20e-6)));
+    const double h = dt / n;
+    for (int i = 0; i < n; ++i) {
+      auto d = [&](const std::array<double, 4>& s) {
+        const double screw = k * (s[0] - s[2]) + c * (s[1] - s[3]);
+        return std::array<double, 4>{s[1], (u - screw) / m1, s[3], (screw + f - a.viscous_n_s_per_m * s[3]) / m2};
+      };
+      const std::array<double, 4> s0{x1, v1, x2, v2};
+      auto plus = [](std::array<double, 4> s, const std::array<double, 4>& ds, double t) {
+        for (int j = 0; j < 4; ++j) s[j] += t * ds[j];
+        return s;
+      };
+      const auto k1 = d(s0), k2 = d(plus(s0, k1, h / 2)), k3 = d(plus(s0, k2, h / 2)), k4 = d(plus(s0, k3, h));
+      for (int j = 0; j < 4; ++j) {
+        const double step = h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
+        (j == 0 ? x1 : j == 1 ? v1 : j == 2 ? x2 : v2) += step;
+      }
+    }
+  };
+  const int samples = 4000;
+  const int periods_kept = static_cast<int>(std::floor(2000 * a.period_s * hz));  // whole periods of the last 2 s
+  const int first_kept = samples - static_cast<int>(std::lround(periods_kept / (hz * a.period_s)));
+  for (int i = 0; i < samples; ++i) {
+    const double t = i * a.period_s, y = x1;
+    const double v = (y - y_before) / a.period_s;
+    y_before = y;
+    const double u = notch.step(-g.kp_n_per_m * y - g.kd_n_s_per_m * v);
+    const double f = std::sin(w * t);
+    if (i >= first_kept) {
+      re += x2 * std::cos(w * t);
+      im += x2 * std::sin(w * t);
+    }
+    integrate(a.delay_s, u_before, f);
+    integrate(a.period_s - a.delay_s, u, f);
+    u_before = u;
+  }
+  const double amplitude = 2.0 * std::hypot(re, im) / (samples - first_kept);
+  return amplitude * a.moving_mass_kg() * w * w;
+}
+}  // namespace
+
+// The loop's amplification of a force on the table (friction's) is the simulated axis's, below the loop's
+// bandwidth, at its hump and at the mode.
+TEST(Tuning, TheAmplificationOfAForceOnTheTableIsTheSimulatedAxiss) {
+  AxisModel a = ballscrew();
+  a.delay_s = 100e-6;
+  a.encoder_resolution_m = 0.5e-6;
+  const calibrate::Tuning t = calibrate::tune(a, {});
+  for (const double hz : {5.0, 30.0, 65.0, 120.0, 165.0}) {
+    const double model = calibrate::disturbance_amplification(a, t.gains, 2.0 * M_PI * hz);
+    const double simulated = simulated_amplification(a, t.gains, hz);
+    std::printf("%.0f Hz: model %.4f, simulated %.4f\n", hz, model, simulated);
+    EXPECT_NEAR(model, simulated, 0.02 * simulated) << hz << " Hz";
+  }
+  const calibrate::Amplification peak = calibrate::disturbance_peak(a, t.gains);
+  EXPECT_NEAR(peak.peak, t.amplification.peak, 1e-12);
+  EXPECT_GE(peak.peak, calibrate::disturbance_amplification(a, t.gains, 2.0 * M_PI * peak.hz * 1.05));
+  EXPECT_GE(peak.peak, calibrate::disturbance_amplification(a, t.gains, 2.0 * M_PI * peak.hz / 1.05));
+}
+
+// Of the notches, each at its highest bandwidth, tune() takes the one whose loop amplifies a force on the table
+// least; asked for the highest bandwidth, the widest. On a rigid table there is nothing to choose.
+TEST(Tuning, OnATwoMassAxisTheNotchIsTheOneThatAmplifiesAForceOnTheTableLeast) {
+  AxisModel a = ballscrew();
+  a.delay_s = 100e-6;
+  a.encoder_resolution_m = 0.5e-6;
+  calibrate::TuneGoals widest_goals;
+  widest_goals.least_amplification = false;
+  const calibrate::Tuning least = calibrate::tune(a, {}), widest = calibrate::tune(a, widest_goals);
+  std::printf("least: %.1f Hz, zeta %.2f depth %.2f, peak %.3f at %.0f Hz; widest: %.1f Hz, zeta %.2f depth %.2f, "
+              "peak %.3f at %.0f Hz\n%s\n", least.margins.crossover_hz, least.gains.notch.zeta, least.gains.notch.depth,
+              least.amplification.peak, least.amplification.hz, widest.margins.crossover_hz, widest.gains.notch.zeta,
+              widest.gains.notch.depth, widest.amplification.peak, widest.amplification.hz, least.choice.c_str());
+  ASSERT_TRUE(least.gains.notch.on());
+  EXPECT_LT(least.amplification.peak, widest.amplification.peak);
+  EXPECT_LE(least.margins.crossover_hz, widest.margins.crossover_hz);
+  EXPECT_GE(least.margins.phase_margin_deg, 45.0);
+  EXPECT_GE(least.margins.gain_margin_db, 6.0);
+  EXPECT_GE(least.stuck_margins.gain_margin_db, 6.0);
+  EXPECT_NE(least.choice.find("least"), std::string::npos) << least.choice;
+  // The PD alone, each notch's own best: none amplifies less than the one taken.
+  calibrate::TuneGoals pd_alone;
+  pd_alone.notch = false;
+  EXPECT_LT(least.amplification.peak, calibrate::tune(a, pd_alone).amplification.peak);
+
+  AxisModel rigid;
+  rigid.table_mass_kg = 20.0;
+  rigid.delay_s = 100e-6;
+  const calibrate::Tuning r_least = calibrate::tune(rigid, {}), r_widest = calibrate::tune(rigid, widest_goals);
+  EXPECT_EQ(r_least.gains.kp_n_per_m, r_widest.gains.kp_n_per_m);
+  EXPECT_EQ(r_least.gains.kd_n_s_per_m, r_widest.gains.kd_n_s_per_m);
+  EXPECT_TRUE(r_least.choice.empty());
 }
 
 TEST(Tuning, ARigidTableIsLimitedByTheDelayAndACoarseEncoderByItsNoise) {

@@ -19,9 +19,12 @@
 // The rule: the PD's zero at w_c / alpha (Kd / Kp = alpha / w_c), Kp from |L(j w_c)| = 1 on the rigid mass; for
 // each alpha in 1.5 .. 5 the highest w_c whose closed loop is stable with every crossover's phase margin and every
 // -180 degree crossing's gain margin kept, and the command noise of one encoder count below its share of the force
-// limit; the best of them. What stopped w_c from rising is the limit reported: the resonance (the margin lost at
-// or near the axial mode, or one a rigid table of the same mass would keep), the delay (the phase margin a rigid
-// table loses too), or the encoder's noise.
+// limit; the best of them. On a two-mass axis so for the PD alone and with each of eight notches at the mode, and
+// of those the one whose loop amplifies a force on the table least (friction's, disturbance_peak): at the highest
+// bandwidth (47 Hz on the ballscrew) the loop had a hump at 60-70 Hz that let a Stribeck dip's table slip there,
+// and the circle's G was 12.4 um where the least amplification's (38.9 Hz) was 7.6 (docs/circle.md). What stopped
+// w_c from rising is the limit reported: the resonance (the margin lost at or near the axial mode, or one a rigid
+// table of the same mass would keep), the delay (the phase margin a rigid table loses too), or the encoder's noise.
 // Setup only: pure functions, may allocate.
 #include <complex>
 #include <string>
@@ -66,6 +69,19 @@ std::complex<double> sampled_plant_response(const AxisModel& axis, double w_rad_
 // The closed loop's largest pole magnitude: below 1 it is stable.
 double spectral_radius(const AxisModel& axis, const Gains& gains);
 
+// A force on the table (friction's, at the nut and the guides) with the loop closed: the table's response against
+// a free mass of the axis's whole moving mass, |x_2 / f| m w^2 at w (0 at rest under the PD's stiffness; above the
+// loop's bandwidth 1, and m / m_2 above a two-mass axis's mode, where the table moves alone). Its peak is how much
+// the loop amplifies the friction that the compensation leaves: a hump above 1 near where a Stribeck dip's negative
+// damping would excite the table.
+double disturbance_amplification(const AxisModel& axis, const Gains& gains, double w_rad_s);
+struct Amplification {
+  double peak = 0.0;
+  double hz = 0.0;
+};
+// The peak over 1 Hz .. the Nyquist frequency.
+Amplification disturbance_peak(const AxisModel& axis, const Gains& gains);
+
 struct Margins {
   double crossover_hz = 0.0;         // the first gain crossover (|L| falls through 1)
   double phase_margin_deg = 0.0;     // the least over every gain crossover
@@ -83,6 +99,9 @@ struct TuneGoals {
   double force_limit_n = 1000.0;     // the controller's
   double noise_share = 0.05;         // one encoder count may move the command by this share of the limit
   bool notch = true;                 // on a two-mass axis also try a notch at its mode (common/notch.hpp)
+  // Of the notches, each at its highest bandwidth, the one whose loop amplifies a force on the table least
+  // (disturbance_peak); false: the one with the highest bandwidth.
+  bool least_amplification = true;
 };
 
 struct Tuning {
@@ -94,6 +113,8 @@ struct Tuning {
   std::string limit;                 // "resonance", "delay" or "encoder noise"
   std::string why;                   // a sentence: what the next step up would have broken, by how much
   double noise_n = 0.0;              // the command's step for one encoder count, N (0 without an encoder)
+  Amplification amplification;       // of the gains chosen (disturbance_peak)
+  std::string choice;                // with notches to choose from: which one and why, beside the widest
 };
 // Throws std::invalid_argument for a model that is not one (non-positive masses, negative stiffness, ...).
 Tuning tune(const AxisModel& axis, const TuneGoals& goals);
