@@ -4,6 +4,7 @@
 // tune --model` reads it) and identify.png.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdio>
@@ -78,7 +79,14 @@ int run_identify(const Options& o) {
     std::ofstream(fs::path(o.out_dir) / "identify.json") << summary.dump(2) << "\n";
     return 2;
   }
-  const auto response = calibrate::measure_response(excitation, run.commands(), run.positions(), 1);
+  // The periods in which the plant skipped a tick or missed a command are left out of the averaging.
+  const std::vector<char>& disturbed = run.disturbed();
+  const auto left_out = static_cast<int>(std::count(disturbed.begin() + 1, disturbed.end(), 1));
+  if (left_out > 0) {
+    spdlog::warn("identify: {} of {} periods left out: the plant skipped a tick or missed a command in them", left_out,
+                 c.periods - 1);
+  }
+  const auto response = calibrate::measure_response(excitation, run.commands(), run.positions(), 1, disturbed);
   calibrate::AxisModel given;
   given.period_s = period_s;
   given.encoder_at_table = params.plant.feedback == plant::Feedback::table;
@@ -114,7 +122,7 @@ int run_identify(const Options& o) {
   summary["rigid"] = fit_json(rigid);
   summary["excitation"] = {{"lines", excitation.lines().size()}, {"lo_hz", excitation.line_hz(0)},
                            {"hi_hz", excitation.line_hz(excitation.lines().size() - 1)}, {"periods", c.periods},
-                           {"speed_mps", c.speed_mps}};
+                           {"speed_mps", c.speed_mps}, {"periods_left_out", left_out}};
   json warnings = json::array();
   if (tribo::monitor::have_gnuplot()) tribo::monitor::run_gnuplot(o.out_dir, "identify.gp", plot(), warnings);
   summary["warnings"] = warnings;

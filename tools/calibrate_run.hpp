@@ -42,6 +42,11 @@ class Progress {
     publish();
     return u;
   }
+  // RT-safe if the scan's is.
+  template <typename S = Scan, std::enable_if_t<calibrate::detail::observes<S>::value, int> = 0>
+  void observe(const PlantReading& s) noexcept {
+    scan_.observe(s);
+  }
   // RT-safe.
   void abort(const char* reason) noexcept {
     scan_.abort(reason);

@@ -143,14 +143,19 @@ double Multisine::at(long n) const noexcept {
 }
 
 std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<double>& u, const std::vector<double>& y,
-                                       int skip_periods) {
+                                       int skip_periods, const std::vector<char>& disturbed) {
   const int n = e.period_samples();
   const std::size_t periods = std::min(u.size(), y.size()) / static_cast<std::size_t>(n);
   const std::size_t first = static_cast<std::size_t>(std::max(1, skip_periods));
-  if (periods < first + 2) {
-    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
+  auto kept = [&](std::size_t p) { return p >= first && (p >= disturbed.size() || disturbed[p] == 0); };
+  std::size_t used = 0;
+  for (std::size_t p = first; p < periods; ++p) used += kept(p) ? 1 : 0;
+  if (used < 2) {
+    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient in which "
+                                "the plant kept its clock and its commands (" + std::to_string(used) + " of " +
+                                std::to_string(periods > first ? periods - first : 0) +
+                                "): run again with more --periods, or on a quieter host");
   }
-  const std::size_t used = periods - first;
   std::vector<FrfPoint> out;
   for (std::size_t li = 0; li < e.lines().size(); ++li) {
     const int k = e.lines()[li];
@@ -158,6 +163,7 @@ std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<dou
     cd u_sum = 0.0, y_sum = 0.0;
     std::vector<cd> each;
     for (std::size_t p = first; p < periods; ++p) {
+      if (!kept(p)) continue;
       cd up = 0.0, dy = 0.0;
       for (int s = 0; s < n; ++s) {
         const std::size_t at = p * static_cast<std::size_t>(n) + static_cast<std::size_t>(s);
@@ -276,6 +282,21 @@ IdentifyRun::IdentifyRun(const IdentifyConfig& c, const Multisine& excitation, d
   samples_ = static_cast<long>(c.periods) * excitation.period_samples();
   u_.reserve(static_cast<std::size_t>(samples_));
   y_.reserve(static_cast<std::size_t>(samples_));
+  disturbed_.assign(static_cast<std::size_t>(c.periods), 0);
+}
+
+// RT-safe: no allocation (disturbed_ sized at setup).
+void IdentifyRun::observe(const PlantReading& s) noexcept {
+  const bool excited = excited_ > 0 && excited_ < samples_;  // the period this sample's step records into
+  if (seen_ && excited) {
+    const double dt_s = 1e-9 * static_cast<double>(s.sample_time_ns - last_.sample_time_ns);
+    const bool clock = std::fabs(dt_s - period_s_) > 0.5 * period_s_ || s.seq != last_.seq + 1;
+    if (clock || s.commands_missed > last_.commands_missed) {
+      disturbed_[static_cast<std::size_t>(excited_ / excitation_.period_samples())] = 1;
+    }
+  }
+  seen_ = true;
+  last_ = s;
 }
 
 // RT-safe.

@@ -4,12 +4,17 @@
 // delay, and a rigid table's mass, against the values the simulation was given.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
 
 #include "tribo/calibrate/identify.hpp"
+#include "tribo/calibrate/run.hpp"
+#include "tribo/params/params.hpp"
+#include "tribo/plant/config.hpp"
 #include "tribo/plant/table_model.hpp"
+#include "tribo/plant/virtual_plant.hpp"
 
 using namespace tribo;
 using tribo::calibrate::AxisModel;
@@ -107,4 +112,82 @@ TEST(Identify, TablesOfOtherStiffnessAndMassAndARigidOne) {
   const calibrate::AxisFit fit = calibrate::fit_axis(calibrate::measure_response(e, u, y, 1), given(false, 0.0), false);
   EXPECT_NEAR(fit.model.moving_mass_kg(), 20.0, 0.05 * 20.0);
   EXPECT_NEAR(fit.model.delay_s, 0.5e-3, 0.1e-3);
+}
+
+namespace {
+// The virtual plant, stalled as a busy host stalls a live one: before every `every`-th read of the windows given, the
+// table runs on for 3 periods whose samples never reach the identification (its command held that long).
+class StallingPlant final : public PlantInterface {
+ public:
+  StallingPlant(plant::VirtualPlant& plant, std::vector<std::pair<long, long>> windows, long every)
+      : plant_(plant), windows_(std::move(windows)), every_(every) {}
+  bool read(PlantReading& s, double timeout_s) override {
+    for (const auto& [from, to] : windows_) {
+      if (reads_ >= from && reads_ < to && (reads_ - from) % every_ == 0) plant_.skip(3);
+    }
+    ++reads_;
+    return plant_.read(s, timeout_s);
+  }
+  void write(double force_n, bool enable) override { plant_.write(force_n, enable); }
+  const char* why_not() const noexcept override { return ""; }
+  std::optional<std::pair<ProfileSet, double>> truth() override { return plant_.truth(); }
+  void publish_measured(const ProfileSet& p) override { plant_.publish_measured(p); }
+
+ private:
+  plant::VirtualPlant& plant_;
+  std::vector<std::pair<long, long>> windows_;
+  long every_, reads_ = 0;
+};
+}  // namespace
+
+// `tribo calibrate identify`'s run on the two-mass ballscrew through the plant interface, the plant stalled every
+// 50 ms through two of its seven periods: those two are found (the sample clock's jumps) and left out of the
+// averaging, and the fit is within 5 % of the axis; averaged in, they move it further.
+TEST(Identify, PeriodsInWhichThePlantStalledAreLeftOut) {
+  Params p;
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew.yaml", p);
+  load_params_yaml(std::string(TRIBO_SOURCE_DIR) + "/config/ballscrew-two-mass.yaml", p);
+  const calibrate::Multisine e(1000, kPeriod, 10.0, 450.0, 80, 0.1 * p.controller.axis.output.force_limit_n);
+  calibrate::IdentifyConfig c;
+  c.speed_mps = 0.02;
+  c.kp_n_per_m = p.controller.axis.gains.kp_n_per_m;
+  c.kd_n_s_per_m = p.controller.axis.gains.kd_n_s_per_m;
+  c.force_limit_n = p.controller.axis.output.force_limit_n;
+  c.travel_min_m = p.plant.travel_min_m;
+  c.travel_max_m = p.plant.travel_max_m;
+  struct Result {
+    calibrate::AxisFit fit;
+    std::vector<char> disturbed;
+  };
+  auto identify = [&](bool stalls, bool leave_out) {
+    plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant),
+                            p.plant.initial_position_m, 100e-6);
+    calibrate::IdentifyRun run(c, e, kPeriod, p.plant.initial_position_m);
+    // Read 0 samples the start; the acceleration to 20 mm/s at 0.5 m/s^2 takes 40 reads, then the excitation's
+    // periods of 1000 (a stall costs the identification no read: the periods stay where they are).
+    std::vector<std::pair<long, long>> windows;
+    if (stalls) windows = {{41 + 2 * 1000 + 25, 41 + 3 * 1000}, {41 + 4 * 1000 + 25, 41 + 5 * 1000}};
+    StallingPlant plant(emu, windows, 50);
+    calibrate::run_scan(run, plant);
+    EXPECT_FALSE(run.failed()) << run.failure();
+    const std::vector<char> none;
+    const auto response =
+        calibrate::measure_response(e, run.commands(), run.positions(), 1, leave_out ? run.disturbed() : none);
+    return Result{calibrate::fit_axis(response, given(false, p.plant.encoder_resolution_m), true), run.disturbed()};
+  };
+  const Result calm = identify(false, true), left_out = identify(true, true), averaged = identify(true, false);
+  auto off = [](const Result& r) {
+    return std::max(std::fabs(r.fit.model.moving_mass_kg() / 20.0 - 1.0), std::fabs(r.fit.resonance_hz / 150.0 - 1.0));
+  };
+  for (const auto* r : {&calm, &left_out, &averaged}) {
+    std::printf("mass %.3f kg, mode %.2f Hz, delay %.0f us, residual %.2f dB; periods left out %ld\n",
+                r->fit.model.moving_mass_kg(), r->fit.resonance_hz, 1e6 * r->fit.model.delay_s, r->fit.rms_db,
+                std::count(r->disturbed.begin(), r->disturbed.end(), 1));
+  }
+  EXPECT_EQ(std::count(calm.disturbed.begin(), calm.disturbed.end(), 1), 0);
+  EXPECT_EQ(left_out.disturbed, (std::vector<char>{0, 0, 1, 0, 1, 0, 0}));
+  EXPECT_LT(off(left_out), 0.05);
+  EXPECT_NEAR(left_out.fit.model.delay_s, calm.fit.model.delay_s, 1e-3);
+  EXPECT_GT(off(averaged), off(left_out));
+  EXPECT_GT(averaged.fit.rms_db, left_out.fit.rms_db);
 }

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "tribo/calibrate/tuning.hpp"
+#include "tribo/common/plant_interface.hpp"
 
 namespace tribo::calibrate {
 
@@ -52,10 +53,12 @@ struct FrfPoint {
 };
 
 // u and y: the command and the encoder's position of each sample, from the first sample of a period of the
-// excitation; the first `skip_periods` (the transient) are left out. Throws std::invalid_argument with fewer than two
-// periods left.
+// excitation; the first `skip_periods` (the transient) are left out, and each period p with disturbed[p] != 0 (the
+// plant skipped a tick or missed a command in it: IdentifyRun::disturbed()). Throws std::invalid_argument with fewer
+// than two periods left.
 std::vector<FrfPoint> measure_response(const Multisine& excitation, const std::vector<double>& u,
-                                       const std::vector<double>& y, int skip_periods);
+                                       const std::vector<double>& y, int skip_periods,
+                                       const std::vector<char>& disturbed = {});
 
 struct AxisFit {
   AxisModel model;              // the axis fitted (the period and the encoder flags as given)
@@ -92,6 +95,10 @@ class IdentifyRun {
   // room, backward) and reserves. Throws std::invalid_argument saying what to fix.
   IdentifyRun(const IdentifyConfig& config, const Multisine& excitation, double period_s, double start_m);
 
+  // RT-safe: the whole sample, before its step: a period of the excitation in which the plant's clock jumped (ticks
+  // skipped: its sample time more than half a period off the period, or its sequence number past the next one) or
+  // the plant applied no fresh command (commands_missed rose) is disturbed: its sampled response is not the axis's.
+  void observe(const PlantReading& sample) noexcept;
   // RT-safe: one plant sample in, the force to command out.
   double step(double t_s, double position_m, double velocity_mps, double applied_force_n) noexcept;
   void abort(const char* reason) noexcept;
@@ -104,6 +111,8 @@ class IdentifyRun {
   // Read after finished(): the command and position of every sample at speed, from the excitation's first.
   const std::vector<double>& commands() const noexcept { return u_; }
   const std::vector<double>& positions() const noexcept { return y_; }
+  // Per period of the excitation: 1 where the plant skipped a tick or missed a command (observe()).
+  const std::vector<char>& disturbed() const noexcept { return disturbed_; }
   const Multisine& excitation() const noexcept { return excitation_; }
 
  private:
@@ -119,6 +128,9 @@ class IdentifyRun {
   long samples_ = 0;       // of the whole excited cruise
   double progress_ = 0.0;
   std::vector<double> u_, y_;
+  std::vector<char> disturbed_;  // per period of the excitation
+  bool seen_ = false;            // a sample observed before this one
+  PlantReading last_;
 };
 
 }  // namespace tribo::calibrate

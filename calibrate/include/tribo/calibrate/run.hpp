@@ -9,11 +9,23 @@
 // ownership strength is above the calibration's). RT-safe if the plant's read() and write() are, and the scan's
 // step(). Returns the table time taken, s.
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 #include "tribo/common/plant_interface.hpp"
 #include "tribo/common/time.hpp"
 
 namespace tribo::calibrate {
+
+namespace detail {
+// A scan that looks at the whole sample before its step (IdentifyRun: whether the plant kept its clock and its
+// commands) has observe(const PlantReading&).
+template <typename S, typename = void>
+struct observes : std::false_type {};
+template <typename S>
+struct observes<S, std::void_t<decltype(std::declval<S&>().observe(std::declval<const PlantReading&>()))>>
+    : std::true_type {};
+}  // namespace detail
 
 struct RunLimits {
   double max_s = 1e5;             // table time after which the scan is stopped, s
@@ -40,6 +52,7 @@ double run_scan(Scan& scan, PlantInterface& plant, const RunLimits& limits = {})
     } else if (ns_to_s(last_ns - t0_ns) > limits.max_s) {
       scan.abort("the run reached its time limit");
     }
+    if constexpr (detail::observes<Scan>::value) scan.observe(s);
     const double u = scan.step(ns_to_s(s.sample_time_ns), s.position_m, s.velocity_mps,
                                s.applied_force_n);
     plant.write(u, !scan.finished());
