@@ -79,14 +79,22 @@ int run_identify(const Options& o) {
     std::ofstream(fs::path(o.out_dir) / "identify.json") << summary.dump(2) << "\n";
     return 2;
   }
-  // The periods in which the plant skipped a tick or missed a command are left out of the averaging.
-  const std::vector<char>& disturbed = run.disturbed();
-  const auto left_out = static_cast<int>(std::count(disturbed.begin() + 1, disturbed.end(), 1));
+  // The periods in which the plant skipped a tick or missed a command are left out of the averaging (all but the
+  // least disturbed, if fewer than two were not).
+  const std::vector<int>& disturbance = run.disturbance();
+  const std::vector<char> kept = calibrate::averaged_periods(disturbance, 1);
+  const auto left_out = static_cast<int>(std::count(kept.begin() + 1, kept.end(), 0));
+  const auto disturbed_kept = static_cast<int>(
+      std::count_if(disturbance.begin() + 1, disturbance.end(), [](int d) { return d > 0; })) - left_out;
   if (left_out > 0) {
     spdlog::warn("identify: {} of {} periods left out: the plant skipped a tick or missed a command in them", left_out,
                  c.periods - 1);
   }
-  const auto response = calibrate::measure_response(excitation, run.commands(), run.positions(), 1, disturbed);
+  if (disturbed_kept > 0) {
+    spdlog::warn("identify: {} disturbed periods averaged all the same (fewer than two were not): the fit may be off; "
+                 "run again on a quieter host", disturbed_kept);
+  }
+  const auto response = calibrate::measure_response(excitation, run.commands(), run.positions(), 1, kept);
   calibrate::AxisModel given;
   given.period_s = period_s;
   given.encoder_at_table = params.plant.feedback == plant::Feedback::table;
@@ -122,7 +130,8 @@ int run_identify(const Options& o) {
   summary["rigid"] = fit_json(rigid);
   summary["excitation"] = {{"lines", excitation.lines().size()}, {"lo_hz", excitation.line_hz(0)},
                            {"hi_hz", excitation.line_hz(excitation.lines().size() - 1)}, {"periods", c.periods},
-                           {"speed_mps", c.speed_mps}, {"periods_left_out", left_out}};
+                           {"speed_mps", c.speed_mps}, {"periods_left_out", left_out},
+                           {"disturbed_periods_averaged", disturbed_kept}};
   json warnings = json::array();
   if (tribo::monitor::have_gnuplot()) tribo::monitor::run_gnuplot(o.out_dir, "identify.gp", plot(), warnings);
   summary["warnings"] = warnings;

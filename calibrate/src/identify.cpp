@@ -143,19 +143,14 @@ double Multisine::at(long n) const noexcept {
 }
 
 std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<double>& u, const std::vector<double>& y,
-                                       int skip_periods, const std::vector<char>& disturbed) {
+                                       int skip_periods, const std::vector<char>& keep) {
   const int n = e.period_samples();
   const std::size_t periods = std::min(u.size(), y.size()) / static_cast<std::size_t>(n);
   const std::size_t first = static_cast<std::size_t>(std::max(1, skip_periods));
-  auto kept = [&](std::size_t p) { return p >= first && (p >= disturbed.size() || disturbed[p] == 0); };
+  auto kept = [&](std::size_t p) { return p >= first && (p >= keep.size() || keep[p] != 0); };
   std::size_t used = 0;
   for (std::size_t p = first; p < periods; ++p) used += kept(p) ? 1 : 0;
-  if (used < 2) {
-    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient in which "
-                                "the plant kept its clock and its commands (" + std::to_string(used) + " of " +
-                                std::to_string(periods > first ? periods - first : 0) +
-                                "): run again with more --periods, or on a quieter host");
-  }
+  if (used < 2) throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
   std::vector<FrfPoint> out;
   for (std::size_t li = 0; li < e.lines().size(); ++li) {
     const int k = e.lines()[li];
@@ -185,6 +180,17 @@ std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<dou
     out.push_back(f);
   }
   return out;
+}
+
+std::vector<char> averaged_periods(const std::vector<int>& disturbance, int skip_periods) {
+  const std::size_t first = static_cast<std::size_t>(std::max(1, skip_periods));
+  std::vector<char> keep(disturbance.size(), 0);
+  if (disturbance.size() <= first) return keep;
+  std::vector<int> sorted(disturbance.begin() + static_cast<std::ptrdiff_t>(first), disturbance.end());
+  std::sort(sorted.begin(), sorted.end());
+  const int most = sorted.size() >= 2 ? sorted[1] : sorted[0];  // 0 when two or more are undisturbed
+  for (std::size_t p = first; p < disturbance.size(); ++p) keep[p] = disturbance[p] <= most ? 1 : 0;
+  return keep;
 }
 
 AxisFit fit_axis(const std::vector<FrfPoint>& response, const AxisModel& given, bool two_mass) {
@@ -282,17 +288,24 @@ IdentifyRun::IdentifyRun(const IdentifyConfig& c, const Multisine& excitation, d
   samples_ = static_cast<long>(c.periods) * excitation.period_samples();
   u_.reserve(static_cast<std::size_t>(samples_));
   y_.reserve(static_cast<std::size_t>(samples_));
-  disturbed_.assign(static_cast<std::size_t>(c.periods), 0);
+  disturbance_.assign(static_cast<std::size_t>(c.periods), 0);
 }
 
-// RT-safe: no allocation (disturbed_ sized at setup).
+// RT-safe: no allocation (disturbance_ sized at setup).
 void IdentifyRun::observe(const PlantReading& s) noexcept {
   const bool excited = excited_ > 0 && excited_ < samples_;  // the period this sample's step records into
   if (seen_ && excited) {
     const double dt_s = 1e-9 * static_cast<double>(s.sample_time_ns - last_.sample_time_ns);
-    const bool clock = std::fabs(dt_s - period_s_) > 0.5 * period_s_ || s.seq != last_.seq + 1;
-    if (clock || s.commands_missed > last_.commands_missed) {
-      disturbed_[static_cast<std::size_t>(excited_ / excitation_.period_samples())] = 1;
+    // Ticks lost since the last sample: skipped by the clock, samples lost on the way, or commands the plant missed
+    // (a tick skipped is also a command missed: the most of the three, not their sum).
+    const double skipped = std::round(dt_s / period_s_) - 1.0;
+    const double lost_samples = s.seq > last_.seq ? static_cast<double>(s.seq - last_.seq - 1) : 0.0;
+    const double missed = s.commands_missed > last_.commands_missed
+                              ? static_cast<double>(s.commands_missed - last_.commands_missed) : 0.0;
+    const double lost = std::max({0.0, skipped, lost_samples, missed});
+    if (lost > 0.0) {
+      int& d = disturbance_[static_cast<std::size_t>(excited_ / excitation_.period_samples())];
+      d = static_cast<int>(std::min(1e6, d + lost));
     }
   }
   seen_ = true;

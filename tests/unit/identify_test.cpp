@@ -157,7 +157,7 @@ TEST(Identify, PeriodsInWhichThePlantStalledAreLeftOut) {
   c.travel_max_m = p.plant.travel_max_m;
   struct Result {
     calibrate::AxisFit fit;
-    std::vector<char> disturbed;
+    std::vector<int> disturbance;
   };
   auto identify = [&](bool stalls, bool leave_out) {
     plant::VirtualPlant emu(plant::emulator_config_from(p.plant, p.rt.period_s), plant_profile(p.plant),
@@ -170,24 +170,33 @@ TEST(Identify, PeriodsInWhichThePlantStalledAreLeftOut) {
     StallingPlant plant(emu, windows, 50);
     calibrate::run_scan(run, plant);
     EXPECT_FALSE(run.failed()) << run.failure();
-    const std::vector<char> none;
-    const auto response =
-        calibrate::measure_response(e, run.commands(), run.positions(), 1, leave_out ? run.disturbed() : none);
-    return Result{calibrate::fit_axis(response, given(false, p.plant.encoder_resolution_m), true), run.disturbed()};
+    const std::vector<char> all;
+    const auto response = calibrate::measure_response(e, run.commands(), run.positions(), 1,
+                                                      leave_out ? calibrate::averaged_periods(run.disturbance(), 1) : all);
+    return Result{calibrate::fit_axis(response, given(false, p.plant.encoder_resolution_m), true), run.disturbance()};
   };
   const Result calm = identify(false, true), left_out = identify(true, true), averaged = identify(true, false);
   auto off = [](const Result& r) {
     return std::max(std::fabs(r.fit.model.moving_mass_kg() / 20.0 - 1.0), std::fabs(r.fit.resonance_hz / 150.0 - 1.0));
   };
   for (const auto* r : {&calm, &left_out, &averaged}) {
-    std::printf("mass %.3f kg, mode %.2f Hz, delay %.0f us, residual %.2f dB; periods left out %ld\n",
-                r->fit.model.moving_mass_kg(), r->fit.resonance_hz, 1e6 * r->fit.model.delay_s, r->fit.rms_db,
-                std::count(r->disturbed.begin(), r->disturbed.end(), 1));
+    std::printf("mass %.3f kg, mode %.2f Hz, delay %.0f us, residual %.2f dB\n", r->fit.model.moving_mass_kg(),
+                r->fit.resonance_hz, 1e6 * r->fit.model.delay_s, r->fit.rms_db);
   }
-  EXPECT_EQ(std::count(calm.disturbed.begin(), calm.disturbed.end(), 1), 0);
-  EXPECT_EQ(left_out.disturbed, (std::vector<char>{0, 0, 1, 0, 1, 0, 0}));
+  EXPECT_EQ(calm.disturbance, std::vector<int>(7, 0));
+  // 20 stalls of 3 ticks in each of periods 2 and 4.
+  EXPECT_EQ(left_out.disturbance, (std::vector<int>{0, 0, 60, 0, 60, 0, 0}));
   EXPECT_LT(off(left_out), 0.05);
   EXPECT_NEAR(left_out.fit.model.delay_s, calm.fit.model.delay_s, 1e-3);
   EXPECT_GT(off(averaged), off(left_out));
   EXPECT_GT(averaged.fit.rms_db, left_out.fit.rms_db);
+}
+
+// Which periods are averaged: the undisturbed ones while there are two; else the least disturbed.
+TEST(Identify, TheUndisturbedPeriodsAreAveragedOrElseTheLeastDisturbed) {
+  using V = std::vector<char>;
+  EXPECT_EQ(calibrate::averaged_periods({0, 0, 3, 0, 1, 0, 0}, 1), (V{0, 1, 0, 1, 0, 1, 1}));
+  EXPECT_EQ(calibrate::averaged_periods({9, 4, 3, 0, 1, 5, 1}, 1), (V{0, 0, 0, 1, 1, 0, 1}));
+  EXPECT_EQ(calibrate::averaged_periods({0, 2, 2, 2}, 1), (V{0, 1, 1, 1}));
+  EXPECT_EQ(calibrate::averaged_periods({0, 0, 0}, 1), (V{0, 1, 1}));
 }

@@ -53,12 +53,15 @@ struct FrfPoint {
 };
 
 // u and y: the command and the encoder's position of each sample, from the first sample of a period of the
-// excitation; the first `skip_periods` (the transient) are left out, and each period p with disturbed[p] != 0 (the
-// plant skipped a tick or missed a command in it: IdentifyRun::disturbed()). Throws std::invalid_argument with fewer
-// than two periods left.
+// excitation; the first `skip_periods` (the transient) are left out, and each period p with kept[p] == 0 (where kept
+// has one: averaged_periods()). Throws std::invalid_argument with fewer than two periods left.
 std::vector<FrfPoint> measure_response(const Multisine& excitation, const std::vector<double>& u,
                                        const std::vector<double>& y, int skip_periods,
-                                       const std::vector<char>& disturbed = {});
+                                       const std::vector<char>& kept = {});
+// Which periods to average, from each period's disturbance (IdentifyRun::disturbance(): ticks the plant skipped or
+// commands it missed in it): after the first skip_periods, the undisturbed ones if there are two or more, else the
+// two least disturbed and every one no more disturbed than the second of them.
+std::vector<char> averaged_periods(const std::vector<int>& disturbance, int skip_periods);
 
 struct AxisFit {
   AxisModel model;              // the axis fitted (the period and the encoder flags as given)
@@ -95,9 +98,9 @@ class IdentifyRun {
   // room, backward) and reserves. Throws std::invalid_argument saying what to fix.
   IdentifyRun(const IdentifyConfig& config, const Multisine& excitation, double period_s, double start_m);
 
-  // RT-safe: the whole sample, before its step: a period of the excitation in which the plant's clock jumped (ticks
-  // skipped: its sample time more than half a period off the period, or its sequence number past the next one) or
-  // the plant applied no fresh command (commands_missed rose) is disturbed: its sampled response is not the axis's.
+  // RT-safe: the whole sample, before its step: each tick the plant's clock jumped (skipped ticks: its sample time
+  // past the period by half of one or more, or its sequence number past the next one) and each command it missed
+  // (commands_missed) disturbs the period of the excitation it falls in: its sampled response is not the axis's.
   void observe(const PlantReading& sample) noexcept;
   // RT-safe: one plant sample in, the force to command out.
   double step(double t_s, double position_m, double velocity_mps, double applied_force_n) noexcept;
@@ -111,8 +114,8 @@ class IdentifyRun {
   // Read after finished(): the command and position of every sample at speed, from the excitation's first.
   const std::vector<double>& commands() const noexcept { return u_; }
   const std::vector<double>& positions() const noexcept { return y_; }
-  // Per period of the excitation: 1 where the plant skipped a tick or missed a command (observe()).
-  const std::vector<char>& disturbed() const noexcept { return disturbed_; }
+  // Per period of the excitation: the ticks the plant skipped and the commands it missed in it (observe()).
+  const std::vector<int>& disturbance() const noexcept { return disturbance_; }
   const Multisine& excitation() const noexcept { return excitation_; }
 
  private:
@@ -128,7 +131,7 @@ class IdentifyRun {
   long samples_ = 0;       // of the whole excited cruise
   double progress_ = 0.0;
   std::vector<double> u_, y_;
-  std::vector<char> disturbed_;  // per period of the excitation
+  std::vector<int> disturbance_;  // per period of the excitation
   bool seen_ = false;            // a sample observed before this one
   PlantReading last_;
 };
