@@ -67,6 +67,7 @@ class Tables {
       out[a] = tribo::dds::AxisReport{s.position_m, s.velocity_mps, s.applied_force_n, s.true_friction_n,
                                       s.fault_flags, s.answered_seq, s.command_latency_ns, s.commands_missed,
                                       s.commands_rejected, emus_[a].command_source()};
+      out[a].true_position_m = s.true_position_m;
     }
     return true;
   }

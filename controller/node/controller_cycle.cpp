@@ -182,6 +182,7 @@ bool ControllerNode::step_axis(std::uint32_t i, std::int64_t start_ns, std::uint
   sample.followed_origin_ns = axis.origin_in_ns.load(std::memory_order_relaxed);
   sample.followed_c_hat = axis.c_hat_in.load(std::memory_order_relaxed);
   sample.true_friction_n = in_state.true_friction_n();
+  sample.true_position_m = in_state.true_position_m();
   sample.command_latency_ns = in_state.command_latency_ns();
   sample.commands_missed = in_state.commands_missed();
   sample.plant_fault_flags = in_state.fault_flags();

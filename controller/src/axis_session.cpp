@@ -94,6 +94,7 @@ void AxisSession::fill_row(SessionStep& r, const SessionSample& s) const noexcep
   row.c_hat = r.out.c_hat;
   row.applied_force_n = r.in.applied_force_n;
   row.true_friction_n = s.true_friction_n;
+  row.true_position_m = s.true_position_m;
   row.saturated = r.out.saturated;
   row.input_valid = r.out.input_valid;
   row.plant_command_latency_ns = s.command_latency_ns;

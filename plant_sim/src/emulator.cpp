@@ -109,6 +109,7 @@ PlantSample PlantEmulator::sample(std::int64_t t_ns) noexcept {
   }
   s.applied_force_n = span_s > 0.0 ? impulse_n_s_ / span_s : guard_.force_n();
   s.true_friction_n = table_.friction_force_n(guard_.force_n());
+  s.true_position_m = table_.table_position_m();
   s.fault_flags = guard_.fault_flags();
   s.answered_seq = guard_.answered_seq();
   s.command_latency_ns = guard_.command_latency_ns();

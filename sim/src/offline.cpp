@@ -74,6 +74,7 @@ const control::SessionStep& OfflineLoop::cycle(unsigned a) noexcept {
   s.applied_force_n = sample_.applied_force_n;
   s.command_source = written_[a] != 0 ? kTwinControllerId : 0;
   s.true_friction_n = sample_.true_friction_n;
+  s.true_position_m = table_m_[a];
   s.commands_missed = sample_.commands_missed;
   s.plant_fault_flags = sample_.fault_flags;
   step_ = session.step(s);

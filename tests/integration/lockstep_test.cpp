@@ -4,7 +4,9 @@
 // consistent samples, the states, the positions, forces and c^ to the last bit. The columns that differ are the
 // timing, the resources, the writer ids and the plant's sequence numbers and clock (docs/lockstep.md).
 #include <cmath>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "harness.hpp"
 #include "tribo/monitor/record.hpp"
@@ -20,6 +22,7 @@ struct Scenario {
   const char* name;
   std::vector<std::string> args;  // --config and --set for both runs
   unsigned axes;
+  bool two_mass = false;           // read at its motor: the table's own position is not the encoder's
 };
 void PrintTo(const Scenario& s, std::ostream* os) { *os << s.name; }
 
@@ -74,6 +77,7 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
   auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
   auto num = [](auto v) { return static_cast<double>(v); };
   std::size_t compared = 0;
+  bool table_apart = false;
   for (std::size_t j = 0; j < n; ++j) {
     const RecordRow& l = rows[j];
     const RecordRow& t = twin_rows[j];
@@ -92,6 +96,7 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
         {"c_hat", {l.c_hat, t.c_hat}},
         {"applied_force_n", {l.applied_force_n, t.applied_force_n}},
         {"true_friction_n", {l.true_friction_n, t.true_friction_n}},
+        {"true_position_m", {l.true_position_m, t.true_position_m}},
         {"saturated", {num(l.saturated), num(t.saturated)}},
         {"input_valid", {num(l.input_valid), num(t.input_valid)}},
         {"plant_fault_flags", {num(l.plant_fault_flags), num(t.plant_fault_flags)}},
@@ -109,13 +114,28 @@ TEST_P(LockstepTwin, ALockstepRunOverDdsRecordsEveryTickAndIsTheOfflineTwinRowFo
                                            << " in the twin";
     }
     ++compared;
+    if (sc.two_mass && j >= k0) table_apart = table_apart || l.true_position_m != l.position_m;
   }
-  std::cout << "[figure] " << compared << " rows equal to the twin's, bit for bit, in 20 columns\n";
+  std::cout << "[figure] " << compared << " rows equal to the twin's, bit for bit, in 21 columns\n";
+  // The report reads the circle at the table as well where the plant knows the table's own position apart from the
+  // encoder's (a simulated two-mass axis read at its motor); on a rigid table they are one.
+  EXPECT_EQ(table_apart, sc.two_mass);
+  if (sc.two_mass) {
+    std::ifstream in(dir / "live" / "summary.json");
+    const auto summary = nlohmann::json::parse(in);
+    ASSERT_TRUE(summary.contains("circle"));
+    ASSERT_TRUE(summary.contains("circle_at_table"));
+    EXPECT_NE(summary["circle_at_table"]["circular_deviation_um"], summary["circle"]["circular_deviation_um"]);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Scenarios, LockstepTwin,
     ::testing::Values(Scenario{"paper", {}, 1},
                       // With the sensor's noise: its generator draws once per sample from the start, in both.
-                      Scenario{"circle", {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml"}, 2}),
+                      Scenario{"circle", {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml"}, 2},
+                      Scenario{"two_mass_circle",
+                               {"--config", "config/ballscrew.yaml", "--config", "config/ballscrew-two-mass.yaml",
+                                "--config", "config/xy-circle.yaml", "--set", "reference.feed_mps=0.1"},  // a revolution
+                               2, true}),
     [](const ::testing::TestParamInfo<Scenario>& i) { return std::string(i.param.name); });

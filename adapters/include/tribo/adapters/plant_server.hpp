@@ -14,6 +14,7 @@
 //   void note_published(std::uint64_t seq, std::int64_t at_ns);
 //   const guard::CommandGuard& guard(unsigned axis) const;
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "tribo.h"
@@ -43,6 +44,7 @@ struct AxisReport {
   std::uint64_t commands_missed = 0;
   std::uint64_t commands_rejected = 0;
   std::uint64_t command_source = 0;
+  double true_position_m = std::numeric_limits<double>::quiet_NaN();  // the table's own; NaN where not known
 };
 
 // What a plant server needs of its process: the DDS endpoints and the reporter, made by the main.
@@ -145,6 +147,7 @@ class PlantServer {
       out.velocity_mps(r.velocity_mps);
       out.applied_force_n(r.applied_force_n);
       out.true_friction_n(r.true_friction_n);
+      out.true_position_m(r.true_position_m);
       out.fault_flags(r.fault_flags);
       out.answered_seq(r.answered_seq);
       out.command_latency_ns(r.command_latency_ns);

@@ -66,6 +66,7 @@ inline constexpr double kNotKnown = std::numeric_limits<double>::quiet_NaN();
   X(double, c_hat, c_hat, same, 0.0)                                                                         \
   X(double, applied_force_n, applied_force_n, same, 0.0)                                                     \
   X(double, true_friction_n, true_friction_n, same, kNotKnown)  /* NaN: the plant does not know it */        \
+  X(double, true_position_m, true_position_m, same, kNotKnown)  /* the table's own (a ballbar's), or NaN */  \
   X(bool, saturated, saturated, same, false)                                                                 \
   X(bool, input_valid, input_valid, same, true)                                                              \
   X(std::int64_t, plant_command_latency_ns, plant_command_latency_us, us, kNotMeasuredNs)                    \

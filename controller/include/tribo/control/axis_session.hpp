@@ -74,6 +74,7 @@ struct SessionSample {
   double followed_c_hat = std::numeric_limits<double>::quiet_NaN();
   // What the plant reports of this axis, passed on into the status row.
   double true_friction_n = kNotKnown;
+  double true_position_m = kNotKnown;
   std::int64_t command_latency_ns = kNotMeasuredNs;
   std::uint64_t commands_missed = 0;
   std::uint32_t plant_fault_flags = 0;

@@ -44,6 +44,7 @@ struct PlantSample {
   double velocity_mps = 0.0;
   double applied_force_n = 0.0;   // mean over (previous sample, this sample]
   double true_friction_n = 0.0;
+  double true_position_m = 0.0;   // the table's own (on a two-mass axis read at the motor, not the encoder's)
   std::uint32_t fault_flags = 0;
   std::uint64_t answered_seq = 0;
   std::int64_t command_latency_ns = -1;
