@@ -150,7 +150,9 @@ std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<dou
   auto kept = [&](std::size_t p) { return p >= first && (p >= keep.size() || keep[p] != 0); };
   std::size_t used = 0;
   for (std::size_t p = first; p < periods; ++p) used += kept(p) ? 1 : 0;
-  if (used < 2) throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
+  if (used < 2) {
+    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
+  }
   std::vector<FrfPoint> out;
   for (std::size_t li = 0; li < e.lines().size(); ++li) {
     const int k = e.lines()[li];

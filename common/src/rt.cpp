@@ -105,17 +105,17 @@ Sleep how_it_sleeps(pid_t tid) {
   return nr == SYS_futex && wait && timeout == 0 ? Sleep::until_notified : Sleep::otherwise;
 }
 
-// A worker that sleeps until notified: seen so twice 2 ms apart (a thread that only waits for a lock does not
-// wait that long); one running at the first look is looked at again, up to 20 times.
+// A worker that sleeps until notified: seen so twice in up to ten looks 2 ms apart (a thread that only waits for a
+// lock does not wait that long, and a worker may be at work at one look), before it is seen three times otherwise.
 bool sleeps_until_notified(pid_t tid) {
-  int seen = 0;
-  for (int look = 0; look < 20 && seen < 2; ++look) {
+  int notified = 0, otherwise = 0;
+  for (int look = 0; look < 10 && notified < 2 && otherwise < 3; ++look) {
     const Sleep sleep = how_it_sleeps(tid);
-    if (sleep == Sleep::otherwise) return false;
-    if (sleep == Sleep::until_notified) ++seen;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    notified += sleep == Sleep::until_notified ? 1 : 0;
+    otherwise += sleep == Sleep::otherwise ? 1 : 0;
+    if (notified < 2 && otherwise < 3) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  return seen >= 2;
+  return notified >= 2;
 }
 
 std::vector<pid_t> process_threads() {

@@ -140,8 +140,8 @@ TEST(LiveLoop, TwoAxesFollowTheCircleTickByTickAndTheReportGivesItsCircularTestL
   // A rigid table: its encoder reads the table itself, up to its counts and noise (the plant's own position of the
   // table, the report's circle at the table, is without them).
   ASSERT_TRUE(s_live.contains("circle_at_table"));
-  EXPECT_NEAR(s_live["circle_at_table"]["circular_deviation_um"].get<double>(), c["circular_deviation_um"].get<double>(),
-              2.0);
+  const double g_table = s_live["circle_at_table"]["circular_deviation_um"];
+  EXPECT_NEAR(g_table, c["circular_deviation_um"].get<double>(), 2.0);
   // Like the offline twin: the same scenario, in lockstep so this host's stalls do not count (the sensor's noise
   // draws differ: the live run samples before it drives); a wrong axis or a missing feedforward is many times off.
   const double g_live = c["circular_deviation_um"], g_off = s_off["circle"]["circular_deviation_um"];

@@ -136,6 +136,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Scenario{"circle", {"--config", "config/ballscrew.yaml", "--config", "config/xy-circle.yaml"}, 2},
                       Scenario{"two_mass_circle",
                                {"--config", "config/ballscrew.yaml", "--config", "config/ballscrew-two-mass.yaml",
-                                "--config", "config/xy-circle.yaml", "--set", "reference.feed_mps=0.1"},  // a revolution
+                                // 0.1 m/s: a whole revolution in the 6 s
+                                "--config", "config/xy-circle.yaml", "--set", "reference.feed_mps=0.1"},
                                2, true}),
     [](const ::testing::TestParamInfo<Scenario>& i) { return std::string(i.param.name); });

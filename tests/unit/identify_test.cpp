@@ -171,8 +171,8 @@ TEST(Identify, PeriodsInWhichThePlantStalledAreLeftOut) {
     calibrate::run_scan(run, plant);
     EXPECT_FALSE(run.failed()) << run.failure();
     const std::vector<char> all;
-    const auto response = calibrate::measure_response(e, run.commands(), run.positions(), 1,
-                                                      leave_out ? calibrate::averaged_periods(run.disturbance(), 1) : all);
+    const std::vector<char> kept = leave_out ? calibrate::averaged_periods(run.disturbance(), 1) : all;
+    const auto response = calibrate::measure_response(e, run.commands(), run.positions(), 1, kept);
     return Result{calibrate::fit_axis(response, given(false, p.plant.encoder_resolution_m), true), run.disturbance()};
   };
   const Result calm = identify(false, true), left_out = identify(true, true), averaged = identify(true, false);

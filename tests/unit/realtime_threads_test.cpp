@@ -64,7 +64,7 @@ TEST(RealtimeThreads, AFlowControllersThreadStaysNormalWhileTheReceiveThreadsAnd
   rt.lock_memory = false;
   sched_param probe{};
   probe.sched_priority = rt.fifo_priority;
-  if (sched_setscheduler(0, SCHED_FIFO, &probe) != 0) GTEST_SKIP() << "SCHED_FIFO refused here (needs root or CAP_SYS_NICE)";
+  if (sched_setscheduler(0, SCHED_FIFO, &probe) != 0) GTEST_SKIP() << "SCHED_FIFO refused (needs root or CAP_SYS_NICE)";
   probe.sched_priority = 0;
   sched_setscheduler(0, SCHED_OTHER, &probe);
 
