@@ -272,15 +272,18 @@ Tuning tune(const AxisModel& axis, const TuneGoals& goals) {
       return std::string(s);
     };
     char choice[400];
+    const std::size_t with_notch = static_cast<std::size_t>(std::count_if(
+        candidates.begin(), candidates.end(), [](const Candidate& c) { return c.gains.notch.on(); }));
+    const char* pd_alone = with_notch < candidates.size() ? "the PD alone and " : "";
     if (chosen == widest) {
-      std::snprintf(choice, sizeof choice, "of %zu notches each at its highest bandwidth, %s: the highest (%.1f Hz), "
-                    "its loop amplifying a force on the table %.2f times a free mass's at its peak (%.0f Hz)",
-                    candidates.size(), notch_name(chosen->gains.notch).c_str(),
+      std::snprintf(choice, sizeof choice, "of %s%zu notches, each at its highest bandwidth, %s: the highest (%.1f "
+                    "Hz), its loop amplifying a force on the table %.2f times a free mass's at its peak (%.0f Hz)",
+                    pd_alone, with_notch, notch_name(chosen->gains.notch).c_str(),
                     margins(axis, chosen->gains).crossover_hz, chosen->amplification.peak, chosen->amplification.hz);
     } else {
-      std::snprintf(choice, sizeof choice, "of %zu notches each at its highest bandwidth, %s: its loop amplifies a "
+      std::snprintf(choice, sizeof choice, "of %s%zu notches, each at its highest bandwidth, %s: its loop amplifies a "
                     "force on the table least, %.2f times a free mass's at its peak (%.0f Hz); the highest "
-                    "bandwidth, %.1f Hz with %s, %.2f", candidates.size(), notch_name(chosen->gains.notch).c_str(),
+                    "bandwidth, %.1f Hz with %s, %.2f", pd_alone, with_notch, notch_name(chosen->gains.notch).c_str(),
                     chosen->amplification.peak, chosen->amplification.hz, margins(axis, widest->gains).crossover_hz,
                     notch_name(widest->gains.notch).c_str(), widest->amplification.peak);
     }
