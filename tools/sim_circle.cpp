@@ -65,17 +65,13 @@ int compare_circle(const Params& base, const std::string& out_dir, double delay_
     validate(run);
     // The record, and the same rows as a ballbar on the table reads them: a two-mass axis read at the motor has
     // its screw's wind-up between the encoder and the table, which the encoder's circle does not show.
-    std::vector<monitor::RecordRow> rows, table_rows;
+    std::vector<monitor::RecordRow> rows;
     rows.reserve(static_cast<std::size_t>(run.run.axes * run.run.duration_s / run.rt.period_s) + 1);
-    table_rows.reserve(rows.capacity());
     OfflineLoop loop(run, plant_profile(run.plant), controller_profile(run), delay_s);
-    loop.run([&](const monitor::RecordRow& r, const control::AxisController&) {
-      rows.push_back(r);
-      table_rows.push_back(r);
-      table_rows.back().position_m = loop.table_position_m(r.axis);
-    });
+    loop.run([&](const monitor::RecordRow& r, const control::AxisController&) { rows.push_back(r); });
     std::string why;
-    const auto test = monitor::circle_test(table_rows, why);
+    const auto table_rows = monitor::rows_at_table(rows);  // the twin knows the table's position: never nullopt
+    const auto test = monitor::circle_test(*table_rows, why);
     const auto at_encoder = monitor::circle_test(rows, why);
     if (!test || !at_encoder) {
       throw std::invalid_argument("circle comparison: " + why + " (reference.shape=circle, run.axes >= 2)");

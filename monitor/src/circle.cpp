@@ -59,6 +59,15 @@ std::optional<Circle> fit_circle(const std::vector<double>& x, const std::vector
   return c;
 }
 
+std::optional<std::vector<RecordRow>> rows_at_table(const std::vector<RecordRow>& rows) {
+  std::vector<RecordRow> table = rows;
+  for (RecordRow& r : table) {
+    if (!std::isfinite(r.true_position_m)) return std::nullopt;
+    r.position_m = r.true_position_m;
+  }
+  return table;
+}
+
 std::optional<CircleTest> circle_test(const std::vector<RecordRow>& rows, std::string& why, std::uint32_t x_axis,
                                       std::uint32_t y_axis, double polar_step_deg) {
   // One point per tick with both axes: Y's row joined to X's by the plant sample time.

@@ -81,16 +81,10 @@ json write_report(const std::string& dir_str) {
     summary["circle"] = circle_json(*circle);
     write_polar_csv((dir / "circle.csv").string(), *circle);
     // A simulated plant knows its table's own position: the circle as a ballbar on the table reads it, beside the
-    // encoder's, where the two differ (a two-mass axis read at its motor, whose encoder leads by the wind-up).
-    std::vector<RecordRow> table = rows;
-    bool known = true, differs = false;
-    for (RecordRow& r : table) {
-      known = known && std::isfinite(r.true_position_m);
-      differs = differs || r.true_position_m != r.position_m;
-      r.position_m = r.true_position_m;
-    }
+    // encoder's.
     std::string table_why;
-    const std::optional<CircleTest> at_table = known && differs ? circle_test(table, table_why) : std::nullopt;
+    const auto table = rows_at_table(rows);
+    const std::optional<CircleTest> at_table = table ? circle_test(*table, table_why) : std::nullopt;
     if (at_table) summary["circle_at_table"] = circle_json(*at_table);
   }
   json warnings = json::array();

@@ -31,6 +31,14 @@ AxisModel ballscrew() {
   return a;
 }
 
+// The same as tribo tune takes it: 100 us of delay, the velocity by differences of a 0.5 um encoder.
+AxisModel ballscrew_as_tuned() {
+  AxisModel a = ballscrew();
+  a.delay_s = 100e-6;
+  a.encoder_resolution_m = 0.5e-6;
+  return a;
+}
+
 // The largest |x - target| over the last 0.2 s of 1.5 s, the loop run every period on the simulated axis (its
 // command taking effect the model's delay after the sample and held, as the lockstep plant does; the velocity the
 // model's own, or the position's difference over the period for a model with an encoder), from a 1 mm step.
@@ -124,9 +132,7 @@ TEST(Tuning, OnTheTwoMassBallscrewItKeepsTheMarginsAndTheTrueAxisAgrees) {
 // the free axis's margin can still ring the stuck one up. The stuck model's stability boundary is the simulated
 // stuck axis's: settled at 0.9 of it, ringing at 1.1.
 TEST(Tuning, ANotchAtTheModeRaisesTheBandwidthAndTheLoopStaysStableWithTheTableStuck) {
-  AxisModel a = ballscrew();  // as tribo tune takes it: 100 us of delay, the velocity by differences
-  a.delay_s = 100e-6;
-  a.encoder_resolution_m = 0.5e-6;
+  const AxisModel a = ballscrew_as_tuned();
   calibrate::TuneGoals pd_alone;
   pd_alone.notch = false;
   const calibrate::Tuning with = calibrate::tune(a, {}), without = calibrate::tune(a, pd_alone);
@@ -213,9 +219,7 @@ double simulated_amplification(const AxisModel& a, const Gains& g, double hz) {
 // The loop's amplification of a force on the table (friction's) is the simulated axis's, below the loop's
 // bandwidth, at its hump and at the mode.
 TEST(Tuning, TheAmplificationOfAForceOnTheTableIsTheSimulatedAxiss) {
-  AxisModel a = ballscrew();
-  a.delay_s = 100e-6;
-  a.encoder_resolution_m = 0.5e-6;
+  const AxisModel a = ballscrew_as_tuned();
   const calibrate::Tuning t = calibrate::tune(a, {});
   for (const double hz : {5.0, 30.0, 65.0, 120.0, 165.0}) {
     const double model = calibrate::disturbance_amplification(a, t.gains, 2.0 * M_PI * hz);
@@ -232,9 +236,7 @@ TEST(Tuning, TheAmplificationOfAForceOnTheTableIsTheSimulatedAxiss) {
 // Of the notches, each at its highest bandwidth, tune() takes the one whose loop amplifies a force on the table
 // least; asked for the highest bandwidth, the widest. On a rigid table there is nothing to choose.
 TEST(Tuning, OnATwoMassAxisTheNotchIsTheOneThatAmplifiesAForceOnTheTableLeast) {
-  AxisModel a = ballscrew();
-  a.delay_s = 100e-6;
-  a.encoder_resolution_m = 0.5e-6;
+  const AxisModel a = ballscrew_as_tuned();
   calibrate::TuneGoals widest_goals;
   widest_goals.least_amplification = false;
   const calibrate::Tuning least = calibrate::tune(a, {}), widest = calibrate::tune(a, widest_goals);

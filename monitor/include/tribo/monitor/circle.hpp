@@ -60,6 +60,11 @@ struct CircleTest {
 std::optional<CircleTest> circle_test(const std::vector<RecordRow>& rows, std::string& why, std::uint32_t x_axis = 0,
                                       std::uint32_t y_axis = 1, double polar_step_deg = 0.5);
 
+// The record as a ballbar on the table reads it: each row's position the table's own (true_position_m, which a
+// simulated plant reports; on a two-mass axis read at its motor the encoder leads it by the screw's wind-up).
+// nullopt where a row does not know it (a real plant's).
+std::optional<std::vector<RecordRow>> rows_at_table(const std::vector<RecordRow>& rows);
+
 // summary.json's "circle": the figures in um, the glitches, and the fitted circles.
 nlohmann::json circle_json(const CircleTest& test);
 // The polar plot's data: angle_deg, radial_error_um per line, with a header.
