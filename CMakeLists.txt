@@ -213,7 +213,7 @@ add_library(tribo_calibrate_plant STATIC tools/calibrate_plant.cpp)
 target_include_directories(tribo_calibrate_plant PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_calibrate_plant PUBLIC tribo_dds_plant tribo_plant tribo_params)
 add_executable(tribo tools/tribo_main.cpp tools/up.cpp tools/supervisor.cpp tools/requests.cpp tools/bench.cpp tools/bench_sweeps.cpp
-                     tools/bench_floors.cpp tools/live_client.cpp tools/chaos.cpp
+                     tools/bench_floors.cpp tools/bench_switch.cpp tools/live_client.cpp tools/chaos.cpp
                      tools/soak.cpp)
 target_include_directories(tribo PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo PRIVATE tribo_params tribo_report tribo_dds tribo_calibrate_tool tribo_calibrate_plant

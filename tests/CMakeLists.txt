@@ -23,7 +23,8 @@ add_executable(tribo_unit_tests
   unit/mcap_test.cpp
   unit/live_server_test.cpp
   unit/offline_session_test.cpp
-  unit/friction_map_test.cpp unit/speed_sweep_test.cpp ${CMAKE_SOURCE_DIR}/tools/sim_family.cpp)
+  unit/friction_map_test.cpp unit/speed_sweep_test.cpp ${CMAKE_SOURCE_DIR}/tools/sim_family.cpp
+  unit/switch_floor_test.cpp ${CMAKE_SOURCE_DIR}/tools/bench_switch.cpp)
 target_include_directories(tribo_unit_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(tribo_unit_tests PRIVATE tribo_control tribo_plant tribo_drive tribo_virtual_drive tribo_report tribo_calibrate tribo_sim tribo_live
   GTest::gtest_main)

@@ -34,10 +34,12 @@ int run_axes_bench(const LatencyBenchOptions& options, const std::vector<int>& a
 // ticks per second of wall time, how many ticks timed out without their command, status rows lost.
 int run_lockstep_bench(const LatencyBenchOptions& options, const std::vector<int>& axes);
 
-// `tribo bench fleet`: N machines of `axes` axes on this host (tribo up --machines N: each its own plant,
-// controller and monitor), for each N, between two runs of one machine alone: each machine's tick round against
-// the alone runs' (their mean p50), its misses and its status rows lost. Prints the table and whether every
-// machine's round p50 stayed within 1.3 times the alone one's with no status row lost.
+// `tribo bench fleet`: N machines of `axes` axes on this host (tribo up --machines N: each its own plant and
+// controller, one monitor for all), for each N, between two runs of one machine alone: each machine's tick round
+// against the alone runs' (their mean p50), its misses and its status rows lost. Prints the table, whether every
+// machine's round p50 stayed within 1.3 times the alone one's with no status row lost (when the two alone runs
+// differ by more than 15 %, only what holds against each), and what a hand-off between threads and between
+// processes costs on the plant's CPU (run_switch_floor), the price two machines on one core pay.
 int run_fleet_bench(const LatencyBenchOptions& options, const std::vector<int>& machines, int axes);
 
 }  // namespace tribo::bench

@@ -1,5 +1,6 @@
 // `tribo bench axes`, `tribo bench lockstep` and `tribo bench fleet`: the live system run once per axis count or
 // machine count (tools/bench.hpp).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +9,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tools/bench.hpp"
@@ -118,6 +120,14 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   run.sets.push_back("run.axes=" + std::to_string(axes));
   run.sets.push_back("run.foxglove_port=0");  // the loops measured, with no live view serving
   const char* round_key = axes > 1 ? "sensor_to_actuator_all_axes" : "sensor_to_actuator";
+  // What a hand-off between processes costs on the plant's CPU, the price of sharing a core (docs/timing.md).
+  Params params;
+  for (const auto& s : run.sets) set_param(s, params);
+  validate(params);
+  const int cpus = static_cast<int>(std::thread::hardware_concurrency());
+  const int cpu = params.rt.plant_cpu >= 0 && params.rt.plant_cpu < cpus ? params.rt.plant_cpu : 0;
+  std::fprintf(stderr, "[bench] hand-offs between threads and between processes on CPU %d\n", cpu);
+  const json switches = run_switch_floor(cpu, params.rt.plant_priority, 2000, 5);
   // One machine alone, before and after the fleets: the host drifts, and the ratio is to what it did meanwhile.
   std::vector<json> alone;
   auto run_alone = [&](const char* when) {
@@ -144,13 +154,15 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
     fleets.emplace_back(n, summaries);
   }
   run_alone("after");
-  double alone_sum = 0.0;
-  int alone_n = 0;
+  std::vector<double> alone_p50s;
   for (const json& s : alone) {
     const json p50 = get(s, {"timing_us", round_key, "p50"});
-    if (p50.is_number()) alone_sum += p50.get<double>(), ++alone_n;
+    if (p50.is_number()) alone_p50s.push_back(p50.get<double>());
   }
-  const double alone_p50 = alone_n > 0 ? alone_sum / alone_n : 0.0;
+  const bool alone_both = alone_p50s.size() == 2;
+  const double alone_p50 = alone_both ? 0.5 * (alone_p50s[0] + alone_p50s[1]) : 0.0;
+  const double alone_low = alone_both ? std::min(alone_p50s[0], alone_p50s[1]) : 0.0;
+  const double alone_high = alone_both ? std::max(alone_p50s[0], alone_p50s[1]) : 0.0;
   std::ostringstream table;
   table << "| machines | machine | tick round p50 us | p99 us | p99.9 us | p50 / alone | plant periods without command "
            "| status rows lost |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n";
@@ -167,28 +179,49 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   };
   row("1 alone", "before", alone.front());
   json result = json::array();
-  bool within = alone_n == 2;
+  // Within 1.3 times the mean; when the two alone runs disagree, the verdict holds only if it holds against each.
+  bool within = alone_both, within_low = alone_both, within_high = alone_both;
   for (const auto& [n, summaries] : fleets) {
     for (std::size_t m = 0; m < summaries.size(); ++m) {
       const json& s = summaries[m];
       row(std::to_string(n), std::to_string(m), s);
       const json p50 = get(s, {"timing_us", round_key, "p50"});
       const json lost = get(s, {"record", "samples_lost"});
-      within = within && p50.is_number() && p50.get<double>() <= 1.3 * alone_p50 && lost.is_number() && lost == 0;
+      const bool whole = p50.is_number() && lost.is_number() && lost == 0;
+      within = within && whole && p50.get<double>() <= 1.3 * alone_p50;
+      within_low = within_low && whole && p50.get<double>() <= 1.3 * alone_low;
+      within_high = within_high && whole && p50.get<double>() <= 1.3 * alone_high;
       result.push_back({{"machines", n}, {"machine", m}, {"timing_us", get(s, {"timing_us"})},
                         {"record", get(s, {"record"})}});
     }
   }
   row("1 alone", "after", alone.back());
+  // Two alone runs more than 15 % apart: the host changed during the bench.
+  const bool steady = alone_both && alone_high <= 1.15 * alone_low;
+  const char* answer = steady ? (within ? "yes" : "no") : within_low ? "yes" : !within_high ? "no" : "not known";
   std::ostringstream verdict;
   verdict << "one machine alone: tick round p50 " << cell(json(alone_p50))
           << " us (mean of the runs before and after); every machine of every fleet within 1.3 times that, no status "
-             "row lost: " << (within ? "yes" : "no")
-          << "\n";
+             "row lost: " << answer << "\n";
+  if (alone_both && !steady) {
+    char apart[320];
+    std::snprintf(apart, sizeof apart,
+                  "the two runs alone differ by %.2f times (%.1f and %.1f us): the host changed during the bench; the "
+                  "answer holds against each of them, or is not known; run it again\n",
+                  alone_high / alone_low, alone_low, alone_high);
+    verdict << apart;
+  }
+  char hand_offs[256];
+  std::snprintf(hand_offs, sizeof hand_offs,
+                "a hand-off on CPU %d (a token round a ring of pipes%s), us: between 2 threads %.1f, 2 processes %.1f, "
+                "4 processes (two machines' plants and controllers) %.1f\n",
+                cpu, switches.value("fifo", false) ? ", SCHED_FIFO" : "", switches.value("threads_2", 0.0),
+                switches.value("processes_2", 0.0), switches.value("processes_4", 0.0));
   std::ofstream(out / "fleet.json") << json{{"axes", axes}, {"alone", alone}, {"runs", result},
+                                            {"hand_off_us", switches}, {"alone_steady", steady},
                                             {"table", table.str()}, {"verdict", verdict.str()}}.dump(2)
                                     << "\n";
-  std::printf("%s\n%s", table.str().c_str(), verdict.str().c_str());
+  std::printf("%s\n%s%s", table.str().c_str(), verdict.str().c_str(), hand_offs);
   return 0;
 }
 
