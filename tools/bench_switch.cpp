@@ -7,7 +7,6 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,17 +19,12 @@
 #include <vector>
 
 #include "tools/bench_floors.hpp"
+#include "tribo/common/rt.hpp"
 
 namespace tribo::bench {
 using nlohmann::json;
 
 namespace {
-
-std::int64_t mono_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
 
 // The ring: member i reads the token from pipe i and passes it on to pipe i+1 (mod members); member 0 starts it.
 struct Ring {
@@ -63,12 +57,12 @@ double pass_token(const Ring& r, int i) {
   std::int64_t start = 0;
   for (int round = 0; round < 2 * r.rounds; ++round) {
     if ((i != 0 || round != 0) && read(r.in(i), &token, 1) != 1) return -1.0;
-    if (i == 0 && round == r.rounds) start = mono_ns();  // the token home r.rounds times; r.rounds laps to go
+    if (i == 0 && round == r.rounds) start = tribo::now_ns();  // the token home r.rounds times; r.rounds laps to go
     if (write(r.out(i), &token, 1) != 1) return -1.0;
   }
   if (i != 0) return 0.0;
   if (read(r.in(0), &token, 1) != 1) return -1.0;  // the last round home
-  return static_cast<double>(mono_ns() - start) / (static_cast<double>(r.rounds) * r.members);
+  return static_cast<double>(tribo::now_ns() - start) / (static_cast<double>(r.rounds) * r.members);
 }
 
 void close_all(const Ring& r) {

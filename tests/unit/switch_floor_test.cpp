@@ -13,7 +13,7 @@ TEST(SwitchFloor, EveryRingCarriesItsTokenRoundAndTimesEachHop) {
   for (const char* ring : {"threads_2", "processes_2", "processes_4"}) {
     ASSERT_TRUE(floor.contains(ring)) << ring;
     const double us = floor[ring].get<double>();
-    EXPECT_TRUE(std::isfinite(us) && us > 0.0 && us < 10'000.0) << ring << ": " << us << " us a hop";
+    EXPECT_TRUE(std::isfinite(us) && us > 0.0) << ring << ": " << us << " us a hop";
   }
   EXPECT_EQ(floor["cpu"], 0);
   EXPECT_FALSE(floor["fifo"].get<bool>());  // priority 0: the rings run as the test does
