@@ -179,18 +179,16 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   };
   row("1 alone", "before", alone.front());
   json result = json::array();
-  // Within 1.3 times the mean; when the two alone runs disagree, the verdict holds only if it holds against each.
-  bool within = alone_both, within_low = alone_both, within_high = alone_both;
+  double worst_p50 = 0.0;   // the slowest machine of every fleet
+  bool whole = alone_both;  // every machine measured, no status row lost
   for (const auto& [n, summaries] : fleets) {
     for (std::size_t m = 0; m < summaries.size(); ++m) {
       const json& s = summaries[m];
       row(std::to_string(n), std::to_string(m), s);
       const json p50 = get(s, {"timing_us", round_key, "p50"});
       const json lost = get(s, {"record", "samples_lost"});
-      const bool whole = p50.is_number() && lost.is_number() && lost == 0;
-      within = within && whole && p50.get<double>() <= 1.3 * alone_p50;
-      within_low = within_low && whole && p50.get<double>() <= 1.3 * alone_low;
-      within_high = within_high && whole && p50.get<double>() <= 1.3 * alone_high;
+      whole = whole && p50.is_number() && lost.is_number() && lost == 0;
+      if (p50.is_number()) worst_p50 = std::max(worst_p50, p50.get<double>());
       result.push_back({{"machines", n}, {"machine", m}, {"timing_us", get(s, {"timing_us"})},
                         {"record", get(s, {"record"})}});
     }
@@ -198,7 +196,12 @@ int run_fleet_bench(const LatencyBenchOptions& o, const std::vector<int>& machin
   row("1 alone", "after", alone.back());
   // Two alone runs more than 15 % apart: the host changed during the bench.
   const bool steady = alone_both && alone_high <= 1.15 * alone_low;
-  const char* answer = steady ? (within ? "yes" : "no") : within_low ? "yes" : !within_high ? "no" : "not known";
+  // Within 1.3 times the mean; when the two alone runs disagree, only what holds against each of them.
+  auto within = [&](double alone_us) { return whole && worst_p50 <= 1.3 * alone_us; };
+  const char* answer = steady               ? (within(alone_p50) ? "yes" : "no")
+                       : within(alone_low)  ? "yes"
+                       : !within(alone_high) ? "no"
+                                             : "not known";
   std::ostringstream verdict;
   verdict << "one machine alone: tick round p50 " << cell(json(alone_p50))
           << " us (mean of the runs before and after); every machine of every fleet within 1.3 times that, no status "

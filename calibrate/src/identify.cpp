@@ -151,7 +151,10 @@ std::vector<FrfPoint> measure_response(const Multisine& e, const std::vector<dou
   std::size_t used = 0;
   for (std::size_t p = first; p < periods; ++p) used += kept(p) ? 1 : 0;
   if (used < 2) {
-    throw std::invalid_argument("identify: at least two whole periods of the excitation after the transient");
+    throw std::invalid_argument("identify: at least two whole periods of the excitation to average after the "
+                                "transient (" + std::to_string(used) + " of " +
+                                std::to_string(periods > first ? periods - first : 0) +
+                                "): run again with more --periods");
   }
   std::vector<FrfPoint> out;
   for (std::size_t li = 0; li < e.lines().size(); ++li) {
